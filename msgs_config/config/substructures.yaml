@@ -1,0 +1,46 @@
+# Seed of the substructure database (sim_node.dynamics.database).
+# `lss db init` creates the database from this file; `lss db import FILE`
+# adds or replaces types and sequences from a file of the same format.
+# Units are SI. Field reference: README.md, "Substructure database".
+schema_version: 1
+
+substructure_types:
+  truss_bay13:
+    description: >-
+      Square-section truss of 13 bays of 1.5 m (19.5 m), Table 1 of the
+      MDMA paper and MODEL.md section 2.
+    kind: bay_truss            # generated: longerons, battens, side-face and frame diagonals
+    geometry:
+      bays: 13                 # number of bays
+      bay_length: 1.5          # m
+      width: 1.5               # m, side of the square cross-section
+    material:
+      youngs_modulus: 7.0e10   # Pa
+      density: 2700.0          # kg/m^3
+      poisson_ratio: 0.27      # stored; rods do not use it
+    section:
+      area: 1.0e-4             # m^2, rod cross-section
+    damping:
+      stiffness_proportional: 0.002   # s, C = beta K
+    frames:                    # frame index along x (0 .. bays)
+      root: 0
+      tip: 13
+      sensor: 7
+      actuator: 7
+
+assembly_sequences:
+  v6:
+    description: MODEL.md case V6, six truss_bay13 substructures (117 m)
+    types: [truss_bay13, truss_bay13, truss_bay13, truss_bay13, truss_bay13, truss_bay13]
+  c5:
+    description: MODEL.md case C5, five substructures (97.5 m)
+    types: [truss_bay13, truss_bay13, truss_bay13, truss_bay13, truss_bay13]
+  c10:
+    description: MODEL.md case C10, ten substructures (195 m)
+    repeat: {type: truss_bay13, count: 10}
+  v18:
+    description: MODEL.md cases V18 and F18, eighteen substructures (351 m)
+    repeat: {type: truss_bay13, count: 18}
+  assembly10:
+    description: On-orbit assembly from 1 to 10 substructures, controllers on
+    repeat: {type: truss_bay13, count: 10}

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = "sim_node"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml"],
+    zip_safe=True,
+    maintainer="lss maintainers",
+    maintainer_email="maintainers@users.noreply.lss.example",
+    description="MDMA dynamics core, plant and assembly-manager nodes, and the lss command line",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "lss = sim_node.cli.main:main",
+        ],
+    },
+)
