@@ -1,7 +1,32 @@
 # Seed of the substructure database (sim_node.dynamics.database).
 # `lss db init` creates the database from this file; `lss db import FILE`
 # adds or replaces types and sequences from a file of the same format.
-# Units are SI. Field reference: README.md, "Substructure database".
+# Units are SI. Field reference: README.md, "Substructure database";
+# the validator is sim_node/sim_node/dynamics/seed.py.
+#
+# substructure_types.NAME (NAME: letters, digits, _ . -):
+#   kind: bay_truss | truss
+#   description: text                          (optional)
+#   geometry:  bay_truss: {bays: int >= 1, bay_length: m, width: m}
+#                         length = bays * bay_length
+#              truss:     {nodes: [[x, y, z], ...] m, rods: [[a, b], ...]
+#                          (0-based node indices), length: m (x offset to the
+#                          next substructure)}
+#   material:  {youngs_modulus: Pa > 0, density: kg/m^3 > 0,
+#               poisson_ratio: -1 < nu < 0.5 (optional, default 0)}
+#   section:   {area: m^2 > 0}
+#   damping:   {stiffness_proportional: s >= 0}   C = beta K
+#   frames:    root, tip, sensor, actuator (required) and any other names;
+#              bay_truss: a frame index 0..bays (its 4 corner nodes);
+#              truss: a list of node indices. root and tip have the same
+#              node count and are joined node by node (tip of s to root of
+#              s+1, placed `length` further along x).
+#   A free substructure must have exactly 6 rigid-body modes (no mechanisms).
+# assembly_sequences.NAME:
+#   description: text (optional)
+#   types: [TYPE, ...]   or   repeat: {type: TYPE, count: int >= 1}
+#   TYPE: defined in the same file or already in the database.
+# Numbers are YAML 1.2 (7.0e10 is a float); unknown fields are errors.
 schema_version: 1
 
 substructure_types:

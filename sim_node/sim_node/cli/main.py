@@ -7,11 +7,17 @@ exposes ``register(subparsers)``, which adds its parser and sets
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import sys
+import os
 
-from sim_node.dynamics.errors import InputError
+# Small dense products per step: a multi-threaded BLAS is several times slower here.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import sys  # noqa: E402
+
+from sim_node.dynamics.errors import InputError  # noqa: E402
 
 #: Subcommand modules, in the order ``lss --help`` lists them.
 SUBCOMMAND_MODULES = (

@@ -1,0 +1,72 @@
+"""Helpers shared by the lss subcommands: database access, ranges, progress."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from sim_node.dynamics.errors import InputError
+
+
+def add_database_option(parser) -> None:
+    parser.add_argument(
+        "--database",
+        metavar="PATH",
+        default=None,
+        help="substructure database (SQLite); default $LSS_DATABASE or ~/.local/share/lss/substructures.sqlite, "
+        "created from msgs_config/config/substructures.yaml on first use",
+    )
+
+
+def open_db(args):
+    from sim_node.dynamics.database import open_database
+
+    return open_database(args.database, create=True, readonly=True)
+
+
+def parse_stage_range(text: str, option: str = "--stages") -> list:
+    """'1-18' or '1,3,5-7' -> sorted unique positive ints."""
+    out = set()
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part:
+                lo, hi = (int(x) for x in part.split("-", 1))
+                if lo > hi:
+                    raise ValueError
+                out.update(range(lo, hi + 1))
+            else:
+                out.add(int(part))
+    except ValueError:
+        raise InputError(option, option.lstrip("-"), text, "must be a range like 1-18 or a list like 1,3,5-7") from None
+    if not out or min(out) < 1:
+        raise InputError(option, option.lstrip("-"), text, "stages are numbered from 1")
+    return sorted(out)
+
+
+class ProgressBar:
+    """A one-line progress display on stderr, shown only on a terminal."""
+
+    def __init__(self, label: str, stream=None, min_interval: float = 0.1) -> None:
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.enabled = self.stream.isatty()
+        self.min_interval = min_interval
+        self._last = 0.0
+        self._t0 = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if done < total and now - self._last < self.min_interval:
+            return
+        self._last = now
+        frac = done / total if total else 1.0
+        width = 30
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        rate = done / max(now - self._t0, 1e-9)
+        self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {done}/{total} steps  {rate:,.0f} steps/s")
+        if done >= total:
+            self.stream.write("\n")
+        self.stream.flush()

@@ -1,0 +1,63 @@
+"""``lss simulate``: offline runs of the reference cases or a plan file."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .common import ProgressBar, add_database_option, open_db
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "simulate",
+        help="offline run of a reference case or an assembly plan",
+        description="Integrate a case of MODEL.md section 7 (v6, v18 open loop; c5, c10 closed loop with the consensus "
+        "PD of Eq. 23-25) or a user plan, and write the sampled outputs to an .npz file.",
+    )
+    p.add_argument("case", nargs="?", help="built-in plan: v6, v18, c5, c10 (or any name in msgs_config/config/plans)")
+    p.add_argument("--plan", metavar="FILE.yaml", help="a plan file instead of a built-in case (format: README.md)")
+    p.add_argument("--method", choices=("mdma", "tdma"), default="mdma",
+                   help="mdma: block model with Lagrange multipliers; tdma: merged-node model (default mdma)")
+    p.add_argument("--h", type=float, default=None, help="time step in s (default: the plan's, 0.01)")
+    p.add_argument("--rho-inf", type=float, default=None, help="generalized-alpha spectral radius at infinity, 0..1 (default: the plan's, 0.9)")
+    p.add_argument("--t-end", type=float, default=None, help="end time in s (default: the plan's)")
+    p.add_argument("--mass", choices=("consistent", "lumped"), default=None, help="element mass matrix (default: the plan's, consistent)")
+    p.add_argument("--out", metavar="FILE.npz", required=True,
+                   help="output: t (steps+1), tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)")
+    add_database_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from sim_node.dynamics.errors import InputError
+    from sim_node.dynamics.plan import load_plan
+    from sim_node.offline import simulate_plan
+
+    if (args.case is None) == (args.plan is None):
+        raise InputError("command line", "CASE/--plan", args.case or args.plan, "give exactly one of CASE and --plan")
+    db = open_db(args)
+    plan = load_plan(args.plan or args.case, sequences=db.sequence)
+    plan = plan.with_overrides(h=args.h, rho_inf=args.rho_inf, t_end=args.t_end, mass=args.mass)
+    cache = {}
+
+    def models(name):
+        if name not in cache:
+            cache[name] = db.load_model(name)
+        return cache[name]
+
+    for t in {s.type_name for s in plan.stages}:
+        models(t)  # unknown types fail before anything runs
+    t0 = time.perf_counter()
+    result = simulate_plan(plan, models, args.method, progress=ProgressBar(f"{plan.name} {args.method}"))
+    wall = time.perf_counter() - t0
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    result.save(out)
+    steps = plan.n_steps
+    print(
+        f"{plan.name}: {len(plan.stages)} substructures, {steps} steps of {plan.h:g} s, {args.method}; "
+        f"wall {wall:.2f} s ({1e3 * wall / steps:.3f} ms/step); max |tip_z| {abs(result.tip_z[~(result.tip_z != result.tip_z)]).max():.6g} m; "
+        f"max constraint residual {result.constraint_residual.max():.3g} m -> {out}"
+    )
+    return 0

@@ -1,0 +1,259 @@
+"""Assembly plans: which substructures, when, under which loads and control.
+
+A plan is a YAML file with a root key ``plan`` (format in README.md,
+"Assembly plans"); the reference cases of MODEL.md section 7 are plans in
+``msgs_config/config/plans/``. Every error names the file, field and value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+import yaml
+
+from .config_paths import plans_dir
+from .errors import InputError
+
+DEFAULT_H = 0.01  # s, MODEL.md section 5
+DEFAULT_RHO_INF = 0.9
+LOAD_FRAMES = ("tip", "actuator")
+LOAD_TARGETS = ("every", "newest")
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """One stage: a substructure type appended at ``start`` (s)."""
+
+    type_name: str
+    start: float
+
+
+@dataclass(frozen=True)
+class LoadSpec:
+    """A z force (N) on a frame, applied for start ≤ t_k ≤ end (s).
+
+    ``target`` is "every" (each assembled substructure), "newest" (the most
+    recently assembled one at t_k) or a 1-based substructure number. With
+    ``each_stage`` the window is measured from the start of every stage
+    (the assembly impact of Eq. 25 on each newly added substructure).
+    """
+
+    target: object
+    frame: str
+    force: float
+    start: float = 0.0
+    end: float = math.inf
+    each_stage: bool = False
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    enabled: bool = False
+    law: str = "pd_consensus"
+    gains: Optional[dict] = None  # position -> {kp, kd, kc, kcd}
+
+
+@dataclass(frozen=True)
+class Plan:
+    name: str
+    stages: Tuple[StageSpec, ...]
+    loads: Tuple[LoadSpec, ...]
+    controller: ControllerSpec
+    t_end: float
+    h: float = DEFAULT_H
+    rho_inf: float = DEFAULT_RHO_INF
+    mass: str = "consistent"
+    description: str = ""
+    source: str = ""
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.t_end / self.h))
+
+    def with_overrides(self, **kw) -> "Plan":
+        values = {k: v for k, v in kw.items() if v is not None}
+        plan = Plan(**{**self.__dict__, **values})
+        _check_numbers(plan, "command line")
+        return plan
+
+
+_PLAN_FIELDS = {"name", "description", "sequence", "stages", "stage_interval", "loads", "controller", "t_end", "h", "rho_inf", "mass"}
+_LOAD_FIELDS = {"target", "frame", "force", "start", "end", "each_stage"}
+_CONTROLLER_FIELDS = {"enabled", "law", "gains"}
+_STAGE_FIELDS = {"type", "start"}
+
+
+def _number(src, fld, value, positive=False, nonneg=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(src, fld, value, "must be a finite number")
+    if positive and value <= 0:
+        raise InputError(src, fld, value, "must be positive")
+    if nonneg and value < 0:
+        raise InputError(src, fld, value, "must not be negative")
+    return float(value)
+
+
+def _mapping(src, fld, value, allowed):
+    if not isinstance(value, dict):
+        raise InputError(src, fld, value, "must be a mapping")
+    unknown = sorted(set(value) - allowed)
+    if unknown:
+        raise InputError(src, f"{fld}.{unknown[0]}", value[unknown[0]], f"unknown field (allowed: {', '.join(sorted(allowed))})")
+    return value
+
+
+def _check_numbers(plan: Plan, src: str) -> None:
+    _number(src, "plan.h", plan.h, positive=True)
+    _number(src, "plan.t_end", plan.t_end, positive=True)
+    rho = _number(src, "plan.rho_inf", plan.rho_inf)
+    if not 0.0 <= rho <= 1.0:
+        raise InputError(src, "plan.rho_inf", plan.rho_inf, "must be in [0, 1]")
+    if plan.mass not in ("consistent", "lumped"):
+        raise InputError(src, "plan.mass", plan.mass, "must be 'consistent' or 'lumped'")
+    if plan.h > plan.t_end:
+        raise InputError(src, "plan.h", plan.h, f"larger than t_end = {plan.t_end}")
+
+
+def parse_plan(data, source: str, sequences=None) -> Plan:
+    """Validate a plan mapping (the content of the YAML file).
+
+    ``sequences`` is a callable name -> list of type names (the database's),
+    used for ``sequence:``.
+    """
+    src = str(source)
+    if not isinstance(data, dict) or "plan" not in data:
+        raise InputError(src, "plan", None, "the file must have a root key 'plan'")
+    if set(data) != {"plan"}:
+        extra = sorted(set(data) - {"plan"})[0]
+        raise InputError(src, extra, data[extra], "unknown root key (allowed: plan)")
+    p = _mapping(src, "plan", data["plan"], _PLAN_FIELDS)
+    name = str(p.get("name", Path(src).stem))
+    t_end = p.get("t_end")
+    if t_end is None:
+        raise InputError(src, "plan.t_end", None, "required (s)")
+    stages: List[StageSpec] = []
+    if ("sequence" in p) == ("stages" in p):
+        raise InputError(src, "plan.sequence", p.get("sequence"), "give exactly one of 'sequence' and 'stages'")
+    if "sequence" in p:
+        if sequences is None:
+            raise InputError(src, "plan.sequence", p["sequence"], "no substructure database to look the sequence up in")
+        try:
+            types = sequences(p["sequence"])
+        except InputError as exc:
+            raise InputError(src, "plan.sequence", p["sequence"], exc.reason) from None
+        interval = _number(src, "plan.stage_interval", p.get("stage_interval", 0.0), nonneg=True)
+        stages = [StageSpec(t, i * interval) for i, t in enumerate(types)]
+    else:
+        if not isinstance(p["stages"], list) or not p["stages"]:
+            raise InputError(src, "plan.stages", p["stages"], "must be a non-empty list")
+        for i, st in enumerate(p["stages"]):
+            fld = f"plan.stages[{i}]"
+            st = _mapping(src, fld, st, _STAGE_FIELDS)
+            if not isinstance(st.get("type"), str):
+                raise InputError(src, f"{fld}.type", st.get("type"), "must be a substructure type name")
+            stages.append(StageSpec(st["type"], _number(src, f"{fld}.start", st.get("start", 0.0), nonneg=True)))
+    if stages[0].start != 0.0:
+        raise InputError(src, "plan.stages[0].start", stages[0].start, "the first substructure must be present at t = 0")
+    for i in range(1, len(stages)):
+        if stages[i].start < stages[i - 1].start:
+            raise InputError(src, f"plan.stages[{i}].start", stages[i].start, "stage start times must not decrease")
+    loads = []
+    raw_loads = p.get("loads", [])
+    if not isinstance(raw_loads, list):
+        raise InputError(src, "plan.loads", raw_loads, "must be a list")
+    for i, ld in enumerate(raw_loads):
+        fld = f"plan.loads[{i}]"
+        ld = _mapping(src, fld, ld, _LOAD_FIELDS)
+        target = ld.get("target", "newest")
+        if not (target in LOAD_TARGETS or (isinstance(target, int) and not isinstance(target, bool) and 1 <= target <= len(stages))):
+            raise InputError(src, f"{fld}.target", target, f"must be one of {LOAD_TARGETS} or a substructure number 1..{len(stages)}")
+        frame = ld.get("frame", "tip")
+        if frame not in LOAD_FRAMES:
+            raise InputError(src, f"{fld}.frame", frame, f"must be one of {LOAD_FRAMES}")
+        if "force" not in ld:
+            raise InputError(src, f"{fld}.force", None, "required (N)")
+        start = _number(src, f"{fld}.start", ld.get("start", 0.0), nonneg=True)
+        end = math.inf if ld.get("end") is None else _number(src, f"{fld}.end", ld["end"], nonneg=True)
+        if end < start:
+            raise InputError(src, f"{fld}.end", end, f"before start = {start}")
+        each = ld.get("each_stage", False)
+        if not isinstance(each, bool):
+            raise InputError(src, f"{fld}.each_stage", each, "must be true or false")
+        loads.append(LoadSpec(target, frame, _number(src, f"{fld}.force", ld["force"]), start, end, each))
+    c = _mapping(src, "plan.controller", p.get("controller", {}), _CONTROLLER_FIELDS)
+    enabled = c.get("enabled", False)
+    if not isinstance(enabled, bool):
+        raise InputError(src, "plan.controller.enabled", enabled, "must be true or false")
+    gains = c.get("gains")
+    if gains is not None:
+        _mapping(src, "plan.controller.gains", gains, {"first", "middle", "last"})
+        for pos, g in gains.items():
+            _mapping(src, f"plan.controller.gains.{pos}", g, {"kp", "kd", "kc", "kcd"})
+            for k, v in g.items():
+                _number(src, f"plan.controller.gains.{pos}.{k}", v)
+    controller = ControllerSpec(enabled, str(c.get("law", "pd_consensus")), gains)
+    plan = Plan(
+        name=name,
+        stages=tuple(stages),
+        loads=tuple(loads),
+        controller=controller,
+        t_end=t_end,
+        h=p.get("h", DEFAULT_H),
+        rho_inf=p.get("rho_inf", DEFAULT_RHO_INF),
+        mass=p.get("mass", "consistent"),
+        description=str(p.get("description", "")),
+        source=src,
+    )
+    _check_numbers(plan, src)
+    return plan
+
+
+def load_plan(name_or_path: str, sequences=None) -> Plan:
+    """A built-in plan by name (``v6``, ``c5``, ...) or a plan YAML file."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        builtin = plans_dir() / f"{name_or_path}.yaml"
+        if not builtin.is_file():
+            known = sorted(p.stem for p in plans_dir().glob("*.yaml"))
+            raise InputError(str(name_or_path), "plan", name_or_path, f"no such built-in plan (known: {', '.join(known)})")
+        path = builtin
+    if not path.is_file():
+        raise InputError(str(path), "plan", str(path), "no such file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "?"
+        raise InputError(str(path), where, None, f"YAML syntax error: {getattr(exc, 'problem', exc)}") from None
+    return parse_plan(data, str(path), sequences)
+
+
+def frame_forces(plan: Plan, t: float, stage_starts: Sequence[float], n_present: int) -> np.ndarray:
+    """Total z forces (N) on each present substructure's frames at time t.
+
+    Returns shape (n_present, 2), columns ordered as
+    :data:`sim_node.dynamics.mdma_integrator.INPUT_FRAMES` (actuator, tip).
+    ``stage_starts`` are the times the present substructures were attached.
+    """
+    out = np.zeros((n_present, 2))
+    for ld in plan.loads:
+        col = 0 if ld.frame == "actuator" else 1
+        if ld.each_stage:
+            # The window of the newest stage only: each impact hits the then-newest tip.
+            t0 = stage_starts[n_present - 1]
+            active = ld.start <= t - t0 <= ld.end
+        else:
+            active = ld.start <= t <= ld.end
+        if not active:
+            continue
+        if ld.target == "every":
+            out[:, col] += ld.force
+        elif ld.target == "newest":
+            out[n_present - 1, col] += ld.force
+        elif ld.target <= n_present:
+            out[ld.target - 1, col] += ld.force
+    return out

@@ -1,0 +1,81 @@
+"""Offline runs of a plan: open or closed loop, MDMA or TDMA.
+
+Per step k (t_k = k h): attach the stages due at t_k, sample the outputs,
+compute U_k from them (closed loop), apply ``F_k = -B U_k + D W(t_k)`` over
+the whole step (zero-order hold, MODEL.md section 6) and advance. This sits
+above both the dynamics core and the control laws, and imports both.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Optional
+
+import numpy as np
+
+from controller_nodes.laws.base import Measurement, position_of
+from controller_nodes.laws.registry import create_law
+from sim_node.dynamics.plan import Plan, frame_forces
+from sim_node.dynamics.simulation import SimulationResult, StepOutputs, StructureSimulator
+from sim_node.dynamics.substructure import SubstructureModel
+
+
+def make_controllers(plan: Plan, n: int):
+    """One law object per substructure, or None for open loop."""
+    if not plan.controller.enabled:
+        return None
+    return [create_law(plan.controller.law, plan.controller.gains) for _ in range(n)]
+
+
+def control_commands(laws, out: StepOutputs) -> np.ndarray:
+    """U_k (N,) of every present substructure from this step's outputs (Eq. 23)."""
+    n = out.y.size
+    meas = [Measurement(float(out.y[i]), float(out.ydot[i])) for i in range(n)]
+    u = np.empty(n)
+    for i in range(n):
+        nbs = [meas[j] for j in (i - 1, i + 1) if 0 <= j < n]
+        u[i] = laws[i].compute(meas[i], nbs, position_of(i + 1, n))
+    return u
+
+
+def simulate_plan(
+    plan: Plan,
+    models: Callable[[str], SubstructureModel],
+    method: str = "mdma",
+    progress: Optional[Callable[[int, int], None]] = None,
+) -> SimulationResult:
+    """Run ``plan`` offline; ``models`` maps a type name to its model."""
+    n_total = len(plan.stages)
+    steps = plan.n_steps
+    typed = [models(s.type_name) for s in plan.stages]
+    sim = StructureSimulator(typed[0], plan.h, plan.rho_inf, plan.mass, method)
+    laws = make_controllers(plan, n_total)
+    shape = (steps + 1, n_total)
+    rec = {k: np.full(shape, np.nan) for k in ("tip_z", "y", "ydot", "u")}
+    res = np.zeros(steps + 1)
+    vres = np.zeros(steps + 1)
+    stage_step = np.zeros(n_total, dtype=np.int64)
+    next_stage = 1
+    for k in range(steps + 1):
+        t = k * plan.h
+        while next_stage < n_total and plan.stages[next_stage].start <= t:
+            sim.append(typed[next_stage])
+            stage_step[next_stage] = k
+            next_stage += 1
+        n = sim.n_present
+        out = sim.outputs()
+        u = control_commands(laws, out) if laws is not None else np.zeros(n)
+        rec["tip_z"][k, :n] = out.tip_z
+        rec["y"][k, :n] = out.y
+        rec["ydot"][k, :n] = out.ydot
+        rec["u"][k, :n] = u
+        forces = frame_forces(plan, t, sim.attach_times, n)
+        forces[:, 0] -= u
+        sim.prepare(forces)
+        res[k], vres[k] = sim.constraint_residuals()
+        if k == steps:
+            break
+        sim.step(forces)
+        if progress is not None:
+            progress(k + 1, steps)
+    meta = {"plan": plan.name, "method": method, "h": plan.h, "rho_inf": plan.rho_inf, "mass": plan.mass, "t_end": plan.t_end}
+    return SimulationResult(np.arange(steps + 1) * plan.h, rec["tip_z"], rec["y"], rec["ydot"], rec["u"], res, vres, stage_step, meta)

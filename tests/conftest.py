@@ -1,0 +1,33 @@
+"""Shared fixtures. Every test process stays on loopback with its own ROS domain."""
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def truss_bay13():
+    """The Table 1 truss, built from its spec (no database)."""
+    from sim_node.dynamics.truss import build_truss_model, truss_bay13_spec
+
+    return build_truss_model("truss_bay13", truss_bay13_spec())
+
+
+@pytest.fixture(scope="session")
+def sequences():
+    """Assembly sequences as the seed defines them, without a database."""
+    n = {"v6": 6, "v18": 18, "c5": 5, "c10": 10, "assembly10": 10}
+    return lambda name: ["truss_bay13"] * n[name]
+
+
+@pytest.fixture()
+def isolated_db(tmp_path, monkeypatch):
+    """A fresh database path; the user's default database is never touched."""
+    path = tmp_path / "substructures.sqlite"
+    monkeypatch.setenv("LSS_DATABASE", str(path))
+    return path
