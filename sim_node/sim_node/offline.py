@@ -15,6 +15,7 @@ import numpy as np
 from controller_nodes.laws.base import Measurement, position_of
 from controller_nodes.laws.registry import create_law
 from sim_node.dynamics.plan import Plan, frame_forces
+from sim_node.dynamics.stage_rule import StageClock
 from sim_node.dynamics.simulation import SimulationResult, StepOutputs, StructureSimulator
 from sim_node.dynamics.substructure import SubstructureModel
 
@@ -43,7 +44,13 @@ def simulate_plan(
     method: str = "mdma",
     progress: Optional[Callable[[int, int], None]] = None,
 ) -> SimulationResult:
-    """Run ``plan`` offline; ``models`` maps a type name to its model."""
+    """Run ``plan`` offline; ``models`` maps a type name to its model.
+
+    With a ``stage_end`` rule the next substructure is appended at the step
+    after the rule ends the current stage, and the run ends when the last
+    stage ends (or at t_end). Otherwise stages start at their start times
+    and the run lasts until t_end.
+    """
     n_total = len(plan.stages)
     steps = plan.n_steps
     typed = [models(s.type_name) for s in plan.stages]
@@ -54,15 +61,30 @@ def simulate_plan(
     res = np.zeros(steps + 1)
     vres = np.zeros(steps + 1)
     stage_step = np.zeros(n_total, dtype=np.int64)
+    settling = np.full(n_total, np.nan)
+    clock = StageClock(plan.stage_end, 0.0) if plan.stage_end is not None else None
     next_stage = 1
+    last = steps
     for k in range(steps + 1):
         t = k * plan.h
-        while next_stage < n_total and plan.stages[next_stage].start <= t:
-            sim.append(typed[next_stage])
-            stage_step[next_stage] = k
-            next_stage += 1
+        if clock is None:
+            while next_stage < n_total and plan.stages[next_stage].start <= t:
+                sim.append(typed[next_stage])
+                stage_step[next_stage] = k
+                next_stage += 1
         n = sim.n_present
         out = sim.outputs()
+        if clock is not None and clock.update(t, out.y):
+            settling[n - 1] = clock.settling_time
+            if next_stage == n_total:
+                last = k
+            else:
+                sim.append(typed[next_stage])
+                stage_step[next_stage] = k
+                next_stage += 1
+                clock = StageClock(plan.stage_end, t)
+                n = sim.n_present
+                out = sim.outputs()
         u = control_commands(laws, out) if laws is not None else np.zeros(n)
         rec["tip_z"][k, :n] = out.tip_z
         rec["y"][k, :n] = out.y
@@ -72,10 +94,32 @@ def simulate_plan(
         forces[:, 0] -= u
         sim.prepare(forces)
         res[k], vres[k] = sim.constraint_residuals()
-        if k == steps:
+        if k == last:
             break
         sim.step(forces)
         if progress is not None:
             progress(k + 1, steps)
-    meta = {"plan": plan.name, "method": method, "h": plan.h, "rho_inf": plan.rho_inf, "mass": plan.mass, "t_end": plan.t_end}
-    return SimulationResult(np.arange(steps + 1) * plan.h, rec["tip_z"], rec["y"], rec["ydot"], rec["u"], res, vres, stage_step, meta)
+    if progress is not None and last < steps:
+        progress(steps, steps)
+    meta = {
+        "plan": plan.name,
+        "method": method,
+        "h": plan.h,
+        "rho_inf": plan.rho_inf,
+        "mass": plan.mass,
+        "t_end": last * plan.h,
+        "stages_assembled": next_stage,
+    }
+    keep = slice(0, last + 1)
+    return SimulationResult(
+        np.arange(last + 1) * plan.h,
+        rec["tip_z"][keep],
+        rec["y"][keep],
+        rec["ydot"][keep],
+        rec["u"][keep],
+        res[keep],
+        vres[keep],
+        stage_step,
+        meta,
+        settling_time=settling,
+    )

@@ -45,7 +45,6 @@ import hashlib
 import json
 import os
 import sqlite3
-import sys
 import tempfile
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -55,6 +54,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from .config_paths import config_dir
 from .errors import InputError
 from .seed import (
     Interface,
@@ -233,19 +233,16 @@ def default_database_path() -> Path:
 
 
 def default_seed_path() -> Path:
-    """``$LSS_SEED``, else the source tree's seed, else the installed one.
+    """``$LSS_SEED``, else ``substructures.yaml`` in the configuration directory.
 
-    The source tree's ``msgs_config/config/substructures.yaml`` is found
-    relative to this file (editable install); otherwise
-    ``<sys.prefix>/share/lss_msgs/config/substructures.yaml``.
+    The configuration directory is :func:`sim_node.dynamics.config_paths.config_dir`
+    (the source tree's ``msgs_config/config`` or the installed
+    ``share/lss_msgs/config``).
     """
     env = os.environ.get("LSS_SEED")
     if env:
         return Path(env).expanduser()
-    repo_seed = Path(__file__).resolve().parents[3] / "msgs_config" / "config" / "substructures.yaml"
-    if repo_seed.is_file():
-        return repo_seed
-    return Path(sys.prefix) / "share" / "lss_msgs" / "config" / "substructures.yaml"
+    return config_dir() / "substructures.yaml"
 
 
 # --------------------------------------------------------------------------
@@ -665,7 +662,8 @@ class SubstructureDatabase:
             raise self._error(
                 f"{where}.content_hash", digest,
                 f"the stored arrays do not match the stored content hash {row['content_hash']}: the database "
-                "is corrupted; run `lss db check`, re-import the type or re-create the database", DatabaseIntegrityError)
+                "is corrupted; run `lss db check`, re-import the type or re-create the database",
+                DatabaseIntegrityError)
         return SubstructureModel(
             type_name=name, node_xyz=xyz, rods=rods, frames=frames, length=float(row["length"]), mass=mass,
             stiffness=mats["stiffness"], damping=mats["damping"], parameters=parameters, content_hash=digest,
@@ -696,11 +694,15 @@ class SubstructureDatabase:
     def interfaces(self) -> dict:
         """Root/tip frame geometry and length of every stored type (name -> Interface)."""
         rows = self.connection.execute("SELECT name, n_nodes, node_xyz, frames_json, length FROM substructure_types")
-        return {
-            r["name"]: Interface.of(_array(r["node_xyz"], _DATA_DTYPE, (r["n_nodes"], 3)),
-                                    json.loads(r["frames_json"]), r["length"])
-            for r in rows
-        }
+        out = {}
+        for r in rows:
+            try:
+                xyz = _array(r["node_xyz"], _DATA_DTYPE, (r["n_nodes"], 3))
+                out[r["name"]] = Interface.of(xyz, json.loads(r["frames_json"]), r["length"])
+            except (ValueError, TypeError, KeyError, IndexError) as exc:
+                raise self._error(f"substructure_types.{r['name']}", r["name"],
+                                  f"malformed stored geometry or frames: {exc}", DatabaseIntegrityError) from exc
+        return out
 
     def show(self, name: str) -> dict:
         """Everything about type ``name`` for display (JSON-serialisable).
@@ -809,6 +811,13 @@ class SubstructureDatabase:
         for every sequence checks its types exist and their frames meet.
         """
         report = CheckReport(str(self.path))
+        try:
+            self._check_all(report)
+        except sqlite3.DatabaseError as exc:
+            report.problems.append(f"sqlite: {exc}")
+        return report
+
+    def _check_all(self, report: CheckReport) -> None:
         con = self.connection
         for (result,) in con.execute("PRAGMA integrity_check"):
             if result != "ok":
@@ -824,7 +833,6 @@ class SubstructureDatabase:
         for seq in self.list_sequences():
             report.sequences_checked += 1
             report.problems.extend(self._check_sequence(seq))
-        return report
 
     def _check_type(self, row: sqlite3.Row) -> list:
         name = row["name"]
@@ -853,7 +861,10 @@ class SubstructureDatabase:
             "SELECT position FROM sequence_entries WHERE sequence_name = ? ORDER BY position", (seq.name,))]
         if positions != list(range(len(positions))):
             return [f"sequence {seq.name}: positions {positions} are not 0..{len(positions) - 1}"]
-        bad = interface_mismatch(seq.types, self.interfaces())
+        try:
+            bad = interface_mismatch(seq.types, self.interfaces())
+        except InputError as exc:
+            return [f"sequence {seq.name}: cannot check its joints: {exc.reason}"]
         return [] if bad is None else [f"sequence {seq.name}: position {bad[0]}: {bad[1]}"]
 
 

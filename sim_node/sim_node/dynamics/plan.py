@@ -8,15 +8,16 @@ A plan is a YAML file with a root key ``plan`` (format in README.md,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
-import yaml
 
 from .config_paths import plans_dir
 from .errors import InputError
+from .stage_rule import RULES, StageEndRule
+from .yaml_io import read_yaml
 
 DEFAULT_H = 0.01  # s, MODEL.md section 5
 DEFAULT_RHO_INF = 0.9
@@ -69,6 +70,7 @@ class Plan:
     mass: str = "consistent"
     description: str = ""
     source: str = ""
+    stage_end: Optional[StageEndRule] = None  # None: stages start at their ``start`` times
 
     @property
     def n_steps(self) -> int:
@@ -81,7 +83,8 @@ class Plan:
         return plan
 
 
-_PLAN_FIELDS = {"name", "description", "sequence", "stages", "stage_interval", "loads", "controller", "t_end", "h", "rho_inf", "mass"}
+_PLAN_FIELDS = {"name", "description", "sequence", "stages", "stage_interval", "stage_end", "loads", "controller", "t_end", "h", "rho_inf", "mass"}
+_STAGE_END_FIELDS = {"rule", "duration", "threshold", "hold", "min_duration", "max_duration"}
 _LOAD_FIELDS = {"target", "frame", "force", "start", "end", "each_stage"}
 _CONTROLLER_FIELDS = {"enabled", "law", "gains"}
 _STAGE_FIELDS = {"type", "start"}
@@ -196,6 +199,16 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
             for k, v in g.items():
                 _number(src, f"plan.controller.gains.{pos}.{k}", v)
     controller = ControllerSpec(enabled, str(c.get("law", "pd_consensus")), gains)
+    stage_end = None
+    if p.get("stage_end") is not None:
+        se = _mapping(src, "plan.stage_end", p["stage_end"], _STAGE_END_FIELDS)
+        rule = se.get("rule")
+        if rule not in RULES:
+            raise InputError(src, "plan.stage_end.rule", rule, f"must be one of {RULES}")
+        values = {k: _number(src, f"plan.stage_end.{k}", v, positive=k != "min_duration", nonneg=True) for k, v in se.items() if k != "rule"}
+        stage_end = StageEndRule(rule=rule, **values)
+        if any(st.start != 0.0 for st in stages):
+            raise InputError(src, "plan.stage_end", se, "with a stage_end rule, stages start when the previous one ends: give no start times")
     plan = Plan(
         name=name,
         stages=tuple(stages),
@@ -207,6 +220,7 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
         mass=p.get("mass", "consistent"),
         description=str(p.get("description", "")),
         source=src,
+        stage_end=stage_end,
     )
     _check_numbers(plan, src)
     return plan
@@ -223,13 +237,7 @@ def load_plan(name_or_path: str, sequences=None) -> Plan:
         path = builtin
     if not path.is_file():
         raise InputError(str(path), "plan", str(path), "no such file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "?"
-        raise InputError(str(path), where, None, f"YAML syntax error: {getattr(exc, 'problem', exc)}") from None
-    return parse_plan(data, str(path), sequences)
+    return parse_plan(read_yaml(path), str(path), sequences)
 
 
 def frame_forces(plan: Plan, t: float, stage_starts: Sequence[float], n_present: int) -> np.ndarray:

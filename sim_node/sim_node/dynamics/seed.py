@@ -40,13 +40,12 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Iterable, Mapping
 
 import numpy as np
-import yaml
 
 from .errors import InputError
+from .yaml_io import parse_yaml_text, read_yaml  # noqa: F401 - re-exported for callers
 from .substructure import REQUIRED_FRAMES, SubstructureModel
 from .truss import TrussSpec, bay_truss_geometry, build_truss_model, frame_nodes, rigid_body_mode_count
 
@@ -141,95 +140,6 @@ class SeedFile:
     schema_version: int
     types: dict = field(default_factory=dict)
     sequences: dict = field(default_factory=dict)
-
-
-# --------------------------------------------------------------------------
-# YAML reading
-
-
-class _SeedLoader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 numbers/booleans and duplicate-key errors."""
-
-    def construct_mapping(self, node, deep=False):
-        if isinstance(node, yaml.MappingNode):
-            self._reject_duplicate_keys(node)
-        return super().construct_mapping(node, deep=deep)
-
-    def _reject_duplicate_keys(self, node):
-        seen = {}
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                continue
-            key = self.construct_object(key_node, deep=True)
-            try:
-                hash(key)
-            except TypeError:
-                continue  # the base class reports unhashable keys
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping",
-                    node.start_mark,
-                    f"found duplicate key {key!r} (first given on line {seen[key] + 1})",
-                    key_node.start_mark,
-                )
-            seen[key] = key_node.start_mark.line
-
-
-def _install_yaml12_resolvers(loader) -> None:
-    bool_tag, float_tag, int_tag = (f"tag:yaml.org,2002:{t}" for t in ("bool", "float", "int"))
-    loader.yaml_implicit_resolvers = {
-        first: [(tag, rx) for tag, rx in resolvers if tag not in (bool_tag, float_tag, int_tag)]
-        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-    }
-    loader.add_implicit_resolver(bool_tag, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
-    loader.add_implicit_resolver(
-        int_tag, re.compile(r"^(?:[-+]?(?:0|[1-9][0-9_]*)|0x[0-9a-fA-F_]+)$"), list("-+0123456789")
-    )
-    loader.add_implicit_resolver(
-        float_tag,
-        re.compile(
-            r"""^(?:[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+
-                |[-+]?[0-9][0-9_]*\.[0-9_]*
-                |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
-                |[-+]?\.(?:inf|Inf|INF)
-                |\.(?:nan|NaN|NAN))$""",
-            re.X,
-        ),
-        list("-+0123456789."),
-    )
-
-
-_install_yaml12_resolvers(_SeedLoader)
-
-
-def read_yaml(path) -> object:
-    """Read a YAML file; unreadable files and syntax errors raise InputError.
-
-    A syntax error names the file and the 1-based line, with that line's text
-    as the value.
-    """
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(src, "(file)", src, f"cannot read the file: {exc}") from exc
-    return parse_yaml_text(text, src)
-
-
-def parse_yaml_text(text: str, source: str) -> object:
-    """Parse YAML text (see :func:`read_yaml`); ``source`` names it in errors."""
-    try:
-        return yaml.load(text, Loader=_SeedLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc)
-        if mark is None:
-            raise InputError(source, "(yaml)", None, f"YAML syntax error: {problem}") from exc
-        lines = text.splitlines()
-        shown = lines[mark.line].strip() if mark.line < len(lines) else ""
-        raise InputError(
-            source, f"line {mark.line + 1}", shown, f"YAML syntax error at column {mark.column + 1}: {problem}"
-        ) from exc
 
 
 # --------------------------------------------------------------------------
@@ -571,7 +481,8 @@ def parse_seed(data, source: str, known_types: Mapping[str, Interface] | None = 
     top = _fields(data, source, "", _TOP_FIELDS, ("schema_version",))
     version = top["schema_version"]
     if isinstance(version, bool) or not isinstance(version, int) or version != SCHEMA_VERSION:
-        raise InputError(source, "schema_version", version, f"unsupported schema version; this reader supports {SCHEMA_VERSION}")
+        raise InputError(source, "schema_version", version,
+                         f"unsupported schema version; this reader supports {SCHEMA_VERSION}")
     if not top.get("substructure_types") and not top.get("assembly_sequences"):
         raise InputError(source, "substructure_types", top.get("substructure_types"),
                          "the file defines no substructure types and no assembly sequences")

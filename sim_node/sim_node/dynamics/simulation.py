@@ -116,6 +116,7 @@ class SimulationResult:
     constraint_velocity_residual: np.ndarray
     stage_start_step: np.ndarray
     meta: Dict[str, object] = field(default_factory=dict)
+    settling_time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # s per stage, NaN: not settled / no rule
 
     def save(self, path) -> None:
         np.savez_compressed(
@@ -128,5 +129,6 @@ class SimulationResult:
             constraint_residual=self.constraint_residual,
             constraint_velocity_residual=self.constraint_velocity_residual,
             stage_start_step=self.stage_start_step,
+            settling_time=self.settling_time,
             meta=np.array(repr(self.meta)),
         )

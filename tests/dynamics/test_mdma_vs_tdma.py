@@ -1,0 +1,36 @@
+"""MDMA and TDMA describe the same physics (MODEL.md sections 1 and 3)."""
+
+import numpy as np
+import pytest
+
+from sim_node.dynamics.plan import load_plan
+from sim_node.offline import simulate_plan
+
+
+@pytest.mark.parametrize("case", ["v6", "v18"])
+def test_mdma_and_tdma_tip_responses_agree_to_1e7_of_the_peak(case, truss_bay13, sequences):
+    plan = load_plan(case, sequences=sequences)
+    mdma = simulate_plan(plan, lambda name: truss_bay13, "mdma")
+    tdma = simulate_plan(plan, lambda name: truss_bay13, "tdma")
+    peak = np.abs(tdma.tip_z).max()
+    assert np.abs(mdma.tip_z - tdma.tip_z).max() < 1e-7 * peak
+    assert np.abs(mdma.y - tdma.y).max() < 1e-7 * np.abs(tdma.y).max()
+    # The paper reports a first-order-accurate agreement of 2.5e-4 m (V6); ours is at round-off.
+    assert mdma.constraint_residual.max() < 1e-13 * peak
+
+
+def test_static_limit_of_v6_matches_the_stiffness_solution(truss_bay13, sequences):
+    """The damped response settles at K⁻¹ F (the ringing decays like exp(-β ω² t / 2))."""
+    import scipy.sparse.linalg as spla
+
+    from sim_node.dynamics.tdma import build_tdma
+
+    plan = load_plan("v6", sequences=sequences).with_overrides(t_end=400.0, h=0.05)
+    result = simulate_plan(plan, lambda name: truss_bay13, "mdma")
+    model = build_tdma([truss_bay13] * 6)
+    forces = np.zeros((6, 2))
+    forces[:, 1] = 0.5
+    static = spla.spsolve(model.stiffness.tocsc(), model.frame_force_matrix() @ forces.ravel())
+    static_tip = static[model.frame_z_dofs("tip")].mean(axis=1)
+    late = result.tip_z[-2000:].mean(axis=0)
+    assert np.allclose(late, static_tip, rtol=0.02)

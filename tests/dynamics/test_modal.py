@@ -1,0 +1,39 @@
+"""Natural frequencies per stage (MODEL.md case F18)."""
+
+import numpy as np
+import pytest
+
+from sim_node.dynamics.modal import natural_frequencies
+
+
+def test_first_frequency_of_stage_one_matches_the_reference_fe_code(truss_bay13):
+    # 2.73297 Hz from an independent finite-element code (TOOLCHAIN.md).
+    f = natural_frequencies([truss_bay13], 6, "mdma")
+    assert abs(f[0] - 2.73297) < 5e-6 * 2.73297
+
+
+@pytest.mark.parametrize("mass", ["consistent", "lumped"])
+def test_mdma_and_tdma_frequencies_agree(truss_bay13, mass):
+    for n in (1, 2, 3, 5, 8, 18):
+        a = natural_frequencies([truss_bay13] * n, 6, "mdma", mass)
+        b = natural_frequencies([truss_bay13] * n, 6, "tdma", mass)
+        # Round-off floor of the very soft long truss: ~1e-8 (TOOLCHAIN.md).
+        assert np.allclose(a, b, rtol=1e-7, atol=0), (n, a, b)
+
+
+def test_first_frequency_falls_with_every_stage(truss_bay13):
+    first = [natural_frequencies([truss_bay13] * n, 1, "mdma")[0] for n in range(1, 19)]
+    assert all(b < a for a, b in zip(first, first[1:]))
+
+
+def test_cantilever_scaling_of_the_first_bending_frequency(truss_bay13):
+    """Euler-Bernoulli: f1 ∝ 1/L² for a slender cantilever of uniform section."""
+    f6 = natural_frequencies([truss_bay13] * 6, 1)[0]
+    f12 = natural_frequencies([truss_bay13] * 12, 1)[0]
+    assert abs(f6 / f12 - 4.0) < 0.05
+
+
+def test_lumped_mass_lowers_the_frequencies(truss_bay13):
+    c = natural_frequencies([truss_bay13] * 2, 6, "mdma", "consistent")
+    l = natural_frequencies([truss_bay13] * 2, 6, "mdma", "lumped")
+    assert np.all(l < c)
