@@ -4,7 +4,9 @@ PYTHON ?= python3
 VENV := .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
-SETUP_INPUTS := requirements.txt sim_node/setup.py controller_nodes/setup.py
+SETUP_INPUTS := requirements.txt sim_node/setup.py controller_nodes/setup.py tools/build_msgs.sh \
+	$(wildcard msgs_config/msg/*.msg msgs_config/srv/*.srv) msgs_config/CMakeLists.txt \
+	msgs_config/package.xml msgs_config/pyproject.toml msgs_config/build-requirements.txt
 
 # DDS stays on loopback for every process make starts.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
@@ -16,14 +18,16 @@ setup: $(STAMP)
 $(STAMP): $(SETUP_INPUTS)
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
+	bash tools/build_msgs.sh $(VENV)
 	$(VPY) -m pip install --disable-pip-version-check -q --no-deps -e controller_nodes -e sim_node
 	touch $(STAMP)
 
 test: setup
-	$(VENV)/bin/python -m pytest -q tests
+	$(VENV)/bin/python -m pytest -q tests -p no:cacheprovider
 
+# The main job: a full offline assembly run (1 to 10 substructures, controllers on).
 run: setup
-	$(VENV)/bin/lss simulate c5 --out runs/c5.npz
+	$(VENV)/bin/lss simulate assembly10 --out runs/assembly10.npz
 
 bench: setup
 	$(VENV)/bin/python tests/bench/bench_step.py

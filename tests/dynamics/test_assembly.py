@@ -70,3 +70,14 @@ def test_global_matrices_are_block_diagonal_and_symmetric(truss_bay13):
         dense = mat.toarray()
         assert not dense[:168, 168:].any()
     assert np.array_equal(st.stiffness_matrix()[168:336, 168:336].toarray(), truss_bay13.stiffness.toarray())
+
+
+def test_null_space_basis_spans_the_constrained_motions(truss_bay13):
+    st = MDMAStructure()
+    for _ in range(3):
+        st.append(truss_bay13)
+    t = st.constraint_null_space()
+    phi = st.constraint_matrix()
+    assert t.shape == (st.n_dof, st.n_dof - st.n_multipliers)
+    assert abs(phi @ t).max() == 0.0
+    assert np.linalg.matrix_rank(t.toarray()) == t.shape[1]

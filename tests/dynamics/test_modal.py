@@ -17,8 +17,15 @@ def test_mdma_and_tdma_frequencies_agree(truss_bay13, mass):
     for n in (1, 2, 3, 5, 8, 18):
         a = natural_frequencies([truss_bay13] * n, 6, "mdma", mass)
         b = natural_frequencies([truss_bay13] * n, 6, "tdma", mass)
-        # Round-off floor of the very soft long truss: ~1e-8 (TOOLCHAIN.md).
-        assert np.allclose(a, b, rtol=1e-7, atol=0), (n, a, b)
+        # Rayleigh-quotient refinement removes the ~1e-8 eigensolver round-off of the soft truss.
+        assert np.allclose(a, b, rtol=1e-12, atol=0), (n, a, b)
+
+
+def test_unrefined_eigensolvers_agree_to_the_round_off_floor(truss_bay13):
+    for n in (3, 18):
+        a = natural_frequencies([truss_bay13] * n, 6, "mdma", refine=False)
+        b = natural_frequencies([truss_bay13] * n, 6, "tdma", refine=False)
+        assert np.allclose(a, b, rtol=5e-8, atol=0)
 
 
 def test_first_frequency_falls_with_every_stage(truss_bay13):

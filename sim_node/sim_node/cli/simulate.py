@@ -54,10 +54,26 @@ def run(args) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     result.save(out)
-    steps = plan.n_steps
-    print(
-        f"{plan.name}: {len(plan.stages)} substructures, {steps} steps of {plan.h:g} s, {args.method}; "
-        f"wall {wall:.2f} s ({1e3 * wall / steps:.3f} ms/step); max |tip_z| {abs(result.tip_z[~(result.tip_z != result.tip_z)]).max():.6g} m; "
-        f"max constraint residual {result.constraint_residual.max():.3g} m -> {out}"
-    )
+    print(summary_text(plan, args.method, result, wall, out))
     return 0
+
+
+def summary_text(plan, method: str, result, wall: float, out) -> str:
+    """The short end-of-run summary: stages, settling, peak force, timing."""
+    import numpy as np
+
+    steps = result.t.size - 1
+    lines = [
+        f"{plan.name} ({method}): {result.meta['stages_assembled']} substructures, t = 0 .. {result.t[-1]:g} s, "
+        f"{steps} steps of {plan.h:g} s",
+        f"  max |tip_z| {np.nanmax(np.abs(result.tip_z)):.6g} m, max |U| {np.nanmax(np.abs(result.u)):.6g} N, "
+        f"max |Phi q| {result.constraint_residual.max():.3g} m",
+    ]
+    if plan.stage_end is not None:
+        starts = ", ".join(f"{k * plan.h:g}" for k in result.stage_start_step)
+        settle = ", ".join("-" if np.isnan(s) else f"{s:.2f}" for s in result.settling_time)
+        lines.append(f"  stage start times (s): {starts}")
+        lines.append(f"  settling times (s):    {settle}")
+    rtf = result.t[-1] / wall if wall > 0 else float("inf")
+    lines.append(f"  wall {wall:.2f} s ({1e3 * wall / max(steps, 1):.3f} ms/step, {rtf:.0f}x real time) -> {out}")
+    return "\n".join(lines)

@@ -109,6 +109,33 @@ class ConstraintSet:
         return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_rows, n_dof))
 
 
+    def null_space_basis(self, n_dof: int) -> sp.csr_matrix:
+        """Sparse T with Φ T = 0 and full column rank, by slave elimination.
+
+        Each row's last term is its slave DOF, expressed through the row's
+        other (master) DOF: ``q_s = -Σ_j (c_j / c_s) q_j``; a boundary row's
+        slave is simply 0. Shape (n_dof, n_dof - n_rows). Requires every
+        slave to be distinct and never a master (true for the chain of
+        MODEL.md section 3).
+        """
+        slaves = np.concatenate([b.dofs[:, -1] for b in self.blocks]) if self.blocks else np.zeros(0, dtype=np.int64)
+        masters = np.concatenate([b.dofs[:, :-1].ravel() for b in self.blocks]) if self.blocks else slaves
+        if np.unique(slaves).size != slaves.size or np.intersect1d(slaves, masters).size:
+            raise ValueError("constraints are not in slave-elimination form")
+        free = np.setdiff1d(np.arange(n_dof), slaves)
+        col_of = np.full(n_dof, -1, dtype=np.int64)
+        col_of[free] = np.arange(free.size)
+        rows, cols, vals = [free], [np.arange(free.size)], [np.ones(free.size)]
+        for b in self.blocks:
+            if b.dofs.shape[1] < 2:
+                continue
+            ratio = -b.coeffs[:, :-1] / b.coeffs[:, -1:]
+            rows.append(np.repeat(b.dofs[:, -1], b.dofs.shape[1] - 1))
+            cols.append(col_of[b.dofs[:, :-1].ravel()])
+            vals.append(ratio.ravel())
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dof, free.size))
+
+
 class MDMAStructure:
     """The assembled structure of MODEL.md Eq. 12, grown one substructure at a time.
 
@@ -198,6 +225,10 @@ class MDMAStructure:
     def constraint_matrix(self) -> sp.csr_matrix:
         """Φ, shape (n_multipliers, n_dof)."""
         return self.constraints.matrix(self.n_dof)
+
+    def constraint_null_space(self) -> sp.csr_matrix:
+        """T with Φ T = 0, shape (n_dof, n_dof - n_multipliers)."""
+        return self.constraints.null_space_basis(self.n_dof)
 
     # -- inputs and outputs (MODEL.md section 4) -----------------------------
     def frame_z_dofs(self, frame: str) -> np.ndarray:
