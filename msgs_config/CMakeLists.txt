@@ -47,6 +47,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControlCommand.msg"
   "msg/SubstructureInfo.msg"
   "msg/AssemblyState.msg"
+  "msg/StepAck.msg"
   "srv/AppendSubstructure.srv"
   "srv/ManagerControl.srv"
   "srv/SwitchControlLaw.srv"

@@ -1,0 +1,74 @@
+"""Names and QoS of the simulator's ROS 2 graph: the one home of these facts.
+
+Every node (plant, assembly manager, controllers, recorder) and tool takes
+topic and service names and QoS profiles from here.
+"""
+
+from __future__ import annotations
+
+NAMESPACE = "/lss"
+
+CLOCK_TOPIC = "/clock"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+ASSEMBLY_STATE_TOPIC = NAMESPACE + "/assembly_state"
+STEP_ACK_TOPIC = NAMESPACE + "/assembly_manager/step_ack"
+APPEND_SERVICE = NAMESPACE + "/plant/append_substructure"
+PLANT_CONTROL_SERVICE = NAMESPACE + "/plant/control"
+MANAGER_CONTROL_SERVICE = NAMESPACE + "/assembly_manager/control"
+
+PLANT_NODE = "plant"
+MANAGER_NODE = "assembly_manager"
+
+
+def substructure_namespace(index: int) -> str:
+    """``/lss/substructure_<i>`` for 1-based substructure ``index``."""
+    if index < 1:
+        raise ValueError(f"substructure index {index} must be >= 1")
+    return f"{NAMESPACE}/substructure_{index}"
+
+
+def measurement_topic(index: int) -> str:
+    return substructure_namespace(index) + "/measurement"
+
+
+def control_topic(index: int) -> str:
+    return substructure_namespace(index) + "/control"
+
+
+def controller_node_name(index: int) -> str:
+    return f"controller_{index}"
+
+
+def qos_profiles():
+    """The QoS profiles, built on demand so this module imports without rclpy.
+
+    Returns a dict with:
+
+    ``measurement``, ``control``, ``step_ack``
+        RELIABLE, VOLATILE, KEEP_LAST 100: lockstep traffic; one writer per
+        topic, so a depth of 100 never drops a step in flight.
+    ``assembly_state``
+        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: latched, so a controller that
+        starts late still learns the structure and its neighbours.
+    ``clock``
+        RELIABLE, VOLATILE, KEEP_LAST 10 (readable by the BEST_EFFORT clock
+        subscriptions of ``use_sim_time`` nodes).
+    ``diagnostics``
+        RELIABLE, VOLATILE, KEEP_LAST 10.
+    """
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    def profile(depth, durability=DurabilityPolicy.VOLATILE):
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=durability
+        )
+
+    lockstep = profile(100)
+    return {
+        "measurement": lockstep,
+        "control": lockstep,
+        "step_ack": lockstep,
+        "assembly_state": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
+        "clock": profile(10),
+        "diagnostics": profile(10),
+    }
