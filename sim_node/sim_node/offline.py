@@ -15,7 +15,7 @@ import numpy as np
 from controller_nodes.laws.base import Measurement, position_of
 from controller_nodes.laws.registry import create_law
 from sim_node.dynamics.plan import Plan, frame_forces
-from sim_node.dynamics.stage_rule import StageClock
+from sim_node.dynamics.assembly_schedule import AssemblySchedule
 from sim_node.dynamics.simulation import SimulationResult, StepOutputs, StructureSimulator
 from sim_node.dynamics.substructure import SubstructureModel
 
@@ -46,45 +46,29 @@ def simulate_plan(
 ) -> SimulationResult:
     """Run ``plan`` offline; ``models`` maps a type name to its model.
 
-    With a ``stage_end`` rule the next substructure is appended at the step
-    after the rule ends the current stage, and the run ends when the last
-    stage ends (or at t_end). Otherwise stages start at their start times
-    and the run lasts until t_end.
+    Stages are attached as :class:`AssemblySchedule` decides (the same
+    decisions the assembly-manager node takes): after the outputs of step k,
+    at the boundary to step k+1.
     """
     n_total = len(plan.stages)
     steps = plan.n_steps
-    typed = [models(s.type_name) for s in plan.stages]
-    sim = StructureSimulator(typed[0], plan.h, plan.rho_inf, plan.mass, method)
+    schedule = AssemblySchedule(plan)
+    initial = schedule.initial_types()
+    sim = StructureSimulator(models(initial[0]), plan.h, plan.rho_inf, plan.mass, method)
+    for name in initial[1:]:
+        sim.append(models(name))
     laws = make_controllers(plan, n_total)
     shape = (steps + 1, n_total)
     rec = {k: np.full(shape, np.nan) for k in ("tip_z", "y", "ydot", "u")}
     res = np.zeros(steps + 1)
     vres = np.zeros(steps + 1)
     stage_step = np.zeros(n_total, dtype=np.int64)
-    settling = np.full(n_total, np.nan)
-    clock = StageClock(plan.stage_end, 0.0) if plan.stage_end is not None else None
-    next_stage = 1
-    last = steps
-    for k in range(steps + 1):
+    k = 0
+    while True:
         t = k * plan.h
-        if clock is None:
-            while next_stage < n_total and plan.stages[next_stage].start <= t:
-                sim.append(typed[next_stage])
-                stage_step[next_stage] = k
-                next_stage += 1
         n = sim.n_present
         out = sim.outputs()
-        if clock is not None and clock.update(t, out.y):
-            settling[n - 1] = clock.settling_time
-            if next_stage == n_total:
-                last = k
-            else:
-                sim.append(typed[next_stage])
-                stage_step[next_stage] = k
-                next_stage += 1
-                clock = StageClock(plan.stage_end, t)
-                n = sim.n_present
-                out = sim.outputs()
+        decision = schedule.after_step(k, out.y)
         u = control_commands(laws, out) if laws is not None else np.zeros(n)
         rec["tip_z"][k, :n] = out.tip_z
         rec["y"][k, :n] = out.y
@@ -94,12 +78,16 @@ def simulate_plan(
         forces[:, 0] -= u
         sim.prepare(forces)
         res[k], vres[k] = sim.constraint_residuals()
-        if k == last:
+        if decision.finish:
             break
         sim.step(forces)
+        for name in decision.append:
+            sim.append(models(name))
+            stage_step[sim.n_present - 1] = k + 1
+        k += 1
         if progress is not None:
-            progress(k + 1, steps)
-    if progress is not None and last < steps:
+            progress(k, steps)
+    if progress is not None and k < steps:
         progress(steps, steps)
     meta = {
         "plan": plan.name,
@@ -107,12 +95,12 @@ def simulate_plan(
         "h": plan.h,
         "rho_inf": plan.rho_inf,
         "mass": plan.mass,
-        "t_end": last * plan.h,
-        "stages_assembled": next_stage,
+        "t_end": k * plan.h,
+        "stages_assembled": sim.n_present,
     }
-    keep = slice(0, last + 1)
+    keep = slice(0, k + 1)
     return SimulationResult(
-        np.arange(last + 1) * plan.h,
+        np.arange(k + 1) * plan.h,
         rec["tip_z"][keep],
         rec["y"][keep],
         rec["ydot"][keep],
@@ -121,5 +109,5 @@ def simulate_plan(
         vres[keep],
         stage_step,
         meta,
-        settling_time=settling,
+        settling_time=np.array(schedule.settling_time),
     )
