@@ -17,7 +17,9 @@ setup(
     description="Control laws (ROS-free) and one controller node per substructure",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "controller = controller_nodes.controller_node:main",
+        ],
         "lss.control_laws": [
             "pd_consensus = controller_nodes.laws.consensus_pd:ConsensusPD",
         ],

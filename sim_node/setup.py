@@ -19,6 +19,8 @@ setup(
     entry_points={
         "console_scripts": [
             "lss = sim_node.cli.main:main",
+            "plant = sim_node.plant_node:main",
+            "assembly_manager = sim_node.assembly_manager_node:main",
         ],
     },
 )

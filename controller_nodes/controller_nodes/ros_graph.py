@@ -45,8 +45,11 @@ def qos_profiles():
     Returns a dict with:
 
     ``measurement``, ``control``, ``step_ack``
-        RELIABLE, VOLATILE, KEEP_LAST 100: lockstep traffic; one writer per
-        topic, so a depth of 100 never drops a step in flight.
+        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 100: lockstep traffic, one
+        writer per topic, so a depth of 100 never drops a step in flight; a
+        reader that matches late (a controller started for a new
+        substructure, a neighbour that just subscribed) still gets the
+        step's message, so no step waits on discovery.
     ``assembly_state``
         RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: latched, so a controller that
         starts late still learns the structure and its neighbours.
@@ -63,7 +66,7 @@ def qos_profiles():
             history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=durability
         )
 
-    lockstep = profile(100)
+    lockstep = profile(100, DurabilityPolicy.TRANSIENT_LOCAL)
     return {
         "measurement": lockstep,
         "control": lockstep,

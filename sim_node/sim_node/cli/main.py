@@ -7,23 +7,18 @@ exposes ``register(subparsers)``, which adds its parser and sets
 
 from __future__ import annotations
 
-import os
+import argparse
+import importlib
+import sys
 
-# Small dense products per step: a multi-threaded BLAS is several times slower here.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
-import argparse  # noqa: E402
-import importlib  # noqa: E402
-import sys  # noqa: E402
-
-from sim_node.dynamics.errors import InputError  # noqa: E402
+from sim_node.dynamics.errors import InputError  # importing sim_node pins BLAS to one thread
 
 #: Subcommand modules, in the order ``lss --help`` lists them.
 SUBCOMMAND_MODULES = (
     "sim_node.cli.db",
     "sim_node.cli.modes",
     "sim_node.cli.simulate",
+    "sim_node.cli.launch",
 )
 
 

@@ -241,14 +241,19 @@ def load_plan(name_or_path: str, sequences=None) -> Plan:
 
 
 def frame_forces(plan: Plan, t: float, stage_starts: Sequence[float], n_present: int) -> np.ndarray:
-    """Total z forces (N) on each present substructure's frames at time t.
+    """Total z forces (N) of ``plan``'s loads on each present substructure's frames at time t.
 
     Returns shape (n_present, 2), columns ordered as
     :data:`sim_node.dynamics.mdma_integrator.INPUT_FRAMES` (actuator, tip).
     ``stage_starts`` are the times the present substructures were attached.
     """
+    return frame_forces_of_loads(plan.loads, t, stage_starts, n_present)
+
+
+def frame_forces_of_loads(loads: Sequence[LoadSpec], t: float, stage_starts: Sequence[float], n_present: int) -> np.ndarray:
+    """As :func:`frame_forces`, for a list of loads."""
     out = np.zeros((n_present, 2))
-    for ld in plan.loads:
+    for ld in loads:
         col = 0 if ld.frame == "actuator" else 1
         if ld.each_stage:
             # The window of the newest stage only: each impact hits the then-newest tip.

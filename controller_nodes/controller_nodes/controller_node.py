@@ -1,0 +1,141 @@
+"""One vibration controller per substructure (Eq. 23 with the gains of Eq. 24).
+
+Node ``/lss/controller_<i>`` (parameter ``substructure:=i``). It learns its
+neighbours from the latched ``/lss/assembly_state`` and follows it as the
+structure grows; for every step k it waits for its own and its neighbours'
+step-k measurements, computes U_k with its control law and publishes it on
+``/lss/substructure_<i>/control`` for the same step. A measurement of a
+newer stage than the assembly state it knows is held until that state
+arrives, so neighbour lists and gain positions are always those of the
+step's stage.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Dict, List
+
+from rclpy.node import Node
+from rclpy.task import Future
+
+from controller_nodes import ros_graph
+from controller_nodes.node_runtime import run_node
+from controller_nodes.laws.base import POSITIONS, Measurement, position_of
+from controller_nodes.laws.consensus_pd import PAPER_GAINS
+from controller_nodes.laws.registry import create_law, registered_laws
+from controller_nodes.node_parameters import ParameterSpec, declare_parameters
+from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
+
+
+#: A process started with this variable set to a pid exits when that process is gone
+#: (the assembly manager sets it for the controllers it starts: no orphans, even after a SIGKILL).
+EXIT_WITH_PARENT_ENV = "LSS_EXIT_WITH_PARENT"
+
+
+def controller_parameters() -> tuple:
+    """The controller's parameter table (gains default to Eq. 24)."""
+    specs = [
+        ParameterSpec("substructure", 0, "1-based index of the substructure this node controls", low=1),
+        ParameterSpec("law", "pd_consensus", "control law, a name registered in the lss.control_laws entry-point group",
+                      check=lambda v: None if v in registered_laws() else f"law = {v!r}: not registered ({', '.join(sorted(registered_laws()))})"),
+    ]
+    units = {"kp": "N/m", "kd": "N s/m", "kc": "N/m", "kcd": "N s/m"}
+    for pos in POSITIONS:
+        for name, unit in units.items():
+            specs.append(ParameterSpec(f"gains.{pos}.{name}", float(getattr(PAPER_GAINS[pos], name)),
+                                       f"{name} of Eq. 23 when this substructure is the {pos} one, {unit}"))
+    return tuple(specs)
+
+
+class ControllerNode(Node):
+    """Computes U_i for each step from the step's measurements of i and its neighbours."""
+
+    def __init__(self, node_name: str = "controller", **kwargs) -> None:
+        super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
+        self.p = declare_parameters(self, controller_parameters())
+        self.index = int(self.p["substructure"])
+        if self.index < 1:
+            raise ValueError(f"node {self.get_fully_qualified_name()}: parameter substructure must be set to a 1-based index")
+        gains = {pos: {g: self.p[f"gains.{pos}.{g}"] for g in ("kp", "kd", "kc", "kcd")} for pos in POSITIONS}
+        self.law = create_law(self.p["law"], gains)
+        self.qos = ros_graph.qos_profiles()
+        self.stage = 0  # stage of the assembly state known
+        self.neighbours: List[int] = []
+        self.n_present = 0
+        self.buffer: Dict[int, Dict[int, tuple]] = {}  # step -> {index: (y, ydot, stage, stamp)}
+        self.subs: Dict[int, object] = {}
+        self.pub = self.create_publisher(ControlCommand, ros_graph.control_topic(self.index), self.qos["control"])
+        self.answered = -1  # last step answered
+        self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"])
+        # A chain's neighbours are i-1 and i+1: subscribe to all three topics now. Entities
+        # are never created inside callbacks (the EventsExecutor can deadlock on that).
+        for j in (self.index - 1, self.index, self.index + 1):
+            if j >= 1:
+                self._subscribe(j)
+        self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
+        self.done = Future()  # completed when the node should exit
+        if self.parent:
+            self.create_timer(0.5, self._check_parent)
+        self.get_logger().info(f"controller for substructure {self.index}: law {self.law.name}")
+
+    def _check_parent(self) -> None:
+        if os.getppid() != self.parent:
+            self.get_logger().warning(f"parent process {self.parent} is gone: exiting")
+            if not self.done.done():
+                self.done.set_result(0)
+
+    def _subscribe(self, j: int) -> None:
+        if j not in self.subs:
+            self.subs[j] = self.create_subscription(
+                SubstructureMeasurement, ros_graph.measurement_topic(j), lambda msg, j=j: self._on_measurement(j, msg), self.qos["measurement"]
+            )
+
+    def _on_state(self, msg: AssemblyState) -> None:
+        me = next((s for s in msg.substructures if s.index == self.index), None)
+        if me is None or msg.stage < self.stage:
+            return
+        self.stage = msg.stage
+        self.n_present = len(msg.substructures)
+        neighbours = sorted(int(j) for j in me.neighbours)
+        unknown = [j for j in neighbours if j not in self.subs]
+        if unknown:
+            self.get_logger().error(f"neighbours {unknown} are not adjacent in the chain: ignored")
+        self.neighbours = [j for j in neighbours if j in self.subs]
+        for step in sorted(self.buffer):
+            self._try(step)
+
+    def _on_measurement(self, j: int, msg: SubstructureMeasurement) -> None:
+        if msg.step <= self.answered:
+            return  # history of a transient-local topic, or a duplicate
+        self.buffer.setdefault(msg.step, {})[j] = (msg.y, msg.ydot, msg.stage, msg.header.stamp)
+        self._try(msg.step)
+
+    def _try(self, step: int) -> None:
+        got = self.buffer.get(step)
+        if not got or self.index not in got:
+            return
+        for old in [s for s in self.buffer if s < step]:
+            del self.buffer[old]  # neighbours' history older than our first own step
+        own_stage = got[self.index][2]
+        if own_stage != self.stage:
+            return  # wait for the assembly state of this stage
+        if any(j not in got for j in self.neighbours):
+            return
+        own = Measurement(got[self.index][0], got[self.index][1])
+        nbs = [Measurement(got[j][0], got[j][1]) for j in self.neighbours]
+        u = self.law.compute(own, nbs, position_of(self.index, self.n_present))
+        msg = ControlCommand()
+        msg.header.stamp = got[self.index][3]
+        msg.substructure, msg.step, msg.u, msg.law = self.index, step, float(u), self.law.name
+        for s in [s for s in self.buffer if s <= step]:
+            del self.buffer[s]
+        self.answered = step
+        self.pub.publish(msg)
+
+
+def main(args=None) -> int:
+    return run_node(ControllerNode, "controller", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,78 @@
+"""Declaring ROS 2 parameters with descriptors from one table per node.
+
+Each node lists its parameters as :class:`ParameterSpec` rows; this module
+declares them with a ParameterDescriptor (description, ranges, read-only)
+and checks values on set, so every parameter is documented, typed and
+loadable from a YAML parameters file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Optional, Sequence
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One parameter: name, default (its type fixes the parameter type), description, checks.
+
+    ``choices`` restricts a string; ``low``/``high`` bound a number
+    (inclusive); ``check`` returns an error text or None.
+    """
+
+    name: str
+    default: Any
+    description: str
+    choices: Optional[Sequence[str]] = None
+    low: Optional[float] = None
+    high: Optional[float] = None
+    read_only: bool = False
+    check: Optional[Callable[[Any], Optional[str]]] = None
+
+    def problem(self, value) -> Optional[str]:
+        if self.choices is not None and value not in self.choices:
+            return f"{self.name} = {value!r}: must be one of {list(self.choices)}"
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if value != value or value in (float("inf"), float("-inf")):
+                return f"{self.name} = {value!r}: must be finite"
+            if self.low is not None and value < self.low:
+                return f"{self.name} = {value!r}: must be >= {self.low}"
+            if self.high is not None and value > self.high:
+                return f"{self.name} = {value!r}: must be <= {self.high}"
+        return self.check(value) if self.check else None
+
+
+def declare_parameters(node, specs: Sequence[ParameterSpec]) -> dict:
+    """Declare ``specs`` on ``node``; return {name: value}; raise ValueError on a bad value."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+
+    by_name = {s.name: s for s in specs}
+    for s in specs:
+        desc = ParameterDescriptor(description=s.description, read_only=s.read_only)
+        if s.choices is not None:
+            desc.additional_constraints = "one of: " + ", ".join(s.choices)
+        if isinstance(s.default, float) and (s.low is not None or s.high is not None):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(s.low if s.low is not None else -1e308),
+                                                            to_value=float(s.high if s.high is not None else 1e308))]
+        elif isinstance(s.default, int) and not isinstance(s.default, bool) and (s.low is not None or s.high is not None):
+            desc.integer_range = [IntegerRange(from_value=int(s.low if s.low is not None else -(2**62)),
+                                               to_value=int(s.high if s.high is not None else 2**62))]
+        node.declare_parameter(s.name, s.default, desc)
+
+    def on_set(params):
+        for p in params:
+            spec = by_name.get(p.name)
+            if spec is None:
+                continue
+            problem = spec.problem(p.value)
+            if problem:
+                return SetParametersResult(successful=False, reason=problem)
+        return SetParametersResult(successful=True)
+
+    values = {s.name: node.get_parameter(s.name).value for s in specs}
+    for s in specs:
+        problem = s.problem(values[s.name])
+        if problem:
+            raise ValueError(f"node {node.get_fully_qualified_name()}: parameter {problem}")
+    node.add_on_set_parameters_callback(on_set)
+    return values

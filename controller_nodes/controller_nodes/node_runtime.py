@@ -1,0 +1,70 @@
+"""The ``main()`` of every node process: init, spin, clean shutdown on SIGINT/SIGTERM.
+
+rclpy's EventsExecutor (2-5x faster than the SingleThreadedExecutor here,
+TOOLCHAIN.md) does not return from ``spin()`` or
+``spin_until_future_complete()`` on a signal (measured: it neither reacts to
+rclpy's own handler nor lets a Python handler run). So the process handles
+SIGINT and SIGTERM itself, a handler completes the node's ``done`` future,
+and the node is spun with ``spin_once`` in a loop that checks it; a short
+wake-up timer bounds the time to notice.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable
+
+#: Wall seconds between wake-ups that let a pending signal handler run.
+WAKE_PERIOD = 0.2
+
+
+def run_node(factory: Callable, program: str, args=None, linger: float = 0.0) -> int:
+    """Create the node with ``factory()``, spin until ``node.done`` completes, shut down.
+
+    The node must have a ``done`` attribute (an rclpy Future) whose result
+    is the exit code. ``linger`` wall seconds of extra spinning after it
+    completes let the last messages go out. Errors in the node's parameters
+    or input (ValueError and the project's InputError) print one line and
+    exit with 2.
+    """
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = EventsExecutor()
+        executor.add_node(node)
+
+        def on_signal(signum, frame):
+            if not node.done.done():
+                node.get_logger().info(f"{signal.Signals(signum).name}: shutting down")
+                node.done.set_result(0)
+
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+        node.create_timer(WAKE_PERIOD, lambda: None)
+        while not node.done.done():
+            executor.spin_once(timeout_sec=WAKE_PERIOD)
+        code = int(node.done.result() or 0)
+        if linger > 0:
+            import time
+
+            end = time.monotonic() + linger
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+    except ValueError as exc:
+        print(f"{program}: error: {exc}", file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            shutdown = getattr(node, "on_shutdown", None)
+            if shutdown is not None:
+                shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,304 @@
+"""The assembly manager: follows an assembly plan and grows the structure.
+
+It appends the plan's first substructures through the plant's
+``append_substructure`` service, starts a controller for each (one process
+per controller, or none when a container hosts them), publishes the latched
+``/lss/assembly_state`` and starts the plant. Every step it reads the
+measurements, lets :class:`AssemblySchedule` decide (the same decisions as
+the offline loop), asks the plant to append the next substructure at the
+step boundary when a stage ends, and acknowledges the step on
+``/lss/assembly_manager/step_ack``; the plant does not advance before the
+ack, and not past an append before the new controller answers. After the
+last stage it ends the run and writes a summary.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.task import Future
+
+from controller_nodes import ros_graph
+from controller_nodes.node_runtime import run_node
+from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV
+from controller_nodes.node_parameters import ParameterSpec, declare_parameters
+from lss_msgs.msg import AssemblyState, ControlCommand, StepAck, SubstructureInfo, SubstructureMeasurement
+from lss_msgs.srv import AppendSubstructure, ManagerControl
+from sim_node.dynamics.assembly_schedule import AssemblySchedule
+from sim_node.dynamics.plan import load_plan
+
+DEPLOYMENTS = ("process", "composed", "none")
+
+PARAMETERS = (
+    ParameterSpec("plan", "c5", "assembly plan: a built-in name (c5, c10, assembly10, ...) or a plan YAML file"),
+    ParameterSpec("database", "", "substructure database path ('' = $LSS_DATABASE or the default path)"),
+    ParameterSpec("deploy", "process", "controllers: one process each (process), hosted by a container (composed), or none",
+                  choices=DEPLOYMENTS),
+    ParameterSpec("respawn", False, "restart a controller process that exits during the run"),
+    ParameterSpec("summary", "", "write the run summary (JSON) to this file at the end ('' = none)"),
+    ParameterSpec("controller_log_dir", "", "directory for the controller processes' output ('' = inherit)"),
+    ParameterSpec("startup_timeout", 60.0, "wall s to wait for the plant and the first controllers", low=0.1),
+)
+
+
+class AssemblyManagerNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__(ros_graph.MANAGER_NODE, namespace=ros_graph.NAMESPACE, **kwargs)
+        self.p = declare_parameters(self, PARAMETERS)
+        from sim_node.dynamics.database import open_database
+
+        self.db = open_database(self.p["database"] or None, create=True, readonly=True)
+        self.plan = load_plan(self.p["plan"], sequences=self.db.sequence)
+        self.lengths = {s.type_name: self.db.load_model(s.type_name).length for s in self.plan.stages}
+        self.schedule = AssemblySchedule(self.plan)
+        self.qos = ros_graph.qos_profiles()
+        self.state_pub = self.create_publisher(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.qos["assembly_state"])
+        self.ack_pub = self.create_publisher(StepAck, ros_graph.STEP_ACK_TOPIC, self.qos["step_ack"])
+        self.append_client = self.create_client(AppendSubstructure, ros_graph.APPEND_SERVICE)
+        self.plant_client = self.create_client(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE)
+        self.create_service(ManagerControl, ros_graph.MANAGER_CONTROL_SERVICE, self._on_control)
+        self.types: List[str] = []
+        self.attached_at: List[float] = []
+        self.children: Dict[int, subprocess.Popen] = {}
+        self.started: set = set()
+        self.meas: Dict[int, Dict[int, float]] = {}  # step -> {index: y}
+        self.peak_u: Dict[int, float] = {}
+        self.peak_y: Dict[int, float] = {}
+        self.sub_meas: Dict[int, object] = {}
+        self.sub_cmd: Dict[int, object] = {}
+        self.phase = "connecting"
+        self.busy = False
+        self.finished = False
+        self.done = Future()  # completed when the run is over
+        self.exit_code = 0
+        self.t0_wall = time.monotonic()
+        self.last_step = -1
+        self.timer = self.create_timer(0.01, self._tick)
+        self.get_logger().info(f"plan {self.plan.name}: {len(self.plan.stages)} substructures, controllers "
+                               f"{'on (' + self.p['deploy'] + ')' if self.plan.controller.enabled else 'off'}")
+
+    # -- controllers -------------------------------------------------------------
+    def _controller_command(self, i: int) -> List[str]:
+        c = self.plan.controller
+        args = ["--ros-args", "-r", f"__node:={ros_graph.controller_node_name(i)}", "-r", f"__ns:={ros_graph.NAMESPACE}",
+                "-p", f"substructure:={i}", "-p", f"law:={c.law}"]
+        for pos, gains in (c.gains or {}).items():
+            for name, value in gains.items():
+                args += ["-p", f"gains.{pos}.{name}:={float(value)!r}"]
+        code = "import sys; from controller_nodes.controller_node import main; sys.exit(main())"
+        return [sys.executable, "-c", code, *args]
+
+    def _start_controller(self, i: int) -> None:
+        if not self.plan.controller.enabled or self.p["deploy"] != "process":
+            return
+        out = None
+        if self.p["controller_log_dir"]:
+            Path(self.p["controller_log_dir"]).mkdir(parents=True, exist_ok=True)
+            out = open(Path(self.p["controller_log_dir"]) / f"controller_{i}.log", "ab")
+        env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+               EXIT_WITH_PARENT_ENV: str(os.getpid())}
+        self.children[i] = subprocess.Popen(self._controller_command(i), env=env, stdout=out, stderr=subprocess.STDOUT if out else None)
+        self.get_logger().info(f"started controller {i} (pid {self.children[i].pid})")
+
+    def _check_children(self) -> None:
+        for i, proc in list(self.children.items()):
+            code = proc.poll()
+            if code is None:
+                continue
+            self.get_logger().warning(f"controller {i} exited with code {code}")
+            del self.children[i]
+            if self.p["respawn"] and not self.finished:
+                self._start_controller(i)
+
+    def on_shutdown(self) -> None:
+        self.stop_children()
+
+    def stop_children(self, grace: float = 3.0) -> None:
+        for proc in self.children.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        end = time.monotonic() + grace
+        for proc in self.children.values():
+            try:
+                proc.wait(max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self.children.clear()
+
+    # -- structure ------------------------------------------------------------------
+    def _state_msg(self, finished: bool = False) -> AssemblyState:
+        msg = AssemblyState()
+        n = len(self.types)
+        t = self.attached_at[-1] if self.attached_at else 0.0
+        ns = int(round(t * 1e9))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+        msg.stage, msg.plan, msg.finished, msg.stage_started_at = n, self.plan.name, finished, t
+        x = 0.0
+        for i, name in enumerate(self.types, start=1):
+            info = SubstructureInfo(index=i, type_name=name, x_offset=x, attached_at=self.attached_at[i - 1])
+            info.neighbours = [j for j in (i - 1, i + 1) if 1 <= j <= n]
+            msg.substructures.append(info)
+            x += self.lengths[name]
+        return msg
+
+    def _watch(self, i: int) -> None:
+        self.sub_meas[i] = self.create_subscription(SubstructureMeasurement, ros_graph.measurement_topic(i),
+                                                    self._on_measurement, self.qos["measurement"])
+        self.sub_cmd[i] = self.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_command, self.qos["control"])
+
+    def _append(self, names, t: float, then) -> None:
+        """Ask the plant to attach ``names`` in order; then publish the state, start controllers, call ``then``."""
+        names = list(names)
+        if not names:
+            self._start_new_controllers()
+            then()
+            return
+        name = names.pop(0)
+        req = AppendSubstructure.Request(type_name=name, impact_force=0.0, impact_duration=0.0)
+        # The plan's loads (impacts included) are the plant's disturbance parameters.
+
+        def done(future):
+            res = future.result()
+            if res is None or not res.ok:
+                self.get_logger().error(f"plant refused {name}: {res.message if res else 'no response'}")
+                self._end(1)
+                return
+            self.types.append(name)
+            self.attached_at.append(t)
+            i = len(self.types)
+            self._watch(i)
+            self.state_pub.publish(self._state_msg())
+            self._append(names, t, then)
+
+        self.append_client.call_async(req).add_done_callback(done)
+
+    def _start_new_controllers(self) -> None:
+        """Start the controllers of every attached substructure that has none yet, all at once."""
+        for i in range(1, len(self.types) + 1):
+            if i not in self.started:
+                self.started.add(i)
+                self._start_controller(i)
+
+    # -- the run ------------------------------------------------------------------------
+    def _tick(self) -> None:
+        self._check_children()
+        if self.phase == "connecting":
+            if self.append_client.service_is_ready() and self.plant_client.service_is_ready():
+                self.phase = "appending"
+                self._append(self.schedule.initial_types(), 0.0, lambda: setattr(self, "phase", "waiting_controllers"))
+            elif time.monotonic() - self.t0_wall > self.p["startup_timeout"]:
+                self.get_logger().error("the plant's services did not appear")
+                self._end(1)
+        elif self.phase == "waiting_controllers":
+            if self.ack_pub.get_subscription_count() >= 1:  # the plant reads the acks
+                self.phase = "starting"
+                self.plant_client.call_async(ManagerControl.Request(command="start")).add_done_callback(self._started)
+
+    def _started(self, future) -> None:
+        res = future.result()
+        if res is None or not res.ok:
+            self.get_logger().error(f"plant did not start: {res.message if res else 'no response'}")
+            self._end(1)
+            return
+        self.phase = "running"
+        self.get_logger().info(f"run started: {res.message}")
+
+    def _on_command(self, msg: ControlCommand) -> None:
+        self.peak_u[msg.substructure] = max(self.peak_u.get(msg.substructure, 0.0), abs(msg.u))
+
+    def _on_measurement(self, msg: SubstructureMeasurement) -> None:
+        if self.phase not in ("starting", "running") or msg.step <= self.last_step:
+            return
+        got = self.meas.setdefault(msg.step, {})
+        got[msg.substructure] = msg.y
+        self.peak_y[msg.substructure] = max(self.peak_y.get(msg.substructure, 0.0), abs(msg.y))
+        n = len(self.types)
+        if len(got) == n and not self.busy and msg.step == self.last_step + 1:
+            self._decide(msg.step)
+
+    def _decide(self, k: int) -> None:
+        y = np.array([self.meas[k][i] for i in range(1, len(self.types) + 1)])
+        del self.meas[k]
+        decision = self.schedule.after_step(k, y)
+        self.busy = True
+
+        def ack():
+            msg = StepAck(step=k, finish=decision.finish)
+            ns = int(round(k * self.plan.h * 1e9))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            self.ack_pub.publish(msg)
+            self.last_step = k
+            self.busy = False
+            if decision.finish:
+                self.state_pub.publish(self._state_msg(finished=True))
+                self._end(0, k)
+            elif k + 1 in self.meas and len(self.meas[k + 1]) == len(self.types):
+                self._decide(k + 1)
+
+        if decision.append:
+            self.get_logger().info(f"stage {len(self.types)} ended at t = {k * self.plan.h:g} s: appending {', '.join(decision.append)}")
+        self._append(decision.append, (k + 1) * self.plan.h, ack)
+
+    def _on_control(self, request, response):
+        if request.command == "stop":
+            response.ok, response.message = True, "stopping"
+            self.plant_client.call_async(ManagerControl.Request(command="stop"))
+            self._end(0, self.last_step)
+        elif request.command in ("pause", "resume"):
+            self.plant_client.call_async(ManagerControl.Request(command=request.command))
+            response.ok, response.message = True, f"{request.command} sent to the plant"
+        else:
+            response.ok, response.message = False, f"unknown command {request.command!r} (stop, pause, resume)"
+        return response
+
+    def summary(self, last_step: Optional[int] = None) -> dict:
+        h = self.plan.h
+        return {
+            "plan": self.plan.name,
+            "stages": len(self.types),
+            "types": self.types,
+            "stage_start_times_s": self.attached_at,
+            "settling_times_s": [None if math.isnan(s) else s for s in self.schedule.settling_time],
+            "peak_control_force_n": max(self.peak_u.values(), default=0.0),
+            "peak_control_force_per_substructure_n": {str(k): v for k, v in sorted(self.peak_u.items())},
+            "peak_y_m": max(self.peak_y.values(), default=0.0),
+            "steps": None if last_step is None else last_step + 1,
+            "t_end_s": None if last_step is None else last_step * h,
+            "h_s": h,
+            "wall_time_s": time.monotonic() - self.t0_wall,
+            "deploy": self.p["deploy"],
+        }
+
+    def _end(self, code: int, last_step: Optional[int] = None) -> None:
+        if self.finished:
+            return
+        self.finished = True
+        self.exit_code = code
+        if self.p["summary"]:
+            path = Path(self.p["summary"])
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(self.summary(last_step), indent=2) + "\n")
+            tmp.replace(path)
+        self.get_logger().info(f"run finished with code {code}")
+        if not self.done.done():
+            self.done.set_result(code)
+
+
+def main(args=None) -> int:
+    return run_node(AssemblyManagerNode, "assembly_manager", args, linger=1.0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

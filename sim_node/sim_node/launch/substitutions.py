@@ -1,0 +1,406 @@
+"""Substitutions of the ROS 2 launch frontends: ``$(var NAME)``, ``$(env NAME)``, ...
+
+Parsing follows the grammar of ``launch/frontend/grammar.lark``:
+
+* Outside a substitution everything is literal text, except ``$(`` (starts a
+  substitution) and ``\\X`` (the character X, e.g. ``\\$(`` for a literal ``$(``).
+* ``$(NAME ARG ARG ...)``: NAME is a letter followed by letters, digits, ``_``
+  or ``-``; arguments are separated by exactly one space. An argument is either
+  unquoted (no spaces, quotes or parentheses; may contain nested
+  substitutions) or a whole ``'...'`` / ``"..."`` template, which may contain
+  spaces, the other quote, parentheses and nested substitutions.
+
+Supported substitutions (anything else is an error):
+
+=====================  ===================================================
+``$(var NAME [DEF])``  launch configuration NAME (an ``arg`` or ``let``), DEF if unset
+``$(env NAME [DEF])``  environment variable NAME; DEF if unset; error if unset and no DEF
+``$(find-pkg-share P)`` the share directory of package P (see :mod:`.executables`)
+``$(dirname)``         absolute directory of the current launch file
+``$(filename)``        absolute path of the current launch file
+``$(eval EXPR)``       a *simple* Python expression (see :func:`safe_eval`), printed with ``str()``
+=====================  ===================================================
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+import os
+import shlex
+from dataclasses import dataclass
+from typing import Callable, Mapping, Optional, Tuple, Union
+
+
+class SubstitutionError(ValueError):
+    """A malformed substitution string or a substitution that cannot be performed."""
+
+
+@dataclass(frozen=True)
+class Text:
+    text: str
+
+
+@dataclass(frozen=True)
+class Subst:
+    name: str
+    args: Tuple["Parts", ...]
+
+
+Part = Union[Text, Subst]
+Parts = Tuple[Part, ...]
+
+#: name -> (min args, max args)
+SUPPORTED = {
+    "var": (1, 2),
+    "env": (1, 2),
+    "find-pkg-share": (1, 1),
+    "dirname": (0, 0),
+    "filename": (0, 0),
+    "eval": (1, 1),
+}
+
+#: Substitutions of ros2 launch that lss does not implement (for a better error message).
+KNOWN_UNSUPPORTED = (
+    "anon", "command", "find-exec", "exec-in-pkg", "find-pkg-prefix", "optenv", "not", "and", "or",
+    "any", "all", "equals", "not-equals", "if", "path-join", "string-join", "file-content",
+    "index", "for-var", "param", "launch-log-dir", "log-dir", "is-empty", "not-empty",
+)
+
+
+# ----------------------------------------------------------------------------- parsing
+
+def _is_ident_start(c: str) -> bool:
+    return c.isascii() and c.isalpha()
+
+
+def _is_ident_char(c: str) -> bool:
+    return c.isascii() and (c.isalnum() or c in "_-")
+
+
+class _Parser:
+    def __init__(self, text: str):
+        self.s = text
+        self.n = len(text)
+
+    def error(self, i: int, what: str) -> SubstitutionError:
+        return SubstitutionError(f"{what} at character {i + 1} of {self.s!r}")
+
+    def template(self, i: int, quote: Optional[str]) -> Tuple[Parts, int]:
+        """Text up to the end (quote None) or up to the closing ``quote`` (returned index: after it)."""
+        parts: list = []
+        buf: list = []
+        s, n = self.s, self.n
+        while i < n:
+            c = s[i]
+            if c == "\\" and i + 1 < n:
+                buf.append(s[i + 1])
+                i += 2
+            elif c == "$" and i + 1 < n and s[i + 1] == "(":
+                if buf:
+                    parts.append(Text("".join(buf)))
+                    buf = []
+                sub, i = self.substitution(i, quote)
+                parts.append(sub)
+            elif quote is not None and c == quote:
+                if buf:
+                    parts.append(Text("".join(buf)))
+                return tuple(parts), i + 1
+            else:
+                buf.append(c)
+                i += 1
+        if quote is not None:
+            raise self.error(i, f"missing closing {quote}")
+        if buf:
+            parts.append(Text("".join(buf)))
+        return tuple(parts), i
+
+    def substitution(self, i: int, quote: Optional[str]) -> Tuple[Subst, int]:
+        start = i
+        i += 2  # "$("
+        j = i
+        if j >= self.n or not _is_ident_start(self.s[j]):
+            raise self.error(j, "expected a substitution name after '$('")
+        while j < self.n and _is_ident_char(self.s[j]):
+            j += 1
+        name = self.s[i:j]
+        args = []
+        i = j
+        while True:
+            if i >= self.n:
+                raise self.error(start, f"unterminated substitution $({name} ...")
+            c = self.s[i]
+            if c == ")":
+                return Subst(name, tuple(args)), i + 1
+            if c != " ":
+                raise self.error(i, f"unexpected {c!r} in $({name} ...)")
+            i += 1
+            arg, i = self.argument(i, quote, name)
+            args.append(arg)
+
+    def argument(self, i: int, quote: Optional[str], name: str) -> Tuple[Parts, int]:
+        s, n = self.s, self.n
+        if i < n and quote is None and s[i] in "'\"":
+            return self.template(i + 1, s[i])
+        parts: list = []
+        buf: list = []
+        stop = " ()'\"" if quote is None else " ()" + quote
+        while i < n:
+            c = s[i]
+            if c == "\\" and i + 1 < n:
+                buf.append(s[i + 1])
+                i += 2
+            elif c == "$" and i + 1 < n and s[i + 1] == "(":
+                if buf:
+                    parts.append(Text("".join(buf)))
+                    buf = []
+                sub, i = self.substitution(i, quote)
+                parts.append(sub)
+            elif c in stop:
+                if c in "'\"":
+                    raise self.error(i, f"quote inside an unquoted argument of $({name} ...): quote the whole argument")
+                break
+            else:
+                buf.append(c)
+                i += 1
+        if buf:
+            parts.append(Text("".join(buf)))
+        if not parts:
+            raise self.error(i, f"empty argument in $({name} ...) (arguments are separated by one space)")
+        return tuple(parts), i
+
+
+def parse(text: str) -> Parts:
+    """Parse a string with embedded substitutions into parts; checks names and argument counts."""
+    if not isinstance(text, str):
+        raise SubstitutionError(f"expected a string, got {type(text).__name__}")
+    if text == "":
+        return (Text(""),)
+    parts, _ = _Parser(text).template(0, None)
+    _check(parts)
+    return parts
+
+
+def _check(parts: Parts) -> None:
+    for p in parts:
+        if isinstance(p, Subst):
+            if p.name not in SUPPORTED:
+                if p.name in KNOWN_UNSUPPORTED:
+                    raise SubstitutionError(f"$({p.name} ...) is a ros2 launch substitution that lss launch does not support "
+                                            f"(supported: {', '.join(SUPPORTED)})")
+                raise SubstitutionError(f"unknown substitution $({p.name} ...) (supported: {', '.join(SUPPORTED)})")
+            lo, hi = SUPPORTED[p.name]
+            if not lo <= len(p.args) <= hi:
+                want = str(lo) if lo == hi else f"{lo} or {hi}"
+                raise SubstitutionError(f"$({p.name} ...) takes {want} argument(s), got {len(p.args)}")
+            for a in p.args:
+                _check(a)
+
+
+def has_substitutions(parts: Parts) -> bool:
+    return any(isinstance(p, Subst) for p in parts)
+
+
+def plain_text(parts: Parts) -> str:
+    """The text of parts that hold no substitution."""
+    assert not has_substitutions(parts)
+    return "".join(p.text for p in parts)
+
+
+# ----------------------------------------------------------------------------- evaluation
+
+@dataclass
+class Context:
+    """What substitutions read: launch configurations, environment, current file, package lookup."""
+
+    configs: dict
+    environ: Mapping[str, str]
+    current_file: Optional[str]
+    find_pkg_share: Callable[[str], str]
+
+
+def evaluate(parts: Parts, ctx: Context) -> str:
+    return "".join(p.text if isinstance(p, Text) else _perform(p, ctx) for p in parts)
+
+
+def _perform(sub: Subst, ctx: Context) -> str:
+    args = sub.args
+    if sub.name == "var":
+        name = evaluate(args[0], ctx)
+        if name in ctx.configs:
+            return ctx.configs[name]
+        if len(args) == 2:
+            return evaluate(args[1], ctx)
+        raise SubstitutionError(f"launch configuration {name!r} does not exist (declare it with an arg or let)")
+    if sub.name == "env":
+        name = evaluate(args[0], ctx)
+        if name in ctx.environ:
+            return ctx.environ[name]
+        if len(args) == 2:
+            return evaluate(args[1], ctx)
+        raise SubstitutionError(f"environment variable {name!r} does not exist (give a default: $(env {name} DEFAULT))")
+    if sub.name == "find-pkg-share":
+        return ctx.find_pkg_share(evaluate(args[0], ctx))
+    if sub.name in ("dirname", "filename"):
+        if ctx.current_file is None:
+            raise SubstitutionError(f"$({sub.name}) used outside of a launch file")
+        return os.path.dirname(ctx.current_file) if sub.name == "dirname" else ctx.current_file
+    if sub.name == "eval":
+        return str(safe_eval(evaluate(args[0], ctx)))
+    raise SubstitutionError(f"unknown substitution $({sub.name} ...)")  # pragma: no cover (checked by parse)
+
+
+# ----------------------------------------------------------------------------- $(eval ...)
+
+_BINOPS = {
+    ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+    ast.FloorDiv: operator.floordiv, ast.Mod: operator.mod, ast.Pow: operator.pow,
+}
+_UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos, ast.Not: operator.not_}
+_CMPOPS = {
+    ast.Eq: operator.eq, ast.NotEq: operator.ne, ast.Lt: operator.lt, ast.LtE: operator.le,
+    ast.Gt: operator.gt, ast.GtE: operator.ge, ast.In: lambda a, b: a in b, ast.NotIn: lambda a, b: a not in b,
+}
+_MATH_NAMES = {n: getattr(math, n) for n in (
+    "pi", "e", "tau", "inf", "nan", "sqrt", "exp", "log", "log10", "log2", "sin", "cos", "tan", "asin",
+    "acos", "atan", "atan2", "floor", "ceil", "fabs", "hypot", "radians", "degrees", "isclose",
+)}
+_BUILTINS = {f.__name__: f for f in (int, float, str, bool, abs, min, max, round, len)}
+
+
+def safe_eval(expression: str):
+    """Evaluate a simple Python expression, as ``$(eval ...)`` does, without running arbitrary code.
+
+    Allowed: int/float/str/bool/None literals, tuples/lists of them, ``+ - * / // % **``,
+    comparisons (also ``in``), ``and or not``, ``A if C else B``, the math functions and
+    constants (``pi``, ``sqrt(x)``, ``math.floor(x)``, ...) and ``int float str bool abs min max
+    round len``. ros2 launch's ``$(eval)`` runs full Python; lss refuses everything else.
+    """
+    try:
+        tree = ast.parse(expression.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise SubstitutionError(f"$(eval {expression!r}): not a valid Python expression ({exc.msg})") from None
+    return _Eval(expression).visit(tree.body)
+
+
+class _Eval:
+    def __init__(self, expression: str):
+        self.expression = expression
+
+    def fail(self, node) -> SubstitutionError:
+        what = type(node).__name__
+        return SubstitutionError(
+            f"$(eval {self.expression!r}): {what} is not allowed; lss launch supports only literals, arithmetic, "
+            "comparisons, and/or/not, 'A if C else B' and math functions")
+
+    def visit(self, node):
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool, type(None))):
+            return node.value
+        if isinstance(node, (ast.Tuple, ast.List)):
+            items = [self.visit(e) for e in node.elts]
+            return tuple(items) if isinstance(node, ast.Tuple) else items
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+            left, right = self.visit(node.left), self.visit(node.right)
+            if isinstance(node.op, ast.Pow) and isinstance(right, (int, float)) and abs(right) > 1000:
+                raise SubstitutionError(f"$(eval {self.expression!r}): exponent too large")
+            return self._apply(_BINOPS[type(node.op)], left, right)
+        if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
+            return self._apply(_UNARY[type(node.op)], self.visit(node.operand))
+        if isinstance(node, ast.BoolOp):
+            if isinstance(node.op, ast.And):
+                value = True
+                for v in node.values:
+                    value = self.visit(v)
+                    if not value:
+                        return value
+                return value
+            value = False
+            for v in node.values:
+                value = self.visit(v)
+                if value:
+                    return value
+            return value
+        if isinstance(node, ast.Compare):
+            left = self.visit(node.left)
+            for op, comp in zip(node.ops, node.comparators):
+                if type(op) not in _CMPOPS:
+                    raise self.fail(op)
+                right = self.visit(comp)
+                if not self._apply(_CMPOPS[type(op)], left, right):
+                    return False
+                left = right
+            return True
+        if isinstance(node, ast.IfExp):
+            return self.visit(node.body) if self.visit(node.test) else self.visit(node.orelse)
+        if isinstance(node, ast.Name):
+            if node.id in _MATH_NAMES:
+                return _MATH_NAMES[node.id]
+            if node.id in _BUILTINS:
+                return _BUILTINS[node.id]
+            raise SubstitutionError(f"$(eval {self.expression!r}): unknown name {node.id!r} "
+                                    "(strings must be quoted, e.g. \"'$(var mode)' == 'sim'\")")
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "math" \
+                and node.attr in _MATH_NAMES:
+            return _MATH_NAMES[node.attr]
+        if isinstance(node, ast.Call) and not node.keywords:
+            func = self.visit(node.func)
+            if not (func in _MATH_NAMES.values() or func in _BUILTINS.values()) or not callable(func):
+                raise self.fail(node)
+            return self._apply(func, *[self.visit(a) for a in node.args])
+        raise self.fail(node)
+
+    def _apply(self, func, *args):
+        try:
+            return func(*args)
+        except Exception as exc:  # TypeError, ZeroDivisionError, ValueError, OverflowError
+            raise SubstitutionError(f"$(eval {self.expression!r}): {type(exc).__name__}: {exc}") from None
+
+
+def split_command_line(parts: Parts) -> list:
+    """Split parsed parts into arguments like ros2 launch's ``args``/``cmd`` attributes.
+
+    Literal text is split with :func:`shlex.split` (so quotes group words); the value of a
+    substitution is never split, and it joins the text it touches (``$(var a)/b`` is one
+    argument, ``$(var a) b`` two). Returns a list of ``Parts``, one per argument.
+    """
+    result: list = []
+    current: list = []
+
+    def close():
+        nonlocal current
+        result.append(tuple(current))
+        current = []
+
+    for p in parts:
+        if isinstance(p, Subst):
+            current.append(p)
+            continue
+        try:
+            tokens = shlex.split(p.text)
+        except ValueError as exc:
+            raise SubstitutionError(f"cannot split {p.text!r} into arguments: {exc}") from None
+        if not tokens:
+            if p.text:  # whitespace only: separates what is around it
+                if current:
+                    close()
+            continue
+        if p.text[0].isspace() and current:
+            close()
+        current.append(Text(tokens[0]))
+        if len(tokens) > 1:
+            close()
+            for t in tokens[1:-1]:
+                result.append((Text(t),))
+            current.append(Text(tokens[-1]))
+        if p.text[-1].isspace():
+            close()
+    if current:
+        close()
+    return result
+
+
+__all__ = [
+    "Context", "Parts", "Subst", "SubstitutionError", "Text", "evaluate", "has_substitutions", "parse",
+    "plain_text", "safe_eval", "split_command_line", "SUPPORTED",
+]
