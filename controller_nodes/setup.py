@@ -19,6 +19,7 @@ setup(
     entry_points={
         "console_scripts": [
             "controller = controller_nodes.controller_node:main",
+            "controller_container = controller_nodes.composed:main",
         ],
         "lss.control_laws": [
             "pd_consensus = controller_nodes.laws.consensus_pd:ConsensusPD",

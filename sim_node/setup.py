@@ -21,6 +21,7 @@ setup(
             "lss = sim_node.cli.main:main",
             "plant = sim_node.plant_node:main",
             "assembly_manager = sim_node.assembly_manager_node:main",
+            "container = sim_node.container:main",
         ],
     },
 )

@@ -19,14 +19,17 @@ from typing import Callable
 WAKE_PERIOD = 0.2
 
 
-def run_node(factory: Callable, program: str, args=None, linger: float = 0.0) -> int:
+def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pass_executor: bool = False) -> int:
     """Create the node with ``factory()``, spin until ``node.done`` completes, shut down.
 
     The node must have a ``done`` attribute (an rclpy Future) whose result
-    is the exit code. ``linger`` wall seconds of extra spinning after it
-    completes let the last messages go out. Errors in the node's parameters
-    or input (ValueError and the project's InputError) print one line and
-    exit with 2.
+    is the exit code. It may instead be a composition with ``nodes`` (all
+    are spun), and it may have ``poll()`` (called between spins, the place
+    to create nodes) and ``on_shutdown()``. With ``pass_executor`` the
+    factory gets the executor. ``linger`` wall seconds of extra spinning
+    after ``done`` let the last messages go out. Errors in the node's
+    parameters or input (ValueError and the project's InputError) print one
+    line and exit with 2.
     """
     import rclpy
     from rclpy.experimental import EventsExecutor
@@ -36,9 +39,11 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0) ->
     node = None
     code = 0
     try:
-        node = factory()
         executor = EventsExecutor()
-        executor.add_node(node)
+        node = factory(executor) if pass_executor else factory()
+        for n in getattr(node, "nodes", [node]):
+            executor.add_node(n)
+        poll = getattr(node, "poll", None)
 
         def on_signal(signum, frame):
             if not node.done.done():
@@ -47,9 +52,11 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0) ->
 
         signal.signal(signal.SIGINT, on_signal)
         signal.signal(signal.SIGTERM, on_signal)
-        node.create_timer(WAKE_PERIOD, lambda: None)
+        getattr(node, "nodes", [node])[0].create_timer(WAKE_PERIOD, lambda: None)
         while not node.done.done():
             executor.spin_once(timeout_sec=WAKE_PERIOD)
+            if poll is not None:
+                poll()
         code = int(node.done.result() or 0)
         if linger > 0:
             import time
@@ -65,6 +72,7 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0) ->
             shutdown = getattr(node, "on_shutdown", None)
             if shutdown is not None:
                 shutdown()
-            node.destroy_node()
+            for n in getattr(node, "nodes", [node]):
+                n.destroy_node()
         rclpy.try_shutdown()
     return code

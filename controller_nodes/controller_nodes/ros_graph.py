@@ -45,8 +45,10 @@ def qos_profiles():
     Returns a dict with:
 
     ``measurement``, ``control``, ``step_ack``
-        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 100: lockstep traffic, one
-        writer per topic, so a depth of 100 never drops a step in flight; a
+        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000: lockstep traffic, one
+        writer per topic; the depth lets a slow reader (a recorder) fall
+        1000 steps behind before a reliable writer overwrites what it has
+        not yet acknowledged; a
         reader that matches late (a controller started for a new
         substructure, a neighbour that just subscribed) still gets the
         step's message, so no step waits on discovery.
@@ -66,7 +68,7 @@ def qos_profiles():
             history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=durability
         )
 
-    lockstep = profile(100, DurabilityPolicy.TRANSIENT_LOCAL)
+    lockstep = profile(1000, DurabilityPolicy.TRANSIENT_LOCAL)
     return {
         "measurement": lockstep,
         "control": lockstep,

@@ -1,0 +1,70 @@
+"""All controllers in one process: a container that follows the assembly state.
+
+Node ``/lss/controller_container`` subscribes to the latched
+``/lss/assembly_state`` and hosts one :class:`ControllerNode` per attached
+substructure, in the same executor (the node names, topics and behaviour
+are those of the one-process-per-controller deployment). The law and gains
+of every hosted controller come from the container's own parameters
+``law`` and ``gains.<position>.<name>``.
+"""
+
+from __future__ import annotations
+
+from typing import Dict, List
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+
+from controller_nodes import ros_graph
+from controller_nodes.controller_node import ControllerNode, controller_parameters
+from controller_nodes.node_parameters import declare_parameters
+from controller_nodes.node_runtime import run_node
+from lss_msgs.msg import AssemblyState
+
+
+class ControllerContainer(Node):
+    """Creates hosted controllers as substructures appear.
+
+    Nodes are created in :meth:`poll`, between executor spins, never inside
+    a callback.
+    """
+
+    def __init__(self, executor=None, **kwargs) -> None:
+        super().__init__("controller_container", namespace=ros_graph.NAMESPACE, **kwargs)
+        specs = [s for s in controller_parameters() if s.name != "substructure"]
+        self.p = declare_parameters(self, specs)
+        self.executor_ref = executor
+        self.hosted: Dict[int, ControllerNode] = {}
+        self.pending: List[int] = []
+        self.done = Future()
+        self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, ros_graph.qos_profiles()["assembly_state"])
+
+    def _on_state(self, msg: AssemblyState) -> None:
+        for info in msg.substructures:
+            if info.index not in self.hosted and info.index not in self.pending:
+                self.pending.append(int(info.index))
+
+    def poll(self) -> None:
+        """Create the controllers that the last assembly states asked for."""
+        while self.pending:
+            i = self.pending.pop(0)
+            overrides = [Parameter("substructure", value=i)] + [Parameter(name, value=value) for name, value in self.p.items()]
+            node = ControllerNode(ros_graph.controller_node_name(i), parameter_overrides=overrides)
+            self.hosted[i] = node
+            if self.executor_ref is not None:
+                self.executor_ref.add_node(node)
+            self.get_logger().info(f"hosting controller {i}")
+
+    def on_shutdown(self) -> None:
+        for node in self.hosted.values():
+            node.destroy_node()
+        self.hosted.clear()
+
+
+def main(args=None) -> int:
+    return run_node(ControllerContainer, "controller_container", args, pass_executor=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,46 @@
+"""The whole run in one process: plant, assembly manager and every controller.
+
+The fastest deployment (``lss run --deploy composed``): one EventsExecutor
+spins the plant, the manager (with ``deploy: composed``, so it starts no
+processes) and a :class:`ControllerContainer` that hosts one controller node
+per attached substructure. Node names, topics, services and parameters are
+those of the multi-process deployment, so a parameters file serves both.
+"""
+
+from __future__ import annotations
+
+from controller_nodes.composed import ControllerContainer
+from controller_nodes.node_runtime import run_node
+from sim_node.assembly_manager_node import AssemblyManagerNode
+from sim_node.plant_node import PlantNode
+
+
+class RunComposition:
+    """Plant + manager + controller container; done when the manager is done."""
+
+    def __init__(self, executor) -> None:
+        self.plant = PlantNode()
+        self.manager = AssemblyManagerNode()
+        self.controllers = ControllerContainer(executor)
+        self.nodes = [self.plant, self.manager, self.controllers]
+        self.done = self.manager.done
+
+    def get_logger(self):
+        return self.manager.get_logger()
+
+    def poll(self) -> None:
+        self.controllers.poll()
+        if self.plant.done.done() and not self.manager.done.done() and self.plant.exit_code:
+            self.manager.done.set_result(self.plant.exit_code)
+
+    def on_shutdown(self) -> None:
+        self.controllers.on_shutdown()
+        self.manager.on_shutdown()
+
+
+def main(args=None) -> int:
+    return run_node(RunComposition, "container", args, linger=0.5, pass_executor=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

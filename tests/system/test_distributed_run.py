@@ -1,0 +1,112 @@
+"""The distributed system (plant, manager, controllers) against the offline closed loop."""
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from collector import Collector
+from conftest import REPO, node_cmd, pids_alive, ros_env, write_params
+from sim_node.dynamics.plan import load_plan
+from sim_node.offline import simulate_plan
+from sim_node.run_config import manager_parameters, plant_parameters
+
+C5_SHORT = """
+plan:
+  name: c5short
+  sequence: c5
+  t_end: 2.5
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+GROW = """
+plan:
+  name: grow3
+  stages: [{type: truss_bay13}, {type: truss_bay13}, {type: truss_bay13}]
+  stage_end: {rule: duration, duration: 0.5}
+  t_end: 3.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 0.2, each_stage: true}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+
+def _run(tmp_path, domain, processes, plan_text, deploy, env_db):
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(plan_text)
+    from sim_node.dynamics.database import open_database
+
+    db = open_database(env_db, create=True)
+    plan = load_plan(str(plan_file), sequences=db.sequence)
+    params = write_params(tmp_path / "params.yaml", {
+        "/lss/plant": plant_parameters(plan, database=str(env_db)),
+        "/lss/assembly_manager": manager_parameters(str(plan_file), database=str(env_db), deploy=deploy,
+                                                    summary=str(tmp_path / "summary.json")),
+    })
+    env = ros_env(domain, LSS_DATABASE=env_db)
+    collector = Collector(domain, len(plan.stages))
+    try:
+        if deploy == "composed":
+            procs = [processes.start(node_cmd("sim_node.container", "--params-file", str(params)), env, tmp_path / "container.log")]
+        else:
+            procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+                     processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log")]
+        deadline = time.monotonic() + 120
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        codes = [p.poll() for p in procs]
+        time.sleep(0.3)
+    finally:
+        collector.close()
+    logs = "\n".join(f.read_text() for f in tmp_path.glob("*.log"))
+    assert codes == [0] * len(procs), logs
+    offline = simulate_plan(plan, db.load_model)
+    return plan, offline, collector, json.loads((tmp_path / "summary.json").read_text())
+
+
+def _assert_equal_to_offline(offline, col, rtol=1e-9):
+    steps, n = offline.y.shape
+    for k in range(steps):
+        for i in range(n):
+            if np.isnan(offline.y[k, i]):
+                assert (k, i + 1) not in col.measurements
+                continue
+            stage, y, ydot, tip_z = col.measurements[(k, i + 1)]
+            scale_y = np.nanmax(np.abs(offline.y))
+            assert abs(y - offline.y[k, i]) <= rtol * scale_y, (k, i)
+            assert abs(ydot - offline.ydot[k, i]) <= rtol * np.nanmax(np.abs(offline.ydot)), (k, i)
+            assert abs(tip_z - offline.tip_z[k, i]) <= rtol * np.nanmax(np.abs(offline.tip_z)), (k, i)
+            u, law = col.commands[(k, i + 1)]
+            assert abs(u - offline.u[k, i]) <= rtol * np.nanmax(np.abs(offline.u)), (k, i)
+            assert law == "pd_consensus"
+
+
+@pytest.mark.parametrize("deploy", ["process", "composed"])
+def test_distributed_c5_equals_the_offline_closed_loop(tmp_path, domain, processes, isolated_db, deploy):
+    plan, offline, col, summary = _run(tmp_path, domain, processes, C5_SHORT, deploy, isolated_db)
+    assert len(col.measurements) == offline.y.size and len(col.commands) == offline.u.size
+    assert not col.duplicates
+    _assert_equal_to_offline(offline, col)
+    assert summary["stages"] == 5
+    assert abs(summary["peak_control_force_n"] - np.abs(offline.u).max()) <= 1e-9
+
+
+def test_a_substructure_appended_mid_run_gets_its_controller_and_neighbours(tmp_path, domain, processes, isolated_db):
+    plan, offline, col, summary = _run(tmp_path, domain, processes, GROW, "process", isolated_db)
+    assert list(offline.stage_start_step) == [0, 51, 102]
+    _assert_equal_to_offline(offline, col)
+    # The neighbour lists grew with the structure, ending with a chain of three.
+    last = col.states[-1]
+    assert last.stage == 3 and [list(s.neighbours) for s in last.substructures] == [[2], [1, 3], [2]]
+    assert summary["stage_start_times_s"] == pytest.approx([0.0, 0.51, 1.02])
+    # Every process is gone after the run, the manager's controllers included.
+    assert not pids_alive([int(x) for x in _controller_pids(tmp_path)])
+
+
+def _controller_pids(tmp_path):
+    import re
+
+    return re.findall(r"started controller \d+ \(pid (\d+)\)", (tmp_path / "manager.log").read_text())
