@@ -11,7 +11,7 @@ SETUP_INPUTS := requirements.txt sim_node/setup.py controller_nodes/setup.py too
 # DDS stays on loopback for every process make starts.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
-.PHONY: setup test run bench clean
+.PHONY: setup test run bench colcon clean
 
 setup: $(STAMP)
 
@@ -31,6 +31,10 @@ run: setup
 
 bench: setup
 	$(VENV)/bin/python tests/bench/bench_step.py
+
+# Build ros2_ws with colcon (pip toolchain, its own venv) and check the install.
+colcon:
+	bash tools/colcon_check.sh
 
 clean:
 	rm -rf $(VENV) build runs

@@ -22,6 +22,7 @@ setup(
             "plant = sim_node.plant_node:main",
             "assembly_manager = sim_node.assembly_manager_node:main",
             "container = sim_node.container:main",
+            "recorder = sim_node.recording.recorder_node:main",
         ],
     },
 )

@@ -248,12 +248,13 @@ def test_include_with_args_and_dirname(world):
             file: $(dirname)/sub/inner.launch.yaml
             arg:
             - {name: robot, value: "$(var who)"}
-            - {name: extra, value: "y"}
+            - {name: extra, value: "y-$(dirname)"}
         # like ros2 launch, include arguments are not scoped: they stay set after the include
         - node: {pkg: fakepkg, exec: other_node, args: "$(var robot) $(dirname)"}
         """)
+    # ros2 launch evaluates the include's arg values with the included file current: $(dirname) is sub/
     assert out == [
-        [exe(world), str(sub), "y", "--ros-args", "-r", "__node:=r7"],
+        [exe(world), str(sub), f"y-{sub}", "--ros-args", "-r", "__node:=r7"],
         [exe(world, "other_node"), "r7", str(world.root), "--ros-args"],
     ]
     assert res.declared == {"who", "robot", "extra"}

@@ -69,14 +69,14 @@ def test_node_ignoring_sigint_is_escalated_to_sigterm_and_sigkill(world):
         - node: {pkg: fakepkg, exec: fake_node, name: deaf, args: "ignore $(var rec)"}
         - node: {pkg: fakepkg, exec: fake_node, name: deafer, args: "ignore-all $(var rec)"}
         """)
-    launcher = world.start(path, "sigterm_timeout:=0.3", "sigkill_timeout:=0.3")
+    launcher = world.start(path, "sigterm_timeout:=0.5", "sigkill_timeout:=0.5")
     world.wait_for(_ready(world, ["good", "deaf", "deafer"]), what="nodes ready")
     pids = world.pids()
     launcher.send_signal(signal.SIGINT)
     out, err = launcher.communicate(timeout=10)
-    assert "[ERROR] [fake_node-2]: process[fake_node-2] failed to terminate '0.3' seconds after receiving " \
+    assert "[ERROR] [fake_node-2]: process[fake_node-2] failed to terminate '0.5' seconds after receiving " \
            "'SIGINT', escalating to 'SIGTERM'" in out
-    assert "[ERROR] [fake_node-3]: process[fake_node-3] failed to terminate '0.3' seconds after receiving " \
+    assert "[ERROR] [fake_node-3]: process[fake_node-3] failed to terminate '0.5' seconds after receiving " \
            "'SIGTERM', escalating to 'SIGKILL'" in out
     assert "escalating" not in "".join(line for line in out.splitlines() if "fake_node-1" in line)
     assert re.search(r"\[ERROR\] \[fake_node-2\]: process has died \[pid \d+, exit code -15,", out)

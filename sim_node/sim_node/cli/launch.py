@@ -21,11 +21,12 @@ def register(subparsers) -> None:
         help="run a ROS 2 YAML launch file (like ros2 launch)",
         description="Run the nodes of a ROS 2 YAML launch file, supervise them and shut them down on Ctrl-C. "
         "The same files work with 'ros2 launch' on a ROS 2 Jazzy install.",
+        usage="lss launch [-h] [--show-args] [--print] (FILE | PKG FILE) [NAME:=VALUE ...]",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("items", nargs="+", metavar="FILE | PKG FILE, NAME:=VALUE",
-                   help="the launch file (or package and file name), then launch arguments")
+    p.add_argument("items", nargs="+", metavar="ITEM",
+                   help="FILE or PKG FILE, then NAME:=VALUE launch arguments")
     p.add_argument("--show-args", "-s", action="store_true", help="list the file's arguments with defaults and descriptions")
     p.add_argument("--print", "-p", dest="print_only", action="store_true",
                    help="print the resolved command lines instead of running them")
@@ -89,8 +90,7 @@ def run(args) -> int:
     path, rest = _split_items(args.items)
     lf = launch_file.load(path)
     if args.show_args:
-        _show_args(lf)
-        return 0
+        return _printing(_show_args, lf)
     cli_args = launch_file.parse_cli_arguments(rest)
     result = launch_file.resolve(lf, cli_args)
     unknown = sorted(set(cli_args) - result.declared - {"sigterm_timeout", "sigkill_timeout"})
@@ -98,13 +98,26 @@ def run(args) -> int:
         print(f"[WARNING] [launch]: argument {name!r} is not declared by any arg of the launch file "
               f"(it is still set for $(var {name}))", file=sys.stderr)
     if args.print_only:
-        for i, p in enumerate(result.processes, start=1):
-            extra = [f"{p.kind} {p.package}/{p.executable}" if p.package else p.kind]
-            if p.respawn:
-                extra.append(f"respawn (delay {p.respawn_delay:g} s)")
-            if p.on_exit_shutdown:
-                extra.append("on_exit: shutdown")
-            print(f"# [{p.label}-{i}] {', '.join(extra)}  ({p.origin})")
-            print(p.command_line())
-        return 0
+        return _printing(_print_commands, result)
     return Supervisor(result.processes).run()
+
+
+def _printing(func, *a) -> int:
+    """Run a printing function; a closed stdout (``| head``) is not an error."""
+    try:
+        func(*a)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
+
+
+def _print_commands(result) -> None:
+    for i, p in enumerate(result.processes, start=1):
+        extra = [f"{p.kind} {p.package}/{p.executable}" if p.package else p.kind]
+        if p.respawn:
+            extra.append(f"respawn (delay {p.respawn_delay:g} s)")
+        if p.on_exit_shutdown:
+            extra.append("on_exit: shutdown")
+        print(f"# [{p.label}-{i}] {', '.join(extra)}  ({p.origin})")
+        print(p.command_line())

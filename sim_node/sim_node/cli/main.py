@@ -18,6 +18,7 @@ SUBCOMMAND_MODULES = (
     "sim_node.cli.db",
     "sim_node.cli.modes",
     "sim_node.cli.simulate",
+    "sim_node.cli.run",
     "sim_node.cli.launch",
 )
 

@@ -200,10 +200,14 @@ _ALLOWED = {
              "output", "respawn", "respawn_delay", "on_exit", "if", "unless"),
     "executable": ("cmd", "name", "cwd", "env", "output", "respawn", "respawn_delay", "on_exit", "if", "unless"),
 }
-#: attributes ros2 launch knows for these actions but lss launch does not implement
-_KNOWN_UNSUPPORTED_ATTRS = ("launch-prefix", "shell", "emulate_tty", "node-name", "sigterm_timeout", "sigkill_timeout",
-                            "respawn_max_retries", "log_cmd", "additional_env", "cached_output", "ros_arguments",
-                            "allow_substs", "type")
+#: attributes ros2 launch knows (for some versions) but lss launch does not implement -> hint
+_KNOWN_UNSUPPORTED_ATTRS = {
+    "launch-prefix": "", "shell": "", "emulate_tty": "", "node-name": " (use name)", "log_cmd": "",
+    "allow_substs": "", "type": " (the value's YAML type is used)",
+    "sigterm_timeout": " (set the launch configuration instead: sigterm_timeout:=S, or a let in a group)",
+    "sigkill_timeout": " (set the launch configuration instead: sigkill_timeout:=S, or a let in a group)",
+    "respawn_max_retries": "",
+}
 OUTPUT_VALUES = ("screen", "log", "both", "own_log", "full")
 
 
@@ -301,8 +305,9 @@ class _Entity:
         for key in self.data:
             if key in self.read:
                 continue
-            if allowed is not None and key in _KNOWN_UNSUPPORTED_ATTRS:
-                reason = f"{key!r} is a ros2 launch attribute that lss launch does not support"
+            if key in _KNOWN_UNSUPPORTED_ATTRS:
+                reason = (f"{key!r} is a ros2 launch attribute that lss launch does not support"
+                          + _KNOWN_UNSUPPORTED_ATTRS[key])
             else:
                 reason = f"unknown attribute of {self.kind}"
             ok = allowed if allowed is not None else sorted(self.read)
@@ -317,7 +322,8 @@ def _parse_subst(value: str, file: str, field_: str) -> _S:
 
 
 def _to_bool(text: str, s: _S) -> bool:
-    v = text.strip().lower()
+    """A condition or boolean value as ros2 launch reads it: true/false/1/0, any case."""
+    v = text.lower()
     if v in ("true", "1"):
         return True
     if v in ("false", "0"):
@@ -723,18 +729,21 @@ class _Resolver:
         if full not in self.cache:
             self.cache[full] = load(full)
         included = self.cache[full]
-        names = [self.ev(n, scope) for n, _ in a.args]
+        # As in ros2 launch, the include's arguments are evaluated once the included file is the current
+        # one ($(dirname) in an arg value is the included file's directory), and they are set in the
+        # current launch configurations: they stay set after the include (includes are not scoped).
+        inner = _Scope(scope.configs, full)
+        names = [self.ev(n, inner) for n, _ in a.args]
         for info in included.arguments():
             if not info.conditional and info.default is None and info.name not in names:
                 raise LaunchFileError(a.file, f"{a.field}.arg", names,
                                       f"the included file {full} requires argument {info.name!r}: add "
                                       f"{{name: {info.name}, value: ...}} to the include's arg list")
-        for n, v in a.args:  # set in the current scope, not scoped (as ros2 launch does)
-            scope.configs[self.ev(n, scope)] = self.ev(v, scope)
+        for n, v in a.args:
+            inner.configs[self.ev(n, inner)] = self.ev(v, inner)
         self.depth += 1
         try:
-            # same launch configurations; $(dirname) and $(filename) refer to the included file
-            self.visit(included.actions, _Scope(scope.configs, full))
+            self.visit(included.actions, inner)
         finally:
             self.depth -= 1
 

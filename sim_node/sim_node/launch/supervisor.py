@@ -32,6 +32,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -348,6 +349,8 @@ class Supervisor:
     # ------------------------------------------------------------------ main loop
     def run(self) -> int:
         """Run all processes to the end; returns the launcher's exit status (0 or 1)."""
+        if threading.current_thread() is not threading.main_thread():
+            raise RuntimeError("Supervisor.run() must be called from the main thread (signals, PR_SET_PDEATHSIG)")
         if not self.procs:
             self.log("INFO", "launch", "nothing to launch")
             return 0

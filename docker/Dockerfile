@@ -1,0 +1,28 @@
+# The same packages on the official ROS 2 Jazzy image, built with colcon and
+# run with the real `ros2 launch` (see README.md, "Docker").
+#
+#   docker build -f docker/Dockerfile -t lss .
+#   docker run --rm -v $PWD/runs:/runs lss                      # c5 run, bag in ./runs/c5/bag
+#   docker run --rm -it lss bash                                 # a shell with the workspace sourced
+FROM ros:jazzy-ros-base
+
+# Python dependencies of the nodes; the recorder's MCAP writer comes from PyPI.
+RUN apt-get update && apt-get install -y --no-install-recommends \
+        python3-numpy python3-scipy python3-yaml python3-pip python3-zstandard python3-lz4 \
+        ros-jazzy-rosbag2-storage-mcap ros-jazzy-ros2bag \
+    && pip3 install --break-system-packages mcap==1.6.0 \
+    && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /ws
+COPY msgs_config src/msgs_config
+COPY sim_node src/sim_node
+COPY controller_nodes src/controller_nodes
+RUN . /opt/ros/jazzy/setup.sh && colcon build --event-handlers console_direct-
+
+# DDS stays inside the container's loopback unless told otherwise.
+ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+COPY docker/entrypoint.sh /entrypoint.sh
+ENTRYPOINT ["/entrypoint.sh"]
+# `lss run` writes the parameters from the plan and runs msgs_config/launch/lss_run.launch.yaml;
+# with the workspace sourced, `ros2 launch lss_msgs lss_run.launch.yaml params_file:=...` runs it directly.
+CMD ["ros2", "run", "sim_node", "lss", "run", "--plan", "c5", "--out", "/runs/c5"]

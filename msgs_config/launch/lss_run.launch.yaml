@@ -1,0 +1,42 @@
+# A distributed run: plant, assembly manager (which starts one controller
+# process per substructure) and the bag recorder, all in namespace /lss.
+# `lss run` writes the parameters file from an assembly plan and runs this
+# file with `lss launch`; on a ROS 2 Jazzy install the same file runs with
+#   ros2 launch lss_msgs lss_run.launch.yaml params_file:=PARAMS.yaml bag:=DIR/bag
+# The run ends when the assembly manager exits (on_exit: shutdown).
+launch:
+- arg:
+    name: params_file
+    description: ROS 2 parameters file for /lss/plant and /lss/assembly_manager (lss run writes it)
+- arg:
+    name: bag
+    default: lss_bag
+    description: directory of the rosbag2 (MCAP) recording
+- arg:
+    name: record
+    default: "true"
+    description: record /lss/**, /clock and /diagnostics into the bag
+- node:
+    pkg: sim_node
+    exec: plant
+    name: plant
+    namespace: /lss
+    param:
+    - from: $(var params_file)
+- node:
+    pkg: sim_node
+    exec: assembly_manager
+    name: assembly_manager
+    namespace: /lss
+    on_exit: shutdown
+    param:
+    - from: $(var params_file)
+- node:
+    pkg: sim_node
+    exec: recorder
+    name: recorder
+    namespace: /lss
+    if: $(var record)
+    param:
+    - name: output
+      value: $(var bag)

@@ -1,0 +1,31 @@
+# The whole run in one process (plant, assembly manager, every controller),
+# the fastest deployment, plus the bag recorder. Parameters as in
+# lss_run.launch.yaml; the manager's `deploy` parameter must be `composed`.
+launch:
+- arg:
+    name: params_file
+    description: ROS 2 parameters file for /lss/plant, /lss/assembly_manager and /lss/controller_container
+- arg:
+    name: bag
+    default: lss_bag
+    description: directory of the rosbag2 (MCAP) recording
+- arg:
+    name: record
+    default: "true"
+    description: record /lss/**, /clock and /diagnostics into the bag
+- node:
+    pkg: sim_node
+    exec: container
+    namespace: /lss
+    on_exit: shutdown
+    param:
+    - from: $(var params_file)
+- node:
+    pkg: sim_node
+    exec: recorder
+    name: recorder
+    namespace: /lss
+    if: $(var record)
+    param:
+    - name: output
+      value: $(var bag)
