@@ -83,6 +83,7 @@ class AssemblyManagerNode(Node):
         self.exit_code = 0
         self.t0_wall = time.monotonic()
         self.last_step = -1
+        self.plant_missing_since: Optional[float] = None
         self.timer = self.create_timer(0.01, self._tick)
         self.get_logger().info(f"plan {self.plan.name}: {len(self.plan.stages)} substructures, controllers "
                                f"{'on (' + self.p['deploy'] + ')' if self.plan.controller.enabled else 'off'}")
@@ -193,6 +194,16 @@ class AssemblyManagerNode(Node):
     # -- the run ------------------------------------------------------------------------
     def _tick(self) -> None:
         self._check_children()
+        if self.phase == "running" and self.types:
+            # The plant publishes every measurement topic; none left means it is gone.
+            if self.count_publishers(ros_graph.measurement_topic(1)) == 0:
+                self.plant_missing_since = self.plant_missing_since or time.monotonic()
+                if time.monotonic() - self.plant_missing_since > 2.0:
+                    self.get_logger().error("the plant is gone: ending the run")
+                    self._end(1, self.last_step)
+                    return
+            else:
+                self.plant_missing_since = None
         if self.phase == "connecting":
             if self.append_client.service_is_ready() and self.plant_client.service_is_ready():
                 self.phase = "appending"

@@ -110,3 +110,59 @@ def _controller_pids(tmp_path):
     import re
 
     return re.findall(r"started controller \d+ \(pid (\d+)\)", (tmp_path / "manager.log").read_text())
+
+
+def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, domain, processes, isolated_db):
+    """No controller process at all (deploy: none) but the plant expects them: policy 'zero'."""
+    from dataclasses import replace
+
+    import rclpy
+    from rclpy.context import Context
+
+    from controller_nodes import ros_graph
+
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(C5_SHORT.replace("t_end: 2.5", "t_end: 1.0"))
+    from sim_node.dynamics.database import open_database
+
+    db = open_database(isolated_db, create=True)
+    plan = load_plan(str(plan_file), sequences=db.sequence)
+    plant = plant_parameters(plan, database=str(isolated_db), timeout_policy="zero", command_timeout=0.2)
+    plant["startup_timeout"] = 0.5
+    params = write_params(tmp_path / "params.yaml", {
+        "/lss/plant": plant,
+        "/lss/assembly_manager": manager_parameters(str(plan_file), database=str(isolated_db), deploy="none",
+                                                    summary=str(tmp_path / "summary.json")),
+    })
+    env = ros_env(domain, LSS_DATABASE=isolated_db)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    watcher = rclpy.create_node("diag_watcher", context=ctx)
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    diags = []
+    watcher.create_subscription(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, diags.append, 100)
+    collector = Collector(domain, 5)
+    try:
+        procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+                 processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log")]
+        from rclpy.executors import SingleThreadedExecutor
+
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(watcher)
+        deadline = time.monotonic() + 60
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        assert [p.poll() for p in procs] == [0, 0], (tmp_path / "plant.log").read_text()
+    finally:
+        collector.close()
+        watcher.destroy_node()
+        ctx.try_shutdown()
+    warnings = [s for d in diags for s in d.status if s.level == s.WARN and "no command from controller" in s.message]
+    assert {s.message.split()[4] for s in warnings} == {"1", "2", "3", "4", "5"}
+    # With every command replaced by zero, the run is the open loop.
+    open_loop = simulate_plan(replace(plan, controller=replace(plan.controller, enabled=False)), db.load_model)
+    assert not collector.commands
+    for (k, i), (stage, y, ydot, tip_z) in collector.measurements.items():
+        assert abs(y - open_loop.y[k, i - 1]) <= 1e-9 * np.abs(open_loop.y).max()
+    assert len(collector.measurements) == open_loop.y.size
