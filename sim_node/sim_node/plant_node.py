@@ -307,7 +307,8 @@ class PlantNode(Node):
         now = time.monotonic()
         if now - self.last_status >= self.p["status_period"]:
             self.last_status = now
-            self._diagnose(DiagnosticStatus.OK, "running" if self.running else ("finished" if self.finished else "waiting"))
+            level = DiagnosticStatus.WARN if self.lost.any() else DiagnosticStatus.OK
+            self._diagnose(level, "running" if self.running else ("finished" if self.finished else "waiting"))
         if not self.running or self.sim is None:
             return
         if self.p["mode"] == "free_running":

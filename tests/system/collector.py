@@ -35,6 +35,10 @@ class Collector:
             self.node.create_subscription(SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep)
             self.node.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep)
         self.node.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.states.append, qos["assembly_state"])
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.diagnostics = []
+        self.node.create_subscription(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self.diagnostics.append, qos["diagnostics"])
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from collector import Collector
-from conftest import REPO, node_cmd, pids_alive, ros_env, write_params
+from conftest import node_cmd, pids_alive, ros_env, write_params
 from sim_node.dynamics.plan import load_plan
 from sim_node.offline import simulate_plan
 from sim_node.run_config import manager_parameters, plant_parameters
@@ -116,9 +116,6 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
     """No controller process at all (deploy: none) but the plant expects them: policy 'zero'."""
     from dataclasses import replace
 
-    import rclpy
-    from rclpy.context import Context
-
     from controller_nodes import ros_graph
 
     plan_file = tmp_path / "plan.yaml"
@@ -135,31 +132,29 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
                                                     summary=str(tmp_path / "summary.json")),
     })
     env = ros_env(domain, LSS_DATABASE=isolated_db)
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    watcher = rclpy.create_node("diag_watcher", context=ctx)
-    from diagnostic_msgs.msg import DiagnosticArray
-
-    diags = []
-    watcher.create_subscription(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, diags.append, 100)
     collector = Collector(domain, 5)
     try:
-        procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
-                 processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log")]
-        from rclpy.executors import SingleThreadedExecutor
-
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(watcher)
+        procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log")]
+        # /diagnostics is volatile: let the collector discover the plant before the run starts.
+        deadline = time.monotonic() + 30
+        while collector.node.count_publishers(ros_graph.DIAGNOSTICS_TOPIC) < 1 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.5)
+        procs.append(processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"))
         deadline = time.monotonic() + 60
         while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.1)
+            time.sleep(0.1)
         assert [p.poll() for p in procs] == [0, 0], (tmp_path / "plant.log").read_text()
+        time.sleep(0.3)
     finally:
         collector.close()
-        watcher.destroy_node()
-        ctx.try_shutdown()
-    warnings = [s for d in diags for s in d.status if s.level == s.WARN and "no command from controller" in s.message]
-    assert {s.message.split()[4] for s in warnings} == {"1", "2", "3", "4", "5"}
+    diags = collector.diagnostics
+    # The plant's status on /diagnostics names the controllers it has given up waiting for
+    # (the one-off WARN at the timeout may precede discovery; the status repeats every second).
+    lost = [kv.value for d in diags for st in d.status for kv in st.values if kv.key == "lost_controllers"]
+    assert "1,2,3,4,5" in lost, lost
+    timeouts = [int(kv.value) for d in diags for st in d.status for kv in st.values if kv.key == "timeouts"]
+    assert max(timeouts) >= 5
     # With every command replaced by zero, the run is the open loop.
     open_loop = simulate_plan(replace(plan, controller=replace(plan.controller, enabled=False)), db.load_model)
     assert not collector.commands

@@ -20,8 +20,10 @@ So each message is stamped with the system (wall) clock, ``time.time_ns()``
 (the clock of RCL_SYSTEM_TIME), when its callback starts; log time and publish
 time of the MCAP message are both that time.
 
-SIGINT and SIGTERM (rclpy's signal handlers) stop the executor; the bag is
-then finalized (last chunk, summary, metadata.yaml) and the process exits 0.
+SIGINT and SIGTERM (rclpy's signal handlers) shut the context down and stop
+the executor; the bag is then finalized (last chunk, summary, metadata.yaml)
+and the process exits 0. The executor is spun with a timeout: in rclpy 7.1.6
+``EventsExecutor.spin()`` busy-loops at 100 % CPU and never returns on a signal.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 
 from . import message_definitions
 from .rosbag2_writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
@@ -47,6 +50,7 @@ NODE_NAMESPACE = "/lss"
 DEFAULT_TOPICS = ["/lss/**", "/clock", "/diagnostics"]
 SUBSCRIPTION_DEPTH = 1000
 COMPRESSIONS = ("zstd", "none")
+SPIN_TIMEOUT = 1.0  # s, one spin of the executor between two looks at rclpy.ok()
 
 
 class RecorderConfigError(ValueError):
@@ -291,13 +295,14 @@ class RecorderNode(Node):
                 pass
         path = writer.close()
         counts = writer.topics
-        try:
-            self.get_logger().info(
-                f"bag {writer.directory}: {sum(counts.values())} messages on {len(counts)} topics "
-                f"in {len(writer.files)} file(s)"
-            )
-        except Exception:  # noqa: BLE001 - logging may be shut down with the context
-            pass
+        text = (
+            f"bag {writer.directory}: {sum(counts.values())} messages on {len(counts)} topics "
+            f"in {len(writer.files)} file(s)"
+        )
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # after a signal the context is gone and /rosout with it
+            print(f"[recorder] {text}", file=sys.stderr, flush=True)
         return path
 
 
@@ -312,7 +317,12 @@ def main(args=None) -> None:
         node = RecorderNode()
         executor = EventsExecutor()
         executor.add_node(node)
-        executor.spin()
+        # Not executor.spin(): in rclpy 7.1.6 the EventsExecutor's spin() (and any
+        # spin without a timeout) busy-loops and never sees SIGINT/SIGTERM. With a
+        # timeout it sleeps, and the shutdown from rclpy's signal handler wakes it.
+        never = Future()
+        while rclpy.ok():
+            executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
     except RecorderConfigError as err:
         print(f"recorder: {err}", file=sys.stderr)
         status = 2
