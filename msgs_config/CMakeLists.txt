@@ -48,6 +48,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SubstructureInfo.msg"
   "msg/AssemblyState.msg"
   "msg/StepAck.msg"
+  "msg/PlantStep.msg"
   "srv/AppendSubstructure.srv"
   "srv/ManagerControl.srv"
   "srv/SwitchControlLaw.srv"

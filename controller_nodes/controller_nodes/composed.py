@@ -3,7 +3,9 @@
 Node ``/lss/controller_container`` subscribes to the latched
 ``/lss/assembly_state`` and hosts one :class:`ControllerNode` per attached
 substructure, in the same executor (the node names, topics and behaviour
-are those of the one-process-per-controller deployment). The law and gains
+are those of the one-process-per-controller deployment). Each measurement
+topic is subscribed once, by the container, and handed to the (up to three)
+hosted controllers that read it: a third of the deliveries per step. The law and gains
 of every hosted controller come from the container's own parameters
 ``law`` and ``gains.<position>.<name>``.
 """
@@ -20,7 +22,7 @@ from controller_nodes import ros_graph
 from controller_nodes.controller_node import ControllerNode, controller_parameters
 from controller_nodes.node_parameters import declare_parameters
 from controller_nodes.node_runtime import run_node
-from lss_msgs.msg import AssemblyState
+from lss_msgs.msg import AssemblyState, SubstructureMeasurement
 
 
 class ControllerContainer(Node):
@@ -37,6 +39,7 @@ class ControllerContainer(Node):
         self.executor_ref = executor
         self.hosted: Dict[int, ControllerNode] = {}
         self.pending: List[int] = []
+        self.topic_subs: Dict[int, object] = {}
         self.done = Future()
         self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, ros_graph.qos_profiles()["assembly_state"])
 
@@ -50,11 +53,22 @@ class ControllerContainer(Node):
         while self.pending:
             i = self.pending.pop(0)
             overrides = [Parameter("substructure", value=i)] + [Parameter(name, value=value) for name, value in self.p.items()]
-            node = ControllerNode(ros_graph.controller_node_name(i), parameter_overrides=overrides)
+            node = ControllerNode(ros_graph.controller_node_name(i), subscribe_measurements=False, parameter_overrides=overrides)
             self.hosted[i] = node
+            for j in node.reads:
+                if j not in self.topic_subs:
+                    self.topic_subs[j] = self.create_subscription(
+                        SubstructureMeasurement, ros_graph.measurement_topic(j), lambda msg, j=j: self._dispatch(j, msg),
+                        ros_graph.qos_profiles()["measurement"])
             if self.executor_ref is not None:
                 self.executor_ref.add_node(node)
             self.get_logger().info(f"hosting controller {i}")
+
+    def _dispatch(self, j: int, msg) -> None:
+        for i in (j - 1, j, j + 1):
+            node = self.hosted.get(i)
+            if node is not None:
+                node.on_measurement(j, msg)
 
     def on_shutdown(self) -> None:
         for node in self.hosted.values():

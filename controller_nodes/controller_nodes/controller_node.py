@@ -50,7 +50,9 @@ def controller_parameters() -> tuple:
 class ControllerNode(Node):
     """Computes U_i for each step from the step's measurements of i and its neighbours."""
 
-    def __init__(self, node_name: str = "controller", **kwargs) -> None:
+    def __init__(self, node_name: str = "controller", subscribe_measurements: bool = True, **kwargs) -> None:
+        """``subscribe_measurements=False``: a container feeds :meth:`on_measurement` instead
+        (one subscription per topic shared by the controllers that read it)."""
         super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
         self.p = declare_parameters(self, controller_parameters())
         self.index = int(self.p["substructure"])
@@ -69,9 +71,9 @@ class ControllerNode(Node):
         self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"])
         # A chain's neighbours are i-1 and i+1: subscribe to all three topics now. Entities
         # are never created inside callbacks (the EventsExecutor can deadlock on that).
-        for j in (self.index - 1, self.index, self.index + 1):
-            if j >= 1:
-                self._subscribe(j)
+        self.reads = [j for j in (self.index - 1, self.index, self.index + 1) if j >= 1]
+        for j in self.reads if subscribe_measurements else ():
+            self._subscribe(j)
         self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
         self.done = Future()  # completed when the node should exit
         if self.parent:
@@ -87,7 +89,7 @@ class ControllerNode(Node):
     def _subscribe(self, j: int) -> None:
         if j not in self.subs:
             self.subs[j] = self.create_subscription(
-                SubstructureMeasurement, ros_graph.measurement_topic(j), lambda msg, j=j: self._on_measurement(j, msg), self.qos["measurement"]
+                SubstructureMeasurement, ros_graph.measurement_topic(j), lambda msg, j=j: self.on_measurement(j, msg), self.qos["measurement"]
             )
 
     def _on_state(self, msg: AssemblyState) -> None:
@@ -97,14 +99,15 @@ class ControllerNode(Node):
         self.stage = msg.stage
         self.n_present = len(msg.substructures)
         neighbours = sorted(int(j) for j in me.neighbours)
-        unknown = [j for j in neighbours if j not in self.subs]
+        unknown = [j for j in neighbours if j not in self.reads]
         if unknown:
             self.get_logger().error(f"neighbours {unknown} are not adjacent in the chain: ignored")
-        self.neighbours = [j for j in neighbours if j in self.subs]
+        self.neighbours = [j for j in neighbours if j in self.reads]
         for step in sorted(self.buffer):
             self._try(step)
 
-    def _on_measurement(self, j: int, msg: SubstructureMeasurement) -> None:
+    def on_measurement(self, j: int, msg: SubstructureMeasurement) -> None:
+        """A step-k measurement of substructure j (own or a neighbour's)."""
         if msg.step <= self.answered:
             return  # history of a transient-local topic, or a duplicate
         self.buffer.setdefault(msg.step, {})[j] = (msg.y, msg.ydot, msg.stage, msg.header.stamp)

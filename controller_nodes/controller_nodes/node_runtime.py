@@ -5,8 +5,9 @@ TOOLCHAIN.md) does not return from ``spin()`` or
 ``spin_until_future_complete()`` on a signal (measured: it neither reacts to
 rclpy's own handler nor lets a Python handler run). So the process handles
 SIGINT and SIGTERM itself, a handler completes the node's ``done`` future,
-and the node is spun with ``spin_once`` in a loop that checks it; a short
-wake-up timer bounds the time to notice.
+and the node is spun with ``spin_until_future_complete`` bounded by a short
+timeout, in a loop that checks it (``spin_once`` per event costs ~30 µs of
+Python per event, measured).
 """
 
 from __future__ import annotations
@@ -54,7 +55,9 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
         signal.signal(signal.SIGTERM, on_signal)
         getattr(node, "nodes", [node])[0].create_timer(WAKE_PERIOD, lambda: None)
         while not node.done.done():
-            executor.spin_once(timeout_sec=WAKE_PERIOD)
+            # Events are handled in C++ for up to WAKE_PERIOD, then Python runs
+            # (pending signal handlers, poll) and the loop checks ``done``.
+            executor.spin_until_future_complete(node.done, timeout_sec=WAKE_PERIOD)
             if poll is not None:
                 poll()
         code = int(node.done.result() or 0)

@@ -12,6 +12,7 @@ CLOCK_TOPIC = "/clock"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 ASSEMBLY_STATE_TOPIC = NAMESPACE + "/assembly_state"
 STEP_ACK_TOPIC = NAMESPACE + "/assembly_manager/step_ack"
+PLANT_STEP_TOPIC = NAMESPACE + "/plant/step"
 APPEND_SERVICE = NAMESPACE + "/plant/append_substructure"
 PLANT_CONTROL_SERVICE = NAMESPACE + "/plant/control"
 MANAGER_CONTROL_SERVICE = NAMESPACE + "/assembly_manager/control"
@@ -44,7 +45,7 @@ def qos_profiles():
 
     Returns a dict with:
 
-    ``measurement``, ``control``, ``step_ack``
+    ``measurement``, ``control``, ``step_ack``, ``plant_step``
         RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000: lockstep traffic, one
         writer per topic; the depth lets a slow reader (a recorder) fall
         1000 steps behind before a reliable writer overwrites what it has
@@ -73,6 +74,7 @@ def qos_profiles():
         "measurement": lockstep,
         "control": lockstep,
         "step_ack": lockstep,
+        "plant_step": lockstep,
         "assembly_state": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
         "clock": profile(10),
         "diagnostics": profile(10),

@@ -32,7 +32,7 @@ from controller_nodes import ros_graph
 from controller_nodes.node_runtime import run_node
 from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV
 from controller_nodes.node_parameters import ParameterSpec, declare_parameters
-from lss_msgs.msg import AssemblyState, ControlCommand, StepAck, SubstructureInfo, SubstructureMeasurement
+from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
 from lss_msgs.srv import AppendSubstructure, ManagerControl
 from sim_node.dynamics.assembly_schedule import AssemblySchedule
 from sim_node.dynamics.plan import load_plan
@@ -71,11 +71,10 @@ class AssemblyManagerNode(Node):
         self.attached_at: List[float] = []
         self.children: Dict[int, subprocess.Popen] = {}
         self.started: set = set()
-        self.meas: Dict[int, Dict[int, float]] = {}  # step -> {index: y}
+        self.pending_steps: Dict[int, PlantStep] = {}  # steps received while busy with an append
         self.peak_u: Dict[int, float] = {}
         self.peak_y: Dict[int, float] = {}
-        self.sub_meas: Dict[int, object] = {}
-        self.sub_cmd: Dict[int, object] = {}
+        self.create_subscription(PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["plant_step"])
         self.phase = "connecting"
         self.busy = False
         self.finished = False
@@ -153,11 +152,6 @@ class AssemblyManagerNode(Node):
             x += self.lengths[name]
         return msg
 
-    def _watch(self, i: int) -> None:
-        self.sub_meas[i] = self.create_subscription(SubstructureMeasurement, ros_graph.measurement_topic(i),
-                                                    self._on_measurement, self.qos["measurement"])
-        self.sub_cmd[i] = self.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_command, self.qos["control"])
-
     def _append(self, names, t: float, then) -> None:
         """Ask the plant to attach ``names`` in order; then publish the state, start controllers, call ``then``."""
         names = list(names)
@@ -177,8 +171,6 @@ class AssemblyManagerNode(Node):
                 return
             self.types.append(name)
             self.attached_at.append(t)
-            i = len(self.types)
-            self._watch(i)
             self.state_pub.publish(self._state_msg())
             self._append(names, t, then)
 
@@ -225,36 +217,31 @@ class AssemblyManagerNode(Node):
         self.phase = "running"
         self.get_logger().info(f"run started: {res.message}")
 
-    def _on_command(self, msg: ControlCommand) -> None:
-        self.peak_u[msg.substructure] = max(self.peak_u.get(msg.substructure, 0.0), abs(msg.u))
-
-    def _on_measurement(self, msg: SubstructureMeasurement) -> None:
+    def _on_step(self, msg: PlantStep) -> None:
         if self.phase not in ("starting", "running") or msg.step <= self.last_step:
-            return
-        got = self.meas.setdefault(msg.step, {})
-        got[msg.substructure] = msg.y
-        self.peak_y[msg.substructure] = max(self.peak_y.get(msg.substructure, 0.0), abs(msg.y))
-        n = len(self.types)
-        if len(got) == n and not self.busy and msg.step == self.last_step + 1:
+            return  # before the run, or history of the transient-local topic
+        for i, (y, u) in enumerate(zip(msg.y, msg.u_applied), start=1):
+            self.peak_y[i] = max(self.peak_y.get(i, 0.0), abs(y))
+            self.peak_u[i] = max(self.peak_u.get(i, 0.0), abs(u))
+        self.pending_steps[msg.step] = msg
+        if not self.busy and msg.step == self.last_step + 1:
             self._decide(msg.step)
 
     def _decide(self, k: int) -> None:
-        y = np.array([self.meas[k][i] for i in range(1, len(self.types) + 1)])
-        del self.meas[k]
-        decision = self.schedule.after_step(k, y)
+        msg = self.pending_steps.pop(k)
+        decision = self.schedule.after_step(k, np.asarray(msg.y))
         self.busy = True
 
         def ack():
-            msg = StepAck(step=k, finish=decision.finish)
-            ns = int(round(k * self.plan.h * 1e9))
-            msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
-            self.ack_pub.publish(msg)
+            out = StepAck(step=k, finish=decision.finish)
+            out.header.stamp = msg.header.stamp
+            self.ack_pub.publish(out)
             self.last_step = k
             self.busy = False
             if decision.finish:
                 self.state_pub.publish(self._state_msg(finished=True))
                 self._end(0, k)
-            elif k + 1 in self.meas and len(self.meas[k + 1]) == len(self.types):
+            elif k + 1 in self.pending_steps:
                 self._decide(k + 1)
 
         if decision.append:

@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 from controller_nodes import ros_graph
 from controller_nodes.node_runtime import run_node
 from controller_nodes.node_parameters import ParameterSpec, declare_parameters
-from lss_msgs.msg import ControlCommand, StepAck, SubstructureMeasurement
+from lss_msgs.msg import ControlCommand, PlantStep, StepAck, SubstructureMeasurement
 from lss_msgs.srv import AppendSubstructure, ManagerControl
 from sim_node.dynamics.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
 from sim_node.dynamics.simulation import StructureSimulator
@@ -92,6 +92,7 @@ class PlantNode(Node):
         self._qos = qos
         self.clock_pub = self.create_publisher(Clock, ros_graph.CLOCK_TOPIC, qos["clock"])
         self.diag_pub = self.create_publisher(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, qos["diagnostics"])
+        self.step_pub = self.create_publisher(PlantStep, ros_graph.PLANT_STEP_TOPIC, qos["plant_step"])
         self.meas_pubs: List = []
         self.cmd_subs: List = []
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"])
@@ -229,6 +230,10 @@ class PlantNode(Node):
         self.wait_started = time.monotonic()
         self.clock_pub.publish(Clock(clock=stamp))
         out = self.sim.outputs()
+        step = PlantStep(step=k, stage=n, y=out.y.tolist(), ydot=out.ydot.tolist(), tip_z=out.tip_z.tolist(),
+                         u_applied=(self.u_last if k else np.zeros(n)).tolist())
+        step.header.stamp = stamp
+        self.step_pub.publish(step)
         for i in range(n):
             msg = SubstructureMeasurement()
             msg.header.stamp = stamp

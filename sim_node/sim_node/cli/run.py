@@ -137,7 +137,9 @@ def run(args) -> int:
            f"params_file:={params_file}", f"bag:={bag}", f"record:={'false' if args.no_record else 'true'}"]
     t0 = time.monotonic()
     with open(out / "launch.log", "wb") as log:
-        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+        # Its own session: a Ctrl-C on the terminal reaches lss run only, which forwards one SIGINT
+        # (a second one would make the launcher escalate at once).
+        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         progress = Progress(domain, len(plan.stages))
         try:
             while proc.poll() is None:

@@ -314,7 +314,14 @@ def main(args=None) -> None:
     node = None
     status = 0
     try:
-        node = RecorderNode()
+        try:
+            node = RecorderNode()
+        except RecorderConfigError:
+            raise
+        except Exception:
+            if rclpy.ok():
+                raise
+            return  # SIGINT/SIGTERM while the node was being made: nothing recorded
         executor = EventsExecutor()
         executor.add_node(node)
         # Not executor.spin(): in rclpy 7.1.6 the EventsExecutor's spin() (and any

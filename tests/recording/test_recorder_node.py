@@ -1,0 +1,212 @@
+"""The recorder node in a subprocess, fed by publishers of this test process.
+
+DDS stays on loopback (tests/conftest.py sets ROS_AUTOMATIC_DISCOVERY_RANGE)
+in the domain $ROS_DOMAIN_ID, which the subprocess inherits.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+lss_msgs = pytest.importorskip("lss_msgs.msg")
+
+from controller_nodes.ros_graph import (  # noqa: E402
+    ASSEMBLY_STATE_TOPIC,
+    STEP_ACK_TOPIC,
+    measurement_topic,
+    qos_profiles,
+)
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from rosbags.highlevel import AnyReader  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from sim_node.recording import message_definitions as md  # noqa: E402
+from sim_node.recording.rosbag2_writer import read_metadata  # noqa: E402
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", DeprecationWarning)
+    from mcap_ros2.reader import read_ros2_messages  # noqa: E402
+
+RECORDER = [sys.executable, "-c", "from sim_node.recording.recorder_node import main; main()", "--ros-args"]
+
+
+@pytest.fixture()
+def node():
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    n = rclpy.create_node("recorder_test_publisher", context=context)
+    try:
+        yield n
+    finally:
+        n.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def start_recorder(tmp_path: Path, *ros_args: str) -> tuple[subprocess.Popen, Path]:
+    log = tmp_path / f"recorder_{len(list(tmp_path.glob('recorder_*.log')))}.log"
+    env = dict(os.environ)
+    assert env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST" and env.get("ROS_DOMAIN_ID")
+    with open(log, "w") as handle:
+        proc = subprocess.Popen([*RECORDER, *ros_args], env=env, stdout=handle, stderr=subprocess.STDOUT)
+    return proc, log
+
+
+def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=20.0) -> int:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        raise
+
+
+def wait_for(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.01)
+
+
+def publish_at(publisher, messages, rate_hz: float, also=None) -> None:
+    period = 1.0 / rate_hz
+    start = time.monotonic()
+    for k, msg in enumerate(messages):
+        delay = start + k * period - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        publisher.publish(msg)
+        if also is not None:
+            also()
+
+
+def test_recorder_records_latched_periodic_and_late_topics(node, tmp_path):
+    qos = qos_profiles()
+    bag = tmp_path / "run1"
+    latched = node.create_publisher(lss_msgs.AssemblyState, ASSEMBLY_STATE_TOPIC, qos["assembly_state"])
+    state = lss_msgs.AssemblyState(stage=1, plan="c5", stage_started_at=0.0)
+    state.substructures = [lss_msgs.SubstructureInfo(index=1, type_name="truss_bay13", neighbours=[])]
+    latched.publish(state)  # before the recorder exists: only TRANSIENT_LOCAL brings it in
+    measurement = node.create_publisher(lss_msgs.SubstructureMeasurement, measurement_topic(1), qos["measurement"])
+    ignored = node.create_publisher(String, "/elsewhere/chatter", 10)  # matches no pattern
+
+    proc, log = start_recorder(tmp_path, "-p", f"output:={bag}", "-p", "discovery_period:=0.1")
+    try:
+        wait_for(
+            lambda: measurement.get_subscription_count() >= 1 and latched.get_subscription_count() >= 1,
+            30.0,
+            "the recorder's subscriptions",
+        )
+        t_start = time.time_ns()
+        n_measurements = 100
+        msgs = []
+        for k in range(n_measurements):
+            m = lss_msgs.SubstructureMeasurement(stage=1, substructure=1, step=k, y=1e-4 * k, tip_z=-2e-4 * k)
+            m.header.stamp.sec, m.header.stamp.nanosec = k // 100, (k % 100) * 10_000_000
+            msgs.append(m)
+        publish_at(measurement, msgs, 100.0, also=lambda: ignored.publish(String(data="not recorded")))
+
+        late = node.create_publisher(lss_msgs.StepAck, STEP_ACK_TOPIC, qos["step_ack"])  # appears later
+        wait_for(lambda: late.get_subscription_count() >= 1, 30.0, "the subscription to the late topic")
+        n_late = 20
+        publish_at(late, [lss_msgs.StepAck(step=k, finish=k == n_late - 1) for k in range(n_late)], 100.0)
+        time.sleep(1.0)  # let the last messages arrive
+        t_end = time.time_ns()
+        publishers = {
+            t: node.get_publishers_info_by_topic(t) for t in (ASSEMBLY_STATE_TOPIC, measurement_topic(1), STEP_ACK_TOPIC)
+        }
+    finally:
+        returncode = stop(proc, signal.SIGINT)
+    output = log.read_text()
+    assert returncode == 0, output
+
+    info = read_metadata(bag)
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    assert counts == {ASSEMBLY_STATE_TOPIC: 1, measurement_topic(1): n_measurements, STEP_ACK_TOPIC: n_late}
+    assert info["message_count"] == 1 + n_measurements + n_late
+    metas = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in info["topics_with_message_count"]}
+    for topic, key in ((ASSEMBLY_STATE_TOPIC, "assembly_state"), (measurement_topic(1), "measurement")):
+        offered = metas[topic]["offered_qos_profiles"]  # what the publisher offered, as the graph reports it
+        expected = (qos[key].reliability.name.lower(), qos[key].durability.name.lower())
+        assert [(q["reliability"], q["durability"]) for q in offered] == [expected]
+    assert metas[ASSEMBLY_STATE_TOPIC]["offered_qos_profiles"][0]["durability"] == "transient_local"
+    for topic, infos in publishers.items():
+        assert metas[topic]["type_description_hash"] == str(infos[0].topic_type_hash)
+        assert metas[topic]["type_description_hash"] == md.type_description_hash(metas[topic]["type"])
+
+    with AnyReader([bag]) as reader:
+        got = {}
+        for connection, timestamp, raw in reader.messages():
+            assert t_start - 5_000_000_000 <= timestamp <= t_end
+            got.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+    assert [m.step for m in got[measurement_topic(1)]] == list(range(n_measurements))
+    assert [m.tip_z for m in got[measurement_topic(1)]] == [m.tip_z for m in msgs]
+    assert [m.step for m in got[STEP_ACK_TOPIC]] == list(range(n_late))
+    (recorded_state,) = got[ASSEMBLY_STATE_TOPIC]
+    assert (recorded_state.stage, recorded_state.plan) == (1, "c5")
+    assert recorded_state.substructures[0].type_name == "truss_bay13"
+
+    via_mcap = {}
+    for path in info["relative_file_paths"]:
+        for item in read_ros2_messages(str(bag / path)):
+            via_mcap.setdefault(item.channel.topic, []).append(item)
+    assert {t: len(v) for t, v in via_mcap.items()} == counts
+    times = [item.log_time_ns for item in via_mcap[measurement_topic(1)]]
+    assert times == sorted(times)
+    assert [item.ros_msg.step for item in via_mcap[measurement_topic(1)]] == list(range(n_measurements))
+
+
+def test_sigterm_finalizes_and_names_can_be_remapped(node, tmp_path):
+    bag = tmp_path / "idle"
+    proc, log = start_recorder(
+        tmp_path,
+        "-r",
+        "__node:=rec_term",
+        "-r",
+        "__ns:=/recording_test",
+        "-p",
+        f"output:={bag}",
+        "-p",
+        "topics:=['/nothing/**']",
+        "-p",
+        "compression:=none",
+    )
+    try:
+        wait_for(
+            lambda: ("rec_term", "/recording_test") in node.get_node_names_and_namespaces()
+            and "recording to" in log.read_text(),
+            30.0,
+            "the remapped node",
+        )
+    finally:
+        returncode = stop(proc, signal.SIGTERM)
+    assert returncode == 0, log.read_text()
+    info = read_metadata(bag)
+    assert info["message_count"] == 0 and info["relative_file_paths"] == ["idle_0.mcap"]
+    with AnyReader([bag]) as reader:
+        assert list(reader.messages()) == []
+
+
+def test_refuses_a_non_empty_output_directory(tmp_path):
+    bag = tmp_path / "taken"
+    bag.mkdir()
+    (bag / "keep.txt").write_text("mine")
+    proc, log = start_recorder(tmp_path, "-p", f"output:={bag}")
+    assert proc.wait(timeout=30) == 2
+    assert "not empty" in log.read_text()
+    assert os.listdir(bag) == ["keep.txt"]
+    proc, log = start_recorder(tmp_path, "-p", "compression:=bz2", "-p", f"output:={tmp_path / 'other'}")
+    assert proc.wait(timeout=30) == 2
+    assert "compression" in log.read_text()
+    assert not (tmp_path / "other").exists()

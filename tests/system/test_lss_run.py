@@ -1,0 +1,85 @@
+"""``lss run`` end to end: the main job, and Ctrl-C."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from conftest import ros_env
+
+
+def processes_in_domain(domain: int) -> list:
+    """PIDs of live processes whose environment has ROS_DOMAIN_ID=domain (this test's run)."""
+    found = []
+    marker = f"ROS_DOMAIN_ID={domain}".encode()
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            with open(f"/proc/{entry}/environ", "rb") as f:
+                env = f.read().split(b"\0")
+            with open(f"/proc/{entry}/stat") as f:
+                state = f.read().split()[2]
+        except OSError:
+            continue
+        if marker in env and state != "Z":
+            found.append(int(entry))
+    return found
+
+
+def test_ctrl_c_ends_every_process_of_a_run(tmp_path, domain, isolated_db):
+    env = ros_env(domain, LSS_DATABASE=isolated_db)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", "c10", "--out", str(out), "--no-record"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    log = out / "launch.log"
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not (log.is_file() and "started controller 10" in log.read_text()):
+        time.sleep(0.2)
+    assert "started controller 10" in log.read_text()
+    time.sleep(1.0)
+    before = processes_in_domain(domain)
+    assert len(before) >= 1 + 1 + 2 + 10  # lss run, launcher, plant + manager, controllers
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    proc.wait(30)
+    assert time.monotonic() - t0 < 15
+    deadline = time.monotonic() + 10
+    while processes_in_domain(domain) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert processes_in_domain(domain) == []
+    text = log.read_text()
+    assert "SIGINT" in text or "shutting down" in text
+
+
+def test_lss_run_c5_writes_a_summary_equal_to_the_offline_run(tmp_path, domain, isolated_db):
+    import numpy as np
+
+    from sim_node.dynamics.database import open_database
+    from sim_node.dynamics.plan import load_plan
+    from sim_node.offline import simulate_plan
+
+    plan_file = tmp_path / "c5short.yaml"
+    plan_file.write_text("""
+plan:
+  name: c5short
+  sequence: c5
+  t_end: 3.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+""")
+    env = ros_env(domain, LSS_DATABASE=isolated_db)
+    out = tmp_path / "run"
+    res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(plan_file), "--out", str(out),
+                          "--deploy", "composed", "--no-record"], env=env, capture_output=True, text=True, timeout=180)
+    assert res.returncode == 0, res.stdout + res.stderr + (out / "launch.log").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    db = open_database(isolated_db)
+    offline = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)
+    assert summary["stages"] == 5 and summary["steps"] == offline.t.size
+    assert abs(summary["peak_y_m"] - np.abs(offline.y).max()) <= 1e-9 * np.abs(offline.y).max()
+    assert "5 substructures" in res.stdout and "real-time factor" in res.stdout
+    assert processes_in_domain(domain) == []
