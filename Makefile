@@ -25,9 +25,11 @@ $(STAMP): $(SETUP_INPUTS)
 test: setup
 	$(VENV)/bin/python -m pytest -q tests -p no:cacheprovider
 
-# The main job: a full offline assembly run (1 to 10 substructures, controllers on).
+# The main job: a distributed assembly run (1 to 10 substructures, one controller
+# process each), recorded to runs/assembly10/bag.
 run: setup
-	$(VENV)/bin/lss simulate assembly10 --out runs/assembly10.npz
+	rm -rf runs/assembly10
+	$(VENV)/bin/lss run --plan assembly10 --out runs/assembly10
 
 bench: setup
 	$(VENV)/bin/python tests/bench/bench_step.py

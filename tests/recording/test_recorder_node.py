@@ -36,6 +36,9 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore", DeprecationWarning)
     from mcap_ros2.reader import read_ros2_messages  # noqa: E402
 
+# rosbags parses message definitions with lark, which imports the deprecated sre_parse
+pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
+
 RECORDER = [sys.executable, "-c", "from sim_node.recording.recorder_node import main; main()", "--ros-args"]
 
 

@@ -45,6 +45,9 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String  # noqa:
 
 serialize_message = rclpy_serialization.serialize_message
 
+# rosbags parses message definitions with lark, which imports the deprecated sre_parse
+pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
+
 RELIABLE = qos_profile_dict(history="keep_last", depth=100, reliability="reliable", durability="volatile")
 LATCHED = qos_profile_dict(
     history=3, depth=0, reliability=1, durability=1, deadline_ns=None, lifespan_ns=None, liveliness_lease_duration_ns=None
@@ -294,7 +297,7 @@ import os, signal, sys
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 from sim_node.recording.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
-writer = Rosbag2McapWriter(sys.argv[1], chunk_size=256)
+writer = Rosbag2McapWriter(sys.argv[1], chunk_size=256, split_size=4096)
 writer.add_topic("/chatter", "std_msgs/msg/String", qos_profiles_yaml([qos_profile_dict(depth=10)]))
 n = int(sys.argv[2])
 for i in range(n):
@@ -311,31 +314,35 @@ def test_sigkill_leaves_a_bag_readable_after_reindex(tmp_path):
     n = 300
     proc = subprocess.run([sys.executable, "-c", CHILD, str(bag), str(n)], timeout=60, capture_output=True)
     assert proc.returncode == -signal.SIGKILL, proc.stderr.decode()
-    path = bag / "killed_0.mcap"
     assert not (bag / "metadata.yaml").exists()
+    paths = sorted(bag.glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
+    assert len(paths) >= 3  # split files closed before the kill, and the one cut by it
+    *closed, cut = paths
 
-    # Before reindex: no footer, so seeking readers refuse the file ...
+    # The closed files are complete ...
+    before = [m.ros_msg.data for path in closed for m in read_ros2_messages(str(path))]
+    # ... the cut one has no footer, so seeking readers refuse it ...
     with pytest.raises(Exception):
-        list(read_ros2_messages(str(path)))
+        list(read_ros2_messages(str(cut)))
     with pytest.raises(Exception):
-        with Rosbag2Reader(path) as reader:
+        with Rosbag2Reader(cut) as reader:
             list(reader.messages())
     # ... but a linear reader gets every complete chunk: all flushed messages.
-    linear = []
-    with open(path, "rb") as handle, pytest.raises(Exception):
+    with open(cut, "rb") as handle, pytest.raises(Exception):
         for _, _, message in NonSeekingReader(handle).iter_messages(log_time_order=False):
-            linear.append(message.log_time)
-    assert linear == [1000 + i for i in range(n)]
+            before.append(message.data)
+    assert len(before) == n
 
     info = reindex(bag)
-    assert info["message_count"] == n == info["files"][0]["message_count"]
+    assert info["message_count"] == n == sum(f["message_count"] for f in info["files"])
+    assert info["relative_file_paths"] == [p.name for p in paths]
     assert info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"] == [qos_profile_dict(depth=10)]
     assert read_metadata(bag) == info
-    got = [m.ros_msg.data for m in read_ros2_messages(str(path))]
+    got = [m.ros_msg.data for path in paths for m in read_ros2_messages(str(path))]
     assert got == [f"m{i}" for i in range(n)]
     with AnyReader([bag]) as reader:
         data = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
-        assert reader.connections[0].topic == "/chatter"
+        assert {c.topic for c in reader.connections} == {"/chatter"}
     assert data == got
     assert not list(bag.glob("*.recovering"))
 
