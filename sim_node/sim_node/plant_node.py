@@ -280,6 +280,9 @@ class PlantNode(Node):
         self._try_advance()
 
     def _on_ack(self, msg: StepAck) -> None:
+        if self.p["mode"] == "free_running":
+            self.finish_requested = self.finish_requested or msg.finish  # not paced by acks
+            return
         if msg.step == self.k:
             self.ack_step = msg.step
             self.finish_requested = self.finish_requested or msg.finish

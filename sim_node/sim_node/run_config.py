@@ -15,7 +15,7 @@ from sim_node.dynamics.plan import Plan
 
 
 def plant_parameters(plan: Plan, database: str = "", method: str = "mdma", mode: str = "lockstep",
-                     timeout_policy: str = "hold_last", command_timeout: float = 1.0) -> dict:
+                     timeout_policy: str = "hold_last", command_timeout: float = 1.0, real_time_factor: float = 1.0) -> dict:
     """Parameters of ``/lss/plant`` for ``plan``.
 
     The plant takes one disturbance; a plan with more than one load is
@@ -31,6 +31,7 @@ def plant_parameters(plan: Plan, database: str = "", method: str = "mdma", mode:
         "mass": plan.mass,
         "method": method,
         "mode": mode,
+        "real_time_factor": float(real_time_factor),
         "t_end": 0.0,  # the manager ends the run (at the plan's t_end or after the last stage)
         "expect_controllers": bool(plan.controller.enabled),
         "gate_on_manager": True,

@@ -83,3 +83,94 @@ plan:
     assert abs(summary["peak_y_m"] - np.abs(offline.y).max()) <= 1e-9 * np.abs(offline.y).max()
     assert "5 substructures" in res.stdout and "real-time factor" in res.stdout
     assert processes_in_domain(domain) == []
+
+
+C5_SHORT = """
+plan:
+  name: c5short
+  sequence: c5
+  t_end: 3.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+
+def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, domain, isolated_db):
+    """Read from outside with rosbags: measurements equal the offline loop, commands are Eq. 23 of them."""
+    import numpy as np
+    from rosbags.highlevel import AnyReader
+
+    from controller_nodes.laws.consensus_pd import PAPER_GAINS
+    from sim_node.dynamics.database import open_database
+    from sim_node.dynamics.plan import load_plan
+    from sim_node.offline import simulate_plan
+
+    plan_file = tmp_path / "c5short.yaml"
+    plan_file.write_text(C5_SHORT)
+    out = tmp_path / "run"
+    res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(plan_file), "--out", str(out)],
+                         env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=180)
+    assert res.returncode == 0, res.stdout + res.stderr
+    meas, cmds = {}, {}
+    with AnyReader([out / "bag"]) as reader:
+        for con, _, raw in reader.messages():
+            if con.topic.endswith("/measurement"):
+                m = reader.deserialize(raw, con.msgtype)
+                meas[(m.step, m.substructure)] = (m.y, m.ydot)
+            elif con.topic.endswith("/control"):
+                c = reader.deserialize(raw, con.msgtype)
+                cmds[(c.step, c.substructure)] = c.u
+    db = open_database(isolated_db)
+    off = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)
+    steps, n = off.y.shape
+    assert len(meas) == len(cmds) == steps * n
+    y = np.array([[meas[(k, i + 1)][0] for i in range(n)] for k in range(steps)])
+    yd = np.array([[meas[(k, i + 1)][1] for i in range(n)] for k in range(steps)])
+    u = np.array([[cmds[(k, i + 1)] for i in range(n)] for k in range(steps)])
+    assert np.abs(y - off.y).max() <= 1e-9 * np.abs(off.y).max()
+    assert np.abs(u - off.u).max() <= 1e-9 * np.abs(off.u).max()
+    for i in range(n):
+        g = PAPER_GAINS["last" if i == n - 1 else ("first" if i == 0 else "middle")]
+        expected = g.kp * y[:, i] + g.kd * yd[:, i]
+        for j in (i - 1, i + 1):
+            if 0 <= j < n:
+                expected = expected + g.kc * (y[:, i] - y[:, j]) + g.kcd * (yd[:, i] - yd[:, j])
+        assert np.allclose(u[:, i], expected, rtol=1e-12, atol=1e-15)
+
+
+def test_free_running_plant_is_paced_by_the_wall_clock(tmp_path, domain, isolated_db):
+    plan_file = tmp_path / "c5short.yaml"
+    plan_file.write_text(C5_SHORT.replace("t_end: 3.0", "t_end: 2.0"))
+    out = tmp_path / "run"
+    t0 = time.monotonic()
+    res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(plan_file), "--out", str(out),
+                          "--no-record", "--free-running", "2.0"],
+                         env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=180)
+    assert res.returncode == 0, res.stdout + res.stderr + (out / "launch.log").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["t_end_s"] >= 2.0
+    # 2 s of simulated time at a real-time factor of 2: at least 1 s of wall time once running.
+    assert time.monotonic() - t0 >= 1.0
+
+
+def test_every_process_of_a_run_stays_on_loopback(tmp_path, domain, isolated_db):
+    env = ros_env(domain, LSS_DATABASE=isolated_db)
+    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE")  # lss run must set it itself
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", "c5", "--out", str(out), "--no-record"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        log = out / "launch.log"
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (log.is_file() and "started controller 5" in log.read_text()):
+            time.sleep(0.2)
+        time.sleep(1.0)
+        pids = [p for p in processes_in_domain(domain) if p != proc.pid]
+        assert len(pids) >= 8
+        for pid in pids:
+            with open(f"/proc/{pid}/environ", "rb") as f:
+                assert b"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST" in f.read().split(b"\0"), pid
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(30)

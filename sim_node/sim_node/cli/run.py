@@ -37,6 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--timeout-policy", choices=("hold_last", "zero", "abort"), default="hold_last",
                    help="a controller command missing after --command-timeout becomes: the last one, zero, or aborts the run")
     p.add_argument("--command-timeout", type=float, default=1.0, help="wall s to wait for a command (default 1.0)")
+    p.add_argument("--free-running", type=float, default=None, metavar="RTF",
+                   help="free-running plant paced at this real-time factor (simulated s per wall s) instead of lockstep: "
+                   "it steps with the latest commands and does not wait (hardware-in-the-loop style; not deterministic)")
     p.add_argument("--respawn", action="store_true", help="restart a controller process that dies")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
     p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
@@ -124,7 +127,8 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     plan_ref = str(Path(plan.source).resolve()) if plan.source else args.plan
     params = {
-        "/lss/plant": plant_parameters(plan, str(db_path), args.method, "lockstep", args.timeout_policy, args.command_timeout),
+        "/lss/plant": plant_parameters(plan, str(db_path), args.method, "free_running" if args.free_running else "lockstep",
+                                       args.timeout_policy, args.command_timeout, args.free_running or 1.0),
         "/lss/assembly_manager": manager_parameters(plan_ref, str(db_path), args.deploy, str(out / "summary.json"),
                                                     args.respawn, str(out / "controllers")),
         "/lss/controller_container": controller_parameters_for(plan),
