@@ -23,6 +23,9 @@ setup(
         ],
         "lss.control_laws": [
             "pd_consensus = controller_nodes.laws.consensus_pd:ConsensusPD",
+            "pd_local = controller_nodes.laws.simple_laws:PDLocal",
+            "off = controller_nodes.laws.simple_laws:Off",
+            "dvf = controller_nodes.laws.simple_laws:DirectVelocityFeedback",
         ],
     },
 )

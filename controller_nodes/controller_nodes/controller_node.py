@@ -22,14 +22,42 @@ from controller_nodes import ros_graph
 from controller_nodes.node_runtime import run_node
 from controller_nodes.laws.base import POSITIONS, Measurement, position_of
 from controller_nodes.laws.consensus_pd import PAPER_GAINS
-from controller_nodes.laws.registry import create_law, registered_laws
+from controller_nodes.laws.registry import create_law, law_class, registered_laws
 from controller_nodes.node_parameters import ParameterSpec, declare_parameters
 from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
+from lss_msgs.srv import SwitchControlLaw
 
 
 #: A process started with this variable set to a pid exits when that process is gone
 #: (the assembly manager sets it for the controllers it starts: no orphans, even after a SIGKILL).
 EXIT_WITH_PARENT_ENV = "LSS_EXIT_WITH_PARENT"
+
+
+def parse_law_params(text: str) -> Dict[str, float]:
+    """'a=1,b.c=2.5' -> {'a': 1.0, 'b.c': 2.5}; ValueError on a malformed item."""
+    out: Dict[str, float] = {}
+    for item in filter(None, (x.strip() for x in text.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"law_params item {item!r} must be name=number")
+        out[key.strip()] = float(value)
+    return out
+
+
+def _law_params_problem(text: str):
+    try:
+        parse_law_params(text)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def initial_law_parameters(law: str, values: dict) -> Dict[str, float]:
+    """The law's parameters from the node's ``gains.*`` (those the law takes) and ``law_params``."""
+    accepted = set(law_class(law).PARAMETERS)
+    params = {name[len("gains."):]: v for name, v in values.items() if name.startswith("gains.") and name[len("gains."):] in accepted}
+    params.update(parse_law_params(values.get("law_params", "")))
+    return params
 
 
 def controller_parameters() -> tuple:
@@ -39,6 +67,8 @@ def controller_parameters() -> tuple:
         ParameterSpec("law", "pd_consensus", "control law, a name registered in the lss.control_laws entry-point group",
                       check=lambda v: None if v in registered_laws() else f"law = {v!r}: not registered ({', '.join(sorted(registered_laws()))})"),
     ]
+    specs.append(ParameterSpec("law_params", "", "law parameters as name=value pairs separated by commas, e.g. "
+                               "'last.kd=20,kp=80' (override gains.*)", check=_law_params_problem))
     units = {"kp": "N/m", "kd": "N s/m", "kc": "N/m", "kcd": "N s/m"}
     for pos in POSITIONS:
         for name, unit in units.items():
@@ -58,8 +88,9 @@ class ControllerNode(Node):
         self.index = int(self.p["substructure"])
         if self.index < 1:
             raise ValueError(f"node {self.get_fully_qualified_name()}: parameter substructure must be set to a 1-based index")
-        gains = {pos: {g: self.p[f"gains.{pos}.{g}"] for g in ("kp", "kd", "kc", "kcd")} for pos in POSITIONS}
-        self.law = create_law(self.p["law"], gains)
+        self.law = create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p))
+        self.pending_law = None  # (law, first step) of a switch not yet in effect
+        self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
         self.stage = 0  # stage of the assembly state known
         self.neighbours: List[int] = []
@@ -124,6 +155,10 @@ class ControllerNode(Node):
             return  # wait for the assembly state of this stage
         if any(j not in got for j in self.neighbours):
             return
+        if self.pending_law is not None and step >= self.pending_law[1]:
+            self.law = self.pending_law[0]
+            self.pending_law = None
+            self.get_logger().info(f"law {self.law.name} in effect from step {step}")
         own = Measurement(got[self.index][0], got[self.index][1])
         nbs = [Measurement(got[j][0], got[j][1]) for j in self.neighbours]
         u = self.law.compute(own, nbs, position_of(self.index, self.n_present))
@@ -134,6 +169,44 @@ class ControllerNode(Node):
             del self.buffer[s]
         self.answered = step
         self.pub.publish(msg)
+
+
+    def _on_switch(self, request, response):
+        """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).
+
+        STRICT fails, changing nothing, on any error; BEST_EFFORT answers ok
+        when the requested law and parameters are already in place. The new
+        law computes every step from ``at_step`` on (0: the next step this
+        node computes); ``effective_step`` reports that step.
+        """
+        strict = request.strictness == SwitchControlLaw.Request.STRICT
+        response.ok, response.effective_step = False, 0
+        if request.substructure not in (0, self.index):
+            response.message = f"this is the controller of substructure {self.index}, not {request.substructure}"
+            return response
+        if len(request.param_names) != len(request.param_values):
+            response.message = "param_names and param_values differ in length"
+            return response
+        try:
+            law = create_law(request.law, dict(zip(request.param_names, request.param_values)))
+        except ValueError as exc:
+            response.message = str(exc)
+            return response
+        next_step = self.answered + 1
+        at = int(request.at_step) or next_step
+        if at < next_step:
+            response.message = f"step {at} is already computed (next step is {next_step})"
+            return response
+        current = self.pending_law[0] if self.pending_law is not None else self.law
+        if law.same_as(current) and not strict:
+            response.ok, response.effective_step = True, at
+            response.message = f"{law.name} with these parameters is already in place"
+            return response
+        self.pending_law = (law, at)
+        response.ok, response.effective_step = True, at
+        response.message = f"controller {self.index}: {law.name} from step {at}"
+        self.get_logger().info(response.message)
+        return response
 
 
 def main(args=None) -> int:

@@ -40,6 +40,11 @@ def controller_node_name(index: int) -> str:
     return f"controller_{index}"
 
 
+def switch_law_service(index: int) -> str:
+    """``/lss/controller_<i>/switch_law`` (lss_msgs/srv/SwitchControlLaw)."""
+    return f"{NAMESPACE}/{controller_node_name(index)}/switch_law"
+
+
 def qos_profiles():
     """The QoS profiles, built on demand so this module imports without rclpy.
 

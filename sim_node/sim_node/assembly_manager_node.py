@@ -33,9 +33,10 @@ from controller_nodes.node_runtime import run_node
 from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV
 from controller_nodes.node_parameters import ParameterSpec, declare_parameters
 from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
-from lss_msgs.srv import AppendSubstructure, ManagerControl
+from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
 from sim_node.dynamics.assembly_schedule import AssemblySchedule
 from sim_node.dynamics.plan import load_plan
+from sim_node.run_config import law_params_text
 
 DEPLOYMENTS = ("process", "composed", "none")
 
@@ -67,6 +68,13 @@ class AssemblyManagerNode(Node):
         self.append_client = self.create_client(AppendSubstructure, ros_graph.APPEND_SERVICE)
         self.plant_client = self.create_client(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE)
         self.create_service(ManagerControl, ros_graph.MANAGER_CONTROL_SERVICE, self._on_control)
+        # Clients of every controller's switch service, created up front (never inside a callback).
+        self.switch_clients = {i: self.create_client(SwitchControlLaw, ros_graph.switch_law_service(i))
+                               for i in range(1, len(self.plan.stages) + 1)}
+        self.swap_queue: List[tuple] = []  # (swap, step) waiting for the controller's service
+        self.swaps_in_flight = 0
+        self.swaps_then = None
+        self.swap_results: List[dict] = []
         self.types: List[str] = []
         self.attached_at: List[float] = []
         self.children: Dict[int, subprocess.Popen] = {}
@@ -92,9 +100,8 @@ class AssemblyManagerNode(Node):
         c = self.plan.controller
         args = ["--ros-args", "-r", f"__node:={ros_graph.controller_node_name(i)}", "-r", f"__ns:={ros_graph.NAMESPACE}",
                 "-p", f"substructure:={i}", "-p", f"law:={c.law}"]
-        for pos, gains in (c.gains or {}).items():
-            for name, value in gains.items():
-                args += ["-p", f"gains.{pos}.{name}:={float(value)!r}"]
+        if c.params:
+            args += ["-p", f"law_params:={law_params_text(c.params)}"]
         code = "import sys; from controller_nodes.controller_node import main; sys.exit(main())"
         return [sys.executable, "-c", code, *args]
 
@@ -186,6 +193,7 @@ class AssemblyManagerNode(Node):
     # -- the run ------------------------------------------------------------------------
     def _tick(self) -> None:
         self._check_children()
+        self._send_ready_swaps()
         if self.phase == "running" and self.types:
             # The plant publishes every measurement topic; none left means it is gone.
             if self.count_publishers(ros_graph.measurement_topic(1)) == 0:
@@ -206,7 +214,8 @@ class AssemblyManagerNode(Node):
         elif self.phase == "waiting_controllers":
             if self.ack_pub.get_subscription_count() >= 1:  # the plant reads the acks
                 self.phase = "starting"
-                self.plant_client.call_async(ManagerControl.Request(command="start")).add_done_callback(self._started)
+                start = lambda: self.plant_client.call_async(ManagerControl.Request(command="start")).add_done_callback(self._started)  # noqa: E731
+                self._send_swaps(0, start)
 
     def _started(self, future) -> None:
         res = future.result()
@@ -246,7 +255,48 @@ class AssemblyManagerNode(Node):
 
         if decision.append:
             self.get_logger().info(f"stage {len(self.types)} ended at t = {k * self.plan.h:g} s: appending {', '.join(decision.append)}")
-        self._append(decision.append, (k + 1) * self.plan.h, ack)
+        self._append(decision.append, (k + 1) * self.plan.h, lambda: self._send_swaps(k + 1, ack))
+
+    # -- scripted law swaps -----------------------------------------------------
+    def _send_swaps(self, step: int, then) -> None:
+        """Ask the controllers to switch laws from ``step`` on (swaps of the plan due then); then ``then()``.
+
+        Called before the ack of step-1 (or before the start for step 0), so
+        no controller has computed ``step`` yet: the swap is exact.
+        """
+        due = [sw for sw in self.plan.swaps if sw.step(self.plan.h) == step] if self.plan.controller.enabled else []
+        if not due:
+            then()
+            return
+        self.swap_queue.extend((sw, step) for sw in due)
+        self.swaps_then = then
+        self._send_ready_swaps()
+
+    def _send_ready_swaps(self) -> None:
+        for item in list(self.swap_queue):
+            sw, step = item
+            client = self.switch_clients[sw.substructure]
+            if not client.service_is_ready():
+                continue  # a controller just started: try again on the next tick
+            self.swap_queue.remove(item)
+            self.swaps_in_flight += 1
+            req = SwitchControlLaw.Request(substructure=sw.substructure, law=sw.law, strictness=SwitchControlLaw.Request.STRICT,
+                                           at_step=step)
+            req.param_names = list((sw.params or {}).keys())
+            req.param_values = [float(v) for v in (sw.params or {}).values()]
+            client.call_async(req).add_done_callback(lambda fut, sw=sw, step=step: self._swap_done(fut, sw, step))
+
+    def _swap_done(self, future, sw, step: int) -> None:
+        res = future.result()
+        ok = res is not None and res.ok
+        self.swap_results.append({"t": sw.t, "substructure": sw.substructure, "law": sw.law, "params": sw.params or {},
+                                  "step": step, "ok": ok, "message": res.message if res else "no response"})
+        (self.get_logger().info if ok else self.get_logger().error)(
+            f"swap of controller {sw.substructure} to {sw.law} at step {step}: {res.message if res else 'no response'}")
+        self.swaps_in_flight -= 1
+        if not self.swap_queue and self.swaps_in_flight == 0 and self.swaps_then is not None:
+            then, self.swaps_then = self.swaps_then, None
+            then()
 
     def _on_control(self, request, response):
         if request.command == "stop":
@@ -276,6 +326,7 @@ class AssemblyManagerNode(Node):
             "h_s": h,
             "wall_time_s": time.monotonic() - self.t0_wall,
             "deploy": self.p["deploy"],
+            "swaps": self.swap_results,
         }
 
     def _end(self, code: int, last_step: Optional[int] = None) -> None:

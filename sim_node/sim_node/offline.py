@@ -24,7 +24,14 @@ def make_controllers(plan: Plan, n: int):
     """One law object per substructure, or None for open loop."""
     if not plan.controller.enabled:
         return None
-    return [create_law(plan.controller.law, plan.controller.gains) for _ in range(n)]
+    return [create_law(plan.controller.law, plan.controller.params) for _ in range(n)]
+
+
+def apply_swaps(plan: Plan, laws, k: int) -> None:
+    """Replace the laws whose scripted swap falls on step k (before U_k is computed)."""
+    for sw in plan.swaps:
+        if sw.step(plan.h) == k:
+            laws[sw.substructure - 1] = create_law(sw.law, sw.params)
 
 
 def control_commands(laws, out: StepOutputs) -> np.ndarray:
@@ -69,6 +76,8 @@ def simulate_plan(
         n = sim.n_present
         out = sim.outputs()
         decision = schedule.after_step(k, out.y)
+        if laws is not None:
+            apply_swaps(plan, laws, k)
         u = control_commands(laws, out) if laws is not None else np.zeros(n)
         rec["tip_z"][k, :n] = out.tip_z
         rec["y"][k, :n] = out.y

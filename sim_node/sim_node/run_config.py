@@ -59,8 +59,9 @@ def manager_parameters(plan_ref: str, database: str = "", deploy: str = "process
 
 def controller_parameters_for(plan: Plan) -> dict:
     """Parameters shared by every controller (law and gain overrides of the plan)."""
-    params = {"law": plan.controller.law}
-    for pos, gains in (plan.controller.gains or {}).items():
-        for name, value in gains.items():
-            params[f"gains.{pos}.{name}"] = float(value)
-    return params
+    return {"law": plan.controller.law, "law_params": law_params_text(plan.controller.params)}
+
+
+def law_params_text(params) -> str:
+    """{name: value} -> the controllers' ``law_params`` string ('a=1.0,b=2.0'); repr keeps every digit."""
+    return ",".join(f"{k}={float(v)!r}" for k, v in sorted((params or {}).items()))

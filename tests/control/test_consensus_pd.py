@@ -30,16 +30,29 @@ def test_positions():
 
 
 def test_registry_creates_only_registered_laws_and_merges_gains():
-    assert "pd_consensus" in registered_laws()
-    law = create_law("pd_consensus", {"last": {"kd": 20.0}})
+    assert {"pd_consensus", "pd_local", "off", "dvf"} <= set(registered_laws())
+    law = create_law("pd_consensus", {"last.kd": 20.0})
     assert law.gains["last"] == PDGains(100.0, 20.0, 10.0, 1.0)
     assert law.gains["middle"] == PAPER_GAINS["middle"]
+    law = create_law("pd_consensus", {"kp": 80.0})  # an alias sets every position
+    assert [law.gains[p].kp for p in ("first", "middle", "last")] == [80.0, 80.0, 80.0]
     with pytest.raises(ValueError, match="not registered"):
         create_law("os.system")
+    with pytest.raises(ValueError, match="unknown parameter"):
+        create_law("dvf", {"kp": 1.0})
 
 
 def test_gains_must_be_finite_numbers():
     with pytest.raises(ValueError):
-        PDGains(float("nan"), 1.0, 1.0, 1.0)
+        create_law("pd_consensus", {"kp": float("nan")})
     with pytest.raises(ValueError):
-        PDGains(True, 1.0, 1.0, 1.0)
+        create_law("pd_consensus", {"last.kd": True})
+
+
+def test_laws_without_coordination():
+    own, nbs = Measurement(0.01, -0.02), [Measurement(0.5, 0.5)]
+    # pd_local: 100*0.01 + 5*(-0.02), the neighbour ignored; last: kd = 50.
+    assert create_law("pd_local").compute(own, nbs, "middle") == pytest.approx(1.0 - 0.1, abs=1e-15)
+    assert create_law("pd_local").compute(own, nbs, "last") == pytest.approx(1.0 - 1.0, abs=1e-15)
+    assert create_law("off").compute(own, nbs, "first") == 0.0
+    assert create_law("dvf", {"gain": 30.0}).compute(own, nbs, "middle") == pytest.approx(-0.6, abs=1e-15)

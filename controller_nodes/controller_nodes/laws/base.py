@@ -7,8 +7,9 @@ The plant applies the force -U_i on the actuator frame (MODEL.md section 4).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Dict, Mapping, Sequence, Tuple
 
 #: Positions of a substructure in the chain; gains may differ by position.
 POSITIONS = ("first", "middle", "last")
@@ -38,15 +39,40 @@ def position_of(index: int, n_substructures: int) -> str:
 class ControlLaw:
     """Base class of control laws.
 
-    Subclasses set ``name`` and implement :meth:`compute`. ``parameters``
-    maps parameter names to floats; laws validate them in ``__init__``.
+    A subclass sets ``name``, ``description`` and ``PARAMETERS`` (flat
+    parameter name -> (default, description with unit)) and implements
+    :meth:`compute`. ``ALIASES`` may map a short name to several parameters
+    (``kp`` -> ``first.kp``, ``middle.kp``, ``last.kp``). Parameters are
+    floats; unknown names and non-finite values raise ValueError.
     """
 
     name = "base"
+    description = ""
+    PARAMETERS: Mapping[str, Tuple[float, str]] = {}
+    ALIASES: Mapping[str, Tuple[str, ...]] = {}
 
     def __init__(self, **parameters: float) -> None:
-        self.parameters: Mapping[str, float] = dict(parameters)
+        values: Dict[str, float] = {k: float(d) for k, (d, _) in self.PARAMETERS.items()}
+        for key, value in parameters.items():
+            targets = self.ALIASES.get(key, (key,))
+            if any(t not in self.PARAMETERS for t in targets):
+                allowed = sorted(set(self.PARAMETERS) | set(self.ALIASES))
+                raise ValueError(f"law {self.name}: unknown parameter {key!r} (allowed: {', '.join(allowed) or 'none'})")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"law {self.name}: parameter {key} = {value!r} must be a finite number")
+            for t in targets:
+                values[t] = float(value)
+        self.parameters: Mapping[str, float] = values
 
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
         """U_i in newtons for this step."""
         raise NotImplementedError
+
+    def same_as(self, other: "ControlLaw") -> bool:
+        """Same law with the same parameters (a switch to it changes nothing)."""
+        return type(self) is type(other) and dict(self.parameters) == dict(other.parameters)
+
+
+def positional(gains: Mapping[str, Mapping[str, float]], units: Mapping[str, str], what: str) -> Dict[str, Tuple[float, str]]:
+    """PARAMETERS of a position-dependent law: ``<position>.<gain>`` for every position."""
+    return {f"{pos}.{g}": (float(v), f"{what} {g} on the {pos} substructure, {units[g]}") for pos in POSITIONS for g, v in gains[pos].items()}

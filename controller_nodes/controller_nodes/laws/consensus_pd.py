@@ -7,11 +7,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from .base import POSITIONS, ControlLaw, Measurement
+from .base import POSITIONS, ControlLaw, Measurement, positional
 
 
 @dataclass(frozen=True)
@@ -23,12 +22,6 @@ class PDGains:
     kc: float
     kcd: float
 
-    def __post_init__(self):
-        for name in ("kp", "kd", "kc", "kcd"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"gain {name} = {value!r}: must be a finite number")
-
 
 #: Eq. 24 of the paper: Kd = 50 N·s/m on the last substructure, 5 elsewhere.
 PAPER_GAINS: Mapping[str, PDGains] = {
@@ -36,6 +29,8 @@ PAPER_GAINS: Mapping[str, PDGains] = {
     "middle": PDGains(kp=100.0, kd=5.0, kc=10.0, kcd=1.0),
     "last": PDGains(kp=100.0, kd=50.0, kc=10.0, kcd=1.0),
 }
+
+GAIN_UNITS = {"kp": "N/m", "kd": "N s/m", "kc": "N/m", "kcd": "N s/m"}
 
 
 def consensus_pd(gains: PDGains, own: Measurement, neighbours: Sequence[Measurement]) -> float:
@@ -49,21 +44,18 @@ def consensus_pd(gains: PDGains, own: Measurement, neighbours: Sequence[Measurem
 class ConsensusPD(ControlLaw):
     """Eq. 23 with position-dependent gains (default: Eq. 24).
 
-    Parameters
-    ----------
-    gains : mapping position -> PDGains, optional
-        Gains for "first", "middle" and "last"; defaults to :data:`PAPER_GAINS`.
+    Parameters ``<position>.<gain>`` (e.g. ``last.kd``); ``kp``, ``kd``,
+    ``kc``, ``kcd`` set a gain for every position.
     """
 
     name = "pd_consensus"
+    description = "Eq. 23: PD on own y plus consensus terms with the neighbours (gains of Eq. 24)"
+    PARAMETERS = positional({p: g.__dict__ for p, g in PAPER_GAINS.items()}, GAIN_UNITS, "Eq. 23")
+    ALIASES = {g: tuple(f"{p}.{g}" for p in POSITIONS) for g in GAIN_UNITS}
 
-    def __init__(self, gains: Mapping[str, PDGains] | None = None) -> None:
-        gains = dict(PAPER_GAINS if gains is None else gains)
-        missing = [p for p in POSITIONS if p not in gains]
-        if missing:
-            raise ValueError(f"gains for positions {missing} missing")
-        super().__init__()
-        self.gains = gains
+    def __init__(self, **parameters: float) -> None:
+        super().__init__(**parameters)
+        self.gains = {p: PDGains(**{g: self.parameters[f"{p}.{g}"] for g in GAIN_UNITS}) for p in POSITIONS}
 
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
         return consensus_pd(self.gains[position], own, neighbours)

@@ -70,3 +70,31 @@ class ProgressBar:
         if done >= total:
             self.stream.write("\n")
         self.stream.flush()
+
+
+def with_cli_swaps(plan, swaps):
+    """The plan with ``--swap T:SUB:LAW[:k=v,...]`` options added to its swaps."""
+    from dataclasses import replace
+
+    from sim_node.dynamics.plan import parse_swap
+
+    if not swaps:
+        return plan
+    return replace(plan, swaps=tuple(plan.swaps) + tuple(parse_swap(text, len(plan.stages)) for text in swaps))
+
+
+def write_plan_with_swaps(plan, path):
+    """Write ``plan``'s source file again with its swaps (all of them) to ``path``; returns path."""
+    from pathlib import Path
+
+    from sim_node.dynamics.yaml_io import read_yaml
+    import yaml
+
+    data = read_yaml(plan.source)
+    data["plan"]["swaps"] = [
+        {"t": sw.t, "substructure": sw.substructure, "law": sw.law, **({"params": dict(sw.params)} if sw.params else {})}
+        for sw in plan.swaps
+    ]
+    data["plan"]["name"] = plan.name
+    Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
+    return Path(path)

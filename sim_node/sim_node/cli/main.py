@@ -8,6 +8,7 @@ exposes ``register(subparsers)``, which adds its parser and sets
 from __future__ import annotations
 
 import argparse
+import os
 import importlib
 import sys
 
@@ -19,7 +20,10 @@ SUBCOMMAND_MODULES = (
     "sim_node.cli.modes",
     "sim_node.cli.simulate",
     "sim_node.cli.run",
+    "sim_node.cli.controller",
     "sim_node.cli.launch",
+    "sim_node.cli.bag",
+    "sim_node.cli.plot",
 )
 
 
@@ -43,6 +47,9 @@ def main(argv=None) -> int:
     except InputError as exc:
         print(f"lss {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. head
+        sys.stdout = open(os.devnull, "w")
+        return 0
     except KeyboardInterrupt:
         print(f"lss {args.command}: interrupted", file=sys.stderr)
         return 130

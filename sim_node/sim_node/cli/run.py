@@ -16,7 +16,7 @@ import threading
 import time
 from pathlib import Path
 
-from .common import add_database_option
+from .common import add_database_option, with_cli_swaps, write_plan_with_swaps
 
 LAUNCH_FILES = {"process": "lss_run.launch.yaml", "composed": "lss_run_composed.launch.yaml"}
 
@@ -40,6 +40,9 @@ def register(subparsers) -> None:
     p.add_argument("--free-running", type=float, default=None, metavar="RTF",
                    help="free-running plant paced at this real-time factor (simulated s per wall s) instead of lockstep: "
                    "it steps with the latest commands and does not wait (hardware-in-the-loop style; not deterministic)")
+    p.add_argument("--swap", action="append", default=[], metavar="T:SUB:LAW[:k=v,...]",
+                   help="switch substructure SUB's control law to LAW (with parameters k=v) at the first step with t >= T s; "
+                   "repeatable; added to the plan's swaps")
     p.add_argument("--respawn", action="store_true", help="restart a controller process that dies")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
     p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
@@ -118,6 +121,7 @@ def run(args) -> int:
     db_path = Path(args.database) if args.database else default_database_path()
     db = open_database(db_path, create=True, readonly=True)
     plan = load_plan(args.plan, sequences=db.sequence)
+    plan = with_cli_swaps(plan, args.swap)
     for name in {s.type_name for s in plan.stages}:
         db.load_model(name)  # unknown or broken types fail before anything starts
     out = Path(args.out or f"runs/{plan.name}-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
@@ -126,6 +130,9 @@ def run(args) -> int:
         raise InputError("--out", "out", str(out), "holds a bag already: choose another directory")
     out.mkdir(parents=True, exist_ok=True)
     plan_ref = str(Path(plan.source).resolve()) if plan.source else args.plan
+    if args.swap:
+        # The manager reads the plan from a file: write the plan with the added swaps next to the run.
+        plan_ref = str(write_plan_with_swaps(plan, out / "plan.yaml"))
     params = {
         "/lss/plant": plant_parameters(plan, str(db_path), args.method, "free_running" if args.free_running else "lockstep",
                                        args.timeout_policy, args.command_timeout, args.free_running or 1.0),

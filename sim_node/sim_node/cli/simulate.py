@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .common import ProgressBar, add_database_option, open_db
+from .common import ProgressBar, add_database_option, open_db, with_cli_swaps
 
 
 def register(subparsers) -> None:
@@ -25,6 +25,9 @@ def register(subparsers) -> None:
     p.add_argument("--mass", choices=("consistent", "lumped"), default=None, help="element mass matrix (default: the plan's, consistent)")
     p.add_argument("--out", metavar="FILE.npz", required=True,
                    help="output: t (steps+1), tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)")
+    p.add_argument("--swap", action="append", default=[], metavar="T:SUB:LAW[:k=v,...]",
+                   help="switch substructure SUB's control law to LAW (with parameters k=v) at the first step with t >= T s; "
+                   "repeatable; added to the plan's swaps")
     add_database_option(p)
     p.set_defaults(func=run)
 
@@ -39,6 +42,7 @@ def run(args) -> int:
     db = open_db(args)
     plan = load_plan(args.plan or args.case, sequences=db.sequence)
     plan = plan.with_overrides(h=args.h, rho_inf=args.rho_inf, t_end=args.t_end, mass=args.mass)
+    plan = with_cli_swaps(plan, args.swap)
     cache = {}
 
     def models(name):

@@ -53,9 +53,29 @@ class LoadSpec:
 
 @dataclass(frozen=True)
 class ControllerSpec:
+    """The controllers of a run: ``law`` with flat ``params`` (e.g. ``last.kd``).
+
+    A plan's nested ``gains: {position: {gain: value}}`` arrives flattened in ``params``.
+    """
+
     enabled: bool = False
     law: str = "pd_consensus"
-    gains: Optional[dict] = None  # position -> {kp, kd, kc, kcd}
+    params: Optional[dict] = None
+
+
+@dataclass(frozen=True)
+class SwapSpec:
+    """Switch substructure ``substructure``'s law at the first step with t_k ≥ ``t`` (s)."""
+
+    t: float
+    substructure: int
+    law: str
+    params: Optional[dict] = None
+
+    def step(self, h: float) -> int:
+        """The first step k with k h ≥ t."""
+        k = int(math.ceil(self.t / h - 1e-9))
+        return max(k, 0)
 
 
 @dataclass(frozen=True)
@@ -71,6 +91,7 @@ class Plan:
     description: str = ""
     source: str = ""
     stage_end: Optional[StageEndRule] = None  # None: stages start at their ``start`` times
+    swaps: Tuple[SwapSpec, ...] = ()
 
     @property
     def n_steps(self) -> int:
@@ -83,10 +104,12 @@ class Plan:
         return plan
 
 
-_PLAN_FIELDS = {"name", "description", "sequence", "stages", "stage_interval", "stage_end", "loads", "controller", "t_end", "h", "rho_inf", "mass"}
+_PLAN_FIELDS = {"name", "description", "sequence", "stages", "stage_interval", "stage_end", "loads", "controller", "swaps",
+                "t_end", "h", "rho_inf", "mass"}
 _STAGE_END_FIELDS = {"rule", "duration", "threshold", "hold", "min_duration", "max_duration"}
 _LOAD_FIELDS = {"target", "frame", "force", "start", "end", "each_stage"}
-_CONTROLLER_FIELDS = {"enabled", "law", "gains"}
+_CONTROLLER_FIELDS = {"enabled", "law", "gains", "params"}
+_SWAP_FIELDS = {"t", "substructure", "law", "params"}
 _STAGE_FIELDS = {"type", "start"}
 
 
@@ -191,14 +214,36 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
     enabled = c.get("enabled", False)
     if not isinstance(enabled, bool):
         raise InputError(src, "plan.controller.enabled", enabled, "must be true or false")
+    params = {}
     gains = c.get("gains")
     if gains is not None:
         _mapping(src, "plan.controller.gains", gains, {"first", "middle", "last"})
         for pos, g in gains.items():
             _mapping(src, f"plan.controller.gains.{pos}", g, {"kp", "kd", "kc", "kcd"})
             for k, v in g.items():
-                _number(src, f"plan.controller.gains.{pos}.{k}", v)
-    controller = ControllerSpec(enabled, str(c.get("law", "pd_consensus")), gains)
+                params[f"{pos}.{k}"] = _number(src, f"plan.controller.gains.{pos}.{k}", v)
+    for k, v in _mapping(src, "plan.controller.params", c.get("params", {}), set(c.get("params", {}) or {})).items():
+        params[str(k)] = _number(src, f"plan.controller.params.{k}", v)
+    law = str(c.get("law", "pd_consensus"))
+    _check_law(src, "plan.controller", law, params)
+    controller = ControllerSpec(enabled, law, params or None)
+    swaps = []
+    raw_swaps = p.get("swaps", [])
+    if not isinstance(raw_swaps, list):
+        raise InputError(src, "plan.swaps", raw_swaps, "must be a list")
+    for i, sw in enumerate(raw_swaps):
+        fld = f"plan.swaps[{i}]"
+        sw = _mapping(src, fld, sw, _SWAP_FIELDS)
+        sub = sw.get("substructure")
+        if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= len(stages):
+            raise InputError(src, f"{fld}.substructure", sub, f"must be a substructure number 1..{len(stages)}")
+        sparams = {str(k): _number(src, f"{fld}.params.{k}", v)
+                   for k, v in _mapping(src, f"{fld}.params", sw.get("params", {}), set(sw.get("params", {}) or {})).items()}
+        law_name = sw.get("law")
+        if not isinstance(law_name, str):
+            raise InputError(src, f"{fld}.law", law_name, "must be a control-law name")
+        _check_law(src, fld, law_name, sparams)
+        swaps.append(SwapSpec(_number(src, f"{fld}.t", sw.get("t"), nonneg=True), sub, law_name, sparams or None))
     stage_end = None
     if p.get("stage_end") is not None:
         se = _mapping(src, "plan.stage_end", p["stage_end"], _STAGE_END_FIELDS)
@@ -221,9 +266,45 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
         description=str(p.get("description", "")),
         source=src,
         stage_end=stage_end,
+        swaps=tuple(swaps),
     )
     _check_numbers(plan, src)
     return plan
+
+
+def _check_law(src: str, fld: str, law: str, params: dict) -> None:
+    """The law must be registered and accept ``params`` (checked before anything runs)."""
+    from controller_nodes.laws.registry import create_law
+
+    try:
+        create_law(law, params)
+    except ValueError as exc:
+        raise InputError(src, f"{fld}.law", law, str(exc)) from None
+
+
+def parse_swap(text: str, n_substructures: int, source: str = "--swap") -> SwapSpec:
+    """``T:SUB:LAW[:k=v,...]`` -> SwapSpec (the command-line form of a plan's swap)."""
+    parts = text.split(":", 3)
+    if len(parts) < 3:
+        raise InputError(source, "swap", text, "must be T:SUB:LAW[:k=v,...]")
+    try:
+        t, sub = float(parts[0]), int(parts[1])
+    except ValueError:
+        raise InputError(source, "swap", text, "T must be a time in s and SUB a substructure number") from None
+    if not (math.isfinite(t) and t >= 0) or not 1 <= sub <= n_substructures:
+        raise InputError(source, "swap", text, f"needs T >= 0 and 1 <= SUB <= {n_substructures}")
+    params = {}
+    if len(parts) == 4 and parts[3]:
+        for item in parts[3].split(","):
+            key, sep, value = item.partition("=")
+            try:
+                params[key.strip()] = float(value)
+            except ValueError:
+                raise InputError(source, "swap", text, f"parameter {item!r} must be name=number") from None
+            if not sep:
+                raise InputError(source, "swap", text, f"parameter {item!r} must be name=number")
+    _check_law(source, "swap", parts[2], params)
+    return SwapSpec(t, sub, parts[2], params or None)
 
 
 def load_plan(name_or_path: str, sequences=None) -> Plan:
