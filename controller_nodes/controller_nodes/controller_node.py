@@ -99,6 +99,7 @@ class ControllerNode(Node):
         self.subs: Dict[int, object] = {}
         self.pub = self.create_publisher(ControlCommand, ros_graph.control_topic(self.index), self.qos["control"])
         self.answered = -1  # last step answered
+        self.newest_own = -1  # newest step of our own measurement seen
         self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"])
         # A chain's neighbours are i-1 and i+1: subscribe to all three topics now. Entities
         # are never created inside callbacks (the EventsExecutor can deadlock on that).
@@ -141,13 +142,15 @@ class ControllerNode(Node):
         """A step-k measurement of substructure j (own or a neighbour's)."""
         if msg.step <= self.answered:
             return  # history of a transient-local topic, or a duplicate
+        if j == self.index:
+            self.newest_own = max(self.newest_own, msg.step)
         self.buffer.setdefault(msg.step, {})[j] = (msg.y, msg.ydot, msg.stage, msg.header.stamp)
         self._try(msg.step)
 
     def _try(self, step: int) -> None:
         got = self.buffer.get(step)
-        if not got or self.index not in got:
-            return
+        if not got or self.index not in got or step < self.newest_own:
+            return  # a node started late answers the newest step only, not the topic's history
         for old in [s for s in self.buffer if s < step]:
             del self.buffer[old]  # neighbours' history older than our first own step
         own_stage = got[self.index][2]

@@ -13,6 +13,7 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 ASSEMBLY_STATE_TOPIC = NAMESPACE + "/assembly_state"
 STEP_ACK_TOPIC = NAMESPACE + "/assembly_manager/step_ack"
 PLANT_STEP_TOPIC = NAMESPACE + "/plant/step"
+VISUALIZATION_TOPIC = NAMESPACE + "/visualization"
 APPEND_SERVICE = NAMESPACE + "/plant/append_substructure"
 PLANT_CONTROL_SERVICE = NAMESPACE + "/plant/control"
 MANAGER_CONTROL_SERVICE = NAMESPACE + "/assembly_manager/control"
@@ -66,6 +67,9 @@ def qos_profiles():
         subscriptions of ``use_sim_time`` nodes).
     ``diagnostics``
         RELIABLE, VOLATILE, KEEP_LAST 10.
+    ``visualization``
+        RELIABLE, VOLATILE, KEEP_LAST 10: the plant's live 3-D view
+        (visualization_msgs/MarkerArray); reliable and best-effort readers (RViz) both match.
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -83,4 +87,5 @@ def qos_profiles():
         "assembly_state": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
         "clock": profile(10),
         "diagnostics": profile(10),
+        "visualization": profile(10),
     }

@@ -277,6 +277,7 @@ class PlantNode(Node):
         if self.lost[idx]:
             self.lost[idx] = False
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
+            self.get_logger().info(f"controller {i} answers again at step {self.k}")
         self._try_advance()
 
     def _on_ack(self, msg: StepAck) -> None:

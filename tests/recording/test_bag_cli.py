@@ -76,7 +76,7 @@ def test_info_prints_ros2_bag_info_format(tmp_path, capsys, utc):
     total = sum((bag / f).stat().st_size for f in wrote["files"])
     assert 1024 <= total < 1024**2
     duration = wrote["end"] - wrote["start"]
-    assert duration == 990_000_001
+    assert duration == 990_000_000
 
     code, out, err = run_lss(capsys, "bag", "info", str(bag))
     assert code == 0 and err == ""
@@ -90,9 +90,9 @@ def test_info_prints_ros2_bag_info_format(tmp_path, capsys, utc):
         f"Bag size:          {total / 1024:.1f} KiB",
         "Storage id:        mcap",
         "ROS Distro:        jazzy",
-        "Duration:          0.990000001s",
+        "Duration:          0.990000000s",
         "Start:             Nov 14 2023 22:13:20.123456789 (1700000000.123456789)",
-        "End:               Nov 14 2023 22:13:21.113456790 (1700000001.113456790)",
+        "End:               Nov 14 2023 22:13:21.113456789 (1700000001.113456789)",
         "Messages:          125",
         "Topic information: Topic: /a/count | Type: std_msgs/msg/Int32 | Count: 25 | Serialization Format: cdr",
         pad + "  QoS: reliable, transient_local, depth 1",
@@ -200,7 +200,7 @@ def test_record_command_line():
     assert cmd[:3] == [sys.executable, "-c", "import sys; from sim_node.recording.recorder_node import main; sys.exit(main())"]
     params = dict(a.split(":=", 1) for a in cmd[cmd.index("--ros-args") + 1 :] if a != "-p")
     assert params == {
-        "output": str(Path("out").absolute()),
+        "output": f"'{Path('out').absolute()}'",
         "topics": "['/a','/b/c','/lss/**']",
         "split_size": "4096",
         "split_duration": "2.5",
@@ -210,6 +210,16 @@ def test_record_command_line():
     assert params["all"] == "true" and "topics" not in params and params["compression"] == "zstd"
     params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-o", "o"]))[5:] if a != "-p")
     assert "topics" not in params and "all" not in params  # the recorder's default topics
+    params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-o", "it's"]))[5:] if a != "-p")
+    assert params["output"].endswith("it''s'")  # YAML single quotes
+
+
+def test_record_options_match_the_recorder():
+    from sim_node.cli import bag
+    from sim_node.recording import recorder_node
+
+    assert bag.COMPRESSIONS == recorder_node.COMPRESSIONS
+    assert bag.MIN_SPLIT_SIZE == recorder_node.MIN_SPLIT_SIZE
 
 
 def test_record_via_cli_until_sigint(tmp_path):

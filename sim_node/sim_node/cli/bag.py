@@ -28,15 +28,14 @@ import time
 from pathlib import Path
 
 from sim_node.dynamics.errors import InputError
+from sim_node.recording.rosbag2_writer import INT64_MAX, MIN_SPLIT_SIZE
 
-#: The recorder's minimum split size (rosbag2_storage_mcap), bytes.
-MIN_SPLIT_SIZE = 1024
+#: The recorder node's ``compression`` choices (recorder_node.COMPRESSIONS; that module imports rclpy).
 COMPRESSIONS = ("zstd", "none")
 #: Topic names and the recorder's patterns (``**``, ``*``, ``?``).
 _TOPIC_RE = re.compile(r"^/?[A-Za-z0-9_~{}*?]+(/[A-Za-z0-9_~{}*?]+)*/?$")
 #: ``format_bag_meta_data``: the longest label ("Topic information: ") is 19 characters.
 INDENT = 19
-INT64_MAX = 2**63 - 1
 PR_SET_PDEATHSIG = 1
 
 
@@ -108,7 +107,7 @@ def recorder_command(args) -> list[str]:
         raise InputError("command line", "-a/TOPIC", " ".join(args.topics), "give either -a or topics, not both")
     topics = []
     for topic in args.topics:
-        if not _TOPIC_RE.match(topic) or "'" in topic:
+        if not _TOPIC_RE.match(topic):
             raise InputError("command line", "TOPIC", topic, "not a topic name or pattern (letters, digits, _, /, *, ?)")
         topics.append(topic if topic.startswith("/") else "/" + topic)
     if args.split_size < 0 or 0 < args.split_size < MIN_SPLIT_SIZE:
@@ -116,11 +115,11 @@ def recorder_command(args) -> list[str]:
     if not math.isfinite(args.split_duration) or args.split_duration < 0:
         raise InputError("--split-duration", "split_duration", args.split_duration, "must be a finite number of s >= 0")
 
-    params = {"output": str(output.absolute())}
+    params = {"output": _yaml_quoted(str(output.absolute()))}  # -p values are YAML: a path like 1e3 stays a string
     if args.all:
         params["all"] = "true"
     elif topics:
-        params["topics"] = "[" + ",".join(f"'{t}'" for t in topics) + "]"
+        params["topics"] = "[" + ",".join(_yaml_quoted(t) for t in topics) + "]"
     params["split_size"] = str(int(args.split_size))
     params["split_duration"] = repr(float(args.split_duration))
     params["compression"] = args.compression
@@ -129,6 +128,10 @@ def recorder_command(args) -> list[str]:
     for name, value in params.items():
         cmd += ["-p", f"{name}:={value}"]
     return cmd
+
+
+def _yaml_quoted(text: str) -> str:
+    return "'" + text.replace("'", "''") + "'"
 
 
 def _child_setup(parent: int):
@@ -152,7 +155,8 @@ def _child_setup(parent: int):
 def run_record(args) -> int:
     cmd = recorder_command(args)
     env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # DDS on loopback unless asked otherwise
     forwarded = []
     proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, preexec_fn=_child_setup(os.getpid()))
 

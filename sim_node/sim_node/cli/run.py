@@ -137,7 +137,7 @@ def run(args) -> int:
         "/lss/plant": plant_parameters(plan, str(db_path), args.method, "free_running" if args.free_running else "lockstep",
                                        args.timeout_policy, args.command_timeout, args.free_running or 1.0),
         "/lss/assembly_manager": manager_parameters(plan_ref, str(db_path), args.deploy, str(out / "summary.json"),
-                                                    args.respawn, str(out / "controllers")),
+                                                    args.respawn or plan.controller.respawn, str(out / "controllers")),
         "/lss/controller_container": controller_parameters_for(plan),
     }
     params_file = out / "params.yaml"

@@ -61,6 +61,7 @@ class ControllerSpec:
     enabled: bool = False
     law: str = "pd_consensus"
     params: Optional[dict] = None
+    respawn: bool = False  # the manager restarts a controller process that dies
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,7 @@ _PLAN_FIELDS = {"name", "description", "sequence", "stages", "stage_interval", "
                 "t_end", "h", "rho_inf", "mass"}
 _STAGE_END_FIELDS = {"rule", "duration", "threshold", "hold", "min_duration", "max_duration"}
 _LOAD_FIELDS = {"target", "frame", "force", "start", "end", "each_stage"}
-_CONTROLLER_FIELDS = {"enabled", "law", "gains", "params"}
+_CONTROLLER_FIELDS = {"enabled", "law", "gains", "params", "respawn"}
 _SWAP_FIELDS = {"t", "substructure", "law", "params"}
 _STAGE_FIELDS = {"type", "start"}
 
@@ -226,7 +227,10 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
         params[str(k)] = _number(src, f"plan.controller.params.{k}", v)
     law = str(c.get("law", "pd_consensus"))
     _check_law(src, "plan.controller", law, params)
-    controller = ControllerSpec(enabled, law, params or None)
+    respawn = c.get("respawn", False)
+    if not isinstance(respawn, bool):
+        raise InputError(src, "plan.controller.respawn", respawn, "must be true or false")
+    controller = ControllerSpec(enabled, law, params or None, respawn)
     swaps = []
     raw_swaps = p.get("swaps", [])
     if not isinstance(raw_swaps, list):

@@ -1,0 +1,209 @@
+"""Riding through faults: a killed controller, garbage commands, a killed plant, bad input."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from collector import Collector
+from conftest import node_cmd, ros_env, write_params
+from test_lss_run import processes_in_domain
+
+PLAN = """
+plan:
+  name: c5long
+  sequence: c5
+  t_end: {t_end}
+  loads:
+    - {{target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}}
+  controller: {{enabled: true, law: pd_consensus, respawn: {respawn}}}
+"""
+
+
+def _pid_of(pattern: str, domain: int) -> int:
+    for pid in processes_in_domain(domain):
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            if re.search(pattern.encode(), f.read().replace(b"\0", b" ")):
+                return pid
+    raise AssertionError(f"no process matches {pattern}")
+
+
+def _lss_run(tmp_path, domain, isolated_db, plan_text, *extra):
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(plan_text)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(plan_file), "--out", str(out), *extra],
+                            env=ros_env(domain, LSS_DATABASE=isolated_db), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return proc, out
+
+
+def _wait_for(path, text, timeout=90):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.is_file() and text in path.read_text():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"{text!r} not in {path}")
+
+
+def _wait_for_steps(domain, steps=200, timeout=120):
+    """Until the run has stepped past ``steps`` (watched through the measurement topics)."""
+    col = Collector(domain, 1)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and max((k for k, _ in col.measurements), default=-1) < steps:
+            time.sleep(0.1)
+        assert max((k for k, _ in col.measurements), default=-1) >= steps
+    finally:
+        col.close()
+
+
+def _bag(out):
+    """Commands per substructure {i: {step: (u, log_time_ns)}} and the plant's step log times."""
+    from rosbags.highlevel import AnyReader
+
+    cmds, steps = {}, {}
+    with AnyReader([out / "bag"]) as reader:
+        for con, t, raw in reader.messages():
+            if con.topic.endswith("/control"):
+                c = reader.deserialize(raw, con.msgtype)
+                cmds.setdefault(c.substructure, {})[c.step] = (c.u, t)
+            elif con.topic == "/lss/plant/step":
+                steps[reader.deserialize(raw, con.msgtype).step] = t
+    return cmds, steps
+
+
+def test_a_killed_controller_makes_the_plant_apply_its_policy_and_go_on(tmp_path, domain, isolated_db):
+    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="false"))
+    _wait_for_steps(domain)
+    os.kill(_pid_of(r"substructure:=3 ", domain), signal.SIGKILL)
+    text, _ = proc.communicate(timeout=240)
+    assert proc.returncode == 0, text
+    log = (out / "launch.log").read_text()
+    noticed = re.search(r"no command from controller 3 for step (\d+) after ([0-9.]+) s: hold_last", log)
+    assert noticed, log
+    assert 1.0 <= float(noticed.group(2)) < 2.0  # command_timeout = 1 s, checked every 5 ms
+    assert json.loads((out / "summary.json").read_text())["steps"] == 2001
+    cmds, steps = _bag(out)
+    lost = int(noticed.group(1))
+    assert max(cmds[3]) == lost - 1 and max(cmds[2]) == 2000  # 3 fell silent, the others went on to the end
+
+
+def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, isolated_db):
+    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="true"))
+    _wait_for_steps(domain)
+    os.kill(_pid_of(r"substructure:=3 ", domain), signal.SIGKILL)
+    text, _ = proc.communicate(timeout=240)
+    assert proc.returncode == 0, text
+    log = (out / "launch.log").read_text()
+    assert "controller 3 exited with code -9" in log and log.count("started controller 3 ") == 2
+    cmds, steps = _bag(out)
+    # The plant held the last command while the new process started (or waited, if it was quick),
+    # and controller 3 computes every step again from the one it rejoined at to the end.
+    answered = sorted(cmds[3])
+    missing = sorted(set(range(2001)) - set(answered))
+    assert answered[-1] == 2000
+    if missing:
+        assert missing == list(range(missing[0], missing[-1] + 1))
+        rejoined = re.search(r"controller 3 answers again at step (\d+)", log)
+        assert rejoined and int(rejoined.group(1)) == missing[-1] + 1
+    gaps = np.diff([steps[k] for k in sorted(steps)]) * 1e-9
+    print(f"longest wait for a step: {gaps.max():.2f} s; steps held by the policy: {len(missing)}")
+    assert gaps.max() < 5.0
+
+
+def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, domain, processes, isolated_db):
+    import rclpy
+    from rclpy.context import Context
+
+    from controller_nodes import ros_graph
+    from lss_msgs.msg import ControlCommand
+    from sim_node.dynamics.database import open_database
+    from sim_node.dynamics.plan import load_plan
+    from sim_node.offline import simulate_plan
+    from sim_node.run_config import manager_parameters, plant_parameters
+
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(PLAN.format(t_end=3.0, respawn="false"))
+    db = open_database(isolated_db, create=True)
+    plan = load_plan(str(plan_file), sequences=db.sequence)
+    params = write_params(tmp_path / "params.yaml", {
+        "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
+        "/lss/assembly_manager": manager_parameters(str(plan_file), database=str(isolated_db), summary=str(tmp_path / "s.json")),
+    })
+    env = ros_env(domain, LSS_DATABASE=isolated_db)
+    col = Collector(domain, 5)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    rogue = rclpy.create_node("rogue", context=ctx)
+    pub = rogue.create_publisher(ControlCommand, ros_graph.control_topic(2), ros_graph.qos_profiles()["control"])
+    try:
+        procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+                 processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log")]
+        sent = 0
+        deadline = time.monotonic() + 120
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            k = max((s for s, _ in col.measurements), default=0)
+            for msg in (ControlCommand(substructure=2, step=k, u=float("nan"), law="rogue"),
+                        ControlCommand(substructure=4, step=k, u=1.0, law="rogue"),
+                        ControlCommand(substructure=2, step=0, u=5.0, law="rogue") if k > 5 else None):
+                if msg is not None:
+                    pub.publish(msg)
+                    sent += 1
+            time.sleep(0.01)
+        assert [p.poll() for p in procs] == [0, 0]
+        time.sleep(0.3)
+    finally:
+        col.close()
+        rogue.destroy_node()
+        ctx.try_shutdown()
+    off = simulate_plan(plan, db.load_model)
+    for (k, i), (stage, y, ydot, tip_z) in col.measurements.items():
+        assert abs(y - off.y[k, i - 1]) <= 1e-9 * np.abs(off.y).max()
+    counters = {}
+    for d in col.diagnostics:
+        for st in d.status:
+            for kv in st.values:
+                if kv.key.startswith("rejected_"):
+                    counters[kv.key] = max(counters.get(kv.key, 0), int(kv.value))
+    assert sent > 30
+    assert counters["rejected_nonfinite"] > 0 and counters["rejected_substructure"] > 0 and counters["rejected_stale"] > 0
+
+
+def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
+    from rosbags.highlevel import AnyReader
+
+    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"))
+    _wait_for(out / "launch.log", "run started")
+    time.sleep(3.0)
+    os.kill(_pid_of(r"bin/plant --ros-args", domain), signal.SIGKILL)
+    text, _ = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert "the plant is gone" in (out / "launch.log").read_text()
+    counts = {}
+    with AnyReader([out / "bag"]) as reader:
+        for con, _, raw in reader.messages():
+            counts[con.topic] = counts.get(con.topic, 0) + 1
+    assert counts["/lss/substructure_1/measurement"] > 100
+    assert processes_in_domain(domain) == []
+
+
+def test_bad_input_fails_before_anything_starts(tmp_path, domain, isolated_db):
+    cases = {
+        "missing_type.yaml": ("plan:\n  name: x\n  stages: [{type: no_such_truss}]\n  t_end: 1.0\n", "no_such_truss"),
+        "malformed.yaml": ("plan:\n  name: x\n  t_end: [1.0\n", "YAML syntax error"),
+        "range.yaml": ("plan:\n  name: x\n  sequence: c5\n  t_end: 1.0\n  rho_inf: 1.5\n", "rho_inf"),
+    }
+    for name, (text, expected) in cases.items():
+        path = tmp_path / name
+        path.write_text(text)
+        res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(path), "--out", str(tmp_path / name[:-5])],
+                             env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=60)
+        assert res.returncode == 2 and expected in res.stderr and name in res.stderr, (name, res.stderr)
+        assert not (tmp_path / name[:-5] / "launch.log").exists()
+    assert processes_in_domain(domain) == []
