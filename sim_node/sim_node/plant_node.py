@@ -35,6 +35,8 @@ from lss_msgs.msg import ControlCommand, PlantStep, StepAck, SubstructureMeasure
 from lss_msgs.srv import AppendSubstructure, ManagerControl
 from sim_node.dynamics.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
 from sim_node.dynamics.simulation import StructureSimulator
+from sim_node.visualization_markers import truss_marker_array_cdr
+from visualization_msgs.msg import MarkerArray
 
 TIMEOUT_POLICIES = ("hold_last", "zero", "abort")
 MODES = ("lockstep", "free_running")
@@ -62,6 +64,9 @@ PARAMETERS = (
     ParameterSpec("disturbance.end", -1.0, "disturbance window end, s, inclusive (-1 = never ends)", low=-1.0),
     ParameterSpec("disturbance.each_stage", False, "window measured from each stage's start (the assembly impact)"),
     ParameterSpec("status_period", 1.0, "wall s between /diagnostics status reports", low=0.01),
+    ParameterSpec("visualization_rate", 10.0, "live 3-D view on /lss/visualization (MarkerArray), Hz of simulation time (0 = off)",
+                  low=0.0),
+    ParameterSpec("visualization_exaggeration", 100.0, "displacement scale factor of the live 3-D view", low=0.0),
 )
 
 
@@ -93,6 +98,9 @@ class PlantNode(Node):
         self.clock_pub = self.create_publisher(Clock, ros_graph.CLOCK_TOPIC, qos["clock"])
         self.diag_pub = self.create_publisher(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, qos["diagnostics"])
         self.step_pub = self.create_publisher(PlantStep, ros_graph.PLANT_STEP_TOPIC, qos["plant_step"])
+        rate = self.p["visualization_rate"]
+        self.viz_every = max(1, int(round(1.0 / (rate * self.h)))) if rate > 0 else 0  # steps between views
+        self.viz_pub = self.create_publisher(MarkerArray, ros_graph.VISUALIZATION_TOPIC, qos["visualization"]) if self.viz_every else None
         self.meas_pubs: List = []
         self.cmd_subs: List = []
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"])
@@ -240,6 +248,9 @@ class PlantNode(Node):
             msg.stage, msg.substructure, msg.step = n, i + 1, k
             msg.y, msg.ydot, msg.tip_z, msg.tip_zdot = float(out.y[i]), float(out.ydot[i]), float(out.tip_z[i]), float(out.tip_zdot[i])
             self.meas_pubs[i].publish(msg)
+        if self.viz_every and k % self.viz_every == 0:
+            # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
+            self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], stamp))
         if not self.p["expect_controllers"] or k % self.control_every:
             self.have[:] = True
             if k % self.control_every:

@@ -179,9 +179,8 @@ def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
     from rosbags.highlevel import AnyReader
 
     proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"))
-    _wait_for(out / "launch.log", "run started")
-    time.sleep(3.0)
-    os.kill(_pid_of(r"bin/plant --ros-args", domain), signal.SIGKILL)
+    _wait_for_steps(domain)
+    os.kill(_pid_of(r"sim_node.plant_node import main|bin/plant ", domain), signal.SIGKILL)
     text, _ = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert "the plant is gone" in (out / "launch.log").read_text()

@@ -45,6 +45,7 @@ def register(subparsers) -> None:
                    "repeatable; added to the plan's swaps")
     p.add_argument("--respawn", action="store_true", help="restart a controller process that dies")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument("--no-plots", action="store_true", help="do not write the figures into DIR/plots")
     p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
     add_database_option(p)
     p.set_defaults(func=run)
@@ -177,4 +178,8 @@ def run(args) -> int:
     print(f"  settling times (s):    {settle}")
     print(f"  peak control force {summary['peak_control_force_n']:.6g} N, peak |y| {summary['peak_y_m']:.6g} m")
     print(f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor']:.1f} -> {out}")
+    if not args.no_record and not args.no_plots and code == 0:
+        from sim_node.cli.main import main as lss_main
+
+        lss_main(["plot", str(out), "--out", str(out / "plots"), "--database", str(db_path)])
     return code
