@@ -98,3 +98,14 @@ def write_plan_with_swaps(plan, path):
     data["plan"]["name"] = plan.name
     Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
     return Path(path)
+
+
+def check_plan_types(plan, db) -> None:
+    """Every stage's type must be in the database: an error naming the plan file, the stage and the type."""
+    known = {t.name for t in db.list_types()}
+    for i, stage in enumerate(plan.stages):
+        if stage.type_name not in known:
+            raise InputError(plan.source or plan.name, f"plan.stages[{i}].type", stage.type_name,
+                             f"unknown substructure type (database {db.path}: {', '.join(sorted(known))})")
+    for name in {s.type_name for s in plan.stages}:
+        db.load_model(name)  # a corrupt stored model fails here, before anything starts

@@ -16,7 +16,7 @@ import threading
 import time
 from pathlib import Path
 
-from .common import add_database_option, with_cli_swaps, write_plan_with_swaps
+from .common import add_database_option, check_plan_types, with_cli_swaps, write_plan_with_swaps
 
 LAUNCH_FILES = {"process": "lss_run.launch.yaml", "composed": "lss_run_composed.launch.yaml"}
 
@@ -123,8 +123,7 @@ def run(args) -> int:
     db = open_database(db_path, create=True, readonly=True)
     plan = load_plan(args.plan, sequences=db.sequence)
     plan = with_cli_swaps(plan, args.swap)
-    for name in {s.type_name for s in plan.stages}:
-        db.load_model(name)  # unknown or broken types fail before anything starts
+    check_plan_types(plan, db)
     out = Path(args.out or f"runs/{plan.name}-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
     bag = out / "bag"
     if bag.exists() and any(bag.iterdir()):

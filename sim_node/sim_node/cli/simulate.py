@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .common import ProgressBar, add_database_option, open_db, with_cli_swaps
+from .common import ProgressBar, add_database_option, check_plan_types, open_db, with_cli_swaps
 
 
 def register(subparsers) -> None:
@@ -50,8 +50,7 @@ def run(args) -> int:
             cache[name] = db.load_model(name)
         return cache[name]
 
-    for t in {s.type_name for s in plan.stages}:
-        models(t)  # unknown types fail before anything runs
+    check_plan_types(plan, db)
     t0 = time.perf_counter()
     result = simulate_plan(plan, models, args.method, progress=ProgressBar(f"{plan.name} {args.method}"))
     wall = time.perf_counter() - t0
