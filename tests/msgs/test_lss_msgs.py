@@ -62,6 +62,20 @@ MESSAGES = {
         ("plan", "string"),
         ("finished", "bool"),
     ],
+    "StepAck": [
+        ("header", "std_msgs/Header"),
+        ("step", "uint64"),
+        ("finish", "bool"),
+    ],
+    "PlantStep": [
+        ("header", "std_msgs/Header"),
+        ("step", "uint64"),
+        ("stage", "uint32"),
+        ("y", "float64[]"),
+        ("ydot", "float64[]"),
+        ("tip_z", "float64[]"),
+        ("u_applied", "float64[]"),
+    ],
 }
 
 SERVICES = {
@@ -81,6 +95,7 @@ SERVICES = {
             ("param_values", "float64[]"),
             ("strictness", "int32"),
             ("timeout", "builtin_interfaces/Duration"),
+            ("at_step", "uint64"),
         ],
         [("ok", "bool"), ("message", "string"), ("effective_step", "uint64")],
     ),
