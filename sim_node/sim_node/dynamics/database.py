@@ -55,6 +55,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .config_paths import config_dir
+from .durable_files import fsync_directory
 from .errors import InputError
 from .seed import (
     Interface,
@@ -395,21 +396,8 @@ def _move_into_place(tmp: Path, path: Path, replace: bool) -> bool:
             if path.exists():
                 return False
             os.replace(tmp, path)
-    _fsync_dir(path.parent)
+    fsync_directory(path.parent)
     return True
-
-
-def _fsync_dir(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def open_database(path=None, create: bool = True, readonly: bool = True, seed=None) -> "SubstructureDatabase":

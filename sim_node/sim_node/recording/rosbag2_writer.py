@@ -44,6 +44,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import yaml
 
+from sim_node.dynamics.durable_files import fsync_directory
+
 from . import message_definitions
 
 try:  # mcap is imported lazily by nothing else; fail with a clear message
@@ -346,21 +348,8 @@ def _write_metadata_file(directory: Path, metadata: Mapping[str, Any]) -> Path:
         handle.flush()
         os.fsync(handle.fileno())
     os.replace(tmp, path)
-    _fsync_directory(directory)
+    fsync_directory(directory)
     return path
-
-
-def _fsync_directory(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def read_metadata(directory: str | os.PathLike) -> dict[str, Any]:
@@ -672,7 +661,7 @@ class Rosbag2McapWriter:
             stream.fsync()
         finally:
             stream.close()
-        _fsync_directory(self.directory)
+        fsync_directory(self.directory)
 
 
 # ----------------------------------------------------------------- reindex
