@@ -109,9 +109,12 @@ def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, is
     missing = sorted(set(range(2001)) - set(answered))
     assert answered[-1] == 2000
     if missing:
+        # Commands the new process sent for steps the plant had already closed are in the bag
+        # but were rejected as stale; from the step it rejoined at, it computes every step.
         assert missing == list(range(missing[0], missing[-1] + 1))
         rejoined = re.search(r"controller 3 answers again at step (\d+)", log)
-        assert rejoined and int(rejoined.group(1)) == missing[-1] + 1
+        assert rejoined and int(rejoined.group(1)) > missing[-1]
+        assert set(range(int(rejoined.group(1)), 2001)) <= set(answered)
     gaps = np.diff([steps[k] for k in sorted(steps)]) * 1e-9
     # How long the run stood still around the kill (a process start on a loaded 2-core machine: seconds).
     print(f"longest wait for a step: {gaps.max():.2f} s; steps held by the policy: {len(missing)}")

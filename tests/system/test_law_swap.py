@@ -87,7 +87,10 @@ def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_
         deadline = time.monotonic() + 60
         while not any(k[1] == 2 for k in col.commands) and time.monotonic() < deadline:
             time.sleep(0.1)
-        listing = subprocess.run([*lss, "list", "--domain", str(domain)], env=env, capture_output=True, text=True, timeout=60)
+        for _ in range(3):  # graph discovery on a loaded machine may miss a node: ask again
+            listing = subprocess.run([*lss, "list", "--domain", str(domain)], env=env, capture_output=True, text=True, timeout=60)
+            if "/lss/controller_2: law pd_consensus" in listing.stdout:
+                break
         assert "/lss/controller_2: law pd_consensus" in listing.stdout, listing.stdout
         bad = subprocess.run([*lss, "switch", "2", "no_such_law", "--strict", "--domain", str(domain)],
                              env=env, capture_output=True, text=True, timeout=60)
