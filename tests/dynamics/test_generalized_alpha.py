@@ -132,6 +132,28 @@ def test_block_integrator_equals_direct_sparse_factorisation(truss_bay13):
     assert lam_err < 1e-6
 
 
+def test_general_damping_path_equals_direct_sparse_factorisation(truss_bay13):
+    """A type whose C̄ is not β K̄ takes the general d x 3d operator path."""
+    from dataclasses import replace
+
+    damping = (0.002 * truss_bay13.stiffness + 0.05 * truss_bay13.mass_matrix()).tocsr()
+    params = {k: v for k, v in truss_bay13.parameters.items() if k != "damping_beta"}
+    model = replace(truss_bay13, damping=damping, parameters=params)
+    st = build_structure([model] * 3)
+    fast = MDMAIntegrator(st, 0.01, 0.9)
+    assert fast._step_ops[0][0] == "general"
+    b = sp.hstack([st.frame_force_matrix("actuator"), st.frame_force_matrix("tip")]).tocsr()
+    direct = SparseIntegrator(st.mass_matrix(), st.damping_matrix(), st.stiffness_matrix(), b[:, [0, 3, 1, 4, 2, 5]],
+                              st.constraint_matrix(), 0.01, 0.9)
+    f = np.tile([-0.2, 0.5], (3, 1))
+    fast.initialize(f)
+    direct.initialize(f)
+    for _ in range(300):
+        fast.step(f)
+        direct.step(f)
+    assert np.abs(fast.q - direct.q).max() < 1e-9 * np.abs(direct.q).max()
+
+
 def test_constraint_residuals_at_round_off_every_step(truss_bay13):
     st = build_structure([truss_bay13] * 6)
     integ = MDMAIntegrator(st, 0.01, 0.9)

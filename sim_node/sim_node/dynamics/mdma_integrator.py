@@ -77,22 +77,21 @@ def _spd_inverse(a: np.ndarray) -> np.ndarray:
     return 0.5 * (inv + inv.T)
 
 
-def rayleigh_coefficients(model: SubstructureModel):
-    """(α, β) with C̄ = α M̄ + β K̄ exactly (to 1e-12 of |C̄|), or None.
+def stiffness_proportional_beta(model: SubstructureModel):
+    """β with C̄ = β K̄ (to 1e-12 of |C̄|), or None.
 
-    Uses the type's stored parameters ``damping_alpha`` (default 0) and
-    ``damping_beta``; the stored matrices decide.
+    β comes from the type's stored parameter ``damping_beta``; the stored
+    matrices decide whether it holds. (Mass-proportional damping would depend
+    on the mass kind chosen per structure: those types take the general path.)
     """
     beta = model.parameters.get("damping_beta")
-    if beta is None:
+    if beta is None or model.parameters.get("damping_alpha", 0.0):
         return None
-    alpha = model.parameters.get("damping_alpha", 0.0)
     c = model.damping
     diff = c - beta * model.stiffness
-    if alpha:
-        return None  # the mass kind is chosen per structure; keep the general path
+    mismatch = abs(diff).max() if diff.nnz else 0.0
     scale = abs(c).max() if c.nnz else 1.0
-    return (float(alpha), float(beta)) if (abs(diff).max() if diff.nnz else 0.0) <= 1e-12 * scale else None
+    return float(beta) if mismatch <= 1e-12 * scale else None
 
 
 class BlockSaddleFactor:
@@ -213,14 +212,13 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         for grp in self._step_factor.groups:
             m = grp.model
             inputs = frame_force_vectors(m).T @ grp.a_inv
-            ray = rayleigh_coefficients(m)
-            if ray is not None:
-                beta_r = ray[1]
+            beta_r = stiffness_proportional_beta(m)
+            if beta_r is not None:
                 w = w_damp * beta_r + w_stiff
                 s_inv_k = grp.a_inv @ m.stiffness.toarray()
-                # Ŝ⁻¹ r = Ŝ⁻¹ B̄ f - x / w_M - (x - w/w_M ...) folded below, with
-                # x = αm a (mass part), y = Ṽ β + Q̃ (stiffness part)
-                self._step_ops.append(("rayleigh", inputs, s_inv_k.T.copy(), beta_r, w / w_mass, 1.0 / w_mass))
+                # With Ŝ = w_M M̄ + w K̄: Ŝ⁻¹ (M̄ x + K̄ y) = x / w_M + Ŝ⁻¹ K̄ (y - (w / w_M) x),
+                # x = αm a (the mass part of the known right-hand side), y = Q̃ + β Ṽ (the stiffness part).
+                self._step_ops.append(("stiffness_proportional", inputs, s_inv_k.T.copy(), beta_r, w / w_mass, 1.0 / w_mass))
             else:
                 mm, cc, kk = (m.mass_matrix(kind).toarray(), m.damping.toarray(), m.stiffness.toarray())
                 op = np.vstack([alpha_m * mm + c_va * cc + c_qa * kk, cc + c_qv * kk, kk]) @ grp.a_inv
@@ -239,7 +237,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         z = np.empty(self._step_factor.n_dof)
         for grp, op in zip(self._step_factor.groups, self._step_ops):
             a, v, q = grp.gather(self.a), grp.gather(self.v), grp.gather(self.q)
-            if op[0] == "rayleigh":
+            if op[0] == "stiffness_proportional":
                 _, inputs, s_inv_k_t, beta_r, w_ratio, inv_w_m = op
                 x = alpha_m * a  # M̄ part of the known right-hand side
                 v_tilde = v + c_va * a
