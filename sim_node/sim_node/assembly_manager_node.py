@@ -99,9 +99,9 @@ class AssemblyManagerNode(Node):
     def _controller_command(self, i: int) -> List[str]:
         c = self.plan.controller
         args = ["--ros-args", "-r", f"__node:={ros_graph.controller_node_name(i)}", "-r", f"__ns:={ros_graph.NAMESPACE}",
-                "-p", f"substructure:={i}", "-p", f"law:={c.law}"]
+                "-p", f"substructure:={i}", "-p", f"law:='{c.law}'"]  # quoted: YAML would read a law named off as false
         if c.params:
-            args += ["-p", f"law_params:={law_params_text(c.params)}"]
+            args += ["-p", f"law_params:='{law_params_text(c.params)}'"]
         code = "import sys; from controller_nodes.controller_node import main; sys.exit(main())"
         return [sys.executable, "-c", code, *args]
 
@@ -115,6 +115,8 @@ class AssemblyManagerNode(Node):
         env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
                EXIT_WITH_PARENT_ENV: str(os.getpid())}
         self.children[i] = subprocess.Popen(self._controller_command(i), env=env, stdout=out, stderr=subprocess.STDOUT if out else None)
+        if out is not None:
+            out.close()  # the child has its own copy
         self.get_logger().info(f"started controller {i} (pid {self.children[i].pid})")
 
     def _check_children(self) -> None:
