@@ -161,3 +161,13 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
     for (k, i), (stage, y, ydot, tip_z) in collector.measurements.items():
         assert abs(y - open_loop.y[k, i - 1]) <= 1e-9 * np.abs(open_loop.y).max()
     assert len(collector.measurements) == open_loop.y.size
+
+
+def test_a_plan_with_another_law_and_parameters_runs_distributed_as_offline(tmp_path, domain, processes, isolated_db):
+    text = C5_SHORT.replace("t_end: 2.5", "t_end: 0.5").replace("law: pd_consensus}", "law: dvf, params: {gain: 20.0}}")
+    plan, offline, col, summary = _run(tmp_path, domain, processes, text, "process", isolated_db)
+    steps, n = offline.u.shape
+    for k in range(steps):
+        for i in range(n):
+            u, law = col.commands[(k, i + 1)]
+            assert law == "dvf" and abs(u - offline.u[k, i]) <= 1e-9 * np.abs(offline.u).max()
