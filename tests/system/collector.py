@@ -65,6 +65,15 @@ class Collector:
                 self.duplicates["command"] += 1
             self.commands[key] = (c.u, c.law)
 
+    def latest_step(self) -> int:
+        """Newest step measured so far (-1 before the first), safe while the spin thread adds."""
+        with self.lock:
+            return max((k for k, _ in self.measurements), default=-1)
+
+    def has_command_from(self, i: int) -> bool:
+        with self.lock:
+            return any(j == i for _, j in self.commands)
+
     def close(self):
         import rclpy
 

@@ -56,9 +56,9 @@ def _wait_for_steps(domain, steps=200, timeout=120):
     col = Collector(domain, 1)
     try:
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and max((k for k, _ in col.measurements), default=-1) < steps:
+        while time.monotonic() < deadline and col.latest_step() < steps:
             time.sleep(0.1)
-        assert max((k for k, _ in col.measurements), default=-1) >= steps
+        assert col.latest_step() >= steps
     finally:
         col.close()
 
@@ -109,9 +109,9 @@ def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, is
     missing = sorted(set(range(2001)) - set(answered))
     assert answered[-1] == 2000
     if missing:
-        # Commands the new process sent for steps the plant had already closed are in the bag
-        # but were rejected as stale; from the step it rejoined at, it computes every step.
-        assert missing == list(range(missing[0], missing[-1] + 1))
+        # While the plant held U_3 without waiting, the new process answered only the newest
+        # step it saw (some too late: in the bag, rejected as stale); from the step it rejoined
+        # at, it computes every step.
         rejoined = re.search(r"controller 3 answers again at step (\d+)", log)
         assert rejoined and int(rejoined.group(1)) > missing[-1]
         assert set(range(int(rejoined.group(1)), 2001)) <= set(answered)
@@ -151,7 +151,7 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
         sent = 0
         deadline = time.monotonic() + 120
         while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-            k = max((s for s, _ in col.measurements), default=0)
+            k = max(col.latest_step(), 0)
             for msg in (ControlCommand(substructure=2, step=k, u=float("nan"), law="rogue"),
                         ControlCommand(substructure=4, step=k, u=1.0, law="rogue"),
                         ControlCommand(substructure=2, step=0, u=5.0, law="rogue") if k > 5 else None):

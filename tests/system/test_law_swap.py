@@ -85,7 +85,7 @@ def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_
     lss = [sys.executable, "-m", "sim_node.cli.main", "controller"]
     try:
         deadline = time.monotonic() + 60
-        while not any(k[1] == 2 for k in col.commands) and time.monotonic() < deadline:
+        while not col.has_command_from(2) and time.monotonic() < deadline:
             time.sleep(0.1)
         for _ in range(3):  # graph discovery on a loaded machine may miss a node: ask again
             listing = subprocess.run([*lss, "list", "--domain", str(domain)], env=env, capture_output=True, text=True, timeout=60)
