@@ -31,3 +31,26 @@ def isolated_db(tmp_path, monkeypatch):
     path = tmp_path / "substructures.sqlite"
     monkeypatch.setenv("LSS_DATABASE", str(path))
     return path
+
+
+@pytest.fixture(scope="session")
+def eq23_commands():
+    """U of Eq. 23 with the Eq. 24 gains, written out by hand for the tests.
+
+    Returns ``f(y, ydot) -> U``, arrays (steps, N) of a chain of N
+    substructures (neighbours i-1 and i+1; Kd = 50 on the last one).
+    """
+    import numpy as np
+
+    def commands(y, ydot):
+        n = y.shape[1]
+        u = np.empty_like(y)
+        for i in range(n):
+            kp, kd, kc, kcd = 100.0, (50.0 if i == n - 1 else 5.0), 10.0, 1.0
+            u[:, i] = kp * y[:, i] + kd * ydot[:, i]
+            for j in (i - 1, i + 1):
+                if 0 <= j < n:
+                    u[:, i] += kc * (y[:, i] - y[:, j]) + kcd * (ydot[:, i] - ydot[:, j])
+        return u
+
+    return commands

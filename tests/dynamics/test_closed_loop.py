@@ -2,7 +2,6 @@
 
 import numpy as np
 
-from controller_nodes.laws.consensus_pd import PAPER_GAINS
 from sim_node.dynamics.plan import load_plan
 from sim_node.offline import simulate_plan
 
@@ -26,17 +25,9 @@ def test_controller_suppresses_c5_far_faster_than_open_loop(truss_bay13, sequenc
     assert not off.u.any()
 
 
-def test_recorded_commands_are_eq23_of_the_recorded_measurements(truss_bay13, sequences):
+def test_recorded_commands_are_eq23_of_the_recorded_measurements(truss_bay13, sequences, eq23_commands):
     r = _c5(truss_bay13, sequences)
-    y, yd, u = r.y, r.ydot, r.u
-    n = y.shape[1]
-    for i in range(n):
-        g = PAPER_GAINS["last" if i == n - 1 else ("first" if i == 0 else "middle")]
-        expected = g.kp * y[:, i] + g.kd * yd[:, i]
-        for j in (i - 1, i + 1):
-            if 0 <= j < n:
-                expected = expected + g.kc * (y[:, i] - y[:, j]) + g.kcd * (yd[:, i] - yd[:, j])
-        assert np.allclose(u[:, i], expected, rtol=1e-12, atol=1e-15)
+    assert np.allclose(r.u, eq23_commands(r.y, r.ydot), rtol=1e-12, atol=1e-15)
 
 
 def test_disturbance_acts_on_the_newest_tip_until_two_seconds(truss_bay13, sequences):

@@ -9,6 +9,16 @@ import time
 
 from conftest import ros_env
 
+C5_SHORT = """
+plan:
+  name: c5short
+  sequence: c5
+  t_end: 3.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
 
 def processes_in_domain(domain: int) -> list:
     """PIDs of live processes whose environment has ROS_DOMAIN_ID=domain (this test's run)."""
@@ -62,15 +72,7 @@ def test_lss_run_c5_writes_a_summary_equal_to_the_offline_run(tmp_path, domain, 
     from sim_node.offline import simulate_plan
 
     plan_file = tmp_path / "c5short.yaml"
-    plan_file.write_text("""
-plan:
-  name: c5short
-  sequence: c5
-  t_end: 3.0
-  loads:
-    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
-  controller: {enabled: true, law: pd_consensus}
-""")
+    plan_file.write_text(C5_SHORT)
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     out = tmp_path / "run"
     res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(plan_file), "--out", str(out),
@@ -85,23 +87,12 @@ plan:
     assert processes_in_domain(domain) == []
 
 
-C5_SHORT = """
-plan:
-  name: c5short
-  sequence: c5
-  t_end: 3.0
-  loads:
-    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
-  controller: {enabled: true, law: pd_consensus}
-"""
 
-
-def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, domain, isolated_db):
+def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, domain, isolated_db, eq23_commands):
     """Read from outside with rosbags: measurements equal the offline loop, commands are Eq. 23 of them."""
     import numpy as np
     from rosbags.highlevel import AnyReader
 
-    from controller_nodes.laws.consensus_pd import PAPER_GAINS
     from sim_node.dynamics.database import open_database
     from sim_node.dynamics.plan import load_plan
     from sim_node.offline import simulate_plan
@@ -130,13 +121,7 @@ def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, dom
     u = np.array([[cmds[(k, i + 1)] for i in range(n)] for k in range(steps)])
     assert np.abs(y - off.y).max() <= 1e-9 * np.abs(off.y).max()
     assert np.abs(u - off.u).max() <= 1e-9 * np.abs(off.u).max()
-    for i in range(n):
-        g = PAPER_GAINS["last" if i == n - 1 else ("first" if i == 0 else "middle")]
-        expected = g.kp * y[:, i] + g.kd * yd[:, i]
-        for j in (i - 1, i + 1):
-            if 0 <= j < n:
-                expected = expected + g.kc * (y[:, i] - y[:, j]) + g.kcd * (yd[:, i] - yd[:, j])
-        assert np.allclose(u[:, i], expected, rtol=1e-12, atol=1e-15)
+    assert np.allclose(u, eq23_commands(y, yd), rtol=1e-12, atol=1e-15)
 
 
 def test_free_running_plant_is_paced_by_the_wall_clock(tmp_path, domain, isolated_db):
