@@ -4,7 +4,9 @@ PYTHON ?= python3
 VENV := .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
-SETUP_INPUTS := requirements.txt sim_node/setup.py controller_nodes/setup.py tools/build_msgs.sh \
+# The project's Python packages, lowest layer first (README "Architecture").
+PY_PACKAGES := lss_core lss_ros controller_nodes sim_node lss_tools
+SETUP_INPUTS := requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) tools/build_msgs.sh \
 	$(wildcard msgs_config/msg/*.msg msgs_config/srv/*.srv) msgs_config/CMakeLists.txt \
 	msgs_config/package.xml msgs_config/pyproject.toml msgs_config/build-requirements.txt
 
@@ -19,7 +21,7 @@ $(STAMP): $(SETUP_INPUTS)
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
 	bash tools/build_msgs.sh $(VENV)
-	$(VPY) -m pip install --disable-pip-version-check -q --no-deps -e controller_nodes -e sim_node
+	$(VPY) -m pip install --disable-pip-version-check -q --no-deps $(foreach p,$(PY_PACKAGES),-e $(p))
 	touch $(STAMP)
 
 test: setup

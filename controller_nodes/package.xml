@@ -3,12 +3,15 @@
 <package format="3">
   <name>controller_nodes</name>
   <version>0.1.0</version>
-  <description>Control laws (ROS-free) and one vibration-controller node per assembled substructure.</description>
+  <description>One vibration-controller node per assembled substructure, and a container that hosts several.</description>
   <maintainer email="maintainers@users.noreply.lss.example">lss maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>lss_core</exec_depend>
+  <exec_depend>lss_ros</exec_depend>
+  <exec_depend>lss_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

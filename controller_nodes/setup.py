@@ -14,18 +14,12 @@ setup(
     zip_safe=True,
     maintainer="lss maintainers",
     maintainer_email="maintainers@users.noreply.lss.example",
-    description="Control laws (ROS-free) and one controller node per substructure",
+    description="One controller node per substructure, and a container hosting several",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "controller = controller_nodes.controller_node:main",
             "controller_container = controller_nodes.composed:main",
-        ],
-        "lss.control_laws": [
-            "pd_consensus = controller_nodes.laws.consensus_pd:ConsensusPD",
-            "pd_local = controller_nodes.laws.simple_laws:PDLocal",
-            "off = controller_nodes.laws.simple_laws:Off",
-            "dvf = controller_nodes.laws.simple_laws:DirectVelocityFeedback",
-        ],
+        ]
     },
 )

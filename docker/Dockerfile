@@ -8,14 +8,17 @@ FROM ros:jazzy-ros-base
 
 # Python dependencies of the nodes; the recorder's MCAP writer comes from PyPI.
 RUN apt-get update && apt-get install -y --no-install-recommends \
-        python3-numpy python3-scipy python3-yaml python3-pip python3-zstandard python3-lz4 \
+        python3-numpy python3-scipy python3-yaml python3-pydantic python3-pip python3-zstandard python3-lz4 \
         ros-jazzy-rosbag2-storage-mcap ros-jazzy-ros2bag \
     && pip3 install --break-system-packages mcap==1.6.0 \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /ws
 COPY msgs_config src/msgs_config
+COPY lss_core src/lss_core
+COPY lss_ros src/lss_ros
 COPY sim_node src/sim_node
+COPY lss_tools src/lss_tools
 COPY controller_nodes src/controller_nodes
 RUN . /opt/ros/jazzy/setup.sh && colcon build --event-handlers console_direct-
 
@@ -25,4 +28,4 @@ COPY docker/entrypoint.sh /entrypoint.sh
 ENTRYPOINT ["/entrypoint.sh"]
 # `lss run` writes the parameters from the plan and runs msgs_config/launch/lss_run.launch.yaml;
 # with the workspace sourced, `ros2 launch lss_msgs lss_run.launch.yaml params_file:=...` runs it directly.
-CMD ["ros2", "run", "sim_node", "lss", "run", "--plan", "c5", "--out", "/runs/c5"]
+CMD ["ros2", "run", "lss_tools", "lss", "run", "--plan", "c5", "--out", "/runs/c5"]

@@ -3,18 +3,23 @@
 <package format="3">
   <name>sim_node</name>
   <version>0.1.0</version>
-  <description>MDMA dynamics core (ROS-free), plant and assembly-manager nodes, and the lss command line for on-orbit assembly of large space structures.</description>
+  <description>Plant, assembly-manager and recorder nodes of the on-orbit assembly simulator: thin ROS 2 shells over lss_core.</description>
   <maintainer email="maintainers@users.noreply.lss.example">lss maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>lss_core</exec_depend>
+  <exec_depend>lss_ros</exec_depend>
+  <exec_depend>lss_msgs</exec_depend>
+  <exec_depend>controller_nodes</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>controller_nodes</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

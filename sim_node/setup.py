@@ -10,19 +10,18 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml"],
+    install_requires=["setuptools", "numpy"],
     zip_safe=True,
     maintainer="lss maintainers",
     maintainer_email="maintainers@users.noreply.lss.example",
-    description="MDMA dynamics core, plant and assembly-manager nodes, and the lss command line",
+    description="Plant, assembly-manager and recorder nodes: thin ROS 2 shells over lss_core",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "lss = sim_node.cli.main:main",
             "plant = sim_node.plant_node:main",
             "assembly_manager = sim_node.assembly_manager_node:main",
             "container = sim_node.container:main",
-            "recorder = sim_node.recording.recorder_node:main",
+            "recorder = sim_node.recorder_node:main",
         ],
     },
 )

@@ -13,7 +13,7 @@ import pytest  # noqa: E402
 @pytest.fixture(scope="session")
 def truss_bay13():
     """The Table 1 truss, built from its spec (no database)."""
-    from sim_node.dynamics.truss import build_truss_model, truss_bay13_spec
+    from lss_core.dynamics.truss import build_truss_model, truss_bay13_spec
 
     return build_truss_model("truss_bay13", truss_bay13_spec())
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_node.dynamics.simulation import StructureSimulator
-from sim_node.visualization import (
+from lss_core.dynamics.simulation import StructureSimulator
+from lss_core.visualization import (
     ACTUATOR_NAMESPACE,
     FRAME_ID,
     LINE_LIST,

@@ -20,11 +20,11 @@ set +u
 # shellcheck disable=SC1091
 source install/setup.bash
 set -u
-for exe in sim_node/lib/sim_node/plant sim_node/lib/sim_node/assembly_manager sim_node/lib/sim_node/lss \
+for exe in sim_node/lib/sim_node/plant sim_node/lib/sim_node/assembly_manager lss_tools/lib/lss_tools/lss \
            controller_nodes/lib/controller_nodes/controller; do
     [[ -x install/$exe ]] || { echo "missing install/$exe"; exit 1; }
 done
 python -c "import lss_msgs.msg, lss_msgs.srv, sim_node.plant_node, controller_nodes.controller_node; print('imports: ok')"
 [[ -f install/lss_msgs/share/lss_msgs/launch/lss_run.launch.yaml ]] || { echo "launch file not installed"; exit 1; }
-LSS_DATABASE=$(mktemp -d)/db.sqlite install/sim_node/lib/sim_node/lss simulate c5 --t-end 1 --out "$(mktemp -d)/c5.npz"
+LSS_DATABASE=$(mktemp -d)/db.sqlite install/lss_tools/lib/lss_tools/lss simulate c5 --t-end 1 --out "$(mktemp -d)/c5.npz"
 echo "colcon workspace: ok"

@@ -18,10 +18,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from controller_nodes import ros_graph
+from lss_ros import ros_graph
 from controller_nodes.controller_node import ControllerNode, controller_parameters
-from controller_nodes.node_parameters import declare_parameters
-from controller_nodes.node_runtime import run_node
+from lss_ros.node_parameters import declare_parameters
+from lss_ros.node_runtime import run_node
 from lss_msgs.msg import AssemblyState, SubstructureMeasurement
 
 

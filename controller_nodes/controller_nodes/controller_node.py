@@ -18,12 +18,12 @@ from typing import Dict, List
 from rclpy.node import Node
 from rclpy.task import Future
 
-from controller_nodes import ros_graph
-from controller_nodes.node_runtime import run_node
-from controller_nodes.laws.base import POSITIONS, Measurement, position_of
-from controller_nodes.laws.consensus_pd import PAPER_GAINS
-from controller_nodes.laws.registry import create_law, law_class, registered_laws
-from controller_nodes.node_parameters import ParameterSpec, declare_parameters
+from lss_ros import ros_graph
+from lss_ros.node_runtime import run_node
+from lss_core.control.base import POSITIONS, Measurement, position_of
+from lss_core.control.consensus_pd import PAPER_GAINS
+from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
+from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
 from lss_msgs.srv import SwitchControlLaw
 
@@ -31,17 +31,6 @@ from lss_msgs.srv import SwitchControlLaw
 #: A process started with this variable set to a pid exits when that process is gone
 #: (the assembly manager sets it for the controllers it starts: no orphans, even after a SIGKILL).
 EXIT_WITH_PARENT_ENV = "LSS_EXIT_WITH_PARENT"
-
-
-def parse_law_params(text: str) -> Dict[str, float]:
-    """'a=1,b.c=2.5' -> {'a': 1.0, 'b.c': 2.5}; ValueError on a malformed item."""
-    out: Dict[str, float] = {}
-    for item in filter(None, (x.strip() for x in text.split(","))):
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"law_params item {item!r} must be name=number")
-        out[key.strip()] = float(value)
-    return out
 
 
 def _law_params_problem(text: str):

@@ -1,4 +1,4 @@
-# Seed of the substructure database (sim_node.dynamics.database).
+# Seed of the substructure database (lss_core.database).
 # `lss db init` creates the database from this file; `lss db import FILE`
 # adds or replaces types and sequences from a file of the same format.
 # Units are SI. Field reference: README.md, "Substructure database";

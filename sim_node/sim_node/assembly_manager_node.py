@@ -28,15 +28,15 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.task import Future
 
-from controller_nodes import ros_graph
-from controller_nodes.node_runtime import run_node
+from lss_ros import ros_graph
+from lss_ros.node_runtime import run_node
 from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV
-from controller_nodes.node_parameters import ParameterSpec, declare_parameters
+from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
 from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
-from sim_node.dynamics.assembly_schedule import AssemblySchedule
-from sim_node.dynamics.plan import load_plan
-from sim_node.run_config import law_params_text
+from lss_core.assembly_schedule import AssemblySchedule
+from lss_core.plan import load_plan
+from lss_core.control.registry import law_params_text
 
 DEPLOYMENTS = ("process", "composed", "none")
 
@@ -56,7 +56,7 @@ class AssemblyManagerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(ros_graph.MANAGER_NODE, namespace=ros_graph.NAMESPACE, **kwargs)
         self.p = declare_parameters(self, PARAMETERS)
-        from sim_node.dynamics.database import open_database
+        from lss_core.database import open_database
 
         self.db = open_database(self.p["database"] or None, create=True, readonly=True)
         self.plan = load_plan(self.p["plan"], sequences=self.db.sequence)

@@ -10,7 +10,7 @@ those of the multi-process deployment, so a parameters file serves both.
 from __future__ import annotations
 
 from controller_nodes.composed import ControllerContainer
-from controller_nodes.node_runtime import run_node
+from lss_ros.node_runtime import run_node
 from sim_node.assembly_manager_node import AssemblyManagerNode
 from sim_node.plant_node import PlantNode
 

@@ -28,13 +28,13 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from controller_nodes import ros_graph
-from controller_nodes.node_runtime import run_node
-from controller_nodes.node_parameters import ParameterSpec, declare_parameters
+from lss_ros import ros_graph
+from lss_ros.node_runtime import run_node
+from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_msgs.msg import ControlCommand, PlantStep, StepAck, SubstructureMeasurement
 from lss_msgs.srv import AppendSubstructure, ManagerControl
-from sim_node.dynamics.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
-from sim_node.dynamics.simulation import StructureSimulator
+from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
+from lss_core.dynamics.simulation import StructureSimulator
 from sim_node.visualization_markers import truss_marker_array_cdr
 from visualization_msgs.msg import MarkerArray
 
@@ -136,7 +136,7 @@ class PlantNode(Node):
 
     def _models(self, name: str):
         if self._db is None:
-            from sim_node.dynamics.database import open_database
+            from lss_core.database import open_database
 
             self._db = open_database(self.p["database"] or None, create=True, readonly=True)
         return self._db.load_model(name)

@@ -1,15 +1,15 @@
 """The live 3-D view as a ``visualization_msgs/MarkerArray`` (needs the ROS message packages).
 
 :func:`truss_marker_array` builds the message from a
-:class:`~sim_node.dynamics.simulation.StructureSimulator` (the marker data
-come from :mod:`sim_node.visualization`). :func:`truss_marker_array_cdr`
+:class:`~lss_core.dynamics.simulation.StructureSimulator` (the marker data
+come from :mod:`lss_core.visualization`). :func:`truss_marker_array_cdr`
 returns the same message already serialized (CDR; it deserializes to what
 ``rclpy.serialization.serialize_message`` of the message gives), built with
 NumPy. ``Publisher.publish`` takes the bytes as they are. At N = 18 (6264
 points) that is 0.45 ms against 2.4 ms to build the message plus 3.4-4.6 ms
 for ``publish`` to convert it (measured, 2 shared cores).
 
-Each marker: frame ``lss`` (:data:`~sim_node.visualization.FRAME_ID`),
+Each marker: frame ``lss`` (:data:`~lss_core.visualization.FRAME_ID`),
 action ADD, identity pose, lifetime 0 (until replaced), the given stamp.
 """
 
@@ -24,7 +24,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .visualization import FRAME_ID, LINE_LIST, SPHERE_LIST, MarkerData, TrussView, node_displacements
+from lss_core.visualization import FRAME_ID, LINE_LIST, SPHERE_LIST, MarkerData, TrussView, node_displacements
 
 __all__ = ["marker_array", "marker_array_cdr", "truss_marker_array", "truss_marker_array_cdr", "view_of"]
 
@@ -81,7 +81,7 @@ def _points(xyz: np.ndarray) -> list:
 
 
 def marker_array(data, stamp=None) -> MarkerArray:
-    """A MarkerArray from :class:`~sim_node.visualization.MarkerData` items."""
+    """A MarkerArray from :class:`~lss_core.visualization.MarkerData` items."""
     sec, nanosec = _stamp(stamp)
     markers = []
     for d in data:
@@ -176,7 +176,7 @@ def _write_marker(w: _CdrWriter, d: MarkerData, sec: int, nanosec: int) -> None:
 
 
 def marker_array_cdr(data, stamp=None) -> bytes:
-    """The serialized MarkerArray of :class:`~sim_node.visualization.MarkerData` items."""
+    """The serialized MarkerArray of :class:`~lss_core.visualization.MarkerData` items."""
     sec, nanosec = _stamp(stamp)
     data = list(data)
     w = _CdrWriter()

@@ -20,11 +20,11 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 
-from sim_node.dynamics.assembly import build_structure  # noqa: E402
-from sim_node.dynamics.mdma_integrator import MDMAIntegrator  # noqa: E402
-from sim_node.dynamics.sparse_integrator import SparseIntegrator  # noqa: E402
-from sim_node.dynamics.tdma import TDMAIntegrator  # noqa: E402
-from sim_node.dynamics.truss import build_truss_model, truss_bay13_spec  # noqa: E402
+from lss_core.dynamics.assembly import build_structure  # noqa: E402
+from lss_core.dynamics.mdma_integrator import MDMAIntegrator  # noqa: E402
+from lss_core.dynamics.sparse_integrator import SparseIntegrator  # noqa: E402
+from lss_core.dynamics.tdma import TDMAIntegrator  # noqa: E402
+from lss_core.dynamics.truss import build_truss_model, truss_bay13_spec  # noqa: E402
 
 GOAL_US_N18 = 100.0
 

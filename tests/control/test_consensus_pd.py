@@ -2,9 +2,9 @@
 
 import pytest
 
-from controller_nodes.laws.base import Measurement, position_of
-from controller_nodes.laws.consensus_pd import PAPER_GAINS, ConsensusPD, PDGains
-from controller_nodes.laws.registry import create_law, registered_laws
+from lss_core.control.base import Measurement, position_of
+from lss_core.control.consensus_pd import PAPER_GAINS, ConsensusPD, PDGains
+from lss_core.control.registry import create_law, registered_laws
 
 
 def test_eq23_by_hand_for_a_middle_substructure():

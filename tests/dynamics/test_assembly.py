@@ -5,7 +5,7 @@ import hashlib
 import numpy as np
 import scipy.sparse as sp
 
-from sim_node.dynamics.assembly import MDMAStructure
+from lss_core.dynamics.assembly import MDMAStructure
 
 
 def _digest(mat):

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from sim_node.dynamics.plan import load_plan
-from sim_node.offline import simulate_plan
+from lss_core.plan import load_plan
+from lss_core.offline import simulate_plan
 
 
 def _c5(truss_bay13, sequences, enabled=True):

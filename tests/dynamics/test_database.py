@@ -1,4 +1,4 @@
-"""The substructure database (sim_node.dynamics.database) and ``lss db``."""
+"""The substructure database (lss_core.database) and ``lss db``."""
 
 from __future__ import annotations
 
@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 import yaml
 
-from sim_node.cli import db as db_cli
-from sim_node.dynamics import database, seed, truss
-from sim_node.dynamics.database import (
+from lss_cli import db as db_cli
+from lss_core import database, seed
+from lss_core.dynamics import truss
+from lss_core.database import (
     DatabaseError,
     DatabaseIntegrityError,
     create_database,
@@ -24,7 +25,7 @@ from sim_node.dynamics.database import (
     default_seed_path,
     open_database,
 )
-from sim_node.dynamics.errors import InputError
+from lss_core.errors import InputError
 
 REPO = Path(__file__).resolve().parents[2]
 SEED = REPO / "msgs_config" / "config" / "substructures.yaml"
@@ -461,7 +462,7 @@ def test_show(db_path, reference):
 
 def _main_available() -> bool:
     try:
-        from sim_node.cli import main as cli_main
+        from lss_cli import main as cli_main
 
         cli_main.build_parser()
     except Exception:  # noqa: BLE001 - another subcommand module missing or half-written
@@ -473,7 +474,7 @@ def run_lss(argv) -> int:
     """``lss ARGV`` in-process: the real ``main`` once all its modules exist, else an
     equivalent parser holding only ``db`` (same InputError -> exit 2 mapping)."""
     if _main_available():
-        from sim_node.cli import main as cli_main
+        from lss_cli import main as cli_main
 
         return cli_main.main(argv)
     parser = argparse.ArgumentParser(prog="lss")
@@ -556,10 +557,10 @@ def test_cli_import_and_check(tmp_path, capsys):
     assert "corrupted" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not _main_available(), reason="sim_node.cli.main's other subcommand modules do not exist yet")
+@pytest.mark.skipif(not _main_available(), reason="lss_cli.main's other subcommand modules do not exist yet")
 def test_cli_subprocess(tmp_path):
     path = tmp_path / "sub.sqlite"
-    cmd = [sys.executable, "-m", "sim_node.cli.main", "db", "show", "nope", "--database", str(path)]
+    cmd = [sys.executable, "-m", "lss_cli.main", "db", "show", "nope", "--database", str(path)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert str(path) in proc.stderr and "'nope'" in proc.stderr and "truss_bay13" in proc.stderr

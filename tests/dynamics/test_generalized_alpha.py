@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from sim_node.dynamics.assembly import build_structure
-from sim_node.dynamics.generalized_alpha import GeneralizedAlphaParameters
-from sim_node.dynamics.mdma_integrator import MDMAIntegrator
-from sim_node.dynamics.sparse_integrator import SparseIntegrator
-from sim_node.dynamics.truss import TrussSpec, build_truss_model, truss_bay13_spec
+from lss_core.dynamics.assembly import build_structure
+from lss_core.dynamics.generalized_alpha import GeneralizedAlphaParameters
+from lss_core.dynamics.mdma_integrator import MDMAIntegrator
+from lss_core.dynamics.sparse_integrator import SparseIntegrator
+from lss_core.dynamics.truss import TrussSpec, build_truss_model, truss_bay13_spec
 
 
 def test_chung_hulbert_parameters():

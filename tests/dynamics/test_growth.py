@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from sim_node.dynamics.plan import ControllerSpec, LoadSpec, Plan, StageSpec
-from sim_node.dynamics.rigid_attach import fit_rigid_motion, rigid_attachment_state
-from sim_node.dynamics.simulation import StructureSimulator
-from sim_node.offline import simulate_plan
+from lss_core.plan import ControllerSpec, LoadSpec, Plan, StageSpec
+from lss_core.dynamics.rigid_attach import fit_rigid_motion, rigid_attachment_state
+from lss_core.dynamics.simulation import StructureSimulator
+from lss_core.offline import simulate_plan
 
 
 def _growing_plan(controller=False):

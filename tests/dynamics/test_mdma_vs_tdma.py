@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sim_node.dynamics.plan import load_plan
-from sim_node.offline import simulate_plan
+from lss_core.plan import load_plan
+from lss_core.offline import simulate_plan
 
 
 @pytest.mark.parametrize("case", ["v6", "v18"])
@@ -23,7 +23,7 @@ def test_static_limit_of_v6_matches_the_stiffness_solution(truss_bay13, sequence
     """The damped response settles at K⁻¹ F (the ringing decays like exp(-β ω² t / 2))."""
     import scipy.sparse.linalg as spla
 
-    from sim_node.dynamics.tdma import build_tdma
+    from lss_core.dynamics.tdma import build_tdma
 
     plan = load_plan("v6", sequences=sequences).with_overrides(t_end=400.0, h=0.05)
     result = simulate_plan(plan, lambda name: truss_bay13, "mdma")

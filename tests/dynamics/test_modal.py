@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sim_node.dynamics.modal import natural_frequencies
+from lss_core.dynamics.modal import natural_frequencies
 
 
 def test_first_frequency_of_stage_one_matches_the_reference_fe_code(truss_bay13):

@@ -1,4 +1,4 @@
-"""Validation of seed / import YAML files (sim_node.dynamics.seed).
+"""Validation of seed / import YAML files (lss_core.seed).
 
 Every bad input must raise InputError naming the file, the dotted field and
 the value, and a failing ``import`` must leave the database file
@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 import yaml
 
-from sim_node.dynamics import seed, truss
-from sim_node.dynamics.database import open_database
-from sim_node.dynamics.errors import InputError
+from lss_core import seed
+from lss_core.dynamics import truss
+from lss_core.database import open_database
+from lss_core.errors import InputError
 
 
 @pytest.fixture(autouse=True)
@@ -373,6 +374,6 @@ def test_stored_spec_round_trips():
 
 
 def seed_path():
-    from sim_node.dynamics.database import default_seed_path
+    from lss_core.database import default_seed_path
 
     return default_seed_path()

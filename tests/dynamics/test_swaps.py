@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sim_node.dynamics.errors import InputError
-from sim_node.dynamics.plan import load_plan, parse_swap
-from sim_node.offline import simulate_plan
+from lss_core.errors import InputError
+from lss_core.plan import load_plan, parse_swap
+from lss_core.offline import simulate_plan
 
 
 def test_swap_switches_one_substructure_at_the_first_step_with_t_ge_T(truss_bay13, sequences):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from sim_node.dynamics.truss import rigid_body_mode_count
+from lss_core.dynamics.truss import rigid_body_mode_count
 
 
 def test_free_substructure_has_six_rigid_body_modes(truss_bay13):

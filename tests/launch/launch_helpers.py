@@ -126,7 +126,7 @@ class FakeWorld:
 
     def start(self, launch_file, *args, env=None) -> subprocess.Popen:
         """``lss launch FILE rec:=RECORD_DIR ARGS...`` in a child process."""
-        cmd = [sys.executable, "-m", "sim_node.cli.main", "launch", str(launch_file), f"rec:={self.rec}", *args]
+        cmd = [sys.executable, "-m", "lss_cli.main", "launch", str(launch_file), f"rec:={self.rec}", *args]
         p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              env=env if env is not None else self.env(), cwd=self.root)
         self.launchers.append(p)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import shlex
 
-from sim_node.cli.main import main
+from lss_cli.main import main
 
 DEMO = """\
     launch:

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from sim_node.launch import executables, launch_file
-from sim_node.launch.launch_file import LaunchFileError
-from sim_node.launch.substitutions import SubstitutionError, parse, safe_eval, split_command_line, Subst, Text
+from lss_launch import executables, launch_file
+from lss_launch.launch_file import LaunchFileError
+from lss_launch.substitutions import SubstitutionError, parse, safe_eval, split_command_line, Subst, Text
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -302,9 +302,9 @@ def test_executable_action_and_process_options(world):
 def test_python_entry_point_fallback(world):
     out, _ = cmds(world, """\
         launch:
-        - node: {pkg: sim_node, exec: lss, name: x}
+        - node: {pkg: lss_tools, exec: lss, name: x}
         """)
-    assert out == [[sys.executable, "-c", "import sys; from sim_node.cli.main import main; sys.exit(main())",
+    assert out == [[sys.executable, "-c", "import sys; from lss_cli.main import main; sys.exit(main())",
                     "--ros-args", "-r", "__node:=x"]]
 
 

@@ -164,7 +164,7 @@ def test_in_process_supervisor_with_a_missing_command(world):
     """A command that cannot be started counts as a failure; the others still run."""
     import io
 
-    from sim_node.launch.supervisor import ProcessDescription, Supervisor
+    from lss_launch.supervisor import ProcessDescription, Supervisor
 
     out, err = io.StringIO(), io.StringIO()
     procs = [ProcessDescription(label="nope", cmd=[str(world.root / "missing")]),

@@ -14,9 +14,9 @@ import math
 import numpy as np
 import pytest
 
-from sim_node.cli.main import main
-from sim_node.dynamics.plan import ControllerSpec, LoadSpec, Plan, StageSpec
-from sim_node.offline import simulate_plan
+from lss_cli.main import main
+from lss_core.plan import ControllerSpec, LoadSpec, Plan, StageSpec
+from lss_core.offline import simulate_plan
 
 # rosbags parses message definitions with lark, which imports the deprecated sre_parse
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
@@ -67,7 +67,7 @@ def files(results, tmp_path_factory):
 @pytest.fixture(scope="module")
 def database(tmp_path_factory):
     """One database for the module, from the seed; the user's default is never touched."""
-    from sim_node.dynamics.database import open_database
+    from lss_core.database import open_database
 
     path = tmp_path_factory.mktemp("db") / "substructures.sqlite"
     open_database(path, create=True).close()
@@ -139,7 +139,7 @@ def test_bad_input_exits_2(files, database, tmp_path, capsys):
 
 
 def test_npz_source_structure(files, results):
-    from sim_node.plots.sources import load_source
+    from lss_plots.sources import load_source
 
     d = load_source(files["closed"])
     res = results["closed"]
@@ -150,8 +150,8 @@ def test_npz_source_structure(files, results):
 
 
 def test_relative_error_is_percent_of_the_tdma_peak(results, files):
-    from sim_node.plots.figures import method_errors
-    from sim_node.plots.sources import load_source
+    from lss_plots.figures import method_errors
+    from lss_plots.sources import load_source
 
     a, b = load_source(files["open"]), load_source(files["open_tdma"])
     t, err, rel, first, ref = method_errors(b, a)  # either order: the TDMA run is the reference
@@ -161,7 +161,7 @@ def test_relative_error_is_percent_of_the_tdma_peak(results, files):
 
 
 def test_sparsity_stages():
-    from sim_node.cli.plot import sparsity_stages
+    from lss_cli.plot import sparsity_stages
 
     assert [sparsity_stages(n) for n in (1, 2, 3, 10)] == [[1], [1, 2], [1, 2, 3], [1, 2, 3]]
 
@@ -173,8 +173,8 @@ def write_run_dir(run_dir, res, h, types, with_control=True):
     """A run directory as `lss run` leaves it, from an offline result."""
     serialization = pytest.importorskip("rclpy.serialization")
     msgs = pytest.importorskip("lss_msgs.msg")
-    from sim_node.recording import message_definitions as md
-    from sim_node.recording.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
+    from lss_bag import message_definitions as md
+    from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
 
     ser = serialization.serialize_message
     qos = qos_profiles_yaml([qos_profile_dict(history="keep_last", depth=1000, reliability="reliable",
@@ -231,7 +231,7 @@ def write_run_dir(run_dir, res, h, types, with_control=True):
 
 
 def test_bag_loader_reads_what_the_run_recorded(results, tmp_path):
-    from sim_node.plots.sources import load_bag, load_source
+    from lss_plots.sources import load_bag, load_source
 
     res = results["closed"]
     run_dir = tmp_path / "run"
@@ -249,7 +249,7 @@ def test_bag_loader_reads_what_the_run_recorded(results, tmp_path):
 
 
 def test_bag_without_control_topics_takes_u_from_u_applied(results, tmp_path):
-    from sim_node.plots.sources import load_run_dir
+    from lss_plots.sources import load_run_dir
 
     res = results["closed"]
     run_dir = tmp_path / "run"

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from sim_node.cli.bag import format_file_size, recorder_command
-from sim_node.cli.main import build_parser, main
-from sim_node.recording.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml, read_metadata
+from lss_cli.bag import format_file_size, recorder_command
+from lss_cli.main import build_parser, main
+from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml, read_metadata
 
 rclpy = pytest.importorskip("rclpy")
 from rclpy.serialization import serialize_message  # noqa: E402
@@ -30,7 +30,7 @@ from std_msgs.msg import Int32, String  # noqa: E402
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
 T0 = 1_700_000_000_123_456_789  # ns: Nov 14 2023 22:13:20.123456789 UTC
-LSS = [sys.executable, "-c", "import sys; from sim_node.cli.main import main; sys.exit(main())"]
+LSS = [sys.executable, "-c", "import sys; from lss_cli.main import main; sys.exit(main())"]
 
 
 @pytest.fixture()
@@ -197,7 +197,7 @@ def test_record_command_line():
     parse = build_parser().parse_args
     cmd = recorder_command(parse(["bag", "record", "/a", "b/c", "/lss/**", "-o", "out", "--split-size", "4096",
                                   "--split-duration", "2.5", "--compression", "none"]))
-    assert cmd[:3] == [sys.executable, "-c", "import sys; from sim_node.recording.recorder_node import main; sys.exit(main())"]
+    assert cmd[:3] == [sys.executable, "-c", "import sys; from sim_node.recorder_node import main; sys.exit(main())"]
     params = dict(a.split(":=", 1) for a in cmd[cmd.index("--ros-args") + 1 :] if a != "-p")
     assert params == {
         "output": f"'{Path('out').absolute()}'",
@@ -215,8 +215,8 @@ def test_record_command_line():
 
 
 def test_record_options_match_the_recorder():
-    from sim_node.cli import bag
-    from sim_node.recording import recorder_node
+    from lss_cli import bag
+    from sim_node import recorder_node
 
     assert bag.COMPRESSIONS == recorder_node.COMPRESSIONS
     assert bag.MIN_SPLIT_SIZE == recorder_node.MIN_SPLIT_SIZE

@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from sim_node.recording import message_definitions as md
+from lss_bag import message_definitions as md
 
 SEP = "=" * 80
 

@@ -19,7 +19,7 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 lss_msgs = pytest.importorskip("lss_msgs.msg")
 
-from controller_nodes.ros_graph import (  # noqa: E402
+from lss_ros.ros_graph import (  # noqa: E402
     ASSEMBLY_STATE_TOPIC,
     STEP_ACK_TOPIC,
     measurement_topic,
@@ -29,8 +29,8 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from sim_node.recording import message_definitions as md  # noqa: E402
-from sim_node.recording.rosbag2_writer import read_metadata  # noqa: E402
+from lss_bag import message_definitions as md  # noqa: E402
+from lss_bag.rosbag2_writer import read_metadata  # noqa: E402
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", DeprecationWarning)
@@ -39,7 +39,7 @@ with warnings.catch_warnings():
 # rosbags parses message definitions with lark, which imports the deprecated sre_parse
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
-RECORDER = [sys.executable, "-c", "from sim_node.recording.recorder_node import main; main()", "--ros-args"]
+RECORDER = [sys.executable, "-c", "from sim_node.recorder_node import main; main()", "--ros-args"]
 
 
 @pytest.fixture()

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 import yaml
 
-from sim_node.recording import message_definitions as md
-from sim_node.recording.rosbag2_writer import (
+from lss_bag import message_definitions as md
+from lss_bag.rosbag2_writer import (
     INT64_MAX,
     Rosbag2McapWriter,
     qos_profile_dict,
@@ -296,7 +296,7 @@ CHILD = """
 import os, signal, sys
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
-from sim_node.recording.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
+from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
 writer = Rosbag2McapWriter(sys.argv[1], chunk_size=256, split_size=4096)
 writer.add_topic("/chatter", "std_msgs/msg/String", qos_profiles_yaml([qos_profile_dict(depth=10)]))
 n = int(sys.argv[2])

@@ -15,7 +15,7 @@ import pytest
 
 import dense_mdma
 
-LSS = [sys.executable, "-m", "sim_node.cli.main"]
+LSS = [sys.executable, "-m", "lss_cli.main"]
 
 
 def _lss(*args, env):

@@ -15,7 +15,7 @@ class Collector:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
-        from controller_nodes import ros_graph
+        from lss_ros import ros_graph
         from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
 
         self.ctx = Context()

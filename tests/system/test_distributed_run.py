@@ -8,9 +8,9 @@ import pytest
 
 from collector import Collector
 from conftest import node_cmd, pids_alive, ros_env, write_params
-from sim_node.dynamics.plan import load_plan
-from sim_node.offline import simulate_plan
-from sim_node.run_config import manager_parameters, plant_parameters
+from lss_core.plan import load_plan
+from lss_core.offline import simulate_plan
+from lss_cli.run_config import manager_parameters, plant_parameters
 
 C5_SHORT = """
 plan:
@@ -37,7 +37,7 @@ plan:
 def _run(tmp_path, domain, processes, plan_text, deploy, env_db):
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(plan_text)
-    from sim_node.dynamics.database import open_database
+    from lss_core.database import open_database
 
     db = open_database(env_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
@@ -116,11 +116,11 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
     """No controller process at all (deploy: none) but the plant expects them: policy 'zero'."""
     from dataclasses import replace
 
-    from controller_nodes import ros_graph
+    from lss_ros import ros_graph
 
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(C5_SHORT.replace("t_end: 2.5", "t_end: 1.0"))
-    from sim_node.dynamics.database import open_database
+    from lss_core.database import open_database
 
     db = open_database(isolated_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)

@@ -37,7 +37,7 @@ def _lss_run(tmp_path, domain, isolated_db, plan_text, *extra):
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(plan_text)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(plan_file), "--out", str(out), *extra],
+    proc = subprocess.Popen([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), "--out", str(out), *extra],
                             env=ros_env(domain, LSS_DATABASE=isolated_db), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return proc, out
 
@@ -124,12 +124,12 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
     import rclpy
     from rclpy.context import Context
 
-    from controller_nodes import ros_graph
+    from lss_ros import ros_graph
     from lss_msgs.msg import ControlCommand
-    from sim_node.dynamics.database import open_database
-    from sim_node.dynamics.plan import load_plan
-    from sim_node.offline import simulate_plan
-    from sim_node.run_config import manager_parameters, plant_parameters
+    from lss_core.database import open_database
+    from lss_core.plan import load_plan
+    from lss_core.offline import simulate_plan
+    from lss_cli.run_config import manager_parameters, plant_parameters
 
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(PLAN.format(t_end=3.0, respawn="false"))
@@ -204,7 +204,7 @@ def test_bad_input_fails_before_anything_starts(tmp_path, domain, isolated_db):
     for name, (text, expected) in cases.items():
         path = tmp_path / name
         path.write_text(text)
-        res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(path), "--out", str(tmp_path / name[:-5])],
+        res = subprocess.run([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(path), "--out", str(tmp_path / name[:-5])],
                              env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=60)
         assert res.returncode == 2 and expected in res.stderr and name in res.stderr, (name, res.stderr)
         assert not (tmp_path / name[:-5] / "launch.log").exists()

@@ -8,10 +8,10 @@ import numpy as np
 
 from collector import Collector
 from conftest import node_cmd, ros_env, write_params
-from sim_node.dynamics.database import open_database
-from sim_node.dynamics.plan import load_plan
-from sim_node.offline import simulate_plan
-from sim_node.run_config import controller_parameters_for, manager_parameters, plant_parameters
+from lss_core.database import open_database
+from lss_core.plan import load_plan
+from lss_core.offline import simulate_plan
+from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
 
 PLAN = """
 plan:
@@ -82,7 +82,7 @@ def test_scripted_swaps_reproduce_the_offline_loop_with_the_same_swaps(tmp_path,
 
 def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_effect(tmp_path, domain, processes, isolated_db):
     plan, db, col, procs, env = _start(tmp_path, domain, processes, isolated_db, 60.0, "")
-    lss = [sys.executable, "-m", "sim_node.cli.main", "controller"]
+    lss = [sys.executable, "-m", "lss_cli.main", "controller"]
     try:
         deadline = time.monotonic() + 60
         while not col.has_command_from(2) and time.monotonic() < deadline:

@@ -46,7 +46,7 @@ def test_an_18_substructure_run_is_read_in_full_by_both_readers(tmp_path, domain
     plan = tmp_path / "c18.yaml"
     plan.write_text(C18)
     out = tmp_path / "run"
-    res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", str(plan), "--out", str(out),
+    res = subprocess.run([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan), "--out", str(out),
                           "--deploy", "composed", "--no-plots"],
                          env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
@@ -68,7 +68,7 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_reads_after_reindex(tmp_pat
     from rosbags.highlevel import AnyReader
 
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "sim_node.cli.main", "run", "--plan", "c5", "--out", str(out), "--no-plots"],
+    proc = subprocess.Popen([sys.executable, "-m", "lss_cli.main", "run", "--plan", "c5", "--out", str(out), "--no-plots"],
                             env=ros_env(domain, LSS_DATABASE=isolated_db), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
         _wait_for_steps(domain, 1500)
@@ -80,7 +80,7 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_reads_after_reindex(tmp_pat
             proc.wait(30)
     bag = out / "bag"
     assert not (bag / "metadata.yaml").exists()
-    res = subprocess.run([sys.executable, "-m", "sim_node.cli.main", "bag", "reindex", str(bag)], capture_output=True, text=True,
+    res = subprocess.run([sys.executable, "-m", "lss_cli.main", "bag", "reindex", str(bag)], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 0, res.stdout + res.stderr
     first = []

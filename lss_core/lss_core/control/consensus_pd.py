@@ -1,0 +1,61 @@
+"""The distributed cooperative (consensus) PD law of Eq. 23 with the gains of Eq. 24.
+
+    U_i = Kp_i y_i + Kd_i ẏ_i + Σ_{j∈N(i)} [ Kc (y_i - y_j) + Kcd (ẏ_i - ẏ_j) ]
+
+(MODEL.md section 6: the consensus Laplacian form of Eq. 23.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+from lss_core.control.base import POSITIONS, ControlLaw, Measurement, positional
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Gains of one position: kp (N/m), kd (N·s/m), kc (N/m), kcd (N·s/m)."""
+
+    kp: float
+    kd: float
+    kc: float
+    kcd: float
+
+
+#: Eq. 24 of the paper: Kd = 50 N·s/m on the last substructure, 5 elsewhere.
+PAPER_GAINS: Mapping[str, PDGains] = {
+    "first": PDGains(kp=100.0, kd=5.0, kc=10.0, kcd=1.0),
+    "middle": PDGains(kp=100.0, kd=5.0, kc=10.0, kcd=1.0),
+    "last": PDGains(kp=100.0, kd=50.0, kc=10.0, kcd=1.0),
+}
+
+GAIN_UNITS = {"kp": "N/m", "kd": "N s/m", "kc": "N/m", "kcd": "N s/m"}
+
+
+def consensus_pd(gains: PDGains, own: Measurement, neighbours: Sequence[Measurement]) -> float:
+    """Eq. 23 for one substructure, N. Neighbour terms summed in the given order."""
+    u = gains.kp * own.y + gains.kd * own.ydot
+    for nb in neighbours:
+        u += gains.kc * (own.y - nb.y) + gains.kcd * (own.ydot - nb.ydot)
+    return u
+
+
+class ConsensusPD(ControlLaw):
+    """Eq. 23 with position-dependent gains (default: Eq. 24).
+
+    Parameters ``<position>.<gain>`` (e.g. ``last.kd``); ``kp``, ``kd``,
+    ``kc``, ``kcd`` set a gain for every position.
+    """
+
+    name = "pd_consensus"
+    description = "Eq. 23: PD on own y plus consensus terms with the neighbours (gains of Eq. 24)"
+    PARAMETERS = positional({p: g.__dict__ for p, g in PAPER_GAINS.items()}, GAIN_UNITS, "Eq. 23")
+    ALIASES = {g: tuple(f"{p}.{g}" for p in POSITIONS) for g in GAIN_UNITS}
+
+    def __init__(self, **parameters: float) -> None:
+        super().__init__(**parameters)
+        self.gains = {p: PDGains(**{g: self.parameters[f"{p}.{g}"] for g in GAIN_UNITS}) for p in POSITIONS}
+
+    def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
+        return consensus_pd(self.gains[position], own, neighbours)

@@ -1,0 +1,43 @@
+"""Laws without coordination, for comparisons with Eq. 23.
+
+``pd_local``  U_i = Kp_i y_i + Kd_i ẏ_i (Eq. 23 without the neighbour terms,
+              gains of Eq. 24 by position);
+``off``       U_i = 0;
+``dvf``       direct velocity feedback U_i = g ẏ_i: with a colocated
+              actuator and sensor (frame 7) it only removes energy, for any
+              g >= 0, a robust baseline for this structure.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from lss_core.control.base import POSITIONS, ControlLaw, Measurement, positional
+from lss_core.control.consensus_pd import PAPER_GAINS
+
+
+class PDLocal(ControlLaw):
+    name = "pd_local"
+    description = "PD on own y only (Eq. 23 without the coordination terms), gains of Eq. 24"
+    PARAMETERS = positional({p: {"kp": g.kp, "kd": g.kd} for p, g in PAPER_GAINS.items()}, {"kp": "N/m", "kd": "N s/m"}, "local PD")
+    ALIASES = {g: tuple(f"{p}.{g}" for p in POSITIONS) for g in ("kp", "kd")}
+
+    def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
+        return self.parameters[f"{position}.kp"] * own.y + self.parameters[f"{position}.kd"] * own.ydot
+
+
+class Off(ControlLaw):
+    name = "off"
+    description = "no control force (U = 0)"
+
+    def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
+        return 0.0
+
+
+class DirectVelocityFeedback(ControlLaw):
+    name = "dvf"
+    description = "direct velocity feedback U = gain * ydot (colocated: dissipative for gain >= 0)"
+    PARAMETERS = {"gain": (50.0, "velocity gain, N s/m")}
+
+    def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
+        return self.parameters["gain"] * own.ydot

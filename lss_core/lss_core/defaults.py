@@ -1,0 +1,43 @@
+"""Every default value of the simulator, and the choices it offers: the one home of these facts.
+
+Plans, the nodes' :class:`~lss_ros.node_parameters.ParameterSpec` tables,
+``lss`` options and ``run_config`` all import them from here, so changing a
+default is one line (in the manner of python-control's ``config.defaults``).
+Units are SI; "wall s" is wall-clock time, "s" simulated time.
+"""
+
+from __future__ import annotations
+
+# -- numerics (docs/model.md §5) -------------------------------------------
+#: Time step, s.
+H = 0.01
+#: Generalized-α spectral radius at infinity (numerical dissipation), 0..1.
+RHO_INF = 0.9
+
+# -- models -------------------------------------------------------------------
+#: Element mass matrices a substructure type provides.
+MASS_KINDS = ("consistent", "lumped")
+MASS = "consistent"
+#: Dynamic models: MDMA (blocks + multipliers) or TDMA (merged nodes, the baseline).
+METHODS = ("mdma", "tdma")
+METHOD = "mdma"
+
+# -- control --------------------------------------------------------------------
+#: The law a plan's controllers run unless it names another (Eq. 23).
+CONTROL_LAW = "pd_consensus"
+
+# -- the distributed run ----------------------------------------------------------
+#: What a command that did not arrive in time becomes.
+TIMEOUT_POLICIES = ("hold_last", "zero", "abort")
+TIMEOUT_POLICY = "hold_last"
+#: Wall s the plant waits for a step's command before the timeout policy applies.
+COMMAND_TIMEOUT = 1.0
+#: Wall s the plant waits for the first command of a newly attached controller.
+CONTROLLER_STARTUP_TIMEOUT = 30.0
+#: Wall s the manager waits for the plant and the first controllers.
+MANAGER_STARTUP_TIMEOUT = 60.0
+#: How the controllers are deployed: one process each, or all in one process.
+DEPLOYMENTS = ("process", "composed")
+DEPLOYMENT = "process"
+#: Plant modes: lockstep (each step waits for its commands) or free running.
+PLANT_MODES = ("lockstep", "free_running")

@@ -1,0 +1,265 @@
+"""The MDMA model of a growing structure: substructure blocks and constraints.
+
+MODEL.md sections 1 and 3 (Eq. 2, 5, 9-12). Appending substructure i+1
+appends one block to M, C, K (the type's immutable matrices, shared, never
+copied) and 12 rows to Φ; no existing block or row is recomputed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from lss_core.dynamics.substructure import DOF_PER_NODE, SubstructureModel
+
+
+@dataclass(frozen=True)
+class SubstructureBlock:
+    """One assembled substructure: a reference to its type model and where it sits.
+
+    Attributes
+    ----------
+    index : int
+        1-based substructure number s.
+    model : SubstructureModel
+        The type's model (shared with every other block of the same type).
+    dof_offset : int
+        First global DOF of this block in q.
+    x_offset : float
+        Global x position of the local origin, m.
+    """
+
+    index: int
+    model: SubstructureModel
+    dof_offset: int
+    x_offset: float
+
+    @property
+    def dofs(self) -> slice:
+        return slice(self.dof_offset, self.dof_offset + self.model.n_dof)
+
+    def global_frame_dofs(self, frame: str, component: int | None = None) -> np.ndarray:
+        return self.dof_offset + self.model.frame_dofs(frame, component)
+
+    def global_node_xyz(self) -> np.ndarray:
+        """Undeformed node coordinates in the global frame, shape (n_nodes, 3), m."""
+        xyz = np.array(self.model.node_xyz, dtype=np.float64)
+        xyz[:, 0] += self.x_offset
+        return xyz
+
+
+@dataclass(frozen=True)
+class ConstraintBlock:
+    """12 (in general 3·n_interface_nodes) rows of Φ added by one stage.
+
+    Row r enforces ``sum_j coeffs[r, j] * q[dofs[r, j]] = 0``. The boundary
+    block (Eq. 5) has one term per row, a connection block (Eq. 2) two:
+    ``u(s, tip) - u(s+1, root) = 0``.
+
+    Attributes
+    ----------
+    row_offset : int
+        First row of this block in Φ (and in λ).
+    dofs : ndarray of int, shape (n_rows, n_terms)
+    coeffs : ndarray of float, shape (n_rows, n_terms)
+    kind : str
+        ``"boundary"`` or ``"connection"``.
+    substructures : tuple of int
+        1-based substructures the rows couple.
+    """
+
+    row_offset: int
+    dofs: np.ndarray
+    coeffs: np.ndarray
+    kind: str
+    substructures: tuple
+
+    @property
+    def n_rows(self) -> int:
+        return int(self.dofs.shape[0])
+
+
+class ConstraintSet:
+    """Φ of Eq. 12 as a list of appended row blocks (sparse, ±1 entries)."""
+
+    def __init__(self) -> None:
+        self.blocks: List[ConstraintBlock] = []
+
+    @property
+    def n_rows(self) -> int:
+        return sum(b.n_rows for b in self.blocks)
+
+    def append(self, block: ConstraintBlock) -> None:
+        if block.row_offset != self.n_rows:
+            raise ValueError("constraint blocks must be appended in row order")
+        self.blocks.append(block)
+
+    def matrix(self, n_dof: int) -> sp.csr_matrix:
+        """Φ, CSR, shape (n_rows, n_dof)."""
+        if not self.blocks:
+            return sp.csr_matrix((0, n_dof))
+        rows = np.concatenate(
+            [np.repeat(np.arange(b.row_offset, b.row_offset + b.n_rows), b.dofs.shape[1]) for b in self.blocks]
+        )
+        cols = np.concatenate([b.dofs.ravel() for b in self.blocks])
+        vals = np.concatenate([b.coeffs.ravel() for b in self.blocks])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_rows, n_dof))
+
+
+    def null_space_basis(self, n_dof: int) -> sp.csr_matrix:
+        """Sparse T with Φ T = 0 and full column rank, by slave elimination.
+
+        Each row's last term is its slave DOF, expressed through the row's
+        other (master) DOF: ``q_s = -Σ_j (c_j / c_s) q_j``; a boundary row's
+        slave is simply 0. Shape (n_dof, n_dof - n_rows). Requires every
+        slave to be distinct and never a master (true for the chain of
+        MODEL.md section 3).
+        """
+        slaves = np.concatenate([b.dofs[:, -1] for b in self.blocks]) if self.blocks else np.zeros(0, dtype=np.int64)
+        masters = np.concatenate([b.dofs[:, :-1].ravel() for b in self.blocks]) if self.blocks else slaves
+        if np.unique(slaves).size != slaves.size or np.intersect1d(slaves, masters).size:
+            raise ValueError("constraints are not in slave-elimination form")
+        free = np.setdiff1d(np.arange(n_dof), slaves)
+        col_of = np.full(n_dof, -1, dtype=np.int64)
+        col_of[free] = np.arange(free.size)
+        rows, cols, vals = [free], [np.arange(free.size)], [np.ones(free.size)]
+        for b in self.blocks:
+            if b.dofs.shape[1] < 2:
+                continue
+            ratio = -b.coeffs[:, :-1] / b.coeffs[:, -1:]
+            rows.append(np.repeat(b.dofs[:, -1], b.dofs.shape[1] - 1))
+            cols.append(col_of[b.dofs[:, :-1].ravel()])
+            vals.append(ratio.ravel())
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dof, free.size))
+
+
+class MDMAStructure:
+    """The assembled structure of MODEL.md Eq. 12, grown one substructure at a time.
+
+    ``M = blkdiag(M̄1 … M̄N)`` (likewise C, K) is never formed while
+    integrating: the integrator works block by block. :meth:`mass_matrix`
+    and friends assemble the global sparse matrices on demand, for modal
+    analysis and checks.
+
+    Parameters
+    ----------
+    mass_kind : {"consistent", "lumped"}
+        Which stored mass matrix the blocks use.
+    """
+
+    def __init__(self, mass_kind: str = "consistent") -> None:
+        self.mass_kind = mass_kind
+        self.blocks: List[SubstructureBlock] = []
+        self.constraints = ConstraintSet()
+
+    # -- growth ---------------------------------------------------------------
+    @property
+    def n_substructures(self) -> int:
+        return len(self.blocks)
+
+    @property
+    def n_dof(self) -> int:
+        return sum(b.model.n_dof for b in self.blocks)
+
+    @property
+    def n_multipliers(self) -> int:
+        return self.constraints.n_rows
+
+    def append(self, model: SubstructureModel) -> SubstructureBlock:
+        """Append a substructure at the free tip; returns its block.
+
+        The first substructure's root frame is the fixed end (Eq. 5); each
+        later one's root frame is connected to the previous tip frame (Eq. 2),
+        corner by corner in the order the frames list their nodes.
+        """
+        model.mass_matrix(self.mass_kind)  # fail early on a missing mass kind
+        index = len(self.blocks) + 1
+        if self.blocks:
+            prev = self.blocks[-1]
+            x_offset = prev.x_offset + prev.model.length
+            tip = prev.global_frame_dofs("tip")
+            if len(model.frames["root"]) != len(tip):
+                raise ValueError(
+                    f"cannot connect {model.type_name!r} (root frame of {len(model.frames['root'])} nodes) "
+                    f"to {prev.model.type_name!r} (tip frame of {len(tip)} nodes)"
+                )
+        else:
+            x_offset = 0.0
+        block = SubstructureBlock(index=index, model=model, dof_offset=self.n_dof, x_offset=x_offset)
+        root = block.global_frame_dofs("root").reshape(-1)
+        if index == 1:
+            dofs = root[:, None]
+            coeffs = np.ones_like(dofs, dtype=np.float64)
+            kind, subs = "boundary", (1,)
+        else:
+            dofs = np.column_stack([tip.reshape(-1), root])
+            coeffs = np.tile([1.0, -1.0], (dofs.shape[0], 1))
+            kind, subs = "connection", (index - 1, index)
+        dofs.setflags(write=False)
+        coeffs.setflags(write=False)
+        self.constraints.append(
+            ConstraintBlock(row_offset=self.constraints.n_rows, dofs=dofs, coeffs=coeffs, kind=kind, substructures=subs)
+        )
+        self.blocks.append(block)
+        return block
+
+    # -- global matrices, on demand ------------------------------------------
+    def _blkdiag(self, pick) -> sp.csr_matrix:
+        return sp.block_diag([pick(b.model) for b in self.blocks], format="csr")
+
+    def mass_matrix(self) -> sp.csr_matrix:
+        """Global M, shape (n_dof, n_dof), kg."""
+        return self._blkdiag(lambda m: m.mass_matrix(self.mass_kind))
+
+    def stiffness_matrix(self) -> sp.csr_matrix:
+        """Global K, shape (n_dof, n_dof), N/m."""
+        return self._blkdiag(lambda m: m.stiffness)
+
+    def damping_matrix(self) -> sp.csr_matrix:
+        """Global C, shape (n_dof, n_dof), N·s/m."""
+        return self._blkdiag(lambda m: m.damping)
+
+    def constraint_matrix(self) -> sp.csr_matrix:
+        """Φ, shape (n_multipliers, n_dof)."""
+        return self.constraints.matrix(self.n_dof)
+
+    def constraint_null_space(self) -> sp.csr_matrix:
+        """T with Φ T = 0, shape (n_dof, n_dof - n_multipliers)."""
+        return self.constraints.null_space_basis(self.n_dof)
+
+    # -- inputs and outputs (MODEL.md section 4) -----------------------------
+    def frame_z_dofs(self, frame: str) -> np.ndarray:
+        """Global z DOF of a frame's nodes for every substructure, shape (N, n_frame_nodes)."""
+        return np.vstack([b.global_frame_dofs(frame, 2) for b in self.blocks])
+
+    def frame_force_matrix(self, frame: str) -> sp.csr_matrix:
+        """Maps total z forces on each substructure's frame (N,) to F (n_dof,).
+
+        Each total force is split equally over the frame's nodes (MODEL.md
+        section 4). Shape (n_dof, N).
+        """
+        dofs = self.frame_z_dofs(frame)
+        n, k = dofs.shape
+        cols = np.repeat(np.arange(n), k)
+        return sp.csr_matrix((np.full(n * k, 1.0 / k), (dofs.ravel(), cols)), shape=(self.n_dof, n))
+
+    def global_node_xyz(self) -> np.ndarray:
+        """Undeformed coordinates of every node, shape (n_dof/3, 3), m."""
+        return np.vstack([b.global_node_xyz() for b in self.blocks])
+
+
+def build_structure(models: Sequence[SubstructureModel], mass_kind: str = "consistent") -> MDMAStructure:
+    """An MDMA structure with the given substructures appended in order."""
+    structure = MDMAStructure(mass_kind)
+    for model in models:
+        structure.append(model)
+    return structure
+
+
+def node_dofs(nodes: np.ndarray) -> np.ndarray:
+    """DOF indices of nodes, shape (len(nodes), 3)."""
+    nodes = np.asarray(nodes, dtype=np.int64)
+    return DOF_PER_NODE * nodes[:, None] + np.arange(DOF_PER_NODE)

@@ -1,0 +1,134 @@
+"""A growing structure stepped with frame forces, and the record of a run.
+
+:class:`StructureSimulator` is what both the offline loop
+(:mod:`lss_core.offline`) and the plant node drive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, List
+
+import numpy as np
+
+from lss_core.dynamics.assembly import MDMAStructure
+from lss_core.dynamics.mdma_integrator import MDMAIntegrator
+from lss_core.dynamics.substructure import SubstructureModel
+from lss_core.dynamics.tdma import TDMAIntegrator
+
+METHODS = ("mdma", "tdma")
+
+
+@dataclass
+class StepOutputs:
+    """Sampled outputs of every present substructure at t_k, each shape (N,).
+
+    y, tip_z in m; ydot, tip_zdot in m/s (MODEL.md section 4).
+    """
+
+    y: np.ndarray
+    ydot: np.ndarray
+    tip_z: np.ndarray
+    tip_zdot: np.ndarray
+
+
+class StructureSimulator:
+    """A growing structure and its integrator, stepped with frame forces.
+
+    The one object the offline loop and the plant node drive: it owns the
+    integrator of the chosen method and the output index arrays, and knows
+    which substructures are present and when each was attached.
+    """
+
+    def __init__(self, first: SubstructureModel, h: float, rho_inf: float, mass: str = "consistent", method: str = "mdma"):
+        if method not in METHODS:
+            raise ValueError(f"method {method!r} not one of {METHODS}")
+        self.method = method
+        if method == "mdma":
+            structure = MDMAStructure(mass)
+            structure.append(first)
+            self.integrator = MDMAIntegrator(structure, h, rho_inf)
+        else:
+            self.integrator = TDMAIntegrator([first], h, rho_inf, mass)
+        self.models: List[SubstructureModel] = [first]
+        self.attach_times: List[float] = [0.0]
+        self._index_outputs()
+        self._needs_init = True
+
+    @property
+    def n_present(self) -> int:
+        return len(self.models)
+
+    @property
+    def step_index(self) -> int:
+        return self.integrator.step_index
+
+    @property
+    def t(self) -> float:
+        return self.integrator.t
+
+    def _index_outputs(self) -> None:
+        self._sensor = self.integrator.frame_z_dofs("sensor")
+        self._tip = self.integrator.frame_z_dofs("tip")
+
+    def append(self, model: SubstructureModel) -> None:
+        """Attach ``model`` at the tip now; the next :meth:`step` re-initialises."""
+        self.integrator.append(model)
+        self.models.append(model)
+        self.attach_times.append(self.t)
+        self._index_outputs()
+        self._needs_init = True
+
+    def outputs(self) -> StepOutputs:
+        q, v = self.integrator.q, self.integrator.v
+        return StepOutputs(
+            q[self._sensor].mean(axis=1), v[self._sensor].mean(axis=1), q[self._tip].mean(axis=1), v[self._tip].mean(axis=1)
+        )
+
+    def prepare(self, forces: np.ndarray) -> None:
+        """Consistent accelerations for this step's forces if the stage just changed."""
+        if self._needs_init:
+            self.integrator.initialize(forces)
+            self._needs_init = False
+
+    def step(self, forces: np.ndarray) -> None:
+        """Advance one step with frame forces (N, 2) [actuator, tip], N."""
+        self.prepare(forces)
+        self.integrator.step(forces)
+
+    def constraint_residuals(self):
+        return self.integrator.constraint_residuals()
+
+
+@dataclass
+class SimulationResult:
+    """A finished run; arrays have steps+1 rows, columns per substructure.
+
+    Columns of a substructure not yet attached hold NaN.
+    """
+
+    t: np.ndarray
+    tip_z: np.ndarray
+    y: np.ndarray
+    ydot: np.ndarray
+    u: np.ndarray
+    constraint_residual: np.ndarray
+    constraint_velocity_residual: np.ndarray
+    stage_start_step: np.ndarray
+    meta: Dict[str, object] = field(default_factory=dict)
+    settling_time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # s per stage, NaN: not settled / no rule
+
+    def save(self, path) -> None:
+        np.savez_compressed(
+            path,
+            t=self.t,
+            tip_z=self.tip_z,
+            y=self.y,
+            ydot=self.ydot,
+            u=self.u,
+            constraint_residual=self.constraint_residual,
+            constraint_velocity_residual=self.constraint_velocity_residual,
+            stage_start_step=self.stage_start_step,
+            settling_time=self.settling_time,
+            meta=np.array(repr(self.meta)),
+        )

@@ -1,0 +1,59 @@
+"""``lss``: the project's command line.
+
+Each subcommand lives in its own module under :mod:`lss_cli` and
+exposes ``register(subparsers)``, which adds its parser and sets
+``func(args) -> int`` as the parser default.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import importlib
+import sys
+
+from lss_core.errors import InputError  # importing sim_node pins BLAS to one thread
+
+#: Subcommand modules, in the order ``lss --help`` lists them.
+SUBCOMMAND_MODULES = (
+    "lss_cli.db",
+    "lss_cli.modes",
+    "lss_cli.simulate",
+    "lss_cli.run",
+    "lss_cli.controller",
+    "lss_cli.launch",
+    "lss_cli.bag",
+    "lss_cli.plot",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lss",
+        description="Modular dynamic modelling (MDMA) of on-orbit assembly of large space structures.",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers.required = True
+    for name in SUBCOMMAND_MODULES:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"lss {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into e.g. head
+        sys.stdout = open(os.devnull, "w")
+        return 0
+    except KeyboardInterrupt:
+        print(f"lss {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""``lss modes``: natural frequencies per stage (MODEL.md case F18)."""
+
+from __future__ import annotations
+
+import json
+
+from lss_cli.common import add_database_option, open_db, parse_stage_range
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "modes",
+        help="lowest natural frequencies of each stage",
+        description="Lowest natural frequencies (Hz) of the structure after each stage. Stage N is the first N "
+        "substructures of the assembly sequence, root of the first fixed.",
+    )
+    p.add_argument("--stages", default="1-18", help="stages to analyse, e.g. 1-18 or 1,6,18 (default 1-18)")
+    p.add_argument("--count", type=int, default=6, help="number of frequencies per stage (default 6)")
+    p.add_argument("--method", choices=("mdma", "tdma"), default="mdma",
+                   help="mdma: constrained eigenproblem of the block model with multipliers; tdma: merged-node model (default mdma)")
+    p.add_argument("--mass", choices=("consistent", "lumped"), default="consistent", help="element mass matrix (default consistent)")
+    p.add_argument("--sequence", default="v18", help="assembly sequence from the database (default v18: 18 x truss_bay13)")
+    p.add_argument("--json", action="store_true", help='print {"stages": [{"stage": N, "frequencies_hz": [...]}, ...]}')
+    add_database_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from lss_core.errors import InputError
+    from lss_core.dynamics.modal import natural_frequencies
+
+    stages = parse_stage_range(args.stages)
+    if args.count < 1:
+        raise InputError("--count", "count", args.count, "must be at least 1")
+    db = open_db(args)
+    types = db.sequence(args.sequence)
+    if stages[-1] > len(types):
+        raise InputError("--stages", "stages", args.stages, f"sequence {args.sequence!r} has only {len(types)} substructures")
+    cache = {}
+    models = [cache.setdefault(t, db.load_model(t)) if t not in cache else cache[t] for t in types]
+    result = []
+    for n in stages:
+        freqs = natural_frequencies(models[:n], args.count, args.method, args.mass)
+        result.append({"stage": n, "frequencies_hz": [float(f) for f in freqs]})
+    if args.json:
+        print(json.dumps({"method": args.method, "mass": args.mass, "stages": result}))
+    else:
+        print(f"natural frequencies (Hz), {args.method.upper()}, {args.mass} mass")
+        print("stage  " + "  ".join(f"f{i + 1:<10d}" for i in range(args.count)))
+        for row in result:
+            print(f"{row['stage']:5d}  " + "  ".join(f"{f:<11.6g}" for f in row["frequencies_hz"]))
+    return 0

@@ -1,0 +1,179 @@
+"""``lss plot``: the paper's figures as PNGs, from an offline result or a run directory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lss_cli.common import add_database_option, open_db
+
+#: (file name, paper figure) in the order they are made.
+FIGURES = (
+    ("first_frequency_per_stage.png", "Fig. 5"),
+    ("tip_responses.png", "Fig. 6"),
+    ("mdma_tdma_error.png", "Fig. 7"),
+    ("mdma_tdma_relative_error.png", "Fig. 8"),
+    ("control_response.png", "Fig. 10"),
+    ("control_force.png", "Fig. 11"),
+    ("sparsity.png", "Fig. 1, 4"),
+    ("stage_timeline.png", "assembly"),
+)
+DEFAULT_STAGES_NPZ = 18
+DEFAULT_SEQUENCE = "v18"
+SPARSITY_MAX_STAGE = 3  # stages 1..3 (3 blocks of 168 DOF) are shown in full
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "plot",
+        help="PNGs of the paper's figures from an .npz of `lss simulate` or a run directory of `lss run`",
+        description="Write the paper's figures as PNGs: first frequency per stage (Fig. 5), tip responses (Fig. 6), "
+        "MDMA-TDMA error (Fig. 7-8, with --compare), controlled response and control force (Fig. 10-11), sparsity "
+        "of M, K, Phi (Fig. 1, 4) and the assembly timeline. Figures the data cannot support are skipped and "
+        "listed on stdout.",
+    )
+    p.add_argument("source", metavar="SOURCE", help="FILE.npz written by `lss simulate`, or RUN_DIR written by `lss run`")
+    p.add_argument("--out", metavar="DIR", required=True, help="directory for the PNGs (created if missing)")
+    p.add_argument("--compare", metavar="FILE",
+                   help="a second result of the same case: with the other --method it gives the MDMA-TDMA error "
+                   "figures; open loop (U = 0) it is drawn dashed in the control-response figure")
+    p.add_argument("--stages", type=int, default=None,
+                   help="stages of the frequency figure, 1..N (default: the run's number of substructures; "
+                   f"{DEFAULT_STAGES_NPZ} for an .npz without growth)")
+    p.add_argument("--sequence", default=None,
+                   help=f"assembly sequence for the frequency and sparsity figures (default: the run's types; "
+                   f"{DEFAULT_SEQUENCE} for an .npz)")
+    p.add_argument("--dpi", type=float, default=150.0, help="resolution of the PNGs in dots per inch (default 150)")
+    add_database_option(p)
+    p.set_defaults(func=run)
+
+
+def _models(db, types):
+    cache = {}
+    for name in types:
+        if name not in cache:
+            cache[name] = db.load_model(name)
+    return [cache[name] for name in types]
+
+
+def sparsity_stages(n: int) -> list:
+    """Stages 1, N/2, N with N capped at :data:`SPARSITY_MAX_STAGE`: [1], [1, 2] or [1, 2, 3]."""
+    n = max(1, min(n, SPARSITY_MAX_STAGE))
+    return sorted({1, (n + 1) // 2, n})
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from lss_core.dynamics.assembly import build_structure
+    from lss_core.errors import InputError
+    from lss_core.dynamics.modal import natural_frequencies
+    from lss_plots import figures as F
+    from lss_plots.sources import load_source
+
+    if not (0 < args.dpi <= 1200):
+        raise InputError("--dpi", "dpi", args.dpi, "must be in (0, 1200]")
+    if args.stages is not None and args.stages < 1:
+        raise InputError("--stages", "stages", args.stages, "must be at least 1")
+    data = load_source(args.source)
+    compare = load_source(args.compare) if args.compare else None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    written, skipped = [], []
+
+    def save(fig, name):
+        path = out / name
+        F.save_figure(fig, path, args.dpi)
+        written.append(path)
+        print(f"wrote {path}")
+
+    def skip(names, reason):
+        for name in names:
+            skipped.append(name)
+        print(f"skipped {', '.join(names)}: {reason}")
+
+    # types of stage 1..N for the model-based figures (Fig. 5, Fig. 1/4)
+    db = open_db(args)
+    if args.sequence is not None or not data.types:
+        seq_name = args.sequence or DEFAULT_SEQUENCE
+        types = list(db.sequence(seq_name))
+        types_from = f"sequence {seq_name}"
+    else:
+        types = list(data.types)
+        types_from = "the run's types"
+    if args.stages is not None:
+        n_stages = args.stages
+        if n_stages > len(types):
+            raise InputError("--stages", "stages", args.stages, f"{types_from} has only {len(types)} substructures")
+    elif data.kind == "run" or data.grows:
+        n_stages = min(data.n_substructures, len(types))
+    else:
+        n_stages = min(DEFAULT_STAGES_NPZ, len(types))
+    models = _models(db, types[:n_stages])
+    model_label = f"{data.name}: {types_from}"
+
+    # Fig. 5
+    stages = list(range(1, n_stages + 1))
+    freqs = [float(natural_frequencies(models[:n], 1)[0]) for n in stages]
+    save(F.first_frequency_figure(stages, freqs, model_label, types[:n_stages], highlight=data.n_substructures),
+         "first_frequency_per_stage.png")
+
+    # Fig. 6
+    if np.isfinite(data.tip_z).any():
+        save(F.tip_response_figure(data), "tip_responses.png")
+    else:
+        skip(["tip_responses.png"], f"{data.source} has no tip displacements")
+
+    # Fig. 7-8
+    error_names = ["mdma_tdma_error.png", "mdma_tdma_relative_error.png"]
+    if compare is None:
+        skip(error_names, "no --compare result (e.g. the same case with --method tdma)")
+    else:
+        reason = _comparable(data, compare)
+        if reason is None:
+            _, err, _, _, _ = F.method_errors(data, compare)
+            if not np.isfinite(err).any() or np.nanmax(err) == 0.0:
+                reason = "the two results are identical (zero difference)"
+        if reason is None:
+            fig_abs, fig_rel = F.method_error_figures(data, compare)
+            save(fig_abs, error_names[0])
+            save(fig_rel, error_names[1])
+        else:
+            skip(error_names, reason)
+
+    # Fig. 10-11
+    if data.has_control:
+        open_loop = compare if compare is not None and compare.is_open_loop else None
+        if compare is not None and open_loop is None:
+            print(f"note: {compare.source} is not open loop (U != 0); control_response.png has no uncontrolled curves")
+        save(F.control_response_figure(data, open_loop), "control_response.png")
+        save(F.control_force_figure(data), "control_force.png")
+    else:
+        skip(["control_response.png", "control_force.png"], f"no control in {data.name} (U is zero everywhere)")
+
+    # Fig. 1 and 4
+    sp_stages = sparsity_stages(n_stages)
+    mats = [F.stage_matrices(build_structure(models[:s]), s) for s in sp_stages]
+    sp_label = f"{data.name}: stage N = first N of {types_from} ({F.types_text(types[:sp_stages[-1]])})"
+    save(F.sparsity_figure(mats, sp_label), "sparsity.png")
+
+    # assembly timeline
+    if data.grows:
+        save(F.stage_timeline_figure(data), "stage_timeline.png")
+    else:
+        skip(["stage_timeline.png"], f"{data.name} is not an assembly run (every substructure attached at t = 0)")
+
+    print(f"{len(written)} figure(s) in {out}" + (f", {len(skipped)} skipped" if skipped else ""))
+    return 0
+
+
+def _comparable(a, b):
+    """None if a and b can be differenced step by step, else the reason they cannot."""
+    if a.n_substructures != b.n_substructures:
+        return f"{a.source} has {a.n_substructures} substructures, {b.source} {b.n_substructures}"
+    if abs(a.h - b.h) > 1e-12 * max(a.h, b.h):
+        return f"different time steps ({a.h:g} s and {b.h:g} s)"
+    if a.method and b.method and a.method == b.method:
+        return f"both results use --method {a.method} (give the other method with --compare)"
+    if min(a.t.size, b.t.size) < 2:
+        return "fewer than two common steps"
+    return None

@@ -1,0 +1,481 @@
+"""The paper's figures as pure functions: data in, a matplotlib Figure out.
+
+Nothing here reads files or the database, and nothing touches pyplot's
+global state: every function builds a :class:`matplotlib.figure.Figure`
+(Agg canvas, no display) in :data:`PAPER_STYLE` and returns it;
+:func:`save_figure` writes it. The callers (``lss plot``) decide which
+figures the data supports.
+
+| function | paper | shows |
+|---|---|---|
+| :func:`first_frequency_figure` | Fig. 5 | first natural frequency per stage |
+| :func:`tip_response_figure` | Fig. 6 | tip z of every substructure vs t |
+| :func:`method_error_figures` | Fig. 7-8 | abs. and relative MDMA-TDMA difference of tip z |
+| :func:`control_response_figure` | Fig. 10 | sensor y with control (and without, dashed) |
+| :func:`control_force_figure` | Fig. 11 | control force U per substructure |
+| :func:`sparsity_figure` | Fig. 1, 4 | patterns of M, K, Φ per stage, appended blocks shaded |
+| :func:`stage_timeline_figure` | - | attach and settling times, substructure count vs t |
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Tuple
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Rectangle
+from matplotlib.ticker import MaxNLocator
+
+__all__ = [
+    "PAPER_STYLE",
+    "StageMatrices",
+    "stage_matrices",
+    "substructure_colors",
+    "types_text",
+    "method_errors",
+    "first_frequency_figure",
+    "tip_response_figure",
+    "method_error_figures",
+    "control_response_figure",
+    "control_force_figure",
+    "sparsity_figure",
+    "stage_timeline_figure",
+    "save_figure",
+]
+
+#: rcParams of every figure: serif text, thin lines, light grid, no top/right spines.
+PAPER_STYLE = {
+    "font.family": "serif",
+    "font.serif": ["DejaVu Serif"],
+    "mathtext.fontset": "dejavuserif",
+    "font.size": 9.0,
+    "axes.titlesize": 9.5,
+    "axes.labelsize": 9.0,
+    "legend.fontsize": 7.5,
+    "legend.title_fontsize": 8.0,
+    "legend.frameon": False,
+    "xtick.labelsize": 8.0,
+    "ytick.labelsize": 8.0,
+    "xtick.direction": "in",
+    "ytick.direction": "in",
+    "axes.grid": True,
+    "grid.linewidth": 0.4,
+    "grid.alpha": 0.35,
+    "axes.linewidth": 0.7,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.formatter.use_mathtext": True,
+    "axes.formatter.limits": (-3, 4),
+    "lines.linewidth": 1.0,
+    "figure.facecolor": "white",
+    "savefig.facecolor": "white",
+    "figure.dpi": 100,
+}
+
+_SINGLE = (6.6, 3.9)  # in, one panel plus a legend on the right
+_ACCENT = "#d95f02"   # appended blocks in the sparsity figure
+
+
+def _styled(fn):
+    """Build the figure under :data:`PAPER_STYLE` (fonts are fixed when artists are made)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with mpl.rc_context(PAPER_STYLE):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+def save_figure(fig: Figure, path, dpi: float = 150) -> None:
+    """Write ``fig`` as a PNG (Agg) at ``dpi``."""
+    with mpl.rc_context(PAPER_STYLE):
+        fig.savefig(path, dpi=dpi, format="png")
+
+
+# -- helpers -------------------------------------------------------------------
+
+
+def substructure_colors(n: int) -> list:
+    """One colour per substructure, the same in every figure: tab10 up to 10, then viridis."""
+    if n <= 10:
+        cmap = mpl.colormaps["tab10"]
+        return [cmap(i) for i in range(n)]
+    cmap = mpl.colormaps["viridis"]
+    return [cmap(x) for x in np.linspace(0.0, 0.92, n)]
+
+
+_LENGTH_UNITS = ((1.0, "m"), (1e-3, "mm"), (1e-6, "µm"), (1e-9, "nm"), (1e-12, "pm"), (1e-15, "fm"))
+
+
+def _length_unit(peak: float) -> Tuple[float, str]:
+    """(scale, unit) so the peak reads between 0.1 and 100 units."""
+    peak = float(peak) if np.isfinite(peak) else 0.0
+    for scale, unit in _LENGTH_UNITS:
+        if peak >= 0.1 * scale:
+            return scale, unit
+    return _LENGTH_UNITS[-1]
+
+
+def _peak(a: np.ndarray) -> float:
+    finite = np.abs(a[np.isfinite(a)])
+    return float(finite.max()) if finite.size else 0.0
+
+
+def _legend(ax, n: int, extra: Sequence = (), title: str = "substructure") -> None:
+    """Per-substructure legend (when there are several) to the right of the axes."""
+    handles, labels = ax.get_legend_handles_labels()
+    if n <= 1 and not extra:
+        return
+    if n <= 1:
+        handles, labels = [], []
+    handles = list(handles) + [h for h, _ in extra]
+    labels = list(labels) + [lab for _, lab in extra]
+    ncol = 1 if len(handles) <= 12 else 2
+    ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=ncol, title=title if n > 1 else None,
+              handlelength=1.6, columnspacing=0.8, borderaxespad=0.0)
+
+
+def _sci(x: float) -> str:
+    """``1.42×10⁻¹¹`` (mathtext) for small or large numbers, else ``%.3g``."""
+    if x == 0 or 1e-3 <= abs(x) < 1e4:
+        return f"{x:.3g}"
+    mant, exp = f"{x:.2e}".split("e")
+    return f"${mant}\\times10^{{{int(exp)}}}$"
+
+
+def _title(ax, what: str, run: str) -> None:
+    ax.set_title(f"{what}\n{run}", loc="left")
+
+
+def _time_axis(ax, t_end: float) -> None:
+    ax.set_xlabel("time $t$ (s)")
+    ax.set_xlim(0.0, t_end if t_end > 0 else 1.0)
+
+
+def _lines(ax, t, values, colors, scale=1.0, **kw) -> None:
+    """One line per column, labelled S1, S2, ..."""
+    for i in range(values.shape[1]):
+        ax.plot(t, values[:, i] / scale, color=colors[i], label=f"S{i + 1}", **kw)
+
+
+def types_text(types: Sequence[str]) -> str:
+    """``18 × truss_bay13`` or ``truss_bay13, plate_a, ...``."""
+    types = list(types)
+    if types and all(t == types[0] for t in types):
+        return f"{len(types)} × {types[0]}"
+    return ", ".join(types) if len(types) <= 4 else ", ".join(types[:3]) + f", … ({len(types)} types)"
+
+
+# -- Fig. 5 --------------------------------------------------------------------
+
+
+@_styled
+def first_frequency_figure(stages: Sequence[int], frequencies_hz: Sequence[float], run_label: str,
+                           types: Sequence[str] = (), highlight: Optional[int] = None) -> Figure:
+    """First natural frequency (Hz, log scale) of stage 1..N (paper Fig. 5); ``highlight``: the run's own stage."""
+    stages = np.asarray(stages, dtype=int)
+    f = np.asarray(frequencies_hz, dtype=float)
+    fig = Figure(figsize=(5.6, 3.7), layout="constrained")
+    ax = fig.add_subplot()
+    ax.semilogy(stages, f, "o-", color="#1f4e79", markersize=4, markerfacecolor="white", markeredgewidth=1.0)
+    ax.annotate(f"{f[0]:.4g} Hz", (stages[0], f[0]), textcoords="offset points", xytext=(7, 2), fontsize=7.5)
+    if len(stages) > 1:
+        ax.annotate(f"{f[-1]:.4g} Hz", (stages[-1], f[-1]), textcoords="offset points", xytext=(-4, -13),
+                    ha="right", fontsize=7.5)
+    if highlight is not None and highlight in set(stages.tolist()):
+        i = int(np.flatnonzero(stages == highlight)[0])
+        ax.plot([highlight], [f[i]], "o", color="#1f4e79", markersize=6, zorder=5,
+                label=f"this run: {highlight} substructures, $f_1$ = {f[i]:.4g} Hz")
+        ax.legend(loc="upper right")
+    ax.set_xlabel("stage $N$ (number of substructures assembled)")
+    ax.set_ylabel("first natural frequency $f_1$ (Hz)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True, nbins=min(len(stages), 18)))
+    ax.set_xlim(stages[0] - 0.5, stages[-1] + 0.5 if len(stages) > 1 else stages[0] + 0.5)
+    ax.set_ylim(f.min() / 2.5, f.max() * 2.0)  # room for the value labels
+    ax.grid(True, which="minor", axis="y", linewidth=0.3, alpha=0.2)
+    what = "First natural frequency per stage (root of substructure 1 fixed)"
+    run = run_label + (f"; stage N = first N of {types_text(types)}" if len(types) else "")
+    _title(ax, what, run)
+    return fig
+
+
+# -- Fig. 6 --------------------------------------------------------------------
+
+
+@_styled
+def tip_response_figure(data) -> Figure:
+    """Tip-frame z displacement of every substructure vs t (paper Fig. 6)."""
+    n = data.n_substructures
+    scale, unit = _length_unit(_peak(data.tip_z))
+    fig = Figure(figsize=_SINGLE, layout="constrained")
+    ax = fig.add_subplot()
+    _lines(ax, data.t, data.tip_z, substructure_colors(n), scale)
+    ax.axhline(0.0, color="0.5", linewidth=0.5, zorder=0)
+    _time_axis(ax, data.t_end)
+    ax.set_ylabel(f"tip displacement $z_\\mathrm{{tip}}$ ({unit})")
+    _title(ax, "Tip-frame displacement of every substructure", data.label)
+    _legend(ax, n)
+    return fig
+
+
+# -- Fig. 7-8 ------------------------------------------------------------------
+
+
+def _reference_order(a, b):
+    """(mdma-like, tdma-like) from the methods when known, else (a, b)."""
+    if (a.method or "").lower() == "tdma" and (b.method or "").lower() != "tdma":
+        return b, a
+    return a, b
+
+
+def method_errors(a, b) -> Tuple[np.ndarray, np.ndarray, np.ndarray, object, object]:
+    """t, |tip_z_a - tip_z_b| (m) and its % of max|tip_z| of the TDMA run, on the common steps."""
+    first, ref = _reference_order(a, b)
+    rows = min(first.t.size, ref.t.size)
+    err = np.abs(first.tip_z[:rows] - ref.tip_z[:rows])
+    peak = np.nanmax(np.abs(ref.tip_z[:rows]), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel = 100.0 * err / np.where(peak > 0, peak, np.nan)
+    return first.t[:rows], err, rel, first, ref
+
+
+def _method_name(d, fallback: str) -> str:
+    return d.method.upper() if d.method else fallback
+
+
+@_styled
+def method_error_figures(a, b) -> Tuple[Figure, Figure]:
+    """Absolute and relative difference of tip z between two runs, per substructure (paper Fig. 7, 8).
+
+    The relative error of substructure i is |e_i(t)| / max_t |tip_z_i| of
+    the TDMA run (the baseline), in %.
+    """
+    t, err, rel, first, ref = method_errors(a, b)
+    n = err.shape[1]
+    colors = substructure_colors(n)
+    m1, m2 = _method_name(first, "A"), _method_name(ref, "B")
+    run = f"{first.label} vs {ref.label}"
+    t_end = float(t[-1]) if t.size else 0.0
+
+    fig_abs = Figure(figsize=_SINGLE, layout="constrained")
+    ax = fig_abs.add_subplot()
+    scale, unit = _length_unit(_peak(err))
+    _lines(ax, t, err, colors, scale)
+    _time_axis(ax, t_end)
+    ax.set_ylim(bottom=0.0)
+    ax.set_ylabel(f"$|z_\\mathrm{{tip}}^\\mathrm{{{m1}}} - z_\\mathrm{{tip}}^\\mathrm{{{m2}}}|$ ({unit})")
+    _title(ax, f"Absolute {m1}-{m2} difference of the tip displacement (max {_sci(_peak(err))} m)", run)
+    _legend(ax, n)
+
+    fig_rel = Figure(figsize=_SINGLE, layout="constrained")
+    ax = fig_rel.add_subplot()
+    _lines(ax, t, rel, colors)
+    _time_axis(ax, t_end)
+    ax.set_ylim(bottom=0.0)
+    ax.set_ylabel(f"relative error (% of max$_t |z_\\mathrm{{tip}}^\\mathrm{{{m2}}}|$)")
+    _title(ax, f"Relative {m1}-{m2} difference of the tip displacement (max {_sci(_peak(rel))} %)", run)
+    _legend(ax, n)
+    return fig_abs, fig_rel
+
+
+# -- Fig. 10-11 ----------------------------------------------------------------
+
+
+@_styled
+def control_response_figure(data, open_loop=None) -> Figure:
+    """Sensor y per substructure with control; ``open_loop`` (u = 0) dashed in the same colours (paper Fig. 10)."""
+    n = data.n_substructures
+    peak = max(_peak(data.y), _peak(open_loop.y) if open_loop is not None else 0.0)
+    scale, unit = _length_unit(peak)
+    colors = substructure_colors(max(n, open_loop.n_substructures if open_loop is not None else 0))
+    fig = Figure(figsize=_SINGLE, layout="constrained")
+    ax = fig.add_subplot()
+    extra = []
+    t_end = data.t_end
+    if open_loop is not None:
+        for i in range(open_loop.n_substructures):
+            ax.plot(open_loop.t, open_loop.y[:, i] / scale, color=colors[i], linestyle=(0, (3.5, 2.0)),
+                    linewidth=0.8, alpha=0.65)
+        extra = [(Line2D([], [], color="0.2"), "with control"),
+                 (Line2D([], [], color="0.2", linestyle=(0, (3.5, 2.0)), linewidth=0.8, alpha=0.65), "without control")]
+        t_end = max(t_end, open_loop.t_end)
+    _lines(ax, data.t, data.y, colors, scale, linewidth=1.1)
+    ax.axhline(0.0, color="0.5", linewidth=0.5, zorder=0)
+    _time_axis(ax, t_end)
+    ax.set_ylabel(f"sensor displacement $y$ ({unit})")
+    run = data.label + (f"; dashed: {open_loop.label}" if open_loop is not None else "")
+    _title(ax, "Vibration at the sensor frame under distributed cooperative control (Eq. 23)", run)
+    _legend(ax, n, extra)
+    return fig
+
+
+@_styled
+def control_force_figure(data) -> Figure:
+    """Control force U of every substructure vs t (paper Fig. 11)."""
+    n = data.n_substructures
+    fig = Figure(figsize=_SINGLE, layout="constrained")
+    ax = fig.add_subplot()
+    _lines(ax, data.t, data.u, substructure_colors(n), linewidth=1.0)
+    ax.axhline(0.0, color="0.5", linewidth=0.5, zorder=0)
+    _time_axis(ax, data.t_end)
+    ax.set_ylabel("control force $U$ (N)")
+    _title(ax, f"Control force of every substructure (Eq. 23; peak |U| = {_peak(data.u):.3g} N)", data.label)
+    _legend(ax, n)
+    return fig
+
+
+# -- Fig. 1 and 4: sparsity ----------------------------------------------------
+
+
+@dataclass
+class StageMatrices:
+    """The global M, K, Φ of one stage and where each substructure's blocks sit.
+
+    ``dof_blocks[s]`` = (first DOF, DOF count) of substructure s+1;
+    ``row_blocks[s]`` = (first row, row count) of the constraint rows
+    appended with it (Eq. 5 for s = 0, Eq. 2 after).
+    """
+
+    stage: int
+    mass: object
+    stiffness: object
+    constraints: object
+    dof_blocks: List[Tuple[int, int]]
+    row_blocks: List[Tuple[int, int]]
+
+
+def stage_matrices(structure, stage: Optional[int] = None) -> StageMatrices:
+    """:class:`StageMatrices` of an :class:`~lss_core.dynamics.assembly.MDMAStructure`."""
+    return StageMatrices(
+        stage=stage if stage is not None else structure.n_substructures,
+        mass=structure.mass_matrix(),
+        stiffness=structure.stiffness_matrix(),
+        constraints=structure.constraint_matrix(),
+        dof_blocks=[(b.dof_offset, b.model.n_dof) for b in structure.blocks],
+        row_blocks=[(c.row_offset, c.n_rows) for c in structure.constraints.blocks],
+    )
+
+
+def _split_new(mat, rows: Tuple[int, int], cols: Tuple[int, int]):
+    """(old, new) COO parts of ``mat``: new = entries in the row band or the column band appended last."""
+    coo = mat.tocoo()
+    new = ((coo.row >= rows[0]) & (coo.row < rows[0] + rows[1])) | ((coo.col >= cols[0]) & (coo.col < cols[0] + cols[1]))
+    return (coo.row[~new], coo.col[~new]), (coo.row[new], coo.col[new])
+
+
+@_styled
+def sparsity_figure(stages: Sequence[StageMatrices], run_label: str, markersize: float = 0.6) -> Figure:
+    """Spy plots of M, K and Φ (columns) for each stage (rows), on the axes of the largest stage.
+
+    Blocks present before the stage are outlined in grey; the blocks appended
+    at the stage are shaded and drawn in the accent colour, so it is visible
+    that each stage appends blocks and never rewrites the existing ones.
+    """
+    stages = list(stages)
+    n_dof = max(s.mass.shape[0] for s in stages)
+    n_rows = max(s.constraints.shape[0] for s in stages)
+    fig = Figure(figsize=(9.0, 2.75 * len(stages) + 0.9), layout="constrained")
+    axes = fig.subplots(len(stages), 3, squeeze=False)
+    largest = max(stages, key=lambda s: s.mass.shape[0])
+    dof_ticks = [0] + [d0 + nd for d0, nd in largest.dof_blocks]
+    row_ticks = [0] + [r0 + nr for r0, nr in largest.row_blocks]
+    names = ("mass matrix $\\mathbf{M}$", "stiffness matrix $\\mathbf{K}$", "constraint Jacobian $\\mathbf{\\Phi}$")
+    for r, st in enumerate(stages):
+        new_dofs = st.dof_blocks[-1]
+        new_rows = st.row_blocks[-1]
+        for c, (mat, name) in enumerate(zip((st.mass, st.stiffness, st.constraints), names)):
+            ax = axes[r, c]
+            ax.grid(False)
+            for side in ("top", "right"):
+                ax.spines[side].set_visible(True)
+            is_phi = c == 2
+            h_total = n_rows if is_phi else n_dof
+            # what exists: previous blocks outlined, the stage's new blocks shaded
+            if is_phi:
+                for (r0, nr) in st.row_blocks[:-1]:
+                    ax.add_patch(Rectangle((-0.5, r0 - 0.5), mat.shape[1], nr, fill=False, edgecolor="0.6",
+                                           linewidth=0.6, linestyle="--"))
+                ax.add_patch(Rectangle((-0.5, new_rows[0] - 0.5), mat.shape[1], new_rows[1], facecolor=_ACCENT,
+                                       alpha=0.15, edgecolor=_ACCENT, linewidth=0.8))
+                old, new = _split_new(mat, new_rows, (mat.shape[1], 0))
+            else:
+                for (d0, nd) in st.dof_blocks[:-1]:
+                    ax.add_patch(Rectangle((d0 - 0.5, d0 - 0.5), nd, nd, fill=False, edgecolor="0.6",
+                                           linewidth=0.6, linestyle="--"))
+                d0, nd = new_dofs
+                ax.add_patch(Rectangle((d0 - 0.5, d0 - 0.5), nd, nd, facecolor=_ACCENT, alpha=0.15,
+                                       edgecolor=_ACCENT, linewidth=0.8))
+                old, new = _split_new(mat, new_dofs, new_dofs)
+            # the current extent of the matrix
+            ax.add_patch(Rectangle((-0.5, -0.5), mat.shape[1], mat.shape[0], fill=False, edgecolor="0.15",
+                                   linewidth=0.7))
+            size = 3.0 * markersize if is_phi else markersize  # Φ has few entries: make them visible
+            ax.plot(old[1], old[0], linestyle="none", marker="s", markersize=size, color="0.15", markeredgewidth=0)
+            ax.plot(new[1], new[0], linestyle="none", marker="s", markersize=size, color=_ACCENT, markeredgewidth=0)
+            ax.set_xlim(-0.5, n_dof - 0.5)
+            ax.set_ylim(h_total - 0.5, -0.5)
+            ax.set_aspect("auto" if is_phi else "equal")
+            ax.xaxis.tick_top()
+            ax.xaxis.set_label_position("top")
+            ax.tick_params(labelsize=7, direction="out", length=2.5)
+            ax.set_xticks(dof_ticks)  # block boundaries
+            ax.set_yticks(row_ticks if is_phi else dof_ticks)
+            if r == 0:
+                ax.set_xlabel("DOF (column)", fontsize=7.5)
+            if c == 0:
+                ax.set_ylabel(f"stage {st.stage}\nDOF (row)", fontsize=8)
+            elif is_phi:
+                ax.set_ylabel("constraint row", fontsize=7.5)
+            ax.set_title(f"{name}: {mat.shape[0]}×{mat.shape[1]}, nnz {mat.nnz}", fontsize=8)
+    fig.suptitle(f"Sparsity of M, K and Φ at stages {', '.join(str(s.stage) for s in stages)}: blocks are appended, "
+                 f"never rewritten\n{run_label}", fontsize=9.5)
+    fig.legend(handles=[Patch(facecolor=_ACCENT, alpha=0.3, edgecolor=_ACCENT, label="appended at this stage"),
+                        Patch(fill=False, edgecolor="0.6", linestyle="--", label="blocks of earlier stages (unchanged)")],
+               loc="outside lower center", ncol=2, fontsize=8)
+    return fig
+
+
+# -- assembly timeline ---------------------------------------------------------
+
+
+@_styled
+def stage_timeline_figure(data) -> Figure:
+    """Per substructure: a bar from its attach time to the end, the stage's settling time; N vs t below."""
+    n = data.n_substructures
+    colors = substructure_colors(n)
+    starts = np.asarray(data.stage_start_times, dtype=float)
+    settle = starts + np.asarray(data.settling_times, dtype=float)
+    t_end = data.t_end
+    fig = Figure(figsize=(6.6, 4.6), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.2]})
+    for i in range(n):
+        top.plot([starts[i], t_end], [i + 1, i + 1], color=colors[i], linewidth=4.0, solid_capstyle="butt", alpha=0.85)
+        top.plot([starts[i]], [i + 1], marker="|", color="k", markersize=10, markeredgewidth=1.2)
+        if np.isfinite(settle[i]):
+            top.plot([settle[i]], [i + 1], marker="o", color="white", markeredgecolor="k", markersize=5,
+                     markeredgewidth=1.0, zorder=5)
+    top.set_ylim(n + 0.7, 0.3)
+    top.set_yticks(range(1, n + 1), [f"S{i}" for i in range(1, n + 1)])
+    top.set_ylabel("substructure")
+    top.grid(True, axis="x")
+    top.grid(False, axis="y")
+    top.legend(handles=[Line2D([], [], color="0.4", linewidth=4, label="attached"),
+                        Line2D([], [], marker="|", color="k", linestyle="none", markersize=9, label="attach (stage start)"),
+                        Line2D([], [], marker="o", color="white", markeredgecolor="k", linestyle="none", markersize=5,
+                               label="stage settled")],
+               loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    _title(top, "Assembly timeline: attach and settling time of each stage", data.label)
+    # number of substructures vs t
+    present = np.isfinite(data.y).sum(axis=1)
+    count = np.searchsorted(np.sort(starts), data.t, side="right") if not present.any() else present
+    bottom.step(data.t, count, where="post", color="#1f4e79", linewidth=1.2)
+    bottom.set_ylabel("$N$ attached")
+    bottom.set_ylim(0, n + 0.8)
+    bottom.yaxis.set_major_locator(MaxNLocator(integer=True, nbins=5))
+    _time_axis(bottom, t_end)
+    return fig

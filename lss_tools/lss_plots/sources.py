@@ -1,0 +1,323 @@
+"""Load a run into one structure: an offline ``FILE.npz`` or a ``lss run`` directory.
+
+Both give a :class:`RunData`: the sampled outputs ``t`` (steps+1,) and
+``y``, ``ydot``, ``tip_z``, ``u`` (steps+1 x N; m, m/s, m, N; NaN before a
+substructure is attached), the stage start times and settling times (s), the
+substructure types (when the source records them) and the plan name.
+
+- ``FILE.npz`` is what ``lss simulate`` writes (README "lss simulate").
+- ``RUN_DIR`` is what ``lss run`` writes: ``RUN_DIR/bag/`` (rosbag2, MCAP)
+  and ``RUN_DIR/summary.json``. The bag is read with rosbags' ``AnyReader``
+  (the schemas come from the bag, no ROS install needed): y, ẏ and tip z
+  from ``/lss/plant/step`` (or the per-substructure measurement topics), U
+  from ``/lss/substructure_<i>/control`` (or, without those, from
+  ``PlantStep.u_applied`` of the next step), the types and attach times from
+  ``/lss/assembly_state``. ``summary.json``, when present, gives h, the
+  stage start and settling times and the plan name.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from lss_core.errors import InputError
+
+__all__ = ["RunData", "load_source", "load_npz", "load_run_dir", "load_bag"]
+
+PLANT_STEP_TOPIC = "/lss/plant/step"
+ASSEMBLY_STATE_TOPIC = "/lss/assembly_state"
+_SUBSTRUCTURE_TOPIC = re.compile(r"^/lss/substructure_(\d+)/(measurement|control)$")
+
+
+@dataclass
+class RunData:
+    """One run's sampled outputs, whatever it was recorded in.
+
+    Arrays have ``steps + 1`` rows (t_k = k h) and one column per
+    substructure, NaN where the substructure was not attached (or, for a
+    bag, where no message was recorded).
+    """
+
+    name: str                      #: plan name (e.g. ``c5``)
+    source: Path                   #: the file or directory loaded
+    kind: str                      #: ``npz`` or ``run``
+    t: np.ndarray                  #: (steps+1,) s
+    y: np.ndarray                  #: (steps+1, N) m, sensor-frame centroid z
+    ydot: np.ndarray               #: (steps+1, N) m/s
+    tip_z: np.ndarray              #: (steps+1, N) m, tip-frame centroid z
+    u: np.ndarray                  #: (steps+1, N) N, U of Eq. 23 (0 open loop)
+    h: float                       #: s, time step
+    stage_start_times: np.ndarray  #: (N,) s, when each substructure was attached
+    settling_times: np.ndarray     #: (N,) s from each stage's start, NaN: not settled / no rule
+    types: Optional[List[str]] = None   #: substructure types, None if the source does not record them
+    method: Optional[str] = None        #: mdma / tdma, None if unknown
+    meta: Dict[str, object] = field(default_factory=dict)
+
+    @property
+    def n_substructures(self) -> int:
+        return int(self.y.shape[1])
+
+    @property
+    def t_end(self) -> float:
+        return float(self.t[-1]) if self.t.size else 0.0
+
+    @property
+    def label(self) -> str:
+        """Short run label for titles: ``c5 (MDMA, c5.npz)``."""
+        what = [self.method.upper()] if self.method else []
+        what.append(self.source.name if self.kind == "npz" else f"run {self.source.name}")
+        return f"{self.name} ({', '.join(what)})"
+
+    @property
+    def has_control(self) -> bool:
+        """True if some recorded U is non-zero (a closed loop)."""
+        finite = self.u[np.isfinite(self.u)]
+        return bool(finite.size) and bool(np.any(finite != 0.0))
+
+    @property
+    def is_open_loop(self) -> bool:
+        """True if every recorded U is zero (and there is a U at all)."""
+        finite = self.u[np.isfinite(self.u)]
+        return bool(finite.size) and not np.any(finite != 0.0)
+
+    @property
+    def grows(self) -> bool:
+        """True if some substructure was attached after t = 0 (an assembly run)."""
+        s = self.stage_start_times
+        return bool(s.size) and bool(np.nanmax(s) > 0.0)
+
+
+def load_source(path) -> RunData:
+    """An ``.npz`` file of ``lss simulate``, a ``lss run`` directory, or a bare bag directory."""
+    p = Path(path)
+    if p.is_file():
+        if p.suffix != ".npz":
+            raise InputError(p, "(file)", p.name, "expected an .npz file of `lss simulate` or a run directory of `lss run`")
+        return load_npz(p)
+    if p.is_dir():
+        if (p / "bag").is_dir() or (p / "summary.json").is_file():
+            return load_run_dir(p)
+        if (p / "metadata.yaml").is_file() or any(p.glob("*.mcap")):
+            return load_bag(p)
+        raise InputError(p, "(directory)", str(p), "not a run directory of `lss run` (no bag/ and no summary.json)")
+    raise InputError(p, "(file)", str(p), "no such file or directory")
+
+
+# -- lss simulate: FILE.npz -----------------------------------------------------
+
+
+def _meta_of(npz) -> dict:
+    if "meta" not in npz.files:
+        return {}
+    try:
+        meta = ast.literal_eval(str(npz["meta"]))
+    except (ValueError, SyntaxError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def load_npz(path) -> RunData:
+    """Load the output of ``lss simulate`` (README "lss simulate")."""
+    path = Path(path)
+    try:
+        npz = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise InputError(path, "(file)", path.name, f"not a readable .npz file ({exc})") from None
+    with npz:
+        missing = [k for k in ("t", "tip_z", "y", "ydot", "u") if k not in npz.files]
+        if missing:
+            raise InputError(path, missing[0], None, "not an output of `lss simulate` (arrays t, tip_z, y, ydot, u)")
+        arrays = {k: np.asarray(npz[k], dtype=np.float64) for k in ("t", "tip_z", "y", "ydot", "u")}
+        meta = _meta_of(npz)
+        n = arrays["y"].shape[1] if arrays["y"].ndim == 2 else 0
+        start_step = np.asarray(npz["stage_start_step"], dtype=np.float64) if "stage_start_step" in npz.files else np.zeros(n)
+        settling = np.asarray(npz["settling_time"], dtype=np.float64) if "settling_time" in npz.files else np.zeros(0)
+    t = arrays["t"]
+    if t.ndim != 1 or any(arrays[k].shape != (t.size, n) for k in ("tip_z", "y", "ydot", "u")):
+        raise InputError(path, "y", None, f"arrays of inconsistent shape (t {t.shape}, y {arrays['y'].shape})")
+    h = float(meta.get("h") or (t[1] - t[0] if t.size > 1 else 0.01))
+    settling_full = np.full(n, np.nan)
+    settling_full[: min(n, settling.size)] = settling[:n]
+    return RunData(
+        name=str(meta.get("plan") or path.stem),
+        source=path,
+        kind="npz",
+        t=t,
+        y=arrays["y"],
+        ydot=arrays["ydot"],
+        tip_z=arrays["tip_z"],
+        u=arrays["u"],
+        h=h,
+        stage_start_times=start_step[:n] * h,
+        settling_times=settling_full,
+        types=None,
+        method=str(meta["method"]) if meta.get("method") else None,
+        meta=meta,
+    )
+
+
+# -- lss run: RUN_DIR/{bag, summary.json} -------------------------------------
+
+
+def _read_summary(run_dir: Path) -> dict:
+    path = run_dir / "summary.json"
+    if not path.is_file():
+        return {}
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise InputError(path, "(file)", path.name, f"not valid JSON ({exc})") from None
+    if not isinstance(summary, dict):
+        raise InputError(path, "(top level)", type(summary).__name__, "must be a JSON object")
+    return summary
+
+
+def _read_method(run_dir: Path) -> Optional[str]:
+    """The plant's ``method`` parameter from ``RUN_DIR/params.yaml``, if there is one."""
+    path = run_dir / "params.yaml"
+    if not path.is_file():
+        return None
+    try:
+        import yaml
+
+        params = yaml.safe_load(path.read_text()) or {}
+        return str(params["/lss/plant"]["ros__parameters"]["method"])
+    except Exception:  # noqa: BLE001 - the method only decorates titles
+        return None
+
+
+def _floats(values, n: int) -> np.ndarray:
+    out = np.full(n, np.nan)
+    for i, v in enumerate(list(values or [])[:n]):
+        out[i] = np.nan if v is None else float(v)
+    return out
+
+
+def load_run_dir(run_dir) -> RunData:
+    """Load ``RUN_DIR/bag`` and ``RUN_DIR/summary.json`` written by ``lss run``."""
+    run_dir = Path(run_dir)
+    summary = _read_summary(run_dir)
+    bag = run_dir / "bag"
+    if not bag.is_dir():
+        raise InputError(run_dir, "bag", None, "the run directory has no bag/ (was it run with --no-record?)")
+    data = load_bag(bag, summary=summary)
+    data.source = run_dir
+    data.method = _read_method(run_dir)
+    return data
+
+
+def load_bag(bag_dir, summary: Optional[dict] = None) -> RunData:
+    """Load a bag recorded by ``lss run``; ``summary`` is its ``summary.json`` (optional)."""
+    from rosbags.highlevel import AnyReader
+
+    bag_dir = Path(bag_dir)
+    summary = summary or {}
+    steps_rows: Dict[int, tuple] = {}      # step -> (stamp s, y, ydot, tip_z, u_applied) from PlantStep
+    meas: Dict[tuple, tuple] = {}          # (step, i) -> (y, ydot, tip_z)
+    cmds: Dict[tuple, float] = {}          # (step, i) -> U
+    stamps: Dict[int, float] = {}          # step -> header stamp (s)
+    states = []
+    try:
+        reader = AnyReader([bag_dir])
+        reader.open()
+    except Exception as exc:  # noqa: BLE001 - rosbags raises several types
+        raise InputError(bag_dir, "(bag)", str(bag_dir), f"not a readable rosbag2 bag ({exc})") from None
+    try:
+        by_topic: Dict[str, list] = {}
+        for con in reader.connections:
+            by_topic.setdefault(con.topic, []).append(con)
+        have_plant_step = PLANT_STEP_TOPIC in by_topic
+        wanted = by_topic.get(ASSEMBLY_STATE_TOPIC, []) + by_topic.get(PLANT_STEP_TOPIC, [])
+        for topic, cons in by_topic.items():
+            m = _SUBSTRUCTURE_TOPIC.match(topic)
+            if m and (m.group(2) == "control" or not have_plant_step):
+                wanted += cons
+        for con, _, raw in reader.messages(connections=wanted):
+            msg = reader.deserialize(raw, con.msgtype)
+            topic = con.topic
+            if topic == PLANT_STEP_TOPIC:
+                k = int(msg.step)
+                steps_rows[k] = (np.asarray(msg.y, float), np.asarray(msg.ydot, float),
+                                 np.asarray(msg.tip_z, float), np.asarray(msg.u_applied, float))
+                stamps[k] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            elif topic == ASSEMBLY_STATE_TOPIC:
+                states.append(msg)
+            elif topic.endswith("/control"):
+                cmds[(int(msg.step), int(msg.substructure))] = float(msg.u)
+            else:
+                k = int(msg.step)
+                meas[(k, int(msg.substructure))] = (float(msg.y), float(msg.ydot), float(msg.tip_z))
+                stamps.setdefault(k, msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+    finally:
+        reader.close()
+
+    if not steps_rows and not meas:
+        raise InputError(bag_dir, "(bag)", str(bag_dir),
+                         f"no {PLANT_STEP_TOPIC} and no /lss/substructure_<i>/measurement messages")
+    last_state = max(states, key=lambda s: int(s.stage)) if states else None
+    n = max([len(r[0]) for r in steps_rows.values()] + [i for _, i in meas] + [i for _, i in cmds]
+            + ([int(last_state.stage)] if last_state is not None else []))
+    rows = 1 + max(list(steps_rows) + [k for k, _ in meas])
+    y, ydot, tip_z, u = (np.full((rows, n), np.nan) for _ in range(4))
+    for k, (yy, yd, tz, ua) in steps_rows.items():
+        y[k, : yy.size], ydot[k, : yd.size], tip_z[k, : tz.size] = yy, yd, tz
+    for (k, i), (yy, yd, tz) in meas.items():
+        y[k, i - 1], ydot[k, i - 1], tip_z[k, i - 1] = yy, yd, tz
+    if cmds:
+        for (k, i), value in cmds.items():
+            if k < rows:
+                u[k, i - 1] = value
+    else:  # u_applied of step k is U of step k-1, for the substructures present at k-1
+        for k, (yy, _, _, ua) in steps_rows.items():
+            if k >= 1 and ua.size:
+                present = np.isfinite(y[k - 1])
+                u[k - 1, : ua.size] = np.where(present[: ua.size], ua, np.nan)
+
+    h = summary.get("h_s")
+    if not h:
+        pairs = [(k, s) for k, s in stamps.items() if k > 0]
+        h = float(np.median([s / k for k, s in pairs])) if pairs else 0.01
+    h = float(h)
+    t = np.arange(rows) * h
+
+    if summary.get("stage_start_times_s"):
+        starts = _floats(summary["stage_start_times_s"], n)
+    elif last_state is not None:
+        starts = _floats([s.attached_at for s in last_state.substructures], n)
+    else:
+        starts = np.full(n, np.nan)
+    missing = np.isnan(starts)
+    if missing.any():  # the first step with a value
+        present = np.isfinite(y)
+        first = np.where(present.any(axis=0), present.argmax(axis=0), rows - 1) * h
+        starts[missing] = first[missing]
+    settling = _floats(summary.get("settling_times_s"), n)
+
+    types = summary.get("types")
+    if last_state is not None and last_state.substructures:
+        recorded = [str(s.type_name) for s in sorted(last_state.substructures, key=lambda s: int(s.index))]
+        types = types if types and len(types) >= len(recorded) else recorded
+    name = summary.get("plan") or (str(last_state.plan) if last_state is not None and last_state.plan else bag_dir.name)
+    return RunData(
+        name=str(name),
+        source=bag_dir,
+        kind="run",
+        t=t,
+        y=y,
+        ydot=ydot,
+        tip_z=tip_z,
+        u=u,
+        h=h,
+        stage_start_times=starts,
+        settling_times=settling,
+        types=[str(x) for x in types] if types else None,
+        method=None,
+        meta={"summary": summary, "messages": {"plant_step": len(steps_rows), "measurement": len(meas), "control": len(cmds)}},
+    )

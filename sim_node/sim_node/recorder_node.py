@@ -1,0 +1,348 @@
+"""The ``recorder`` node: records ROS 2 topics to a rosbag2 bag (Jazzy layout, MCAP).
+
+Run it as ``recorder --ros-args -p output:=runs/bag1`` (console script) or
+``python -c 'from sim_node.recorder_node import main; main()' --ros-args ...``.
+The node is ``/lss/recorder``; ``-r __node:=NAME -r __ns:=/NS`` rename it.
+
+Every ``discovery_period`` seconds it lists the graph's topics and subscribes
+to each new topic that matches ``topics`` (or every visible topic with
+``all``) once the topic has a publisher. The subscription is raw (the CDR
+bytes are written as received) with the QoS that matches all publishers, as
+rosbag2 adapts it: RELIABLE if every publisher is reliable, else BEST_EFFORT;
+TRANSIENT_LOCAL if every publisher is transient-local (so a latched message
+published before the recorder started is recorded), else VOLATILE; KEEP_LAST
+with depth 1000. The publishers' offered QoS profiles and the type hash go
+into the bag (channel metadata and metadata.yaml).
+
+Log time: rclpy 7.1.6's EventsExecutor cannot call a subscription callback
+that takes the message info (``received_timestamp``): it raises SystemError.
+So each message is stamped with the system (wall) clock, ``time.time_ns()``
+(the clock of RCL_SYSTEM_TIME), when its callback starts; log time and publish
+time of the MCAP message are both that time.
+
+SIGINT and SIGTERM (rclpy's signal handlers) shut the context down and stop
+the executor; the bag is then finalized (last chunk, summary, metadata.yaml)
+and the process exits 0. The executor is spun with a timeout: in rclpy 7.1.6
+``EventsExecutor.spin()`` busy-loops at 100 % CPU and never returns on a signal.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from lss_bag import message_definitions
+from lss_bag.rosbag2_writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
+
+__all__ = ["DEFAULT_TOPICS", "RecorderConfigError", "RecorderNode", "main", "offered_qos_dict", "topic_pattern"]
+
+NODE_NAME = "recorder"
+NODE_NAMESPACE = "/lss"
+DEFAULT_TOPICS = ["/lss/**", "/clock", "/diagnostics"]
+SUBSCRIPTION_DEPTH = 1000
+COMPRESSIONS = ("zstd", "none")
+SPIN_TIMEOUT = 1.0  # s, one spin of the executor between two looks at rclpy.ok()
+
+
+class RecorderConfigError(ValueError):
+    """A parameter of the recorder is missing or invalid."""
+
+
+def topic_pattern(pattern: str) -> re.Pattern:
+    """A compiled full-match regex for a topic pattern.
+
+    ``**`` matches any characters (``/`` included), ``*`` any characters but
+    ``/``, ``?`` one character but ``/``; everything else matches itself.
+    Patterns are absolute topic names (they start with ``/``).
+    """
+    if not pattern.startswith("/"):
+        raise RecorderConfigError(f"topics: {pattern!r} is not an absolute topic name or pattern (start it with /)")
+    parts = []
+    i = 0
+    while i < len(pattern):
+        if pattern.startswith("**", i):
+            parts.append(".*")
+            i += 2
+        elif pattern[i] == "*":
+            parts.append("[^/]*")
+            i += 1
+        elif pattern[i] == "?":
+            parts.append("[^/]")
+            i += 1
+        else:
+            parts.append(re.escape(pattern[i]))
+            i += 1
+    return re.compile("".join(parts))
+
+
+def _is_hidden(topic: str) -> bool:
+    return any(part.startswith("_") for part in topic.split("/") if part)
+
+
+def _duration_ns(duration) -> int:
+    return int(duration.nanoseconds)
+
+
+def offered_qos_dict(qos) -> dict:
+    """An rclpy QoSProfile (a publisher's offer) in rosbag2's metadata form."""
+    return qos_profile_dict(
+        history=int(qos.history),
+        depth=int(qos.depth),
+        reliability=int(qos.reliability),
+        durability=int(qos.durability),
+        deadline_ns=_duration_ns(qos.deadline),
+        lifespan_ns=_duration_ns(qos.lifespan),
+        liveliness=int(qos.liveliness),
+        liveliness_lease_duration_ns=_duration_ns(qos.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions),
+    )
+
+
+def request_qos(offers) -> QoSProfile:
+    """The subscription QoS compatible with every offer (rosbag2's adapt_request_to_offers)."""
+    reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offers)
+    latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=SUBSCRIPTION_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+class RecorderNode(Node):
+    """Records matching topics to a rosbag2 MCAP bag; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, namespace=NODE_NAMESPACE, **kwargs)
+        self._writer = None
+        output = self._parameter(
+            "output", "", "bag directory to create (required); an existing non-empty directory is refused"
+        )
+        topics = self._parameter(
+            "topics",
+            list(DEFAULT_TOPICS),
+            "topic names or patterns to record (** any characters, * any but /, ? one but /)",
+        )
+        record_all = self._parameter("all", False, "record every topic (hidden topics excepted); ignores topics")
+        split_size = self._parameter("split_size", 0, "start a new .mcap file at this size in bytes (0: no split)")
+        split_duration = self._parameter(
+            "split_duration", 0.0, "start a new .mcap file after this many seconds of messages (0: no split)"
+        )
+        compression = self._parameter("compression", "zstd", "MCAP chunk compression: zstd or none")
+        discovery_period = self._parameter(
+            "discovery_period", 0.2, "seconds between two looks at the graph for new topics"
+        )
+        chunk_size = self._parameter(
+            "chunk_size",
+            DEFAULT_CHUNK_SIZE,
+            "uncompressed bytes per MCAP chunk; a full chunk goes to disk at once (bounds loss on a crash)",
+        )
+
+        if not isinstance(output, str) or not output.strip():
+            raise RecorderConfigError("output: required, the bag directory (--ros-args -p output:=DIR)")
+        if isinstance(topics, str):
+            topics = [t for t in topics.split(",") if t.strip()]
+        if not isinstance(topics, (list, tuple)) or not all(isinstance(t, str) for t in topics):
+            raise RecorderConfigError(f"topics: must be a list of strings, not {topics!r}")
+        if not isinstance(record_all, bool):
+            raise RecorderConfigError(f"all: must be true or false, not {record_all!r}")
+        if not record_all and not topics:
+            raise RecorderConfigError("topics: empty; give topic names or patterns, or all:=true")
+        self._patterns = [topic_pattern(t.strip()) for t in topics]
+        self._exact = {t.strip() for t in topics if not any(c in t for c in "*?")}
+        self._record_all = record_all
+        if isinstance(split_size, bool) or not isinstance(split_size, int) or split_size < 0:
+            raise RecorderConfigError(f"split_size: must be an integer >= 0 (bytes), not {split_size!r}")
+        if 0 < split_size < MIN_SPLIT_SIZE:
+            raise RecorderConfigError(f"split_size: must be 0 or >= {MIN_SPLIT_SIZE} bytes, not {split_size}")
+        split_duration = self._number("split_duration", split_duration, minimum=0.0)
+        period = self._number("discovery_period", discovery_period, minimum=0.0)
+        if period <= 0:
+            raise RecorderConfigError(f"discovery_period: must be > 0 s, not {discovery_period!r}")
+        if compression not in COMPRESSIONS:
+            raise RecorderConfigError(f"compression: must be one of {', '.join(COMPRESSIONS)}, not {compression!r}")
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+            raise RecorderConfigError(f"chunk_size: must be an integer >= 1 (bytes), not {chunk_size!r}")
+
+        directory = Path(output).expanduser()
+        try:
+            self._writer = Rosbag2McapWriter(
+                directory,
+                split_size=split_size or None,
+                split_duration=split_duration or None,
+                compression=compression,
+                chunk_size=chunk_size,
+            )
+        except (FileExistsError, NotADirectoryError, PermissionError) as err:
+            raise RecorderConfigError(f"output: {err}") from None
+
+        self._recorded: dict[str, object] = {}
+        self._ignored: set[str] = set()
+        self._warned: set[str] = set()
+        try:
+            self.get_logger().info(
+                f"recording to {self._writer.directory} "
+                + ("(all topics)" if record_all else "(topics: " + ", ".join(topics) + ")")
+            )
+            self._timer = self.create_timer(period, self._discover)
+            self._discover()
+        except BaseException:
+            self._writer.close()
+            raise
+
+    # -- parameters ------------------------------------------------------
+
+    def _parameter(self, name: str, default, description: str):
+        descriptor = ParameterDescriptor(description=description, read_only=True, dynamic_typing=True)
+        return self.declare_parameter(name, default, descriptor).value
+
+    @staticmethod
+    def _number(name: str, value, *, minimum: float) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise RecorderConfigError(f"{name}: must be a number (s), not {value!r}")
+        if value < minimum or value != value or value == float("inf"):
+            raise RecorderConfigError(f"{name}: must be a finite number >= {minimum}, not {value!r}")
+        return float(value)
+
+    # -- discovery -------------------------------------------------------
+
+    @property
+    def writer(self) -> Rosbag2McapWriter | None:
+        return self._writer
+
+    @property
+    def recorded_topics(self) -> list[str]:
+        return list(self._recorded)
+
+    def selected(self, topic: str) -> bool:
+        """Whether a topic name is to be recorded."""
+        if topic in self._exact:
+            return True
+        if _is_hidden(topic):
+            return False
+        if self._record_all:
+            return True
+        return any(p.fullmatch(topic) for p in self._patterns)
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    def _discover(self) -> None:
+        if self._writer is None or self._writer.closed:
+            return
+        for name, types in self.get_topic_names_and_types():
+            if name in self._recorded or name in self._ignored or not self.selected(name):
+                continue
+            if len(types) != 1:
+                self._warn_once(name, f"not recording {name}: it has several types ({', '.join(types)})")
+                continue
+            publishers = self.get_publishers_info_by_topic(name)
+            if not publishers:
+                continue  # the subscription QoS follows the offers: wait for a publisher
+            self._subscribe(name, types[0], publishers)
+
+    def _subscribe(self, name: str, type_name: str, publishers) -> None:
+        try:
+            message_class = message_definitions.import_message_class(type_name)
+        except (ImportError, ValueError) as err:
+            self._ignored.add(name)
+            self.get_logger().warning(f"not recording {name}: cannot import {type_name} ({err})")
+            return
+        offers = [p.qos_profile for p in publishers]
+        try:
+            type_hash = message_definitions.type_description_hash(type_name)
+        except message_definitions.MessageDefinitionNotFound:
+            type_hash = str(publishers[0].topic_type_hash)
+            if not type_hash.startswith("RIHS"):
+                type_hash = ""
+        self._writer.add_topic(name, type_name, qos_profiles_yaml([offered_qos_dict(q) for q in offers]), type_hash)
+        qos = request_qos(offers)
+        write = self._writer.write
+        now = time.time_ns
+
+        def on_message(data, _topic=name, _write=write, _now=now):
+            stamp = _now()
+            _write(_topic, data, stamp, stamp)
+
+        self._recorded[name] = self.create_subscription(message_class, name, on_message, qos, raw=True)
+        self.get_logger().info(
+            f"recording {name} [{type_name}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})"
+        )
+
+    # -- shutdown ----------------------------------------------------------
+
+    def close(self) -> Path | None:
+        """Finalize the bag (idempotent): last chunk, summaries, metadata.yaml."""
+        writer = self._writer
+        if writer is None or writer.closed:
+            return None
+        for subscription in list(self._recorded.values()):
+            try:
+                self.destroy_subscription(subscription)
+            except Exception:  # noqa: BLE001 - the context may be gone already
+                pass
+        path = writer.close()
+        counts = writer.topics
+        text = (
+            f"bag {writer.directory}: {sum(counts.values())} messages on {len(counts)} topics "
+            f"in {len(writer.files)} file(s)"
+        )
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # after a signal the context is gone and /rosout with it
+            print(f"[recorder] {text}", file=sys.stderr, flush=True)
+        return path
+
+
+def main(args=None) -> None:
+    """Console-script entry: init, spin an EventsExecutor, finalize the bag on exit."""
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        try:
+            node = RecorderNode()
+        except RecorderConfigError:
+            raise
+        except Exception:
+            if rclpy.ok():
+                raise
+            return  # SIGINT/SIGTERM while the node was being made: nothing recorded
+        executor = EventsExecutor()
+        executor.add_node(node)
+        # Not executor.spin(): in rclpy 7.1.6 the EventsExecutor's spin() (and any
+        # spin without a timeout) busy-loops and never sees SIGINT/SIGTERM. With a
+        # timeout it sleeps, and the shutdown from rclpy's signal handler wakes it.
+        never = Future()
+        while rclpy.ok():
+            executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
+    except RecorderConfigError as err:
+        print(f"recorder: {err}", file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if status:
+        sys.exit(status)
+
+
+if __name__ == "__main__":
+    main()
