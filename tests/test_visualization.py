@@ -57,8 +57,9 @@ def test_undeformed_points_are_the_rod_ends(truss_bay13, method):
     assert spheres.ns == ACTUATOR_NAMESPACE and spheres.points.shape == (n, 3)
     act = list(truss_bay13.frames["actuator"])
     centroid = np.array(truss_bay13.node_xyz)[act].mean(axis=0)
-    np.testing.assert_allclose(spheres.points, centroid + np.outer(np.arange(n) * truss_bay13.length, [1, 0, 0]),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        spheres.points, centroid + np.outer(np.arange(n) * truss_bay13.length, [1, 0, 0]), atol=1e-12
+    )
 
 
 def test_known_displacement_moves_points_by_factor_times_u(truss_bay13):
@@ -74,8 +75,12 @@ def test_known_displacement_moves_points_by_factor_times_u(truss_bay13):
         rods = view.segments[s]
         np.testing.assert_allclose(m1.points - m0.points, factor * u[rods], rtol=1e-12, atol=1e-15)
     act = [view.actuators[s] for s in range(n)]
-    np.testing.assert_allclose(after[-1].points - before[-1].points,
-                               np.array([factor * u[a].mean(axis=0) for a in act]), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        after[-1].points - before[-1].points,
+        np.array([factor * u[a].mean(axis=0) for a in act]),
+        rtol=1e-12,
+        atol=1e-15,
+    )
     # A rigid translation moves every point by exactly factor * t.
     t = np.array([1e-3, -2e-3, 5e-4])
     moved = view.markers(np.tile(t, (view.n_nodes, 1)), factor)

@@ -12,17 +12,15 @@ of every hosted controller come from the container's own parameters
 
 from __future__ import annotations
 
-from typing import Dict, List
-
+from lss_msgs.msg import AssemblyState, SubstructureMeasurement
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from lss_ros import ros_graph
 from controller_nodes.controller_node import ControllerNode, controller_parameters
+from lss_ros import ros_graph
 from lss_ros.node_parameters import declare_parameters
 from lss_ros.node_runtime import run_node
-from lss_msgs.msg import AssemblyState, SubstructureMeasurement
 
 
 class ControllerContainer(Node):
@@ -37,11 +35,13 @@ class ControllerContainer(Node):
         specs = [s for s in controller_parameters() if s.name != "substructure"]
         self.p = declare_parameters(self, specs)
         self.executor_ref = executor
-        self.hosted: Dict[int, ControllerNode] = {}
-        self.pending: List[int] = []
-        self.topic_subs: Dict[int, object] = {}
+        self.hosted: dict[int, ControllerNode] = {}
+        self.pending: list[int] = []
+        self.topic_subs: dict[int, object] = {}
         self.done = Future()
-        self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, ros_graph.qos_profiles()["assembly_state"])
+        self.create_subscription(
+            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, ros_graph.qos_profiles()["assembly_state"]
+        )
 
     def _on_state(self, msg: AssemblyState) -> None:
         for info in msg.substructures:
@@ -52,14 +52,21 @@ class ControllerContainer(Node):
         """Create the controllers that the last assembly states asked for."""
         while self.pending:
             i = self.pending.pop(0)
-            overrides = [Parameter("substructure", value=i)] + [Parameter(name, value=value) for name, value in self.p.items()]
-            node = ControllerNode(ros_graph.controller_node_name(i), subscribe_measurements=False, parameter_overrides=overrides)
+            overrides = [Parameter("substructure", value=i)] + [
+                Parameter(name, value=value) for name, value in self.p.items()
+            ]
+            node = ControllerNode(
+                ros_graph.controller_node_name(i), subscribe_measurements=False, parameter_overrides=overrides
+            )
             self.hosted[i] = node
             for j in node.reads:
                 if j not in self.topic_subs:
                     self.topic_subs[j] = self.create_subscription(
-                        SubstructureMeasurement, ros_graph.measurement_topic(j), lambda msg, j=j: self._dispatch(j, msg),
-                        ros_graph.qos_profiles()["measurement"])
+                        SubstructureMeasurement,
+                        ros_graph.measurement_topic(j),
+                        lambda msg, j=j: self._dispatch(j, msg),
+                        ros_graph.qos_profiles()["measurement"],
+                    )
             if self.executor_ref is not None:
                 self.executor_ref.add_node(node)
             self.get_logger().info(f"hosting controller {i}")

@@ -13,20 +13,18 @@ step's stage.
 from __future__ import annotations
 
 import os
-from typing import Dict, List
 
+from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
+from lss_msgs.srv import SwitchControlLaw
 from rclpy.node import Node
 from rclpy.task import Future
 
-from lss_ros import ros_graph
-from lss_ros.node_runtime import run_node
 from lss_core.control.base import POSITIONS, Measurement, position_of
 from lss_core.control.consensus_pd import PAPER_GAINS
 from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
+from lss_ros import ros_graph
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
-from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
-from lss_msgs.srv import SwitchControlLaw
-
+from lss_ros.node_runtime import run_node
 
 #: A process started with this variable set to a pid exits when that process is gone
 #: (the assembly manager sets it for the controllers it starts: no orphans, even after a SIGKILL).
@@ -41,10 +39,14 @@ def _law_params_problem(text: str):
     return None
 
 
-def initial_law_parameters(law: str, values: dict) -> Dict[str, float]:
+def initial_law_parameters(law: str, values: dict) -> dict[str, float]:
     """The law's parameters from the node's ``gains.*`` (those the law takes) and ``law_params``."""
     accepted = set(law_class(law).PARAMETERS)
-    params = {name[len("gains."):]: v for name, v in values.items() if name.startswith("gains.") and name[len("gains."):] in accepted}
+    params = {
+        name[len("gains.") :]: v
+        for name, v in values.items()
+        if name.startswith("gains.") and name[len("gains.") :] in accepted
+    }
     params.update(parse_law_params(values.get("law_params", "")))
     return params
 
@@ -53,16 +55,35 @@ def controller_parameters() -> tuple:
     """The controller's parameter table (gains default to Eq. 24)."""
     specs = [
         ParameterSpec("substructure", 0, "1-based index of the substructure this node controls", low=1),
-        ParameterSpec("law", "pd_consensus", "control law, a name registered in the lss.control_laws entry-point group",
-                      check=lambda v: None if v in registered_laws() else f"law = {v!r}: not registered ({', '.join(sorted(registered_laws()))})"),
+        ParameterSpec(
+            "law",
+            "pd_consensus",
+            "control law, a name registered in the lss.control_laws entry-point group",
+            check=lambda v: (
+                None
+                if v in registered_laws()
+                else f"law = {v!r}: not registered ({', '.join(sorted(registered_laws()))})"
+            ),
+        ),
     ]
-    specs.append(ParameterSpec("law_params", "", "law parameters as name=value pairs separated by commas, e.g. "
-                               "'last.kd=20,kp=80' (override gains.*)", check=_law_params_problem))
+    specs.append(
+        ParameterSpec(
+            "law_params",
+            "",
+            "law parameters as name=value pairs separated by commas, e.g. 'last.kd=20,kp=80' (override gains.*)",
+            check=_law_params_problem,
+        )
+    )
     units = {"kp": "N/m", "kd": "N s/m", "kc": "N/m", "kcd": "N s/m"}
     for pos in POSITIONS:
         for name, unit in units.items():
-            specs.append(ParameterSpec(f"gains.{pos}.{name}", float(getattr(PAPER_GAINS[pos], name)),
-                                       f"{name} of Eq. 23 when this substructure is the {pos} one, {unit}"))
+            specs.append(
+                ParameterSpec(
+                    f"gains.{pos}.{name}",
+                    float(getattr(PAPER_GAINS[pos], name)),
+                    f"{name} of Eq. 23 when this substructure is the {pos} one, {unit}",
+                )
+            )
     return tuple(specs)
 
 
@@ -76,20 +97,24 @@ class ControllerNode(Node):
         self.p = declare_parameters(self, controller_parameters())
         self.index = int(self.p["substructure"])
         if self.index < 1:
-            raise ValueError(f"node {self.get_fully_qualified_name()}: parameter substructure must be set to a 1-based index")
+            raise ValueError(
+                f"node {self.get_fully_qualified_name()}: parameter substructure must be set to a 1-based index"
+            )
         self.law = create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p))
         self.pending_law = None  # (law, first step) of a switch not yet in effect
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
         self.stage = 0  # stage of the assembly state known
-        self.neighbours: List[int] = []
+        self.neighbours: list[int] = []
         self.n_present = 0
-        self.buffer: Dict[int, Dict[int, tuple]] = {}  # step -> {index: (y, ydot, stage, stamp)}
-        self.subs: Dict[int, object] = {}
+        self.buffer: dict[int, dict[int, tuple]] = {}  # step -> {index: (y, ydot, stage, stamp)}
+        self.subs: dict[int, object] = {}
         self.pub = self.create_publisher(ControlCommand, ros_graph.control_topic(self.index), self.qos["control"])
         self.answered = -1  # last step answered
         self.newest_own = -1  # newest step of our own measurement seen
-        self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"])
+        self.create_subscription(
+            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"]
+        )
         # A chain's neighbours are i-1 and i+1: subscribe to all three topics now. Entities
         # are never created inside callbacks (the EventsExecutor can deadlock on that).
         self.reads = [j for j in (self.index - 1, self.index, self.index + 1) if j >= 1]
@@ -110,7 +135,10 @@ class ControllerNode(Node):
     def _subscribe(self, j: int) -> None:
         if j not in self.subs:
             self.subs[j] = self.create_subscription(
-                SubstructureMeasurement, ros_graph.measurement_topic(j), lambda msg, j=j: self.on_measurement(j, msg), self.qos["measurement"]
+                SubstructureMeasurement,
+                ros_graph.measurement_topic(j),
+                lambda msg, j=j: self.on_measurement(j, msg),
+                self.qos["measurement"],
             )
 
     def _on_state(self, msg: AssemblyState) -> None:
@@ -161,7 +189,6 @@ class ControllerNode(Node):
             del self.buffer[s]
         self.answered = step
         self.pub.publish(msg)
-
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).

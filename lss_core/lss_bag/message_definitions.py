@@ -26,9 +26,7 @@ from __future__ import annotations
 import functools
 import importlib
 import json
-import os
 import re
-import sys
 from pathlib import Path
 
 from lss_core.config_paths import ros_prefixes
@@ -110,7 +108,7 @@ def find_interface_file(type_name: str, extension: str = ".msg") -> Path:
     raise MessageDefinitionNotFound(f"no {name}{extension} for {type_name}; looked in: {', '.join(tried)}")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _read_text(type_name: str) -> str:
     return find_interface_file(type_name, ".msg").read_text(encoding="utf-8")
 
@@ -150,7 +148,7 @@ def dependencies(text: str, package: str) -> list[str]:
     return sorted(found)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def message_definition_text(type_name: str) -> str:
     """The full ros2msg schema text of a message type (see the module docstring)."""
     package, namespace, name = split_type_name(type_name)
@@ -174,7 +172,7 @@ def message_definition_text(type_name: str) -> str:
     return append(root, _MAX_DEPTH)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def type_description_hash(type_name: str) -> str:
     """The ``RIHS01_<sha256>`` hash rosidl installed for a type, from its ``.json``."""
     path = find_interface_file(type_name, ".json")

@@ -38,15 +38,15 @@ import math
 import os
 import re
 import threading
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import yaml
 
-from lss_core.durable_files import fsync_directory
-
 from lss_bag import message_definitions
+from lss_core.durable_files import fsync_directory
 
 try:  # mcap is imported lazily by nothing else; fail with a clear message
     import mcap
@@ -130,10 +130,7 @@ def _emit(value: Any, indent: int, out: list[str]) -> None:
     pad = " " * indent
     if isinstance(value, Mapping):
         for key, item in value.items():
-            if isinstance(item, Mapping) and item:
-                out.append(f"{pad}{_scalar(key)}:")
-                _emit(item, indent + 2, out)
-            elif isinstance(item, (list, tuple)) and item:
+            if (isinstance(item, Mapping) and item) or (isinstance(item, (list, tuple)) and item):
                 out.append(f"{pad}{_scalar(key)}:")
                 _emit(item, indent + 2, out)
             elif isinstance(item, Mapping):
@@ -456,7 +453,7 @@ class Rosbag2McapWriter:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.name = self.directory.name or "rosbag2"
         self.split_size = int(split_size or 0)
-        self._split_duration_ns = int(round((split_duration or 0) * 1e9))
+        self._split_duration_ns = round((split_duration or 0) * 1e9)
         self.compression = compression
         self.chunk_size = int(chunk_size)
         self.ros_distro = ros_distro or _default_ros_distro()
@@ -497,7 +494,7 @@ class Rosbag2McapWriter:
     def add_topic(
         self,
         name: str,
-        type: str,  # noqa: A002 - the rosbag2 field name
+        type: str,
         qos_profiles_yaml: str = "",
         type_hash: str | None = None,
         *,
@@ -597,7 +594,7 @@ class Rosbag2McapWriter:
             self._topics.values(), self._files, ros_distro=self.ros_distro, custom_data=self.custom_data
         )
 
-    def __enter__(self) -> "Rosbag2McapWriter":
+    def __enter__(self) -> Rosbag2McapWriter:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List
 
 import numpy as np
 
@@ -39,11 +38,11 @@ class AssemblySchedule:
 
     plan: Plan
     n_attached: int = 0
-    stage_started_at: List[float] = field(default_factory=list)
-    settling_time: List[float] = field(default_factory=list)
+    stage_started_at: list[float] = field(default_factory=list)
+    settling_time: list[float] = field(default_factory=list)
     _clock: StageClock | None = None
 
-    def initial_types(self) -> List[str]:
+    def initial_types(self) -> list[str]:
         """Types present at t = 0, in order."""
         if self.plan.stage_end is not None:
             stages = self.plan.stages[:1]
@@ -77,7 +76,7 @@ class AssemblySchedule:
             return ScheduleDecision(append=(nxt,))
         if k >= plan.n_steps:
             return ScheduleDecision(finish=True)
-        due = [s.type_name for s in plan.stages[self.n_attached:] if s.start <= t_next]
+        due = [s.type_name for s in plan.stages[self.n_attached :] if s.start <= t_next]
         self._attached(len(due), t_next)
         return ScheduleDecision(append=tuple(due))
 

@@ -56,6 +56,8 @@ import scipy.sparse as sp
 
 from lss_core.config_paths import config_dir
 from lss_core.durable_files import fsync_directory
+from lss_core.dynamics.substructure import DOF_PER_NODE, SubstructureModel, model_hash
+from lss_core.dynamics.truss import rigid_body_mode_count
 from lss_core.errors import InputError
 from lss_core.seed import (
     Interface,
@@ -66,8 +68,6 @@ from lss_core.seed import (
     parse_type,
     read_yaml,
 )
-from lss_core.dynamics.substructure import DOF_PER_NODE, SubstructureModel, model_hash
-from lss_core.dynamics.truss import rigid_body_mode_count
 
 #: Version of the SQLite schema this module reads and writes.
 DATABASE_SCHEMA_VERSION = 1
@@ -136,11 +136,34 @@ CREATE TABLE sequence_entries (
 """
 
 _TYPE_COLUMNS = (
-    "name", "kind", "description", "spec_json", "parameters_json", "n_nodes", "n_rods", "node_xyz", "rods",
-    "frames_json", "length", "mass_kg", "content_hash", "source", "created",
+    "name",
+    "kind",
+    "description",
+    "spec_json",
+    "parameters_json",
+    "n_nodes",
+    "n_rods",
+    "node_xyz",
+    "rods",
+    "frames_json",
+    "length",
+    "mass_kg",
+    "content_hash",
+    "source",
+    "created",
 )
 _MATRIX_COLUMNS = (
-    "type_name", "matrix", "n_rows", "n_cols", "nnz", "dtype", "index_dtype", "indptr", "indices", "data", "sha256",
+    "type_name",
+    "matrix",
+    "n_rows",
+    "n_cols",
+    "nnz",
+    "dtype",
+    "index_dtype",
+    "indptr",
+    "indices",
+    "data",
+    "sha256",
 )
 
 
@@ -250,8 +273,9 @@ def default_seed_path() -> Path:
 # Matrix and array encoding
 
 
-def matrix_sha256(n_rows: int, n_cols: int, dtype: str, index_dtype: str, indptr: bytes, indices: bytes,
-                  data: bytes) -> str:
+def matrix_sha256(
+    n_rows: int, n_cols: int, dtype: str, index_dtype: str, indptr: bytes, indices: bytes, data: bytes
+) -> str:
     """SHA-256 (hex) of a stored CSR matrix: ``"rows,cols;dtype;index_dtype;"`` then the three BLOBs."""
     h = hashlib.sha256(f"{n_rows},{n_cols};{dtype};{index_dtype};".encode())
     for blob in (indptr, indices, data):
@@ -274,8 +298,9 @@ def encode_matrix(mat) -> dict:
         "indices": np.ascontiguousarray(csr.indices, dtype=_INDEX_DTYPE).tobytes(),
         "data": np.ascontiguousarray(csr.data, dtype=_DATA_DTYPE).tobytes(),
     }
-    cols["sha256"] = matrix_sha256(*(cols[k] for k in ("n_rows", "n_cols", "dtype", "index_dtype", "indptr",
-                                                      "indices", "data")))
+    cols["sha256"] = matrix_sha256(
+        *(cols[k] for k in ("n_rows", "n_cols", "dtype", "index_dtype", "indptr", "indices", "data"))
+    )
     return cols
 
 
@@ -283,8 +308,9 @@ def _decode_matrix(row: sqlite3.Row) -> tuple:
     """Stored matrix row -> (csr_matrix, computed sha256); ValueError if malformed."""
     if row["dtype"] != _DATA_DTYPE or row["index_dtype"] != _INDEX_DTYPE:
         raise ValueError(f"unsupported dtypes {row['dtype']!r} / {row['index_dtype']!r}")
-    digest = matrix_sha256(row["n_rows"], row["n_cols"], row["dtype"], row["index_dtype"], row["indptr"],
-                           row["indices"], row["data"])
+    digest = matrix_sha256(
+        row["n_rows"], row["n_cols"], row["dtype"], row["index_dtype"], row["indptr"], row["indices"], row["data"]
+    )
     indptr = _array(row["indptr"], _INDEX_DTYPE, (row["n_rows"] + 1,))
     indices = _array(row["indices"], _INDEX_DTYPE, (row["nnz"],))
     data = _array(row["data"], _DATA_DTYPE, (row["nnz"],))
@@ -400,7 +426,7 @@ def _move_into_place(tmp: Path, path: Path, replace: bool) -> bool:
     return True
 
 
-def open_database(path=None, create: bool = True, readonly: bool = True, seed=None) -> "SubstructureDatabase":
+def open_database(path=None, create: bool = True, readonly: bool = True, seed=None) -> SubstructureDatabase:
     """Open the substructure database, creating it from the seed if it is missing.
 
     Parameters
@@ -449,9 +475,9 @@ def _transaction(con: sqlite3.Connection):
 def _write_content(con: sqlite3.Connection, parsed: SeedFile, source: str, report: ImportReport) -> ImportReport:
     """Insert or replace the file's types and sequences (inside a transaction)."""
     created = _now()
-    for name, definition in parsed.types.items():
+    for _name, definition in parsed.types.items():
         _write_type(con, definition, source, created, report)
-    for name, seq in parsed.sequences.items():
+    for _name, seq in parsed.sequences.items():
         _write_sequence(con, seq, source, created, report)
     return report
 
@@ -459,8 +485,9 @@ def _write_content(con: sqlite3.Connection, parsed: SeedFile, source: str, repor
 def _write_type(con, definition: TypeDefinition, source: str, created: str, report: ImportReport) -> None:
     model = definition.model
     spec_json = json.dumps(definition.spec, sort_keys=True)
-    old = con.execute("SELECT content_hash, spec_json FROM substructure_types WHERE name = ?",
-                      (definition.name,)).fetchone()
+    old = con.execute(
+        "SELECT content_hash, spec_json FROM substructure_types WHERE name = ?", (definition.name,)
+    ).fetchone()
     if old is not None and tuple(old) == (model.content_hash, spec_json):
         report.types_unchanged.append(definition.name)
         return
@@ -519,8 +546,9 @@ def _write_sequence(con, seq, source: str, created: str, report: ImportReport) -
 
 
 def _sequence_types(con, name: str) -> list:
-    rows = con.execute("SELECT type_name FROM sequence_entries WHERE sequence_name = ? ORDER BY position",
-                       (name,)).fetchall()
+    rows = con.execute(
+        "SELECT type_name FROM sequence_entries WHERE sequence_name = ? ORDER BY position", (name,)
+    ).fetchall()
     return [r[0] for r in rows]
 
 
@@ -566,7 +594,7 @@ class SubstructureDatabase:
     def close(self) -> None:
         self.connection.close()
 
-    def __enter__(self) -> "SubstructureDatabase":
+    def __enter__(self) -> SubstructureDatabase:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -582,18 +610,28 @@ class SubstructureDatabase:
         except sqlite3.DatabaseError as exc:
             raise self._error("(file)", str(self.path), f"not an SQLite database: {exc}", DatabaseError) from exc
         if app_id != APPLICATION_ID:
-            raise self._error("application_id", hex(app_id),
-                              f"not an lss substructure database (expected {hex(APPLICATION_ID)})", DatabaseError)
+            raise self._error(
+                "application_id",
+                hex(app_id),
+                f"not an lss substructure database (expected {hex(APPLICATION_ID)})",
+                DatabaseError,
+            )
         if version > DATABASE_SCHEMA_VERSION:
             raise self._error(
-                "schema_version", version,
+                "schema_version",
+                version,
                 f"written by a newer sim_node; this one reads schema version {DATABASE_SCHEMA_VERSION}: "
-                "upgrade sim_node or re-create the database with `lss db init --force`", DatabaseError)
+                "upgrade sim_node or re-create the database with `lss db init --force`",
+                DatabaseError,
+            )
         if version != DATABASE_SCHEMA_VERSION:
             raise self._error(
-                "schema_version", version,
+                "schema_version",
+                version,
                 f"unknown schema version (this sim_node reads {DATABASE_SCHEMA_VERSION}): "
-                "re-create the database with `lss db init --force`", DatabaseError)
+                "re-create the database with `lss db init --force`",
+                DatabaseError,
+            )
         return version
 
     def meta(self) -> dict:
@@ -609,10 +647,20 @@ class SubstructureDatabase:
         """Summaries of all types, by name: :class:`TypeSummary` (mass kg, length m)."""
         rows = self.connection.execute(
             "SELECT name, kind, n_nodes, n_rods, mass_kg, length, content_hash, description "
-            "FROM substructure_types ORDER BY name")
+            "FROM substructure_types ORDER BY name"
+        )
         return [
-            TypeSummary(r["name"], r["kind"], r["n_nodes"], DOF_PER_NODE * r["n_nodes"], r["n_rods"], r["mass_kg"],
-                        r["length"], r["content_hash"], r["description"])
+            TypeSummary(
+                r["name"],
+                r["kind"],
+                r["n_nodes"],
+                DOF_PER_NODE * r["n_nodes"],
+                r["n_rods"],
+                r["mass_kg"],
+                r["length"],
+                r["content_hash"],
+                r["description"],
+            )
             for r in rows
         ]
 
@@ -648,19 +696,30 @@ class SubstructureDatabase:
         digest = model_hash(xyz, rods, frames, row["length"], mass, mats["stiffness"], mats["damping"])
         if digest != row["content_hash"]:
             raise self._error(
-                f"{where}.content_hash", digest,
+                f"{where}.content_hash",
+                digest,
                 f"the stored arrays do not match the stored content hash {row['content_hash']}: the database "
                 "is corrupted; run `lss db check`, re-import the type or re-create the database",
-                DatabaseIntegrityError)
+                DatabaseIntegrityError,
+            )
         return SubstructureModel(
-            type_name=name, node_xyz=xyz, rods=rods, frames=frames, length=float(row["length"]), mass=mass,
-            stiffness=mats["stiffness"], damping=mats["damping"], parameters=parameters, content_hash=digest,
+            type_name=name,
+            node_xyz=xyz,
+            rods=rods,
+            frames=frames,
+            length=float(row["length"]),
+            mass=mass,
+            stiffness=mats["stiffness"],
+            damping=mats["damping"],
+            parameters=parameters,
+            content_hash=digest,
         )
 
     def _load_matrices(self, name: str) -> dict:
         """All four stored matrices of a type, each verified against its sha256."""
-        rows = {r["matrix"]: r for r in self.connection.execute(
-            "SELECT * FROM type_matrices WHERE type_name = ?", (name,))}
+        rows = {
+            r["matrix"]: r for r in self.connection.execute("SELECT * FROM type_matrices WHERE type_name = ?", (name,))
+        }
         out = {}
         for matrix in MATRIX_NAMES:
             where = f"substructure_types.{name}.matrices.{matrix}"
@@ -672,10 +731,12 @@ class SubstructureDatabase:
                 raise self._error(where, name, f"malformed stored matrix: {exc}", DatabaseIntegrityError) from exc
             if digest != rows[matrix]["sha256"]:
                 raise self._error(
-                    where, digest,
+                    where,
+                    digest,
                     f"the stored data does not match its sha256 {rows[matrix]['sha256']}: the database is "
                     "corrupted; run `lss db check`, re-import the type or re-create the database",
-                    DatabaseIntegrityError)
+                    DatabaseIntegrityError,
+                )
             out[matrix] = mat
         return out
 
@@ -688,8 +749,12 @@ class SubstructureDatabase:
                 xyz = _array(r["node_xyz"], _DATA_DTYPE, (r["n_nodes"], 3))
                 out[r["name"]] = Interface.of(xyz, json.loads(r["frames_json"]), r["length"])
             except (ValueError, TypeError, KeyError, IndexError) as exc:
-                raise self._error(f"substructure_types.{r['name']}", r["name"],
-                                  f"malformed stored geometry or frames: {exc}", DatabaseIntegrityError) from exc
+                raise self._error(
+                    f"substructure_types.{r['name']}",
+                    r["name"],
+                    f"malformed stored geometry or frames: {exc}",
+                    DatabaseIntegrityError,
+                ) from exc
         return out
 
     def show(self, name: str) -> dict:
@@ -708,13 +773,16 @@ class SubstructureDatabase:
             r["matrix"]: {"shape": [r["n_rows"], r["n_cols"]], "nnz": r["nnz"], "sha256": r["sha256"]}
             for r in self.connection.execute(
                 "SELECT matrix, n_rows, n_cols, nnz, sha256 FROM type_matrices WHERE type_name = ? ORDER BY matrix",
-                (name,))
+                (name,),
+            )
         }
         sequences = [
             {"name": r[0], "count": r[1]}
             for r in self.connection.execute(
                 "SELECT sequence_name, COUNT(*) FROM sequence_entries WHERE type_name = ? "
-                "GROUP BY sequence_name ORDER BY sequence_name", (name,))
+                "GROUP BY sequence_name ORDER BY sequence_name",
+                (name,),
+            )
         ]
         return {
             "name": name,
@@ -741,8 +809,10 @@ class SubstructureDatabase:
     def list_sequences(self) -> list:
         """All assembly sequences, by name: :class:`SequenceSummary`."""
         rows = self.connection.execute("SELECT name, description FROM assembly_sequences ORDER BY name").fetchall()
-        return [SequenceSummary(r["name"], r["description"], tuple(_sequence_types(self.connection, r["name"])))
-                for r in rows]
+        return [
+            SequenceSummary(r["name"], r["description"], tuple(_sequence_types(self.connection, r["name"])))
+            for r in rows
+        ]
 
     def sequence(self, name: str) -> list:
         """Type names of sequence ``name`` in assembly order."""
@@ -762,8 +832,9 @@ class SubstructureDatabase:
         and any error rolls back, leaving the database exactly as it was.
         """
         if self.readonly:
-            raise self._error("(file)", str(self.path), "opened read-only; open with readonly=False to import",
-                              DatabaseError)
+            raise self._error(
+                "(file)", str(self.path), "opened read-only; open with readonly=False to import", DatabaseError
+            )
         data = read_yaml(path)
         with _transaction(self.connection) as con:
             known = self.interfaces()
@@ -774,8 +845,9 @@ class SubstructureDatabase:
     def _check_stored_sequences(self, parsed: SeedFile, known: dict) -> None:
         """Stored sequences the file does not replace must still fit its new types."""
         final = dict(known)
-        final.update({n: Interface.of(t.model.node_xyz, t.model.frames, t.model.length)
-                      for n, t in parsed.types.items()})
+        final.update(
+            {n: Interface.of(t.model.node_xyz, t.model.frames, t.model.length) for n, t in parsed.types.items()}
+        )
         for seq in self.list_sequences():
             if seq.name in parsed.sequences or not set(seq.types) & set(parsed.types):
                 continue
@@ -784,8 +856,11 @@ class SubstructureDatabase:
                 k, reason = bad
                 culprit = seq.types[k] if seq.types[k] in parsed.types else seq.types[k - 1]
                 raise InputError(
-                    parsed.source, f"substructure_types.{culprit}.frames", parsed.types[culprit].spec["frames"],
-                    f"{reason}; this breaks sequence {seq.name!r} stored in {self.path}")
+                    parsed.source,
+                    f"substructure_types.{culprit}.frames",
+                    parsed.types[culprit].spec["frames"],
+                    f"{reason}; this breaks sequence {seq.name!r} stored in {self.path}",
+                )
 
     # -- checking --------------------------------------------------------------
 
@@ -813,8 +888,10 @@ class SubstructureDatabase:
         for r in con.execute("PRAGMA foreign_key_check"):
             report.problems.append(f"foreign_key_check: row {r[1]} of table {r[0]} refers to a missing {r[2]}")
         if self.meta().get("schema_version") != str(self.schema_version):
-            report.problems.append(f"meta.schema_version {self.meta().get('schema_version')!r} "
-                                   f"!= PRAGMA user_version {self.schema_version}")
+            report.problems.append(
+                f"meta.schema_version {self.meta().get('schema_version')!r} "
+                f"!= PRAGMA user_version {self.schema_version}"
+            )
         for row in con.execute("SELECT * FROM substructure_types ORDER BY name").fetchall():
             report.types_checked += 1
             report.problems.extend(self._check_type(row))
@@ -832,10 +909,11 @@ class SubstructureDatabase:
         if abs(row["mass_kg"] - _mass_kg(model.mass["consistent"])) > 1e-12 * max(1.0, abs(row["mass_kg"])):
             problems.append(f"type {name}: mass_kg {row['mass_kg']} does not match the stored mass matrix")
         try:
-            rebuilt = parse_type(name, json.loads(row["spec_json"]), str(self.path),
-                                 prefix=f"substructure_types.{name}.spec_json").model
+            rebuilt = parse_type(
+                name, json.loads(row["spec_json"]), str(self.path), prefix=f"substructure_types.{name}.spec_json"
+            ).model
         except (InputError, ValueError) as exc:
-            return problems + [f"type {name}: stored spec does not rebuild: {exc}"]
+            return [*problems, f"type {name}: stored spec does not rebuild: {exc}"]
         problems.extend(f"type {name}: {p}" for p in _compare_models(model, rebuilt))
         return problems
 
@@ -845,8 +923,12 @@ class SubstructureDatabase:
         missing = sorted(set(seq.types) - set(self.type_names()))
         if missing:
             return [f"sequence {seq.name}: unknown types {missing}"]
-        positions = [r[0] for r in self.connection.execute(
-            "SELECT position FROM sequence_entries WHERE sequence_name = ? ORDER BY position", (seq.name,))]
+        positions = [
+            r[0]
+            for r in self.connection.execute(
+                "SELECT position FROM sequence_entries WHERE sequence_name = ? ORDER BY position", (seq.name,)
+            )
+        ]
         if positions != list(range(len(positions))):
             return [f"sequence {seq.name}: positions {positions} are not 0..{len(positions) - 1}"]
         try:
@@ -877,6 +959,8 @@ def _compare_models(stored: SubstructureModel, rebuilt: SubstructureModel) -> li
         scale = max(abs(ref).max(), 1e-300)
         diff = abs(mat - ref).max()
         if diff > REBUILD_RTOL * scale:
-            problems.append(f"{matrix}: differs from the matrix rebuilt from the stored spec "
-                            f"(max |difference| {diff:.3e}, relative {diff / scale:.3e})")
+            problems.append(
+                f"{matrix}: differs from the matrix rebuilt from the stored spec "
+                f"(max |difference| {diff:.3e}, relative {diff / scale:.3e})"
+            )
     return problems

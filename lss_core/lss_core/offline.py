@@ -8,16 +8,16 @@ above both the dynamics core and the control laws, and imports both.
 
 from __future__ import annotations
 
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import numpy as np
 
+from lss_core.assembly_schedule import AssemblySchedule
 from lss_core.control.base import Measurement, position_of
 from lss_core.control.registry import create_law
-from lss_core.plan import Plan, frame_forces
-from lss_core.assembly_schedule import AssemblySchedule
 from lss_core.dynamics.simulation import SimulationResult, StepOutputs, StructureSimulator
 from lss_core.dynamics.substructure import SubstructureModel
+from lss_core.plan import Plan, frame_forces
 
 
 def make_controllers(plan: Plan, n: int):
@@ -49,7 +49,7 @@ def simulate_plan(
     plan: Plan,
     models: Callable[[str], SubstructureModel],
     method: str = "mdma",
-    progress: Optional[Callable[[int, int], None]] = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run ``plan`` offline; ``models`` maps a type name to its model.
 

@@ -8,9 +8,9 @@ A plan is a YAML file with a root key ``plan`` (format in README.md,
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class ControllerSpec:
 
     enabled: bool = False
     law: str = "pd_consensus"
-    params: Optional[dict] = None
+    params: dict | None = None
     respawn: bool = False  # the manager restarts a controller process that dies
 
 
@@ -71,19 +71,19 @@ class SwapSpec:
     t: float
     substructure: int
     law: str
-    params: Optional[dict] = None
+    params: dict | None = None
 
     def step(self, h: float) -> int:
         """The first step k with k h ≥ t."""
-        k = int(math.ceil(self.t / h - 1e-9))
+        k = math.ceil(self.t / h - 1e-9)
         return max(k, 0)
 
 
 @dataclass(frozen=True)
 class Plan:
     name: str
-    stages: Tuple[StageSpec, ...]
-    loads: Tuple[LoadSpec, ...]
+    stages: tuple[StageSpec, ...]
+    loads: tuple[LoadSpec, ...]
     controller: ControllerSpec
     t_end: float
     h: float = DEFAULT_H
@@ -91,22 +91,35 @@ class Plan:
     mass: str = "consistent"
     description: str = ""
     source: str = ""
-    stage_end: Optional[StageEndRule] = None  # None: stages start at their ``start`` times
-    swaps: Tuple[SwapSpec, ...] = ()
+    stage_end: StageEndRule | None = None  # None: stages start at their ``start`` times
+    swaps: tuple[SwapSpec, ...] = ()
 
     @property
     def n_steps(self) -> int:
-        return int(round(self.t_end / self.h))
+        return round(self.t_end / self.h)
 
-    def with_overrides(self, **kw) -> "Plan":
+    def with_overrides(self, **kw) -> Plan:
         values = {k: v for k, v in kw.items() if v is not None}
         plan = Plan(**{**self.__dict__, **values})
         _check_numbers(plan, "command line")
         return plan
 
 
-_PLAN_FIELDS = {"name", "description", "sequence", "stages", "stage_interval", "stage_end", "loads", "controller", "swaps",
-                "t_end", "h", "rho_inf", "mass"}
+_PLAN_FIELDS = {
+    "name",
+    "description",
+    "sequence",
+    "stages",
+    "stage_interval",
+    "stage_end",
+    "loads",
+    "controller",
+    "swaps",
+    "t_end",
+    "h",
+    "rho_inf",
+    "mass",
+}
 _STAGE_END_FIELDS = {"rule", "duration", "threshold", "hold", "min_duration", "max_duration"}
 _LOAD_FIELDS = {"target", "frame", "force", "start", "end", "each_stage"}
 _CONTROLLER_FIELDS = {"enabled", "law", "gains", "params", "respawn"}
@@ -129,7 +142,9 @@ def _mapping(src, fld, value, allowed):
         raise InputError(src, fld, value, "must be a mapping")
     unknown = sorted(set(value) - allowed)
     if unknown:
-        raise InputError(src, f"{fld}.{unknown[0]}", value[unknown[0]], f"unknown field (allowed: {', '.join(sorted(allowed))})")
+        raise InputError(
+            src, f"{fld}.{unknown[0]}", value[unknown[0]], f"unknown field (allowed: {', '.join(sorted(allowed))})"
+        )
     return value
 
 
@@ -162,7 +177,7 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
     t_end = p.get("t_end")
     if t_end is None:
         raise InputError(src, "plan.t_end", None, "required (s)")
-    stages: List[StageSpec] = []
+    stages: list[StageSpec] = []
     if ("sequence" in p) == ("stages" in p):
         raise InputError(src, "plan.sequence", p.get("sequence"), "give exactly one of 'sequence' and 'stages'")
     if "sequence" in p:
@@ -184,7 +199,9 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
                 raise InputError(src, f"{fld}.type", st.get("type"), "must be a substructure type name")
             stages.append(StageSpec(st["type"], _number(src, f"{fld}.start", st.get("start", 0.0), nonneg=True)))
     if stages[0].start != 0.0:
-        raise InputError(src, "plan.stages[0].start", stages[0].start, "the first substructure must be present at t = 0")
+        raise InputError(
+            src, "plan.stages[0].start", stages[0].start, "the first substructure must be present at t = 0"
+        )
     for i in range(1, len(stages)):
         if stages[i].start < stages[i - 1].start:
             raise InputError(src, f"plan.stages[{i}].start", stages[i].start, "stage start times must not decrease")
@@ -196,8 +213,13 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
         fld = f"plan.loads[{i}]"
         ld = _mapping(src, fld, ld, _LOAD_FIELDS)
         target = ld.get("target", "newest")
-        if not (target in LOAD_TARGETS or (isinstance(target, int) and not isinstance(target, bool) and 1 <= target <= len(stages))):
-            raise InputError(src, f"{fld}.target", target, f"must be one of {LOAD_TARGETS} or a substructure number 1..{len(stages)}")
+        if not (
+            target in LOAD_TARGETS
+            or (isinstance(target, int) and not isinstance(target, bool) and 1 <= target <= len(stages))
+        ):
+            raise InputError(
+                src, f"{fld}.target", target, f"must be one of {LOAD_TARGETS} or a substructure number 1..{len(stages)}"
+            )
         frame = ld.get("frame", "tip")
         if frame not in LOAD_FRAMES:
             raise InputError(src, f"{fld}.frame", frame, f"must be one of {LOAD_FRAMES}")
@@ -241,8 +263,10 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
         sub = sw.get("substructure")
         if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= len(stages):
             raise InputError(src, f"{fld}.substructure", sub, f"must be a substructure number 1..{len(stages)}")
-        sparams = {str(k): _number(src, f"{fld}.params.{k}", v)
-                   for k, v in _mapping(src, f"{fld}.params", sw.get("params", {}), set(sw.get("params", {}) or {})).items()}
+        sparams = {
+            str(k): _number(src, f"{fld}.params.{k}", v)
+            for k, v in _mapping(src, f"{fld}.params", sw.get("params", {}), set(sw.get("params", {}) or {})).items()
+        }
         law_name = sw.get("law")
         if not isinstance(law_name, str):
             raise InputError(src, f"{fld}.law", law_name, "must be a control-law name")
@@ -254,10 +278,19 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
         rule = se.get("rule")
         if rule not in RULES:
             raise InputError(src, "plan.stage_end.rule", rule, f"must be one of {RULES}")
-        values = {k: _number(src, f"plan.stage_end.{k}", v, positive=k != "min_duration", nonneg=True) for k, v in se.items() if k != "rule"}
+        values = {
+            k: _number(src, f"plan.stage_end.{k}", v, positive=k != "min_duration", nonneg=True)
+            for k, v in se.items()
+            if k != "rule"
+        }
         stage_end = StageEndRule(rule=rule, **values)
         if any(st.start != 0.0 for st in stages):
-            raise InputError(src, "plan.stage_end", se, "with a stage_end rule, stages start when the previous one ends: give no start times")
+            raise InputError(
+                src,
+                "plan.stage_end",
+                se,
+                "with a stage_end rule, stages start when the previous one ends: give no start times",
+            )
     plan = Plan(
         name=name,
         stages=tuple(stages),
@@ -318,7 +351,9 @@ def load_plan(name_or_path: str, sequences=None) -> Plan:
         builtin = plans_dir() / f"{name_or_path}.yaml"
         if not builtin.is_file():
             known = sorted(p.stem for p in plans_dir().glob("*.yaml"))
-            raise InputError(str(name_or_path), "plan", name_or_path, f"no such built-in plan (known: {', '.join(known)})")
+            raise InputError(
+                str(name_or_path), "plan", name_or_path, f"no such built-in plan (known: {', '.join(known)})"
+            )
         path = builtin
     if not path.is_file():
         raise InputError(str(path), "plan", str(path), "no such file")
@@ -335,7 +370,9 @@ def frame_forces(plan: Plan, t: float, stage_starts: Sequence[float], n_present:
     return frame_forces_of_loads(plan.loads, t, stage_starts, n_present)
 
 
-def frame_forces_of_loads(loads: Sequence[LoadSpec], t: float, stage_starts: Sequence[float], n_present: int) -> np.ndarray:
+def frame_forces_of_loads(
+    loads: Sequence[LoadSpec], t: float, stage_starts: Sequence[float], n_present: int
+) -> np.ndarray:
     """As :func:`frame_forces`, for a list of loads."""
     out = np.zeros((n_present, 2))
     for ld in loads:

@@ -39,15 +39,15 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping
 
 import numpy as np
 
-from lss_core.errors import InputError
-from lss_core.yaml_io import parse_yaml_text, read_yaml  # noqa: F401 - re-exported for callers
 from lss_core.dynamics.substructure import REQUIRED_FRAMES, SubstructureModel
 from lss_core.dynamics.truss import TrussSpec, bay_truss_geometry, build_truss_model, frame_nodes, rigid_body_mode_count
+from lss_core.errors import InputError
+from lss_core.yaml_io import parse_yaml_text, read_yaml  # noqa: F401 - re-exported for callers
 
 #: The seed-file format version this module reads.
 SCHEMA_VERSION = 1
@@ -127,7 +127,7 @@ class Interface:
     length: float
 
     @classmethod
-    def of(cls, node_xyz, frames: Mapping[str, Iterable[int]], length: float) -> "Interface":
+    def of(cls, node_xyz, frames: Mapping[str, Iterable[int]], length: float) -> Interface:
         xyz = np.asarray(node_xyz, dtype=np.float64)
         return cls(xyz[list(frames["root"])], xyz[list(frames["tip"])], float(length))
 
@@ -167,14 +167,17 @@ def _fields(value, src: str, path: str, allowed: tuple, required: tuple = ()) ->
 def _name(key, src: str, path: str, what: str) -> str:
     if not isinstance(key, str) or not _NAME_RE.match(key):
         raise InputError(
-            src, _join(path, key), key,
+            src,
+            _join(path, key),
+            key,
             f"{what} names must be strings of letters, digits, '_', '.', '-' starting with a letter or '_'",
         )
     return key
 
 
-def _real(value, src: str, path: str, *, lower: float | None = None, strict: bool = True,
-          upper: float | None = None) -> float:
+def _real(
+    value, src: str, path: str, *, lower: float | None = None, strict: bool = True, upper: float | None = None
+) -> float:
     """A finite number (int or float, not bool), optionally bounded; returns float.
 
     ``lower`` with ``strict`` requires ``value > lower``, without ``value >= lower``;
@@ -192,8 +195,7 @@ def _real(value, src: str, path: str, *, lower: float | None = None, strict: boo
     return x
 
 
-def _integer(value, src: str, path: str, lo: int | None = None, hi: int | None = None,
-             what: str = "an integer") -> int:
+def _integer(value, src: str, path: str, lo: int | None = None, hi: int | None = None, what: str = "an integer") -> int:
     """An int (not bool) in ``lo..hi`` inclusive; ``what`` names it in the reason."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise InputError(src, path, value, f"must be {what}, got {type(value).__name__}")
@@ -248,15 +250,26 @@ def parse_type(name: str, entry, source: str, prefix: str | None = None) -> Type
         frames_spec, frames = _parse_node_frames(entry["frames"], len(xyz), source, f"{path}.frames")
     _check_root_tip(frames, frames_spec, source, f"{path}.frames")
     spec = TrussSpec(
-        node_xyz=xyz, rods=rods, youngs_modulus=material["youngs_modulus"], density=material["density"],
-        area=section["area"], damping_beta=damping["stiffness_proportional"], frames=frames, length=length,
+        node_xyz=xyz,
+        rods=rods,
+        youngs_modulus=material["youngs_modulus"],
+        density=material["density"],
+        area=section["area"],
+        damping_beta=damping["stiffness_proportional"],
+        frames=frames,
+        length=length,
         poisson_ratio=material["poisson_ratio"],
     )
     model = build_truss_model(name, spec)
     modes = _check_mechanisms(model, source, f"{path}.geometry.rods" if kind == "truss" else path)
     normalised = {
-        "kind": kind, "description": description, "geometry": geometry, "material": material,
-        "section": section, "damping": damping, "frames": frames_spec,
+        "kind": kind,
+        "description": description,
+        "geometry": geometry,
+        "material": material,
+        "section": section,
+        "damping": damping,
+        "frames": frames_spec,
     }
     return TypeDefinition(name, kind, description, normalised, model, modes)
 
@@ -379,7 +392,9 @@ def _check_root_tip(frames: dict, spec: dict, src: str, path: str) -> None:
     root, tip = frames["root"], frames["tip"]
     if len(root) != len(tip):
         raise InputError(
-            src, f"{path}.tip", spec["tip"],
+            src,
+            f"{path}.tip",
+            spec["tip"],
             f"tip frame has {len(tip)} nodes but root frame has {len(root)}; they are joined node by node "
             "and must have the same node count",
         )
@@ -395,7 +410,9 @@ def _check_mechanisms(model: SubstructureModel, src: str, path: str) -> int:
         loose = np.flatnonzero(~connected).tolist()
         hint = f"; nodes in no rod: {loose}" if loose else ""
         raise InputError(
-            src, path, modes,
+            src,
+            path,
+            modes,
             f"the free truss has {modes} zero-energy modes, a substructure must have exactly "
             f"{RIGID_BODY_MODES} (rigid-body motion): add rods to remove the mechanisms{hint}",
         )
@@ -406,8 +423,9 @@ def _check_mechanisms(model: SubstructureModel, src: str, path: str) -> int:
 # Assembly sequences
 
 
-def parse_sequence(name: str, entry, source: str, known_types: Iterable[str],
-                   prefix: str | None = None) -> SequenceDefinition:
+def parse_sequence(
+    name: str, entry, source: str, known_types: Iterable[str], prefix: str | None = None
+) -> SequenceDefinition:
     """Validate one assembly sequence (``types`` list or ``repeat``).
 
     Every named type must be in ``known_types`` (the file's plus the
@@ -432,7 +450,9 @@ def parse_sequence(name: str, entry, source: str, known_types: Iterable[str],
 def _known_type(value, known: list, src: str, path: str) -> str:
     if not isinstance(value, str) or value not in known:
         raise InputError(
-            src, path, value,
+            src,
+            path,
+            value,
             f"unknown substructure type (neither in this file nor in the database); known types: "
             f"{', '.join(known) or '(none)'}",
         )
@@ -450,14 +470,18 @@ def interface_mismatch(types: Iterable[str], interfaces: Mapping[str, Interface]
     for k in range(len(types) - 1):
         a, b = interfaces[types[k]], interfaces[types[k + 1]]
         if a.tip_xyz.shape != b.root_xyz.shape:
-            return k + 1, (f"root frame of {types[k + 1]} has {len(b.root_xyz)} nodes but tip frame of "
-                           f"{types[k]} has {len(a.tip_xyz)}")
+            return k + 1, (
+                f"root frame of {types[k + 1]} has {len(b.root_xyz)} nodes but tip frame of "
+                f"{types[k]} has {len(a.tip_xyz)}"
+            )
         placed = b.root_xyz + np.array([a.length, 0.0, 0.0])
         gap = float(np.max(np.linalg.norm(placed - a.tip_xyz, axis=1)))
         scale = max(1.0, float(np.max(np.abs(a.tip_xyz))), a.length)
         if gap > INTERFACE_TOL * scale:
-            return k + 1, (f"root frame of {types[k + 1]}, placed {a.length:g} m after {types[k]}, does not "
-                           f"meet the tip frame of {types[k]} (largest gap {gap:.6g} m)")
+            return k + 1, (
+                f"root frame of {types[k + 1]}, placed {a.length:g} m after {types[k]}, does not "
+                f"meet the tip frame of {types[k]} (largest gap {gap:.6g} m)"
+            )
     return None
 
 
@@ -481,11 +505,16 @@ def parse_seed(data, source: str, known_types: Mapping[str, Interface] | None = 
     top = _fields(data, source, "", _TOP_FIELDS, ("schema_version",))
     version = top["schema_version"]
     if isinstance(version, bool) or not isinstance(version, int) or version != SCHEMA_VERSION:
-        raise InputError(source, "schema_version", version,
-                         f"unsupported schema version; this reader supports {SCHEMA_VERSION}")
+        raise InputError(
+            source, "schema_version", version, f"unsupported schema version; this reader supports {SCHEMA_VERSION}"
+        )
     if not top.get("substructure_types") and not top.get("assembly_sequences"):
-        raise InputError(source, "substructure_types", top.get("substructure_types"),
-                         "the file defines no substructure types and no assembly sequences")
+        raise InputError(
+            source,
+            "substructure_types",
+            top.get("substructure_types"),
+            "the file defines no substructure types and no assembly sequences",
+        )
     types = {
         name: parse_type(name, entry, source)
         for name, entry in _section(top, "substructure_types", source, "substructure type").items()

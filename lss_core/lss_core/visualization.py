@@ -20,8 +20,8 @@ structure, m). :mod:`sim_node.visualization_markers` builds the message.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import List, Sequence, Tuple
 
 import numpy as np
 
@@ -35,16 +35,34 @@ LINE_LIST = "LINE_LIST"
 SPHERE_LIST = "SPHERE_LIST"
 
 #: RGBA, one per substructure (cycled beyond 20): Tableau 20, dark tones first.
-PALETTE: Tuple[Tuple[float, float, float, float], ...] = tuple(
+PALETTE: tuple[tuple[float, float, float, float], ...] = tuple(
     (int(h[0:2], 16) / 255.0, int(h[2:4], 16) / 255.0, int(h[4:6], 16) / 255.0, 1.0)
     for h in (
-        "1f77b4", "ff7f0e", "2ca02c", "d62728", "9467bd", "8c564b", "e377c2", "7f7f7f", "bcbd22", "17becf",
-        "aec7e8", "ffbb78", "98df8a", "ff9896", "c5b0d5", "c49c94", "f7b6d2", "c7c7c7", "dbdb8d", "9edae5",
+        "1f77b4",
+        "ff7f0e",
+        "2ca02c",
+        "d62728",
+        "9467bd",
+        "8c564b",
+        "e377c2",
+        "7f7f7f",
+        "bcbd22",
+        "17becf",
+        "aec7e8",
+        "ffbb78",
+        "98df8a",
+        "ff9896",
+        "c5b0d5",
+        "c49c94",
+        "f7b6d2",
+        "c7c7c7",
+        "dbdb8d",
+        "9edae5",
     )
 )
 
 
-def substructure_color(index: int) -> Tuple[float, float, float, float]:
+def substructure_color(index: int) -> tuple[float, float, float, float]:
     """RGBA of 1-based substructure ``index`` (distinct for the first len(PALETTE))."""
     return PALETTE[(index - 1) % len(PALETTE)]
 
@@ -65,8 +83,8 @@ class MarkerData:
     id: int
     type: str
     points: np.ndarray
-    color: Tuple[float, float, float, float]
-    scale: Tuple[float, float, float]
+    color: tuple[float, float, float, float]
+    scale: tuple[float, float, float]
     colors: np.ndarray | None = None
 
 
@@ -90,7 +108,7 @@ class TrussView:
         if len(rod_nodes) != len(actuator_nodes):
             raise ValueError("rod_nodes and actuator_nodes must list the same substructures")
         n = self.node_xyz.shape[0]
-        self.segments: List[np.ndarray] = []  # per substructure: node index of each line-list point
+        self.segments: list[np.ndarray] = []  # per substructure: node index of each line-list point
         for rods in rod_nodes:
             rods = np.asarray(rods, dtype=np.int64)
             if rods.ndim != 2 or rods.shape[1] != 2:
@@ -115,7 +133,7 @@ class TrussView:
 
     # -- from a simulator --------------------------------------------------
     @classmethod
-    def from_structure(cls, structure) -> "TrussView":
+    def from_structure(cls, structure) -> TrussView:
         """From an :class:`~lss_core.dynamics.assembly.MDMAStructure` (q in block order, 3 per node)."""
         rods, actuators = [], []
         for block in structure.blocks:
@@ -125,14 +143,14 @@ class TrussView:
         return cls(structure.global_node_xyz(), rods, actuators)
 
     @classmethod
-    def from_tdma_model(cls, model) -> "TrussView":
+    def from_tdma_model(cls, model) -> TrussView:
         """From a :class:`~lss_core.dynamics.tdma.TDMAModel` (merged nodes, ``node_map``)."""
         rods = [nm[np.asarray(m.rods, dtype=np.int64)] for m, nm in zip(model.models, model.node_map)]
         actuators = [nm[list(m.frames["actuator"])] for m, nm in zip(model.models, model.node_map)]
         return cls(model.node_xyz, rods, actuators)
 
     @classmethod
-    def from_simulator(cls, sim) -> "TrussView":
+    def from_simulator(cls, sim) -> TrussView:
         """From a :class:`~lss_core.dynamics.simulation.StructureSimulator` of either method."""
         if sim.method == "tdma":
             return cls.from_tdma_model(sim.integrator.model)
@@ -146,7 +164,7 @@ class TrussView:
             raise ValueError(f"displacement has {u.size} entries, expected 3 x {self.n_nodes} nodes")
         return self.node_xyz + float(exaggeration) * u.reshape(self.n_nodes, 3)
 
-    def rod_points(self, u, exaggeration: float = 1.0) -> List[np.ndarray]:
+    def rod_points(self, u, exaggeration: float = 1.0) -> list[np.ndarray]:
         """Per substructure, the line-list points of its rods, (2 n_rods, 3), deformed."""
         points = self.deformed(u, exaggeration)[self._all_segments]
         return np.split(points, self._splits) if self.n_substructures > 1 else [points]
@@ -156,19 +174,29 @@ class TrussView:
         x = self.deformed(u, exaggeration)
         return np.array([x[a].mean(axis=0) for a in self.actuators]).reshape(-1, 3)
 
-    def markers(self, u, exaggeration: float = 1.0) -> List[MarkerData]:
+    def markers(self, u, exaggeration: float = 1.0) -> list[MarkerData]:
         """The marker data of the deformed structure (module docstring)."""
         x = self.deformed(u, exaggeration)
         lines = x[self._all_segments]
         parts = np.split(lines, self._splits) if self.n_substructures > 1 else [lines]
         out = [
-            MarkerData(substructure_namespace(i + 1), i + 1, LINE_LIST, pts, substructure_color(i + 1),
-                       (LINE_WIDTH, 0.0, 0.0))
+            MarkerData(
+                substructure_namespace(i + 1), i + 1, LINE_LIST, pts, substructure_color(i + 1), (LINE_WIDTH, 0.0, 0.0)
+            )
             for i, pts in enumerate(parts)
         ]
         centroids = np.array([x[a].mean(axis=0) for a in self.actuators]).reshape(-1, 3)
-        out.append(MarkerData(ACTUATOR_NAMESPACE, 0, SPHERE_LIST, centroids, (1.0, 1.0, 1.0, 1.0),
-                              (ACTUATOR_DIAMETER,) * 3, self.colors))
+        out.append(
+            MarkerData(
+                ACTUATOR_NAMESPACE,
+                0,
+                SPHERE_LIST,
+                centroids,
+                (1.0, 1.0, 1.0, 1.0),
+                (ACTUATOR_DIAMETER,) * 3,
+                self.colors,
+            )
+        )
         return out
 
 

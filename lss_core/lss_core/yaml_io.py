@@ -88,7 +88,7 @@ def read_yaml(path) -> object:
 def parse_yaml_text(text: str, source: str) -> object:
     """Parse YAML text (see :func:`read_yaml`); ``source`` names it in errors."""
     try:
-        return yaml.load(text, Loader=StrictLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=StrictLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         problem = getattr(exc, "problem", None) or str(exc)

@@ -8,8 +8,9 @@ loadable from a YAML parameters file.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -23,13 +24,13 @@ class ParameterSpec:
     name: str
     default: Any
     description: str
-    choices: Optional[Sequence[str]] = None
-    low: Optional[float] = None
-    high: Optional[float] = None
+    choices: Sequence[str] | None = None
+    low: float | None = None
+    high: float | None = None
     read_only: bool = False
-    check: Optional[Callable[[Any], Optional[str]]] = None
+    check: Callable[[Any], str | None] | None = None
 
-    def problem(self, value) -> Optional[str]:
+    def problem(self, value) -> str | None:
         if self.choices is not None and value not in self.choices:
             return f"{self.name} = {value!r}: must be one of {list(self.choices)}"
         if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -52,11 +53,21 @@ def declare_parameters(node, specs: Sequence[ParameterSpec]) -> dict:
         if s.choices is not None:
             desc.additional_constraints = "one of: " + ", ".join(s.choices)
         if isinstance(s.default, float) and (s.low is not None or s.high is not None):
-            desc.floating_point_range = [FloatingPointRange(from_value=float(s.low if s.low is not None else -1e308),
-                                                            to_value=float(s.high if s.high is not None else 1e308))]
-        elif isinstance(s.default, int) and not isinstance(s.default, bool) and (s.low is not None or s.high is not None):
-            desc.integer_range = [IntegerRange(from_value=int(s.low if s.low is not None else -(2**62)),
-                                               to_value=int(s.high if s.high is not None else 2**62))]
+            desc.floating_point_range = [
+                FloatingPointRange(
+                    from_value=float(s.low if s.low is not None else -1e308),
+                    to_value=float(s.high if s.high is not None else 1e308),
+                )
+            ]
+        elif (
+            isinstance(s.default, int) and not isinstance(s.default, bool) and (s.low is not None or s.high is not None)
+        ):
+            desc.integer_range = [
+                IntegerRange(
+                    from_value=int(s.low if s.low is not None else -(2**62)),
+                    to_value=int(s.high if s.high is not None else 2**62),
+                )
+            ]
         node.declare_parameter(s.name, s.default, desc)
 
     def on_set(params):

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import signal
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 #: Wall seconds between wake-ups that let a pending signal handler run.
 WAKE_PERIOD = 0.2

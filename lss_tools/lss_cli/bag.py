@@ -27,8 +27,8 @@ import sys
 import time
 from pathlib import Path
 
-from lss_core.errors import InputError
 from lss_bag.rosbag2_writer import INT64_MAX, MIN_SPLIT_SIZE
+from lss_core.errors import InputError
 
 #: The recorder node's ``compression`` choices (recorder_node.COMPRESSIONS; that module imports rclpy).
 COMPRESSIONS = ("zstd", "none")
@@ -57,18 +57,38 @@ def register(subparsers) -> None:
         "Without -a or TOPIC the recorder's default is recorded: /lss/** /clock /diagnostics. "
         "DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set); the domain is $ROS_DOMAIN_ID.",
     )
-    rec.add_argument("topics", nargs="*", metavar="TOPIC",
-                     help="topic names or patterns (** any characters, * any but /, ? one but /); "
-                     "a name without a leading / gets one")
+    rec.add_argument(
+        "topics",
+        nargs="*",
+        metavar="TOPIC",
+        help="topic names or patterns (** any characters, * any but /, ? one but /); "
+        "a name without a leading / gets one",
+    )
     rec.add_argument("-a", "--all", action="store_true", help="record every topic (hidden topics excepted)")
-    rec.add_argument("-o", "--output", required=True, metavar="DIR",
-                     help="bag directory to create (refused if it exists and is not empty)")
-    rec.add_argument("--split-size", type=int, default=0, metavar="BYTES",
-                     help=f"start a new .mcap file at this size, bytes (0: no split, default; else >= {MIN_SPLIT_SIZE})")
-    rec.add_argument("--split-duration", type=float, default=0.0, metavar="S",
-                     help="start a new .mcap file after this many seconds of messages (0: no split, default)")
-    rec.add_argument("--compression", choices=COMPRESSIONS, default="zstd",
-                     help="MCAP chunk compression (default zstd)")
+    rec.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="DIR",
+        help="bag directory to create (refused if it exists and is not empty)",
+    )
+    rec.add_argument(
+        "--split-size",
+        type=int,
+        default=0,
+        metavar="BYTES",
+        help=f"start a new .mcap file at this size, bytes (0: no split, default; else >= {MIN_SPLIT_SIZE})",
+    )
+    rec.add_argument(
+        "--split-duration",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="start a new .mcap file after this many seconds of messages (0: no split, default)",
+    )
+    rec.add_argument(
+        "--compression", choices=COMPRESSIONS, default="zstd", help="MCAP chunk compression (default zstd)"
+    )
     rec.set_defaults(func=run_record)
 
     info = sub.add_parser(
@@ -78,8 +98,9 @@ def register(subparsers) -> None:
         "the offered QoS of each topic (reliability, durability, depth). Start and End are in local time.",
     )
     info.add_argument("bag", metavar="DIR", help="bag directory")
-    info.add_argument("--json", action="store_true",
-                      help="print the summary as JSON (times in ns since the epoch, sizes in bytes)")
+    info.add_argument(
+        "--json", action="store_true", help="print the summary as JSON (times in ns since the epoch, sizes in bytes)"
+    )
     info.set_defaults(func=run_info)
 
     rx = sub.add_parser(
@@ -108,10 +129,14 @@ def recorder_command(args) -> list[str]:
     topics = []
     for topic in args.topics:
         if not _TOPIC_RE.match(topic):
-            raise InputError("command line", "TOPIC", topic, "not a topic name or pattern (letters, digits, _, /, *, ?)")
+            raise InputError(
+                "command line", "TOPIC", topic, "not a topic name or pattern (letters, digits, _, /, *, ?)"
+            )
         topics.append(topic if topic.startswith("/") else "/" + topic)
     if args.split_size < 0 or 0 < args.split_size < MIN_SPLIT_SIZE:
-        raise InputError("--split-size", "split_size", args.split_size, f"must be 0 (no split) or >= {MIN_SPLIT_SIZE} bytes")
+        raise InputError(
+            "--split-size", "split_size", args.split_size, f"must be 0 (no split) or >= {MIN_SPLIT_SIZE} bytes"
+        )
     if not math.isfinite(args.split_duration) or args.split_duration < 0:
         raise InputError("--split-duration", "split_duration", args.split_duration, "must be a finite number of s >= 0")
 
@@ -123,8 +148,7 @@ def recorder_command(args) -> list[str]:
     params["split_size"] = str(int(args.split_size))
     params["split_duration"] = repr(float(args.split_duration))
     params["compression"] = args.compression
-    cmd = [sys.executable, "-c", "import sys; from sim_node.recorder_node import main; sys.exit(main())",
-           "--ros-args"]
+    cmd = [sys.executable, "-c", "import sys; from sim_node.recorder_node import main; sys.exit(main())", "--ros-args"]
     for name, value in params.items():
         cmd += ["-p", f"{name}:={value}"]
     return cmd
@@ -199,7 +223,9 @@ def _bag_directory(path_text: str) -> Path:
     if path.is_file() and path.name == "metadata.yaml":
         path = path.parent
     if not path.is_dir():
-        raise InputError(path_text, "bag", path_text, "not a bag directory (a bag is a directory with metadata.yaml and .mcap files)")
+        raise InputError(
+            path_text, "bag", path_text, "not a bag directory (a bag is a directory with metadata.yaml and .mcap files)"
+        )
     return path
 
 
@@ -211,9 +237,13 @@ def load_metadata(path_text: str) -> tuple[Path, dict]:
     meta_path = directory / "metadata.yaml"
     if not meta_path.is_file():
         if any(directory.glob("*.mcap")):
-            raise InputError(path_text, "metadata.yaml", None,
-                             f"the bag has .mcap files but no metadata.yaml (the recorder was killed?): "
-                             f"run `lss bag reindex {path_text}` to rebuild it")
+            raise InputError(
+                path_text,
+                "metadata.yaml",
+                None,
+                f"the bag has .mcap files but no metadata.yaml (the recorder was killed?): "
+                f"run `lss bag reindex {path_text}` to rebuild it",
+            )
         raise InputError(path_text, "metadata.yaml", None, "not a bag: no metadata.yaml and no .mcap files")
     try:
         data = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
@@ -254,24 +284,28 @@ def bag_summary(path_text: str) -> dict:
         size = full.stat().st_size if full.is_file() else None  # as rosbag2: only files that exist count
         bag_size += size or 0
         f = per_file.get(name, {})
-        file_rows.append({
-            "path": name,
-            "size": size,
-            "message_count": int(f.get("message_count", 0) or 0),
-            "start_ns": _ns(f.get("starting_time"), "nanoseconds_since_epoch") if f else None,
-            "duration_ns": _ns(f.get("duration"), "nanoseconds") if f else None,
-        })
+        file_rows.append(
+            {
+                "path": name,
+                "size": size,
+                "message_count": int(f.get("message_count", 0) or 0),
+                "start_ns": _ns(f.get("starting_time"), "nanoseconds_since_epoch") if f else None,
+                "duration_ns": _ns(f.get("duration"), "nanoseconds") if f else None,
+            }
+        )
     topics = []
     for entry in info.get("topics_with_message_count") or []:
         tm = entry.get("topic_metadata") or {}
-        topics.append({
-            "name": str(tm.get("name", "")),
-            "type": str(tm.get("type", "")),
-            "message_count": int(entry.get("message_count", 0) or 0),
-            "serialization_format": str(tm.get("serialization_format", "")),
-            "type_description_hash": str(tm.get("type_description_hash", "") or ""),
-            "offered_qos_profiles": _qos_list(tm),
-        })
+        topics.append(
+            {
+                "name": str(tm.get("name", "")),
+                "type": str(tm.get("type", "")),
+                "message_count": int(entry.get("message_count", 0) or 0),
+                "serialization_format": str(tm.get("serialization_format", "")),
+                "type_description_hash": str(tm.get("type_description_hash", "") or ""),
+                "offered_qos_profiles": _qos_list(tm),
+            }
+        )
     topics.sort(key=lambda t: t["name"])  # ros2 bag info's default --sort name
     message_count = int(info.get("message_count", 0) or 0)
     start = _ns(info.get("starting_time"), "nanoseconds_since_epoch")
@@ -345,8 +379,10 @@ def format_summary(s: dict) -> str:
     out.append("Messages:          " + str(s["message_count"]))
     first = True
     for t in s["topics"]:
-        line = (f"Topic: {t['name']} | Type: {t['type']} | Count: {t['message_count']} | "
-                f"Serialization Format: {t['serialization_format']}")
+        line = (
+            f"Topic: {t['name']} | Type: {t['type']} | Count: {t['message_count']} | "
+            f"Serialization Format: {t['serialization_format']}"
+        )
         out.append(("Topic information: " if first else pad) + line)
         out.append(pad + "  " + format_qos(t["offered_qos_profiles"]))
         first = False
@@ -377,7 +413,7 @@ def _has_summary(path: Path) -> bool:
         with open(path, "rb") as handle:
             summary = SeekingReader(handle).get_summary()
             return summary is not None and summary.statistics is not None
-    except Exception:  # noqa: BLE001 - McapError, struct.error, OSError: a cut or damaged file
+    except Exception:
         return False
 
 
@@ -396,8 +432,10 @@ def run_reindex(args) -> int:
         raise InputError(args.bag, "reindex", None, f"{type(err).__name__}: {err}") from None
     topics = meta["topics_with_message_count"]
     files = meta["files"]
-    print(f"reindexed {directory}: {len(files)} file(s), {len(topics)} topic(s), {meta['message_count']} messages; "
-          f"metadata.yaml {'rebuilt' if had_metadata else 'written'}")
+    print(
+        f"reindexed {directory}: {len(files)} file(s), {len(topics)} topic(s), {meta['message_count']} messages; "
+        f"metadata.yaml {'rebuilt' if had_metadata else 'written'}"
+    )
     for f in files:
         state = "complete" if complete.get(f["path"], True) else "incomplete: rewritten with its readable records"
         print(f"  {f['path']}: {f['message_count']} messages ({state})")

@@ -87,12 +87,18 @@ def write_plan_with_swaps(plan, path):
     """Write ``plan``'s source file again with its swaps (all of them) to ``path``; returns path."""
     from pathlib import Path
 
-    from lss_core.yaml_io import read_yaml
     import yaml
+
+    from lss_core.yaml_io import read_yaml
 
     data = read_yaml(plan.source)
     data["plan"]["swaps"] = [
-        {"t": sw.t, "substructure": sw.substructure, "law": sw.law, **({"params": dict(sw.params)} if sw.params else {})}
+        {
+            "t": sw.t,
+            "substructure": sw.substructure,
+            "law": sw.law,
+            **({"params": dict(sw.params)} if sw.params else {}),
+        }
         for sw in plan.swaps
     ]
     data["plan"]["name"] = plan.name
@@ -105,7 +111,11 @@ def check_plan_types(plan, db) -> None:
     known = {t.name for t in db.list_types()}
     for i, stage in enumerate(plan.stages):
         if stage.type_name not in known:
-            raise InputError(plan.source or plan.name, f"plan.stages[{i}].type", stage.type_name,
-                             f"unknown substructure type (database {db.path}: {', '.join(sorted(known))})")
+            raise InputError(
+                plan.source or plan.name,
+                f"plan.stages[{i}].type",
+                stage.type_name,
+                f"unknown substructure type (database {db.path}: {', '.join(sorted(known))})",
+            )
     for name in {s.type_name for s in plan.stages}:
         db.load_model(name)  # a corrupt stored model fails here, before anything starts

@@ -12,17 +12,28 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("controller", help="control laws: list them, switch one substructure's law during a run")
     sub = p.add_subparsers(dest="controller_command", metavar="ACTION")
     sub.required = True
-    lst = sub.add_parser("list", help="registered laws with their parameters; with a run going on, its controllers and their laws")
-    lst.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run to look at (default $ROS_DOMAIN_ID)")
+    lst = sub.add_parser(
+        "list", help="registered laws with their parameters; with a run going on, its controllers and their laws"
+    )
+    lst.add_argument(
+        "--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run to look at (default $ROS_DOMAIN_ID)"
+    )
     lst.add_argument("--laws-only", action="store_true", help="only the registered laws (do not look at the ROS graph)")
     lst.set_defaults(func=run_list)
-    sw = sub.add_parser("switch", help="switch substructure SUB's law at the next step boundary",
-                        description="Call /lss/controller_<SUB>/switch_law (lss_msgs/srv/SwitchControlLaw).")
+    sw = sub.add_parser(
+        "switch",
+        help="switch substructure SUB's law at the next step boundary",
+        description="Call /lss/controller_<SUB>/switch_law (lss_msgs/srv/SwitchControlLaw).",
+    )
     sw.add_argument("substructure", type=int, metavar="SUB", help="1-based substructure")
     sw.add_argument("law", metavar="LAW", help="a registered law (lss controller list --laws-only)")
     sw.add_argument("--param", action="append", default=[], metavar="k=v", help="law parameter (SI units), repeatable")
-    sw.add_argument("--strict", action="store_true", help="STRICT: fail and change nothing on any error (default BEST_EFFORT)")
-    sw.add_argument("--at-step", type=int, default=0, help="first step to compute with the new law (default: the next one)")
+    sw.add_argument(
+        "--strict", action="store_true", help="STRICT: fail and change nothing on any error (default BEST_EFFORT)"
+    )
+    sw.add_argument(
+        "--at-step", type=int, default=0, help="first step to compute with the new law (default: the next one)"
+    )
     sw.add_argument("--timeout", type=float, default=5.0, help="wall s to wait for the controller (default 5)")
     sw.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run (default $ROS_DOMAIN_ID)")
     sw.set_defaults(func=run_switch)
@@ -50,19 +61,26 @@ def run_list(args) -> int:
             print(f"      {pname} = {default:g}  ({desc})")
     if args.laws_only:
         return 0
+    from lss_msgs.msg import ControlCommand
     from rclpy.executors import SingleThreadedExecutor
 
     from lss_ros import ros_graph
-    from lss_msgs.msg import ControlCommand
 
     ctx, node = _context(args.domain)
     try:
         latest = {}
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
+
         def controllers():
-            return sorted((n for n, ns in node.get_node_names_and_namespaces() if ns == ros_graph.NAMESPACE
-                           and n.startswith("controller_") and n[len("controller_"):].isdigit()), key=lambda n: int(n.split("_")[1]))
+            return sorted(
+                (
+                    n
+                    for n, ns in node.get_node_names_and_namespaces()
+                    if ns == ros_graph.NAMESPACE and n.startswith("controller_") and n[len("controller_") :].isdigit()
+                ),
+                key=lambda n: int(n.split("_")[1]),
+            )
 
         # Discovery: wait until the set of controllers has not changed for 1 s (at most 5 s).
         names, stable_since, end = [], time.monotonic(), time.monotonic() + 5.0
@@ -73,8 +91,12 @@ def run_list(args) -> int:
                 names, stable_since = now_names, time.monotonic()
         for n in names:
             i = int(n.split("_")[1])
-            node.create_subscription(ControlCommand, ros_graph.control_topic(i), lambda m, i=i: keep_newest(i, m),
-                                     ros_graph.qos_profiles()["control"])
+            node.create_subscription(
+                ControlCommand,
+                ros_graph.control_topic(i),
+                lambda m, i=i: keep_newest(i, m),
+                ros_graph.qos_profiles()["control"],
+            )
 
         def keep_newest(i, m):  # the topics are transient-local: older steps arrive first
             if i not in latest or m.step > latest[i].step:
@@ -95,10 +117,10 @@ def run_list(args) -> int:
 
 
 def run_switch(args) -> int:
+    from lss_msgs.srv import SwitchControlLaw
     from rclpy.executors import SingleThreadedExecutor
 
     from lss_ros import ros_graph
-    from lss_msgs.srv import SwitchControlLaw
 
     params = {}
     for item in args.param:
@@ -118,10 +140,16 @@ def run_switch(args) -> int:
         while not client.service_is_ready() and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
         if not client.service_is_ready():
-            print(f"lss controller switch: no controller {args.substructure} answers {ros_graph.switch_law_service(args.substructure)}")
+            print(
+                f"lss controller switch: no controller {args.substructure} answers {ros_graph.switch_law_service(args.substructure)}"
+            )
             return 1
-        req = SwitchControlLaw.Request(substructure=args.substructure, law=args.law, at_step=args.at_step,
-                                       strictness=SwitchControlLaw.Request.STRICT if args.strict else SwitchControlLaw.Request.BEST_EFFORT)
+        req = SwitchControlLaw.Request(
+            substructure=args.substructure,
+            law=args.law,
+            at_step=args.at_step,
+            strictness=SwitchControlLaw.Request.STRICT if args.strict else SwitchControlLaw.Request.BEST_EFFORT,
+        )
         req.param_names, req.param_values = list(params), [params[k] for k in params]
         req.timeout.sec = int(args.timeout)
         future = client.call_async(req)
@@ -130,7 +158,10 @@ def run_switch(args) -> int:
         if res is None:
             print(f"lss controller switch: no answer within {args.timeout} s")
             return 1
-        print(f"{'ok' if res.ok else 'refused'}: {res.message}" + (f" (effective step {res.effective_step})" if res.ok else ""))
+        print(
+            f"{'ok' if res.ok else 'refused'}: {res.message}"
+            + (f" (effective step {res.effective_step})" if res.ok else "")
+        )
         return 0 if res.ok else 1
     finally:
         node.destroy_node()

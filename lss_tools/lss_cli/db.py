@@ -45,9 +45,10 @@ UNITS = {
 def register(subparsers) -> None:
     """Add the ``db`` command and its subcommands to ``lss``."""
     parser = subparsers.add_parser(
-        "db", help="substructure database: init, list, show, import, check",
+        "db",
+        help="substructure database: init, list, show, import, check",
         description="The substructure database (SQLite): substructure types with their stored matrices, "
-                    "and named assembly sequences.",
+        "and named assembly sequences.",
     )
     parser.add_argument("--database", metavar="PATH", default=None, help=_database_help())
     sub = parser.add_subparsers(dest="db_command", metavar="DB_COMMAND")
@@ -57,8 +58,9 @@ def register(subparsers) -> None:
 
     p = sub.add_parser("init", parents=[common], help="create the database from the seed YAML")
     p.add_argument("--force", action="store_true", help="replace an existing database (atomically)")
-    p.add_argument("--seed", metavar="FILE", default=None,
-                   help=f"seed YAML (default $LSS_SEED or {default_seed_path()})")
+    p.add_argument(
+        "--seed", metavar="FILE", default=None, help=f"seed YAML (default $LSS_SEED or {default_seed_path()})"
+    )
     p.set_defaults(func=cmd_init)
 
     p = sub.add_parser("list", parents=[common], help="list substructure types and assembly sequences")
@@ -116,22 +118,33 @@ def cmd_list(args) -> int:
     with _open(args) as db:
         types, sequences = db.list_types(), db.list_sequences()
     if args.json:
-        _print_json({"database": str(db.path), "types": [t.as_dict() for t in types],
-                     "sequences": [s.as_dict() for s in sequences]})
+        _print_json(
+            {
+                "database": str(db.path),
+                "types": [t.as_dict() for t in types],
+                "sequences": [s.as_dict() for s in sequences],
+            }
+        )
         return 0
     print(f"database: {db.path}\n")
-    print(_table(
-        ("TYPE", "KIND", "NODES", "DOF", "RODS", "MASS [kg]", "LENGTH [m]", "HASH"),
-        [(t.name, t.kind, t.n_nodes, t.n_dof, t.n_rods, f"{t.mass_kg:.4f}", f"{t.length:g}", t.content_hash[:12])
-         for t in types],
-        right=(2, 3, 4, 5, 6),
-    ))
+    print(
+        _table(
+            ("TYPE", "KIND", "NODES", "DOF", "RODS", "MASS [kg]", "LENGTH [m]", "HASH"),
+            [
+                (t.name, t.kind, t.n_nodes, t.n_dof, t.n_rods, f"{t.mass_kg:.4f}", f"{t.length:g}", t.content_hash[:12])
+                for t in types
+            ],
+            right=(2, 3, 4, 5, 6),
+        )
+    )
     print()
-    print(_table(
-        ("SEQUENCE", "STAGES", "TYPES", "DESCRIPTION"),
-        [(s.name, len(s.types), _composition(s.types), s.description) for s in sequences],
-        right=(1,),
-    ))
+    print(
+        _table(
+            ("SEQUENCE", "STAGES", "TYPES", "DESCRIPTION"),
+            [(s.name, len(s.types), _composition(s.types), s.description) for s in sequences],
+            right=(1,),
+        )
+    )
     return 0
 
 
@@ -152,9 +165,12 @@ def cmd_import(args) -> int:
         report = db.import_yaml(args.file)
     print(f"imported {report.source} into {db.path}")
     for label, names in (
-        ("types added", report.types_added), ("types replaced", report.types_replaced),
-        ("types unchanged", report.types_unchanged), ("sequences added", report.sequences_added),
-        ("sequences replaced", report.sequences_replaced), ("sequences unchanged", report.sequences_unchanged),
+        ("types added", report.types_added),
+        ("types replaced", report.types_replaced),
+        ("types unchanged", report.types_unchanged),
+        ("sequences added", report.sequences_added),
+        ("sequences replaced", report.sequences_replaced),
+        ("sequences unchanged", report.sequences_unchanged),
     ):
         if names:
             print(f"  {label}: {', '.join(names)}")
@@ -184,8 +200,12 @@ def format_show(info: dict) -> list:
     lines = [f"{info['name']} ({info['kind']})"]
     if info["description"]:
         lines.append(f"  {info['description']}")
-    lines += [f"  source:  {info['source']}", f"  created: {info['created']}", f"  hash:    {info['content_hash']}",
-              "geometry:"]
+    lines += [
+        f"  source:  {info['source']}",
+        f"  created: {info['created']}",
+        f"  hash:    {info['content_hash']}",
+        "geometry:",
+    ]
     for key, value in info["geometry"].items():
         shown = f"{len(value)} (see --json)" if isinstance(value, list) else f"{value:g} {UNITS.get(key, '')}"
         lines.append(f"  {key:<16}{shown}".rstrip())

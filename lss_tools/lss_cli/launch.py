@@ -25,11 +25,17 @@ def register(subparsers) -> None:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("items", nargs="+", metavar="ITEM",
-                   help="FILE or PKG FILE, then NAME:=VALUE launch arguments")
-    p.add_argument("--show-args", "-s", action="store_true", help="list the file's arguments with defaults and descriptions")
-    p.add_argument("--print", "-p", dest="print_only", action="store_true",
-                   help="print the resolved command lines instead of running them")
+    p.add_argument("items", nargs="+", metavar="ITEM", help="FILE or PKG FILE, then NAME:=VALUE launch arguments")
+    p.add_argument(
+        "--show-args", "-s", action="store_true", help="list the file's arguments with defaults and descriptions"
+    )
+    p.add_argument(
+        "--print",
+        "-p",
+        dest="print_only",
+        action="store_true",
+        help="print the resolved command lines instead of running them",
+    )
     p.set_defaults(func=run)
 
 
@@ -56,8 +62,9 @@ def _split_items(items):
         tried.append(path)
         if os.path.isfile(path):
             return path, rest
-    raise LaunchFileError("command line", "FILE", name, f"no launch file {name!r} in package {pkg!r}; tried "
-                          + ", ".join(tried))
+    raise LaunchFileError(
+        "command line", "FILE", name, f"no launch file {name!r} in package {pkg!r}; tried " + ", ".join(tried)
+    )
 
 
 def _show_args(lf) -> None:
@@ -95,8 +102,11 @@ def run(args) -> int:
     result = launch_file.resolve(lf, cli_args)
     unknown = sorted(set(cli_args) - result.declared - {"sigterm_timeout", "sigkill_timeout"})
     for name in unknown:
-        print(f"[WARNING] [launch]: argument {name!r} is not declared by any arg of the launch file "
-              f"(it is still set for $(var {name}))", file=sys.stderr)
+        print(
+            f"[WARNING] [launch]: argument {name!r} is not declared by any arg of the launch file "
+            f"(it is still set for $(var {name}))",
+            file=sys.stderr,
+        )
     if args.print_only:
         return _printing(_print_commands, result)
     return Supervisor(result.processes).run()

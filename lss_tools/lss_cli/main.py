@@ -8,8 +8,8 @@ exposes ``register(subparsers)``, which adds its parser and sets
 from __future__ import annotations
 
 import argparse
-import os
 import importlib
+import os
 import sys
 
 from lss_core.errors import InputError  # importing sim_node pins BLAS to one thread

@@ -16,18 +16,29 @@ def register(subparsers) -> None:
     )
     p.add_argument("--stages", default="1-18", help="stages to analyse, e.g. 1-18 or 1,6,18 (default 1-18)")
     p.add_argument("--count", type=int, default=6, help="number of frequencies per stage (default 6)")
-    p.add_argument("--method", choices=("mdma", "tdma"), default="mdma",
-                   help="mdma: constrained eigenproblem of the block model with multipliers; tdma: merged-node model (default mdma)")
-    p.add_argument("--mass", choices=("consistent", "lumped"), default="consistent", help="element mass matrix (default consistent)")
-    p.add_argument("--sequence", default="v18", help="assembly sequence from the database (default v18: 18 x truss_bay13)")
+    p.add_argument(
+        "--method",
+        choices=("mdma", "tdma"),
+        default="mdma",
+        help="mdma: constrained eigenproblem of the block model with multipliers; tdma: merged-node model (default mdma)",
+    )
+    p.add_argument(
+        "--mass",
+        choices=("consistent", "lumped"),
+        default="consistent",
+        help="element mass matrix (default consistent)",
+    )
+    p.add_argument(
+        "--sequence", default="v18", help="assembly sequence from the database (default v18: 18 x truss_bay13)"
+    )
     p.add_argument("--json", action="store_true", help='print {"stages": [{"stage": N, "frequencies_hz": [...]}, ...]}')
     add_database_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from lss_core.errors import InputError
     from lss_core.dynamics.modal import natural_frequencies
+    from lss_core.errors import InputError
 
     stages = parse_stage_range(args.stages)
     if args.count < 1:
@@ -35,7 +46,9 @@ def run(args) -> int:
     db = open_db(args)
     types = db.sequence(args.sequence)
     if stages[-1] > len(types):
-        raise InputError("--stages", "stages", args.stages, f"sequence {args.sequence!r} has only {len(types)} substructures")
+        raise InputError(
+            "--stages", "stages", args.stages, f"sequence {args.sequence!r} has only {len(types)} substructures"
+        )
     cache = {}
     models = [cache.setdefault(t, db.load_model(t)) if t not in cache else cache[t] for t in types]
     result = []

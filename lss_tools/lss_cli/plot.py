@@ -31,17 +31,29 @@ def register(subparsers) -> None:
         "of M, K, Phi (Fig. 1, 4) and the assembly timeline. Figures the data cannot support are skipped and "
         "listed on stdout.",
     )
-    p.add_argument("source", metavar="SOURCE", help="FILE.npz written by `lss simulate`, or RUN_DIR written by `lss run`")
+    p.add_argument(
+        "source", metavar="SOURCE", help="FILE.npz written by `lss simulate`, or RUN_DIR written by `lss run`"
+    )
     p.add_argument("--out", metavar="DIR", required=True, help="directory for the PNGs (created if missing)")
-    p.add_argument("--compare", metavar="FILE",
-                   help="a second result of the same case: with the other --method it gives the MDMA-TDMA error "
-                   "figures; open loop (U = 0) it is drawn dashed in the control-response figure")
-    p.add_argument("--stages", type=int, default=None,
-                   help="stages of the frequency figure, 1..N (default: the run's number of substructures; "
-                   f"{DEFAULT_STAGES_NPZ} for an .npz without growth)")
-    p.add_argument("--sequence", default=None,
-                   help=f"assembly sequence for the frequency and sparsity figures (default: the run's types; "
-                   f"{DEFAULT_SEQUENCE} for an .npz)")
+    p.add_argument(
+        "--compare",
+        metavar="FILE",
+        help="a second result of the same case: with the other --method it gives the MDMA-TDMA error "
+        "figures; open loop (U = 0) it is drawn dashed in the control-response figure",
+    )
+    p.add_argument(
+        "--stages",
+        type=int,
+        default=None,
+        help="stages of the frequency figure, 1..N (default: the run's number of substructures; "
+        f"{DEFAULT_STAGES_NPZ} for an .npz without growth)",
+    )
+    p.add_argument(
+        "--sequence",
+        default=None,
+        help=f"assembly sequence for the frequency and sparsity figures (default: the run's types; "
+        f"{DEFAULT_SEQUENCE} for an .npz)",
+    )
     p.add_argument("--dpi", type=float, default=150.0, help="resolution of the PNGs in dots per inch (default 150)")
     add_database_option(p)
     p.set_defaults(func=run)
@@ -65,8 +77,8 @@ def run(args) -> int:
     import numpy as np
 
     from lss_core.dynamics.assembly import build_structure
-    from lss_core.errors import InputError
     from lss_core.dynamics.modal import natural_frequencies
+    from lss_core.errors import InputError
     from lss_plots import figures as F
     from lss_plots.sources import load_source
 
@@ -114,8 +126,10 @@ def run(args) -> int:
     # Fig. 5
     stages = list(range(1, n_stages + 1))
     freqs = [float(natural_frequencies(models[:n], 1)[0]) for n in stages]
-    save(F.first_frequency_figure(stages, freqs, model_label, types[:n_stages], highlight=data.n_substructures),
-         "first_frequency_per_stage.png")
+    save(
+        F.first_frequency_figure(stages, freqs, model_label, types[:n_stages], highlight=data.n_substructures),
+        "first_frequency_per_stage.png",
+    )
 
     # Fig. 6
     if np.isfinite(data.tip_z).any():
@@ -153,7 +167,7 @@ def run(args) -> int:
     # Fig. 1 and 4
     sp_stages = sparsity_stages(n_stages)
     mats = [F.stage_matrices(build_structure(models[:s]), s) for s in sp_stages]
-    sp_label = f"{data.name}: stage N = first N of {types_from} ({F.types_text(types[:sp_stages[-1]])})"
+    sp_label = f"{data.name}: stage N = first N of {types_from} ({F.types_text(types[: sp_stages[-1]])})"
     save(F.sparsity_figure(mats, sp_label), "sparsity.png")
 
     # assembly timeline

@@ -29,20 +29,42 @@ def register(subparsers) -> None:
         "record it to DIR/bag (rosbag2 layout, MCAP). DDS stays on loopback.",
     )
     p.add_argument("--plan", default="assembly10", help="c5, c10, assembly10 (default) or a plan YAML file")
-    p.add_argument("--out", metavar="DIR", default=None, help="output directory (default runs/PLAN-YYYYmmdd-HHMMSS): "
-                   "bag/, summary.json, params.yaml, launch.log")
-    p.add_argument("--deploy", choices=tuple(LAUNCH_FILES), default="process",
-                   help="process: one process per controller (default); composed: the whole run in one process")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="output directory (default runs/PLAN-YYYYmmdd-HHMMSS): bag/, summary.json, params.yaml, launch.log",
+    )
+    p.add_argument(
+        "--deploy",
+        choices=tuple(LAUNCH_FILES),
+        default="process",
+        help="process: one process per controller (default); composed: the whole run in one process",
+    )
     p.add_argument("--method", choices=("mdma", "tdma"), default="mdma", help="plant model (default mdma)")
-    p.add_argument("--timeout-policy", choices=("hold_last", "zero", "abort"), default="hold_last",
-                   help="a controller command missing after --command-timeout becomes: the last one, zero, or aborts the run")
+    p.add_argument(
+        "--timeout-policy",
+        choices=("hold_last", "zero", "abort"),
+        default="hold_last",
+        help="a controller command missing after --command-timeout becomes: the last one, zero, or aborts the run",
+    )
     p.add_argument("--command-timeout", type=float, default=1.0, help="wall s to wait for a command (default 1.0)")
-    p.add_argument("--free-running", type=float, default=None, metavar="RTF",
-                   help="free-running plant paced at this real-time factor (simulated s per wall s) instead of lockstep: "
-                   "it steps with the latest commands and does not wait (hardware-in-the-loop style; not deterministic)")
-    p.add_argument("--swap", action="append", default=[], metavar="T:SUB:LAW[:k=v,...]",
-                   help="switch substructure SUB's control law to LAW (with parameters k=v) at the first step with t >= T s; "
-                   "repeatable; added to the plan's swaps")
+    p.add_argument(
+        "--free-running",
+        type=float,
+        default=None,
+        metavar="RTF",
+        help="free-running plant paced at this real-time factor (simulated s per wall s) instead of lockstep: "
+        "it steps with the latest commands and does not wait (hardware-in-the-loop style; not deterministic)",
+    )
+    p.add_argument(
+        "--swap",
+        action="append",
+        default=[],
+        metavar="T:SUB:LAW[:k=v,...]",
+        help="switch substructure SUB's control law to LAW (with parameters k=v) at the first step with t >= T s; "
+        "repeatable; added to the plan's swaps",
+    )
     p.add_argument("--respawn", action="store_true", help="restart a controller process that dies")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
     p.add_argument("--no-plots", action="store_true", help="do not write the figures into DIR/plots")
@@ -75,21 +97,29 @@ class Progress:
 
     def _run(self, domain: int) -> None:
         import rclpy
+        from lss_msgs.msg import AssemblyState
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
 
         from lss_ros import ros_graph
-        from lss_msgs.msg import AssemblyState
 
         ctx = Context()
         rclpy.init(context=ctx, domain_id=domain)
         node = rclpy.create_node("lss_run_progress", context=ctx)
-        node.create_subscription(Clock, ros_graph.CLOCK_TOPIC, lambda m: setattr(self, "t", m.clock.sec + 1e-9 * m.clock.nanosec),
-                                 qos_profile_sensor_data)
-        node.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, lambda m: setattr(self, "stage", m.stage),
-                                 ros_graph.qos_profiles()["assembly_state"])
+        node.create_subscription(
+            Clock,
+            ros_graph.CLOCK_TOPIC,
+            lambda m: setattr(self, "t", m.clock.sec + 1e-9 * m.clock.nanosec),
+            qos_profile_sensor_data,
+        )
+        node.create_subscription(
+            AssemblyState,
+            ros_graph.ASSEMBLY_STATE_TOPIC,
+            lambda m: setattr(self, "stage", m.stage),
+            ros_graph.qos_profiles()["assembly_state"],
+        )
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         last = 0.0
@@ -99,7 +129,9 @@ class Progress:
             if now - last > 0.2:
                 last = now
                 rtf = self.t / max(now - self.t0, 1e-9)
-                self.stream.write(f"\rstage {self.stage}/{self.n_total}  t = {self.t:8.2f} s  real-time factor {rtf:6.1f}  ")
+                self.stream.write(
+                    f"\rstage {self.stage}/{self.n_total}  t = {self.t:8.2f} s  real-time factor {rtf:6.1f}  "
+                )
                 self.stream.flush()
         node.destroy_node()
         ctx.try_shutdown()
@@ -112,12 +144,12 @@ class Progress:
 
 
 def run(args) -> int:
+    import yaml
+
+    from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
     from lss_core.database import default_database_path, open_database
     from lss_core.errors import InputError
     from lss_core.plan import load_plan
-    from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
-
-    import yaml
 
     db_path = Path(args.database) if args.database else default_database_path()
     db = open_database(db_path, create=True, readonly=True)
@@ -134,18 +166,46 @@ def run(args) -> int:
         # The manager reads the plan from a file: write the plan with the added swaps next to the run.
         plan_ref = str(write_plan_with_swaps(plan, out / "plan.yaml"))
     params = {
-        "/lss/plant": plant_parameters(plan, str(db_path), args.method, "free_running" if args.free_running else "lockstep",
-                                       args.timeout_policy, args.command_timeout, args.free_running or 1.0),
-        "/lss/assembly_manager": manager_parameters(plan_ref, str(db_path), args.deploy, str(out / "summary.json"),
-                                                    args.respawn or plan.controller.respawn, str(out / "controllers")),
+        "/lss/plant": plant_parameters(
+            plan,
+            str(db_path),
+            args.method,
+            "free_running" if args.free_running else "lockstep",
+            args.timeout_policy,
+            args.command_timeout,
+            args.free_running or 1.0,
+        ),
+        "/lss/assembly_manager": manager_parameters(
+            plan_ref,
+            str(db_path),
+            args.deploy,
+            str(out / "summary.json"),
+            args.respawn or plan.controller.respawn,
+            str(out / "controllers"),
+        ),
         "/lss/controller_container": controller_parameters_for(plan),
     }
     params_file = out / "params.yaml"
-    params_file.write_text(yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False))
+    params_file.write_text(
+        yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)
+    )
     domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain), "LSS_DATABASE": str(db_path)}
-    cmd = [sys.executable, "-m", "lss_cli.main", "launch", str(_launch_file(args.deploy)),
-           f"params_file:={params_file}", f"bag:={bag}", f"record:={'false' if args.no_record else 'true'}"]
+    env = {
+        **os.environ,
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "ROS_DOMAIN_ID": str(domain),
+        "LSS_DATABASE": str(db_path),
+    }
+    cmd = [
+        sys.executable,
+        "-m",
+        "lss_cli.main",
+        "launch",
+        str(_launch_file(args.deploy)),
+        f"params_file:={params_file}",
+        f"bag:={bag}",
+        f"record:={'false' if args.no_record else 'true'}",
+    ]
     t0 = time.monotonic()
     with open(out / "launch.log", "wb") as log:
         # Its own session: a Ctrl-C on the terminal reaches lss run only, which forwards one SIGINT
@@ -172,7 +232,9 @@ def run(args) -> int:
     summary["bag"] = None if args.no_record else str(bag)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     settle = ", ".join("-" if s is None else f"{s:.2f}" for s in summary["settling_times_s"])
-    print(f"{summary['plan']} ({args.deploy}): {summary['stages']} substructures, t = 0 .. {summary['t_end_s']:g} s, {summary['steps']} steps")
+    print(
+        f"{summary['plan']} ({args.deploy}): {summary['stages']} substructures, t = 0 .. {summary['t_end_s']:g} s, {summary['steps']} steps"
+    )
     print(f"  stage start times (s): {', '.join(f'{t:g}' for t in summary['stage_start_times_s'])}")
     print(f"  settling times (s):    {settle}")
     print(f"  peak control force {summary['peak_control_force_n']:.6g} N, peak |y| {summary['peak_y_m']:.6g} m")

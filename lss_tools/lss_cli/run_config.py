@@ -10,21 +10,32 @@ from __future__ import annotations
 
 import math
 
-from lss_core.errors import InputError
 from lss_core.control.registry import law_params_text
+from lss_core.errors import InputError
 from lss_core.plan import Plan
 
 
-def plant_parameters(plan: Plan, database: str = "", method: str = "mdma", mode: str = "lockstep",
-                     timeout_policy: str = "hold_last", command_timeout: float = 1.0, real_time_factor: float = 1.0) -> dict:
+def plant_parameters(
+    plan: Plan,
+    database: str = "",
+    method: str = "mdma",
+    mode: str = "lockstep",
+    timeout_policy: str = "hold_last",
+    command_timeout: float = 1.0,
+    real_time_factor: float = 1.0,
+) -> dict:
     """Parameters of ``/lss/plant`` for ``plan``.
 
     The plant takes one disturbance; a plan with more than one load is
     refused with an error naming the plan file.
     """
     if len(plan.loads) > 1:
-        raise InputError(plan.source or plan.name, "plan.loads", len(plan.loads),
-                         "the distributed plant takes one disturbance load; merge them or run offline")
+        raise InputError(
+            plan.source or plan.name,
+            "plan.loads",
+            len(plan.loads),
+            "the distributed plant takes one disturbance load; merge them or run offline",
+        )
     params = {
         "database": str(database),
         "h": float(plan.h),
@@ -40,25 +51,38 @@ def plant_parameters(plan: Plan, database: str = "", method: str = "mdma", mode:
         "command_timeout": float(command_timeout),
     }
     for ld in plan.loads:
-        params.update({
-            "disturbance.target": str(ld.target),
-            "disturbance.frame": ld.frame,
-            "disturbance.force": float(ld.force),
-            "disturbance.start": float(ld.start),
-            "disturbance.end": -1.0 if math.isinf(ld.end) else float(ld.end),
-            "disturbance.each_stage": bool(ld.each_stage),
-        })
+        params.update(
+            {
+                "disturbance.target": str(ld.target),
+                "disturbance.frame": ld.frame,
+                "disturbance.force": float(ld.force),
+                "disturbance.start": float(ld.start),
+                "disturbance.end": -1.0 if math.isinf(ld.end) else float(ld.end),
+                "disturbance.each_stage": bool(ld.each_stage),
+            }
+        )
     return params
 
 
-def manager_parameters(plan_ref: str, database: str = "", deploy: str = "process", summary: str = "",
-                       respawn: bool = False, controller_log_dir: str = "") -> dict:
+def manager_parameters(
+    plan_ref: str,
+    database: str = "",
+    deploy: str = "process",
+    summary: str = "",
+    respawn: bool = False,
+    controller_log_dir: str = "",
+) -> dict:
     """Parameters of ``/lss/assembly_manager``."""
-    return {"plan": str(plan_ref), "database": str(database), "deploy": deploy, "summary": str(summary),
-            "respawn": bool(respawn), "controller_log_dir": str(controller_log_dir)}
+    return {
+        "plan": str(plan_ref),
+        "database": str(database),
+        "deploy": deploy,
+        "summary": str(summary),
+        "respawn": bool(respawn),
+        "controller_log_dir": str(controller_log_dir),
+    }
 
 
 def controller_parameters_for(plan: Plan) -> dict:
     """Parameters shared by every controller (law and gain overrides of the plan)."""
     return {"law": plan.controller.law, "law_params": law_params_text(plan.controller.params)}
-

@@ -17,25 +17,48 @@ def register(subparsers) -> None:
     )
     p.add_argument("case", nargs="?", help="built-in plan: v6, v18, c5, c10 (or any name in msgs_config/config/plans)")
     p.add_argument("--plan", metavar="FILE.yaml", help="a plan file instead of a built-in case (format: README.md)")
-    p.add_argument("--method", choices=("mdma", "tdma"), default="mdma",
-                   help="mdma: block model with Lagrange multipliers; tdma: merged-node model (default mdma)")
+    p.add_argument(
+        "--method",
+        choices=("mdma", "tdma"),
+        default="mdma",
+        help="mdma: block model with Lagrange multipliers; tdma: merged-node model (default mdma)",
+    )
     p.add_argument("--h", type=float, default=None, help="time step in s (default: the plan's, 0.01)")
-    p.add_argument("--rho-inf", type=float, default=None, help="generalized-alpha spectral radius at infinity, 0..1 (default: the plan's, 0.9)")
+    p.add_argument(
+        "--rho-inf",
+        type=float,
+        default=None,
+        help="generalized-alpha spectral radius at infinity, 0..1 (default: the plan's, 0.9)",
+    )
     p.add_argument("--t-end", type=float, default=None, help="end time in s (default: the plan's)")
-    p.add_argument("--mass", choices=("consistent", "lumped"), default=None, help="element mass matrix (default: the plan's, consistent)")
-    p.add_argument("--out", metavar="FILE.npz", required=True,
-                   help="output: t (steps+1), tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)")
-    p.add_argument("--swap", action="append", default=[], metavar="T:SUB:LAW[:k=v,...]",
-                   help="switch substructure SUB's control law to LAW (with parameters k=v) at the first step with t >= T s; "
-                   "repeatable; added to the plan's swaps")
+    p.add_argument(
+        "--mass",
+        choices=("consistent", "lumped"),
+        default=None,
+        help="element mass matrix (default: the plan's, consistent)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="FILE.npz",
+        required=True,
+        help="output: t (steps+1), tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)",
+    )
+    p.add_argument(
+        "--swap",
+        action="append",
+        default=[],
+        metavar="T:SUB:LAW[:k=v,...]",
+        help="switch substructure SUB's control law to LAW (with parameters k=v) at the first step with t >= T s; "
+        "repeatable; added to the plan's swaps",
+    )
     add_database_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from lss_core.errors import InputError
-    from lss_core.plan import load_plan
     from lss_core.offline import simulate_plan
+    from lss_core.plan import load_plan
 
     if (args.case is None) == (args.plan is None):
         raise InputError("command line", "CASE/--plan", args.case or args.plan, "give exactly one of CASE and --plan")

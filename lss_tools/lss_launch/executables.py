@@ -123,5 +123,8 @@ def find_package_share(pkg: str) -> str:
     if found:
         return found[0]
     searched = [str(Path(p) / "share" / pkg) for p in prefixes()]
-    raise LookupFailed(f"package {pkg!r} not found; searched: " + "; ".join(searched)
-                       + f"; source folders with a package.xml under {REPO_ROOT}; an importable Python package")
+    raise LookupFailed(
+        f"package {pkg!r} not found; searched: "
+        + "; ".join(searched)
+        + f"; source folders with a package.xml under {REPO_ROOT}; an importable Python package"
+    )

@@ -22,12 +22,10 @@ import os
 import re
 import shutil
 from dataclasses import dataclass, field
-from typing import List, Optional
 
 import yaml
 
 from lss_core.errors import InputError
-
 from lss_launch import executables
 from lss_launch import substitutions as subs
 from lss_launch.executables import LookupFailed
@@ -40,6 +38,7 @@ class LaunchFileError(InputError):
 
 
 # ----------------------------------------------------------------------------- YAML loading
+
 
 class _Loader(yaml.SafeLoader):
     """PyYAML's safe loader (what launch_yaml uses), but a repeated key is an error."""
@@ -60,6 +59,7 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _constru
 
 # ----------------------------------------------------------------------------- parsed actions
 
+
 @dataclass(frozen=True)
 class _S:
     """A string attribute with its parsed substitutions and where it came from."""
@@ -74,40 +74,40 @@ class _S:
 class _Action:
     file: str
     field: str
-    condition: Optional[tuple] = None  # ("if" | "unless", _S)
+    condition: tuple | None = None  # ("if" | "unless", _S)
 
 
 @dataclass
 class ArgAction(_Action):
     name: str = ""
-    default: Optional[_S] = None
-    description: Optional[str] = None
-    choices: Optional[List[str]] = None
+    default: _S | None = None
+    description: str | None = None
+    choices: list[str] | None = None
 
 
 @dataclass
 class LetAction(_Action):
-    name: Optional[_S] = None
-    value: Optional[_S] = None
+    name: _S | None = None
+    value: _S | None = None
 
 
 @dataclass
 class PushNamespaceAction(_Action):
-    namespace: Optional[_S] = None
+    namespace: _S | None = None
 
 
 @dataclass
 class GroupAction(_Action):
     scoped: bool = True
     forwarding: bool = True
-    keep: list = field(default_factory=list)      # [(_S name, _S value)]
+    keep: list = field(default_factory=list)  # [(_S name, _S value)]
     children: list = field(default_factory=list)
 
 
 @dataclass
 class IncludeAction(_Action):
-    file_attr: Optional[_S] = None
-    args: list = field(default_factory=list)      # [(_S name, _S value)]
+    file_attr: _S | None = None
+    args: list = field(default_factory=list)  # [(_S name, _S value)]
 
 
 @dataclass
@@ -118,7 +118,7 @@ class _ParamFile:
 @dataclass
 class _ParamValue:
     name: _S
-    value: object = None      # scalar | _S | list of those | list[_ParamValue] (nested)
+    value: object = None  # scalar | _S | list of those | list[_ParamValue] (nested)
     nested: bool = False
     file: str = ""
     field: str = ""
@@ -129,21 +129,21 @@ class ProcessAction(_Action):
     """``node`` or ``executable``."""
 
     kind: str = "node"
-    pkg: Optional[_S] = None
-    exec: Optional[_S] = None
-    cmd: Optional[list] = None            # executable: [[parts of one argument], ...]
-    name: Optional[_S] = None
-    namespace: Optional[_S] = None
-    exec_name: Optional[_S] = None
-    args: Optional[list] = None
-    ros_args: Optional[list] = None
+    pkg: _S | None = None
+    exec: _S | None = None
+    cmd: list | None = None  # executable: [[parts of one argument], ...]
+    name: _S | None = None
+    namespace: _S | None = None
+    exec_name: _S | None = None
+    args: list | None = None
+    ros_args: list | None = None
     params: list = field(default_factory=list)
-    remaps: list = field(default_factory=list)    # [(_S, _S)]
-    env: list = field(default_factory=list)       # [(_S, _S)]
-    cwd: Optional[_S] = None
+    remaps: list = field(default_factory=list)  # [(_S, _S)]
+    env: list = field(default_factory=list)  # [(_S, _S)]
+    cwd: _S | None = None
     output: str = "log"
-    respawn: object = False                       # bool | _S
-    respawn_delay: Optional[float] = None
+    respawn: object = False  # bool | _S
+    respawn_delay: float | None = None
     on_exit_shutdown: bool = False
 
 
@@ -152,9 +152,9 @@ class ArgInfo:
     """A declared launch argument, for ``--show-args``."""
 
     name: str
-    default: Optional[str]
-    description: Optional[str]
-    choices: Optional[List[str]]
+    default: str | None
+    description: str | None
+    choices: list[str] | None
     conditional: bool
     file: str
 
@@ -164,15 +164,17 @@ class LaunchFile:
     path: str
     actions: list
 
-    def arguments(self) -> List[ArgInfo]:
+    def arguments(self) -> list[ArgInfo]:
         """The ``arg`` actions of this file (also inside groups; not those of included files)."""
-        out: List[ArgInfo] = []
+        out: list[ArgInfo] = []
 
         def walk(actions, conditional):
             for a in actions:
                 c = conditional or a.condition is not None
                 if isinstance(a, ArgAction):
-                    out.append(ArgInfo(a.name, a.default.raw if a.default else None, a.description, a.choices, c, a.file))
+                    out.append(
+                        ArgInfo(a.name, a.default.raw if a.default else None, a.description, a.choices, c, a.file)
+                    )
                 elif isinstance(a, GroupAction):
                     walk(a.children, c)
 
@@ -185,10 +187,31 @@ class LaunchFile:
 SUPPORTED_ACTIONS = ("arg", "let", "node", "executable", "include", "group", "push-ros-namespace")
 #: ros2 launch actions that lss launch does not implement (rejected with a dedicated message).
 KNOWN_UNSUPPORTED_ACTIONS = (
-    "set_env", "set-env", "unset_env", "unset-env", "append_env", "prepend_env", "timer", "log", "shutdown",
-    "set_parameter", "set_parameters_from_file", "set_remap", "set_use_sim_time", "set_ros_log_dir",
-    "push_ros_namespace", "node_container", "composable_node_container", "load_composable_node",
-    "composable_node", "lifecycle_node", "for", "for_each", "reset", "register_event_handler", "set_launch_configuration",
+    "set_env",
+    "set-env",
+    "unset_env",
+    "unset-env",
+    "append_env",
+    "prepend_env",
+    "timer",
+    "log",
+    "shutdown",
+    "set_parameter",
+    "set_parameters_from_file",
+    "set_remap",
+    "set_use_sim_time",
+    "set_ros_log_dir",
+    "push_ros_namespace",
+    "node_container",
+    "composable_node_container",
+    "load_composable_node",
+    "composable_node",
+    "lifecycle_node",
+    "for",
+    "for_each",
+    "reset",
+    "register_event_handler",
+    "set_launch_configuration",
 )
 _ALLOWED = {
     "arg": ("name", "default", "description", "choice", "if", "unless"),
@@ -196,14 +219,36 @@ _ALLOWED = {
     "push-ros-namespace": ("namespace", "if", "unless"),
     "group": ("scoped", "forwarding", "keep", "children", "if", "unless"),
     "include": ("file", "arg", "if", "unless"),
-    "node": ("pkg", "exec", "name", "namespace", "exec_name", "args", "ros_args", "param", "remap", "env", "cwd",
-             "output", "respawn", "respawn_delay", "on_exit", "if", "unless"),
+    "node": (
+        "pkg",
+        "exec",
+        "name",
+        "namespace",
+        "exec_name",
+        "args",
+        "ros_args",
+        "param",
+        "remap",
+        "env",
+        "cwd",
+        "output",
+        "respawn",
+        "respawn_delay",
+        "on_exit",
+        "if",
+        "unless",
+    ),
     "executable": ("cmd", "name", "cwd", "env", "output", "respawn", "respawn_delay", "on_exit", "if", "unless"),
 }
 #: attributes ros2 launch knows (for some versions) but lss launch does not implement -> hint
 _KNOWN_UNSUPPORTED_ATTRS = {
-    "launch-prefix": "", "shell": "", "emulate_tty": "", "node-name": " (use name)", "log_cmd": "",
-    "allow_substs": "", "type": " (the value's YAML type is used)",
+    "launch-prefix": "",
+    "shell": "",
+    "emulate_tty": "",
+    "node-name": " (use name)",
+    "log_cmd": "",
+    "allow_substs": "",
+    "type": " (the value's YAML type is used)",
     "sigterm_timeout": " (set the launch configuration instead: sigterm_timeout:=S, or a let in a group)",
     "sigkill_timeout": " (set the launch configuration instead: sigkill_timeout:=S, or a let in a group)",
     "respawn_max_retries": "",
@@ -212,8 +257,14 @@ OUTPUT_VALUES = ("screen", "log", "both", "own_log", "full")
 
 
 def _type_name(value) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a float", list: "a list", dict: "a mapping",
-            type(None): "empty"}.get(type(value), type(value).__name__)
+    return {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a float",
+        list: "a list",
+        dict: "a mapping",
+        type(None): "empty",
+    }.get(type(value), type(value).__name__)
 
 
 class _Entity:
@@ -240,23 +291,27 @@ class _Entity:
         self.read.add(key)
         return self.data[key]
 
-    def text(self, key, required=False) -> Optional[str]:
+    def text(self, key, required=False) -> str | None:
         value = self.raw(key, required)
         if value is None and not self.has(key):
             return None
         if not isinstance(value, str):
             hint = f" (quote it: '{value}')" if isinstance(value, (bool, int, float)) else ""
-            raise self.error(key, value, f"must be a string, got {_type_name(value)}{hint}; "
-                                         "ros2 launch's YAML frontend accepts only strings here")
+            raise self.error(
+                key,
+                value,
+                f"must be a string, got {_type_name(value)}{hint}; "
+                "ros2 launch's YAML frontend accepts only strings here",
+            )
         return value
 
-    def subst(self, key, required=False) -> Optional[_S]:
+    def subst(self, key, required=False) -> _S | None:
         value = self.text(key, required)
         if value is None:
             return None
         return _parse_subst(value, self.file, f"{self.field}.{key}")
 
-    def literal(self, key, required=False) -> Optional[str]:
+    def literal(self, key, required=False) -> str | None:
         """A string attribute that ros2 launch takes literally (no substitutions)."""
         value = self.text(key, required)
         if value is not None and "$(" in value:
@@ -277,19 +332,20 @@ class _Entity:
             return s
         raise self.error(key, value, f"must be true or false, got {_type_name(value)}")
 
-    def float_number(self, key) -> Optional[float]:
+    def float_number(self, key) -> float | None:
         value = self.raw(key)
         if value is None and not self.has(key):
             return None
         if isinstance(value, bool) or not isinstance(value, float):
             hint = f" (write {value}.0)" if isinstance(value, int) and not isinstance(value, bool) else ""
-            raise self.error(key, value, f"must be a float{hint}; ros2 launch's YAML frontend rejects "
-                                         f"{_type_name(value)} here")
+            raise self.error(
+                key, value, f"must be a float{hint}; ros2 launch's YAML frontend rejects {_type_name(value)} here"
+            )
         if not math.isfinite(value) or value < 0:
             raise self.error(key, value, "must be a finite number >= 0")
         return value
 
-    def entities(self, key) -> Optional[list]:
+    def entities(self, key) -> list | None:
         """A list of mappings (``param``, ``remap``, ``arg``, ``env``, ``keep``, ``choice``)."""
         value = self.raw(key)
         if value is None and not self.has(key):
@@ -306,8 +362,10 @@ class _Entity:
             if key in self.read:
                 continue
             if key in _KNOWN_UNSUPPORTED_ATTRS:
-                reason = (f"{key!r} is a ros2 launch attribute that lss launch does not support"
-                          + _KNOWN_UNSUPPORTED_ATTRS[key])
+                reason = (
+                    f"{key!r} is a ros2 launch attribute that lss launch does not support"
+                    + _KNOWN_UNSUPPORTED_ATTRS[key]
+                )
             else:
                 reason = f"unknown attribute of {self.kind}"
             ok = allowed if allowed is not None else sorted(self.read)
@@ -340,15 +398,20 @@ def _parse_cmdline(s: _S) -> list:
 
 # ----------------------------------------------------------------------------- parsing
 
+
 def load(path) -> LaunchFile:
     """Read and check a YAML launch file."""
     path = os.path.abspath(os.fspath(path))
     if path.endswith((".py", ".xml")):
-        raise LaunchFileError(path, "file", os.path.basename(path),
-                              "only YAML launch files are supported by lss launch (not Python or XML)")
+        raise LaunchFileError(
+            path,
+            "file",
+            os.path.basename(path),
+            "only YAML launch files are supported by lss launch (not Python or XML)",
+        )
     try:
         with open(path, encoding="utf-8") as f:
-            tree = yaml.load(f, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+            tree = yaml.load(f, Loader=_Loader)
     except FileNotFoundError:
         raise LaunchFileError(path, "file", path, "no such launch file") from None
     except OSError as exc:
@@ -356,9 +419,13 @@ def load(path) -> LaunchFile:
     except yaml.YAMLError as exc:
         raise LaunchFileError(path, "yaml", None, f"not valid YAML: {exc}") from None
     if not isinstance(tree, dict) or len(tree) != 1:
-        raise LaunchFileError(path, "(root)", tree if not isinstance(tree, dict) else list(tree),
-                              "a launch file is a mapping with the single key 'launch'")
-    (root, body), = tree.items()
+        raise LaunchFileError(
+            path,
+            "(root)",
+            tree if not isinstance(tree, dict) else list(tree),
+            "a launch file is a mapping with the single key 'launch'",
+        )
+    ((root, body),) = tree.items()
     if root != "launch":
         raise LaunchFileError(path, "(root)", root, "the root key must be 'launch'")
     if body is None:
@@ -375,7 +442,7 @@ def _parse_actions(items: list, file: str, field_: str) -> list:
 def _parse_action(item, file: str, field_: str):
     if not isinstance(item, dict) or len(item) != 1:
         raise LaunchFileError(file, field_, item, "an action is a mapping with one key, the action type (e.g. node:)")
-    (kind, data), = item.items()
+    ((kind, data),) = item.items()
     where = f"{field_}.{kind}"
     if kind not in SUPPORTED_ACTIONS:
         if kind in KNOWN_UNSUPPORTED_ACTIONS:
@@ -419,11 +486,16 @@ def _p_arg(e, cond):
             choices.append(c.literal("value", required=True))
             c.finish()
     default = e.subst("default")
-    if choices is not None and default is not None and not subs.has_substitutions(default.parts) \
-            and default.raw not in choices:
+    if (
+        choices is not None
+        and default is not None
+        and not subs.has_substitutions(default.parts)
+        and default.raw not in choices
+    ):
         raise e.error("default", default.raw, f"not one of the choices {choices}")
-    return ArgAction(e.file, e.field, cond, name=name, default=default,
-                     description=e.literal("description"), choices=choices)
+    return ArgAction(
+        e.file, e.field, cond, name=name, default=default, description=e.literal("description"), choices=choices
+    )
 
 
 def _p_let(e, cond):
@@ -445,24 +517,35 @@ def _name_value_list(e: _Entity, key: str, value_key: str = "value") -> list:
 def _p_group(e, cond):
     scoped, forwarding = e.boolean("scoped"), e.boolean("forwarding")
     for key, v in (("scoped", scoped), ("forwarding", forwarding)):
-        if isinstance(v, _S):
-            if subs.has_substitutions(v.parts):
-                raise e.error(key, v.raw, "must be true or false (substitutions are not supported here)")
+        if isinstance(v, _S) and subs.has_substitutions(v.parts):
+            raise e.error(key, v.raw, "must be true or false (substitutions are not supported here)")
     scoped = True if scoped is None else (scoped if isinstance(scoped, bool) else _to_bool(scoped.raw, scoped))
-    forwarding = True if forwarding is None else (forwarding if isinstance(forwarding, bool)
-                                                  else _to_bool(forwarding.raw, forwarding))
+    forwarding = (
+        True
+        if forwarding is None
+        else (forwarding if isinstance(forwarding, bool) else _to_bool(forwarding.raw, forwarding))
+    )
     keep = _name_value_list(e, "keep")
     children = e.raw("children")
     if children is None:
         children = []
     if not isinstance(children, list):
         raise e.error("children", children, "must be a list of actions")
-    return GroupAction(e.file, e.field, cond, scoped=scoped, forwarding=forwarding, keep=keep,
-                       children=_parse_actions(children, e.file, f"{e.field}.children"))
+    return GroupAction(
+        e.file,
+        e.field,
+        cond,
+        scoped=scoped,
+        forwarding=forwarding,
+        keep=keep,
+        children=_parse_actions(children, e.file, f"{e.field}.children"),
+    )
 
 
 def _p_include(e, cond):
-    return IncludeAction(e.file, e.field, cond, file_attr=e.subst("file", required=True), args=_name_value_list(e, "arg"))
+    return IncludeAction(
+        e.file, e.field, cond, file_attr=e.subst("file", required=True), args=_name_value_list(e, "arg")
+    )
 
 
 def _p_process_common(e, a: ProcessAction):
@@ -538,13 +621,17 @@ def _parse_param(p: _Entity):
     fld = f"{p.field}.value"
 
     def item(v, where):
-        if isinstance(v, bool) or isinstance(v, (int, float)):
+        if isinstance(v, (bool, int, float)):
             return v
         if isinstance(v, str):
             s = _parse_subst(v, p.file, where)
             return s if subs.has_substitutions(s.parts) else v
-        raise LaunchFileError(p.file, where, v, f"a parameter value must be a string, number, boolean or a "
-                                                f"list of them, got {_type_name(v)}")
+        raise LaunchFileError(
+            p.file,
+            where,
+            v,
+            f"a parameter value must be a string, number, boolean or a list of them, got {_type_name(v)}",
+        )
 
     if isinstance(raw, list):
         if not raw:
@@ -559,7 +646,9 @@ def _parse_param(p: _Entity):
 
 
 def _scalar_kind(v) -> str:
-    return "bool" if isinstance(v, bool) else "int" if isinstance(v, int) else "float" if isinstance(v, float) else "str"
+    return (
+        "bool" if isinstance(v, bool) else "int" if isinstance(v, int) else "float" if isinstance(v, float) else "str"
+    )
 
 
 def _uniform(values: list):
@@ -573,8 +662,13 @@ def _uniform(values: list):
 
 
 _PARSERS = {
-    "arg": _p_arg, "let": _p_let, "push-ros-namespace": _p_push, "group": _p_group,
-    "include": _p_include, "node": _p_node, "executable": _p_executable,
+    "arg": _p_arg,
+    "let": _p_let,
+    "push-ros-namespace": _p_push,
+    "group": _p_group,
+    "include": _p_include,
+    "node": _p_node,
+    "executable": _p_executable,
 }
 
 
@@ -584,7 +678,7 @@ _NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _NS_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
-def prefix_namespace(base: Optional[str], ns: Optional[str]) -> Optional[str]:
+def prefix_namespace(base: str | None, ns: str | None) -> str | None:
     """launch_ros's rule: a relative ``ns`` goes below ``base``; the result is absolute, no trailing '/'."""
     if base is None and ns is None:
         return None
@@ -599,7 +693,7 @@ def prefix_namespace(base: Optional[str], ns: Optional[str]) -> Optional[str]:
     return combined if combined.startswith("/") else "/" + combined
 
 
-def namespace_problem(ns: str) -> Optional[str]:
+def namespace_problem(ns: str) -> str | None:
     """Why ``ns`` is not a valid absolute ROS namespace (rcl rules), or None."""
     if ns == "/":
         return None
@@ -632,8 +726,8 @@ class _Scope:
 
 @dataclass
 class Resolution:
-    processes: List[ProcessDescription]
-    declared: set          # names of every arg visited
+    processes: list[ProcessDescription]
+    declared: set  # names of every arg visited
     launch_file: LaunchFile
 
 
@@ -642,7 +736,7 @@ class _Resolver:
 
     def __init__(self, environ):
         self.environ = dict(os.environ if environ is None else environ)
-        self.processes: List[ProcessDescription] = []
+        self.processes: list[ProcessDescription] = []
         self.declared = set()
         self.cache = {}
         self.depth = 0
@@ -673,8 +767,9 @@ class _Resolver:
         except ValueError:
             value = -1.0
         if not math.isfinite(value) or value < 0:
-            raise LaunchFileError(where.file, f"{where.field} (launch argument {name})", raw,
-                                  "must be a number of seconds >= 0")
+            raise LaunchFileError(
+                where.file, f"{where.field} (launch argument {name})", raw, "must be a number of seconds >= 0"
+            )
         return value
 
     # -- walking
@@ -688,12 +783,17 @@ class _Resolver:
         self.declared.add(a.name)
         if a.name not in scope.configs:
             if a.default is None:
-                raise LaunchFileError(a.file, f"{a.field}.name", a.name,
-                                      f"required launch argument not provided (pass {a.name}:=VALUE)")
+                raise LaunchFileError(
+                    a.file, f"{a.field}.name", a.name, f"required launch argument not provided (pass {a.name}:=VALUE)"
+                )
             scope.configs[a.name] = self.ev(a.default, scope)
         if a.choices is not None and scope.configs[a.name] not in a.choices:
-            raise LaunchFileError(a.file, f"{a.field}.name", scope.configs[a.name],
-                                  f"launch argument {a.name!r} must be one of {a.choices}")
+            raise LaunchFileError(
+                a.file,
+                f"{a.field}.name",
+                scope.configs[a.name],
+                f"launch argument {a.name!r} must be one of {a.choices}",
+            )
 
     def do_LetAction(self, a: LetAction, scope):
         scope.configs[self.ev(a.name, scope)] = self.ev(a.value, scope)
@@ -722,8 +822,13 @@ class _Resolver:
         path = self.ev(a.file_attr, scope)
         full = os.path.abspath(path)  # like ros2 launch: a relative path is relative to the working directory
         if not os.path.isfile(full):
-            raise LaunchFileError(a.file, f"{a.field}.file", path, f"included launch file not found ({full}); "
-                                  "a relative path is relative to the working directory: use $(dirname)/...")
+            raise LaunchFileError(
+                a.file,
+                f"{a.field}.file",
+                path,
+                f"included launch file not found ({full}); "
+                "a relative path is relative to the working directory: use $(dirname)/...",
+            )
         if self.depth >= self.MAX_INCLUDE_DEPTH:
             raise LaunchFileError(a.file, f"{a.field}.file", path, "includes nested too deeply (an include cycle?)")
         if full not in self.cache:
@@ -736,9 +841,13 @@ class _Resolver:
         names = [self.ev(n, inner) for n, _ in a.args]
         for info in included.arguments():
             if not info.conditional and info.default is None and info.name not in names:
-                raise LaunchFileError(a.file, f"{a.field}.arg", names,
-                                      f"the included file {full} requires argument {info.name!r}: add "
-                                      f"{{name: {info.name}, value: ...}} to the include's arg list")
+                raise LaunchFileError(
+                    a.file,
+                    f"{a.field}.arg",
+                    names,
+                    f"the included file {full} requires argument {info.name!r}: add "
+                    f"{{name: {info.name}, value: ...}} to the include's arg list",
+                )
         for n, v in a.args:
             inner.configs[self.ev(n, inner)] = self.ev(v, inner)
         self.depth += 1
@@ -748,7 +857,7 @@ class _Resolver:
             self.depth -= 1
 
     def do_ProcessAction(self, a: ProcessAction, scope):
-        ev = lambda s: self.ev(s, scope) if s is not None else None  # noqa: E731
+        ev = lambda s: self.ev(s, scope) if s is not None else None
         env = {}
         for n, v in a.env:
             env[ev(n)] = ev(v)
@@ -757,33 +866,42 @@ class _Resolver:
             raise LaunchFileError(a.file, f"{a.field}.cwd", cwd, "no such directory")
         respawn = a.respawn if isinstance(a.respawn, bool) else _to_bool(ev(a.respawn), a.respawn)
         desc = ProcessDescription(
-            label="", cmd=[], env=env, cwd=cwd, respawn=respawn,
-            respawn_delay=a.respawn_delay or 0.0, on_exit_shutdown=a.on_exit_shutdown,
+            label="",
+            cmd=[],
+            env=env,
+            cwd=cwd,
+            respawn=respawn,
+            respawn_delay=a.respawn_delay or 0.0,
+            on_exit_shutdown=a.on_exit_shutdown,
             sigterm_timeout=self.timeout(scope, "sigterm_timeout", DEFAULT_SIGTERM_TIMEOUT, a),
             sigkill_timeout=self.timeout(scope, "sigkill_timeout", DEFAULT_SIGKILL_TIMEOUT, a),
-            output=a.output, origin=f"{a.file}: {a.field}", kind=a.kind)
+            output=a.output,
+            origin=f"{a.file}: {a.field}",
+            kind=a.kind,
+        )
         if a.kind == "executable":
             cmd = [ev(x) for x in a.cmd]
-            desc.cmd = [self.check_command(cmd[0], cwd, a, "cmd")] + cmd[1:]
+            desc.cmd = [self.check_command(cmd[0], cwd, a, "cmd"), *cmd[1:]]
             desc.label = ev(a.name) if a.name is not None else os.path.basename(cmd[0])
             self.processes.append(desc)
             return
         desc.cmd = self.node_command(a, scope, desc, cwd)
         self.processes.append(desc)
 
-    def check_command(self, exe: str, cwd: Optional[str], a: _Action, key: str) -> str:
+    def check_command(self, exe: str, cwd: str | None, a: _Action, key: str) -> str:
         if "/" in exe:
             full = exe if os.path.isabs(exe) else os.path.join(cwd or os.getcwd(), exe)
             ok = os.path.isfile(full) and os.access(full, os.X_OK)
         else:
             ok = shutil.which(exe, path=self.environ.get("PATH", os.defpath)) is not None
         if not ok:
-            raise LaunchFileError(a.file, f"{a.field}.{key}", exe, "executable not found"
-                                  + ("" if "/" in exe else " on PATH"))
+            raise LaunchFileError(
+                a.file, f"{a.field}.{key}", exe, "executable not found" + ("" if "/" in exe else " on PATH")
+            )
         return exe
 
     def node_command(self, a: ProcessAction, scope: _Scope, desc: ProcessDescription, cwd) -> list:
-        ev = lambda s: self.ev(s, scope)  # noqa: E731
+        ev = lambda s: self.ev(s, scope)
         exe = ev(a.exec)
         if a.pkg is not None:
             pkg = ev(a.pkg)
@@ -803,8 +921,9 @@ class _Resolver:
         if a.name is not None:
             name = ev(a.name)
             if not _NODE_NAME.fullmatch(name):
-                raise LaunchFileError(a.file, f"{a.field}.name", name,
-                                      "a node name is letters, digits and '_', not starting with a digit")
+                raise LaunchFileError(
+                    a.file, f"{a.field}.name", name, "a node name is letters, digits and '_', not starting with a digit"
+                )
             desc.node_name = name
             cmd += ["-r", f"__node:={name}"]
         ns_value = ev(a.namespace) if a.namespace is not None else None
@@ -812,8 +931,12 @@ class _Resolver:
         if ns is not None:
             problem = namespace_problem(ns)
             if problem:
-                raise LaunchFileError(a.file, f"{a.field}.namespace", ns_value if ns_value is not None else ns,
-                                      f"namespace {ns!r} {problem}")
+                raise LaunchFileError(
+                    a.file,
+                    f"{a.field}.namespace",
+                    ns_value if ns_value is not None else ns,
+                    f"namespace {ns!r} {problem}",
+                )
             desc.namespace = ns
             cmd += ["-r", f"__ns:={ns}"]
         for p in a.params:
@@ -844,6 +967,7 @@ class _Resolver:
     def param_value(self, p: _ParamValue, scope):
         """launch_ros's typing rules: literal YAML values keep their type; a string with substitutions is
         evaluated and then read as YAML (so '$(var n)' with n=5 is the integer 5)."""
+
         def one(v):
             if not isinstance(v, _S):
                 return v
@@ -858,20 +982,23 @@ class _Resolver:
                     raise LaunchFileError(v.file, v.field, text, "must give a non-empty list of one scalar type")
                 return uniform
             if not isinstance(out, (bool, int, float, str)):
-                raise LaunchFileError(v.file, v.field, text,
-                                      f"must give a string, number, boolean or list, got {_type_name(out)}")
+                raise LaunchFileError(
+                    v.file, v.field, text, f"must give a string, number, boolean or list, got {_type_name(out)}"
+                )
             return out
 
         if isinstance(p.value, list):
             values = [one(v) for v in p.value]
             uniform = _uniform(values)
             if uniform is None:
-                raise LaunchFileError(p.file, f"{p.field}.value", values, "a list parameter must hold items of one type")
+                raise LaunchFileError(
+                    p.file, f"{p.field}.value", values, "a list parameter must hold items of one type"
+                )
             return uniform
         return one(p.value)
 
 
-def resolve(launch, cli_args: Optional[dict] = None, environ=None) -> Resolution:
+def resolve(launch, cli_args: dict | None = None, environ=None) -> Resolution:
     """Visit a launch file (a path or a :class:`LaunchFile`) with ``name:=value`` arguments."""
     lf = launch if isinstance(launch, LaunchFile) else load(launch)
     r = _Resolver(environ)

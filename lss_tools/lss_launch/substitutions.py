@@ -29,8 +29,8 @@ import math
 import operator
 import os
 import shlex
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Mapping, Optional, Tuple, Union
 
 
 class SubstitutionError(ValueError):
@@ -45,11 +45,11 @@ class Text:
 @dataclass(frozen=True)
 class Subst:
     name: str
-    args: Tuple["Parts", ...]
+    args: tuple[Parts, ...]
 
 
-Part = Union[Text, Subst]
-Parts = Tuple[Part, ...]
+Part = Text | Subst
+Parts = tuple[Part, ...]
 
 #: name -> (min args, max args)
 SUPPORTED = {
@@ -63,13 +63,35 @@ SUPPORTED = {
 
 #: Substitutions of ros2 launch that lss does not implement (for a better error message).
 KNOWN_UNSUPPORTED = (
-    "anon", "command", "find-exec", "exec-in-pkg", "find-pkg-prefix", "optenv", "not", "and", "or",
-    "any", "all", "equals", "not-equals", "if", "path-join", "string-join", "file-content",
-    "index", "for-var", "param", "launch-log-dir", "log-dir", "is-empty", "not-empty",
+    "anon",
+    "command",
+    "find-exec",
+    "exec-in-pkg",
+    "find-pkg-prefix",
+    "optenv",
+    "not",
+    "and",
+    "or",
+    "any",
+    "all",
+    "equals",
+    "not-equals",
+    "if",
+    "path-join",
+    "string-join",
+    "file-content",
+    "index",
+    "for-var",
+    "param",
+    "launch-log-dir",
+    "log-dir",
+    "is-empty",
+    "not-empty",
 )
 
 
 # ----------------------------------------------------------------------------- parsing
+
 
 def _is_ident_start(c: str) -> bool:
     return c.isascii() and c.isalpha()
@@ -87,7 +109,7 @@ class _Parser:
     def error(self, i: int, what: str) -> SubstitutionError:
         return SubstitutionError(f"{what} at character {i + 1} of {self.s!r}")
 
-    def template(self, i: int, quote: Optional[str]) -> Tuple[Parts, int]:
+    def template(self, i: int, quote: str | None) -> tuple[Parts, int]:
         """Text up to the end (quote None) or up to the closing ``quote`` (returned index: after it)."""
         parts: list = []
         buf: list = []
@@ -116,7 +138,7 @@ class _Parser:
             parts.append(Text("".join(buf)))
         return tuple(parts), i
 
-    def substitution(self, i: int, quote: Optional[str]) -> Tuple[Subst, int]:
+    def substitution(self, i: int, quote: str | None) -> tuple[Subst, int]:
         start = i
         i += 2  # "$("
         j = i
@@ -139,7 +161,7 @@ class _Parser:
             arg, i = self.argument(i, quote, name)
             args.append(arg)
 
-    def argument(self, i: int, quote: Optional[str], name: str) -> Tuple[Parts, int]:
+    def argument(self, i: int, quote: str | None, name: str) -> tuple[Parts, int]:
         s, n = self.s, self.n
         if i < n and quote is None and s[i] in "'\"":
             return self.template(i + 1, s[i])
@@ -187,8 +209,10 @@ def _check(parts: Parts) -> None:
         if isinstance(p, Subst):
             if p.name not in SUPPORTED:
                 if p.name in KNOWN_UNSUPPORTED:
-                    raise SubstitutionError(f"$({p.name} ...) is a ros2 launch substitution that lss launch does not support "
-                                            f"(supported: {', '.join(SUPPORTED)})")
+                    raise SubstitutionError(
+                        f"$({p.name} ...) is a ros2 launch substitution that lss launch does not support "
+                        f"(supported: {', '.join(SUPPORTED)})"
+                    )
                 raise SubstitutionError(f"unknown substitution $({p.name} ...) (supported: {', '.join(SUPPORTED)})")
             lo, hi = SUPPORTED[p.name]
             if not lo <= len(p.args) <= hi:
@@ -210,13 +234,14 @@ def plain_text(parts: Parts) -> str:
 
 # ----------------------------------------------------------------------------- evaluation
 
+
 @dataclass
 class Context:
     """What substitutions read: launch configurations, environment, current file, package lookup."""
 
     configs: dict
     environ: Mapping[str, str]
-    current_file: Optional[str]
+    current_file: str | None
     find_pkg_share: Callable[[str], str]
 
 
@@ -254,18 +279,54 @@ def _perform(sub: Subst, ctx: Context) -> str:
 # ----------------------------------------------------------------------------- $(eval ...)
 
 _BINOPS = {
-    ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
-    ast.FloorDiv: operator.floordiv, ast.Mod: operator.mod, ast.Pow: operator.pow,
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.FloorDiv: operator.floordiv,
+    ast.Mod: operator.mod,
+    ast.Pow: operator.pow,
 }
 _UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos, ast.Not: operator.not_}
 _CMPOPS = {
-    ast.Eq: operator.eq, ast.NotEq: operator.ne, ast.Lt: operator.lt, ast.LtE: operator.le,
-    ast.Gt: operator.gt, ast.GtE: operator.ge, ast.In: lambda a, b: a in b, ast.NotIn: lambda a, b: a not in b,
+    ast.Eq: operator.eq,
+    ast.NotEq: operator.ne,
+    ast.Lt: operator.lt,
+    ast.LtE: operator.le,
+    ast.Gt: operator.gt,
+    ast.GtE: operator.ge,
+    ast.In: lambda a, b: a in b,
+    ast.NotIn: lambda a, b: a not in b,
 }
-_MATH_NAMES = {n: getattr(math, n) for n in (
-    "pi", "e", "tau", "inf", "nan", "sqrt", "exp", "log", "log10", "log2", "sin", "cos", "tan", "asin",
-    "acos", "atan", "atan2", "floor", "ceil", "fabs", "hypot", "radians", "degrees", "isclose",
-)}
+_MATH_NAMES = {
+    n: getattr(math, n)
+    for n in (
+        "pi",
+        "e",
+        "tau",
+        "inf",
+        "nan",
+        "sqrt",
+        "exp",
+        "log",
+        "log10",
+        "log2",
+        "sin",
+        "cos",
+        "tan",
+        "asin",
+        "acos",
+        "atan",
+        "atan2",
+        "floor",
+        "ceil",
+        "fabs",
+        "hypot",
+        "radians",
+        "degrees",
+        "isclose",
+    )
+}
 _BUILTINS = {f.__name__: f for f in (int, float, str, bool, abs, min, max, round, len)}
 
 
@@ -292,7 +353,8 @@ class _Eval:
         what = type(node).__name__
         return SubstitutionError(
             f"$(eval {self.expression!r}): {what} is not allowed; lss launch supports only literals, arithmetic, "
-            "comparisons, and/or/not, 'A if C else B' and math functions")
+            "comparisons, and/or/not, 'A if C else B' and math functions"
+        )
 
     def visit(self, node):
         if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool, type(None))):
@@ -338,10 +400,16 @@ class _Eval:
                 return _MATH_NAMES[node.id]
             if node.id in _BUILTINS:
                 return _BUILTINS[node.id]
-            raise SubstitutionError(f"$(eval {self.expression!r}): unknown name {node.id!r} "
-                                    "(strings must be quoted, e.g. \"'$(var mode)' == 'sim'\")")
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "math" \
-                and node.attr in _MATH_NAMES:
+            raise SubstitutionError(
+                f"$(eval {self.expression!r}): unknown name {node.id!r} "
+                "(strings must be quoted, e.g. \"'$(var mode)' == 'sim'\")"
+            )
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "math"
+            and node.attr in _MATH_NAMES
+        ):
             return _MATH_NAMES[node.attr]
         if isinstance(node, ast.Call) and not node.keywords:
             func = self.visit(node.func)
@@ -401,6 +469,16 @@ def split_command_line(parts: Parts) -> list:
 
 
 __all__ = [
-    "Context", "Parts", "Subst", "SubstitutionError", "Text", "evaluate", "has_substitutions", "parse",
-    "plain_text", "safe_eval", "split_command_line", "SUPPORTED",
+    "SUPPORTED",
+    "Context",
+    "Parts",
+    "Subst",
+    "SubstitutionError",
+    "Text",
+    "evaluate",
+    "has_substitutions",
+    "parse",
+    "plain_text",
+    "safe_eval",
+    "split_command_line",
 ]

@@ -25,6 +25,7 @@ that forked the child ends.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import selectors
@@ -35,7 +36,6 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Optional
 
 PR_SET_PDEATHSIG = 1
 DEFAULT_SIGTERM_TIMEOUT = 5.0
@@ -54,10 +54,10 @@ except (OSError, AttributeError):  # pragma: no cover (not Linux)
 class ProcessDescription:
     """One process to run: a resolved ``node`` or ``executable`` action."""
 
-    label: str                      # printed as [label-N]
+    label: str  # printed as [label-N]
     cmd: list
-    env: dict = field(default_factory=dict)   # added to the inherited environment
-    cwd: Optional[str] = None
+    env: dict = field(default_factory=dict)  # added to the inherited environment
+    cwd: str | None = None
     respawn: bool = False
     respawn_delay: float = 0.0
     respawn_max_retries: int = -1
@@ -65,12 +65,12 @@ class ProcessDescription:
     sigterm_timeout: float = DEFAULT_SIGTERM_TIMEOUT
     sigkill_timeout: float = DEFAULT_SIGKILL_TIMEOUT
     output: str = "screen"
-    origin: str = ""                # where it was declared, e.g. "demo.launch.yaml: launch[2].node"
-    kind: str = "executable"        # "node" or "executable"
-    package: Optional[str] = None
-    executable: Optional[str] = None
-    node_name: Optional[str] = None
-    namespace: Optional[str] = None
+    origin: str = ""  # where it was declared, e.g. "demo.launch.yaml: launch[2].node"
+    kind: str = "executable"  # "node" or "executable"
+    package: str | None = None
+    executable: str | None = None
+    node_name: str | None = None
+    namespace: str | None = None
 
     def command_line(self) -> str:
         """A shell command line equivalent to running this process (for ``--print``)."""
@@ -86,17 +86,17 @@ class _Proc:
     def __init__(self, desc: ProcessDescription, number: int):
         self.desc = desc
         self.name = f"{desc.label}-{number}"
-        self.popen: Optional[subprocess.Popen] = None
-        self.pid: Optional[int] = None
+        self.popen: subprocess.Popen | None = None
+        self.pid: int | None = None
         self.running = False
-        self.respawn_at: Optional[float] = None
+        self.respawn_at: float | None = None
         self.retries = 0
         self.sigint_sent = False
-        self.term_at: Optional[float] = None
-        self.kill_at: Optional[float] = None
+        self.term_at: float | None = None
+        self.kill_at: float | None = None
         self.escalated = False
         self.done = False  # exited for good (no respawn pending)
-        self.pgids = []    # one per start (the child's pid)
+        self.pgids = []  # one per start (the child's pid)
 
 
 class Supervisor:
@@ -119,7 +119,7 @@ class Supervisor:
         self.failures = []  # (name, description of the failure)
         self.shutting_down = False
         self._signals = []
-        self._sel: Optional[selectors.BaseSelector] = None
+        self._sel: selectors.BaseSelector | None = None
         self._pipes = {}  # fd -> [proc, stream, buffer]
         self._dead_streams = set()
         self._my_pid = os.getpid()
@@ -153,8 +153,15 @@ class Supervisor:
         p.term_at = p.kill_at = p.respawn_at = None
         try:
             p.popen = subprocess.Popen(
-                p.desc.cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                env=env, cwd=p.desc.cwd, preexec_fn=self._preexec, close_fds=True)
+                p.desc.cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                env=env,
+                cwd=p.desc.cwd,
+                preexec_fn=self._preexec,
+                close_fds=True,
+            )
         except OSError as exc:
             self.log("ERROR", p.name, f"failed to start {shlex.join(p.desc.cmd)!r}: {exc}")
             self.failures.append((p.name, f"could not be started: {exc.strerror or exc}"))
@@ -172,10 +179,8 @@ class Supervisor:
             self._sel.register(fd, selectors.EVENT_READ)
 
     def _signal(self, p: _Proc, sig: int) -> None:
-        try:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(p.pid, sig)
-        except (ProcessLookupError, PermissionError):
-            pass
 
     def _read(self, fd: int) -> bool:
         """Read once from a child's pipe; print complete lines. False when nothing more is there now."""
@@ -201,7 +206,7 @@ class Supervisor:
                     buf.clear()
                 break
             self._emit(p, stream, bytes(buf[:nl]))
-            del buf[:nl + 1]
+            del buf[: nl + 1]
         return True
 
     def _emit(self, p: _Proc, stream, line: bytes) -> None:
@@ -211,10 +216,8 @@ class Supervisor:
         p, stream, buf, fileobj = self._pipes.pop(fd)
         if buf:
             self._emit(p, stream, bytes(buf))
-        try:
+        with contextlib.suppress(KeyError, ValueError):
             self._sel.unregister(fd)
-        except (KeyError, ValueError):
-            pass
         fileobj.close()
 
     def _drain_pipes_of(self, p: _Proc) -> None:
@@ -228,13 +231,17 @@ class Supervisor:
     def _on_exit(self, p: _Proc, rc: int) -> None:
         p.running = False
         now = time.monotonic()
-        on_our_sigint = self.shutting_down and p.sigint_sent and not p.escalated and rc in (-signal.SIGINT, 128 + signal.SIGINT)
+        on_our_sigint = (
+            self.shutting_down and p.sigint_sent and not p.escalated and rc in (-signal.SIGINT, 128 + signal.SIGINT)
+        )
         if rc == 0:
             self.log("INFO", p.name, f"process has finished cleanly [pid {p.pid}]")
         elif on_our_sigint:
             self.log("INFO", p.name, f"process has finished on SIGINT [pid {p.pid}, exit code {rc}]")
         else:
-            self.log("ERROR", p.name, f"process has died [pid {p.pid}, exit code {rc}, cmd '{shlex.join(p.desc.cmd)}'].")
+            self.log(
+                "ERROR", p.name, f"process has died [pid {p.pid}, exit code {rc}, cmd '{shlex.join(p.desc.cmd)}']."
+            )
             why = f"exit code {rc}"
             if p.escalated:
                 why += " after escalation to SIGTERM/SIGKILL"
@@ -250,8 +257,12 @@ class Supervisor:
         if p.desc.respawn and (max_retries < 0 or p.retries < max_retries):
             p.retries += 1
             p.respawn_at = now + max(0.0, p.desc.respawn_delay)
-            self.log("INFO", p.name, f"respawning in {p.desc.respawn_delay:g} s (respawn {p.retries}"
-                     + (f" of {max_retries})" if max_retries >= 0 else ")"))
+            self.log(
+                "INFO",
+                p.name,
+                f"respawning in {p.desc.respawn_delay:g} s (respawn {p.retries}"
+                + (f" of {max_retries})" if max_retries >= 0 else ")"),
+            )
             return
         p.done = True
 
@@ -288,13 +299,21 @@ class Supervisor:
         now = time.monotonic()
         for p in self.procs:
             if p.running and p.kill_at is not None and now >= p.kill_at:
-                self.log("ERROR", p.name, f"process[{p.name}] failed to terminate '{p.desc.sigkill_timeout:g}' seconds "
-                         "after receiving 'SIGTERM', escalating to 'SIGKILL'")
+                self.log(
+                    "ERROR",
+                    p.name,
+                    f"process[{p.name}] failed to terminate '{p.desc.sigkill_timeout:g}' seconds "
+                    "after receiving 'SIGTERM', escalating to 'SIGKILL'",
+                )
                 self._signal(p, signal.SIGKILL)
                 p.kill_at = None
             elif p.running and p.term_at is not None and now >= p.term_at:
-                self._send_term(p, now, f"process[{p.name}] failed to terminate '{p.desc.sigterm_timeout:g}' seconds "
-                                "after receiving 'SIGINT', escalating to 'SIGTERM'")
+                self._send_term(
+                    p,
+                    now,
+                    f"process[{p.name}] failed to terminate '{p.desc.sigterm_timeout:g}' seconds "
+                    "after receiving 'SIGINT', escalating to 'SIGTERM'",
+                )
             elif not p.running and p.respawn_at is not None and now >= p.respawn_at and not self.shutting_down:
                 p.respawn_at = None
                 self._start(p)
@@ -341,7 +360,7 @@ class Supervisor:
                     stat = f.read().decode("ascii", "replace")
             except OSError:
                 continue
-            fields = stat[stat.rfind(")") + 2:].split()
+            fields = stat[stat.rfind(")") + 2 :].split()
             if len(fields) > 3 and int(fields[2]) == pgid and int(fields[3]) == self._my_sid and fields[0] != "Z":
                 members.append(int(entry))
         return members
@@ -395,8 +414,11 @@ class Supervisor:
             os.close(wake_r)
             os.close(wake_w)
         if self.failures:
-            self.log("ERROR", "launch", f"{len(self.failures)} process(es) failed: "
-                     + ", ".join(f"{n} ({why})" for n, why in self.failures))
+            self.log(
+                "ERROR",
+                "launch",
+                f"{len(self.failures)} process(es) failed: " + ", ".join(f"{n} ({why})" for n, why in self.failures),
+            )
             return 1
         return 0
 
@@ -413,13 +435,14 @@ class Supervisor:
         for p in self.procs:
             leftovers = [pid for pgid in p.pgids for pid in self._group_members(pgid)]
             if leftovers:
-                self.log("WARNING", p.name, f"killing {len(leftovers)} leftover process(es) of its group: "
-                         + ", ".join(map(str, leftovers)))
+                self.log(
+                    "WARNING",
+                    p.name,
+                    f"killing {len(leftovers)} leftover process(es) of its group: " + ", ".join(map(str, leftovers)),
+                )
                 for pid in leftovers:
-                    try:
+                    with contextlib.suppress(ProcessLookupError, PermissionError):
                         os.kill(pid, signal.SIGKILL)
-                    except (ProcessLookupError, PermissionError):
-                        pass
         for fd in list(self._pipes):
             for _ in range(256):
                 if not self._read(fd):

@@ -20,8 +20,8 @@ figures the data supports.
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import List, Optional, Sequence, Tuple
 
 import matplotlib as mpl
 import numpy as np
@@ -33,18 +33,18 @@ from matplotlib.ticker import MaxNLocator
 __all__ = [
     "PAPER_STYLE",
     "StageMatrices",
-    "stage_matrices",
-    "substructure_colors",
-    "types_text",
-    "method_errors",
-    "first_frequency_figure",
-    "tip_response_figure",
-    "method_error_figures",
-    "control_response_figure",
     "control_force_figure",
-    "sparsity_figure",
-    "stage_timeline_figure",
+    "control_response_figure",
+    "first_frequency_figure",
+    "method_error_figures",
+    "method_errors",
     "save_figure",
+    "sparsity_figure",
+    "stage_matrices",
+    "stage_timeline_figure",
+    "substructure_colors",
+    "tip_response_figure",
+    "types_text",
 ]
 
 #: rcParams of every figure: serif text, thin lines, light grid, no top/right spines.
@@ -77,7 +77,7 @@ PAPER_STYLE = {
 }
 
 _SINGLE = (6.6, 3.9)  # in, one panel plus a legend on the right
-_ACCENT = "#d95f02"   # appended blocks in the sparsity figure
+_ACCENT = "#d95f02"  # appended blocks in the sparsity figure
 
 
 def _styled(fn):
@@ -112,7 +112,7 @@ def substructure_colors(n: int) -> list:
 _LENGTH_UNITS = ((1.0, "m"), (1e-3, "mm"), (1e-6, "µm"), (1e-9, "nm"), (1e-12, "pm"), (1e-15, "fm"))
 
 
-def _length_unit(peak: float) -> Tuple[float, str]:
+def _length_unit(peak: float) -> tuple[float, str]:
     """(scale, unit) so the peak reads between 0.1 and 100 units."""
     peak = float(peak) if np.isfinite(peak) else 0.0
     for scale, unit in _LENGTH_UNITS:
@@ -136,8 +136,17 @@ def _legend(ax, n: int, extra: Sequence = (), title: str = "substructure") -> No
     handles = list(handles) + [h for h, _ in extra]
     labels = list(labels) + [lab for _, lab in extra]
     ncol = 1 if len(handles) <= 12 else 2
-    ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=ncol, title=title if n > 1 else None,
-              handlelength=1.6, columnspacing=0.8, borderaxespad=0.0)
+    ax.legend(
+        handles,
+        labels,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        ncol=ncol,
+        title=title if n > 1 else None,
+        handlelength=1.6,
+        columnspacing=0.8,
+        borderaxespad=0.0,
+    )
 
 
 def _sci(x: float) -> str:
@@ -175,8 +184,13 @@ def types_text(types: Sequence[str]) -> str:
 
 
 @_styled
-def first_frequency_figure(stages: Sequence[int], frequencies_hz: Sequence[float], run_label: str,
-                           types: Sequence[str] = (), highlight: Optional[int] = None) -> Figure:
+def first_frequency_figure(
+    stages: Sequence[int],
+    frequencies_hz: Sequence[float],
+    run_label: str,
+    types: Sequence[str] = (),
+    highlight: int | None = None,
+) -> Figure:
     """First natural frequency (Hz, log scale) of stage 1..N (paper Fig. 5); ``highlight``: the run's own stage."""
     stages = np.asarray(stages, dtype=int)
     f = np.asarray(frequencies_hz, dtype=float)
@@ -185,12 +199,25 @@ def first_frequency_figure(stages: Sequence[int], frequencies_hz: Sequence[float
     ax.semilogy(stages, f, "o-", color="#1f4e79", markersize=4, markerfacecolor="white", markeredgewidth=1.0)
     ax.annotate(f"{f[0]:.4g} Hz", (stages[0], f[0]), textcoords="offset points", xytext=(7, 2), fontsize=7.5)
     if len(stages) > 1:
-        ax.annotate(f"{f[-1]:.4g} Hz", (stages[-1], f[-1]), textcoords="offset points", xytext=(-4, -13),
-                    ha="right", fontsize=7.5)
+        ax.annotate(
+            f"{f[-1]:.4g} Hz",
+            (stages[-1], f[-1]),
+            textcoords="offset points",
+            xytext=(-4, -13),
+            ha="right",
+            fontsize=7.5,
+        )
     if highlight is not None and highlight in set(stages.tolist()):
         i = int(np.flatnonzero(stages == highlight)[0])
-        ax.plot([highlight], [f[i]], "o", color="#1f4e79", markersize=6, zorder=5,
-                label=f"this run: {highlight} substructures, $f_1$ = {f[i]:.4g} Hz")
+        ax.plot(
+            [highlight],
+            [f[i]],
+            "o",
+            color="#1f4e79",
+            markersize=6,
+            zorder=5,
+            label=f"this run: {highlight} substructures, $f_1$ = {f[i]:.4g} Hz",
+        )
         ax.legend(loc="upper right")
     ax.set_xlabel("stage $N$ (number of substructures assembled)")
     ax.set_ylabel("first natural frequency $f_1$ (Hz)")
@@ -233,7 +260,7 @@ def _reference_order(a, b):
     return a, b
 
 
-def method_errors(a, b) -> Tuple[np.ndarray, np.ndarray, np.ndarray, object, object]:
+def method_errors(a, b) -> tuple[np.ndarray, np.ndarray, np.ndarray, object, object]:
     """t, |tip_z_a - tip_z_b| (m) and its % of max|tip_z| of the TDMA run, on the common steps."""
     first, ref = _reference_order(a, b)
     rows = min(first.t.size, ref.t.size)
@@ -249,7 +276,7 @@ def _method_name(d, fallback: str) -> str:
 
 
 @_styled
-def method_error_figures(a, b) -> Tuple[Figure, Figure]:
+def method_error_figures(a, b) -> tuple[Figure, Figure]:
     """Absolute and relative difference of tip z between two runs, per substructure (paper Fig. 7, 8).
 
     The relative error of substructure i is |e_i(t)| / max_t |tip_z_i| of
@@ -299,10 +326,18 @@ def control_response_figure(data, open_loop=None) -> Figure:
     t_end = data.t_end
     if open_loop is not None:
         for i in range(open_loop.n_substructures):
-            ax.plot(open_loop.t, open_loop.y[:, i] / scale, color=colors[i], linestyle=(0, (3.5, 2.0)),
-                    linewidth=0.8, alpha=0.65)
-        extra = [(Line2D([], [], color="0.2"), "with control"),
-                 (Line2D([], [], color="0.2", linestyle=(0, (3.5, 2.0)), linewidth=0.8, alpha=0.65), "without control")]
+            ax.plot(
+                open_loop.t,
+                open_loop.y[:, i] / scale,
+                color=colors[i],
+                linestyle=(0, (3.5, 2.0)),
+                linewidth=0.8,
+                alpha=0.65,
+            )
+        extra = [
+            (Line2D([], [], color="0.2"), "with control"),
+            (Line2D([], [], color="0.2", linestyle=(0, (3.5, 2.0)), linewidth=0.8, alpha=0.65), "without control"),
+        ]
         t_end = max(t_end, open_loop.t_end)
     _lines(ax, data.t, data.y, colors, scale, linewidth=1.1)
     ax.axhline(0.0, color="0.5", linewidth=0.5, zorder=0)
@@ -345,11 +380,11 @@ class StageMatrices:
     mass: object
     stiffness: object
     constraints: object
-    dof_blocks: List[Tuple[int, int]]
-    row_blocks: List[Tuple[int, int]]
+    dof_blocks: list[tuple[int, int]]
+    row_blocks: list[tuple[int, int]]
 
 
-def stage_matrices(structure, stage: Optional[int] = None) -> StageMatrices:
+def stage_matrices(structure, stage: int | None = None) -> StageMatrices:
     """:class:`StageMatrices` of an :class:`~lss_core.dynamics.assembly.MDMAStructure`."""
     return StageMatrices(
         stage=stage if stage is not None else structure.n_substructures,
@@ -361,10 +396,12 @@ def stage_matrices(structure, stage: Optional[int] = None) -> StageMatrices:
     )
 
 
-def _split_new(mat, rows: Tuple[int, int], cols: Tuple[int, int]):
+def _split_new(mat, rows: tuple[int, int], cols: tuple[int, int]):
     """(old, new) COO parts of ``mat``: new = entries in the row band or the column band appended last."""
     coo = mat.tocoo()
-    new = ((coo.row >= rows[0]) & (coo.row < rows[0] + rows[1])) | ((coo.col >= cols[0]) & (coo.col < cols[0] + cols[1]))
+    new = ((coo.row >= rows[0]) & (coo.row < rows[0] + rows[1])) | (
+        (coo.col >= cols[0]) & (coo.col < cols[0] + cols[1])
+    )
     return (coo.row[~new], coo.col[~new]), (coo.row[new], coo.col[new])
 
 
@@ -397,23 +434,48 @@ def sparsity_figure(stages: Sequence[StageMatrices], run_label: str, markersize:
             h_total = n_rows if is_phi else n_dof
             # what exists: previous blocks outlined, the stage's new blocks shaded
             if is_phi:
-                for (r0, nr) in st.row_blocks[:-1]:
-                    ax.add_patch(Rectangle((-0.5, r0 - 0.5), mat.shape[1], nr, fill=False, edgecolor="0.6",
-                                           linewidth=0.6, linestyle="--"))
-                ax.add_patch(Rectangle((-0.5, new_rows[0] - 0.5), mat.shape[1], new_rows[1], facecolor=_ACCENT,
-                                       alpha=0.15, edgecolor=_ACCENT, linewidth=0.8))
+                for r0, nr in st.row_blocks[:-1]:
+                    ax.add_patch(
+                        Rectangle(
+                            (-0.5, r0 - 0.5),
+                            mat.shape[1],
+                            nr,
+                            fill=False,
+                            edgecolor="0.6",
+                            linewidth=0.6,
+                            linestyle="--",
+                        )
+                    )
+                ax.add_patch(
+                    Rectangle(
+                        (-0.5, new_rows[0] - 0.5),
+                        mat.shape[1],
+                        new_rows[1],
+                        facecolor=_ACCENT,
+                        alpha=0.15,
+                        edgecolor=_ACCENT,
+                        linewidth=0.8,
+                    )
+                )
                 old, new = _split_new(mat, new_rows, (mat.shape[1], 0))
             else:
-                for (d0, nd) in st.dof_blocks[:-1]:
-                    ax.add_patch(Rectangle((d0 - 0.5, d0 - 0.5), nd, nd, fill=False, edgecolor="0.6",
-                                           linewidth=0.6, linestyle="--"))
+                for d0, nd in st.dof_blocks[:-1]:
+                    ax.add_patch(
+                        Rectangle(
+                            (d0 - 0.5, d0 - 0.5), nd, nd, fill=False, edgecolor="0.6", linewidth=0.6, linestyle="--"
+                        )
+                    )
                 d0, nd = new_dofs
-                ax.add_patch(Rectangle((d0 - 0.5, d0 - 0.5), nd, nd, facecolor=_ACCENT, alpha=0.15,
-                                       edgecolor=_ACCENT, linewidth=0.8))
+                ax.add_patch(
+                    Rectangle(
+                        (d0 - 0.5, d0 - 0.5), nd, nd, facecolor=_ACCENT, alpha=0.15, edgecolor=_ACCENT, linewidth=0.8
+                    )
+                )
                 old, new = _split_new(mat, new_dofs, new_dofs)
             # the current extent of the matrix
-            ax.add_patch(Rectangle((-0.5, -0.5), mat.shape[1], mat.shape[0], fill=False, edgecolor="0.15",
-                                   linewidth=0.7))
+            ax.add_patch(
+                Rectangle((-0.5, -0.5), mat.shape[1], mat.shape[0], fill=False, edgecolor="0.15", linewidth=0.7)
+            )
             size = 3.0 * markersize if is_phi else markersize  # Φ has few entries: make them visible
             ax.plot(old[1], old[0], linestyle="none", marker="s", markersize=size, color="0.15", markeredgewidth=0)
             ax.plot(new[1], new[0], linestyle="none", marker="s", markersize=size, color=_ACCENT, markeredgewidth=0)
@@ -432,11 +494,20 @@ def sparsity_figure(stages: Sequence[StageMatrices], run_label: str, markersize:
             elif is_phi:
                 ax.set_ylabel("constraint row", fontsize=7.5)
             ax.set_title(f"{name}: {mat.shape[0]}×{mat.shape[1]}, nnz {mat.nnz}", fontsize=8)
-    fig.suptitle(f"Sparsity of M, K and Φ at stages {', '.join(str(s.stage) for s in stages)}: blocks are appended, "
-                 f"never rewritten\n{run_label}", fontsize=9.5)
-    fig.legend(handles=[Patch(facecolor=_ACCENT, alpha=0.3, edgecolor=_ACCENT, label="appended at this stage"),
-                        Patch(fill=False, edgecolor="0.6", linestyle="--", label="blocks of earlier stages (unchanged)")],
-               loc="outside lower center", ncol=2, fontsize=8)
+    fig.suptitle(
+        f"Sparsity of M, K and Φ at stages {', '.join(str(s.stage) for s in stages)}: blocks are appended, "
+        f"never rewritten\n{run_label}",
+        fontsize=9.5,
+    )
+    fig.legend(
+        handles=[
+            Patch(facecolor=_ACCENT, alpha=0.3, edgecolor=_ACCENT, label="appended at this stage"),
+            Patch(fill=False, edgecolor="0.6", linestyle="--", label="blocks of earlier stages (unchanged)"),
+        ],
+        loc="outside lower center",
+        ncol=2,
+        fontsize=8,
+    )
     return fig
 
 
@@ -457,18 +528,40 @@ def stage_timeline_figure(data) -> Figure:
         top.plot([starts[i], t_end], [i + 1, i + 1], color=colors[i], linewidth=4.0, solid_capstyle="butt", alpha=0.85)
         top.plot([starts[i]], [i + 1], marker="|", color="k", markersize=10, markeredgewidth=1.2)
         if np.isfinite(settle[i]):
-            top.plot([settle[i]], [i + 1], marker="o", color="white", markeredgecolor="k", markersize=5,
-                     markeredgewidth=1.0, zorder=5)
+            top.plot(
+                [settle[i]],
+                [i + 1],
+                marker="o",
+                color="white",
+                markeredgecolor="k",
+                markersize=5,
+                markeredgewidth=1.0,
+                zorder=5,
+            )
     top.set_ylim(n + 0.7, 0.3)
     top.set_yticks(range(1, n + 1), [f"S{i}" for i in range(1, n + 1)])
     top.set_ylabel("substructure")
     top.grid(True, axis="x")
     top.grid(False, axis="y")
-    top.legend(handles=[Line2D([], [], color="0.4", linewidth=4, label="attached"),
-                        Line2D([], [], marker="|", color="k", linestyle="none", markersize=9, label="attach (stage start)"),
-                        Line2D([], [], marker="o", color="white", markeredgecolor="k", linestyle="none", markersize=5,
-                               label="stage settled")],
-               loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    top.legend(
+        handles=[
+            Line2D([], [], color="0.4", linewidth=4, label="attached"),
+            Line2D([], [], marker="|", color="k", linestyle="none", markersize=9, label="attach (stage start)"),
+            Line2D(
+                [],
+                [],
+                marker="o",
+                color="white",
+                markeredgecolor="k",
+                linestyle="none",
+                markersize=5,
+                label="stage settled",
+            ),
+        ],
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        borderaxespad=0.0,
+    )
     _title(top, "Assembly timeline: attach and settling time of each stage", data.label)
     # number of substructures vs t
     present = np.isfinite(data.y).sum(axis=1)

@@ -23,13 +23,12 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional
 
 import numpy as np
 
 from lss_core.errors import InputError
 
-__all__ = ["RunData", "load_source", "load_npz", "load_run_dir", "load_bag"]
+__all__ = ["RunData", "load_bag", "load_npz", "load_run_dir", "load_source"]
 
 PLANT_STEP_TOPIC = "/lss/plant/step"
 ASSEMBLY_STATE_TOPIC = "/lss/assembly_state"
@@ -45,20 +44,20 @@ class RunData:
     bag, where no message was recorded).
     """
 
-    name: str                      #: plan name (e.g. ``c5``)
-    source: Path                   #: the file or directory loaded
-    kind: str                      #: ``npz`` or ``run``
-    t: np.ndarray                  #: (steps+1,) s
-    y: np.ndarray                  #: (steps+1, N) m, sensor-frame centroid z
-    ydot: np.ndarray               #: (steps+1, N) m/s
-    tip_z: np.ndarray              #: (steps+1, N) m, tip-frame centroid z
-    u: np.ndarray                  #: (steps+1, N) N, U of Eq. 23 (0 open loop)
-    h: float                       #: s, time step
+    name: str  #: plan name (e.g. ``c5``)
+    source: Path  #: the file or directory loaded
+    kind: str  #: ``npz`` or ``run``
+    t: np.ndarray  #: (steps+1,) s
+    y: np.ndarray  #: (steps+1, N) m, sensor-frame centroid z
+    ydot: np.ndarray  #: (steps+1, N) m/s
+    tip_z: np.ndarray  #: (steps+1, N) m, tip-frame centroid z
+    u: np.ndarray  #: (steps+1, N) N, U of Eq. 23 (0 open loop)
+    h: float  #: s, time step
     stage_start_times: np.ndarray  #: (N,) s, when each substructure was attached
-    settling_times: np.ndarray     #: (N,) s from each stage's start, NaN: not settled / no rule
-    types: Optional[List[str]] = None   #: substructure types, None if the source does not record them
-    method: Optional[str] = None        #: mdma / tdma, None if unknown
-    meta: Dict[str, object] = field(default_factory=dict)
+    settling_times: np.ndarray  #: (N,) s from each stage's start, NaN: not settled / no rule
+    types: list[str] | None = None  #: substructure types, None if the source does not record them
+    method: str | None = None  #: mdma / tdma, None if unknown
+    meta: dict[str, object] = field(default_factory=dict)
 
     @property
     def n_substructures(self) -> int:
@@ -99,7 +98,9 @@ def load_source(path) -> RunData:
     p = Path(path)
     if p.is_file():
         if p.suffix != ".npz":
-            raise InputError(p, "(file)", p.name, "expected an .npz file of `lss simulate` or a run directory of `lss run`")
+            raise InputError(
+                p, "(file)", p.name, "expected an .npz file of `lss simulate` or a run directory of `lss run`"
+            )
         return load_npz(p)
     if p.is_dir():
         if (p / "bag").is_dir() or (p / "summary.json").is_file():
@@ -137,7 +138,9 @@ def load_npz(path) -> RunData:
         arrays = {k: np.asarray(npz[k], dtype=np.float64) for k in ("t", "tip_z", "y", "ydot", "u")}
         meta = _meta_of(npz)
         n = arrays["y"].shape[1] if arrays["y"].ndim == 2 else 0
-        start_step = np.asarray(npz["stage_start_step"], dtype=np.float64) if "stage_start_step" in npz.files else np.zeros(n)
+        start_step = (
+            np.asarray(npz["stage_start_step"], dtype=np.float64) if "stage_start_step" in npz.files else np.zeros(n)
+        )
         settling = np.asarray(npz["settling_time"], dtype=np.float64) if "settling_time" in npz.files else np.zeros(0)
     t = arrays["t"]
     if t.ndim != 1 or any(arrays[k].shape != (t.size, n) for k in ("tip_z", "y", "ydot", "u")):
@@ -179,7 +182,7 @@ def _read_summary(run_dir: Path) -> dict:
     return summary
 
 
-def _read_method(run_dir: Path) -> Optional[str]:
+def _read_method(run_dir: Path) -> str | None:
     """The plant's ``method`` parameter from ``RUN_DIR/params.yaml``, if there is one."""
     path = run_dir / "params.yaml"
     if not path.is_file():
@@ -189,7 +192,7 @@ def _read_method(run_dir: Path) -> Optional[str]:
 
         params = yaml.safe_load(path.read_text()) or {}
         return str(params["/lss/plant"]["ros__parameters"]["method"])
-    except Exception:  # noqa: BLE001 - the method only decorates titles
+    except Exception:
         return None
 
 
@@ -213,24 +216,24 @@ def load_run_dir(run_dir) -> RunData:
     return data
 
 
-def load_bag(bag_dir, summary: Optional[dict] = None) -> RunData:
+def load_bag(bag_dir, summary: dict | None = None) -> RunData:
     """Load a bag recorded by ``lss run``; ``summary`` is its ``summary.json`` (optional)."""
     from rosbags.highlevel import AnyReader
 
     bag_dir = Path(bag_dir)
     summary = summary or {}
-    steps_rows: Dict[int, tuple] = {}      # step -> (stamp s, y, ydot, tip_z, u_applied) from PlantStep
-    meas: Dict[tuple, tuple] = {}          # (step, i) -> (y, ydot, tip_z)
-    cmds: Dict[tuple, float] = {}          # (step, i) -> U
-    stamps: Dict[int, float] = {}          # step -> header stamp (s)
+    steps_rows: dict[int, tuple] = {}  # step -> (stamp s, y, ydot, tip_z, u_applied) from PlantStep
+    meas: dict[tuple, tuple] = {}  # (step, i) -> (y, ydot, tip_z)
+    cmds: dict[tuple, float] = {}  # (step, i) -> U
+    stamps: dict[int, float] = {}  # step -> header stamp (s)
     states = []
     try:
         reader = AnyReader([bag_dir])
         reader.open()
-    except Exception as exc:  # noqa: BLE001 - rosbags raises several types
+    except Exception as exc:
         raise InputError(bag_dir, "(bag)", str(bag_dir), f"not a readable rosbag2 bag ({exc})") from None
     try:
-        by_topic: Dict[str, list] = {}
+        by_topic: dict[str, list] = {}
         for con in reader.connections:
             by_topic.setdefault(con.topic, []).append(con)
         have_plant_step = PLANT_STEP_TOPIC in by_topic
@@ -244,8 +247,12 @@ def load_bag(bag_dir, summary: Optional[dict] = None) -> RunData:
             topic = con.topic
             if topic == PLANT_STEP_TOPIC:
                 k = int(msg.step)
-                steps_rows[k] = (np.asarray(msg.y, float), np.asarray(msg.ydot, float),
-                                 np.asarray(msg.tip_z, float), np.asarray(msg.u_applied, float))
+                steps_rows[k] = (
+                    np.asarray(msg.y, float),
+                    np.asarray(msg.ydot, float),
+                    np.asarray(msg.tip_z, float),
+                    np.asarray(msg.u_applied, float),
+                )
                 stamps[k] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             elif topic == ASSEMBLY_STATE_TOPIC:
                 states.append(msg)
@@ -259,14 +266,19 @@ def load_bag(bag_dir, summary: Optional[dict] = None) -> RunData:
         reader.close()
 
     if not steps_rows and not meas:
-        raise InputError(bag_dir, "(bag)", str(bag_dir),
-                         f"no {PLANT_STEP_TOPIC} and no /lss/substructure_<i>/measurement messages")
+        raise InputError(
+            bag_dir, "(bag)", str(bag_dir), f"no {PLANT_STEP_TOPIC} and no /lss/substructure_<i>/measurement messages"
+        )
     last_state = max(states, key=lambda s: int(s.stage)) if states else None
-    n = max([len(r[0]) for r in steps_rows.values()] + [i for _, i in meas] + [i for _, i in cmds]
-            + ([int(last_state.stage)] if last_state is not None else []))
+    n = max(
+        [len(r[0]) for r in steps_rows.values()]
+        + [i for _, i in meas]
+        + [i for _, i in cmds]
+        + ([int(last_state.stage)] if last_state is not None else [])
+    )
     rows = 1 + max(list(steps_rows) + [k for k, _ in meas])
     y, ydot, tip_z, u = (np.full((rows, n), np.nan) for _ in range(4))
-    for k, (yy, yd, tz, ua) in steps_rows.items():
+    for k, (yy, yd, tz, _) in steps_rows.items():
         y[k, : yy.size], ydot[k, : yd.size], tip_z[k, : tz.size] = yy, yd, tz
     for (k, i), (yy, yd, tz) in meas.items():
         y[k, i - 1], ydot[k, i - 1], tip_z[k, i - 1] = yy, yd, tz
@@ -275,7 +287,7 @@ def load_bag(bag_dir, summary: Optional[dict] = None) -> RunData:
             if k < rows:
                 u[k, i - 1] = value
     else:  # u_applied of step k is U of step k-1, for the substructures present at k-1
-        for k, (yy, _, _, ua) in steps_rows.items():
+        for k, (_, _, _, ua) in steps_rows.items():
             if k >= 1 and ua.size:
                 present = np.isfinite(y[k - 1])
                 u[k - 1, : ua.size] = np.where(present[: ua.size], ua, np.nan)
@@ -319,5 +331,8 @@ def load_bag(bag_dir, summary: Optional[dict] = None) -> RunData:
         settling_times=settling,
         types=[str(x) for x in types] if types else None,
         method=None,
-        meta={"summary": summary, "messages": {"plant_step": len(steps_rows), "measurement": len(meas), "control": len(cmds)}},
+        meta={
+            "summary": summary,
+            "messages": {"plant_step": len(steps_rows), "measurement": len(meas), "control": len(cmds)},
+        },
     )

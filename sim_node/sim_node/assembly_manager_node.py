@@ -22,29 +22,32 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Dict, List, Optional
 
 import numpy as np
+from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
+from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
 from rclpy.node import Node
 from rclpy.task import Future
 
-from lss_ros import ros_graph
-from lss_ros.node_runtime import run_node
 from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV
-from lss_ros.node_parameters import ParameterSpec, declare_parameters
-from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
-from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
 from lss_core.assembly_schedule import AssemblySchedule
-from lss_core.plan import load_plan
 from lss_core.control.registry import law_params_text
+from lss_core.plan import load_plan
+from lss_ros import ros_graph
+from lss_ros.node_parameters import ParameterSpec, declare_parameters
+from lss_ros.node_runtime import run_node
 
 DEPLOYMENTS = ("process", "composed", "none")
 
 PARAMETERS = (
     ParameterSpec("plan", "c5", "assembly plan: a built-in name (c5, c10, assembly10, ...) or a plan YAML file"),
     ParameterSpec("database", "", "substructure database path ('' = $LSS_DATABASE or the default path)"),
-    ParameterSpec("deploy", "process", "controllers: one process each (process), hosted by a container (composed), or none",
-                  choices=DEPLOYMENTS),
+    ParameterSpec(
+        "deploy",
+        "process",
+        "controllers: one process each (process), hosted by a container (composed), or none",
+        choices=DEPLOYMENTS,
+    ),
     ParameterSpec("respawn", False, "restart a controller process that exits during the run"),
     ParameterSpec("summary", "", "write the run summary (JSON) to this file at the end ('' = none)"),
     ParameterSpec("controller_log_dir", "", "directory for the controller processes' output ('' = inherit)"),
@@ -63,25 +66,29 @@ class AssemblyManagerNode(Node):
         self.lengths = {s.type_name: self.db.load_model(s.type_name).length for s in self.plan.stages}
         self.schedule = AssemblySchedule(self.plan)
         self.qos = ros_graph.qos_profiles()
-        self.state_pub = self.create_publisher(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.qos["assembly_state"])
+        self.state_pub = self.create_publisher(
+            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.qos["assembly_state"]
+        )
         self.ack_pub = self.create_publisher(StepAck, ros_graph.STEP_ACK_TOPIC, self.qos["step_ack"])
         self.append_client = self.create_client(AppendSubstructure, ros_graph.APPEND_SERVICE)
         self.plant_client = self.create_client(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE)
         self.create_service(ManagerControl, ros_graph.MANAGER_CONTROL_SERVICE, self._on_control)
         # Clients of every controller's switch service, created up front (never inside a callback).
-        self.switch_clients = {i: self.create_client(SwitchControlLaw, ros_graph.switch_law_service(i))
-                               for i in range(1, len(self.plan.stages) + 1)}
-        self.swap_queue: List[tuple] = []  # (swap, step) waiting for the controller's service
+        self.switch_clients = {
+            i: self.create_client(SwitchControlLaw, ros_graph.switch_law_service(i))
+            for i in range(1, len(self.plan.stages) + 1)
+        }
+        self.swap_queue: list[tuple] = []  # (swap, step) waiting for the controller's service
         self.swaps_in_flight = 0
         self.swaps_then = None
-        self.swap_results: List[dict] = []
-        self.types: List[str] = []
-        self.attached_at: List[float] = []
-        self.children: Dict[int, subprocess.Popen] = {}
+        self.swap_results: list[dict] = []
+        self.types: list[str] = []
+        self.attached_at: list[float] = []
+        self.children: dict[int, subprocess.Popen] = {}
         self.started: set = set()
-        self.pending_steps: Dict[int, PlantStep] = {}  # steps received while busy with an append
-        self.peak_u: Dict[int, float] = {}
-        self.peak_y: Dict[int, float] = {}
+        self.pending_steps: dict[int, PlantStep] = {}  # steps received while busy with an append
+        self.peak_u: dict[int, float] = {}
+        self.peak_y: dict[int, float] = {}
         self.create_subscription(PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["plant_step"])
         self.phase = "connecting"
         self.busy = False
@@ -90,16 +97,27 @@ class AssemblyManagerNode(Node):
         self.exit_code = 0
         self.t0_wall = time.monotonic()
         self.last_step = -1
-        self.plant_missing_since: Optional[float] = None
+        self.plant_missing_since: float | None = None
         self.timer = self.create_timer(0.01, self._tick)
-        self.get_logger().info(f"plan {self.plan.name}: {len(self.plan.stages)} substructures, controllers "
-                               f"{'on (' + self.p['deploy'] + ')' if self.plan.controller.enabled else 'off'}")
+        self.get_logger().info(
+            f"plan {self.plan.name}: {len(self.plan.stages)} substructures, controllers "
+            f"{'on (' + self.p['deploy'] + ')' if self.plan.controller.enabled else 'off'}"
+        )
 
     # -- controllers -------------------------------------------------------------
-    def _controller_command(self, i: int) -> List[str]:
+    def _controller_command(self, i: int) -> list[str]:
         c = self.plan.controller
-        args = ["--ros-args", "-r", f"__node:={ros_graph.controller_node_name(i)}", "-r", f"__ns:={ros_graph.NAMESPACE}",
-                "-p", f"substructure:={i}", "-p", f"law:='{c.law}'"]  # quoted: YAML would read a law named off as false
+        args = [
+            "--ros-args",
+            "-r",
+            f"__node:={ros_graph.controller_node_name(i)}",
+            "-r",
+            f"__ns:={ros_graph.NAMESPACE}",
+            "-p",
+            f"substructure:={i}",
+            "-p",
+            f"law:='{c.law}'",
+        ]  # quoted: YAML would read a law named off as false
         if c.params:
             args += ["-p", f"law_params:='{law_params_text(c.params)}'"]
         code = "import sys; from controller_nodes.controller_node import main; sys.exit(main())"
@@ -112,9 +130,14 @@ class AssemblyManagerNode(Node):
         if self.p["controller_log_dir"]:
             Path(self.p["controller_log_dir"]).mkdir(parents=True, exist_ok=True)
             out = open(Path(self.p["controller_log_dir"]) / f"controller_{i}.log", "ab")
-        env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
-               EXIT_WITH_PARENT_ENV: str(os.getpid())}
-        self.children[i] = subprocess.Popen(self._controller_command(i), env=env, stdout=out, stderr=subprocess.STDOUT if out else None)
+        env = {
+            **os.environ,
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+            EXIT_WITH_PARENT_ENV: str(os.getpid()),
+        }
+        self.children[i] = subprocess.Popen(
+            self._controller_command(i), env=env, stdout=out, stderr=subprocess.STDOUT if out else None
+        )
         if out is not None:
             out.close()  # the child has its own copy
         self.get_logger().info(f"started controller {i} (pid {self.children[i].pid})")
@@ -150,7 +173,7 @@ class AssemblyManagerNode(Node):
         msg = AssemblyState()
         n = len(self.types)
         t = self.attached_at[-1] if self.attached_at else 0.0
-        ns = int(round(t * 1e9))
+        ns = round(t * 1e9)
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
         msg.stage, msg.plan, msg.finished, msg.stage_started_at = n, self.plan.name, finished, t
         x = 0.0
@@ -216,7 +239,9 @@ class AssemblyManagerNode(Node):
         elif self.phase == "waiting_controllers":
             if self.ack_pub.get_subscription_count() >= 1:  # the plant reads the acks
                 self.phase = "starting"
-                start = lambda: self.plant_client.call_async(ManagerControl.Request(command="start")).add_done_callback(self._started)  # noqa: E731
+                start = lambda: self.plant_client.call_async(ManagerControl.Request(command="start")).add_done_callback(
+                    self._started
+                )
                 self._send_swaps(0, start)
 
     def _started(self, future) -> None:
@@ -256,7 +281,9 @@ class AssemblyManagerNode(Node):
                 self._decide(k + 1)
 
         if decision.append:
-            self.get_logger().info(f"stage {len(self.types)} ended at t = {k * self.plan.h:g} s: appending {', '.join(decision.append)}")
+            self.get_logger().info(
+                f"stage {len(self.types)} ended at t = {k * self.plan.h:g} s: appending {', '.join(decision.append)}"
+            )
         self._append(decision.append, (k + 1) * self.plan.h, lambda: self._send_swaps(k + 1, ack))
 
     # -- scripted law swaps -----------------------------------------------------
@@ -282,8 +309,9 @@ class AssemblyManagerNode(Node):
                 continue  # a controller just started: try again on the next tick
             self.swap_queue.remove(item)
             self.swaps_in_flight += 1
-            req = SwitchControlLaw.Request(substructure=sw.substructure, law=sw.law, strictness=SwitchControlLaw.Request.STRICT,
-                                           at_step=step)
+            req = SwitchControlLaw.Request(
+                substructure=sw.substructure, law=sw.law, strictness=SwitchControlLaw.Request.STRICT, at_step=step
+            )
             req.param_names = list((sw.params or {}).keys())
             req.param_values = [float(v) for v in (sw.params or {}).values()]
             client.call_async(req).add_done_callback(lambda fut, sw=sw, step=step: self._swap_done(fut, sw, step))
@@ -291,10 +319,20 @@ class AssemblyManagerNode(Node):
     def _swap_done(self, future, sw, step: int) -> None:
         res = future.result()
         ok = res is not None and res.ok
-        self.swap_results.append({"t": sw.t, "substructure": sw.substructure, "law": sw.law, "params": sw.params or {},
-                                  "step": step, "ok": ok, "message": res.message if res else "no response"})
+        self.swap_results.append(
+            {
+                "t": sw.t,
+                "substructure": sw.substructure,
+                "law": sw.law,
+                "params": sw.params or {},
+                "step": step,
+                "ok": ok,
+                "message": res.message if res else "no response",
+            }
+        )
         (self.get_logger().info if ok else self.get_logger().error)(
-            f"swap of controller {sw.substructure} to {sw.law} at step {step}: {res.message if res else 'no response'}")
+            f"swap of controller {sw.substructure} to {sw.law} at step {step}: {res.message if res else 'no response'}"
+        )
         self.swaps_in_flight -= 1
         if not self.swap_queue and self.swaps_in_flight == 0 and self.swaps_then is not None:
             then, self.swaps_then = self.swaps_then, None
@@ -312,7 +350,7 @@ class AssemblyManagerNode(Node):
             response.ok, response.message = False, f"unknown command {request.command!r} (stop, pause, resume)"
         return response
 
-    def summary(self, last_step: Optional[int] = None) -> dict:
+    def summary(self, last_step: int | None = None) -> dict:
         h = self.plan.h
         return {
             "plan": self.plan.name,
@@ -331,7 +369,7 @@ class AssemblyManagerNode(Node):
             "swaps": self.swap_results,
         }
 
-    def _end(self, code: int, last_step: Optional[int] = None) -> None:
+    def _end(self, code: int, last_step: int | None = None) -> None:
         if self.finished:
             return
         self.finished = True

@@ -19,24 +19,23 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Dict, List
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from lss_msgs.msg import ControlCommand, PlantStep, StepAck, SubstructureMeasurement
+from lss_msgs.srv import AppendSubstructure, ManagerControl
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
-
-from lss_ros import ros_graph
-from lss_ros.node_runtime import run_node
-from lss_ros.node_parameters import ParameterSpec, declare_parameters
-from lss_msgs.msg import ControlCommand, PlantStep, StepAck, SubstructureMeasurement
-from lss_msgs.srv import AppendSubstructure, ManagerControl
-from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
-from lss_core.dynamics.simulation import StructureSimulator
-from sim_node.visualization_markers import truss_marker_array_cdr
 from visualization_msgs.msg import MarkerArray
+
+from lss_core.dynamics.simulation import StructureSimulator
+from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
+from lss_ros import ros_graph
+from lss_ros.node_parameters import ParameterSpec, declare_parameters
+from lss_ros.node_runtime import run_node
+from sim_node.visualization_markers import truss_marker_array_cdr
 
 TIMEOUT_POLICIES = ("hold_last", "zero", "abort")
 MODES = ("lockstep", "free_running")
@@ -48,24 +47,44 @@ PARAMETERS = (
     ParameterSpec("control_period", 0.0, "controller sample period, s; a multiple of h (0 = h)", low=0.0),
     ParameterSpec("t_end", 0.0, "end of the run, s (0 = until the assembly manager finishes it)", low=0.0),
     ParameterSpec("mass", "consistent", "element mass matrix", choices=("consistent", "lumped")),
-    ParameterSpec("method", "mdma", "dynamic model: mdma (blocks + multipliers) or tdma (merged)", choices=("mdma", "tdma")),
-    ParameterSpec("mode", "lockstep", "lockstep (wait for every command) or free_running (wall-clock paced)", choices=MODES),
+    ParameterSpec(
+        "method", "mdma", "dynamic model: mdma (blocks + multipliers) or tdma (merged)", choices=("mdma", "tdma")
+    ),
+    ParameterSpec(
+        "mode", "lockstep", "lockstep (wait for every command) or free_running (wall-clock paced)", choices=MODES
+    ),
     ParameterSpec("real_time_factor", 1.0, "free-running pace: simulated s per wall s", low=1e-3, high=1e4),
     ParameterSpec("expect_controllers", True, "wait for a controller command from every attached substructure"),
     ParameterSpec("gate_on_manager", True, "wait for the assembly manager's step ack before each step"),
-    ParameterSpec("command_timeout", 1.0, "wall s to wait for a step's command before the timeout policy applies", low=1e-3),
-    ParameterSpec("startup_timeout", 30.0, "wall s to wait for the first command of a newly attached controller", low=1e-3),
+    ParameterSpec(
+        "command_timeout", 1.0, "wall s to wait for a step's command before the timeout policy applies", low=1e-3
+    ),
+    ParameterSpec(
+        "startup_timeout", 30.0, "wall s to wait for the first command of a newly attached controller", low=1e-3
+    ),
     ParameterSpec("timeout_policy", "hold_last", "what a missing command becomes", choices=TIMEOUT_POLICIES),
-    ParameterSpec("disturbance.target", "newest", "substructure(s) the disturbance acts on: every, newest, or a number",
-                  check=lambda v: None if v in LOAD_TARGETS or v.isdigit() else f"disturbance.target = {v!r}: every, newest or a 1-based number"),
+    ParameterSpec(
+        "disturbance.target",
+        "newest",
+        "substructure(s) the disturbance acts on: every, newest, or a number",
+        check=lambda v: (
+            None
+            if v in LOAD_TARGETS or v.isdigit()
+            else f"disturbance.target = {v!r}: every, newest or a 1-based number"
+        ),
+    ),
     ParameterSpec("disturbance.frame", "tip", "frame the disturbance acts on", choices=LOAD_FRAMES),
     ParameterSpec("disturbance.force", 0.0, "disturbance z force, N (Eq. 25: 2.0)"),
     ParameterSpec("disturbance.start", 0.0, "disturbance window start, s", low=0.0),
     ParameterSpec("disturbance.end", -1.0, "disturbance window end, s, inclusive (-1 = never ends)", low=-1.0),
     ParameterSpec("disturbance.each_stage", False, "window measured from each stage's start (the assembly impact)"),
     ParameterSpec("status_period", 1.0, "wall s between /diagnostics status reports", low=0.01),
-    ParameterSpec("visualization_rate", 10.0, "live 3-D view on /lss/visualization (MarkerArray), Hz of simulation time (0 = off)",
-                  low=0.0),
+    ParameterSpec(
+        "visualization_rate",
+        10.0,
+        "live 3-D view on /lss/visualization (MarkerArray), Hz of simulation time (0 = off)",
+        low=0.0,
+    ),
     ParameterSpec("visualization_exaggeration", 100.0, "displacement scale factor of the live 3-D view", low=0.0),
 )
 
@@ -78,18 +97,20 @@ class PlantNode(Node):
         self.p = declare_parameters(self, PARAMETERS)
         self.h = self.p["h"]
         period = self.p["control_period"] or self.h
-        self.control_every = int(round(period / self.h))
+        self.control_every = round(period / self.h)
         if self.control_every < 1 or abs(self.control_every * self.h - period) > 1e-9 * period:
-            raise ValueError(f"node {self.get_fully_qualified_name()}: parameter control_period = {period!r}: must be a multiple of h = {self.h}")
+            raise ValueError(
+                f"node {self.get_fully_qualified_name()}: parameter control_period = {period!r}: must be a multiple of h = {self.h}"
+            )
         self.loads = self._disturbance()
         self._db = None
         self.sim: StructureSimulator | None = None
-        self.impacts: List[LoadSpec] = []
-        self.pending: List[tuple] = []
+        self.impacts: list[LoadSpec] = []
+        self.pending: list[tuple] = []
         self.running = False
         self.run_started_wall = time.monotonic()
         self.run_started_step = 0
-        self.step_walls: List[float] = []
+        self.step_walls: list[float] = []
         self.finished = False
         self.done = Future()  # completed when the run is over
         self.exit_code = 0
@@ -99,10 +120,14 @@ class PlantNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, qos["diagnostics"])
         self.step_pub = self.create_publisher(PlantStep, ros_graph.PLANT_STEP_TOPIC, qos["plant_step"])
         rate = self.p["visualization_rate"]
-        self.viz_every = max(1, int(round(1.0 / (rate * self.h)))) if rate > 0 else 0  # steps between views
-        self.viz_pub = self.create_publisher(MarkerArray, ros_graph.VISUALIZATION_TOPIC, qos["visualization"]) if self.viz_every else None
-        self.meas_pubs: List = []
-        self.cmd_subs: List = []
+        self.viz_every = max(1, round(1.0 / (rate * self.h))) if rate > 0 else 0  # steps between views
+        self.viz_pub = (
+            self.create_publisher(MarkerArray, ros_graph.VISUALIZATION_TOPIC, qos["visualization"])
+            if self.viz_every
+            else None
+        )
+        self.meas_pubs: list = []
+        self.cmd_subs: list = []
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"])
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
@@ -115,24 +140,40 @@ class PlantNode(Node):
         self.ack_step = -1
         self.finish_requested = False
         self.wait_started = 0.0
-        self.counters: Dict[str, int] = {"rejected_nonfinite": 0, "rejected_substructure": 0, "rejected_stale": 0,
-                                         "rejected_future": 0, "timeouts": 0, "steps": 0}
+        self.counters: dict[str, int] = {
+            "rejected_nonfinite": 0,
+            "rejected_substructure": 0,
+            "rejected_stale": 0,
+            "rejected_future": 0,
+            "timeouts": 0,
+            "steps": 0,
+        }
         self.last_status = time.monotonic()
-        self._timer = self.create_timer(0.005 if self.p["mode"] == "lockstep" else self.h / self.p["real_time_factor"], self._on_timer)
+        self._timer = self.create_timer(
+            0.005 if self.p["mode"] == "lockstep" else self.h / self.p["real_time_factor"], self._on_timer
+        )
         self.get_logger().info(
             f"plant ready: {self.p['mode']}, h = {self.h} s, rho_inf = {self.p['rho_inf']}, {self.p['method']}, "
             f"timeout {self.p['command_timeout']} s -> {self.p['timeout_policy']}"
         )
 
     # -- configuration ----------------------------------------------------------
-    def _disturbance(self) -> List[LoadSpec]:
+    def _disturbance(self) -> list[LoadSpec]:
         force = self.p["disturbance.force"]
         if force == 0.0:
             return []
         target = self.p["disturbance.target"]
         end = self.p["disturbance.end"]
-        return [LoadSpec(int(target) if target.isdigit() else target, self.p["disturbance.frame"], force,
-                         self.p["disturbance.start"], math.inf if end < 0 else end, self.p["disturbance.each_stage"])]
+        return [
+            LoadSpec(
+                int(target) if target.isdigit() else target,
+                self.p["disturbance.frame"],
+                force,
+                self.p["disturbance.start"],
+                math.inf if end < 0 else end,
+                self.p["disturbance.each_stage"],
+            )
+        ]
 
     def _models(self, name: str):
         if self._db is None:
@@ -207,9 +248,17 @@ class PlantNode(Node):
             self.sim.append(model)
         self.impacts.append(impact)
         i = self.n
-        self.meas_pubs.append(self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"]))
-        self.cmd_subs.append(self.create_subscription(ControlCommand, ros_graph.control_topic(i),
-                                                      lambda msg, i=i: self._on_command(i, msg), self._qos["control"]))
+        self.meas_pubs.append(
+            self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"])
+        )
+        self.cmd_subs.append(
+            self.create_subscription(
+                ControlCommand,
+                ros_graph.control_topic(i),
+                lambda msg, i=i: self._on_command(i, msg),
+                self._qos["control"],
+            )
+        )
         self.u = np.append(self.u, 0.0)
         self.u_last = np.append(self.u_last, 0.0)
         self.have = np.append(self.have, False)
@@ -227,7 +276,7 @@ class PlantNode(Node):
 
     # -- the step cycle ------------------------------------------------------------
     def _stamp(self) -> Time:
-        ns = int(round(self.k * self.h * 1e9))
+        ns = round(self.k * self.h * 1e9)
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def _publish_step(self) -> None:
@@ -238,15 +287,26 @@ class PlantNode(Node):
         self.wait_started = time.monotonic()
         self.clock_pub.publish(Clock(clock=stamp))
         out = self.sim.outputs()
-        step = PlantStep(step=k, stage=n, y=out.y.tolist(), ydot=out.ydot.tolist(), tip_z=out.tip_z.tolist(),
-                         u_applied=(self.u_last if k else np.zeros(n)).tolist())
+        step = PlantStep(
+            step=k,
+            stage=n,
+            y=out.y.tolist(),
+            ydot=out.ydot.tolist(),
+            tip_z=out.tip_z.tolist(),
+            u_applied=(self.u_last if k else np.zeros(n)).tolist(),
+        )
         step.header.stamp = stamp
         self.step_pub.publish(step)
         for i in range(n):
             msg = SubstructureMeasurement()
             msg.header.stamp = stamp
             msg.stage, msg.substructure, msg.step = n, i + 1, k
-            msg.y, msg.ydot, msg.tip_z, msg.tip_zdot = float(out.y[i]), float(out.ydot[i]), float(out.tip_z[i]), float(out.tip_zdot[i])
+            msg.y, msg.ydot, msg.tip_z, msg.tip_zdot = (
+                float(out.y[i]),
+                float(out.ydot[i]),
+                float(out.tip_z[i]),
+                float(out.tip_zdot[i]),
+            )
             self.meas_pubs[i].publish(msg)
         if self.viz_every and k % self.viz_every == 0:
             # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
@@ -357,9 +417,13 @@ class PlantNode(Node):
         self.counters["timeouts"] += 1
         i = idx + 1
         if not self.lost[idx]:
-            self._diagnose(DiagnosticStatus.WARN if policy != "abort" else DiagnosticStatus.ERROR,
-                           f"no command from controller {i} for step {self.k} after {waited:.3f} s: {policy}")
-            self.get_logger().warning(f"no command from controller {i} for step {self.k} after {waited:.3f} s: {policy}")
+            self._diagnose(
+                DiagnosticStatus.WARN if policy != "abort" else DiagnosticStatus.ERROR,
+                f"no command from controller {i} for step {self.k} after {waited:.3f} s: {policy}",
+            )
+            self.get_logger().warning(
+                f"no command from controller {i} for step {self.k} after {waited:.3f} s: {policy}"
+            )
         if policy == "abort":
             self.exit_code = 3
             self._finish(f"aborted: controller {i} did not answer step {self.k}")
@@ -375,22 +439,28 @@ class PlantNode(Node):
         self.finished = True
         if not self.done.done():
             self.done.set_result(self.exit_code)
-        self._diagnose(DiagnosticStatus.OK if self.exit_code == 0 else DiagnosticStatus.ERROR, f"{why} at step {self.k}")
-        self.get_logger().info(f"{why} at step {self.k} (t = {self.k * self.h:g} s), {self.n} substructures; "
-                               f"{self.steps_per_second():.0f} steps/s after start-up")
+        self._diagnose(
+            DiagnosticStatus.OK if self.exit_code == 0 else DiagnosticStatus.ERROR, f"{why} at step {self.k}"
+        )
+        self.get_logger().info(
+            f"{why} at step {self.k} (t = {self.k * self.h:g} s), {self.n} substructures; "
+            f"{self.steps_per_second():.0f} steps/s after start-up"
+        )
 
     def steps_per_second(self) -> float:
         """Median stepping rate over the run, ignoring the first 10 % (controller start-up)."""
         times = np.asarray(self.step_walls)
         if times.size < 10:
             return 0.0
-        tail = np.diff(times[times.size // 10:])
+        tail = np.diff(times[times.size // 10 :])
         return 1.0 / float(np.median(tail)) if tail.size and np.median(tail) > 0 else 0.0
 
     def _diagnose(self, level, message: str) -> None:
         arr = DiagnosticArray()
         arr.header.stamp = self._stamp()
-        st = DiagnosticStatus(level=level, name=f"{ros_graph.NAMESPACE}/{ros_graph.PLANT_NODE}", message=message, hardware_id="lss_plant")
+        st = DiagnosticStatus(
+            level=level, name=f"{ros_graph.NAMESPACE}/{ros_graph.PLANT_NODE}", message=message, hardware_id="lss_plant"
+        )
         values = {"step": self.k, "t": self.k * self.h, "substructures": self.n, **self.counters}
         values["lost_controllers"] = ",".join(str(i + 1) for i in np.flatnonzero(self.lost)) or "-"
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]

@@ -28,6 +28,7 @@ and the process exits 0. The executor is spun with a timeout: in rclpy 7.1.6
 
 from __future__ import annotations
 
+import contextlib
 import re
 import sys
 import time
@@ -41,7 +42,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 
 from lss_bag import message_definitions
-from lss_bag.rosbag2_writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
+from lss_bag.rosbag2_writer import (
+    DEFAULT_CHUNK_SIZE,
+    MIN_SPLIT_SIZE,
+    Rosbag2McapWriter,
+    qos_profile_dict,
+    qos_profiles_yaml,
+)
 
 __all__ = ["DEFAULT_TOPICS", "RecorderConfigError", "RecorderNode", "main", "offered_qos_dict", "topic_pattern"]
 
@@ -289,10 +296,8 @@ class RecorderNode(Node):
         if writer is None or writer.closed:
             return None
         for subscription in list(self._recorded.values()):
-            try:
+            with contextlib.suppress(Exception):
                 self.destroy_subscription(subscription)
-            except Exception:  # noqa: BLE001 - the context may be gone already
-                pass
         path = writer.close()
         counts = writer.topics
         text = (

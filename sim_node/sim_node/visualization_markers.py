@@ -29,7 +29,7 @@ from lss_core.visualization import FRAME_ID, LINE_LIST, SPHERE_LIST, MarkerData,
 __all__ = ["marker_array", "marker_array_cdr", "truss_marker_array", "truss_marker_array_cdr", "view_of"]
 
 _TYPES = {LINE_LIST: Marker.LINE_LIST, SPHERE_LIST: Marker.SPHERE_LIST}
-_views: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_views: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def view_of(sim) -> TrussView:

@@ -35,8 +35,17 @@ PACKAGE_DIRS = {
 }
 FIRST_PARTY = set(PACKAGE_DIRS) | {"lss_msgs"}
 STDLIB = set(sys.stdlib_module_names)
-ROS = {"rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "rosgraph_msgs", "diagnostic_msgs",
-       "visualization_msgs", "geometry_msgs", "lss_msgs"}
+ROS = {
+    "rclpy",
+    "rcl_interfaces",
+    "builtin_interfaces",
+    "std_msgs",
+    "rosgraph_msgs",
+    "diagnostic_msgs",
+    "visualization_msgs",
+    "geometry_msgs",
+    "lss_msgs",
+}
 
 #: package -> (first-party packages it may import, third-party top-level modules it may import or None for any)
 ALLOWED = {

@@ -14,17 +14,17 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import time  # noqa: E402
+import argparse
+import time
 
-import numpy as np  # noqa: E402
-import scipy.sparse as sp  # noqa: E402
+import numpy as np
+import scipy.sparse as sp
 
-from lss_core.dynamics.assembly import build_structure  # noqa: E402
-from lss_core.dynamics.mdma_integrator import MDMAIntegrator  # noqa: E402
-from lss_core.dynamics.sparse_integrator import SparseIntegrator  # noqa: E402
-from lss_core.dynamics.tdma import TDMAIntegrator  # noqa: E402
-from lss_core.dynamics.truss import build_truss_model, truss_bay13_spec  # noqa: E402
+from lss_core.dynamics.assembly import build_structure
+from lss_core.dynamics.mdma_integrator import MDMAIntegrator
+from lss_core.dynamics.sparse_integrator import SparseIntegrator
+from lss_core.dynamics.tdma import TDMAIntegrator
+from lss_core.dynamics.truss import build_truss_model, truss_bay13_spec
 
 GOAL_US_N18 = 100.0
 
@@ -45,7 +45,18 @@ def integrators(model, n, h=0.01, rho_inf=0.9):
     b = sp.hstack([st.frame_force_matrix("actuator"), st.frame_force_matrix("tip")]).tocsr()
     order = np.arange(2 * n).reshape(2, n).T.ravel()
     yield "mdma block (used)", MDMAIntegrator(st, h, rho_inf)
-    yield "mdma sparse LU", SparseIntegrator(st.mass_matrix(), st.damping_matrix(), st.stiffness_matrix(), b[:, order], st.constraint_matrix(), h, rho_inf)
+    yield (
+        "mdma sparse LU",
+        SparseIntegrator(
+            st.mass_matrix(),
+            st.damping_matrix(),
+            st.stiffness_matrix(),
+            b[:, order],
+            st.constraint_matrix(),
+            h,
+            rho_inf,
+        ),
+    )
     yield "tdma sparse LU", TDMAIntegrator([model] * n, h, rho_inf)
 
 

@@ -29,7 +29,7 @@ def test_appending_a_stage_leaves_existing_blocks_untouched(truss_bay13):
     # Φ grows by appending rows and columns: the old part is unchanged, the new column block is zero in old rows.
     phi = st.constraint_matrix().toarray()
     assert np.array_equal(phi[: phi_before.shape[0], : phi_before.shape[1]], phi_before)
-    assert not phi[: phi_before.shape[0], phi_before.shape[1]:].any()
+    assert not phi[: phi_before.shape[0], phi_before.shape[1] :].any()
     for blk in st.constraints.blocks:
         assert not blk.dofs.flags.writeable
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from lss_core.plan import load_plan
 from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan
 
 
 def _c5(truss_bay13, sequences, enabled=True):

@@ -16,7 +16,6 @@ import yaml
 
 from lss_cli import db as db_cli
 from lss_core import database, seed
-from lss_core.dynamics import truss
 from lss_core.database import (
     DatabaseError,
     DatabaseIntegrityError,
@@ -25,6 +24,7 @@ from lss_core.database import (
     default_seed_path,
     open_database,
 )
+from lss_core.dynamics import truss
 from lss_core.errors import InputError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -191,7 +191,7 @@ def test_open_missing_without_create(tmp_path):
 def test_bad_seed_creates_nothing(tmp_path, monkeypatch):
     bad = write_yaml(tmp_path / "seed.yaml", {"schema_version": 1, "substructure_types": {"t": {"kind": "beam"}}})
     monkeypatch.setenv("LSS_SEED", str(bad))
-    with pytest.raises(InputError, match="seed.yaml"):
+    with pytest.raises(InputError, match=r"seed\.yaml"):
         open_database()
     assert not default_database_path().exists()
 
@@ -260,12 +260,12 @@ def test_not_a_database(tmp_path):
 
 def _flip_matrix_value(path, matrix="stiffness", index=5, factor=1.001):
     con = raw(path)
-    blob = con.execute("SELECT data FROM type_matrices WHERE type_name='truss_bay13' AND matrix=?",
-                       (matrix,)).fetchone()[0]
+    blob = con.execute(
+        "SELECT data FROM type_matrices WHERE type_name='truss_bay13' AND matrix=?", (matrix,)
+    ).fetchone()[0]
     data = np.frombuffer(blob, dtype="<f8").copy()
     data[index] *= factor
-    con.execute("UPDATE type_matrices SET data=? WHERE type_name='truss_bay13' AND matrix=?",
-                (data.tobytes(), matrix))
+    con.execute("UPDATE type_matrices SET data=? WHERE type_name='truss_bay13' AND matrix=?", (data.tobytes(), matrix))
     con.close()
     return data
 
@@ -288,8 +288,10 @@ def test_corruption_with_matching_matrix_hash_is_caught_by_content_hash(db_path)
     """Rewriting a matrix and its own sha256 still breaks the type's content hash."""
     data = _flip_matrix_value(db_path, "mass_consistent")
     con = raw(db_path)
-    row = con.execute("SELECT n_rows, n_cols, dtype, index_dtype, indptr, indices FROM type_matrices "
-                      "WHERE type_name='truss_bay13' AND matrix='mass_consistent'").fetchone()
+    row = con.execute(
+        "SELECT n_rows, n_cols, dtype, index_dtype, indptr, indices FROM type_matrices "
+        "WHERE type_name='truss_bay13' AND matrix='mass_consistent'"
+    ).fetchone()
     digest = database.matrix_sha256(*row, data.tobytes())
     con.execute("UPDATE type_matrices SET sha256=? WHERE matrix='mass_consistent'", (digest,))
     con.close()
@@ -305,9 +307,8 @@ def test_corrupted_geometry_and_truncated_blob(db_path):
     xyz = np.frombuffer(con.execute("SELECT node_xyz FROM substructure_types").fetchone()[0], "<f8").copy()
     xyz[10] += 1e-3
     con.execute("UPDATE substructure_types SET node_xyz=?", (xyz.tobytes(),))
-    with open_database() as db:
-        with pytest.raises(DatabaseIntegrityError):
-            db.load_model("truss_bay13")
+    with open_database() as db, pytest.raises(DatabaseIntegrityError):
+        db.load_model("truss_bay13")
     con.execute("UPDATE type_matrices SET indices=substr(indices, 1, 16) WHERE matrix='damping'")
     con.close()
     with open_database() as db:
@@ -345,10 +346,13 @@ def test_check_finds_dangling_sequence_entry(db_path):
 
 
 def test_import_replaces_a_type(tmp_path, db_path, reference):
-    path = write_yaml(tmp_path / "soft.yaml", {
-        "schema_version": 1,
-        "substructure_types": {"truss_bay13": seed_type(youngs_modulus=3.5e10)},
-    })
+    path = write_yaml(
+        tmp_path / "soft.yaml",
+        {
+            "schema_version": 1,
+            "substructure_types": {"truss_bay13": seed_type(youngs_modulus=3.5e10)},
+        },
+    )
     with open_database(readonly=False) as db:
         report = db.import_yaml(path)
     assert report.types_replaced == ["truss_bay13"] and not report.types_added
@@ -372,11 +376,14 @@ def test_reimporting_the_seed_changes_nothing(db_path):
 
 
 def test_import_adds_types_and_sequences(tmp_path, db_path):
-    path = write_yaml(tmp_path / "more.yaml", {
-        "schema_version": 1,
-        "substructure_types": {"bay3": bay_type(3)},
-        "assembly_sequences": {"mixed": {"types": ["truss_bay13", "bay3", "truss_bay13"]}},
-    })
+    path = write_yaml(
+        tmp_path / "more.yaml",
+        {
+            "schema_version": 1,
+            "substructure_types": {"bay3": bay_type(3)},
+            "assembly_sequences": {"mixed": {"types": ["truss_bay13", "bay3", "truss_bay13"]}},
+        },
+    )
     with open_database(readonly=False) as db:
         report = db.import_yaml(path)
         assert report.types_added == ["bay3"] and report.sequences_added == ["mixed"]
@@ -387,11 +394,14 @@ def test_import_adds_types_and_sequences(tmp_path, db_path):
 
 def test_failing_import_is_rolled_back(tmp_path, db_path, monkeypatch):
     """An error after the first rows are written leaves the file byte-for-byte unchanged."""
-    path = write_yaml(tmp_path / "soft.yaml", {
-        "schema_version": 1,
-        "substructure_types": {"truss_bay13": seed_type(youngs_modulus=3.5e10), "bay3": bay_type(3)},
-        "assembly_sequences": {"s": {"types": ["bay3"]}},
-    })
+    path = write_yaml(
+        tmp_path / "soft.yaml",
+        {
+            "schema_version": 1,
+            "substructure_types": {"truss_bay13": seed_type(youngs_modulus=3.5e10), "bay3": bay_type(3)},
+            "assembly_sequences": {"s": {"types": ["bay3"]}},
+        },
+    )
     before = sha256(db_path)
 
     def fail(*args, **kwargs):
@@ -409,31 +419,35 @@ def test_failing_import_is_rolled_back(tmp_path, db_path, monkeypatch):
 def test_invalid_second_type_writes_nothing(tmp_path, db_path):
     bad = bay_type(3)
     bad["section"]["area"] = -1.0
-    path = write_yaml(tmp_path / "half.yaml", {
-        "schema_version": 1,
-        "substructure_types": {"truss_bay13": seed_type(youngs_modulus=3.5e10), "bad": bad},
-    })
+    path = write_yaml(
+        tmp_path / "half.yaml",
+        {
+            "schema_version": 1,
+            "substructure_types": {"truss_bay13": seed_type(youngs_modulus=3.5e10), "bad": bad},
+        },
+    )
     before = sha256(db_path)
-    with open_database(readonly=False) as db:
-        with pytest.raises(InputError) as info:
-            db.import_yaml(path)
+    with open_database(readonly=False) as db, pytest.raises(InputError) as info:
+        db.import_yaml(path)
     assert info.value.field == "substructure_types.bad.section.area" and info.value.value == -1.0
     assert sha256(db_path) == before
 
 
 def test_replacement_must_fit_stored_sequences(tmp_path, db_path):
-    first = write_yaml(tmp_path / "a.yaml", {
-        "schema_version": 1,
-        "substructure_types": {"bay3": bay_type(3)},
-        "assembly_sequences": {"mixed": {"types": ["truss_bay13", "bay3"]}},
-    })
+    first = write_yaml(
+        tmp_path / "a.yaml",
+        {
+            "schema_version": 1,
+            "substructure_types": {"bay3": bay_type(3)},
+            "assembly_sequences": {"mixed": {"types": ["truss_bay13", "bay3"]}},
+        },
+    )
     second = write_yaml(tmp_path / "b.yaml", {"schema_version": 1, "substructure_types": {"bay3": bay_type(3, 2.0)}})
     with open_database(readonly=False) as db:
         db.import_yaml(first)
     before = sha256(db_path)
-    with open_database(readonly=False) as db:
-        with pytest.raises(InputError, match="mixed") as info:
-            db.import_yaml(second)
+    with open_database(readonly=False) as db, pytest.raises(InputError, match="mixed") as info:
+        db.import_yaml(second)
     assert info.value.source == str(second) and info.value.field == "substructure_types.bay3.frames"
     assert sha256(db_path) == before
 
@@ -465,7 +479,7 @@ def _main_available() -> bool:
         from lss_cli import main as cli_main
 
         cli_main.build_parser()
-    except Exception:  # noqa: BLE001 - another subcommand module missing or half-written
+    except Exception:
         return False
     return True
 
@@ -494,7 +508,7 @@ def test_cli_list_and_show(tmp_path, capsys):
     assert run_lss(["db", "list", "--database", str(path)]) == 0
     out = capsys.readouterr().out
     assert path.is_file()
-    line = next(l for l in out.splitlines() if l.startswith("truss_bay13"))
+    line = next(row for row in out.splitlines() if row.startswith("truss_bay13"))
     assert line.split()[:7] == ["truss_bay13", "bay_truss", "56", "168", "174", "81.5419", "19.5"]
     assert "v18" in out and "truss_bay13 x18" in out
 
@@ -505,8 +519,15 @@ def test_cli_list_and_show(tmp_path, capsys):
 
     assert run_lss(["db", "show", "truss_bay13", "--database", str(path)]) == 0
     out = capsys.readouterr().out
-    for text in ("rigid-body modes 6", "DOF 168", "mass 81.5419 kg", "youngs_modulus", "7e+10 Pa",
-                 "tip       frame 13", "v6 (x6)"):
+    for text in (
+        "rigid-body modes 6",
+        "DOF 168",
+        "mass 81.5419 kg",
+        "youngs_modulus",
+        "7e+10 Pa",
+        "tip       frame 13",
+        "v6 (x6)",
+    ):
         assert text in out
     with open_database(path) as db:
         assert db.load_model("truss_bay13").content_hash in out

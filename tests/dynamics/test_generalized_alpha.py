@@ -27,11 +27,13 @@ def test_chung_hulbert_parameters():
 def _oscillator_error(h, rho_inf, t_end=2.0):
     """Max error of a free undamped oscillator against cos(ω t)."""
     omega = 2 * math.pi
-    integ = SparseIntegrator(sp.eye(1), sp.csr_matrix((1, 1)), omega**2 * sp.eye(1), sp.csr_matrix((1, 1)), None, h, rho_inf)
+    integ = SparseIntegrator(
+        sp.eye(1), sp.csr_matrix((1, 1)), omega**2 * sp.eye(1), sp.csr_matrix((1, 1)), None, h, rho_inf
+    )
     integ.q[:] = 1.0
     integ.initialize(np.zeros(1))
     err = 0.0
-    for _ in range(int(round(t_end / h))):
+    for _ in range(round(t_end / h)):
         integ.step(np.zeros(1))
         err = max(err, abs(integ.q[0] - math.cos(omega * integ.t)))
     return err
@@ -53,7 +55,7 @@ def test_second_order_convergence_on_the_constrained_truss(truss_bay13):
         f = np.zeros((2, 2))
         f[:, 1] = 0.5
         integ.initialize(f)
-        for _ in range(int(round(0.5 / h))):
+        for _ in range(round(0.5 / h)):
             integ.step(f)
         return integ.q[st.frame_z_dofs("tip")].mean(axis=1)
 
@@ -115,7 +117,9 @@ def test_block_integrator_equals_direct_sparse_factorisation(truss_bay13):
     fast = MDMAIntegrator(st, 0.01, 0.9)
     b = sp.hstack([st.frame_force_matrix("actuator"), st.frame_force_matrix("tip")]).tocsr()
     order = np.arange(2 * n).reshape(2, n).T.ravel()  # ravelled (N, 2) -> columns
-    direct = SparseIntegrator(st.mass_matrix(), st.damping_matrix(), st.stiffness_matrix(), b[:, order], st.constraint_matrix(), 0.01, 0.9)
+    direct = SparseIntegrator(
+        st.mass_matrix(), st.damping_matrix(), st.stiffness_matrix(), b[:, order], st.constraint_matrix(), 0.01, 0.9
+    )
     f = np.zeros((n, 2))
     f[:, 1] = 0.5
     f[:, 0] = -0.3
@@ -143,8 +147,15 @@ def test_general_damping_path_equals_direct_sparse_factorisation(truss_bay13):
     fast = MDMAIntegrator(st, 0.01, 0.9)
     assert fast._step_ops[0][0] == "general"
     b = sp.hstack([st.frame_force_matrix("actuator"), st.frame_force_matrix("tip")]).tocsr()
-    direct = SparseIntegrator(st.mass_matrix(), st.damping_matrix(), st.stiffness_matrix(), b[:, [0, 3, 1, 4, 2, 5]],
-                              st.constraint_matrix(), 0.01, 0.9)
+    direct = SparseIntegrator(
+        st.mass_matrix(),
+        st.damping_matrix(),
+        st.stiffness_matrix(),
+        b[:, [0, 3, 1, 4, 2, 5]],
+        st.constraint_matrix(),
+        0.01,
+        0.9,
+    )
     f = np.tile([-0.2, 0.5], (3, 1))
     fast.initialize(f)
     direct.initialize(f)

@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from lss_core.plan import ControllerSpec, LoadSpec, Plan, StageSpec
 from lss_core.dynamics.rigid_attach import fit_rigid_motion, rigid_attachment_state
 from lss_core.dynamics.simulation import StructureSimulator
 from lss_core.offline import simulate_plan
+from lss_core.plan import ControllerSpec, LoadSpec, Plan, StageSpec
 
 
 def _growing_plan(controller=False):
@@ -23,7 +23,7 @@ def test_rigid_fit_recovers_a_rigid_motion_exactly():
     xyz = rng.standard_normal((4, 3))
     t, th, c = np.array([0.1, -0.2, 0.05]), np.array([0.01, -0.02, 0.03]), xyz.mean(axis=0)
     u = t + np.cross(th, xyz - c)
-    c2, t2, th2 = fit_rigid_motion(xyz, u)
+    _c2, t2, th2 = fit_rigid_motion(xyz, u)
     assert np.allclose(t2, t) and np.allclose(th2, th)
 
 
@@ -32,7 +32,7 @@ def test_attached_substructure_moves_rigidly_with_the_interface(truss_bay13):
     xyz_if = truss_bay13.node_xyz[list(truss_bay13.frames["tip"])]
     th = np.array([0.0, 1e-3, 2e-3])
     u_if = np.array([0.0, 0.0, 0.01]) + np.cross(th, xyz_if - xyz_if.mean(axis=0))
-    new_xyz = truss_bay13.node_xyz + [19.5, 0, 0]
+    new_xyz = truss_bay13.node_xyz + np.array([19.5, 0.0, 0.0])
     q, v = rigid_attachment_state(xyz_if, u_if, 0 * u_if, new_xyz, truss_bay13.frames["root"])
     expected = np.array([0.0, 0.0, 0.01]) + np.cross(th, new_xyz - xyz_if.mean(axis=0))
     assert np.allclose(q, expected, atol=1e-15) and not v.any()

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lss_core.plan import load_plan
 from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan
 
 
 @pytest.mark.parametrize("case", ["v6", "v18"])

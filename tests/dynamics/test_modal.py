@@ -1,5 +1,7 @@
 """Natural frequencies per stage (MODEL.md case F18)."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -30,7 +32,7 @@ def test_unrefined_eigensolvers_agree_to_the_round_off_floor(truss_bay13):
 
 def test_first_frequency_falls_with_every_stage(truss_bay13):
     first = [natural_frequencies([truss_bay13] * n, 1, "mdma")[0] for n in range(1, 19)]
-    assert all(b < a for a, b in zip(first, first[1:]))
+    assert all(b < a for a, b in itertools.pairwise(first))
 
 
 def test_cantilever_scaling_of_the_first_bending_frequency(truss_bay13):
@@ -42,5 +44,5 @@ def test_cantilever_scaling_of_the_first_bending_frequency(truss_bay13):
 
 def test_lumped_mass_lowers_the_frequencies(truss_bay13):
     c = natural_frequencies([truss_bay13] * 2, 6, "mdma", "consistent")
-    l = natural_frequencies([truss_bay13] * 2, 6, "mdma", "lumped")
-    assert np.all(l < c)
+    lumped = natural_frequencies([truss_bay13] * 2, 6, "mdma", "lumped")
+    assert np.all(lumped < c)

@@ -16,8 +16,8 @@ import pytest
 import yaml
 
 from lss_core import seed
-from lss_core.dynamics import truss
 from lss_core.database import open_database
+from lss_core.dynamics import truss
 from lss_core.errors import InputError
 
 
@@ -81,8 +81,10 @@ def base_doc():
     return {
         "schema_version": 1,
         "substructure_types": {"t1": bay_type(), "x1": explicit_type()},
-        "assembly_sequences": {"s1": {"description": "two t1", "types": ["t1", "t1"]},
-                               "s2": {"repeat": {"type": "x1", "count": 3}}},
+        "assembly_sequences": {
+            "s1": {"description": "two t1", "types": ["t1", "t1"]},
+            "s2": {"repeat": {"type": "x1", "count": 3}},
+        },
     }
 
 
@@ -111,6 +113,7 @@ def _set(path, value):
             node = node[int(k)] if isinstance(node, list) else node[k]
         last = keys[-1]
         node[int(last) if isinstance(node, list) else last] = value
+
     return mutate
 
 
@@ -122,12 +125,14 @@ def _delete(path):
         for k in keys[:-1]:
             node = node[k]
         del node[keys[-1]]
+
     return mutate
 
 
 def _append_rod(rod):
     def mutate(doc):
         doc["substructure_types"]["x1"]["geometry"]["rods"].append(rod)
+
     return mutate
 
 
@@ -149,31 +154,54 @@ X = "substructure_types.x1"
 BAD_CASES = [
     ("unknown-top-field", _set("schema_versoin", 1), "schema_versoin", 1),
     ("unknown-type-field", _set("substructure_types/t1/materials", {}), f"{T}.materials", {}),
-    ("unknown-material-field", _set("substructure_types/t1/material/youngs_modulos", 1.0),
-     f"{T}.material.youngs_modulos", 1.0),
+    (
+        "unknown-material-field",
+        _set("substructure_types/t1/material/youngs_modulos", 1.0),
+        f"{T}.material.youngs_modulos",
+        1.0,
+    ),
     ("unknown-sequence-field", _set("assembly_sequences/s1/stages", 2), "assembly_sequences.s1.stages", 2),
     ("missing-density", _delete("substructure_types/t1/material/density"), f"{T}.material.density", None),
     ("missing-frames", _delete("substructure_types/t1/frames"), f"{T}.frames", None),
     ("missing-kind", _delete("substructure_types/t1/kind"), f"{T}.kind", None),
     ("missing-schema-version", _delete("schema_version"), "schema_version", None),
     ("unknown-kind", _set("substructure_types/t1/kind", "beam"), f"{T}.kind", "beam"),
-    ("string-modulus", _set("substructure_types/t1/material/youngs_modulus", "70 GPa"),
-     f"{T}.material.youngs_modulus", "70 GPa"),
+    (
+        "string-modulus",
+        _set("substructure_types/t1/material/youngs_modulus", "70 GPa"),
+        f"{T}.material.youngs_modulus",
+        "70 GPa",
+    ),
     ("quoted-number", _set("substructure_types/t1/section/area", "1.0e-4"), f"{T}.section.area", "1.0e-4"),
     ("bool-area", _set("substructure_types/t1/section/area", True), f"{T}.section.area", True),
-    ("negative-modulus", _set("substructure_types/t1/material/youngs_modulus", -7.0e10),
-     f"{T}.material.youngs_modulus", -7.0e10),
+    (
+        "negative-modulus",
+        _set("substructure_types/t1/material/youngs_modulus", -7.0e10),
+        f"{T}.material.youngs_modulus",
+        -7.0e10,
+    ),
     ("zero-density", _set("substructure_types/t1/material/density", 0.0), f"{T}.material.density", 0.0),
     ("nan-area", _set("substructure_types/t1/section/area", float("nan")), f"{T}.section.area", float("nan")),
-    ("inf-bay-length", _set("substructure_types/t1/geometry/bay_length", float("inf")),
-     f"{T}.geometry.bay_length", float("inf")),
-    ("negative-bay-length", _set("substructure_types/t1/geometry/bay_length", -1.5),
-     f"{T}.geometry.bay_length", -1.5),
+    (
+        "inf-bay-length",
+        _set("substructure_types/t1/geometry/bay_length", float("inf")),
+        f"{T}.geometry.bay_length",
+        float("inf"),
+    ),
+    ("negative-bay-length", _set("substructure_types/t1/geometry/bay_length", -1.5), f"{T}.geometry.bay_length", -1.5),
     ("zero-width", _set("substructure_types/t1/geometry/width", 0), f"{T}.geometry.width", 0),
-    ("poisson-out-of-range", _set("substructure_types/t1/material/poisson_ratio", 0.6),
-     f"{T}.material.poisson_ratio", 0.6),
-    ("negative-damping", _set("substructure_types/t1/damping/stiffness_proportional", -0.002),
-     f"{T}.damping.stiffness_proportional", -0.002),
+    (
+        "poisson-out-of-range",
+        _set("substructure_types/t1/material/poisson_ratio", 0.6),
+        f"{T}.material.poisson_ratio",
+        0.6,
+    ),
+    (
+        "negative-damping",
+        _set("substructure_types/t1/damping/stiffness_proportional", -0.002),
+        f"{T}.damping.stiffness_proportional",
+        -0.002,
+    ),
     ("fractional-bays", _set("substructure_types/t1/geometry/bays", 3.5), f"{T}.geometry.bays", 3.5),
     ("zero-bays", _set("substructure_types/t1/geometry/bays", 0), f"{T}.geometry.bays", 0),
     ("frame-out-of-range", _set("substructure_types/t1/frames/tip", 4), f"{T}.frames.tip", 4),
@@ -181,18 +209,30 @@ BAD_CASES = [
     ("missing-sensor-frame", _delete("substructure_types/t1/frames/sensor"), f"{T}.frames.sensor", None),
     ("missing-root-frame", _delete("substructure_types/x1/frames/root"), f"{X}.frames.root", None),
     ("root-tip-node-counts", _set("substructure_types/x1/frames/tip", [8, 9, 10]), f"{X}.frames.tip", [8, 9, 10]),
-    ("frame-node-out-of-range", _set("substructure_types/x1/frames/actuator", [4, 5, 6, 12]),
-     f"{X}.frames.actuator[3]", 12),
+    (
+        "frame-node-out-of-range",
+        _set("substructure_types/x1/frames/actuator", [4, 5, 6, 12]),
+        f"{X}.frames.actuator[3]",
+        12,
+    ),
     ("rod-missing-node", _append_rod([0, 99]), f"{X}.geometry.rods[{_n_rods()}][1]", 99),
     ("duplicate-rod", _append_rod([4, 0]), f"{X}.geometry.rods[{_n_rods()}]", [4, 0]),
     ("self-rod", _append_rod([3, 3]), f"{X}.geometry.rods[{_n_rods()}]", [3, 3]),
     ("node-not-a-number", _set("substructure_types/x1/geometry/nodes/2/1", "a"), f"{X}.geometry.nodes[2][1]", "a"),
     ("negative-length", _set("substructure_types/x1/geometry/length", -2.0), f"{X}.geometry.length", -2.0),
     ("mechanism", _mechanism, f"{X}.geometry.rods", mechanism_modes()),
-    ("sequence-unknown-type", _set("assembly_sequences/s1/types", ["t1", "nope"]),
-     "assembly_sequences.s1.types[1]", "nope"),
-    ("repeat-unknown-type", _set("assembly_sequences/s2/repeat/type", "nope"), "assembly_sequences.s2.repeat.type",
-     "nope"),
+    (
+        "sequence-unknown-type",
+        _set("assembly_sequences/s1/types", ["t1", "nope"]),
+        "assembly_sequences.s1.types[1]",
+        "nope",
+    ),
+    (
+        "repeat-unknown-type",
+        _set("assembly_sequences/s2/repeat/type", "nope"),
+        "assembly_sequences.s2.repeat.type",
+        "nope",
+    ),
     ("repeat-zero-count", _set("assembly_sequences/s2/repeat/count", 0), "assembly_sequences.s2.repeat.count", 0),
     ("empty-sequence", _set("assembly_sequences/s1/types", []), "assembly_sequences.s1.types", []),
     ("sequence-frames-do-not-meet", _mismatched_sequence, "assembly_sequences.s1.types[1]", "wide"),
@@ -285,20 +325,25 @@ def test_yaml_syntax_error_reports_file_and_line(tmp_path, db):
 
 
 def test_duplicate_key_is_an_error_with_line(tmp_path, db):
-    text = "schema_version: 1\nassembly_sequences:\n  a: {repeat: {type: truss_bay13, count: 2}}\n" \
-           "  a: {repeat: {type: truss_bay13, count: 3}}\n"
+    text = (
+        "schema_version: 1\nassembly_sequences:\n  a: {repeat: {type: truss_bay13, count: 2}}\n"
+        "  a: {repeat: {type: truss_bay13, count: 3}}\n"
+    )
     err = _import_text(tmp_path, db, "dup.yaml", text)
     assert err.field == "line 4"
     assert "duplicate key 'a'" in str(err) and "line 3" in str(err)
 
 
-@pytest.mark.parametrize("text, field", [
-    ("- schema_version: 1\n- substructure_types: {}\n", "(document)"),
-    ("just a string\n", "(document)"),
-    ("", "(document)"),
-    ("schema_version: 1\n", "substructure_types"),
-    ("schema_version: 1\nsubstructure_types: [a, b]\n", "substructure_types"),
-])
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ("- schema_version: 1\n- substructure_types: {}\n", "(document)"),
+        ("just a string\n", "(document)"),
+        ("", "(document)"),
+        ("schema_version: 1\n", "substructure_types"),
+        ("schema_version: 1\nsubstructure_types: [a, b]\n", "substructure_types"),
+    ],
+)
 def test_top_level_must_be_a_mapping_with_content(tmp_path, db, text, field):
     err = _import_text(tmp_path, db, "top.yaml", text)
     assert err.field == field
@@ -339,10 +384,16 @@ def test_explicit_truss_matches_build_truss_model(tmp_path, db):
     path = write_doc(tmp_path / "good.yaml", base_doc())
     db.import_yaml(path)
     xyz, rods = explicit_geometry(2)
-    spec = truss.TrussSpec(node_xyz=xyz, rods=rods, youngs_modulus=7.0e10, density=2700.0, area=1.0e-4,
-                           damping_beta=0.0, frames={"root": (0, 1, 2, 3), "tip": (8, 9, 10, 11),
-                                                     "sensor": (4, 5, 6, 7), "actuator": (4, 5, 6, 7)},
-                           length=2.0)
+    spec = truss.TrussSpec(
+        node_xyz=xyz,
+        rods=rods,
+        youngs_modulus=7.0e10,
+        density=2700.0,
+        area=1.0e-4,
+        damping_beta=0.0,
+        frames={"root": (0, 1, 2, 3), "tip": (8, 9, 10, 11), "sensor": (4, 5, 6, 7), "actuator": (4, 5, 6, 7)},
+        length=2.0,
+    )
     ref = truss.build_truss_model("x1", spec)
     model = db.load_model("x1")
     assert model.content_hash == ref.content_hash

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from lss_core.errors import InputError
-from lss_core.plan import load_plan, parse_swap
 from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan, parse_swap
 
 
 def test_swap_switches_one_substructure_at_the_first_step_with_t_ge_T(truss_bay13, sequences):
@@ -25,8 +25,16 @@ def test_swap_switches_one_substructure_at_the_first_step_with_t_ge_T(truss_bay1
     assert np.array_equal(u[:k0], base.u[:k0])
 
 
-@pytest.mark.parametrize("text, field", [("1:9:pd_local", "swap"), ("x:1:pd_local", "swap"), ("1:1:nope", "swap.law"),
-                                         ("1:1:dvf:kp=3", "swap.law"), ("1:1:dvf:gain", "swap")])
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ("1:9:pd_local", "swap"),
+        ("x:1:pd_local", "swap"),
+        ("1:1:nope", "swap.law"),
+        ("1:1:dvf:kp=3", "swap.law"),
+        ("1:1:dvf:gain", "swap"),
+    ],
+)
 def test_bad_swaps_are_refused_before_anything_runs(text, field):
     with pytest.raises(InputError) as err:
         parse_swap(text, 5)

@@ -21,7 +21,9 @@ def test_mass_is_81_5419_kg_with_both_mass_matrices(truss_bay13):
 def test_counts_follow_the_bay_pattern(truss_bay13):
     assert truss_bay13.n_nodes == 56 and truss_bay13.n_dof == 168
     assert truss_bay13.rods.shape == (174, 2)
-    lengths = np.linalg.norm(truss_bay13.node_xyz[truss_bay13.rods[:, 1]] - truss_bay13.node_xyz[truss_bay13.rods[:, 0]], axis=1)
+    lengths = np.linalg.norm(
+        truss_bay13.node_xyz[truss_bay13.rods[:, 1]] - truss_bay13.node_xyz[truss_bay13.rods[:, 0]], axis=1
+    )
     assert np.sum(np.isclose(lengths, 1.5)) == 52 + 56
     assert np.sum(np.isclose(lengths, 1.5 * np.sqrt(2))) == 52 + 14
 
@@ -41,4 +43,6 @@ def test_frames_are_at_the_documented_positions(truss_bay13):
     for frame, x in (("root", 0.0), ("tip", 19.5), ("sensor", 10.5), ("actuator", 10.5)):
         nodes = list(truss_bay13.frames[frame])
         assert len(nodes) == 4 and np.allclose(xyz[nodes, 0], x)
-    assert np.allclose(xyz[list(truss_bay13.frames["root"]), 1:], [(-0.75, -0.75), (0.75, -0.75), (0.75, 0.75), (-0.75, 0.75)])
+    assert np.allclose(
+        xyz[list(truss_bay13.frames["root"]), 1:], [(-0.75, -0.75), (0.75, -0.75), (0.75, 0.75), (-0.75, 0.75)]
+    )

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 
 import pytest
-
 from launch_helpers import FakeWorld, wait_gone
 
 
@@ -23,8 +23,6 @@ def world(tmp_path, monkeypatch):
     pids = [pid for pids in w.pids().values() for pid in pids]
     alive = wait_gone(pids)
     for pid in alive:  # never leave anything behind, even when failing
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
     assert not alive, f"processes survived the test: {alive}"

@@ -59,7 +59,7 @@ def proc_alive(pid: int) -> bool:
             stat = f.read().decode("ascii", "replace")
     except OSError:
         return False
-    return stat[stat.rfind(")") + 2:].split()[0] not in ("Z", "X")
+    return stat[stat.rfind(")") + 2 :].split()[0] not in ("Z", "X")
 
 
 def wait_gone(pids, timeout=3.0) -> list:
@@ -127,8 +127,14 @@ class FakeWorld:
     def start(self, launch_file, *args, env=None) -> subprocess.Popen:
         """``lss launch FILE rec:=RECORD_DIR ARGS...`` in a child process."""
         cmd = [sys.executable, "-m", "lss_cli.main", "launch", str(launch_file), f"rec:={self.rec}", *args]
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             env=env if env is not None else self.env(), cwd=self.root)
+        p = subprocess.Popen(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env if env is not None else self.env(),
+            cwd=self.root,
+        )
         self.launchers.append(p)
         return p
 

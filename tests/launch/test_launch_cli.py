@@ -30,26 +30,29 @@ def test_print_shows_resolved_command_lines(world, capsys):
     path = world.write("demo.launch.yaml", DEMO)
     assert main(["launch", str(path), "robot:=r2", "rate:=20", "--print"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0] == (f"# [fake_node-1] node fakepkg/fake_node, respawn (delay 0.5 s), on_exit: shutdown  "
-                        f"({path}: launch[4].node)")
+    assert lines[0] == (
+        f"# [fake_node-1] node fakepkg/fake_node, respawn (delay 0.5 s), on_exit: shutdown  ({path}: launch[4].node)"
+    )
     assert shlex.split(lines[1]) == [str(world.bin / "fake_node"), "--ros-args", "-r", "__node:=r2", "-p", "rate:=20"]
     assert len(lines) == 2
 
 
 def test_show_args(world, capsys):
     path = world.write("demo.launch.yaml", DEMO)
-    assert main(["launch", str(path), "--show-args"]) == 0   # no robot:= needed to list the arguments
+    assert main(["launch", str(path), "--show-args"]) == 0  # no robot:= needed to list the arguments
     assert capsys.readouterr().out == (
         "Arguments (pass arguments as '<name>:=<value>'):\n"
         "\n    'robot':\n        robot name\n"
         "\n    'rate':\n        publish rate\n        in Hz\n        (default: '10')\n"
         "\n    'mode':\n        no description given. Valid choices are: ['sim', 'real']\n        (default: 'sim')\n"
-        "\n    'hidden':\n        no description given\n        (default: 'h')\n        (declared under a condition)\n")
+        "\n    'hidden':\n        no description given\n        (default: 'h')\n        (declared under a condition)\n"
+    )
 
 
 def test_package_and_file_lookup(world, capsys):
     (world.prefix / "share" / "fakepkg" / "launch" / "one.launch.yaml").write_text(
-        "launch:\n- node: {pkg: fakepkg, exec: other_node}\n")
+        "launch:\n- node: {pkg: fakepkg, exec: other_node}\n"
+    )
     assert main(["launch", "fakepkg", "one.launch.yaml", "--print"]) == 0
     assert str(world.bin / "other_node") + " --ros-args" in capsys.readouterr().out
     assert main(["launch", "fakepkg", "two.launch.yaml"]) == 2
@@ -67,8 +70,10 @@ def test_errors_exit_2_with_file_field_value(world, capsys):
     assert err.startswith(f"lss launch: error: {path}: launch[0].node.nmae = 'x': unknown attribute of node (allowed: ")
     path = world.write("demo.launch.yaml", DEMO)
     assert main(["launch", str(path), "--print"]) == 2
-    assert (f"lss launch: error: {path}: launch[0].arg.name = 'robot': required launch argument not provided "
-            "(pass robot:=VALUE)") in capsys.readouterr().err
+    assert (
+        f"lss launch: error: {path}: launch[0].arg.name = 'robot': required launch argument not provided "
+        "(pass robot:=VALUE)"
+    ) in capsys.readouterr().err
     assert main(["launch", str(path), "robot=r1"]) == 2
     assert "command line: arguments = 'robot=r1': expected NAME:=VALUE" in capsys.readouterr().err
     assert main(["launch", str(world.root / "none.launch.yaml")]) == 2

@@ -204,9 +204,7 @@ def test_assembly_state_survives_a_cdr_round_trip(msg):
     state.header.stamp.sec, state.header.stamp.nanosec = 12, 500_000_000
     state.substructures = [
         msg.SubstructureInfo(index=1, type_name="truss_bay13", neighbours=[2], x_offset=0.0),
-        msg.SubstructureInfo(
-            index=2, type_name="truss_bay13", neighbours=[1], x_offset=19.5, attached_at=12.5
-        ),
+        msg.SubstructureInfo(index=2, type_name="truss_bay13", neighbours=[1], x_offset=19.5, attached_at=12.5),
     ]
     data = serialize_message(state)
     assert data[:4] == b"\x00\x01\x00\x00"  # CDR little-endian encapsulation header
@@ -216,9 +214,7 @@ def test_assembly_state_survives_a_cdr_round_trip(msg):
 def test_measurement_survives_a_cdr_round_trip(msg):
     from rclpy.serialization import deserialize_message, serialize_message
 
-    m = msg.SubstructureMeasurement(
-        stage=3, substructure=2, step=2**40, y=1e-3, ydot=-2e-3, tip_z=4e-3, tip_zdot=-5e-3
-    )
+    m = msg.SubstructureMeasurement(stage=3, substructure=2, step=2**40, y=1e-3, ydot=-2e-3, tip_z=4e-3, tip_zdot=-5e-3)
     assert deserialize_message(serialize_message(m), msg.SubstructureMeasurement) == m
 
 
@@ -266,9 +262,7 @@ def test_a_late_subscriber_gets_the_latched_assembly_state(msg, ros_context):
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    latched = QoSProfile(
-        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-    )
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     manager = Node("lss_msgs_test_manager", context=ros_context)
     late = Node("lss_msgs_test_late", context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
@@ -312,9 +306,7 @@ def test_append_substructure_is_answered_across_nodes(srv, ros_context):
         assert _spin_until(executor, client.service_is_ready), "service not discovered in 10 s"
 
         future = client.call_async(
-            srv.AppendSubstructure.Request(
-                type_name="truss_bay13", impact_force=2.0, impact_duration=2.0
-            )
+            srv.AppendSubstructure.Request(type_name="truss_bay13", impact_force=2.0, impact_duration=2.0)
         )
         assert _spin_until(executor, future.done), "no response in 10 s"
         response = future.result()

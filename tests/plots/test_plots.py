@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from lss_cli.main import main
-from lss_core.plan import ControllerSpec, LoadSpec, Plan, StageSpec
 from lss_core.offline import simulate_plan
+from lss_core.plan import ControllerSpec, LoadSpec, Plan, StageSpec
 
 # rosbags parses message definitions with lark, which imports the deprecated sre_parse
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
@@ -46,7 +46,7 @@ def _plan(controller: bool) -> Plan:
 
 @pytest.fixture(scope="module")
 def results(truss_bay13):
-    model = lambda name: truss_bay13  # noqa: E731
+    model = lambda name: truss_bay13
     return {
         "closed": simulate_plan(_plan(True), model, "mdma"),
         "open": simulate_plan(_plan(False), model, "mdma"),
@@ -102,8 +102,22 @@ def written(out_dir) -> set:
 
 def test_closed_loop_npz_with_open_loop_compare(files, database, tmp_path, capsys):
     out_dir = tmp_path / "fig"
-    out = plot([files["closed"], "--out", out_dir, "--compare", files["open"], "--database", database, "--stages", "4",
-                "--dpi", "80"], capsys)
+    out = plot(
+        [
+            files["closed"],
+            "--out",
+            out_dir,
+            "--compare",
+            files["open"],
+            "--database",
+            database,
+            "--stages",
+            "4",
+            "--dpi",
+            "80",
+        ],
+        capsys,
+    )
     expected = ALL_FIGURES - {"mdma_tdma_error.png", "mdma_tdma_relative_error.png"}
     assert written(out_dir) == expected
     for name in expected:
@@ -113,8 +127,10 @@ def test_closed_loop_npz_with_open_loop_compare(files, database, tmp_path, capsy
 
 def test_open_loop_mdma_vs_tdma_gives_the_error_figures_and_no_control(files, database, tmp_path, capsys):
     out_dir = tmp_path / "fig"
-    out = plot([files["open"], "--out", out_dir, "--compare", files["open_tdma"], "--database", database,
-                "--dpi", "80"], capsys)
+    out = plot(
+        [files["open"], "--out", out_dir, "--compare", files["open_tdma"], "--database", database, "--dpi", "80"],
+        capsys,
+    )
     expected = ALL_FIGURES - {"control_response.png", "control_force.png"}
     assert written(out_dir) == expected
     for name in expected:
@@ -132,8 +148,10 @@ def test_without_compare_error_figures_are_skipped(files, database, tmp_path, ca
 
 def test_bad_input_exits_2(files, database, tmp_path, capsys):
     assert main(["plot", str(tmp_path / "missing.npz"), "--out", str(tmp_path / "o"), "--database", str(database)]) == 2
-    assert main(["plot", str(files["open"]), "--out", str(tmp_path / "o"), "--database", str(database),
-                 "--stages", "99"]) == 2
+    assert (
+        main(["plot", str(files["open"]), "--out", str(tmp_path / "o"), "--database", str(database), "--stages", "99"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "no such file" in err and "--stages" in err
 
@@ -154,7 +172,7 @@ def test_relative_error_is_percent_of_the_tdma_peak(results, files):
     from lss_plots.sources import load_source
 
     a, b = load_source(files["open"]), load_source(files["open_tdma"])
-    t, err, rel, first, ref = method_errors(b, a)  # either order: the TDMA run is the reference
+    _t, _err, rel, first, ref = method_errors(b, a)  # either order: the TDMA run is the reference
     assert ref.method == "tdma" and first.method == "mdma"
     peak = np.nanmax(np.abs(results["open_tdma"].tip_z), axis=0)
     assert np.allclose(rel, 100 * np.abs(results["open"].tip_z - results["open_tdma"].tip_z) / peak, equal_nan=True)
@@ -177,8 +195,9 @@ def write_run_dir(run_dir, res, h, types, with_control=True):
     from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
 
     ser = serialization.serialize_message
-    qos = qos_profiles_yaml([qos_profile_dict(history="keep_last", depth=1000, reliability="reliable",
-                                              durability="transient_local")])
+    qos = qos_profiles_yaml(
+        [qos_profile_dict(history="keep_last", depth=1000, reliability="reliable", durability="transient_local")]
+    )
     steps, n = res.y.shape
     starts = res.stage_start_step
     t0 = 1_700_000_000_000_000_000
@@ -189,6 +208,7 @@ def write_run_dir(run_dir, res, h, types, with_control=True):
         return m
 
     with Rosbag2McapWriter(run_dir / "bag", compression="none") as w:
+
         def topic(name, type_name):
             if not w.has_topic(name):
                 w.add_topic(name, type_name, qos, md.type_description_hash(type_name))
@@ -199,35 +219,70 @@ def write_run_dir(run_dir, res, h, types, with_control=True):
             log = t0 + k * 1_000_000
             present = int(np.isfinite(res.y[k]).sum())
             if k == 0 or present > int(np.isfinite(res.y[k - 1]).sum()):
-                state = stamp(msgs.AssemblyState(stage=present, stage_started_at=k * h, plan="grow_closed",
-                                                 finished=False), k)
+                state = stamp(
+                    msgs.AssemblyState(stage=present, stage_started_at=k * h, plan="grow_closed", finished=False), k
+                )
                 state.substructures = [
-                    msgs.SubstructureInfo(index=i + 1, type_name=types[i],
-                                          neighbours=[j + 1 for j in (i - 1, i + 1) if 0 <= j < present],
-                                          x_offset=19.5 * i, attached_at=float(starts[i] * h))
-                    for i in range(present)]
+                    msgs.SubstructureInfo(
+                        index=i + 1,
+                        type_name=types[i],
+                        neighbours=[j + 1 for j in (i - 1, i + 1) if 0 <= j < present],
+                        x_offset=19.5 * i,
+                        attached_at=float(starts[i] * h),
+                    )
+                    for i in range(present)
+                ]
                 w.write("/lss/assembly_state", ser(state), log)
             u_prev = [0.0 if k == 0 or math.isnan(res.u[k - 1, i]) else float(res.u[k - 1, i]) for i in range(present)]
-            ps = stamp(msgs.PlantStep(step=k, stage=present, y=res.y[k, :present].tolist(),
-                                      ydot=res.ydot[k, :present].tolist(), tip_z=res.tip_z[k, :present].tolist(),
-                                      u_applied=u_prev), k)
+            ps = stamp(
+                msgs.PlantStep(
+                    step=k,
+                    stage=present,
+                    y=res.y[k, :present].tolist(),
+                    ydot=res.ydot[k, :present].tolist(),
+                    tip_z=res.tip_z[k, :present].tolist(),
+                    u_applied=u_prev,
+                ),
+                k,
+            )
             w.write("/lss/plant/step", ser(ps), log + 1)
             for i in range(present):
                 meas = f"/lss/substructure_{i + 1}/measurement"
                 topic(meas, "lss_msgs/msg/SubstructureMeasurement")
-                m = stamp(msgs.SubstructureMeasurement(stage=present, substructure=i + 1, step=k, y=float(res.y[k, i]),
-                                                       ydot=float(res.ydot[k, i]), tip_z=float(res.tip_z[k, i])), k)
+                m = stamp(
+                    msgs.SubstructureMeasurement(
+                        stage=present,
+                        substructure=i + 1,
+                        step=k,
+                        y=float(res.y[k, i]),
+                        ydot=float(res.ydot[k, i]),
+                        tip_z=float(res.tip_z[k, i]),
+                    ),
+                    k,
+                )
                 w.write(meas, ser(m), log + 2 + i)
                 if with_control:
                     ctl = f"/lss/substructure_{i + 1}/control"
                     topic(ctl, "lss_msgs/msg/ControlCommand")
-                    c = stamp(msgs.ControlCommand(substructure=i + 1, step=k, u=float(res.u[k, i]), law="pd_consensus"), k)
+                    c = stamp(
+                        msgs.ControlCommand(substructure=i + 1, step=k, u=float(res.u[k, i]), law="pd_consensus"), k
+                    )
                     w.write(ctl, ser(c), log + 500 + i)
     settling = [None if math.isnan(s) else float(s) for s in res.settling_time]
-    (run_dir / "summary.json").write_text(json.dumps({
-        "plan": "grow_closed", "stages": n, "types": types, "stage_start_times_s": [float(s * h) for s in starts],
-        "settling_times_s": settling, "steps": steps, "t_end_s": (steps - 1) * h, "h_s": h,
-    }))
+    (run_dir / "summary.json").write_text(
+        json.dumps(
+            {
+                "plan": "grow_closed",
+                "stages": n,
+                "types": types,
+                "stage_start_times_s": [float(s * h) for s in starts],
+                "settling_times_s": settling,
+                "steps": steps,
+                "t_end_s": (steps - 1) * h,
+                "h_s": h,
+            }
+        )
+    )
 
 
 def test_bag_loader_reads_what_the_run_recorded(results, tmp_path):

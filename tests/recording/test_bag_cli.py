@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 
+from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml, read_metadata
 from lss_cli.bag import format_file_size, recorder_command
 from lss_cli.main import build_parser, main
-from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml, read_metadata
 
 rclpy = pytest.importorskip("rclpy")
 from rclpy.serialization import serialize_message  # noqa: E402
@@ -184,7 +184,7 @@ def test_errors_name_the_path_and_exit_2(tmp_path, capsys):
         (["bag", "record", "bad topic!", "-o", str(tmp_path / "b3")], "bad topic!"),
     ]
     for argv, named in cases:
-        code, out, err = run_lss(capsys, *argv)
+        code, _out, err = run_lss(capsys, *argv)
         assert code == 2, argv
         assert err.startswith("lss bag: error: ") and len(err.strip().splitlines()) == 1, err
         assert named in err, (argv, err)
@@ -195,8 +195,25 @@ def test_errors_name_the_path_and_exit_2(tmp_path, capsys):
 
 def test_record_command_line():
     parse = build_parser().parse_args
-    cmd = recorder_command(parse(["bag", "record", "/a", "b/c", "/lss/**", "-o", "out", "--split-size", "4096",
-                                  "--split-duration", "2.5", "--compression", "none"]))
+    cmd = recorder_command(
+        parse(
+            [
+                "bag",
+                "record",
+                "/a",
+                "b/c",
+                "/lss/**",
+                "-o",
+                "out",
+                "--split-size",
+                "4096",
+                "--split-duration",
+                "2.5",
+                "--compression",
+                "none",
+            ]
+        )
+    )
     assert cmd[:3] == [sys.executable, "-c", "import sys; from sim_node.recorder_node import main; sys.exit(main())"]
     params = dict(a.split(":=", 1) for a in cmd[cmd.index("--ros-args") + 1 :] if a != "-p")
     assert params == {
@@ -206,7 +223,9 @@ def test_record_command_line():
         "split_duration": "2.5",
         "compression": "none",
     }
-    params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-a", "-o", "o"]))[5:] if a != "-p")
+    params = dict(
+        a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-a", "-o", "o"]))[5:] if a != "-p"
+    )
     assert params["all"] == "true" and "topics" not in params and params["compression"] == "zstd"
     params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-o", "o"]))[5:] if a != "-p")
     assert "topics" not in params and "all" not in params  # the recorder's default topics
@@ -240,8 +259,12 @@ def test_record_via_cli_until_sigint(tmp_path):
         pub = node.create_publisher(String, topic, QoSProfile(depth=100))
         ignored = node.create_publisher(String, other, QoSProfile(depth=100))
         with open(log, "w") as handle:
-            proc = subprocess.Popen([*LSS, "bag", "record", topic, "-o", str(bag), "--compression", "none"],
-                                    env=env, stdout=handle, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen(
+                [*LSS, "bag", "record", topic, "-o", str(bag), "--compression", "none"],
+                env=env,
+                stdout=handle,
+                stderr=subprocess.STDOUT,
+            )
         deadline = time.monotonic() + 30.0
         while pub.get_subscription_count() < 1:  # the recorder subscribed: nothing published is lost
             assert proc.poll() is None, log.read_text()
@@ -269,7 +292,9 @@ def test_record_via_cli_until_sigint(tmp_path):
     assert "messages on 1 topics" in output  # the recorder's closing line
 
     info = read_metadata(bag)
-    assert [(t["topic_metadata"]["name"], t["message_count"]) for t in info["topics_with_message_count"]] == [(topic, n)]
+    assert [(t["topic_metadata"]["name"], t["message_count"]) for t in info["topics_with_message_count"]] == [
+        (topic, n)
+    ]
     with AnyReader([bag]) as reader:
         got = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
     assert got == [f"message {k}" for k in range(n)]

@@ -19,22 +19,22 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 lss_msgs = pytest.importorskip("lss_msgs.msg")
 
-from lss_ros.ros_graph import (  # noqa: E402
-    ASSEMBLY_STATE_TOPIC,
-    STEP_ACK_TOPIC,
-    measurement_topic,
-    qos_profiles,
-)
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from lss_bag import message_definitions as md  # noqa: E402
 from lss_bag.rosbag2_writer import read_metadata  # noqa: E402
+from lss_ros.ros_graph import (  # noqa: E402
+    ASSEMBLY_STATE_TOPIC,
+    STEP_ACK_TOPIC,
+    measurement_topic,
+    qos_profiles,
+)
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", DeprecationWarning)
-    from mcap_ros2.reader import read_ros2_messages  # noqa: E402
+    from mcap_ros2.reader import read_ros2_messages
 
 # rosbags parses message definitions with lark, which imports the deprecated sre_parse
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
@@ -127,7 +127,8 @@ def test_recorder_records_latched_periodic_and_late_topics(node, tmp_path):
         time.sleep(1.0)  # let the last messages arrive
         t_end = time.time_ns()
         publishers = {
-            t: node.get_publishers_info_by_topic(t) for t in (ASSEMBLY_STATE_TOPIC, measurement_topic(1), STEP_ACK_TOPIC)
+            t: node.get_publishers_info_by_topic(t)
+            for t in (ASSEMBLY_STATE_TOPIC, measurement_topic(1), STEP_ACK_TOPIC)
         }
     finally:
         returncode = stop(proc, signal.SIGINT)
@@ -187,8 +188,10 @@ def test_sigterm_finalizes_and_names_can_be_remapped(node, tmp_path):
     )
     try:
         wait_for(
-            lambda: ("rec_term", "/recording_test") in node.get_node_names_and_namespaces()
-            and "recording to" in log.read_text(),
+            lambda: (
+                ("rec_term", "/recording_test") in node.get_node_names_and_namespaces()
+                and "recording to" in log.read_text()
+            ),
             30.0,
             "the remapped node",
         )

@@ -38,7 +38,7 @@ from mcap.reader import NonSeekingReader, make_reader  # noqa: E402
 
 with warnings.catch_warnings():  # the module warns that it is deprecated (it still works)
     warnings.simplefilter("ignore", DeprecationWarning)
-    from mcap_ros2.reader import read_ros2_messages  # noqa: E402
+    from mcap_ros2.reader import read_ros2_messages
 from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.rosbag2 import Reader as Rosbag2Reader  # noqa: E402
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String  # noqa: E402
@@ -50,7 +50,13 @@ pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning"
 
 RELIABLE = qos_profile_dict(history="keep_last", depth=100, reliability="reliable", durability="volatile")
 LATCHED = qos_profile_dict(
-    history=3, depth=0, reliability=1, durability=1, deadline_ns=None, lifespan_ns=None, liveliness_lease_duration_ns=None
+    history=3,
+    depth=0,
+    reliability=1,
+    durability=1,
+    deadline_ns=None,
+    lifespan_ns=None,
+    liveliness_lease_duration_ns=None,
 )
 T0 = 1_700_000_000_000_000_000
 
@@ -86,7 +92,9 @@ def sample_messages():
     for k in range(3):
         c = lss_msgs.ControlCommand(substructure=1, step=10 + k, u=-0.125 * k, law="pd_consensus")
         msgs.append(("/lss/substructure_1/control", "lss_msgs/msg/ControlCommand", c))
-        msgs.append(("/lss/assembly_manager/step_ack", "lss_msgs/msg/StepAck", lss_msgs.StepAck(step=10 + k, finish=k == 2)))
+        msgs.append(
+            ("/lss/assembly_manager/step_ack", "lss_msgs/msg/StepAck", lss_msgs.StepAck(step=10 + k, finish=k == 2))
+        )
     msgs.append(("/chatter", "std_msgs/msg/String", String(data="héllo wörld")))
     arr = Float64MultiArray(data=[1.0, -2.5, 3.25])
     arr.layout.dim = [MultiArrayDimension(label="x", size=3, stride=3)]
@@ -164,7 +172,11 @@ def test_metadata_yaml_counts_and_rosbags_metadata_parser(tmp_path):
         assert {c.topic: c.msgcount for c in reader.connections} == expected
         conn = next(c for c in reader.connections if c.topic == "/lss/assembly_state")
         qos = conn.ext.offered_qos_profiles[0]
-        assert (qos.history.name, qos.reliability.name, qos.durability.name) == ("UNKNOWN", "RELIABLE", "TRANSIENT_LOCAL")
+        assert (qos.history.name, qos.reliability.name, qos.durability.name) == (
+            "UNKNOWN",
+            "RELIABLE",
+            "TRANSIENT_LOCAL",
+        )
         assert (qos.deadline.sec, qos.deadline.nsec) == (9223372036, 854775807)
         assert sum(1 for _ in reader.messages()) == len(msgs)
 
@@ -324,9 +336,8 @@ def test_sigkill_leaves_a_bag_readable_after_reindex(tmp_path):
     # ... the cut one has no footer, so seeking readers refuse it ...
     with pytest.raises(Exception):
         list(read_ros2_messages(str(cut)))
-    with pytest.raises(Exception):
-        with Rosbag2Reader(cut) as reader:
-            list(reader.messages())
+    with pytest.raises(Exception), Rosbag2Reader(cut) as reader:
+        list(reader.messages())
     # ... but a linear reader gets every complete chunk: all flushed messages.
     with open(cut, "rb") as handle, pytest.raises(Exception):
         for _, _, message in NonSeekingReader(handle).iter_messages(log_time_order=False):
@@ -336,7 +347,9 @@ def test_sigkill_leaves_a_bag_readable_after_reindex(tmp_path):
     info = reindex(bag)
     assert info["message_count"] == n == sum(f["message_count"] for f in info["files"])
     assert info["relative_file_paths"] == [p.name for p in paths]
-    assert info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"] == [qos_profile_dict(depth=10)]
+    assert info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"] == [
+        qos_profile_dict(depth=10)
+    ]
     assert read_metadata(bag) == info
     got = [m.ros_msg.data for path in paths for m in read_ros2_messages(str(path))]
     assert got == [f"m{i}" for i in range(n)]

@@ -1,4 +1,5 @@
 """Make the reference oracle importable as ``import dense_mdma``."""
+
 import os
 import sys
 

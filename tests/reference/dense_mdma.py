@@ -15,6 +15,7 @@ Conventions (MODEL.md sections 2-4):
 Public API: truss_bay13, mdma_model, tdma_model, frequencies, simulate
 (plus helpers such as simulate_general, expansion_matrix, static_tip_deflection).
 """
+
 from __future__ import annotations
 
 import math
@@ -26,17 +27,17 @@ import scipy.linalg as sla
 # --------------------------------------------------------------------------
 # Table 1 parameters
 # --------------------------------------------------------------------------
-E_YOUNG = 70e9          # Pa
-RHO = 2700.0            # kg/m^3
-AREA = 1e-4             # m^2
-BAY = 1.5               # m
+E_YOUNG = 70e9  # Pa
+RHO = 2700.0  # kg/m^3
+AREA = 1e-4  # m^2
+BAY = 1.5  # m
 N_BAYS = 13
-N_FRAMES = N_BAYS + 1   # 14
+N_FRAMES = N_BAYS + 1  # 14
 N_CORNERS = 4
-N_NODES = N_FRAMES * N_CORNERS   # 56
-NDOF_SUB = 3 * N_NODES           # 168
-SUB_LENGTH = N_BAYS * BAY        # 19.5 m
-BETA_DAMP = 0.002                # C = beta K
+N_NODES = N_FRAMES * N_CORNERS  # 56
+NDOF_SUB = 3 * N_NODES  # 168
+SUB_LENGTH = N_BAYS * BAY  # 19.5 m
+BETA_DAMP = 0.002  # C = beta K
 ROOT_FRAME = 0
 TIP_FRAME = 13
 SENSOR_FRAME = 7
@@ -73,16 +74,16 @@ def local_coords():
 def rod_list():
     """List of (frame_a, corner_a, frame_b, corner_b) for the 174 rods."""
     rods = []
-    for f in range(N_FRAMES - 1):                      # longerons: 52
+    for f in range(N_FRAMES - 1):  # longerons: 52
         for c in range(4):
             rods.append((f, c, f + 1, c))
-    for f in range(N_FRAMES):                          # battens: 56
+    for f in range(N_FRAMES):  # battens: 56
         for c in range(4):
             rods.append((f, c, f, (c + 1) % 4))
-    for f in range(N_FRAMES - 1):                      # side diagonals: 52
+    for f in range(N_FRAMES - 1):  # side diagonals: 52
         for c in range(4):
             rods.append((f, c, f + 1, (c + 1) % 4))
-    for f in range(N_FRAMES):                          # frame diagonals: 14
+    for f in range(N_FRAMES):  # frame diagonals: 14
         rods.append((f, 0, f, 2))
     assert len(rods) == 174
     return rods
@@ -112,7 +113,7 @@ def truss_bay13():
     K = np.zeros((NDOF_SUB, NDOF_SUB))
     Mc = np.zeros((NDOF_SUB, NDOF_SUB))
     Ml = np.zeros((NDOF_SUB, NDOF_SUB))
-    for (fa, ca, fb, cb) in rod_list():
+    for fa, ca, fb, cb in rod_list():
         a, b = local_node(fa, ca), local_node(fb, cb)
         k, mc, _ = rod_element(X[a], X[b], lumped=False)
         _, ml, _ = rod_element(X[a], X[b], lumped=True)
@@ -122,8 +123,7 @@ def truss_bay13():
                 K[idx[i], idx[j]] += k[i, j]
                 Mc[idx[i], idx[j]] += mc[i, j]
                 Ml[idx[i], idx[j]] += ml[i, j]
-    return {"K": K, "M_consistent": Mc, "M_lumped": Ml, "C": BETA_DAMP * K,
-            "coords": X}
+    return {"K": K, "M_consistent": Mc, "M_lumped": Ml, "C": BETA_DAMP * K, "coords": X}
 
 
 def total_mass(M):
@@ -152,11 +152,11 @@ def mdma_model(n, mass="consistent"):
     N = NDOF_SUB * n
     Phi = np.zeros((12 * n, N))
     row = 0
-    for c in range(4):                     # boundary u(1, frame 0, c) = 0
+    for c in range(4):  # boundary u(1, frame 0, c) = 0
         for comp in range(3):
             Phi[row, mdma_dof(1, ROOT_FRAME, c, comp)] = 1.0
             row += 1
-    for s in range(1, n):                  # u(s,13,c) - u(s+1,0,c) = 0
+    for s in range(1, n):  # u(s,13,c) - u(s+1,0,c) = 0
         for c in range(4):
             for comp in range(3):
                 Phi[row, mdma_dof(s, TIP_FRAME, c, comp)] = 1.0
@@ -195,14 +195,14 @@ def tdma_model(n, mass="consistent"):
     Kf = np.zeros((nfull, nfull))
     Mf = np.zeros((nfull, nfull))
     for s in range(1, n + 1):
-        for (fa, ca, fb, cb) in rod_list():
+        for fa, ca, fb, cb in rod_list():
             a = tdma_global_node(s, fa, ca)
             b = tdma_global_node(s, fb, cb)
             k, m, _ = rod_element(Xg[a], Xg[b], lumped=lumped)
-            idx = np.r_[3 * a:3 * a + 3, 3 * b:3 * b + 3]
+            idx = np.r_[3 * a : 3 * a + 3, 3 * b : 3 * b + 3]
             Kf[np.ix_(idx, idx)] += k
             Mf[np.ix_(idx, idx)] += m
-    keep = np.arange(12, nfull)            # delete root frame (nodes 0..3)
+    keep = np.arange(12, nfull)  # delete root frame (nodes 0..3)
     K = Kf[np.ix_(keep, keep)]
     M = Mf[np.ix_(keep, keep)]
     return {"M": M, "C": BETA_DAMP * K, "K": K, "n": n, "ndof": nfull - 12}
@@ -244,7 +244,7 @@ def _mdma_pairs_coords(n):
     pairs, coords = [], []
     for s in range(1, n + 1):
         off = N_NODES * (s - 1)
-        for (fa, ca, fb, cb) in rod_list():
+        for fa, ca, fb, cb in rod_list():
             pairs.append((off + local_node(fa, ca), off + local_node(fb, cb)))
         coords.append(X + np.array([(s - 1) * SUB_LENGTH, 0.0, 0.0]))
     return np.array(pairs), np.vstack(coords)
@@ -259,7 +259,7 @@ def _tdma_pairs_coords(n):
             for c in range(4):
                 y, z = CORNER_YZ[c]
                 coords[tdma_global_node(s, f, c)] = ((s - 1) * SUB_LENGTH + BAY * f, y, z)
-        for (fa, ca, fb, cb) in rod_list():
+        for fa, ca, fb, cb in rod_list():
             pairs.append((tdma_global_node(s, fa, ca), tdma_global_node(s, fb, cb)))
     return np.array(pairs), coords
 
@@ -329,10 +329,8 @@ def selection(n, method):
         ndof, fn = NDOF_SUB * n, mdma_dof
     else:
         ndof, fn = 156 * n, tdma_dof
-    Ssens = np.column_stack([_frame_vector(n, s, SENSOR_FRAME, fn, ndof)
-                             for s in range(1, n + 1)])
-    Stip = np.column_stack([_frame_vector(n, s, TIP_FRAME, fn, ndof)
-                            for s in range(1, n + 1)])
+    Ssens = np.column_stack([_frame_vector(n, s, SENSOR_FRAME, fn, ndof) for s in range(1, n + 1)])
+    Stip = np.column_stack([_frame_vector(n, s, TIP_FRAME, fn, ndof) for s in range(1, n + 1)])
     return Ssens, Stip
 
 
@@ -363,9 +361,19 @@ def chung_hulbert(rho_inf):
     return am, af, gamma, beta
 
 
-def simulate_general(n, t_end, h=0.01, rho_inf=0.9, method="mdma",
-                     tip_load=0.0, closed_loop=False, w_ampl=W_AMPL,
-                     w_duration=W_DURATION, mass="consistent", gains=None):
+def simulate_general(
+    n,
+    t_end,
+    h=0.01,
+    rho_inf=0.9,
+    method="mdma",
+    tip_load=0.0,
+    closed_loop=False,
+    w_ampl=W_AMPL,
+    w_duration=W_DURATION,
+    mass="consistent",
+    gains=None,
+):
     """Integrate the stage-n structure from rest.
 
     Open loop: constant `tip_load` (N, total, z) on every substructure's tip
@@ -388,11 +396,11 @@ def simulate_general(n, t_end, h=0.01, rho_inf=0.9, method="mdma",
     Ssens, Stip = selection(n, method)
     Gy, Gv = consensus_gains(n, **(gains or {}))
 
-    steps = int(round(t_end / h))
+    steps = round(t_end / h)
     # constant part of the load and the actuator / disturbance distribution
     F_open = Stip @ np.full(n, tip_load) if tip_load else np.zeros(N)
-    B = Ssens                    # nodal force = -B U
-    D = Stip[:, n - 1]           # nodal force = D W
+    B = Ssens  # nodal force = -B U
+    D = Stip[:, n - 1]  # nodal force = D W
 
     def force(k, U):
         F = F_open.copy()
@@ -411,15 +419,13 @@ def simulate_general(n, t_end, h=0.01, rho_inf=0.9, method="mdma",
     S = (1.0 - am) * M + (1.0 - af) * gamma * h * C + (1.0 - af) * beta * h * h * K
     # right-hand side top = F - K q0 - Gvv v0 - Gaa a0
     Gvv = C + (1.0 - af) * h * K
-    Gaa = am * M + (1.0 - af) * (1.0 - gamma) * h * C \
-        + (1.0 - af) * h * h * (0.5 - beta) * K
-    Gtop = np.hstack([K, Gvv, Gaa])                      # N x 3N
+    Gaa = am * M + (1.0 - af) * (1.0 - gamma) * h * C + (1.0 - af) * h * h * (0.5 - beta) * K
+    Gtop = np.hstack([K, Gvv, Gaa])  # N x 3N
     if m:
-        sc = float(np.max(np.abs(np.diag(S))))           # constraint row scale
+        sc = float(np.max(np.abs(np.diag(S))))  # constraint row scale
         A = np.block([[S, sc * Phi.T], [sc * Phi, np.zeros((m, m))]])
         # Phi q1 = 0 -> beta h^2 Phi a1 = -Phi (q0 + h v0 + h^2 (1/2-beta) a0)
-        Gcon = (sc / (beta * h * h)) * np.hstack(
-            [Phi, h * Phi, h * h * (0.5 - beta) * Phi])  # m x 3N
+        Gcon = (sc / (beta * h * h)) * np.hstack([Phi, h * Phi, h * h * (0.5 - beta) * Phi])  # m x 3N
         G = np.vstack([Gtop, Gcon])
     else:
         A = S
@@ -470,9 +476,20 @@ def simulate_general(n, t_end, h=0.01, rho_inf=0.9, method="mdma",
         U = control(q, v)
         F = force(k + 1, U)
         record(k + 1, q, v, U)
-    return {"t": t, "tip_z": tip, "y": y, "ydot": yd, "u": uu,
-            "constraint_residual": res, "q_final": q, "v_final": v,
-            "n": n, "h": h, "rho_inf": rho_inf, "method": method}
+    return {
+        "t": t,
+        "tip_z": tip,
+        "y": y,
+        "ydot": yd,
+        "u": uu,
+        "constraint_residual": res,
+        "q_final": q,
+        "v_final": v,
+        "n": n,
+        "h": h,
+        "rho_inf": rho_inf,
+        "method": method,
+    }
 
 
 CASES = {
@@ -496,8 +513,9 @@ def simulate(case, h=0.01, rho_inf=0.9, t_end=None, method="mdma", **kw):
         mt = re.fullmatch(r"([vc])(\d+)", case)
         if not mt:
             raise ValueError(case)
-        spec = dict(n=int(mt.group(2)), tip_load=0.5 if mt.group(1) == "v" else 0.0,
-                    closed_loop=mt.group(1) == "c", t_end=30.0)
+        spec = dict(
+            n=int(mt.group(2)), tip_load=0.5 if mt.group(1) == "v" else 0.0, closed_loop=mt.group(1) == "c", t_end=30.0
+        )
     if t_end is not None:
         spec["t_end"] = t_end
     spec.update(kw)
@@ -509,7 +527,7 @@ def simulate(case, h=0.01, rho_inf=0.9, t_end=None, method="mdma", **kw):
 def static_tip_deflection(n, tip_load):
     """Static mean tip z of each substructure under tip_load on every tip frame."""
     mod = tdma_model(n)
-    Ssens, Stip = selection(n, "tdma")
+    _Ssens, Stip = selection(n, "tdma")
     F = Stip @ np.full(n, tip_load)
     q = np.linalg.solve(mod["K"], F)
     return Stip.T @ q

@@ -10,10 +10,9 @@ import os
 import subprocess
 import sys
 
+import dense_mdma
 import numpy as np
 import pytest
-
-import dense_mdma
 
 LSS = [sys.executable, "-m", "lss_cli.main"]
 
@@ -32,7 +31,9 @@ def env(isolated_db):
 @pytest.mark.parametrize("mass", ["consistent", "lumped"])
 @pytest.mark.parametrize("method", ["mdma", "tdma"])
 def test_lss_modes_agrees_with_the_reference_to_1e6(env, mass, method):
-    out = json.loads(_lss("modes", "--stages", "1-6", "--count", "6", "--method", method, "--mass", mass, "--json", env=env))
+    out = json.loads(
+        _lss("modes", "--stages", "1-6", "--count", "6", "--method", method, "--mass", mass, "--json", env=env)
+    )
     assert [s["stage"] for s in out["stages"]] == list(range(1, 7))
     for row in out["stages"]:
         ref = dense_mdma.frequencies(row["stage"], 6, "mdma", mass)

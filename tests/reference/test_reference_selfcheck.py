@@ -1,10 +1,10 @@
 """Self checks of the dense reference oracle against independent facts."""
+
 import math
 
+import dense_mdma as ref
 import numpy as np
 import pytest
-
-import dense_mdma as ref
 
 
 @pytest.fixture(scope="module")
@@ -17,14 +17,12 @@ def test_rod_counts_and_lengths():
     rods = ref.rod_list()
     assert len(rods) == 174
     X = ref.local_coords()
-    L = np.array([np.linalg.norm(X[ref.local_node(fb, cb)] - X[ref.local_node(fa, ca)])
-                  for fa, ca, fb, cb in rods])
+    L = np.array([np.linalg.norm(X[ref.local_node(fb, cb)] - X[ref.local_node(fa, ca)]) for fa, ca, fb, cb in rods])
     assert np.sum(np.isclose(L, 1.5)) == 52 + 56
     assert np.sum(np.isclose(L, 1.5 * math.sqrt(2))) == 52 + 14
     assert abs(1.5 * math.sqrt(2) - 2.1213) < 1e-4
     # no rod repeated
-    assert len({tuple(sorted((ref.local_node(a, b), ref.local_node(c, d))))
-                for a, b, c, d in rods}) == 174
+    assert len({tuple(sorted((ref.local_node(a, b), ref.local_node(c, d)))) for a, b, c, d in rods}) == 174
 
 
 @pytest.mark.parametrize("key", ["M_consistent", "M_lumped"])
@@ -32,8 +30,7 @@ def test_mass(sub, key):
     assert sub[key].shape == (168, 168)
     assert ref.total_mass(sub[key]) == pytest.approx(81.5419, abs=1e-4)
     # independent: rho A sum(L) = 2700 * 1e-4 * (108 * 1.5 + 66 * 1.5 sqrt 2)
-    assert ref.total_mass(sub[key]) == pytest.approx(
-        2700 * 1e-4 * (108 * 1.5 + 66 * 1.5 * math.sqrt(2)), rel=1e-13)
+    assert ref.total_mass(sub[key]) == pytest.approx(2700 * 1e-4 * (108 * 1.5 + 66 * 1.5 * math.sqrt(2)), rel=1e-13)
 
 
 def test_symmetry(sub):
@@ -54,7 +51,9 @@ def test_six_rigid_body_modes(sub):
     X = ref.local_coords()
     R = []
     for d in range(3):
-        u = np.zeros((56, 3)); u[:, d] = 1.0; R.append(u.ravel())
+        u = np.zeros((56, 3))
+        u[:, d] = 1.0
+        R.append(u.ravel())
     for axis in np.eye(3):
         R.append(np.cross(axis, X).ravel())
     R = np.array(R).T
@@ -105,9 +104,9 @@ def test_first_frequency_stage1():
     assert f[0] == pytest.approx(2.73297, rel=1e-5)
     assert ref.frequencies(1, 1, method="tdma")[0] == pytest.approx(2.73297, rel=1e-5)
     # Euler-Bernoulli cantilever (EI from the 4 longerons) is stiffer, within 5 %
-    EI = 70e9 * 4 * 1e-4 * 0.75 ** 2
+    EI = 70e9 * 4 * 1e-4 * 0.75**2
     mu = 81.5419 / 19.5
-    f_eb = 1.8751 ** 2 / (2 * math.pi) * math.sqrt(EI / (mu * 19.5 ** 4))
+    f_eb = 1.8751**2 / (2 * math.pi) * math.sqrt(EI / (mu * 19.5**4))
     assert 0.93 < f[0] / f_eb < 1.0
 
 
@@ -120,7 +119,7 @@ def test_mdma_tdma_frequencies_agree(mass):
         assert np.max(np.abs(fm - ft) / ft) < 1e-9
         raw = ref.frequencies(n, 3, method="tdma", mass=mass, refine=False)
         assert np.max(np.abs(raw - ft) / ft) < 1e-7
-        assert fm[0] < prev          # F18: falls with every stage
+        assert fm[0] < prev  # F18: falls with every stage
         prev = fm[0]
 
 
@@ -176,7 +175,7 @@ def test_c5_mdma_vs_tdma_short():
         peak = np.max(np.abs(b[key]))
         assert peak > 0
         assert np.max(np.abs(a[key] - b[key])) < 1e-7 * peak
-    assert np.all(a["u"][0] == 0)              # at rest, y = ydot = 0
+    assert np.all(a["u"][0] == 0)  # at rest, y = ydot = 0
     # U = Kp y + Kd ydot + consensus terms, recomputed from the outputs
     Gy, Gv = ref.consensus_gains(5)
     assert np.allclose(a["u"], a["y"] @ Gy.T + a["ydot"] @ Gv.T, rtol=1e-12, atol=1e-15)
@@ -191,13 +190,13 @@ def test_static_limit_stage1():
     static = ref.static_tip_deflection(1, P)[0]
     # independent: the MDMA saddle-point static solve gives the same
     mod = ref.mdma_model(1)
-    Ssens, Stip = ref.selection(1, "mdma")
+    _Ssens, Stip = ref.selection(1, "mdma")
     A = np.block([[mod["K"], mod["Phi"].T], [mod["Phi"], np.zeros((12, 12))]])
     q = np.linalg.solve(A, np.r_[Stip[:, 0] * P, np.zeros(12)])[:168]
     assert Stip[:, 0] @ q == pytest.approx(static, rel=1e-9)
     # Euler-Bernoulli P L^3 / 3 EI (plus shear flexibility): same order, larger
-    EI = 70e9 * 4 * 1e-4 * 0.75 ** 2
-    assert 1.0 < static / (P * 19.5 ** 3 / (3 * EI)) < 1.2
+    EI = 70e9 * 4 * 1e-4 * 0.75**2
+    assert 1.0 < static / (P * 19.5**3 / (3 * EI)) < 1.2
     late = r["t"] >= 15.0
     assert np.mean(r["tip_z"][late, 0]) == pytest.approx(static, rel=0.02)
     assert r["tip_z"][-1, 0] == pytest.approx(static, rel=0.02)

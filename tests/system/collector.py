@@ -12,11 +12,11 @@ class Collector:
 
     def __init__(self, domain: int, n: int):
         import rclpy
+        from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
         from lss_ros import ros_graph
-        from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
 
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain)
@@ -24,8 +24,12 @@ class Collector:
         qos = ros_graph.qos_profiles()
         from rclpy.qos import QoSProfile
 
-        deep = QoSProfile(history=qos["measurement"].history, depth=100000, reliability=qos["measurement"].reliability,
-                          durability=qos["measurement"].durability)
+        deep = QoSProfile(
+            history=qos["measurement"].history,
+            depth=100000,
+            reliability=qos["measurement"].reliability,
+            durability=qos["measurement"].durability,
+        )
         self.measurements = {}
         self.commands = {}
         self.duplicates = defaultdict(int)
@@ -34,11 +38,15 @@ class Collector:
         for i in range(1, n + 1):
             self.node.create_subscription(SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep)
             self.node.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep)
-        self.node.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.states.append, qos["assembly_state"])
+        self.node.create_subscription(
+            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.states.append, qos["assembly_state"]
+        )
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.diagnostics = []
-        self.node.create_subscription(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self.diagnostics.append, qos["diagnostics"])
+        self.node.create_subscription(
+            DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self.diagnostics.append, qos["diagnostics"]
+        )
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)

@@ -5,12 +5,12 @@ import time
 
 import numpy as np
 import pytest
-
 from collector import Collector
 from conftest import node_cmd, pids_alive, ros_env, write_params
-from lss_core.plan import load_plan
-from lss_core.offline import simulate_plan
+
 from lss_cli.run_config import manager_parameters, plant_parameters
+from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan
 
 C5_SHORT = """
 plan:
@@ -41,19 +41,35 @@ def _run(tmp_path, domain, processes, plan_text, deploy, env_db):
 
     db = open_database(env_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
-    params = write_params(tmp_path / "params.yaml", {
-        "/lss/plant": plant_parameters(plan, database=str(env_db)),
-        "/lss/assembly_manager": manager_parameters(str(plan_file), database=str(env_db), deploy=deploy,
-                                                    summary=str(tmp_path / "summary.json")),
-    })
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "/lss/plant": plant_parameters(plan, database=str(env_db)),
+            "/lss/assembly_manager": manager_parameters(
+                str(plan_file), database=str(env_db), deploy=deploy, summary=str(tmp_path / "summary.json")
+            ),
+        },
+    )
     env = ros_env(domain, LSS_DATABASE=env_db)
     collector = Collector(domain, len(plan.stages))
     try:
         if deploy == "composed":
-            procs = [processes.start(node_cmd("sim_node.container", "--params-file", str(params)), env, tmp_path / "container.log")]
+            procs = [
+                processes.start(
+                    node_cmd("sim_node.container", "--params-file", str(params)), env, tmp_path / "container.log"
+                )
+            ]
         else:
-            procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
-                     processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log")]
+            procs = [
+                processes.start(
+                    node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"
+                ),
+                processes.start(
+                    node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)),
+                    env,
+                    tmp_path / "manager.log",
+                ),
+            ]
         deadline = time.monotonic() + 120
         while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -74,7 +90,7 @@ def _assert_equal_to_offline(offline, col, rtol=1e-9):
             if np.isnan(offline.y[k, i]):
                 assert (k, i + 1) not in col.measurements
                 continue
-            stage, y, ydot, tip_z = col.measurements[(k, i + 1)]
+            _stage, y, ydot, tip_z = col.measurements[(k, i + 1)]
             scale_y = np.nanmax(np.abs(offline.y))
             assert abs(y - offline.y[k, i]) <= rtol * scale_y, (k, i)
             assert abs(ydot - offline.ydot[k, i]) <= rtol * np.nanmax(np.abs(offline.ydot)), (k, i)
@@ -86,7 +102,7 @@ def _assert_equal_to_offline(offline, col, rtol=1e-9):
 
 @pytest.mark.parametrize("deploy", ["process", "composed"])
 def test_distributed_c5_equals_the_offline_closed_loop(tmp_path, domain, processes, isolated_db, deploy):
-    plan, offline, col, summary = _run(tmp_path, domain, processes, C5_SHORT, deploy, isolated_db)
+    _plan, offline, col, summary = _run(tmp_path, domain, processes, C5_SHORT, deploy, isolated_db)
     assert len(col.measurements) == offline.y.size and len(col.commands) == offline.u.size
     assert not col.duplicates
     _assert_equal_to_offline(offline, col)
@@ -95,7 +111,7 @@ def test_distributed_c5_equals_the_offline_closed_loop(tmp_path, domain, process
 
 
 def test_a_substructure_appended_mid_run_gets_its_controller_and_neighbours(tmp_path, domain, processes, isolated_db):
-    plan, offline, col, summary = _run(tmp_path, domain, processes, GROW, "process", isolated_db)
+    _plan, offline, col, summary = _run(tmp_path, domain, processes, GROW, "process", isolated_db)
     assert list(offline.stage_start_step) == [0, 51, 102]
     _assert_equal_to_offline(offline, col)
     # The neighbour lists grew with the structure, ending with a chain of three.
@@ -126,21 +142,31 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
     plan = load_plan(str(plan_file), sequences=db.sequence)
     plant = plant_parameters(plan, database=str(isolated_db), timeout_policy="zero", command_timeout=0.2)
     plant["startup_timeout"] = 0.5
-    params = write_params(tmp_path / "params.yaml", {
-        "/lss/plant": plant,
-        "/lss/assembly_manager": manager_parameters(str(plan_file), database=str(isolated_db), deploy="none",
-                                                    summary=str(tmp_path / "summary.json")),
-    })
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "/lss/plant": plant,
+            "/lss/assembly_manager": manager_parameters(
+                str(plan_file), database=str(isolated_db), deploy="none", summary=str(tmp_path / "summary.json")
+            ),
+        },
+    )
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     collector = Collector(domain, 5)
     try:
-        procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log")]
+        procs = [
+            processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log")
+        ]
         # /diagnostics is volatile: let the collector discover the plant before the run starts.
         deadline = time.monotonic() + 30
         while collector.node.count_publishers(ros_graph.DIAGNOSTICS_TOPIC) < 1 and time.monotonic() < deadline:
             time.sleep(0.1)
         time.sleep(0.5)
-        procs.append(processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"))
+        procs.append(
+            processes.start(
+                node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
+            )
+        )
         deadline = time.monotonic() + 60
         while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -158,14 +184,14 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
     # With every command replaced by zero, the run is the open loop.
     open_loop = simulate_plan(replace(plan, controller=replace(plan.controller, enabled=False)), db.load_model)
     assert not collector.commands
-    for (k, i), (stage, y, ydot, tip_z) in collector.measurements.items():
+    for (k, i), (_stage, y, _ydot, _tip_z) in collector.measurements.items():
         assert abs(y - open_loop.y[k, i - 1]) <= 1e-9 * np.abs(open_loop.y).max()
     assert len(collector.measurements) == open_loop.y.size
 
 
 def test_a_plan_with_another_law_and_parameters_runs_distributed_as_offline(tmp_path, domain, processes, isolated_db):
     text = C5_SHORT.replace("t_end: 2.5", "t_end: 0.5").replace("law: pd_consensus}", "law: dvf, params: {gain: 20.0}}")
-    plan, offline, col, summary = _run(tmp_path, domain, processes, text, "process", isolated_db)
+    _plan, offline, col, _summary = _run(tmp_path, domain, processes, text, "process", isolated_db)
     steps, n = offline.u.shape
     for k in range(steps):
         for i in range(n):

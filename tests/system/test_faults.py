@@ -9,7 +9,6 @@ import sys
 import time
 
 import numpy as np
-
 from collector import Collector
 from conftest import node_cmd, ros_env, write_params
 from test_lss_run import processes_in_domain
@@ -37,8 +36,13 @@ def _lss_run(tmp_path, domain, isolated_db, plan_text, *extra):
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(plan_text)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), "--out", str(out), *extra],
-                            env=ros_env(domain, LSS_DATABASE=isolated_db), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), "--out", str(out), *extra],
+        env=ros_env(domain, LSS_DATABASE=isolated_db),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     return proc, out
 
 
@@ -89,7 +93,7 @@ def test_a_killed_controller_makes_the_plant_apply_its_policy_and_go_on(tmp_path
     assert noticed, log
     assert 1.0 <= float(noticed.group(2)) < 2.0  # command_timeout = 1 s, checked every 5 ms
     assert json.loads((out / "summary.json").read_text())["steps"] == 2001
-    cmds, steps = _bag(out)
+    cmds, _steps = _bag(out)
     lost = int(noticed.group(1))
     assert max(cmds[3]) == lost - 1 and max(cmds[2]) == 2000  # 3 fell silent, the others went on to the end
 
@@ -122,23 +126,28 @@ def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, is
 
 def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, domain, processes, isolated_db):
     import rclpy
+    from lss_msgs.msg import ControlCommand
     from rclpy.context import Context
 
-    from lss_ros import ros_graph
-    from lss_msgs.msg import ControlCommand
-    from lss_core.database import open_database
-    from lss_core.plan import load_plan
-    from lss_core.offline import simulate_plan
     from lss_cli.run_config import manager_parameters, plant_parameters
+    from lss_core.database import open_database
+    from lss_core.offline import simulate_plan
+    from lss_core.plan import load_plan
+    from lss_ros import ros_graph
 
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(PLAN.format(t_end=3.0, respawn="false"))
     db = open_database(isolated_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
-    params = write_params(tmp_path / "params.yaml", {
-        "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
-        "/lss/assembly_manager": manager_parameters(str(plan_file), database=str(isolated_db), summary=str(tmp_path / "s.json")),
-    })
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
+            "/lss/assembly_manager": manager_parameters(
+                str(plan_file), database=str(isolated_db), summary=str(tmp_path / "s.json")
+            ),
+        },
+    )
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     col = Collector(domain, 5)
     ctx = Context()
@@ -146,15 +155,21 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
     rogue = rclpy.create_node("rogue", context=ctx)
     pub = rogue.create_publisher(ControlCommand, ros_graph.control_topic(2), ros_graph.qos_profiles()["control"])
     try:
-        procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
-                 processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log")]
+        procs = [
+            processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+            processes.start(
+                node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
+            ),
+        ]
         sent = 0
         deadline = time.monotonic() + 120
         while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
             k = max(col.latest_step(), 0)
-            for msg in (ControlCommand(substructure=2, step=k, u=float("nan"), law="rogue"),
-                        ControlCommand(substructure=4, step=k, u=1.0, law="rogue"),
-                        ControlCommand(substructure=2, step=0, u=5.0, law="rogue") if k > 5 else None):
+            for msg in (
+                ControlCommand(substructure=2, step=k, u=float("nan"), law="rogue"),
+                ControlCommand(substructure=4, step=k, u=1.0, law="rogue"),
+                ControlCommand(substructure=2, step=0, u=5.0, law="rogue") if k > 5 else None,
+            ):
                 if msg is not None:
                     pub.publish(msg)
                     sent += 1
@@ -166,7 +181,7 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
         rogue.destroy_node()
         ctx.try_shutdown()
     off = simulate_plan(plan, db.load_model)
-    for (k, i), (stage, y, ydot, tip_z) in col.measurements.items():
+    for (k, i), (_stage, y, _ydot, _tip_z) in col.measurements.items():
         assert abs(y - off.y[k, i - 1]) <= 1e-9 * np.abs(off.y).max()
     counters = {}
     for d in col.diagnostics:
@@ -175,7 +190,9 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
                 if kv.key.startswith("rejected_"):
                     counters[kv.key] = max(counters.get(kv.key, 0), int(kv.value))
     assert sent > 30
-    assert counters["rejected_nonfinite"] > 0 and counters["rejected_substructure"] > 0 and counters["rejected_stale"] > 0
+    assert (
+        counters["rejected_nonfinite"] > 0 and counters["rejected_substructure"] > 0 and counters["rejected_stale"] > 0
+    )
 
 
 def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
@@ -184,12 +201,12 @@ def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
     proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"))
     _wait_for_steps(domain)
     os.kill(_pid_of(r"sim_node.plant_node import main|bin/plant ", domain), signal.SIGKILL)
-    text, _ = proc.communicate(timeout=120)
+    _text, _ = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert "the plant is gone" in (out / "launch.log").read_text()
     counts = {}
     with AnyReader([out / "bag"]) as reader:
-        for con, _, raw in reader.messages():
+        for con, _, _raw in reader.messages():
             counts[con.topic] = counts.get(con.topic, 0) + 1
     assert counts["/lss/substructure_1/measurement"] > 100
     assert processes_in_domain(domain) == []
@@ -204,8 +221,13 @@ def test_bad_input_fails_before_anything_starts(tmp_path, domain, isolated_db):
     for name, (text, expected) in cases.items():
         path = tmp_path / name
         path.write_text(text)
-        res = subprocess.run([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(path), "--out", str(tmp_path / name[:-5])],
-                             env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=60)
+        res = subprocess.run(
+            [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(path), "--out", str(tmp_path / name[:-5])],
+            env=ros_env(domain, LSS_DATABASE=isolated_db),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert res.returncode == 2 and expected in res.stderr and name in res.stderr, (name, res.stderr)
         assert not (tmp_path / name[:-5] / "launch.log").exists()
     assert processes_in_domain(domain) == []

@@ -5,13 +5,13 @@ import sys
 import time
 
 import numpy as np
-
 from collector import Collector
 from conftest import node_cmd, ros_env, write_params
-from lss_core.database import open_database
-from lss_core.plan import load_plan
-from lss_core.offline import simulate_plan
+
 from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
+from lss_core.database import open_database
+from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan
 
 PLAN = """
 plan:
@@ -31,20 +31,28 @@ def _start(tmp_path, domain, processes, isolated_db, t_end, swaps, deploy="proce
     plan_file.write_text(PLAN.format(t_end=t_end, swaps=swaps or "    []"))
     db = open_database(isolated_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
-    params = write_params(tmp_path / "params.yaml", {
-        "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
-        "/lss/assembly_manager": manager_parameters(str(plan_file), database=str(isolated_db), deploy=deploy,
-                                                    summary=str(tmp_path / "summary.json")),
-        "/lss/controller_container": controller_parameters_for(plan),
-    })
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
+            "/lss/assembly_manager": manager_parameters(
+                str(plan_file), database=str(isolated_db), deploy=deploy, summary=str(tmp_path / "summary.json")
+            ),
+            "/lss/controller_container": controller_parameters_for(plan),
+        },
+    )
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     collector = Collector(domain, 5)
     module = "sim_node.container" if deploy == "composed" else None
     if module:
         procs = [processes.start(node_cmd(module, "--params-file", str(params)), env, tmp_path / "container.log")]
     else:
-        procs = [processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
-                 processes.start(node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log")]
+        procs = [
+            processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+            processes.start(
+                node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
+            ),
+        ]
     return plan, db, collector, procs, env
 
 
@@ -57,9 +65,11 @@ def _wait(procs, timeout=120):
 
 def test_scripted_swaps_reproduce_the_offline_loop_with_the_same_swaps(tmp_path, domain, processes, isolated_db):
     """Two swaps of different substructures at the same step, and one later."""
-    swaps = ("    - {t: 1.0, substructure: 3, law: pd_local}\n"
-             "    - {t: 1.0, substructure: 1, law: dvf, params: {gain: 30.0}}\n"
-             "    - {t: 1.5, substructure: 5, law: 'off'}")
+    swaps = (
+        "    - {t: 1.0, substructure: 3, law: pd_local}\n"
+        "    - {t: 1.0, substructure: 1, law: dvf, params: {gain: 30.0}}\n"
+        "    - {t: 1.5, substructure: 5, law: 'off'}"
+    )
     plan, db, col, procs, _ = _start(tmp_path, domain, processes, isolated_db, 2.0, swaps)
     try:
         assert _wait(procs) == [0, 0], (tmp_path / "manager.log").read_text()
@@ -80,26 +90,45 @@ def test_scripted_swaps_reproduce_the_offline_loop_with_the_same_swaps(tmp_path,
     assert {laws[k][j] for k in range(steps) for j in (1, 3)} == {"pd_consensus"}
 
 
-def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_effect(tmp_path, domain, processes, isolated_db):
-    plan, db, col, procs, env = _start(tmp_path, domain, processes, isolated_db, 60.0, "")
+def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_effect(
+    tmp_path, domain, processes, isolated_db
+):
+    _plan, _db, col, procs, env = _start(tmp_path, domain, processes, isolated_db, 60.0, "")
     lss = [sys.executable, "-m", "lss_cli.main", "controller"]
     try:
         deadline = time.monotonic() + 60
         while not col.has_command_from(2) and time.monotonic() < deadline:
             time.sleep(0.1)
         for _ in range(3):  # graph discovery on a loaded machine may miss a node: ask again
-            listing = subprocess.run([*lss, "list", "--domain", str(domain)], env=env, capture_output=True, text=True, timeout=60)
+            listing = subprocess.run(
+                [*lss, "list", "--domain", str(domain)], env=env, capture_output=True, text=True, timeout=60
+            )
             if "/lss/controller_2: law pd_consensus" in listing.stdout:
                 break
         assert "/lss/controller_2: law pd_consensus" in listing.stdout, listing.stdout
-        bad = subprocess.run([*lss, "switch", "2", "no_such_law", "--strict", "--domain", str(domain)],
-                             env=env, capture_output=True, text=True, timeout=60)
+        bad = subprocess.run(
+            [*lss, "switch", "2", "no_such_law", "--strict", "--domain", str(domain)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert bad.returncode != 0 and "no_such_law" in (bad.stdout + bad.stderr)
-        same = subprocess.run([*lss, "switch", "2", "pd_consensus", "--domain", str(domain)], env=env, capture_output=True,
-                              text=True, timeout=60)
+        same = subprocess.run(
+            [*lss, "switch", "2", "pd_consensus", "--domain", str(domain)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert same.returncode == 0 and "already in place" in same.stdout
-        good = subprocess.run([*lss, "switch", "2", "pd_local", "--param", "kp=80", "--domain", str(domain)], env=env,
-                              capture_output=True, text=True, timeout=60)
+        good = subprocess.run(
+            [*lss, "switch", "2", "pd_local", "--param", "kp=80", "--domain", str(domain)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert good.returncode == 0, good.stdout + good.stderr
         effective = int(good.stdout.rsplit("effective step ", 1)[1].rstrip(")\n"))
         assert _wait(procs) == [0, 0], (tmp_path / "manager.log").read_text()
@@ -110,7 +139,7 @@ def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_
     assert {laws[k] for k in laws if k < effective} == {"pd_consensus"}
     assert {laws[k] for k in laws if k >= effective} == {"pd_local"}
     # The step of the switch is computed with the new law on the measured values.
-    stage, y, ydot, _ = col.measurements[(effective, 2)]
+    _stage, y, ydot, _ = col.measurements[(effective, 2)]
     assert abs(col.commands[(effective, 2)][0] - (80.0 * y + 5.0 * ydot)) <= 1e-12 * max(1.0, abs(y))
     steps = max(k for k, _ in col.commands) + 1
     assert len(laws) == steps  # no step missing

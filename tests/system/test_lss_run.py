@@ -42,8 +42,12 @@ def processes_in_domain(domain: int) -> list:
 def test_ctrl_c_ends_every_process_of_a_run(tmp_path, domain, isolated_db):
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "lss_cli.main", "run", "--plan", "c10", "--out", str(out), "--no-record"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lss_cli.main", "run", "--plan", "c10", "--out", str(out), "--no-record"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
     log = out / "launch.log"
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline and not (log.is_file() and "started controller 10" in log.read_text()):
@@ -68,15 +72,32 @@ def test_lss_run_c5_writes_a_summary_equal_to_the_offline_run(tmp_path, domain, 
     import numpy as np
 
     from lss_core.database import open_database
-    from lss_core.plan import load_plan
     from lss_core.offline import simulate_plan
+    from lss_core.plan import load_plan
 
     plan_file = tmp_path / "c5short.yaml"
     plan_file.write_text(C5_SHORT)
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     out = tmp_path / "run"
-    res = subprocess.run([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), "--out", str(out),
-                          "--deploy", "composed", "--no-record"], env=env, capture_output=True, text=True, timeout=180)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lss_cli.main",
+            "run",
+            "--plan",
+            str(plan_file),
+            "--out",
+            str(out),
+            "--deploy",
+            "composed",
+            "--no-record",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert res.returncode == 0, res.stdout + res.stderr + (out / "launch.log").read_text()
     summary = json.loads((out / "summary.json").read_text())
     db = open_database(isolated_db)
@@ -87,21 +108,25 @@ def test_lss_run_c5_writes_a_summary_equal_to_the_offline_run(tmp_path, domain, 
     assert processes_in_domain(domain) == []
 
 
-
 def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, domain, isolated_db, eq23_commands):
     """Read from outside with rosbags: measurements equal the offline loop, commands are Eq. 23 of them."""
     import numpy as np
     from rosbags.highlevel import AnyReader
 
     from lss_core.database import open_database
-    from lss_core.plan import load_plan
     from lss_core.offline import simulate_plan
+    from lss_core.plan import load_plan
 
     plan_file = tmp_path / "c5short.yaml"
     plan_file.write_text(C5_SHORT)
     out = tmp_path / "run"
-    res = subprocess.run([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), "--out", str(out)],
-                         env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=180)
+    res = subprocess.run(
+        [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), "--out", str(out)],
+        env=ros_env(domain, LSS_DATABASE=isolated_db),
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     meas, cmds = {}, {}
     with AnyReader([out / "bag"]) as reader:
@@ -129,9 +154,25 @@ def test_free_running_plant_is_paced_by_the_wall_clock(tmp_path, domain, isolate
     plan_file.write_text(C5_SHORT.replace("t_end: 3.0", "t_end: 2.0"))
     out = tmp_path / "run"
     t0 = time.monotonic()
-    res = subprocess.run([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), "--out", str(out),
-                          "--no-record", "--free-running", "2.0"],
-                         env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=180)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lss_cli.main",
+            "run",
+            "--plan",
+            str(plan_file),
+            "--out",
+            str(out),
+            "--no-record",
+            "--free-running",
+            "2.0",
+        ],
+        env=ros_env(domain, LSS_DATABASE=isolated_db),
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert res.returncode == 0, res.stdout + res.stderr + (out / "launch.log").read_text()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["t_end_s"] >= 2.0
@@ -143,8 +184,12 @@ def test_every_process_of_a_run_stays_on_loopback(tmp_path, domain, isolated_db)
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE")  # lss run must set it itself
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "lss_cli.main", "run", "--plan", "c5", "--out", str(out), "--no-record"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lss_cli.main", "run", "--plan", "c5", "--out", str(out), "--no-record"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
     try:
         log = out / "launch.log"
         deadline = time.monotonic() + 60

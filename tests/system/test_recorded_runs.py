@@ -46,9 +46,25 @@ def test_an_18_substructure_run_is_read_in_full_by_both_readers(tmp_path, domain
     plan = tmp_path / "c18.yaml"
     plan.write_text(C18)
     out = tmp_path / "run"
-    res = subprocess.run([sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan), "--out", str(out),
-                          "--deploy", "composed", "--no-plots"],
-                         env=ros_env(domain, LSS_DATABASE=isolated_db), capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lss_cli.main",
+            "run",
+            "--plan",
+            str(plan),
+            "--out",
+            str(out),
+            "--deploy",
+            "composed",
+            "--no-plots",
+        ],
+        env=ros_env(domain, LSS_DATABASE=isolated_db),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     a, b = _counts_rosbags(out / "bag"), _counts_mcap_ros2(out / "bag")
     assert a == b
@@ -68,11 +84,15 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_reads_after_reindex(tmp_pat
     from rosbags.highlevel import AnyReader
 
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "lss_cli.main", "run", "--plan", "c5", "--out", str(out), "--no-plots"],
-                            env=ros_env(domain, LSS_DATABASE=isolated_db), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lss_cli.main", "run", "--plan", "c5", "--out", str(out), "--no-plots"],
+        env=ros_env(domain, LSS_DATABASE=isolated_db),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
     try:
         _wait_for_steps(domain, 1500)
-        os.kill(_pid_of(r"recording.recorder_node import main|bin/recorder ", domain), signal.SIGKILL)
+        os.kill(_pid_of(r"sim_node.recorder_node import main|bin/recorder ", domain), signal.SIGKILL)
         proc.wait(240)
     finally:
         if proc.poll() is None:
@@ -80,8 +100,9 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_reads_after_reindex(tmp_pat
             proc.wait(30)
     bag = out / "bag"
     assert not (bag / "metadata.yaml").exists()
-    res = subprocess.run([sys.executable, "-m", "lss_cli.main", "bag", "reindex", str(bag)], capture_output=True, text=True,
-                         timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "lss_cli.main", "bag", "reindex", str(bag)], capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     first = []
     with AnyReader([bag]) as reader:

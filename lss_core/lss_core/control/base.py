@@ -8,8 +8,8 @@ The plant applies the force -U_i on the actuator frame (MODEL.md section 4).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Dict, Mapping, Sequence, Tuple
 
 #: Positions of a substructure in the chain; gains may differ by position.
 POSITIONS = ("first", "middle", "last")
@@ -48,16 +48,18 @@ class ControlLaw:
 
     name = "base"
     description = ""
-    PARAMETERS: Mapping[str, Tuple[float, str]] = {}
-    ALIASES: Mapping[str, Tuple[str, ...]] = {}
+    PARAMETERS: Mapping[str, tuple[float, str]] = {}
+    ALIASES: Mapping[str, tuple[str, ...]] = {}
 
     def __init__(self, **parameters: float) -> None:
-        values: Dict[str, float] = {k: float(d) for k, (d, _) in self.PARAMETERS.items()}
+        values: dict[str, float] = {k: float(d) for k, (d, _) in self.PARAMETERS.items()}
         for key, value in parameters.items():
             targets = self.ALIASES.get(key, (key,))
             if any(t not in self.PARAMETERS for t in targets):
                 allowed = sorted(set(self.PARAMETERS) | set(self.ALIASES))
-                raise ValueError(f"law {self.name}: unknown parameter {key!r} (allowed: {', '.join(allowed) or 'none'})")
+                raise ValueError(
+                    f"law {self.name}: unknown parameter {key!r} (allowed: {', '.join(allowed) or 'none'})"
+                )
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"law {self.name}: parameter {key} = {value!r} must be a finite number")
             for t in targets:
@@ -68,11 +70,17 @@ class ControlLaw:
         """U_i in newtons for this step."""
         raise NotImplementedError
 
-    def same_as(self, other: "ControlLaw") -> bool:
+    def same_as(self, other: ControlLaw) -> bool:
         """Same law with the same parameters (a switch to it changes nothing)."""
         return type(self) is type(other) and dict(self.parameters) == dict(other.parameters)
 
 
-def positional(gains: Mapping[str, Mapping[str, float]], units: Mapping[str, str], what: str) -> Dict[str, Tuple[float, str]]:
+def positional(
+    gains: Mapping[str, Mapping[str, float]], units: Mapping[str, str], what: str
+) -> dict[str, tuple[float, str]]:
     """PARAMETERS of a position-dependent law: ``<position>.<gain>`` for every position."""
-    return {f"{pos}.{g}": (float(v), f"{what} {g} on the {pos} substructure, {units[g]}") for pos in POSITIONS for g, v in gains[pos].items()}
+    return {
+        f"{pos}.{g}": (float(v), f"{what} {g} on the {pos} substructure, {units[g]}")
+        for pos in POSITIONS
+        for g, v in gains[pos].items()
+    }

@@ -7,8 +7,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 from lss_core.control.base import POSITIONS, ControlLaw, Measurement, positional
 

@@ -12,8 +12,8 @@ A law's parameters travel as text (a node parameter, a process argument):
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from importlib.metadata import entry_points
-from typing import Dict, Mapping, Optional
 
 from lss_core.control.base import ControlLaw
 from lss_core.control.consensus_pd import ConsensusPD
@@ -24,9 +24,9 @@ ENTRY_POINT_GROUP = "lss.control_laws"
 BUILTIN_LAWS = {cls.name: cls for cls in (ConsensusPD, PDLocal, Off, DirectVelocityFeedback)}
 
 
-def registered_laws() -> Dict[str, object]:
+def registered_laws() -> dict[str, object]:
     """Name -> law class (built-ins) or entry point (others, loaded on use)."""
-    laws: Dict[str, object] = dict(BUILTIN_LAWS)
+    laws: dict[str, object] = dict(BUILTIN_LAWS)
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         laws.setdefault(ep.name, ep)
     return laws
@@ -44,19 +44,19 @@ def law_class(name: str) -> type:
     return cls
 
 
-def create_law(name: str, parameters: Optional[Mapping[str, float]] = None) -> ControlLaw:
+def create_law(name: str, parameters: Mapping[str, float] | None = None) -> ControlLaw:
     """An instance of the law registered as ``name`` with flat ``parameters``."""
     return law_class(name)(**dict(parameters or {}))
 
 
-def law_params_text(params: Optional[Mapping[str, float]]) -> str:
+def law_params_text(params: Mapping[str, float] | None) -> str:
     """{name: value} -> ``'a=1.0,b=2.0'`` (sorted by name); repr keeps every digit."""
     return ",".join(f"{k}={float(v)!r}" for k, v in sorted((params or {}).items()))
 
 
-def parse_law_params(text: str) -> Dict[str, float]:
+def parse_law_params(text: str) -> dict[str, float]:
     """``'a=1,b.c=2.5'`` -> ``{'a': 1.0, 'b.c': 2.5}``; ValueError on a malformed item."""
-    out: Dict[str, float] = {}
+    out: dict[str, float] = {}
     for item in filter(None, (x.strip() for x in text.split(","))):
         key, sep, value = item.partition("=")
         if not sep or not key.strip():

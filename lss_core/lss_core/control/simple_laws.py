@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from lss_core.control.base import POSITIONS, ControlLaw, Measurement, positional
 from lss_core.control.consensus_pd import PAPER_GAINS
@@ -19,7 +19,9 @@ from lss_core.control.consensus_pd import PAPER_GAINS
 class PDLocal(ControlLaw):
     name = "pd_local"
     description = "PD on own y only (Eq. 23 without the coordination terms), gains of Eq. 24"
-    PARAMETERS = positional({p: {"kp": g.kp, "kd": g.kd} for p, g in PAPER_GAINS.items()}, {"kp": "N/m", "kd": "N s/m"}, "local PD")
+    PARAMETERS = positional(
+        {p: {"kp": g.kp, "kd": g.kd} for p, g in PAPER_GAINS.items()}, {"kp": "N/m", "kd": "N s/m"}, "local PD"
+    )
     ALIASES = {g: tuple(f"{p}.{g}" for p in POSITIONS) for g in ("kp", "kd")}
 
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:

@@ -7,8 +7,8 @@ copied) and 12 rows to Φ; no existing block or row is recomputed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import List, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -86,7 +86,7 @@ class ConstraintSet:
     """Φ of Eq. 12 as a list of appended row blocks (sparse, ±1 entries)."""
 
     def __init__(self) -> None:
-        self.blocks: List[ConstraintBlock] = []
+        self.blocks: list[ConstraintBlock] = []
 
     @property
     def n_rows(self) -> int:
@@ -107,7 +107,6 @@ class ConstraintSet:
         cols = np.concatenate([b.dofs.ravel() for b in self.blocks])
         vals = np.concatenate([b.coeffs.ravel() for b in self.blocks])
         return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_rows, n_dof))
-
 
     def null_space_basis(self, n_dof: int) -> sp.csr_matrix:
         """Sparse T with Φ T = 0 and full column rank, by slave elimination.
@@ -133,7 +132,9 @@ class ConstraintSet:
             rows.append(np.repeat(b.dofs[:, -1], b.dofs.shape[1] - 1))
             cols.append(col_of[b.dofs[:, :-1].ravel()])
             vals.append(ratio.ravel())
-        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dof, free.size))
+        return sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dof, free.size)
+        )
 
 
 class MDMAStructure:
@@ -152,7 +153,7 @@ class MDMAStructure:
 
     def __init__(self, mass_kind: str = "consistent") -> None:
         self.mass_kind = mass_kind
-        self.blocks: List[SubstructureBlock] = []
+        self.blocks: list[SubstructureBlock] = []
         self.constraints = ConstraintSet()
 
     # -- growth ---------------------------------------------------------------

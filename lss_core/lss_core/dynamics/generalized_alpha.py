@@ -48,7 +48,7 @@ class GeneralizedAlphaParameters:
     beta: float
 
     @classmethod
-    def from_rho_inf(cls, rho_inf: float) -> "GeneralizedAlphaParameters":
+    def from_rho_inf(cls, rho_inf: float) -> GeneralizedAlphaParameters:
         rho = float(rho_inf)
         if not (0.0 <= rho <= 1.0) or not math.isfinite(rho):
             raise ValueError(f"rho_inf = {rho_inf!r}: must be in [0, 1]")

@@ -19,7 +19,6 @@ no Python loop over DOF, elements or substructures.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List
 
 import numpy as np
 import scipy.linalg as la
@@ -127,7 +126,7 @@ class BlockSaddleFactor:
         for i, b in enumerate(structure.blocks):
             by_model.setdefault(id(b.model), []).append(i)
         schur = np.zeros((n_rows + 1, n_rows + 1))
-        self.groups: List[_TypeGroup] = []
+        self.groups: list[_TypeGroup] = []
         for members in by_model.values():
             model = structure.blocks[members[0]].model
             d = model.n_dof
@@ -142,7 +141,9 @@ class BlockSaddleFactor:
                 phi_s[: len(r)] = phi[r][:, structure.blocks[i].dofs].toarray()
                 w[g] = a_inv @ phi_s.T
                 schur[np.ix_(rows[g], rows[g])] += phi_s @ w[g]
-            dof_index = np.vstack([np.arange(structure.blocks[i].dofs.start, structure.blocks[i].dofs.stop) for i in members])
+            dof_index = np.vstack(
+                [np.arange(structure.blocks[i].dofs.start, structure.blocks[i].dofs.stop) for i in members]
+            )
             first = int(dof_index[0, 0])
             contiguous = np.array_equal(dof_index.ravel(), np.arange(first, first + dof_index.size))
             sl = slice(first, first + dof_index.size) if contiguous else None
@@ -218,7 +219,9 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
                 s_inv_k = grp.a_inv @ m.stiffness.toarray()
                 # With Ŝ = w_M M̄ + w K̄: Ŝ⁻¹ (M̄ x + K̄ y) = x / w_M + Ŝ⁻¹ K̄ (y - (w / w_M) x),
                 # x = αm a (the mass part of the known right-hand side), y = Q̃ + β Ṽ (the stiffness part).
-                self._step_ops.append(("stiffness_proportional", inputs, s_inv_k.T.copy(), beta_r, w / w_mass, 1.0 / w_mass))
+                self._step_ops.append(
+                    ("stiffness_proportional", inputs, s_inv_k.T.copy(), beta_r, w / w_mass, 1.0 / w_mass)
+                )
             else:
                 mm, cc, kk = (m.mass_matrix(kind).toarray(), m.damping.toarray(), m.stiffness.toarray())
                 op = np.vstack([alpha_m * mm + c_va * cc + c_qa * kk, cc + c_qv * kk, kk]) @ grp.a_inv

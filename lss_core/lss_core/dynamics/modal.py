@@ -13,7 +13,7 @@ Each eigenvalue is then refined as a Rayleigh quotient (see
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg as la
@@ -72,7 +72,9 @@ def _refined_mdma(models, st, vecs) -> np.ndarray:
     twice_u = np.zeros(phi.shape[1])
     for blk in st.blocks:
         p = blk.model.parameters
-        twice_u += rod_strain_energy_x2(blk.model.node_xyz, np.asarray(blk.model.rods), p["youngs_modulus"] * p["area"], phi[blk.dofs])
+        twice_u += rod_strain_energy_x2(
+            blk.model.node_xyz, np.asarray(blk.model.rods), p["youngs_modulus"] * p["area"], phi[blk.dofs]
+        )
     return twice_u / np.einsum("im,im->m", phi, st.mass_matrix() @ phi)
 
 
@@ -83,7 +85,9 @@ def _refined_tdma(model, vecs) -> np.ndarray:
     twice_u = np.zeros(vecs.shape[1])
     for sub, local in zip(model.models, model.node_map):
         p = sub.parameters
-        twice_u += rod_strain_energy_x2(model.node_xyz, local[np.asarray(sub.rods)], p["youngs_modulus"] * p["area"], full)
+        twice_u += rod_strain_energy_x2(
+            model.node_xyz, local[np.asarray(sub.rods)], p["youngs_modulus"] * p["area"], full
+        )
     return twice_u / np.einsum("im,im->m", vecs, model.mass @ vecs)
 
 
@@ -92,7 +96,11 @@ def _is_rod_model(models) -> bool:
 
 
 def natural_frequencies(
-    models: Sequence[SubstructureModel], count: int = 6, method: str = "mdma", mass: str = "consistent", refine: bool = True
+    models: Sequence[SubstructureModel],
+    count: int = 6,
+    method: str = "mdma",
+    mass: str = "consistent",
+    refine: bool = True,
 ) -> np.ndarray:
     """Lowest ``count`` natural frequencies (Hz) of the stage made of ``models``, ascending.
 

@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List
 
 import numpy as np
 
@@ -40,7 +39,9 @@ class StructureSimulator:
     which substructures are present and when each was attached.
     """
 
-    def __init__(self, first: SubstructureModel, h: float, rho_inf: float, mass: str = "consistent", method: str = "mdma"):
+    def __init__(
+        self, first: SubstructureModel, h: float, rho_inf: float, mass: str = "consistent", method: str = "mdma"
+    ):
         if method not in METHODS:
             raise ValueError(f"method {method!r} not one of {METHODS}")
         self.method = method
@@ -50,8 +51,8 @@ class StructureSimulator:
             self.integrator = MDMAIntegrator(structure, h, rho_inf)
         else:
             self.integrator = TDMAIntegrator([first], h, rho_inf, mass)
-        self.models: List[SubstructureModel] = [first]
-        self.attach_times: List[float] = [0.0]
+        self.models: list[SubstructureModel] = [first]
+        self.attach_times: list[float] = [0.0]
         self._index_outputs()
         self._needs_init = True
 
@@ -82,7 +83,10 @@ class StructureSimulator:
     def outputs(self) -> StepOutputs:
         q, v = self.integrator.q, self.integrator.v
         return StepOutputs(
-            q[self._sensor].mean(axis=1), v[self._sensor].mean(axis=1), q[self._tip].mean(axis=1), v[self._tip].mean(axis=1)
+            q[self._sensor].mean(axis=1),
+            v[self._sensor].mean(axis=1),
+            q[self._tip].mean(axis=1),
+            v[self._tip].mean(axis=1),
         )
 
     def prepare(self, forces: np.ndarray) -> None:
@@ -115,7 +119,7 @@ class SimulationResult:
     constraint_residual: np.ndarray
     constraint_velocity_residual: np.ndarray
     stage_start_step: np.ndarray
-    meta: Dict[str, object] = field(default_factory=dict)
+    meta: dict[str, object] = field(default_factory=dict)
     settling_time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # s per stage, NaN: not settled / no rule
 
     def save(self, path) -> None:

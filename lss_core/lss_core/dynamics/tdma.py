@@ -9,8 +9,8 @@ the matrices are recomputed from geometry and material.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -105,13 +105,15 @@ def build_tdma(models: Sequence[SubstructureModel], mass_kind: str = "consistent
     c_full = sp.csr_matrix((n_full, n_full))
     for model, local in zip(models, node_map):
         p = model.parameters
-        k, m_cons, m_lump = rod_matrices(node_xyz, local[np.asarray(model.rods)], p["youngs_modulus"], p["density"], p["area"])
+        k, m_cons, m_lump = rod_matrices(
+            node_xyz, local[np.asarray(model.rods)], p["youngs_modulus"], p["density"], p["area"]
+        )
         k_full = k_full + k
         m_full = m_full + (m_cons if mass_kind == "consistent" else m_lump)
         c_full = c_full + p["damping_beta"] * k
     fixed = DOF_PER_NODE * node_map[0][list(models[0].frames["root"])][:, None] + np.arange(DOF_PER_NODE)
     keep = np.setdiff1d(np.arange(n_full), fixed.ravel())
-    sub = lambda a: a[keep][:, keep].tocsr()  # noqa: E731
+    sub = lambda a: a[keep][:, keep].tocsr()
     return TDMAModel(tuple(models), node_map, node_xyz, keep, sub(m_full), sub(c_full), sub(k_full))
 
 
@@ -128,7 +130,7 @@ class TDMAIntegrator(SparseIntegrator):
     def append(self, model: SubstructureModel) -> None:
         """Rebuild the merged model with ``model`` attached; then :meth:`initialize`."""
         old = self.model
-        new = build_tdma(list(old.models) + [model], self.mass_kind)
+        new = build_tdma([*list(old.models), model], self.mass_kind)
         prev_model, prev_map = old.models[-1], old.node_map[-1]
         tip_nodes = prev_map[list(prev_model.frames["tip"])]
         tip_full = (DOF_PER_NODE * tip_nodes[:, None] + np.arange(DOF_PER_NODE)).ravel()

@@ -9,8 +9,8 @@ MODEL.md section 2. Rod element with nodes a, b, unit vector e, length L::
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 import scipy.sparse as sp
