@@ -1,6 +1,6 @@
 """The substructure database: substructure types and assembly sequences in SQLite.
 
-MODEL.md section 1: each substructure's model comes from a database and is
+docs/model.md section 1: each substructure's model comes from a database and is
 never changed after it is added. A type's assembled matrices are stored (not
 recomputed) and verified against their SHA-256 whenever they are loaded.
 

@@ -2,7 +2,7 @@
 
 Per step k (t_k = k h): attach the stages due at t_k, sample the outputs,
 compute U_k from them (closed loop), apply ``F_k = -B U_k + D W(t_k)`` over
-the whole step (zero-order hold, MODEL.md section 6) and advance. This sits
+the whole step (zero-order hold, docs/model.md section 6) and advance. This sits
 above both the dynamics core and the control laws, and imports both.
 """
 

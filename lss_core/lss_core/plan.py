@@ -1,7 +1,7 @@
 """Assembly plans: which substructures, when, under which loads and control.
 
 A plan is a YAML file with a root key ``plan`` (format in README.md,
-"Assembly plans"); the reference cases of MODEL.md section 7 are plans in
+"Assembly plans"); the reference cases of docs/model.md section 7 are plans in
 ``msgs_config/config/plans/``. Every error names the file, field and value.
 """
 
@@ -19,7 +19,7 @@ from lss_core.errors import InputError
 from lss_core.stage_rule import RULES, StageEndRule
 from lss_core.yaml_io import read_yaml
 
-DEFAULT_H = 0.01  # s, MODEL.md section 5
+DEFAULT_H = 0.01  # s, docs/model.md section 5
 DEFAULT_RHO_INF = 0.9
 LOAD_FRAMES = ("tip", "actuator")
 LOAD_TARGETS = ("every", "newest")

@@ -19,7 +19,7 @@ A seed file (``msgs_config/config/substructures.yaml``) and the files given to
         types: [TYPE, TYPE, ...]              # or
         repeat: {type: TYPE, count: N}
 
-``kind: bay_truss`` is the parametric square-section truss of MODEL.md
+``kind: bay_truss`` is the parametric square-section truss of docs/model.md
 section 2: ``geometry: {bays, bay_length (m), width (m)}``; a frame is a frame
 index 0..bays (expanded to its four corner nodes by
 :func:`~lss_core.dynamics.truss.frame_nodes`); the substructure length is
@@ -112,7 +112,7 @@ class SequenceDefinition:
 
 @dataclass(frozen=True)
 class Interface:
-    """What joining a type to its neighbours needs (MODEL.md section 3).
+    """What joining a type to its neighbours needs (docs/model.md section 3).
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""When does a stage end? A fixed duration, or "settled" (MODEL.md case C5 style).
+"""When does a stage end? A fixed duration, or "settled" (docs/model.md case C5 style).
 
 The rule is evaluated once per step on the sampled outputs; the offline
 loop and the assembly-manager node use the same object.

@@ -1,6 +1,8 @@
-"""``lss modes``: natural frequencies per stage (MODEL.md case F18)."""
+"""``lss modes``: natural frequencies per stage (docs/model.md case F18)."""
 
 from __future__ import annotations
+
+from lss_core import defaults
 
 import json
 
@@ -18,15 +20,15 @@ def register(subparsers) -> None:
     p.add_argument("--count", type=int, default=6, help="number of frequencies per stage (default 6)")
     p.add_argument(
         "--method",
-        choices=("mdma", "tdma"),
-        default="mdma",
-        help="mdma: constrained eigenproblem of the block model with multipliers; tdma: merged-node model (default mdma)",
+        choices=defaults.METHODS,
+        default=defaults.METHOD,
+        help="mdma: constrained eigenproblem of the block model with multipliers; tdma: merged-node model (default %(default)s)",
     )
     p.add_argument(
         "--mass",
-        choices=("consistent", "lumped"),
-        default="consistent",
-        help="element mass matrix (default consistent)",
+        choices=defaults.MASS_KINDS,
+        default=defaults.MASS,
+        help="element mass matrix (default %(default)s)",
     )
     p.add_argument(
         "--sequence", default="v18", help="assembly sequence from the database (default v18: 18 x truss_bay13)"

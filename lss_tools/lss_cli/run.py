@@ -7,6 +7,8 @@ one-line live progress display on a terminal and prints a summary at the end.
 
 from __future__ import annotations
 
+from lss_core import defaults
+
 import json
 import os
 import signal
@@ -41,14 +43,21 @@ def register(subparsers) -> None:
         default="process",
         help="process: one process per controller (default); composed: the whole run in one process",
     )
-    p.add_argument("--method", choices=("mdma", "tdma"), default="mdma", help="plant model (default mdma)")
+    p.add_argument(
+        "--method", choices=defaults.METHODS, default=defaults.METHOD, help="plant model (default %(default)s)"
+    )
     p.add_argument(
         "--timeout-policy",
-        choices=("hold_last", "zero", "abort"),
-        default="hold_last",
+        choices=defaults.TIMEOUT_POLICIES,
+        default=defaults.TIMEOUT_POLICY,
         help="a controller command missing after --command-timeout becomes: the last one, zero, or aborts the run",
     )
-    p.add_argument("--command-timeout", type=float, default=1.0, help="wall s to wait for a command (default 1.0)")
+    p.add_argument(
+        "--command-timeout",
+        type=float,
+        default=defaults.COMMAND_TIMEOUT,
+        help="wall s to wait for a command (default %(default)s)",
+    )
     p.add_argument(
         "--free-running",
         type=float,

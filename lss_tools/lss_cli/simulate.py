@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from lss_core import defaults
+
 import time
 from pathlib import Path
 
@@ -12,30 +14,30 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "simulate",
         help="offline run of a reference case or an assembly plan",
-        description="Integrate a case of MODEL.md section 7 (v6, v18 open loop; c5, c10 closed loop with the consensus "
+        description="Integrate a case of docs/model.md section 7 (v6, v18 open loop; c5, c10 closed loop with the consensus "
         "PD of Eq. 23-25) or a user plan, and write the sampled outputs to an .npz file.",
     )
     p.add_argument("case", nargs="?", help="built-in plan: v6, v18, c5, c10 (or any name in msgs_config/config/plans)")
     p.add_argument("--plan", metavar="FILE.yaml", help="a plan file instead of a built-in case (format: README.md)")
     p.add_argument(
         "--method",
-        choices=("mdma", "tdma"),
-        default="mdma",
-        help="mdma: block model with Lagrange multipliers; tdma: merged-node model (default mdma)",
+        choices=defaults.METHODS,
+        default=defaults.METHOD,
+        help="mdma: block model with Lagrange multipliers; tdma: merged-node model (default %(default)s)",
     )
-    p.add_argument("--h", type=float, default=None, help="time step in s (default: the plan's, 0.01)")
+    p.add_argument("--h", type=float, default=None, help=f"time step in s (default: the plan's, {defaults.H})")
     p.add_argument(
         "--rho-inf",
         type=float,
         default=None,
-        help="generalized-alpha spectral radius at infinity, 0..1 (default: the plan's, 0.9)",
+        help=f"generalized-alpha spectral radius at infinity, 0..1 (default: the plan's, {defaults.RHO_INF})",
     )
     p.add_argument("--t-end", type=float, default=None, help="end time in s (default: the plan's)")
     p.add_argument(
         "--mass",
-        choices=("consistent", "lumped"),
+        choices=defaults.MASS_KINDS,
         default=None,
-        help="element mass matrix (default: the plan's, consistent)",
+        help=f"element mass matrix (default: the plan's, {defaults.MASS})",
     )
     p.add_argument(
         "--out",

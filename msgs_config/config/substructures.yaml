@@ -33,7 +33,7 @@ substructure_types:
   truss_bay13:
     description: >-
       Square-section truss of 13 bays of 1.5 m (19.5 m), Table 1 of the
-      MDMA paper and MODEL.md section 2.
+      MDMA paper and docs/model.md section 2.
     kind: bay_truss            # generated: longerons, battens, side-face and frame diagonals
     geometry:
       bays: 13                 # number of bays
@@ -55,16 +55,16 @@ substructure_types:
 
 assembly_sequences:
   v6:
-    description: MODEL.md case V6, six truss_bay13 substructures (117 m)
+    description: docs/model.md case V6, six truss_bay13 substructures (117 m)
     types: [truss_bay13, truss_bay13, truss_bay13, truss_bay13, truss_bay13, truss_bay13]
   c5:
-    description: MODEL.md case C5, five substructures (97.5 m)
+    description: docs/model.md case C5, five substructures (97.5 m)
     types: [truss_bay13, truss_bay13, truss_bay13, truss_bay13, truss_bay13]
   c10:
-    description: MODEL.md case C10, ten substructures (195 m)
+    description: docs/model.md case C10, ten substructures (195 m)
     repeat: {type: truss_bay13, count: 10}
   v18:
-    description: MODEL.md cases V18 and F18, eighteen substructures (351 m)
+    description: docs/model.md cases V18 and F18, eighteen substructures (351 m)
     repeat: {type: truss_bay13, count: 18}
   assembly10:
     description: On-orbit assembly from 1 to 10 substructures, controllers on

@@ -4,7 +4,7 @@ Publishes ``/clock`` and, per substructure i, ``/lss/substructure_<i>/measuremen
 takes ``/lss/substructure_<i>/control``. In lockstep mode (the default) step
 k is published, then the plant waits for the step-k command of every active
 controller and the assembly manager's step-k ack before it advances with
-those commands held over the step (MODEL.md section 6): a run is
+those commands held over the step (docs/model.md section 6): a run is
 deterministic and equals the offline closed loop. A command that does not
 come within the timeout is replaced by the configured policy (hold the last,
 zero, or abort), reported on ``/diagnostics``. In free-running mode the

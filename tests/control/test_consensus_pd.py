@@ -1,4 +1,4 @@
-"""The consensus PD law of Eq. 23 with the gains of Eq. 24 (MODEL.md section 6)."""
+"""The consensus PD law of Eq. 23 with the gains of Eq. 24 (docs/model.md section 6)."""
 
 import pytest
 

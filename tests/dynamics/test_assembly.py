@@ -1,4 +1,4 @@
-"""MDMA assembly (MODEL.md sections 1 and 3)."""
+"""MDMA assembly (docs/model.md sections 1 and 3)."""
 
 import hashlib
 

@@ -1,4 +1,4 @@
-"""The offline closed loop of case C5 (MODEL.md sections 6-7)."""
+"""The offline closed loop of case C5 (docs/model.md sections 6-7)."""
 
 import numpy as np
 

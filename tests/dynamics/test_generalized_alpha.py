@@ -1,4 +1,4 @@
-"""Generalized-α on the index-3 DAE (MODEL.md section 5)."""
+"""Generalized-α on the index-3 DAE (docs/model.md section 5)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""A substructure appended mid-run (MODEL.md section 5)."""
+"""A substructure appended mid-run (docs/model.md section 5)."""
 
 import numpy as np
 

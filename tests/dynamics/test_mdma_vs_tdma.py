@@ -1,4 +1,4 @@
-"""MDMA and TDMA describe the same physics (MODEL.md sections 1 and 3)."""
+"""MDMA and TDMA describe the same physics (docs/model.md sections 1 and 3)."""
 
 import numpy as np
 import pytest

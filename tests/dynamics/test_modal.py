@@ -1,4 +1,4 @@
-"""Natural frequencies per stage (MODEL.md case F18)."""
+"""Natural frequencies per stage (docs/model.md case F18)."""
 
 import itertools
 

@@ -1,4 +1,4 @@
-"""The truss_bay13 substructure of MODEL.md section 2."""
+"""The truss_bay13 substructure of docs/model.md section 2."""
 
 import numpy as np
 

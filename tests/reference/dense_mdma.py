@@ -1,9 +1,9 @@
-"""Independent dense reference implementation (test oracle) of /work/shared/MODEL.md.
+"""Independent dense reference implementation (test oracle) of docs/model.md.
 
-Written from MODEL.md only, without looking at the simulator under test.
+Written from docs/model.md only, without looking at the simulator under test.
 Plain numpy/scipy, dense matrices, clarity over speed.
 
-Conventions (MODEL.md sections 2-4):
+Conventions (docs/model.md sections 2-4):
   * substructure ``truss_bay13``: 14 frames f = 0..13 at x = 1.5 f, 4 corners
     c = 0..3 per frame, local node n = 4 f + c, local DOF 3 n + {0:x,1:y,2:z};
   * MDMA: substructure s (1-based) occupies global DOF 168 (s-1) ... 168 s - 1;
@@ -90,7 +90,7 @@ def rod_list():
 
 
 def rod_element(xa, xb, lumped=False):
-    """6x6 stiffness and mass of a pin-jointed rod (MODEL.md section 2)."""
+    """6x6 stiffness and mass of a pin-jointed rod (docs/model.md section 2)."""
     d = np.asarray(xb, float) - np.asarray(xa, float)
     L = float(np.linalg.norm(d))
     e = d / L
@@ -501,7 +501,7 @@ CASES = {
 
 
 def simulate(case, h=0.01, rho_inf=0.9, t_end=None, method="mdma", **kw):
-    """Reference case of MODEL.md section 7 ('v6', 'v18', 'c5', 'c10').
+    """Reference case of docs/model.md section 7 ('v6', 'v18', 'c5', 'c10').
 
     Also accepts 'vN' (open loop, 0.5 N per tip frame) and 'cN' (closed loop).
     Returns dict with t (steps+1), tip_z, y, ydot, u (steps+1 x n),

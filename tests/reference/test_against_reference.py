@@ -1,6 +1,6 @@
 """``lss`` checked from outside against the independent dense oracle (dense_mdma.py).
 
-The oracle was written from MODEL.md alone, without reading the simulator:
+The oracle was written from docs/model.md alone, without reading the simulator:
 its own element loop, its own constraint layout, a dense saddle-point LU.
 These tests run the exact commands of the acceptance criteria.
 """

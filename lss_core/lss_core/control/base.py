@@ -2,7 +2,7 @@
 
 A law computes U_i (N) of Eq. 23 for one substructure i from the sampled
 measurements of step k: its own (y_i, ẏ_i) and those of its neighbours.
-The plant applies the force -U_i on the actuator frame (MODEL.md section 4).
+The plant applies the force -U_i on the actuator frame (docs/model.md section 4).
 """
 
 from __future__ import annotations

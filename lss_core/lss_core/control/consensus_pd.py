@@ -2,7 +2,7 @@
 
     U_i = Kp_i y_i + Kd_i ẏ_i + Σ_{j∈N(i)} [ Kc (y_i - y_j) + Kcd (ẏ_i - ẏ_j) ]
 
-(MODEL.md section 6: the consensus Laplacian form of Eq. 23.)
+(docs/model.md section 6: the consensus Laplacian form of Eq. 23.)
 """
 
 from __future__ import annotations

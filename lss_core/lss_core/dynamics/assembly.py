@@ -1,6 +1,6 @@
 """The MDMA model of a growing structure: substructure blocks and constraints.
 
-MODEL.md sections 1 and 3 (Eq. 2, 5, 9-12). Appending substructure i+1
+docs/model.md sections 1 and 3 (Eq. 2, 5, 9-12). Appending substructure i+1
 appends one block to M, C, K (the type's immutable matrices, shared, never
 copied) and 12 rows to Φ; no existing block or row is recomputed.
 """
@@ -115,7 +115,7 @@ class ConstraintSet:
         other (master) DOF: ``q_s = -Σ_j (c_j / c_s) q_j``; a boundary row's
         slave is simply 0. Shape (n_dof, n_dof - n_rows). Requires every
         slave to be distinct and never a master (true for the chain of
-        MODEL.md section 3).
+        docs/model.md section 3).
         """
         slaves = np.concatenate([b.dofs[:, -1] for b in self.blocks]) if self.blocks else np.zeros(0, dtype=np.int64)
         masters = np.concatenate([b.dofs[:, :-1].ravel() for b in self.blocks]) if self.blocks else slaves
@@ -138,7 +138,7 @@ class ConstraintSet:
 
 
 class MDMAStructure:
-    """The assembled structure of MODEL.md Eq. 12, grown one substructure at a time.
+    """The assembled structure of docs/model.md Eq. 12, grown one substructure at a time.
 
     ``M = blkdiag(M̄1 … M̄N)`` (likewise C, K) is never formed while
     integrating: the integrator works block by block. :meth:`mass_matrix`
@@ -231,7 +231,7 @@ class MDMAStructure:
         """T with Φ T = 0, shape (n_dof, n_dof - n_multipliers)."""
         return self.constraints.null_space_basis(self.n_dof)
 
-    # -- inputs and outputs (MODEL.md section 4) -----------------------------
+    # -- inputs and outputs (docs/model.md section 4) -----------------------------
     def frame_z_dofs(self, frame: str) -> np.ndarray:
         """Global z DOF of a frame's nodes for every substructure, shape (N, n_frame_nodes)."""
         return np.vstack([b.global_frame_dofs(frame, 2) for b in self.blocks])
@@ -239,7 +239,7 @@ class MDMAStructure:
     def frame_force_matrix(self, frame: str) -> sp.csr_matrix:
         """Maps total z forces on each substructure's frame (N,) to F (n_dof,).
 
-        Each total force is split equally over the frame's nodes (MODEL.md
+        Each total force is split equally over the frame's nodes (docs/model.md
         section 4). Shape (n_dof, N).
         """
         dofs = self.frame_z_dofs(frame)

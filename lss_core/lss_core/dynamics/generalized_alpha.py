@@ -1,4 +1,4 @@
-"""Generalized-α for the linear index-3 DAE of Eq. 12 (MODEL.md section 5).
+"""Generalized-α for the linear index-3 DAE of Eq. 12 (docs/model.md section 5).
 
 Balance at the intermediate time with the Chung-Hulbert weights::
 
@@ -16,7 +16,7 @@ i.e. the constraint rows scaled by 1/(β h²), so it stays well conditioned as
 h shrinks. The model is linear: the matrix is constant for a stage and step
 size, factored once, and the Newton iteration started from the predictor
 converges in exactly one solve. The force F_k is the zero-order-held force
-of the whole step (MODEL.md section 6).
+of the whole step (docs/model.md section 6).
 
 :class:`GeneralizedAlphaStepper` holds the bookkeeping (time, step counter,
 state, parameters); a subclass provides the linear algebra:

@@ -261,7 +261,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         return self._accel_factor.constrain(z)
 
     def append(self, model: SubstructureModel) -> None:
-        """Attach a substructure at the tip now (rigidly moved, MODEL.md section 5).
+        """Attach a substructure at the tip now (rigidly moved, docs/model.md section 5).
 
         Call :meth:`initialize` with the new stage's forces afterwards: it
         makes the accelerations and multipliers consistent again.

@@ -1,4 +1,4 @@
-"""Initial state of a substructure attached during a run (MODEL.md section 5).
+"""Initial state of a substructure attached during a run (docs/model.md section 5).
 
 The new substructure is attached in its undeformed shape, moved rigidly
 with the interface frame it attaches to: a translation t and a small

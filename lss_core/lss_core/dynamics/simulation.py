@@ -22,7 +22,7 @@ METHODS = ("mdma", "tdma")
 class StepOutputs:
     """Sampled outputs of every present substructure at t_k, each shape (N,).
 
-    y, tip_z in m; ydot, tip_zdot in m/s (MODEL.md section 4).
+    y, tip_z in m; ydot, tip_zdot in m/s (docs/model.md section 4).
     """
 
     y: np.ndarray

@@ -1,7 +1,7 @@
 """The model of one substructure type, as stored in the substructure database.
 
 A :class:`SubstructureModel` is immutable once built: MDMA appends copies of
-its blocks and never changes them (MODEL.md section 1).
+its blocks and never changes them (docs/model.md section 1).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-#: Frame names every substructure type must define (MODEL.md sections 2-4).
+#: Frame names every substructure type must define (docs/model.md sections 2-4).
 REQUIRED_FRAMES = ("root", "tip", "sensor", "actuator")
 
 #: Translational DOF per node.

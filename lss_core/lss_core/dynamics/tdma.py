@@ -1,6 +1,6 @@
 """The traditional approach (TDMA): one merged-node model, rebuilt every stage.
 
-MODEL.md section 3: node (s, tip, c) and (s+1, root, c) are one node; all
+docs/model.md section 3: node (s, tip, c) and (s+1, root, c) are one node; all
 rods of all substructures are assembled from their element formulas (the
 interface battens and frame diagonals thus count twice, as in MDMA); the
 first root frame's DOF are removed. Nothing is taken from the MDMA blocks:

@@ -1,6 +1,6 @@
 """Pin-jointed rod trusses: geometry of the bay pattern and matrix assembly.
 
-MODEL.md section 2. Rod element with nodes a, b, unit vector e, length L::
+docs/model.md section 2. Rod element with nodes a, b, unit vector e, length L::
 
     k = (E A / L) [[e eᵀ, -e eᵀ], [-e eᵀ, e eᵀ]]
     m = (ρ A L / 6) [[2 I, I], [I, 2 I]]      consistent
@@ -50,7 +50,7 @@ class TrussSpec:
 
 
 def bay_truss_geometry(bays: int, bay_length: float, width: float):
-    """Nodes and rods of the square-section bay truss of MODEL.md section 2.
+    """Nodes and rods of the square-section bay truss of docs/model.md section 2.
 
     Frame f (0..bays) holds corners c = 0..3 at x = bay_length·f; local node
     n = 4 f + c. Returns ``(node_xyz (4(bays+1), 3), rods (n_rods, 2))`` with
@@ -163,7 +163,7 @@ def build_truss_model(type_name: str, spec: TrussSpec) -> SubstructureModel:
 
 
 def truss_bay13_spec() -> TrussSpec:
-    """The paper's Table 1 truss (MODEL.md section 2), for tests and defaults.
+    """The paper's Table 1 truss (docs/model.md section 2), for tests and defaults.
 
     The database's seed YAML is the source of truth for runs; this mirrors
     it so core tests can run without a database.

@@ -1,4 +1,4 @@
-# MODEL.md section 7, case C10: ten substructures, W on the newest tip, controller on.
+# docs/model.md section 7, case C10: ten substructures, W on the newest tip, controller on.
 plan:
   name: c10
   description: Closed-loop vibration suppression of a 10-substructure truss (paper Fig. 11)

@@ -1,4 +1,4 @@
-# MODEL.md section 7, case C5: five substructures, the assembly impact
+# docs/model.md section 7, case C5: five substructures, the assembly impact
 # W = 2 N (Eq. 25) on the newest tip for t <= 2 s, consensus PD on.
 plan:
   name: c5

@@ -1,4 +1,4 @@
-# MODEL.md section 7, case V18: eighteen substructures, 0.05 N at every tip frame.
+# docs/model.md section 7, case V18: eighteen substructures, 0.05 N at every tip frame.
 plan:
   name: v18
   description: Open-loop tip responses of an 18-substructure truss (paper Fig. 6b)

@@ -1,4 +1,4 @@
-# MODEL.md section 7, case V6: six substructures present from t = 0,
+# docs/model.md section 7, case V6: six substructures present from t = 0,
 # a 0.5 N z step load at every tip frame from t = 0, open loop.
 plan:
   name: v6
