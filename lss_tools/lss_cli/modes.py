@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from lss_core import defaults
-
 import json
 
 from lss_cli.common import add_database_option, open_db, parse_stage_range
+from lss_core import defaults
 
 
 def register(subparsers) -> None:

@@ -7,8 +7,6 @@ one-line live progress display on a terminal and prints a summary at the end.
 
 from __future__ import annotations
 
-from lss_core import defaults
-
 import json
 import os
 import signal
@@ -19,6 +17,7 @@ import time
 from pathlib import Path
 
 from lss_cli.common import add_database_option, check_plan_types, with_cli_swaps, write_plan_with_swaps
+from lss_core import defaults
 
 LAUNCH_FILES = {"process": "lss_run.launch.yaml", "composed": "lss_run_composed.launch.yaml"}
 

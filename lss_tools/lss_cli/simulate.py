@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from lss_core import defaults
-
 import time
 from pathlib import Path
 
 from lss_cli.common import ProgressBar, add_database_option, check_plan_types, open_db, with_cli_swaps
+from lss_core import defaults
 
 
 def register(subparsers) -> None:
