@@ -27,7 +27,10 @@ import sys
 import time
 from pathlib import Path
 
-from lss_bag.rosbag2_writer import INT64_MAX, MIN_SPLIT_SIZE
+# Constants only: neither module imports mcap (only reading or writing a file does), so every `lss` command,
+# `lss db` included, starts without it. reindex and mcap are imported inside the functions that use them.
+from lss_bag.metadata import INT64_MAX
+from lss_bag.storage_mcap import MIN_SPLIT_SIZE
 from lss_core.errors import InputError
 
 #: The recorder node's ``compression`` choices (recorder_node.COMPRESSIONS; that module imports rclpy).

@@ -41,11 +41,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from lss_bag import message_definitions
-from lss_bag.rosbag2_writer import (
+from lss_bag import (
     DEFAULT_CHUNK_SIZE,
     MIN_SPLIT_SIZE,
     Rosbag2McapWriter,
+    message_definitions,
     qos_profile_dict,
     qos_profiles_yaml,
 )

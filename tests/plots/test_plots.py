@@ -191,8 +191,8 @@ def write_run_dir(run_dir, res, h, types, with_control=True):
     """A run directory as `lss run` leaves it, from an offline result."""
     serialization = pytest.importorskip("rclpy.serialization")
     msgs = pytest.importorskip("lss_msgs.msg")
+    from lss_bag import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
     from lss_bag import message_definitions as md
-    from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
 
     ser = serialization.serialize_message
     qos = qos_profiles_yaml(

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml, read_metadata
+from lss_bag import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml, read_metadata
 from lss_cli.bag import format_file_size, recorder_command
 from lss_cli.main import build_parser, main
 

@@ -24,7 +24,7 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from lss_bag import message_definitions as md  # noqa: E402
-from lss_bag.rosbag2_writer import read_metadata  # noqa: E402
+from lss_bag import read_metadata  # noqa: E402
 from lss_ros.ros_graph import (  # noqa: E402
     ASSEMBLY_STATE_TOPIC,
     STEP_ACK_TOPIC,

@@ -21,8 +21,7 @@ import numpy as np
 import pytest
 import yaml
 
-from lss_bag import message_definitions as md
-from lss_bag.rosbag2_writer import (
+from lss_bag import (
     INT64_MAX,
     Rosbag2McapWriter,
     qos_profile_dict,
@@ -30,10 +29,12 @@ from lss_bag.rosbag2_writer import (
     read_metadata,
     reindex,
 )
+from lss_bag import message_definitions as md
 
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 lss_msgs = pytest.importorskip("lss_msgs.msg")
 
+from mcap.exceptions import EndOfFile, McapError  # noqa: E402
 from mcap.reader import NonSeekingReader, make_reader  # noqa: E402
 
 with warnings.catch_warnings():  # the module warns that it is deprecated (it still works)
@@ -41,6 +42,7 @@ with warnings.catch_warnings():  # the module warns that it is deprecated (it st
     from mcap_ros2.reader import read_ros2_messages
 from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.rosbag2 import Reader as Rosbag2Reader  # noqa: E402
+from rosbags.rosbag2.errors import ReaderError  # noqa: E402
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String  # noqa: E402
 
 serialize_message = rclpy_serialization.serialize_message
@@ -308,7 +310,7 @@ CHILD = """
 import os, signal, sys
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
-from lss_bag.rosbag2_writer import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
+from lss_bag import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
 writer = Rosbag2McapWriter(sys.argv[1], chunk_size=256, split_size=4096)
 writer.add_topic("/chatter", "std_msgs/msg/String", qos_profiles_yaml([qos_profile_dict(depth=10)]))
 n = int(sys.argv[2])
@@ -334,12 +336,13 @@ def test_sigkill_leaves_a_bag_readable_after_reindex(tmp_path):
     # The closed files are complete ...
     before = [m.ros_msg.data for path in closed for m in read_ros2_messages(str(path))]
     # ... the cut one has no footer, so seeking readers refuse it ...
-    with pytest.raises(Exception):
+    # (the bytes where the footer belongs are message-index bytes: read as a record, its length is absurd)
+    with pytest.raises(McapError, match="record has length"):
         list(read_ros2_messages(str(cut)))
-    with pytest.raises(Exception), Rosbag2Reader(cut) as reader:
+    with pytest.raises(ReaderError, match="File end magic is invalid"), Rosbag2Reader(cut) as reader:
         list(reader.messages())
-    # ... but a linear reader gets every complete chunk: all flushed messages.
-    with open(cut, "rb") as handle, pytest.raises(Exception):
+    # ... but a linear reader gets every complete chunk: all flushed messages, then the end of the file mid-record.
+    with open(cut, "rb") as handle, pytest.raises(EndOfFile):
         for _, _, message in NonSeekingReader(handle).iter_messages(log_time_order=False):
             before.append(message.data)
     assert len(before) == n
