@@ -11,16 +11,20 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+from pydantic import Field, PrivateAttr, ValidationInfo, model_validator
 
+from lss_core import defaults
 from lss_core.config_paths import plans_dir
 from lss_core.errors import InputError
-from lss_core.stage_rule import RULES, StageEndRule
+from lss_core.schema import Boolean, Integer, Real, Schema, field_error, validate
+from lss_core.stage_rule import StageEndRule, StageEndSchema
 from lss_core.yaml_io import read_yaml
 
-DEFAULT_H = 0.01  # s, docs/model.md section 5
-DEFAULT_RHO_INF = 0.9
+DEFAULT_H = defaults.H  # s, docs/model.md section 5
+DEFAULT_RHO_INF = defaults.RHO_INF
 LOAD_FRAMES = ("tip", "actuator")
 LOAD_TARGETS = ("every", "newest")
 
@@ -59,7 +63,7 @@ class ControllerSpec:
     """
 
     enabled: bool = False
-    law: str = "pd_consensus"
+    law: str = defaults.CONTROL_LAW
     params: dict | None = None
     respawn: bool = False  # the manager restarts a controller process that dies
 
@@ -88,7 +92,7 @@ class Plan:
     t_end: float
     h: float = DEFAULT_H
     rho_inf: float = DEFAULT_RHO_INF
-    mass: str = "consistent"
+    mass: str = defaults.MASS
     description: str = ""
     source: str = ""
     stage_end: StageEndRule | None = None  # None: stages start at their ``start`` times
@@ -105,59 +109,228 @@ class Plan:
         return plan
 
 
-_PLAN_FIELDS = {
-    "name",
-    "description",
-    "sequence",
-    "stages",
-    "stage_interval",
-    "stage_end",
-    "loads",
-    "controller",
-    "swaps",
-    "t_end",
-    "h",
-    "rho_inf",
-    "mass",
-}
-_STAGE_END_FIELDS = {"rule", "duration", "threshold", "hold", "min_duration", "max_duration"}
-_LOAD_FIELDS = {"target", "frame", "force", "start", "end", "each_stage"}
-_CONTROLLER_FIELDS = {"enabled", "law", "gains", "params", "respawn"}
-_SWAP_FIELDS = {"t", "substructure", "law", "params"}
-_STAGE_FIELDS = {"type", "start"}
+# --------------------------------------------------------------------------
+# The schema of a plan file (docs/formats.md is generated from it)
 
 
-def _number(src, fld, value, positive=False, nonneg=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(src, fld, value, "must be a finite number")
-    if positive and value <= 0:
-        raise InputError(src, fld, value, "must be positive")
-    if nonneg and value < 0:
-        raise InputError(src, fld, value, "must not be negative")
-    return float(value)
+class _PlanSchema(Schema):
+    list_allowed_keys = True
 
 
-def _mapping(src, fld, value, allowed):
-    if not isinstance(value, dict):
-        raise InputError(src, fld, value, "must be a mapping")
-    unknown = sorted(set(value) - allowed)
-    if unknown:
-        raise InputError(
-            src, f"{fld}.{unknown[0]}", value[unknown[0]], f"unknown field (allowed: {', '.join(sorted(allowed))})"
+class StageSchema(_PlanSchema):
+    """``plan.stages[i]``: one substructure and the time it is attached."""
+
+    type: str = Field(description="substructure type name (in the substructure database), -")
+    start: Real = Field(0.0, ge=0, description="time the substructure is attached, s")
+
+
+class LoadSchema(_PlanSchema):
+    """``plan.loads[i]``: a z force on a frame of some substructures during a time window."""
+
+    target: Literal["every", "newest"] | Integer = Field(
+        "newest",
+        description="'every' assembled substructure, the 'newest' one at t_k, or a 1-based substructure number, -",
+    )
+    frame: Literal[LOAD_FRAMES] = Field("tip", description="frame the force acts on, -")
+    force: Real = Field(description="z force, N")
+    start: Real = Field(0.0, ge=0, description="first time the force acts, s")
+    end: Real | None = Field(None, ge=0, description="last time the force acts (none: to the end of the run), s")
+    each_stage: Boolean = Field(
+        False, description="measure start and end from the start of every stage (the newest substructure), -"
+    )
+
+    @model_validator(mode="after")
+    def _window(self) -> LoadSchema:
+        if self.end is not None and self.end < self.start:
+            raise field_error(("end",), self.end, f"before start = {self.start}")
+        return self
+
+
+class PositionGainsSchema(_PlanSchema):
+    """``plan.controller.gains.<position>``: Eq. 23 gains of the first, middle or last substructure."""
+
+    kp: Real | None = Field(None, description="position gain on own y, N/m")
+    kd: Real | None = Field(None, description="velocity gain on own ydot, N s/m")
+    kc: Real | None = Field(None, description="coordination gain on y differences to the neighbours, N/m")
+    kcd: Real | None = Field(None, description="coordination gain on ydot differences to the neighbours, N s/m")
+
+
+class GainsSchema(_PlanSchema):
+    """``plan.controller.gains``: gains by position along the truss (unset ones keep the law's defaults)."""
+
+    first: PositionGainsSchema | None = Field(None, description="gains of substructure 1")
+    middle: PositionGainsSchema | None = Field(None, description="gains of the substructures between")
+    last: PositionGainsSchema | None = Field(None, description="gains of the last substructure")
+
+    def flat(self) -> dict[str, float]:
+        """``{"first.kp": value, ...}`` of the gains given."""
+        out = {}
+        for pos in ("first", "middle", "last"):
+            g = getattr(self, pos)
+            if g is not None:
+                out.update({f"{pos}.{k}": v for k, v in g.model_dump(exclude_none=True).items()})
+        return out
+
+
+def _law_error(law: str, params: dict) -> str | None:
+    """Why ``law`` with ``params`` cannot run (not registered, unknown parameter), or None."""
+    from lss_core.control.registry import create_law
+
+    try:
+        create_law(law, params)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+class ControllerSchema(_PlanSchema):
+    """``plan.controller``: the control law every substructure's controller runs."""
+
+    enabled: Boolean = Field(False, description="run controllers (false: open loop), -")
+    law: str = Field(defaults.CONTROL_LAW, description="registered control-law name (lss laws lists them), -")
+    gains: GainsSchema | None = Field(None, description="Eq. 23 gains by position, see below")
+    params: dict[str, Real] = Field(
+        {}, description="flat law parameters, e.g. last.kd or gain (units as the law declares them)"
+    )
+    respawn: Boolean = Field(False, description="the manager restarts a controller process that dies, -")
+
+    def flat_params(self) -> dict[str, float]:
+        return {**(self.gains.flat() if self.gains else {}), **self.params}
+
+    @model_validator(mode="after")
+    def _law(self) -> ControllerSchema:
+        reason = _law_error(self.law, self.flat_params())
+        if reason:
+            raise field_error(("law",), self.law, reason)
+        return self
+
+
+class SwapSchema(_PlanSchema):
+    """``plan.swaps[i]``: switch one substructure's law at a time."""
+
+    t: Real = Field(ge=0, description="the swap happens at the first step with t_k >= t, s")
+    substructure: Integer = Field(ge=1, description="1-based substructure number, -")
+    law: str = Field(description="registered control-law name, -")
+    params: dict[str, Real] = Field({}, description="flat parameters of the new law (units as the law declares)")
+
+    @model_validator(mode="after")
+    def _law(self) -> SwapSchema:
+        reason = _law_error(self.law, self.params)
+        if reason:
+            raise field_error(("law",), self.law, reason)
+        return self
+
+
+class PlanNumericsSchema(_PlanSchema):
+    """The numerical settings of a plan (also checked after command-line overrides)."""
+
+    t_end: Real = Field(gt=0, description="simulated time, s")
+    h: Real = Field(defaults.H, gt=0, description="time step, s")
+    rho_inf: Real = Field(defaults.RHO_INF, ge=0, le=1, description="generalized-alpha spectral radius at infinity, -")
+    mass: Literal[defaults.MASS_KINDS] = Field(defaults.MASS, description="element mass matrices, -")
+
+    @model_validator(mode="after")
+    def _step(self) -> PlanNumericsSchema:
+        if self.h > self.t_end:
+            raise field_error(("h",), self.h, f"larger than t_end = {self.t_end}")
+        return self
+
+
+class PlanBodySchema(PlanNumericsSchema):
+    """``plan``: an assembly plan (give exactly one of ``sequence`` and ``stages``)."""
+
+    name: str | None = Field(None, description="plan name (default: the file name without .yaml), -")
+    description: str = Field("", description="one line for listings, -")
+    sequence: str | None = Field(None, description="assembly sequence name in the substructure database, -")
+    stage_interval: Real = Field(0.0, ge=0, description="with sequence: time between stage starts, s")
+    stages: list[StageSchema] | None = Field(None, min_length=1, description="the substructures in order")
+    stage_end: StageEndSchema | None = Field(
+        None, description="rule that ends each stage (none: stages start at their start times)"
+    )
+    loads: list[LoadSchema] = Field([], description="external z forces")
+    controller: ControllerSchema = Field(ControllerSchema(), description="the controllers")
+    swaps: list[SwapSchema] = Field([], description="scripted law swaps")
+
+    _stages: tuple[StageSpec, ...] = PrivateAttr(())
+
+    @model_validator(mode="after")
+    def _cross_fields(self, info: ValidationInfo) -> PlanBodySchema:
+        if (self.sequence is None) == (self.stages is None):
+            raise field_error(("sequence",), self.sequence, "give exactly one of 'sequence' and 'stages'")
+        if self.sequence is not None:
+            lookup = (info.context or {}).get("sequences")
+            if lookup is None:
+                raise field_error(("sequence",), self.sequence, "no substructure database to look the sequence up in")
+            try:
+                types = lookup(self.sequence)
+            except InputError as exc:
+                raise field_error(("sequence",), self.sequence, exc.reason) from None
+            stages = tuple(StageSpec(t, i * self.stage_interval) for i, t in enumerate(types))
+        else:
+            stages = tuple(StageSpec(st.type, st.start) for st in self.stages)
+        if stages[0].start != 0.0:
+            raise field_error(
+                ("stages", 0, "start"), stages[0].start, "the first substructure must be present at t = 0"
+            )
+        for i in range(1, len(stages)):
+            if stages[i].start < stages[i - 1].start:
+                raise field_error(("stages", i, "start"), stages[i].start, "stage start times must not decrease")
+        n = len(stages)
+        for i, ld in enumerate(self.loads):
+            if isinstance(ld.target, int) and not 1 <= ld.target <= n:
+                raise field_error(
+                    ("loads", i, "target"),
+                    ld.target,
+                    f"must be one of {LOAD_TARGETS} or a substructure number 1..{n}",
+                )
+        for i, sw in enumerate(self.swaps):
+            if sw.substructure > n:
+                raise field_error(
+                    ("swaps", i, "substructure"), sw.substructure, f"must be a substructure number 1..{n}"
+                )
+        if self.stage_end is not None and any(st.start != 0.0 for st in stages):
+            raise field_error(
+                ("stage_end",),
+                self.stage_end.model_dump(),
+                "with a stage_end rule, stages start when the previous one ends: give no start times",
+            )
+        self._stages = stages
+        return self
+
+    def to_plan(self, source: str) -> Plan:
+        return Plan(
+            name=self.name if self.name is not None else Path(source).stem,
+            stages=self._stages,
+            loads=tuple(
+                LoadSpec(ld.target, ld.frame, ld.force, ld.start, math.inf if ld.end is None else ld.end, ld.each_stage)
+                for ld in self.loads
+            ),
+            controller=ControllerSpec(
+                self.controller.enabled,
+                self.controller.law,
+                self.controller.flat_params() or None,
+                self.controller.respawn,
+            ),
+            t_end=self.t_end,
+            h=self.h,
+            rho_inf=self.rho_inf,
+            mass=self.mass,
+            description=self.description,
+            source=source,
+            stage_end=None if self.stage_end is None else self.stage_end.rule_object(),
+            swaps=tuple(SwapSpec(sw.t, sw.substructure, sw.law, dict(sw.params) or None) for sw in self.swaps),
         )
-    return value
+
+
+class PlanFileSchema(_PlanSchema):
+    """A plan file: the root key ``plan``."""
+
+    plan: PlanBodySchema = Field(description="the assembly plan")
 
 
 def _check_numbers(plan: Plan, src: str) -> None:
-    _number(src, "plan.h", plan.h, positive=True)
-    _number(src, "plan.t_end", plan.t_end, positive=True)
-    rho = _number(src, "plan.rho_inf", plan.rho_inf)
-    if not 0.0 <= rho <= 1.0:
-        raise InputError(src, "plan.rho_inf", plan.rho_inf, "must be in [0, 1]")
-    if plan.mass not in ("consistent", "lumped"):
-        raise InputError(src, "plan.mass", plan.mass, "must be 'consistent' or 'lumped'")
-    if plan.h > plan.t_end:
-        raise InputError(src, "plan.h", plan.h, f"larger than t_end = {plan.t_end}")
+    fields = {"t_end": plan.t_end, "h": plan.h, "rho_inf": plan.rho_inf, "mass": plan.mass}
+    validate(PlanNumericsSchema, fields, src, "plan")
 
 
 def parse_plan(data, source: str, sequences=None) -> Plan:
@@ -169,154 +342,15 @@ def parse_plan(data, source: str, sequences=None) -> Plan:
     src = str(source)
     if not isinstance(data, dict) or "plan" not in data:
         raise InputError(src, "plan", None, "the file must have a root key 'plan'")
-    if set(data) != {"plan"}:
-        extra = sorted(set(data) - {"plan"})[0]
-        raise InputError(src, extra, data[extra], "unknown root key (allowed: plan)")
-    p = _mapping(src, "plan", data["plan"], _PLAN_FIELDS)
-    name = str(p.get("name", Path(src).stem))
-    t_end = p.get("t_end")
-    if t_end is None:
-        raise InputError(src, "plan.t_end", None, "required (s)")
-    stages: list[StageSpec] = []
-    if ("sequence" in p) == ("stages" in p):
-        raise InputError(src, "plan.sequence", p.get("sequence"), "give exactly one of 'sequence' and 'stages'")
-    if "sequence" in p:
-        if sequences is None:
-            raise InputError(src, "plan.sequence", p["sequence"], "no substructure database to look the sequence up in")
-        try:
-            types = sequences(p["sequence"])
-        except InputError as exc:
-            raise InputError(src, "plan.sequence", p["sequence"], exc.reason) from None
-        interval = _number(src, "plan.stage_interval", p.get("stage_interval", 0.0), nonneg=True)
-        stages = [StageSpec(t, i * interval) for i, t in enumerate(types)]
-    else:
-        if not isinstance(p["stages"], list) or not p["stages"]:
-            raise InputError(src, "plan.stages", p["stages"], "must be a non-empty list")
-        for i, st in enumerate(p["stages"]):
-            fld = f"plan.stages[{i}]"
-            st = _mapping(src, fld, st, _STAGE_FIELDS)
-            if not isinstance(st.get("type"), str):
-                raise InputError(src, f"{fld}.type", st.get("type"), "must be a substructure type name")
-            stages.append(StageSpec(st["type"], _number(src, f"{fld}.start", st.get("start", 0.0), nonneg=True)))
-    if stages[0].start != 0.0:
-        raise InputError(
-            src, "plan.stages[0].start", stages[0].start, "the first substructure must be present at t = 0"
-        )
-    for i in range(1, len(stages)):
-        if stages[i].start < stages[i - 1].start:
-            raise InputError(src, f"plan.stages[{i}].start", stages[i].start, "stage start times must not decrease")
-    loads = []
-    raw_loads = p.get("loads", [])
-    if not isinstance(raw_loads, list):
-        raise InputError(src, "plan.loads", raw_loads, "must be a list")
-    for i, ld in enumerate(raw_loads):
-        fld = f"plan.loads[{i}]"
-        ld = _mapping(src, fld, ld, _LOAD_FIELDS)
-        target = ld.get("target", "newest")
-        if not (
-            target in LOAD_TARGETS
-            or (isinstance(target, int) and not isinstance(target, bool) and 1 <= target <= len(stages))
-        ):
-            raise InputError(
-                src, f"{fld}.target", target, f"must be one of {LOAD_TARGETS} or a substructure number 1..{len(stages)}"
-            )
-        frame = ld.get("frame", "tip")
-        if frame not in LOAD_FRAMES:
-            raise InputError(src, f"{fld}.frame", frame, f"must be one of {LOAD_FRAMES}")
-        if "force" not in ld:
-            raise InputError(src, f"{fld}.force", None, "required (N)")
-        start = _number(src, f"{fld}.start", ld.get("start", 0.0), nonneg=True)
-        end = math.inf if ld.get("end") is None else _number(src, f"{fld}.end", ld["end"], nonneg=True)
-        if end < start:
-            raise InputError(src, f"{fld}.end", end, f"before start = {start}")
-        each = ld.get("each_stage", False)
-        if not isinstance(each, bool):
-            raise InputError(src, f"{fld}.each_stage", each, "must be true or false")
-        loads.append(LoadSpec(target, frame, _number(src, f"{fld}.force", ld["force"]), start, end, each))
-    c = _mapping(src, "plan.controller", p.get("controller", {}), _CONTROLLER_FIELDS)
-    enabled = c.get("enabled", False)
-    if not isinstance(enabled, bool):
-        raise InputError(src, "plan.controller.enabled", enabled, "must be true or false")
-    params = {}
-    gains = c.get("gains")
-    if gains is not None:
-        _mapping(src, "plan.controller.gains", gains, {"first", "middle", "last"})
-        for pos, g in gains.items():
-            _mapping(src, f"plan.controller.gains.{pos}", g, {"kp", "kd", "kc", "kcd"})
-            for k, v in g.items():
-                params[f"{pos}.{k}"] = _number(src, f"plan.controller.gains.{pos}.{k}", v)
-    for k, v in _mapping(src, "plan.controller.params", c.get("params", {}), set(c.get("params", {}) or {})).items():
-        params[str(k)] = _number(src, f"plan.controller.params.{k}", v)
-    law = str(c.get("law", "pd_consensus"))
-    _check_law(src, "plan.controller", law, params)
-    respawn = c.get("respawn", False)
-    if not isinstance(respawn, bool):
-        raise InputError(src, "plan.controller.respawn", respawn, "must be true or false")
-    controller = ControllerSpec(enabled, law, params or None, respawn)
-    swaps = []
-    raw_swaps = p.get("swaps", [])
-    if not isinstance(raw_swaps, list):
-        raise InputError(src, "plan.swaps", raw_swaps, "must be a list")
-    for i, sw in enumerate(raw_swaps):
-        fld = f"plan.swaps[{i}]"
-        sw = _mapping(src, fld, sw, _SWAP_FIELDS)
-        sub = sw.get("substructure")
-        if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= len(stages):
-            raise InputError(src, f"{fld}.substructure", sub, f"must be a substructure number 1..{len(stages)}")
-        sparams = {
-            str(k): _number(src, f"{fld}.params.{k}", v)
-            for k, v in _mapping(src, f"{fld}.params", sw.get("params", {}), set(sw.get("params", {}) or {})).items()
-        }
-        law_name = sw.get("law")
-        if not isinstance(law_name, str):
-            raise InputError(src, f"{fld}.law", law_name, "must be a control-law name")
-        _check_law(src, fld, law_name, sparams)
-        swaps.append(SwapSpec(_number(src, f"{fld}.t", sw.get("t"), nonneg=True), sub, law_name, sparams or None))
-    stage_end = None
-    if p.get("stage_end") is not None:
-        se = _mapping(src, "plan.stage_end", p["stage_end"], _STAGE_END_FIELDS)
-        rule = se.get("rule")
-        if rule not in RULES:
-            raise InputError(src, "plan.stage_end.rule", rule, f"must be one of {RULES}")
-        values = {
-            k: _number(src, f"plan.stage_end.{k}", v, positive=k != "min_duration", nonneg=True)
-            for k, v in se.items()
-            if k != "rule"
-        }
-        stage_end = StageEndRule(rule=rule, **values)
-        if any(st.start != 0.0 for st in stages):
-            raise InputError(
-                src,
-                "plan.stage_end",
-                se,
-                "with a stage_end rule, stages start when the previous one ends: give no start times",
-            )
-    plan = Plan(
-        name=name,
-        stages=tuple(stages),
-        loads=tuple(loads),
-        controller=controller,
-        t_end=t_end,
-        h=p.get("h", DEFAULT_H),
-        rho_inf=p.get("rho_inf", DEFAULT_RHO_INF),
-        mass=p.get("mass", "consistent"),
-        description=str(p.get("description", "")),
-        source=src,
-        stage_end=stage_end,
-        swaps=tuple(swaps),
-    )
-    _check_numbers(plan, src)
-    return plan
+    parsed = validate(PlanFileSchema, data, src, context={"sequences": sequences})
+    return parsed.plan.to_plan(src)
 
 
 def _check_law(src: str, fld: str, law: str, params: dict) -> None:
     """The law must be registered and accept ``params`` (checked before anything runs)."""
-    from lss_core.control.registry import create_law
-
-    try:
-        create_law(law, params)
-    except ValueError as exc:
-        raise InputError(src, f"{fld}.law", law, str(exc)) from None
+    reason = _law_error(law, params)
+    if reason:
+        raise InputError(src, f"{fld}.law", law, reason)
 
 
 def parse_swap(text: str, n_substructures: int, source: str = "--swap") -> SwapSpec:

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import Field
+
+from lss_core.schema import Real, Schema
 
 RULES = ("duration", "settled")
 
@@ -38,6 +42,46 @@ class StageEndRule:
     hold: float = 2.0
     min_duration: float = 0.0
     max_duration: float = 120.0
+
+
+# -- the schema of a plan's ``stage_end`` mapping ------------------------------------
+
+
+class _RuleSchema(Schema):
+    list_allowed_keys = True
+
+
+class DurationRuleSchema(_RuleSchema):
+    """``stage_end: {rule: duration, duration: s}``: every stage lasts the same time."""
+
+    rule: Literal["duration"] = Field(description="the stage lasts a fixed time")
+    duration: Real = Field(StageEndRule.duration, gt=0, description="length of every stage, s")
+
+    def rule_object(self) -> StageEndRule:
+        return StageEndRule(rule="duration", duration=self.duration)
+
+
+class SettledRuleSchema(_RuleSchema):
+    """``stage_end: {rule: settled, ...}``: a stage ends once every |y_i| stayed small long enough."""
+
+    rule: Literal["settled"] = Field(description="the stage ends when the structure has settled")
+    threshold: Real = Field(StageEndRule.threshold, gt=0, description="every |y_i| must stay below this, m")
+    hold: Real = Field(StageEndRule.hold, gt=0, description="... for this long, s")
+    min_duration: Real = Field(StageEndRule.min_duration, ge=0, description="shortest stage, s")
+    max_duration: Real = Field(StageEndRule.max_duration, gt=0, description="longest stage (it then ends unsettled), s")
+
+    def rule_object(self) -> StageEndRule:
+        return StageEndRule(
+            rule="settled",
+            threshold=self.threshold,
+            hold=self.hold,
+            min_duration=self.min_duration,
+            max_duration=self.max_duration,
+        )
+
+
+#: A plan's ``stage_end`` mapping: one of the rules, chosen by its ``rule`` key.
+StageEndSchema = Annotated[DurationRuleSchema | SettledRuleSchema, Field(discriminator="rule")]
 
 
 class StageClock:
