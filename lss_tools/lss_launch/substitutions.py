@@ -109,34 +109,43 @@ class _Parser:
     def error(self, i: int, what: str) -> SubstitutionError:
         return SubstitutionError(f"{what} at character {i + 1} of {self.s!r}")
 
-    def template(self, i: int, quote: str | None) -> tuple[Parts, int]:
-        """Text up to the end (quote None) or up to the closing ``quote`` (returned index: after it)."""
+    def scan(self, i: int, stop: str, quote: str | None) -> tuple[Parts, int]:
+        """The one scanning loop: text, ``\\X`` escapes and nested substitutions from ``i`` up to the
+        first character of ``stop`` (or the end); returns the parts and the index of that character."""
         parts: list = []
         buf: list = []
         s, n = self.s, self.n
+
+        def flush():
+            if buf:
+                parts.append(Text("".join(buf)))
+                buf.clear()
+
         while i < n:
             c = s[i]
             if c == "\\" and i + 1 < n:
                 buf.append(s[i + 1])
                 i += 2
             elif c == "$" and i + 1 < n and s[i + 1] == "(":
-                if buf:
-                    parts.append(Text("".join(buf)))
-                    buf = []
+                flush()
                 sub, i = self.substitution(i, quote)
                 parts.append(sub)
-            elif quote is not None and c == quote:
-                if buf:
-                    parts.append(Text("".join(buf)))
-                return tuple(parts), i + 1
+            elif c in stop:
+                break
             else:
                 buf.append(c)
                 i += 1
-        if quote is not None:
-            raise self.error(i, f"missing closing {quote}")
-        if buf:
-            parts.append(Text("".join(buf)))
+        flush()
         return tuple(parts), i
+
+    def template(self, i: int, quote: str | None) -> tuple[Parts, int]:
+        """Text up to the end (quote None) or up to the closing ``quote`` (returned index: after it)."""
+        parts, i = self.scan(i, quote or "", quote)
+        if quote is None:
+            return parts, i
+        if i >= self.n:
+            raise self.error(i, f"missing closing {quote}")
+        return parts, i + 1
 
     def substitution(self, i: int, quote: str | None) -> tuple[Subst, int]:
         start = i
@@ -162,35 +171,17 @@ class _Parser:
             args.append(arg)
 
     def argument(self, i: int, quote: str | None, name: str) -> tuple[Parts, int]:
+        """One argument of a substitution: a whole quoted template, or unquoted text up to a space or
+        parenthesis (a quote there is an error, as in the upstream grammar)."""
         s, n = self.s, self.n
         if i < n and quote is None and s[i] in "'\"":
             return self.template(i + 1, s[i])
-        parts: list = []
-        buf: list = []
-        stop = " ()'\"" if quote is None else " ()" + quote
-        while i < n:
-            c = s[i]
-            if c == "\\" and i + 1 < n:
-                buf.append(s[i + 1])
-                i += 2
-            elif c == "$" and i + 1 < n and s[i + 1] == "(":
-                if buf:
-                    parts.append(Text("".join(buf)))
-                    buf = []
-                sub, i = self.substitution(i, quote)
-                parts.append(sub)
-            elif c in stop:
-                if c in "'\"":
-                    raise self.error(i, f"quote inside an unquoted argument of $({name} ...): quote the whole argument")
-                break
-            else:
-                buf.append(c)
-                i += 1
-        if buf:
-            parts.append(Text("".join(buf)))
+        parts, i = self.scan(i, " ()'\"" if quote is None else " ()" + quote, quote)
+        if i < n and s[i] in "'\"":
+            raise self.error(i, f"quote inside an unquoted argument of $({name} ...): quote the whole argument")
         if not parts:
             raise self.error(i, f"empty argument in $({name} ...) (arguments are separated by one space)")
-        return tuple(parts), i
+        return parts, i
 
 
 def parse(text: str) -> Parts:
