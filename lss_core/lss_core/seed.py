@@ -37,16 +37,18 @@ are strings, not booleans); duplicate keys are an error.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import AfterValidator, Discriminator, Field, Strict, Tag, ValidationInfo, field_validator, model_validator
 
 from lss_core.dynamics.substructure import REQUIRED_FRAMES, SubstructureModel
 from lss_core.dynamics.truss import TrussSpec, bay_truss_geometry, build_truss_model, frame_nodes, rigid_body_mode_count
 from lss_core.errors import InputError
+from lss_core.schema import Integer, Real, Schema, field_error, validate
 from lss_core.yaml_io import parse_yaml_text, read_yaml  # noqa: F401 - re-exported for callers
 
 #: The seed-file format version this module reads.
@@ -62,14 +64,6 @@ RIGID_BODY_MODES = 6
 #: interface-frame positions to coincide when substructures are joined.
 INTERFACE_TOL = 1e-9
 
-_TOP_FIELDS = ("schema_version", "substructure_types", "assembly_sequences")
-_TYPE_FIELDS = ("kind", "description", "geometry", "material", "section", "damping", "frames")
-_GEOMETRY_FIELDS = {"bay_truss": ("bays", "bay_length", "width"), "truss": ("nodes", "rods", "length")}
-_MATERIAL_FIELDS = ("youngs_modulus", "density", "poisson_ratio")
-_SECTION_FIELDS = ("area",)
-_DAMPING_FIELDS = ("stiffness_proportional",)
-_SEQUENCE_FIELDS = ("description", "types", "repeat")
-_REPEAT_FIELDS = ("type", "count")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
 
@@ -143,82 +137,254 @@ class SeedFile:
 
 
 # --------------------------------------------------------------------------
-# Field helpers
+# The schema (docs/formats.md is generated from it)
 
 
-def _join(path: str, key) -> str:
-    return f"{path}.{key}" if path else str(key)
+def _check_name(what: str):
+    def check(value: str) -> str:
+        if not _NAME_RE.match(value):
+            raise ValueError(
+                f"{what} names must be strings of letters, digits, '_', '.', '-' starting with a letter or '_'"
+            )
+        return value
+
+    return AfterValidator(check)
 
 
-def _fields(value, src: str, path: str, allowed: tuple, required: tuple = ()) -> dict:
-    """Check that ``value`` is a mapping with only ``allowed`` and all ``required`` keys."""
-    listed = ", ".join(allowed)
-    if not isinstance(value, dict):
-        raise InputError(src, path or "(document)", value, f"must be a mapping with fields: {listed}")
-    for key in value:
-        if key not in allowed:
-            raise InputError(src, _join(path, key), value[key], f"unknown field; allowed fields here: {listed}")
-    for key in required:
-        if key not in value:
-            raise InputError(src, _join(path, key), None, f"required field missing; fields here: {listed}")
-    return value
+TypeName = Annotated[str, Strict(), _check_name("substructure type")]
+SequenceName = Annotated[str, Strict(), _check_name("assembly sequence")]
+FrameName = Annotated[str, Strict(), _check_name("frame")]
 
 
-def _name(key, src: str, path: str, what: str) -> str:
-    if not isinstance(key, str) or not _NAME_RE.match(key):
-        raise InputError(
-            src,
-            _join(path, key),
-            key,
-            f"{what} names must be strings of letters, digits, '_', '.', '-' starting with a letter or '_'",
+class _SeedSchema(Schema):
+    list_allowed_keys = True
+
+
+class MaterialSchema(_SeedSchema):
+    """``material``: the rods' material."""
+
+    youngs_modulus: Real = Field(gt=0, description="Young's modulus E, Pa")
+    density: Real = Field(gt=0, description="density rho, kg/m^3")
+    poisson_ratio: Real = Field(0.0, gt=-1.0, lt=0.5, description="Poisson's ratio nu (stored, not used by rods), -")
+
+
+class SectionSchema(_SeedSchema):
+    """``section``: the rods' cross-section."""
+
+    area: Real = Field(gt=0, description="cross-section area A, m^2")
+
+
+class DampingSchema(_SeedSchema):
+    """``damping``: stiffness-proportional damping C = beta K."""
+
+    stiffness_proportional: Real = Field(ge=0, description="beta, s")
+
+
+class BayGeometrySchema(_SeedSchema):
+    """``geometry`` of ``kind: bay_truss``: the square-section truss of docs/model.md section 2."""
+
+    bays: Integer = Field(ge=1, description="number of bays, -")
+    bay_length: Real = Field(gt=0, description="length of one bay along x, m")
+    width: Real = Field(gt=0, description="side of the square cross-section, m")
+
+
+class TrussGeometrySchema(_SeedSchema):
+    """``geometry`` of ``kind: truss``: an explicit pin-jointed truss."""
+
+    nodes: list[tuple[Real, Real, Real]] = Field(min_length=2, description="node coordinates [x, y, z], m")
+    rods: list[tuple[Integer, Integer]] = Field(min_length=1, description="rods as pairs [a, b] of node indices, -")
+    length: Real = Field(gt=0, description="x offset to the next substructure, m")
+
+    @model_validator(mode="after")
+    def _rods(self) -> TrussGeometrySchema:
+        n_nodes = len(self.nodes)
+        xyz = np.asarray(self.nodes, dtype=np.float64)
+        seen: dict[tuple[int, int], int] = {}
+        for i, rod in enumerate(self.rods):
+            for j, n in enumerate(rod):
+                if not 0 <= n < n_nodes:
+                    raise field_error(("rods", i, j), n, f"must be {_node_index(n_nodes)} in 0..{n_nodes - 1}")
+            a, b = rod
+            if a == b:
+                raise field_error(("rods", i), list(rod), "a rod must join two different nodes")
+            key = (min(a, b), max(a, b))
+            if key in seen:
+                raise field_error(("rods", i), list(rod), f"duplicate rod: same nodes as rods[{seen[key]}]")
+            if np.linalg.norm(xyz[b] - xyz[a]) <= 0.0:
+                raise field_error(("rods", i), list(rod), "rod has zero length: its nodes coincide")
+            seen[key] = i
+        return self
+
+
+def _required_frames(frames: dict) -> dict:
+    for key in REQUIRED_FRAMES:
+        if key not in frames:
+            raise field_error((key,), None, f"required frame missing; every type needs: {', '.join(REQUIRED_FRAMES)}")
+    return frames
+
+
+_FRAMES_TEXT = "interface and I/O frames; root, tip, sensor and actuator are required, more names are allowed"
+
+
+class _TypeSchema(_SeedSchema):
+    description: str | None = Field(None, description="one line for listings, -")
+    material: MaterialSchema = Field(description="rod material")
+    section: SectionSchema = Field(description="rod cross-section")
+    damping: DampingSchema = Field(description="structural damping")
+
+    @field_validator("frames", check_fields=False)
+    @classmethod
+    def _frames(cls, frames: dict) -> dict:
+        return _required_frames(frames)
+
+
+class BayTrussTypeSchema(_TypeSchema):
+    """``kind: bay_truss``: a frame is a frame index 0..bays (its four corner nodes)."""
+
+    kind: Literal["bay_truss"] = Field(description="parametric square-section truss, -")
+    geometry: BayGeometrySchema = Field(description="bays, bay length and width")
+    frames: dict[FrameName, Annotated[Integer, Field(ge=0)]] = Field(
+        description=f"frame indices 0..bays: {_FRAMES_TEXT}, -"
+    )
+
+    @model_validator(mode="after")
+    def _frame_range(self) -> BayTrussTypeSchema:
+        bays = self.geometry.bays
+        for name, f in self.frames.items():
+            if f > bays:
+                raise field_error(("frames", name), f, f"must be a frame index of the {bays}-bay truss in 0..{bays}")
+        _check_root_tip({k: frame_nodes(f) for k, f in self.frames.items()}, self.frames)
+        return self
+
+
+class TrussTypeSchema(_TypeSchema):
+    """``kind: truss``: a frame is a list of node indices."""
+
+    kind: Literal["truss"] = Field(description="explicit pin-jointed truss, -")
+    geometry: TrussGeometrySchema = Field(description="nodes, rods and length")
+    frames: dict[FrameName, Annotated[list[Integer], Field(min_length=1)]] = Field(
+        description=f"node-index lists: {_FRAMES_TEXT}, -"
+    )
+
+    @model_validator(mode="after")
+    def _frame_nodes(self) -> TrussTypeSchema:
+        n_nodes = len(self.geometry.nodes)
+        for name, nodes in self.frames.items():
+            for j, n in enumerate(nodes):
+                if not 0 <= n < n_nodes:
+                    raise field_error(("frames", name, j), n, f"must be {_node_index(n_nodes)} in 0..{n_nodes - 1}")
+            if len(set(nodes)) != len(nodes):
+                raise field_error(("frames", name), list(nodes), "a frame lists each node once")
+        _check_root_tip({k: tuple(v) for k, v in self.frames.items()}, self.frames)
+        return self
+
+
+#: One substructure type: its ``kind`` chooses the geometry and frame forms.
+SubstructureTypeSchema = Annotated[BayTrussTypeSchema | TrussTypeSchema, Field(discriminator="kind")]
+
+
+def _known_type(value: str, info: ValidationInfo) -> str:
+    known = sorted((info.context or {}).get("known_types", ()))
+    if value not in known:
+        raise ValueError(
+            f"unknown substructure type (neither in this file nor in the database); known types: "
+            f"{', '.join(known) or '(none)'}"
         )
-    return key
-
-
-def _real(
-    value, src: str, path: str, *, lower: float | None = None, strict: bool = True, upper: float | None = None
-) -> float:
-    """A finite number (int or float, not bool), optionally bounded; returns float.
-
-    ``lower`` with ``strict`` requires ``value > lower``, without ``value >= lower``;
-    ``upper`` requires ``value < upper``.
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(src, path, value, f"must be a number, got {type(value).__name__}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise InputError(src, path, value, "must be a finite number")
-    if lower is not None and (x <= lower if strict else x < lower):
-        raise InputError(src, path, value, f"must be {'>' if strict else '>='} {lower:g}")
-    if upper is not None and x >= upper:
-        raise InputError(src, path, value, f"must be < {upper:g}")
-    return x
-
-
-def _integer(value, src: str, path: str, lo: int | None = None, hi: int | None = None, what: str = "an integer") -> int:
-    """An int (not bool) in ``lo..hi`` inclusive; ``what`` names it in the reason."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InputError(src, path, value, f"must be {what}, got {type(value).__name__}")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
-        span = f"in {lo}..{hi}" if hi is not None else f">= {lo}"
-        raise InputError(src, path, value, f"must be {what} {span}")
-    return int(value)
-
-
-def _list(value, src: str, path: str, what: str, min_len: int = 1) -> list:
-    if not isinstance(value, list):
-        raise InputError(src, path, value, f"must be a list of {what}")
-    if len(value) < min_len:
-        raise InputError(src, path, value, f"must be a list of at least {min_len} {what}")
     return value
 
 
-def _text(value, src: str, path: str) -> str:
-    if value is None:
-        return ""
-    if not isinstance(value, str):
-        raise InputError(src, path, value, f"must be a string, got {type(value).__name__}")
-    return value
+KnownType = Annotated[str, Strict(), AfterValidator(_known_type)]
+
+
+class RepeatSchema(_SeedSchema):
+    """``repeat``: one type, several times."""
+
+    type: KnownType = Field(description="substructure type name, -")
+    count: Integer = Field(ge=1, description="number of substructures, -")
+
+
+class TypesSequenceSchema(_SeedSchema):
+    """An assembly sequence as an explicit list of types."""
+
+    description: str | None = Field(None, description="one line for listings, -")
+    types: list[KnownType] = Field(min_length=1, description="substructure type names in assembly order, -")
+
+    def type_names(self) -> tuple[str, ...]:
+        return tuple(self.types)
+
+
+class RepeatSequenceSchema(_SeedSchema):
+    """An assembly sequence as one type repeated."""
+
+    description: str | None = Field(None, description="one line for listings, -")
+    repeat: RepeatSchema = Field(description="the type and how many")
+
+    def type_names(self) -> tuple[str, ...]:
+        return (self.repeat.type,) * self.repeat.count
+
+
+def _sequence_form(entry) -> str | None:
+    if not isinstance(entry, dict) or ("types" in entry) == ("repeat" in entry):
+        return None
+    return "types-form" if "types" in entry else "repeat-form"
+
+
+#: One assembly sequence: exactly one of ``types`` and ``repeat``.
+AssemblySequenceSchema = Annotated[
+    Annotated[TypesSequenceSchema, Tag("types-form")] | Annotated[RepeatSequenceSchema, Tag("repeat-form")],
+    Discriminator(
+        _sequence_form,
+        custom_error_type="sequence_form",
+        custom_error_message="give exactly one of 'types' (a list) or 'repeat' ({type, count})",
+    ),
+]
+
+
+class SeedFileSchema(_SeedSchema):
+    """A seed / import file."""
+
+    schema_version: Integer = Field(description=f"format version, must be {SCHEMA_VERSION}, -")
+    substructure_types: dict[TypeName, SubstructureTypeSchema] | None = Field(
+        None, description="substructure types by name"
+    )
+    assembly_sequences: dict[SequenceName, AssemblySequenceSchema] | None = Field(
+        None, description="assembly sequences by name"
+    )
+
+    @field_validator("schema_version")
+    @classmethod
+    def _version(cls, version: int) -> int:
+        if version != SCHEMA_VERSION:
+            raise ValueError(f"unsupported schema version; this reader supports {SCHEMA_VERSION}")
+        return version
+
+    @model_validator(mode="after")
+    def _content(self) -> SeedFileSchema:
+        if not self.substructure_types and not self.assembly_sequences:
+            raise field_error(
+                ("substructure_types",),
+                self.substructure_types,
+                "the file defines no substructure types and no assembly sequences",
+            )
+        return self
+
+
+def _node_index(n_nodes: int) -> str:
+    return f"the index of one of the {n_nodes} nodes,"
+
+
+def _check_root_tip(frames: dict, spec: dict) -> None:
+    root, tip = frames["root"], frames["tip"]
+    shown = spec["tip"] if isinstance(spec["tip"], int) else list(spec["tip"])
+    if len(root) != len(tip):
+        raise field_error(
+            ("frames", "tip"),
+            shown,
+            f"tip frame has {len(tip)} nodes but root frame has {len(root)}; they are joined node by node "
+            "and must have the same node count",
+        )
+    if set(root) & set(tip):
+        raise field_error(("frames", "tip"), shown, "root and tip frames must not share nodes")
 
 
 # --------------------------------------------------------------------------
@@ -234,172 +400,54 @@ def parse_type(name: str, entry, source: str, prefix: str | None = None) -> Type
     with more than 6 zero-energy modes).
     """
     path = prefix or f"substructure_types.{name}"
-    entry = _fields(entry, source, path, _TYPE_FIELDS, ("kind", "geometry", "material", "section", "damping", "frames"))
-    kind = entry["kind"]
-    if kind not in KINDS:
-        raise InputError(source, f"{path}.kind", kind, f"must be one of: {', '.join(KINDS)}")
-    description = _text(entry.get("description"), source, f"{path}.description")
-    material = _parse_material(entry["material"], source, f"{path}.material")
-    section = _parse_section(entry["section"], source, f"{path}.section")
-    damping = _parse_damping(entry["damping"], source, f"{path}.damping")
-    if kind == "bay_truss":
-        geometry, xyz, rods, length = _parse_bay_geometry(entry["geometry"], source, f"{path}.geometry")
-        frames_spec, frames = _parse_bay_frames(entry["frames"], geometry["bays"], source, f"{path}.frames")
+    return _build_type(name, validate(SubstructureTypeSchema, entry, source, path), source, path)
+
+
+def _build_type(name: str, t: BayTrussTypeSchema | TrussTypeSchema, source: str, path: str) -> TypeDefinition:
+    """The matrices of a validated type, and the check that it is no mechanism."""
+    material = {
+        "youngs_modulus": t.material.youngs_modulus,
+        "density": t.material.density,
+        "poisson_ratio": t.material.poisson_ratio,
+    }
+    if t.kind == "bay_truss":
+        g = t.geometry
+        geometry = {"bays": g.bays, "bay_length": g.bay_length, "width": g.width}
+        xyz, rods = bay_truss_geometry(g.bays, g.bay_length, g.width)
+        length = g.bays * g.bay_length
+        frames_spec = dict(t.frames)
+        frames = {k: frame_nodes(f) for k, f in frames_spec.items()}
     else:
-        geometry, xyz, rods, length = _parse_truss_geometry(entry["geometry"], source, f"{path}.geometry")
-        frames_spec, frames = _parse_node_frames(entry["frames"], len(xyz), source, f"{path}.frames")
-    _check_root_tip(frames, frames_spec, source, f"{path}.frames")
+        xyz = np.asarray(t.geometry.nodes, dtype=np.float64).reshape(-1, 3)
+        rods = np.asarray(t.geometry.rods, dtype=np.int64).reshape(-1, 2)
+        length = t.geometry.length
+        geometry = {"nodes": xyz.tolist(), "rods": rods.tolist(), "length": length}
+        frames_spec = {k: list(v) for k, v in t.frames.items()}
+        frames = {k: tuple(v) for k, v in frames_spec.items()}
     spec = TrussSpec(
         node_xyz=xyz,
         rods=rods,
         youngs_modulus=material["youngs_modulus"],
         density=material["density"],
-        area=section["area"],
-        damping_beta=damping["stiffness_proportional"],
+        area=t.section.area,
+        damping_beta=t.damping.stiffness_proportional,
         frames=frames,
         length=length,
         poisson_ratio=material["poisson_ratio"],
     )
     model = build_truss_model(name, spec)
-    modes = _check_mechanisms(model, source, f"{path}.geometry.rods" if kind == "truss" else path)
+    modes = _check_mechanisms(model, source, f"{path}.geometry.rods" if t.kind == "truss" else path)
+    description = t.description or ""
     normalised = {
-        "kind": kind,
+        "kind": t.kind,
         "description": description,
         "geometry": geometry,
         "material": material,
-        "section": section,
-        "damping": damping,
+        "section": {"area": t.section.area},
+        "damping": {"stiffness_proportional": t.damping.stiffness_proportional},
         "frames": frames_spec,
     }
-    return TypeDefinition(name, kind, description, normalised, model, modes)
-
-
-def _parse_material(value, src: str, path: str) -> dict:
-    m = _fields(value, src, path, _MATERIAL_FIELDS, ("youngs_modulus", "density"))
-    return {
-        "youngs_modulus": _real(m["youngs_modulus"], src, f"{path}.youngs_modulus", lower=0.0),
-        "density": _real(m["density"], src, f"{path}.density", lower=0.0),
-        "poisson_ratio": _real(m.get("poisson_ratio", 0.0), src, f"{path}.poisson_ratio", lower=-1.0, upper=0.5),
-    }
-
-
-def _parse_section(value, src: str, path: str) -> dict:
-    s = _fields(value, src, path, _SECTION_FIELDS, _SECTION_FIELDS)
-    return {"area": _real(s["area"], src, f"{path}.area", lower=0.0)}
-
-
-def _parse_damping(value, src: str, path: str) -> dict:
-    d = _fields(value, src, path, _DAMPING_FIELDS, _DAMPING_FIELDS)
-    beta = _real(d["stiffness_proportional"], src, f"{path}.stiffness_proportional", lower=0.0, strict=False)
-    return {"stiffness_proportional": beta}
-
-
-def _parse_bay_geometry(value, src: str, path: str):
-    """``{bays, bay_length, width}`` -> (normalised dict, node_xyz, rods, length m)."""
-    g = _fields(value, src, path, _GEOMETRY_FIELDS["bay_truss"], _GEOMETRY_FIELDS["bay_truss"])
-    geometry = {
-        "bays": _integer(g["bays"], src, f"{path}.bays", lo=1),
-        "bay_length": _real(g["bay_length"], src, f"{path}.bay_length", lower=0.0),
-        "width": _real(g["width"], src, f"{path}.width", lower=0.0),
-    }
-    xyz, rods = bay_truss_geometry(geometry["bays"], geometry["bay_length"], geometry["width"])
-    return geometry, xyz, rods, geometry["bays"] * geometry["bay_length"]
-
-
-def _parse_truss_geometry(value, src: str, path: str):
-    """``{nodes, rods, length}`` -> (normalised dict, node_xyz, rods, length m)."""
-    g = _fields(value, src, path, _GEOMETRY_FIELDS["truss"], _GEOMETRY_FIELDS["truss"])
-    xyz = _parse_nodes(g["nodes"], src, f"{path}.nodes")
-    rods = _parse_rods(g["rods"], xyz, src, f"{path}.rods")
-    length = _real(g["length"], src, f"{path}.length", lower=0.0)
-    geometry = {"nodes": xyz.tolist(), "rods": rods.tolist(), "length": length}
-    return geometry, xyz, rods, length
-
-
-def _parse_nodes(value, src: str, path: str) -> np.ndarray:
-    nodes = _list(value, src, path, "[x, y, z] node coordinates (m)", min_len=2)
-    out = np.empty((len(nodes), 3))
-    for i, node in enumerate(nodes):
-        here = f"{path}[{i}]"
-        if not isinstance(node, list) or len(node) != 3:
-            raise InputError(src, here, node, "must be a list [x, y, z] of three numbers (m)")
-        out[i] = [_real(x, src, f"{here}[{j}]") for j, x in enumerate(node)]
-    return out
-
-
-def _parse_rods(value, xyz: np.ndarray, src: str, path: str) -> np.ndarray:
-    rods = _list(value, src, path, "[a, b] node-index pairs")
-    n_nodes = len(xyz)
-    seen = {}
-    out = np.empty((len(rods), 2), dtype=np.int64)
-    for i, rod in enumerate(rods):
-        here = f"{path}[{i}]"
-        if not isinstance(rod, list) or len(rod) != 2:
-            raise InputError(src, here, rod, "must be a pair [a, b] of node indices")
-        a, b = (_integer(n, src, f"{here}[{j}]", 0, n_nodes - 1, _node_index(n_nodes)) for j, n in enumerate(rod))
-        if a == b:
-            raise InputError(src, here, rod, "a rod must join two different nodes")
-        key = (min(a, b), max(a, b))
-        if key in seen:
-            raise InputError(src, here, rod, f"duplicate rod: same nodes as {path}[{seen[key]}]")
-        if np.linalg.norm(xyz[b] - xyz[a]) <= 0.0:
-            raise InputError(src, here, rod, "rod has zero length: its nodes coincide")
-        seen[key] = i
-        out[i] = (a, b)
-    return out
-
-
-def _node_index(n_nodes: int) -> str:
-    return f"the index of one of the {n_nodes} nodes,"
-
-
-def _frame_fields(value, src: str, path: str) -> dict:
-    """Frames mapping: the required names plus any extra well-formed names."""
-    listed = ", ".join(REQUIRED_FRAMES)
-    if not isinstance(value, dict):
-        raise InputError(src, path, value, f"must be a mapping of frame names ({listed}, ...) to frames")
-    for key in value:
-        _name(key, src, path, "frame")
-    for key in REQUIRED_FRAMES:
-        if key not in value:
-            raise InputError(src, _join(path, key), None, f"required frame missing; every type needs: {listed}")
-    return value
-
-
-def _parse_bay_frames(value, bays: int, src: str, path: str):
-    """Frame indices 0..bays -> (normalised {name: index}, {name: node tuple})."""
-    frames = _frame_fields(value, src, path)
-    what = f"a frame index of the {bays}-bay truss"
-    spec = {name: _integer(f, src, f"{path}.{name}", 0, bays, what) for name, f in frames.items()}
-    return spec, {name: frame_nodes(f) for name, f in spec.items()}
-
-
-def _parse_node_frames(value, n_nodes: int, src: str, path: str):
-    """Node-index lists -> (normalised {name: [nodes]}, {name: node tuple})."""
-    frames = _frame_fields(value, src, path)
-    spec = {}
-    for name, nodes in frames.items():
-        here = f"{path}.{name}"
-        _list(nodes, src, here, "node indices")
-        idx = [_integer(n, src, f"{here}[{j}]", 0, n_nodes - 1, _node_index(n_nodes)) for j, n in enumerate(nodes)]
-        if len(set(idx)) != len(idx):
-            raise InputError(src, here, nodes, "a frame lists each node once")
-        spec[name] = idx
-    return spec, {name: tuple(nodes) for name, nodes in spec.items()}
-
-
-def _check_root_tip(frames: dict, spec: dict, src: str, path: str) -> None:
-    root, tip = frames["root"], frames["tip"]
-    if len(root) != len(tip):
-        raise InputError(
-            src,
-            f"{path}.tip",
-            spec["tip"],
-            f"tip frame has {len(tip)} nodes but root frame has {len(root)}; they are joined node by node "
-            "and must have the same node count",
-        )
-    if set(root) & set(tip):
-        raise InputError(src, f"{path}.tip", spec["tip"], "root and tip frames must not share nodes")
+    return TypeDefinition(name, t.kind, description, normalised, model, modes)
 
 
 def _check_mechanisms(model: SubstructureModel, src: str, path: str) -> int:
@@ -432,31 +480,8 @@ def parse_sequence(
     database's types).
     """
     path = prefix or f"assembly_sequences.{name}"
-    entry = _fields(entry, source, path, _SEQUENCE_FIELDS)
-    description = _text(entry.get("description"), source, f"{path}.description")
-    if ("types" in entry) == ("repeat" in entry):
-        raise InputError(source, path, entry, "give exactly one of 'types' (a list) or 'repeat' ({type, count})")
-    known = sorted(set(known_types))
-    if "types" in entry:
-        names = _list(entry["types"], source, f"{path}.types", "substructure type names")
-        types = tuple(_known_type(t, known, source, f"{path}.types[{i}]") for i, t in enumerate(names))
-    else:
-        rep = _fields(entry["repeat"], source, f"{path}.repeat", _REPEAT_FIELDS, _REPEAT_FIELDS)
-        t = _known_type(rep["type"], known, source, f"{path}.repeat.type")
-        types = (t,) * _integer(rep["count"], source, f"{path}.repeat.count", lo=1)
-    return SequenceDefinition(name, description, types)
-
-
-def _known_type(value, known: list, src: str, path: str) -> str:
-    if not isinstance(value, str) or value not in known:
-        raise InputError(
-            src,
-            path,
-            value,
-            f"unknown substructure type (neither in this file nor in the database); known types: "
-            f"{', '.join(known) or '(none)'}",
-        )
-    return value
+    seq = validate(AssemblySequenceSchema, entry, source, path, context={"known_types": set(known_types)})
+    return SequenceDefinition(name, seq.description or "", seq.type_names())
 
 
 def interface_mismatch(types: Iterable[str], interfaces: Mapping[str, Interface]):
@@ -500,42 +525,24 @@ def load_seed(path, known_types: Mapping[str, Interface] | None = None) -> SeedF
 
 def parse_seed(data, source: str, known_types: Mapping[str, Interface] | None = None) -> SeedFile:
     """Validate the parsed YAML document ``data`` of file ``source``."""
-    if data is None:
-        raise InputError(source, "(document)", None, "the file is empty; expected a mapping with schema_version, ...")
-    top = _fields(data, source, "", _TOP_FIELDS, ("schema_version",))
-    version = top["schema_version"]
-    if isinstance(version, bool) or not isinstance(version, int) or version != SCHEMA_VERSION:
-        raise InputError(
-            source, "schema_version", version, f"unsupported schema version; this reader supports {SCHEMA_VERSION}"
-        )
-    if not top.get("substructure_types") and not top.get("assembly_sequences"):
-        raise InputError(
-            source,
-            "substructure_types",
-            top.get("substructure_types"),
-            "the file defines no substructure types and no assembly sequences",
-        )
+    if not isinstance(data, dict):
+        what = "the file is empty" if data is None else "the document is not a mapping"
+        raise InputError(source, "(document)", data, f"{what}; expected a mapping with schema_version, ...")
+    file_types = data.get("substructure_types")
+    known = set(known_types or {}) | (set(file_types) if isinstance(file_types, dict) else set())
+    doc = validate(SeedFileSchema, data, source, context={"known_types": known})
     types = {
-        name: parse_type(name, entry, source)
-        for name, entry in _section(top, "substructure_types", source, "substructure type").items()
+        name: _build_type(name, entry, source, f"substructure_types.{name}")
+        for name, entry in (doc.substructure_types or {}).items()
     }
     interfaces = dict(known_types or {})
     interfaces.update({n: Interface.of(t.model.node_xyz, t.model.frames, t.model.length) for n, t in types.items()})
     sequences = {}
-    for name, entry in _section(top, "assembly_sequences", source, "assembly sequence").items():
-        seq = parse_sequence(name, entry, source, interfaces)
-        _check_sequence_interfaces(seq, entry, interfaces, source)
+    for name, entry in (doc.assembly_sequences or {}).items():
+        seq = SequenceDefinition(name, entry.description or "", entry.type_names())
+        _check_sequence_interfaces(seq, data["assembly_sequences"][name], interfaces, source)
         sequences[name] = seq
-    return SeedFile(source, int(version), types, sequences)
-
-
-def _section(top: dict, key: str, src: str, what: str) -> dict:
-    value = top.get(key, {})
-    if not isinstance(value, dict):
-        raise InputError(src, key, value, f"must be a mapping of {what} names to definitions")
-    for name in value:
-        _name(name, src, key, what)
-    return value
+    return SeedFile(source, doc.schema_version, types, sequences)
 
 
 def _check_sequence_interfaces(seq: SequenceDefinition, entry: dict, interfaces, src: str) -> None:
