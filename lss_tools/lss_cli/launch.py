@@ -25,7 +25,11 @@ def register(subparsers) -> None:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("items", nargs="+", metavar="ITEM", help="FILE or PKG FILE, then NAME:=VALUE launch arguments")
+    # REMAINDER, not "+": argparse cannot take options between positionals ("FILE --print a:=v" would be
+    # "unrecognized arguments"), so the options after FILE are picked out of the items by _take_options.
+    p.add_argument(
+        "items", nargs=argparse.REMAINDER, metavar="ITEM", help="FILE or PKG FILE, then NAME:=VALUE launch arguments"
+    )
     p.add_argument(
         "--show-args", "-s", action="store_true", help="list the file's arguments with defaults and descriptions"
     )
@@ -36,7 +40,29 @@ def register(subparsers) -> None:
         action="store_true",
         help="print the resolved command lines instead of running them",
     )
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, launch_parser=p)
+
+
+#: the options that may also come after FILE -> the attribute they set
+_LATE_OPTIONS = {"--show-args": "show_args", "-s": "show_args", "--print": "print_only", "-p": "print_only"}
+
+
+def _take_options(args) -> list:
+    """The items without the options written among them (which are set on ``args``)."""
+    items = []
+    for item in args.items:
+        if item in _LATE_OPTIONS:
+            setattr(args, _LATE_OPTIONS[item], True)
+        elif item in ("-h", "--help"):
+            args.launch_parser.print_help()
+            raise SystemExit(0)
+        elif item.startswith("-") and ":=" not in item:
+            args.launch_parser.error(f"unrecognized option: {item}")
+        else:
+            items.append(item)
+    if not items:
+        args.launch_parser.error("the following arguments are required: FILE (or PKG FILE)")
+    return items
 
 
 def _split_items(items):
@@ -94,7 +120,7 @@ def run(args) -> int:
     from lss_launch import launch_file
     from lss_launch.supervisor import Supervisor
 
-    path, rest = _split_items(args.items)
+    path, rest = _split_items(_take_options(args))
     lf = launch_file.load(path)
     if args.show_args:
         return _printing(_show_args, lf)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import shlex
 
+import pytest
+
 from lss_cli.main import main
 
 DEMO = """\
@@ -86,3 +88,21 @@ def test_undeclared_argument_warns(world, capsys):
     err = capsys.readouterr().err
     assert "argument 'typo_rate' is not declared by any arg of the launch file" in err
     assert "sigterm_timeout" not in err
+
+
+def test_options_may_follow_the_file_and_arguments(world, capsys):
+    path = world.write("demo.launch.yaml", DEMO)
+    assert main(["launch", str(path), "--print", "robot:=r2", "rate:=20"]) == 0
+    before = capsys.readouterr().out
+    assert main(["launch", str(path), "robot:=r2", "rate:=20", "-p"]) == 0
+    assert capsys.readouterr().out == before
+    assert "__node:=r2" in before
+    assert main(["launch", str(path), "-s"]) == 0
+    assert "'robot':" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        main(["launch", str(path), "--frobnicate"])
+    assert exc.value.code == 2
+    assert "unrecognized option: --frobnicate" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["launch", "--print"])
+    assert exc.value.code == 2
