@@ -333,7 +333,15 @@ def safe_eval(expression: str):
         tree = ast.parse(expression.strip(), mode="eval")
     except SyntaxError as exc:
         raise SubstitutionError(f"$(eval {expression!r}): not a valid Python expression ({exc.msg})") from None
-    return _Eval(expression).visit(tree.body)
+    evaluator = _Eval(expression)
+    evaluator.check(tree.body)  # the whole expression first: also branches that will not be evaluated
+    return evaluator.visit(tree.body)
+
+
+#: the largest integer power (in bits) and the longest repeated string, list or tuple ``$(eval)``
+#: builds: far beyond any launch file's need, small enough to take microseconds and kilobytes.
+MAX_POWER_BITS = 64_000
+MAX_REPEAT_LENGTH = 1_000_000
 
 
 class _Eval:
@@ -347,6 +355,37 @@ class _Eval:
             "comparisons, and/or/not, 'A if C else B' and math functions"
         )
 
+    def check(self, node) -> None:
+        """Reject anything outside the subset anywhere in the tree, before anything is evaluated."""
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool, type(None))):
+            return
+        if isinstance(node, (ast.Tuple, ast.List)):
+            children = node.elts
+        elif isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+            children = [node.left, node.right]
+        elif isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
+            children = [node.operand]
+        elif isinstance(node, ast.BoolOp):
+            children = node.values
+        elif isinstance(node, ast.Compare):
+            for op in node.ops:
+                if type(op) not in _CMPOPS:
+                    raise self.fail(op)
+            children = [node.left, *node.comparators]
+        elif isinstance(node, ast.IfExp):
+            children = [node.test, node.body, node.orelse]
+        elif isinstance(node, (ast.Name, ast.Attribute)):
+            self.visit(node)  # a name's value is a constant or a function: looking it up runs nothing
+            return
+        elif isinstance(node, ast.Call) and not node.keywords and isinstance(node.func, (ast.Name, ast.Attribute)):
+            if not callable(self.visit(node.func)):
+                raise self.fail(node)
+            children = node.args
+        else:
+            raise self.fail(node)
+        for child in children:
+            self.check(child)
+
     def visit(self, node):
         if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool, type(None))):
             return node.value
@@ -355,8 +394,7 @@ class _Eval:
             return tuple(items) if isinstance(node, ast.Tuple) else items
         if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
             left, right = self.visit(node.left), self.visit(node.right)
-            if isinstance(node.op, ast.Pow) and isinstance(right, (int, float)) and abs(right) > 1000:
-                raise SubstitutionError(f"$(eval {self.expression!r}): exponent too large")
+            self._bound(node.op, left, right)
             return self._apply(_BINOPS[type(node.op)], left, right)
         if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
             return self._apply(_UNARY[type(node.op)], self.visit(node.operand))
@@ -408,6 +446,20 @@ class _Eval:
                 raise self.fail(node)
             return self._apply(func, *[self.visit(a) for a in node.args])
         raise self.fail(node)
+
+    def _bound(self, op, left, right) -> None:
+        """Refuse a power or a repetition whose result would take seconds or gigabytes to build."""
+        if isinstance(op, ast.Pow) and isinstance(right, (int, float)):
+            if abs(right) > 1000:
+                raise SubstitutionError(f"$(eval {self.expression!r}): exponent too large")
+            if isinstance(left, int) and isinstance(right, int) and left.bit_length() * right > MAX_POWER_BITS:
+                raise SubstitutionError(f"$(eval {self.expression!r}): power too large (over {MAX_POWER_BITS} bits)")
+        if isinstance(op, ast.Mult):
+            for seq, n in ((left, right), (right, left)):
+                if isinstance(seq, (str, list, tuple)) and isinstance(n, int) and len(seq) * n > MAX_REPEAT_LENGTH:
+                    raise SubstitutionError(
+                        f"$(eval {self.expression!r}): repetition too long (over {MAX_REPEAT_LENGTH} items)"
+                    )
 
     def _apply(self, func, *args):
         try:
