@@ -29,12 +29,29 @@ LOAD_FRAMES = ("tip", "actuator")
 LOAD_TARGETS = ("every", "newest")
 
 
+#: Tolerance of :func:`step_of_time`, in steps: a time within this of a step time is that step's.
+STEP_TOLERANCE = 1e-9
+
+
+def step_of_time(t: float, h: float) -> int:
+    """The first step k >= 0 with k h >= t (s, s), a time within 1e-9 steps of k h counting as k h.
+
+    The one rule that turns a plan's times (stage starts, swaps) into steps: with
+    h = 0.03 s, t = 0.33 s is step 11 although 11 * 0.03 = 0.32999999999999996.
+    """
+    return max(math.ceil(t / h - STEP_TOLERANCE), 0)
+
+
 @dataclass(frozen=True)
 class StageSpec:
     """One stage: a substructure type appended at ``start`` (s)."""
 
     type_name: str
     start: float
+
+    def step(self, h: float) -> int:
+        """The step the substructure is present from (:func:`step_of_time` of ``start``)."""
+        return step_of_time(self.start, h)
 
 
 @dataclass(frozen=True)
@@ -78,9 +95,8 @@ class SwapSpec:
     params: dict | None = None
 
     def step(self, h: float) -> int:
-        """The first step k with k h ≥ t."""
-        k = math.ceil(self.t / h - 1e-9)
-        return max(k, 0)
+        """The first step k with k h ≥ t (:func:`step_of_time`)."""
+        return step_of_time(self.t, h)
 
 
 @dataclass(frozen=True)
