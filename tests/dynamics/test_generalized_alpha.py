@@ -145,7 +145,8 @@ def test_general_damping_path_equals_direct_sparse_factorisation(truss_bay13):
     model = replace(truss_bay13, damping=damping, parameters=params)
     st = build_structure([model] * 3)
     fast = MDMAIntegrator(st, 0.01, 0.9)
-    assert fast._step_ops[0][0] == "general"
+    grp = fast.layout.groups[0]
+    assert fast.step_factor.type_ops[id(grp.model)].extra.kind == "general"
     b = sp.hstack([st.frame_force_matrix("actuator"), st.frame_force_matrix("tip")]).tocsr()
     direct = SparseIntegrator(
         st.mass_matrix(),

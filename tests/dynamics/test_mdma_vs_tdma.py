@@ -34,3 +34,28 @@ def test_static_limit_of_v6_matches_the_stiffness_solution(truss_bay13, sequence
     static_tip = static[model.frame_z_dofs("tip")].mean(axis=1)
     late = result.tip_z[-2000:].mean(axis=0)
     assert np.allclose(late, static_tip, rtol=0.02)
+
+
+def test_mdma_and_tdma_agree_to_1e7_of_the_peak_at_n100(truss_bay13):
+    """The two independent models at N = 100 (16,800 DOF, 1,200 multipliers), a load on every tip."""
+    from lss_core.dynamics.assembly import build_structure
+    from lss_core.dynamics.mdma_integrator import MDMAIntegrator
+    from lss_core.dynamics.tdma import TDMAIntegrator
+
+    n = 100
+    mdma = MDMAIntegrator(build_structure([truss_bay13] * n), 0.01, 0.9)
+    tdma = TDMAIntegrator([truss_bay13] * n, 0.01, 0.9)
+    f = np.zeros((n, 2))
+    f[:, 1] = 0.5
+    f[:, 0] = -0.2
+    mdma.initialize(f)
+    tdma.initialize(f)
+    tip_m, tip_t = mdma.frame_z_dofs("tip"), tdma.frame_z_dofs("tip")
+    err = peak = 0.0
+    for _ in range(150):
+        mdma.step(f)
+        tdma.step(f)
+        zt = tdma.q[tip_t].mean(axis=1)
+        peak = max(peak, np.abs(zt).max())
+        err = max(err, np.abs(mdma.q[tip_m].mean(axis=1) - zt).max())
+    assert peak > 0 and err < 1e-7 * peak

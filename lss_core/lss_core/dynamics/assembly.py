@@ -87,15 +87,17 @@ class ConstraintSet:
 
     def __init__(self) -> None:
         self.blocks: list[ConstraintBlock] = []
+        self._n_rows = 0  # kept, not summed: an append must not cost O(N)
 
     @property
     def n_rows(self) -> int:
-        return sum(b.n_rows for b in self.blocks)
+        return self._n_rows
 
     def append(self, block: ConstraintBlock) -> None:
         if block.row_offset != self.n_rows:
             raise ValueError("constraint blocks must be appended in row order")
         self.blocks.append(block)
+        self._n_rows += block.n_rows
 
     def matrix(self, n_dof: int) -> sp.csr_matrix:
         """Φ, CSR, shape (n_rows, n_dof)."""
@@ -155,6 +157,7 @@ class MDMAStructure:
         self.mass_kind = mass_kind
         self.blocks: list[SubstructureBlock] = []
         self.constraints = ConstraintSet()
+        self._n_dof = 0  # kept, not summed: an append must not cost O(N)
 
     # -- growth ---------------------------------------------------------------
     @property
@@ -163,7 +166,7 @@ class MDMAStructure:
 
     @property
     def n_dof(self) -> int:
-        return sum(b.model.n_dof for b in self.blocks)
+        return self._n_dof
 
     @property
     def n_multipliers(self) -> int:
@@ -205,6 +208,7 @@ class MDMAStructure:
             ConstraintBlock(row_offset=self.constraints.n_rows, dofs=dofs, coeffs=coeffs, kind=kind, substructures=subs)
         )
         self.blocks.append(block)
+        self._n_dof += model.n_dof
         return block
 
     # -- global matrices, on demand ------------------------------------------

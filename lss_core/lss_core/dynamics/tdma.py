@@ -100,17 +100,21 @@ def build_tdma(models: Sequence[SubstructureModel], mass_kind: str = "consistent
         x_offset += model.length
     node_xyz = np.vstack(xyz_parts)
     n_full = DOF_PER_NODE * n_nodes
-    k_full = sp.csr_matrix((n_full, n_full))
-    m_full = sp.csr_matrix((n_full, n_full))
-    c_full = sp.csr_matrix((n_full, n_full))
+    # Every rod of every substructure, from its element formula, in one assembly per
+    # distinct material (stage N costs O(N), not N sparse additions of growing matrices).
+    by_material: dict[tuple, list] = {}
     for model, local in zip(models, node_map):
         p = model.parameters
-        k, m_cons, m_lump = rod_matrices(
-            node_xyz, local[np.asarray(model.rods)], p["youngs_modulus"], p["density"], p["area"]
-        )
-        k_full = k_full + k
-        m_full = m_full + (m_cons if mass_kind == "consistent" else m_lump)
-        c_full = c_full + p["damping_beta"] * k
+        key = (p["youngs_modulus"], p["density"], p["area"], p["damping_beta"])
+        by_material.setdefault(key, []).append(local[np.asarray(model.rods)])
+    k_full = m_full = c_full = None
+    for (youngs, density, area, beta), rods in by_material.items():
+        k, m_cons, m_lump = rod_matrices(node_xyz, np.vstack(rods), youngs, density, area)
+        m = m_cons if mass_kind == "consistent" else m_lump
+        c = beta * k
+        k_full = k if k_full is None else k_full + k
+        m_full = m if m_full is None else m_full + m
+        c_full = c if c_full is None else c_full + c
     fixed = DOF_PER_NODE * node_map[0][list(models[0].frames["root"])][:, None] + np.arange(DOF_PER_NODE)
     keep = np.setdiff1d(np.arange(n_full), fixed.ravel())
     sub = lambda a: a[keep][:, keep].tocsr()
