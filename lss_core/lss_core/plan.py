@@ -18,6 +18,7 @@ from pydantic import Field, PrivateAttr, ValidationInfo, model_validator
 
 from lss_core import defaults
 from lss_core.config_paths import plans_dir
+from lss_core.control.base import MAX_GAIN
 from lss_core.errors import InputError
 from lss_core.schema import Boolean, Integer, Real, Schema, field_error, validate
 from lss_core.stage_rule import StageEndRule, StageEndSchema
@@ -165,10 +166,14 @@ class LoadSchema(_PlanSchema):
 class PositionGainsSchema(_PlanSchema):
     """``plan.controller.gains.<position>``: Eq. 23 gains of the first, middle or last substructure."""
 
-    kp: Real | None = Field(None, description="position gain on own y, N/m")
-    kd: Real | None = Field(None, description="velocity gain on own ydot, N s/m")
-    kc: Real | None = Field(None, description="coordination gain on y differences to the neighbours, N/m")
-    kcd: Real | None = Field(None, description="coordination gain on ydot differences to the neighbours, N s/m")
+    kp: Real | None = Field(None, ge=0, le=MAX_GAIN, description="position gain on own y, N/m")
+    kd: Real | None = Field(None, ge=0, le=MAX_GAIN, description="velocity gain on own ydot, N s/m")
+    kc: Real | None = Field(
+        None, ge=0, le=MAX_GAIN, description="coordination gain on y differences to the neighbours, N/m"
+    )
+    kcd: Real | None = Field(
+        None, ge=0, le=MAX_GAIN, description="coordination gain on ydot differences to the neighbours, N s/m"
+    )
 
 
 class GainsSchema(_PlanSchema):
@@ -189,7 +194,7 @@ class GainsSchema(_PlanSchema):
 
 
 def _law_error(law: str, params: dict) -> str | None:
-    """Why ``law`` with ``params`` cannot run (not registered, unknown parameter), or None."""
+    """Why ``law`` with ``params`` cannot run (not registered, unknown parameter, bad value), or None."""
     from lss_core.control.registry import create_law
 
     try:
@@ -199,6 +204,25 @@ def _law_error(law: str, params: dict) -> str | None:
     return None
 
 
+def _check_law_fields(law: str, params: dict, where: tuple) -> None:
+    """Raise a field error for the first bad value of a known parameter (at ``where + (name,)``),
+    else for the law (not registered, unknown parameter)."""
+    from lss_core.control.registry import law_class
+
+    try:
+        cls = law_class(law)
+    except ValueError as exc:
+        raise field_error(("law",), law, str(exc)) from None
+    for key, value in params.items():
+        if key in cls.PARAMETERS or key in cls.ALIASES:
+            reason = cls.parameter_error(key, value)
+            if reason:
+                raise field_error((*where, key), value, reason)
+    reason = _law_error(law, params)
+    if reason:
+        raise field_error(("law",), law, reason)
+
+
 class ControllerSchema(_PlanSchema):
     """``plan.controller``: the control law every substructure's controller runs."""
 
@@ -206,7 +230,9 @@ class ControllerSchema(_PlanSchema):
     law: str = Field(defaults.CONTROL_LAW, description="registered control-law name (lss laws lists them), -")
     gains: GainsSchema | None = Field(None, description="Eq. 23 gains by position, see below")
     params: dict[str, Real] = Field(
-        {}, description="flat law parameters, e.g. last.kd or gain (units as the law declares them)"
+        {},
+        description="flat law parameters, e.g. last.kd or gain (units as the law declares them; "
+        f"gains are within the law's BOUNDS, by default 0 .. {MAX_GAIN:g})",
     )
     respawn: Boolean = Field(False, description="the manager restarts a controller process that dies, -")
 
@@ -215,9 +241,8 @@ class ControllerSchema(_PlanSchema):
 
     @model_validator(mode="after")
     def _law(self) -> ControllerSchema:
-        reason = _law_error(self.law, self.flat_params())
-        if reason:
-            raise field_error(("law",), self.law, reason)
+        _check_law_fields(self.law, self.params, ("params",))
+        _check_law_fields(self.law, self.flat_params(), ("params",))
         return self
 
 
@@ -227,13 +252,15 @@ class SwapSchema(_PlanSchema):
     t: Real = Field(ge=0, description="the swap happens at the first step with t_k >= t, s")
     substructure: Integer = Field(ge=1, description="1-based substructure number, -")
     law: str = Field(description="registered control-law name, -")
-    params: dict[str, Real] = Field({}, description="flat parameters of the new law (units as the law declares)")
+    params: dict[str, Real] = Field(
+        {},
+        description="flat parameters of the new law (units as the law declares them; "
+        f"gains are within the law's BOUNDS, by default 0 .. {MAX_GAIN:g})",
+    )
 
     @model_validator(mode="after")
     def _law(self) -> SwapSchema:
-        reason = _law_error(self.law, self.params)
-        if reason:
-            raise field_error(("law",), self.law, reason)
+        _check_law_fields(self.law, self.params, ("params",))
         return self
 
 

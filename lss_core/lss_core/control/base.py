@@ -14,6 +14,13 @@ from dataclasses import dataclass
 #: Positions of a substructure in the chain; gains may differ by position.
 POSITIONS = ("first", "middle", "last")
 
+#: Largest gain a law accepts unless it declares other BOUNDS, N/m or N s/m: 10^4 times the
+#: largest gain of Eq. 24 (Kp = 100 N/m), far beyond what a step of 0.01 s resolves.
+MAX_GAIN = 1.0e6
+
+#: Bounds of every gain unless a law declares others: finite, non-negative, at most MAX_GAIN.
+GAIN_BOUNDS = (0.0, MAX_GAIN)
+
 
 @dataclass(frozen=True)
 class Measurement:
@@ -43,13 +50,33 @@ class ControlLaw:
     parameter name -> (default, description with unit)) and implements
     :meth:`compute`. ``ALIASES`` may map a short name to several parameters
     (``kp`` -> ``first.kp``, ``middle.kp``, ``last.kp``). Parameters are
-    floats; unknown names and non-finite values raise ValueError.
+    floats; unknown names and values that are not finite or outside
+    ``BOUNDS`` (inclusive (low, high) per parameter name; default
+    :data:`GAIN_BOUNDS`: 0 .. 1e6 in the parameter's unit) raise ValueError.
     """
 
     name = "base"
     description = ""
     PARAMETERS: Mapping[str, tuple[float, str]] = {}
     ALIASES: Mapping[str, tuple[str, ...]] = {}
+    BOUNDS: Mapping[str, tuple[float, float]] = {}
+
+    @classmethod
+    def bounds(cls, key: str) -> tuple[float, float]:
+        """Inclusive (low, high) of parameter ``key`` (an alias: of the parameters it sets)."""
+        targets = cls.ALIASES.get(key, (key,))
+        lows, highs = zip(*(cls.BOUNDS.get(t, GAIN_BOUNDS) for t in targets))
+        return max(lows), min(highs)
+
+    @classmethod
+    def parameter_error(cls, key: str, value) -> str | None:
+        """Why ``value`` is no valid value of parameter ``key`` (a known name), or None."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return f"law {cls.name}: parameter {key} = {value!r} must be a finite number"
+        low, high = cls.bounds(key)
+        if not low <= value <= high:
+            return f"law {cls.name}: parameter {key} = {value!r} must be in [{low:g}, {high:g}]"
+        return None
 
     def __init__(self, **parameters: float) -> None:
         values: dict[str, float] = {k: float(d) for k, (d, _) in self.PARAMETERS.items()}
@@ -60,8 +87,9 @@ class ControlLaw:
                 raise ValueError(
                     f"law {self.name}: unknown parameter {key!r} (allowed: {', '.join(allowed) or 'none'})"
                 )
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"law {self.name}: parameter {key} = {value!r} must be a finite number")
+            reason = self.parameter_error(key, value)
+            if reason:
+                raise ValueError(reason)
             for t in targets:
                 values[t] = float(value)
         self.parameters: Mapping[str, float] = values
