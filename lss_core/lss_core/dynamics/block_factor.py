@@ -118,6 +118,7 @@ class TypeGroup:
         self._rows = GrowableRows((width,), np.int64, fill=-1)
         self._signs = GrowableRows((width,), np.float64)
         self._contiguous = True
+        self._views = None
 
     def add(self, block_index: int, dof_offset: int, root_rows, root_signs) -> int:
         """Add a member whose root rows are known (its tip rows come with the next append)."""
@@ -132,6 +133,7 @@ class TypeGroup:
         rows[:m_r], signs[:m_r] = root_rows, root_signs
         self._rows.extend(rows)
         self._signs.extend(signs)
+        self._views = None
         return pos
 
     def set_tip_rows(self, pos: int, tip_rows, tip_signs) -> None:
@@ -139,43 +141,59 @@ class TypeGroup:
         self._rows.array[pos, m_r:] = tip_rows
         self._signs.array[pos, m_r:] = tip_signs
 
+    def _view(self):
+        # The per-step accessors, built once per growth (a step makes no Python-level rebuilds).
+        if self._views is None:
+            n, d = self._members.n, self.model.n_dof
+            sl = None
+            if self._contiguous:
+                first = int(self._dof_index.array[0, 0])
+                sl = slice(first, first + n * d)
+            self._views = (self._members.array, self._dof_index.array, self._rows.array, self._signs.array, sl, (n, d))
+        return self._views
+
     @property
     def members(self) -> np.ndarray:
-        return self._members.array
+        return self._view()[0]
 
     @property
     def dof_index(self) -> np.ndarray:
-        return self._dof_index.array
+        return self._view()[1]
 
     @property
     def rows(self) -> np.ndarray:
-        return self._rows.array
+        return self._view()[2]
 
     @property
     def signs(self) -> np.ndarray:
-        return self._signs.array
+        return self._view()[3]
 
     @property
     def sl(self) -> slice | None:
         """The members' DOF as one slice when contiguous (gathers are then reshapes)."""
-        if not self._contiguous:
-            return None
-        first = int(self._dof_index.array[0, 0])
-        return slice(first, first + self._dof_index.n * self.model.n_dof)
+        return self._view()[4]
 
     def gather(self, flat: np.ndarray) -> np.ndarray:
-        """Members' values of a global vector, (n_g, d)."""
-        sl = self.sl
-        if sl is not None:
-            return flat[sl].reshape(self._dof_index.n, self.model.n_dof)
-        return flat[self.dof_index]
+        """Members' values of a global vector, (n_g, d): a view when contiguous."""
+        views = self._view()
+        if views[4] is not None:
+            return flat[views[4]].reshape(views[5])
+        return flat[views[1]]
 
     def scatter(self, flat: np.ndarray, values: np.ndarray) -> None:
-        sl = self.sl
-        if sl is not None:
-            flat[sl] = values.reshape(-1)
+        views = self._view()
+        if views[4] is not None:
+            flat[views[4]] = values.reshape(-1)
         else:
-            flat[self.dof_index] = values
+            flat[views[1]] = values
+
+    def subtract(self, flat: np.ndarray, values: np.ndarray) -> None:
+        """flat[members' DOF] -= values (n_g, d), in place."""
+        views = self._view()
+        if views[4] is not None:
+            flat[views[4]].reshape(views[5])[...] -= values
+        else:
+            flat[views[1]] -= values
 
 
 class BlockLayout:
@@ -412,5 +430,5 @@ class BlockSaddleFactor:
         for grp in self.layout.groups:
             ops = self.type_ops[id(grp.model)]
             loc = mu_ext[grp.rows] * grp.signs  # (n_g, 24): the multipliers acting on each member
-            grp.scatter(z, grp.gather(z) - loc @ ops.w_t)
+            grp.subtract(z, loc @ ops.w_t)
         return z, mu

@@ -169,23 +169,51 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         """The factor of the consistent-acceleration matrix ``[[M, Φᵀ], [Φ, 0]]``."""
         return self._accel_factor
 
+    def step(self, forces) -> None:
+        """Advance one step (the scheme of :class:`GeneralizedAlphaStepper`, fewer temporaries).
+
+        The same arithmetic as the base class, with the products fused in
+        place: at N = 1000 a step is memory-bound on its (168 000,) vectors.
+        """
+        p, h = self.params, self.h
+        q_hat = (h * h * (0.5 - p.beta)) * self.a
+        q_hat += self.q
+        q_hat += h * self.v
+        a_new, lam_alpha = self._solve_step(q_hat, None, forces)
+        v_new = (h * (1.0 - p.gamma)) * self.a
+        v_new += self.v
+        v_new += (p.gamma * h) * a_new
+        q_hat += (p.beta * h * h) * a_new
+        self.q, self.v, self.a = q_hat, v_new, a_new
+        self.lam = (lam_alpha - p.alpha_f * self.lam) / (1.0 - p.alpha_f)
+        self.step_index += 1
+
     def _solve_step(self, q_hat, v_hat, forces):
         forces = np.asarray(forces, dtype=np.float64)
         alpha_m, c_va, c_qv, c_qa = self._coeffs
-        z = np.empty(self.layout.n_dof)
+        groups = self.layout.groups
         factor = self._step_factor
-        for grp in self.layout.groups:
+        z = None if len(groups) == 1 and groups[0].sl == slice(0, self.layout.n_dof) else np.empty(self.layout.n_dof)
+        for grp in groups:
             op = factor.type_ops[id(grp.model)].extra
             a, v, q = grp.gather(self.a), grp.gather(self.v), grp.gather(self.q)
-            f_in = forces[grp.members] @ op.inputs
             if op.kind == "stiffness_proportional":
-                x = alpha_m * a  # M̄ part of the known right-hand side
-                v_tilde = v + c_va * a
-                y = q + c_qv * v + c_qa * a + op.beta * v_tilde  # K̄ part
-                zg = f_in - op.inv_w_m * x - (y - op.w_ratio * x) @ op.op
+                # Ŝ⁻¹ r = f_in - a αm / w_M - Ŝ⁻¹ K̄ (y - (w / w_M) αm a), y = q + c_qv v + c_qa a + β (v + c_va a),
+                # collected per state vector: one GEMM on y' = q + c1 v + c2 a.
+                c1 = c_qv + op.beta
+                c2 = c_qa + op.beta * c_va - op.w_ratio * alpha_m
+                y = c1 * v
+                y += q
+                y += c2 * a
+                zg = (-op.inv_w_m * alpha_m) * a
+                zg += forces[grp.members] @ op.inputs
+                zg -= y @ op.op
             else:
-                zg = f_in - np.concatenate([a, v, q], axis=1) @ op.op
-            grp.scatter(z, zg)
+                zg = forces[grp.members] @ op.inputs - np.concatenate([a, v, q], axis=1) @ op.op
+            if z is None:
+                z = zg.reshape(-1)  # one type covering every DOF: z is this group's result
+            else:
+                grp.scatter(z, zg)
         return factor.constrain(z, q_hat * self._inv_beta_h2)
 
     def _consistent_acceleration(self, forces):
