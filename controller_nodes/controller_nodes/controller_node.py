@@ -19,9 +19,11 @@ from lss_msgs.srv import SwitchControlLaw
 from rclpy.node import Node
 from rclpy.task import Future
 
-from lss_core.control.base import POSITIONS, Measurement, position_of
+from lss_core import defaults
+from lss_core.control.base import POSITIONS
 from lss_core.control.consensus_pd import PAPER_GAINS
 from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
+from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
 from lss_ros import ros_graph
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
@@ -57,7 +59,7 @@ def controller_parameters() -> tuple:
         ParameterSpec("substructure", 0, "1-based index of the substructure this node controls", low=1),
         ParameterSpec(
             "law",
-            "pd_consensus",
+            defaults.CONTROL_LAW,
             "control law, a name registered in the lss.control_laws entry-point group",
             check=lambda v: (
                 None
@@ -88,7 +90,11 @@ def controller_parameters() -> tuple:
 
 
 class ControllerNode(Node):
-    """Computes U_i for each step from the step's measurements of i and its neighbours."""
+    """Computes U_i for each step from the step's measurements of i and its neighbours.
+
+    The node turns messages into calls on a :class:`StepSynchroniser` and a
+    :class:`LawSchedule` and publishes what they produce.
+    """
 
     def __init__(self, node_name: str = "controller", subscribe_measurements: bool = True, **kwargs) -> None:
         """``subscribe_measurements=False``: a container feeds :meth:`on_measurement` instead
@@ -100,31 +106,30 @@ class ControllerNode(Node):
             raise ValueError(
                 f"node {self.get_fully_qualified_name()}: parameter substructure must be set to a 1-based index"
             )
-        self.law = create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p))
-        self.pending_law = None  # (law, first step) of a switch not yet in effect
+        self.sync = StepSynchroniser(self.index)
+        self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
-        self.stage = 0  # stage of the assembly state known
-        self.neighbours: list[int] = []
-        self.n_present = 0
-        self.buffer: dict[int, dict[int, tuple]] = {}  # step -> {index: (y, ydot, stage, stamp)}
         self.subs: dict[int, object] = {}
         self.pub = self.create_publisher(ControlCommand, ros_graph.control_topic(self.index), self.qos["control"])
-        self.answered = -1  # last step answered
-        self.newest_own = -1  # newest step of our own measurement seen
         self.create_subscription(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"]
         )
         # A chain's neighbours are i-1 and i+1: subscribe to all three topics now. Entities
         # are never created inside callbacks (the EventsExecutor can deadlock on that).
-        self.reads = [j for j in (self.index - 1, self.index, self.index + 1) if j >= 1]
+        self.reads = self.sync.reads
         for j in self.reads if subscribe_measurements else ():
             self._subscribe(j)
         self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
         self.done = Future()  # completed when the node should exit
         if self.parent:
             self.create_timer(0.5, self._check_parent)
-        self.get_logger().info(f"controller for substructure {self.index}: law {self.law.name}")
+        self.get_logger().info(f"controller for substructure {self.index}: law {self.laws.law.name}")
+
+    @property
+    def law(self):
+        """The law in effect."""
+        return self.laws.law
 
     def _check_parent(self) -> None:
         if os.getppid() != self.parent:
@@ -142,53 +147,26 @@ class ControllerNode(Node):
             )
 
     def _on_state(self, msg: AssemblyState) -> None:
-        me = next((s for s in msg.substructures if s.index == self.index), None)
-        if me is None or msg.stage < self.stage:
-            return
-        self.stage = msg.stage
-        self.n_present = len(msg.substructures)
-        neighbours = sorted(int(j) for j in me.neighbours)
-        unknown = [j for j in neighbours if j not in self.reads]
-        if unknown:
-            self.get_logger().error(f"neighbours {unknown} are not adjacent in the chain: ignored")
-        self.neighbours = [j for j in neighbours if j in self.reads]
-        for step in sorted(self.buffer):
-            self._try(step)
+        substructures = {int(s.index): list(s.neighbours) for s in msg.substructures}
+        ready, refused = self.sync.on_state(int(msg.stage), substructures)
+        if refused:
+            self.get_logger().error(f"neighbours {refused} are not adjacent in the chain: ignored")
+        self._answer(ready)
 
     def on_measurement(self, j: int, msg: SubstructureMeasurement) -> None:
         """A step-k measurement of substructure j (own or a neighbour's)."""
-        if msg.step <= self.answered:
-            return  # history of a transient-local topic, or a duplicate
-        if j == self.index:
-            self.newest_own = max(self.newest_own, msg.step)
-        self.buffer.setdefault(msg.step, {})[j] = (msg.y, msg.ydot, msg.stage, msg.header.stamp)
-        self._try(msg.step)
+        self._answer(self.sync.on_measurement(j, msg.step, msg.y, msg.ydot, msg.stage, msg.header.stamp))
 
-    def _try(self, step: int) -> None:
-        got = self.buffer.get(step)
-        if not got or self.index not in got or step < self.newest_own:
-            return  # a node started late answers the newest step only, not the topic's history
-        for old in [s for s in self.buffer if s < step]:
-            del self.buffer[old]  # neighbours' history older than our first own step
-        own_stage = got[self.index][2]
-        if own_stage != self.stage:
-            return  # wait for the assembly state of this stage
-        if any(j not in got for j in self.neighbours):
-            return
-        if self.pending_law is not None and step >= self.pending_law[1]:
-            self.law = self.pending_law[0]
-            self.pending_law = None
-            self.get_logger().info(f"law {self.law.name} in effect from step {step}")
-        own = Measurement(got[self.index][0], got[self.index][1])
-        nbs = [Measurement(got[j][0], got[j][1]) for j in self.neighbours]
-        u = self.law.compute(own, nbs, position_of(self.index, self.n_present))
-        msg = ControlCommand()
-        msg.header.stamp = got[self.index][3]
-        msg.substructure, msg.step, msg.u, msg.law = self.index, step, float(u), self.law.name
-        for s in [s for s in self.buffer if s <= step]:
-            del self.buffer[s]
-        self.answered = step
-        self.pub.publish(msg)
+    def _answer(self, ready) -> None:
+        for inputs in ready:
+            law, switched = self.laws.law_for(inputs.step)
+            if switched:
+                self.get_logger().info(f"law {law.name} in effect from step {inputs.step}")
+            msg = ControlCommand()
+            msg.header.stamp = inputs.stamp
+            msg.substructure, msg.step, msg.law = self.index, inputs.step, law.name
+            msg.u = float(law.compute(inputs.own, list(inputs.neighbours), inputs.position))
+            self.pub.publish(msg)
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).
@@ -211,20 +189,12 @@ class ControllerNode(Node):
         except ValueError as exc:
             response.message = str(exc)
             return response
-        next_step = self.answered + 1
-        at = int(request.at_step) or next_step
-        if at < next_step:
-            response.message = f"step {at} is already computed (next step is {next_step})"
-            return response
-        current = self.pending_law[0] if self.pending_law is not None else self.law
-        if law.same_as(current) and not strict:
-            response.ok, response.effective_step = True, at
-            response.message = f"{law.name} with these parameters is already in place"
-            return response
-        self.pending_law = (law, at)
-        response.ok, response.effective_step = True, at
-        response.message = f"controller {self.index}: {law.name} from step {at}"
-        self.get_logger().info(response.message)
+        ok, at, message = self.laws.request(law, request.at_step, self.sync.answered + 1, strict)
+        response.ok, response.effective_step = ok, at
+        response.message = message
+        if ok and self.laws.pending is not None and self.laws.pending[0] is law:  # installed, not already in place
+            response.message = f"controller {self.index}: {message}"
+            self.get_logger().info(response.message)
         return response
 
 

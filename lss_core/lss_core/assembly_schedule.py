@@ -42,8 +42,10 @@ class AssemblySchedule:
     settling_time: list[float] = field(default_factory=list)
     _clock: StageClock | None = None
 
-    def initial_types(self) -> list[str]:
-        """Types present at t = 0, in order."""
+    def attach_initial(self) -> list[str]:
+        """Attach the stages present at t = 0 and return their types, in order (call once, first)."""
+        if self.n_attached:
+            raise RuntimeError("the initial stages are already attached")
         if self.plan.stage_end is not None:
             stages = self.plan.stages[:1]
         else:

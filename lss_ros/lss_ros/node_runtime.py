@@ -18,6 +18,31 @@ from collections.abc import Callable
 
 #: Wall seconds between wake-ups that let a pending signal handler run.
 WAKE_PERIOD = 0.2
+#: Wall seconds a finishing node waits for its reliable readers to acknowledge what it published.
+ACK_WAIT = 3.0
+
+
+def _wait_for_readers(nodes, timeout: float) -> None:
+    """Block until every reliable reader has acknowledged every sample of ``nodes``' publishers.
+
+    A run ends when the manager is done; a reader that is slower than the
+    run (a recorder, a test's collector, ``ros2 topic echo``) would lose the
+    samples still in flight when the writers are destroyed.
+    """
+    import time
+
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout  # one budget for all: a dead reader must not stall each writer
+    for n in nodes:
+        for publisher in list(n.publishers):
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return
+            try:
+                publisher.wait_for_all_acked(Duration(seconds=left))
+            except Exception:  # a publisher already destroyed, or a middleware without the call
+                continue
 
 
 def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pass_executor: bool = False) -> int:
@@ -67,6 +92,7 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
             end = time.monotonic() + linger
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+            _wait_for_readers(getattr(node, "nodes", [node]), ACK_WAIT)
     except ValueError as exc:
         print(f"{program}: error: {exc}", file=sys.stderr, flush=True)
         code = 2

@@ -20,6 +20,7 @@ MANAGER_CONTROL_SERVICE = NAMESPACE + "/assembly_manager/control"
 
 PLANT_NODE = "plant"
 MANAGER_NODE = "assembly_manager"
+RECORDER_NODE = "recorder"
 
 
 def substructure_namespace(index: int) -> str:

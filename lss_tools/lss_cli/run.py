@@ -190,6 +190,7 @@ def run(args) -> int:
             str(out / "summary.json"),
             args.respawn or plan.controller.respawn,
             str(out / "controllers"),
+            wait_for_recorder=not args.no_record,
         ),
         "/lss/controller_container": controller_parameters_for(plan),
     }

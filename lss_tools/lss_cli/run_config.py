@@ -71,6 +71,7 @@ def manager_parameters(
     summary: str = "",
     respawn: bool = False,
     controller_log_dir: str = "",
+    wait_for_recorder: bool = False,
 ) -> dict:
     """Parameters of ``/lss/assembly_manager``."""
     return {
@@ -80,6 +81,7 @@ def manager_parameters(
         "summary": str(summary),
         "respawn": bool(respawn),
         "controller_log_dir": str(controller_log_dir),
+        "wait_for_recorder": bool(wait_for_recorder),
     }
 
 

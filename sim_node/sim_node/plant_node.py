@@ -30,39 +30,52 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
+from lss_core import defaults
 from lss_core.dynamics.simulation import StructureSimulator
+from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
 from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
 from lss_ros import ros_graph
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 from sim_node.visualization_markers import truss_marker_array_cdr
 
-TIMEOUT_POLICIES = ("hold_last", "zero", "abort")
-MODES = ("lockstep", "free_running")
-
 PARAMETERS = (
     ParameterSpec("database", "", "substructure database path ('' = $LSS_DATABASE or the default path)"),
-    ParameterSpec("h", 0.01, "time step, s", low=1e-6, high=1.0),
-    ParameterSpec("rho_inf", 0.9, "generalized-alpha spectral radius at infinity", low=0.0, high=1.0),
+    ParameterSpec("h", defaults.H, "time step, s", low=1e-6, high=1.0),
+    ParameterSpec("rho_inf", defaults.RHO_INF, "generalized-alpha spectral radius at infinity", low=0.0, high=1.0),
     ParameterSpec("control_period", 0.0, "controller sample period, s; a multiple of h (0 = h)", low=0.0),
     ParameterSpec("t_end", 0.0, "end of the run, s (0 = until the assembly manager finishes it)", low=0.0),
-    ParameterSpec("mass", "consistent", "element mass matrix", choices=("consistent", "lumped")),
+    ParameterSpec("mass", defaults.MASS, "element mass matrix", choices=defaults.MASS_KINDS),
     ParameterSpec(
-        "method", "mdma", "dynamic model: mdma (blocks + multipliers) or tdma (merged)", choices=("mdma", "tdma")
+        "method",
+        defaults.METHOD,
+        "dynamic model: mdma (blocks + multipliers) or tdma (merged)",
+        choices=defaults.METHODS,
     ),
     ParameterSpec(
-        "mode", "lockstep", "lockstep (wait for every command) or free_running (wall-clock paced)", choices=MODES
+        "mode",
+        defaults.PLANT_MODES[0],
+        "lockstep (wait for every command) or free_running (wall-clock paced)",
+        choices=defaults.PLANT_MODES,
     ),
     ParameterSpec("real_time_factor", 1.0, "free-running pace: simulated s per wall s", low=1e-3, high=1e4),
     ParameterSpec("expect_controllers", True, "wait for a controller command from every attached substructure"),
     ParameterSpec("gate_on_manager", True, "wait for the assembly manager's step ack before each step"),
     ParameterSpec(
-        "command_timeout", 1.0, "wall s to wait for a step's command before the timeout policy applies", low=1e-3
+        "command_timeout",
+        defaults.COMMAND_TIMEOUT,
+        "wall s to wait for a step's command before the timeout policy applies",
+        low=1e-3,
     ),
     ParameterSpec(
-        "startup_timeout", 30.0, "wall s to wait for the first command of a newly attached controller", low=1e-3
+        "startup_timeout",
+        defaults.CONTROLLER_STARTUP_TIMEOUT,
+        "wall s to wait for the first command of a newly attached controller",
+        low=1e-3,
     ),
-    ParameterSpec("timeout_policy", "hold_last", "what a missing command becomes", choices=TIMEOUT_POLICIES),
+    ParameterSpec(
+        "timeout_policy", defaults.TIMEOUT_POLICY, "what a missing command becomes", choices=defaults.TIMEOUT_POLICIES
+    ),
     ParameterSpec(
         "disturbance.target",
         "newest",
@@ -90,26 +103,34 @@ PARAMETERS = (
 
 
 class PlantNode(Node):
-    """Owns a :class:`StructureSimulator` and moves numbers between it and the graph."""
+    """Owns a :class:`StructureSimulator` and a :class:`LockstepGate`; moves numbers between them and the graph."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__(ros_graph.PLANT_NODE, namespace=ros_graph.NAMESPACE, **kwargs)
         self.p = declare_parameters(self, PARAMETERS)
         self.h = self.p["h"]
         period = self.p["control_period"] or self.h
-        self.control_every = round(period / self.h)
-        if self.control_every < 1 or abs(self.control_every * self.h - period) > 1e-9 * period:
+        control_every = round(period / self.h)
+        if control_every < 1 or abs(control_every * self.h - period) > 1e-9 * period:
             raise ValueError(
-                f"node {self.get_fully_qualified_name()}: parameter control_period = {period!r}: must be a multiple of h = {self.h}"
+                f"node {self.get_fully_qualified_name()}: parameter control_period = {period!r}: "
+                f"must be a multiple of h = {self.h}"
             )
+        self.free_running = self.p["mode"] == "free_running"
+        self.gate = LockstepGate(
+            self.p["timeout_policy"],
+            self.p["command_timeout"],
+            self.p["startup_timeout"],
+            control_every,
+            self.p["expect_controllers"],
+            self.p["gate_on_manager"],
+            self.free_running,
+        )
         self.loads = self._disturbance()
         self._db = None
         self.sim: StructureSimulator | None = None
-        self.impacts: list[LoadSpec] = []
-        self.pending: list[tuple] = []
+        self.pending: list = []  # models appended while running: attached at the next step boundary
         self.running = False
-        self.run_started_wall = time.monotonic()
-        self.run_started_step = 0
         self.step_walls: list[float] = []
         self.finished = False
         self.done = Future()  # completed when the run is over
@@ -131,26 +152,9 @@ class PlantNode(Node):
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"])
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
-        # Per-step lockstep state.
-        self.u = np.zeros(0)  # U of the step being assembled, N
-        self.u_last = np.zeros(0)
-        self.have = np.zeros(0, dtype=bool)
-        self.answered_once = np.zeros(0, dtype=bool)
-        self.lost = np.zeros(0, dtype=bool)
-        self.ack_step = -1
-        self.finish_requested = False
-        self.wait_started = 0.0
-        self.counters: dict[str, int] = {
-            "rejected_nonfinite": 0,
-            "rejected_substructure": 0,
-            "rejected_stale": 0,
-            "rejected_future": 0,
-            "timeouts": 0,
-            "steps": 0,
-        }
         self.last_status = time.monotonic()
         self._timer = self.create_timer(
-            0.005 if self.p["mode"] == "lockstep" else self.h / self.p["real_time_factor"], self._on_timer
+            self.h / self.p["real_time_factor"] if self.free_running else 0.005, self._on_timer
         )
         self.get_logger().info(
             f"plant ready: {self.p['mode']}, h = {self.h} s, rho_inf = {self.p['rho_inf']}, {self.p['method']}, "
@@ -192,19 +196,19 @@ class PlantNode(Node):
 
     # -- services -------------------------------------------------------------------
     def _on_append(self, request, response):
+        if self.finished:
+            response.ok, response.message = False, "the run is over"
+            return response
         try:
             model = self._models(request.type_name)
         except Exception as exc:  # an unknown type or a broken database: refuse, keep running
             response.ok, response.message = False, str(exc)
             return response
-        impact = None
-        if request.impact_force != 0.0:
-            impact = LoadSpec("newest", "tip", float(request.impact_force), 0.0, float(request.impact_duration), True)
         if self.sim is None or not self.running:
-            self._attach(model, impact)
+            self._attach(model)
             response.step = self.k
         else:
-            self.pending.append((model, impact))
+            self.pending.append(model)
             response.step = self.k + 1
         response.ok = True
         response.stage = self.n + len(self.pending)
@@ -214,15 +218,15 @@ class PlantNode(Node):
     def _on_control(self, request, response):
         cmd = request.command
         response.ok = True
-        if cmd == "start":
+        if self.finished:
+            response.ok, response.message = cmd == "stop", f"the run is over (stopped at step {self.k})"
+        elif cmd == "start":
             if self.sim is None:
                 response.ok, response.message = False, "nothing to simulate: append a substructure first"
-            elif self.running:
-                response.message = "already running"
+            elif self.running or self.step_walls:
+                response.message = "already started"
             else:
                 self.running = True
-                self.run_started_wall = time.monotonic()
-                self.run_started_step = self.k
                 response.message = f"started at step {self.k}"
                 self._publish_step()
         elif cmd == "pause":
@@ -230,8 +234,11 @@ class PlantNode(Node):
             response.message = f"paused at step {self.k}"
         elif cmd == "resume":
             if not self.running and self.sim is not None:
+                # Step k is already out and its commands keep arriving while paused (the gate
+                # takes them): go on without publishing it again, and restart the timeout clock.
                 self.running = True
-                self._publish_step()
+                self.gate.opened_at = time.monotonic()
+                self._try_advance()
             response.message = f"running from step {self.k}"
         elif cmd == "stop":
             self._finish("stopped by request")
@@ -241,12 +248,12 @@ class PlantNode(Node):
         return response
 
     # -- structure ----------------------------------------------------------------
-    def _attach(self, model, impact) -> None:
+    def _attach(self, model) -> None:
         if self.sim is None:
             self.sim = StructureSimulator(model, self.h, self.p["rho_inf"], self.p["mass"], self.p["method"])
         else:
             self.sim.append(model)
-        self.impacts.append(impact)
+        self.gate.add_substructure()
         i = self.n
         self.meas_pubs.append(
             self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"])
@@ -259,19 +266,11 @@ class PlantNode(Node):
                 self._qos["control"],
             )
         )
-        self.u = np.append(self.u, 0.0)
-        self.u_last = np.append(self.u_last, 0.0)
-        self.have = np.append(self.have, False)
-        self.answered_once = np.append(self.answered_once, False)
-        self.lost = np.append(self.lost, False)
 
-    def _forces(self) -> np.ndarray:
-        t = self.k * self.h
-        forces = frame_forces_of_loads(self.loads, t, self.sim.attach_times, self.n)
-        for i, impact in enumerate(self.impacts):
-            if impact is not None and impact.start <= t - self.sim.attach_times[i] <= impact.end:
-                forces[i, 1] += impact.force
-        forces[:, 0] -= self.u
+    def _forces(self, u: np.ndarray) -> np.ndarray:
+        """Frame forces (n, 2) of step k: the disturbance, and -U on the actuator frames."""
+        forces = frame_forces_of_loads(self.loads, self.k * self.h, self.sim.attach_times, self.n)
+        forces[:, 0] -= u
         return forces
 
     # -- the step cycle ------------------------------------------------------------
@@ -283,8 +282,7 @@ class PlantNode(Node):
         """Publish /clock and the measurements of step k, then wait for its commands."""
         stamp = self._stamp()
         k, n = self.k, self.n
-        self.have[:] = False
-        self.wait_started = time.monotonic()
+        self.gate.open_step(k, time.monotonic())
         self.clock_pub.publish(Clock(clock=stamp))
         out = self.sim.outputs()
         step = PlantStep(
@@ -293,7 +291,7 @@ class PlantNode(Node):
             y=out.y.tolist(),
             ydot=out.ydot.tolist(),
             tip_z=out.tip_z.tolist(),
-            u_applied=(self.u_last if k else np.zeros(n)).tolist(),
+            u_applied=(self.gate.u_last if k else np.zeros(n)).tolist(),
         )
         step.header.stamp = stamp
         self.step_pub.publish(step)
@@ -301,136 +299,83 @@ class PlantNode(Node):
             msg = SubstructureMeasurement()
             msg.header.stamp = stamp
             msg.stage, msg.substructure, msg.step = n, i + 1, k
-            msg.y, msg.ydot, msg.tip_z, msg.tip_zdot = (
-                float(out.y[i]),
-                float(out.ydot[i]),
-                float(out.tip_z[i]),
-                float(out.tip_zdot[i]),
-            )
+            msg.y, msg.ydot = float(out.y[i]), float(out.ydot[i])
+            msg.tip_z, msg.tip_zdot = float(out.tip_z[i]), float(out.tip_zdot[i])
             self.meas_pubs[i].publish(msg)
         if self.viz_every and k % self.viz_every == 0:
             # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
             self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], stamp))
-        if not self.p["expect_controllers"] or k % self.control_every:
-            self.have[:] = True
-            if k % self.control_every:
-                self.u[:] = self.u_last
         self._try_advance()
 
     def _on_command(self, i: int, msg: ControlCommand) -> None:
-        idx = i - 1
-        if msg.substructure != i:
-            self.counters["rejected_substructure"] += 1
-            return
-        if not math.isfinite(msg.u):
-            self.counters["rejected_nonfinite"] += 1
-            return
-        if self.p["mode"] == "free_running":
-            if msg.step + 1 < self.k - self.control_every:
-                self.counters["rejected_stale"] += 1
-                return
-            self.u[idx] = self.u_last[idx] = msg.u
-            self.answered_once[idx] = True
-            return
-        if msg.step == self.k and self.k % self.control_every:
-            return  # between control steps the last command is held
-        if msg.step < self.k or (msg.step == self.k and self.have[idx]):
-            self.counters["rejected_stale"] += 1
-            return
-        if msg.step > self.k:
-            self.counters["rejected_future"] += 1
-            return
-        if not self.running or self.have[idx]:
-            return
-        self.u[idx] = msg.u
-        self.have[idx] = True
-        self.answered_once[idx] = True
-        if self.lost[idx]:
-            self.lost[idx] = False
+        verdict, recovered = self.gate.offer_command(i, msg.substructure, msg.step, msg.u)
+        if recovered:
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
             self.get_logger().info(f"controller {i} answers again at step {self.k}")
-        self._try_advance()
+        if verdict is Verdict.ACCEPTED:
+            self._try_advance()
 
     def _on_ack(self, msg: StepAck) -> None:
-        if self.p["mode"] == "free_running":
-            self.finish_requested = self.finish_requested or msg.finish  # not paced by acks
-            return
-        if msg.step == self.k:
-            self.ack_step = msg.step
-            self.finish_requested = self.finish_requested or msg.finish
+        if self.gate.offer_ack(msg.step, msg.finish):
             self._try_advance()
 
     def _try_advance(self) -> None:
-        if not self.running or self.p["mode"] != "lockstep":
-            return
-        if not self.have.all():
-            return
-        if self.p["gate_on_manager"] and self.ack_step != self.k:
-            return
-        self._advance()
+        if self.running and self.gate.ready:
+            self._advance()
+
+    def _end_reached(self) -> bool:
+        t_end = self.p["t_end"]
+        return self.gate.finish_requested or (t_end > 0 and self.k * self.h >= t_end - 1e-9 * self.h)
 
     def _advance(self) -> None:
         """Step k -> k+1 with the commands of step k, attach what is pending, publish k+1."""
-        if self.finish_requested or (self.p["t_end"] > 0 and self.k * self.h >= self.p["t_end"] - 1e-9 * self.h):
+        if self._end_reached():
             self._finish("end of run")
             return
-        self.u_last[:] = self.u
-        self.sim.step(self._forces())
-        self.counters["steps"] += 1
+        self.sim.step(self._forces(self.gate.commit()))
         self.step_walls.append(time.monotonic())
-        for model, impact in self.pending:
-            self._attach(model, impact)
-        self.pending.clear()
+        self._attach_pending()
         self._publish_step()
+
+    def _attach_pending(self) -> None:
+        for model in self.pending:
+            self._attach(model)
+        self.pending.clear()
 
     def _on_timer(self) -> None:
         now = time.monotonic()
         if now - self.last_status >= self.p["status_period"]:
             self.last_status = now
-            level = DiagnosticStatus.WARN if self.lost.any() else DiagnosticStatus.OK
+            level = DiagnosticStatus.WARN if self.gate.lost_substructures() else DiagnosticStatus.OK
             self._diagnose(level, "running" if self.running else ("finished" if self.finished else "waiting"))
         if not self.running or self.sim is None:
             return
-        if self.p["mode"] == "free_running":
-            if self.finish_requested or (self.p["t_end"] > 0 and self.k * self.h >= self.p["t_end"]):
+        if self.free_running:
+            if self._end_reached():
                 self._finish("end of run")
                 return
-            self.sim.step(self._forces())
-            for model, impact in self.pending:
-                self._attach(model, impact)
-            self.pending.clear()
+            self.sim.step(self._forces(self.gate.commit()))
+            self.step_walls.append(now)
+            self._attach_pending()
             self._publish_step()
             return
-        waited = now - self.wait_started
-        missing = np.flatnonzero(~self.have)
-        for idx in missing:
-            limit = self.p["command_timeout"] if self.answered_once[idx] else self.p["startup_timeout"]
-            if self.lost[idx]:
-                limit = 0.0
-            if waited < limit:
-                continue
-            self._apply_timeout(idx, waited)
+        for event in self.gate.expire(now):
+            self._on_timeout(event)
+            if self.finished:
+                return
         self._try_advance()
 
-    def _apply_timeout(self, idx: int, waited: float) -> None:
-        policy = self.p["timeout_policy"]
-        self.counters["timeouts"] += 1
-        i = idx + 1
-        if not self.lost[idx]:
-            self._diagnose(
-                DiagnosticStatus.WARN if policy != "abort" else DiagnosticStatus.ERROR,
-                f"no command from controller {i} for step {self.k} after {waited:.3f} s: {policy}",
-            )
-            self.get_logger().warning(
-                f"no command from controller {i} for step {self.k} after {waited:.3f} s: {policy}"
-            )
-        if policy == "abort":
+    def _on_timeout(self, event: Timeout) -> None:
+        text = (
+            f"no command from controller {event.substructure} for step {event.step} "
+            f"after {event.waited:.3f} s: {event.policy}"
+        )
+        if event.newly_lost:
+            self._diagnose(DiagnosticStatus.ERROR if event.policy == "abort" else DiagnosticStatus.WARN, text)
+            self.get_logger().warning(text)
+        if event.policy == "abort":
             self.exit_code = 3
-            self._finish(f"aborted: controller {i} did not answer step {self.k}")
-            return
-        self.lost[idx] = True
-        self.u[idx] = self.u_last[idx] if policy == "hold_last" else 0.0
-        self.have[idx] = True
+            self._finish(f"aborted: controller {event.substructure} did not answer step {event.step}")
 
     def _finish(self, why: str) -> None:
         if self.finished:
@@ -459,10 +404,13 @@ class PlantNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self._stamp()
         st = DiagnosticStatus(
-            level=level, name=f"{ros_graph.NAMESPACE}/{ros_graph.PLANT_NODE}", message=message, hardware_id="lss_plant"
+            level=level,
+            name=f"{ros_graph.NAMESPACE}/{ros_graph.PLANT_NODE}",
+            message=message,
+            hardware_id="lss_plant",
         )
-        values = {"step": self.k, "t": self.k * self.h, "substructures": self.n, **self.counters}
-        values["lost_controllers"] = ",".join(str(i + 1) for i in np.flatnonzero(self.lost)) or "-"
+        values = {"step": self.k, "t": self.k * self.h, "substructures": self.n, **self.gate.counters}
+        values["lost_controllers"] = ",".join(str(i) for i in self.gate.lost_substructures()) or "-"
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]
         arr.status = [st]
         self.diag_pub.publish(arr)

@@ -49,10 +49,11 @@ from lss_bag import (
     qos_profile_dict,
     qos_profiles_yaml,
 )
+from lss_ros import ros_graph
 
 __all__ = ["DEFAULT_TOPICS", "RecorderConfigError", "RecorderNode", "main", "offered_qos_dict", "topic_pattern"]
 
-NODE_NAME = "recorder"
+NODE_NAME = ros_graph.RECORDER_NODE
 NODE_NAMESPACE = "/lss"
 DEFAULT_TOPICS = ["/lss/**", "/clock", "/diagnostics"]
 SUBSCRIPTION_DEPTH = 1000

@@ -80,7 +80,7 @@ MESSAGES = {
 
 SERVICES = {
     "AppendSubstructure": (
-        [("type_name", "string"), ("impact_force", "float64"), ("impact_duration", "float64")],
+        [("type_name", "string")],
         [("ok", "bool"), ("message", "string"), ("stage", "uint32"), ("step", "uint64")],
     ),
     "ManagerControl": (
@@ -290,7 +290,7 @@ def test_append_substructure_is_answered_across_nodes(srv, ros_context):
 
     def append(request, response):
         response.ok = request.type_name == "truss_bay13"
-        response.message = f"W = {request.impact_force} N for {request.impact_duration} s"
+        response.message = f"attached {request.type_name}"
         response.stage, response.step = 2, 1234
         return response
 
@@ -306,12 +306,12 @@ def test_append_substructure_is_answered_across_nodes(srv, ros_context):
         assert _spin_until(executor, client.service_is_ready), "service not discovered in 10 s"
 
         future = client.call_async(
-            srv.AppendSubstructure.Request(type_name="truss_bay13", impact_force=2.0, impact_duration=2.0)
+            srv.AppendSubstructure.Request(type_name="truss_bay13")
         )
         assert _spin_until(executor, future.done), "no response in 10 s"
         response = future.result()
         assert (response.ok, response.stage, response.step) == (True, 2, 1234)
-        assert response.message == "W = 2.0 N for 2.0 s"
+        assert response.message == "attached truss_bay13"
     finally:
         executor.shutdown()
         manager.destroy_node()

@@ -1,0 +1,138 @@
+"""A controller's step synchroniser and law schedule (ROS-free).
+
+:class:`StepSynchroniser` decides when a controller can compute step k: it
+needs its own step-k measurement and those of its neighbours, all of the
+stage it knows from the assembly state. A measurement of a newer stage than
+the assembly state known is held until that state arrives, so neighbour
+lists and gain positions are always those of the step's stage. A controller
+that starts late answers the newest step only, not the history of the
+(transient-local) topics.
+
+:class:`LawSchedule` holds the law in effect and a switch requested for a
+later step (``switch_law``): the new law computes every step from
+``at_step`` on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from lss_core.control.base import ControlLaw, Measurement, position_of
+
+
+@dataclass(frozen=True)
+class StepInputs:
+    """What the law needs for one step: own and neighbours' measurements (m, m/s), the position, the stamp."""
+
+    step: int
+    own: Measurement
+    neighbours: tuple[Measurement, ...]
+    position: str
+    stamp: Any
+
+
+class StepSynchroniser:
+    """Buffers measurements of substructure ``index`` and its chain neighbours until a step is complete.
+
+    Parameters
+    ----------
+    index : int
+        1-based substructure this controller controls.
+    """
+
+    def __init__(self, index: int) -> None:
+        if index < 1:
+            raise ValueError(f"substructure index {index} must be >= 1")
+        self.index = index
+        #: Substructures whose measurements this controller may read: itself and its chain neighbours.
+        self.reads = [j for j in (index - 1, index, index + 1) if j >= 1]
+        self.stage = 0  # stage of the assembly state known
+        self.neighbours: list[int] = []
+        self.n_present = 0
+        self.answered = -1  # last step handed out
+        self.newest_own = -1  # newest step of our own measurement seen
+        self._buffer: dict[int, dict[int, tuple]] = {}  # step -> {j: (y, ydot, stage, stamp)}
+
+    def on_state(self, stage: int, substructures: dict[int, list[int]]) -> tuple[list[StepInputs], list[int]]:
+        """An assembly state: ``substructures`` maps each 1-based index to its neighbours.
+
+        Returns the steps now complete and the neighbours that were refused
+        (not adjacent in the chain). A state that does not list this
+        substructure, or of an older stage than the one known, is ignored.
+        """
+        mine = substructures.get(self.index)
+        if mine is None or stage < self.stage:
+            return [], []
+        self.stage = stage
+        self.n_present = len(substructures)
+        neighbours = sorted(int(j) for j in mine)
+        refused = [j for j in neighbours if j not in self.reads]
+        self.neighbours = [j for j in neighbours if j in self.reads]
+        ready = []
+        for step in sorted(self._buffer):
+            ready.extend(self._try(step))
+        return ready, refused
+
+    def on_measurement(self, j: int, step: int, y: float, ydot: float, stage: int, stamp=None) -> list[StepInputs]:
+        """Substructure ``j``'s measurement of ``step``; returns the step if it is now complete."""
+        if step <= self.answered or j not in self.reads:
+            return []  # history of a transient-local topic, a duplicate, or not ours to read
+        if j == self.index:
+            self.newest_own = max(self.newest_own, step)
+        self._buffer.setdefault(step, {})[j] = (y, ydot, stage, stamp)
+        return self._try(step)
+
+    def _try(self, step: int) -> list[StepInputs]:
+        got = self._buffer.get(step)
+        if not got or self.index not in got or step < self.newest_own:
+            return []  # a node started late answers the newest step only, not the topic's history
+        for old in [s for s in self._buffer if s < step]:
+            del self._buffer[old]  # neighbours' history older than our first own step
+        if got[self.index][2] != self.stage:
+            return []  # wait for the assembly state of this stage
+        if any(j not in got for j in self.neighbours):
+            return []
+        own = got[self.index]
+        inputs = StepInputs(
+            step,
+            Measurement(own[0], own[1]),
+            tuple(Measurement(got[j][0], got[j][1]) for j in self.neighbours),
+            position_of(self.index, self.n_present),
+            own[3],
+        )
+        for s in [s for s in self._buffer if s <= step]:
+            del self._buffer[s]
+        self.answered = step
+        return [inputs]
+
+
+class LawSchedule:
+    """The law in effect and one pending switch; :meth:`law_for` applies the switch at its step."""
+
+    def __init__(self, law: ControlLaw) -> None:
+        self.law = law
+        self.pending: tuple[ControlLaw, int] | None = None  # (law, first step) of a switch not yet in effect
+
+    def law_for(self, step: int) -> tuple[ControlLaw, bool]:
+        """The law that computes ``step``, and whether a switch took effect with it."""
+        if self.pending is not None and step >= self.pending[1]:
+            self.law, self.pending = self.pending[0], None
+            return self.law, True
+        return self.law, False
+
+    def request(self, law: ControlLaw, at_step: int, next_step: int, strict: bool) -> tuple[bool, int, str]:
+        """Switch to ``law`` from ``at_step`` (0: ``next_step``, the next step to compute).
+
+        STRICT (``strict``) fails on any error and installs even an
+        identical law; BEST_EFFORT answers ok when the requested law and
+        parameters are already in place. Returns (ok, effective step, message).
+        """
+        at = int(at_step) or next_step
+        if at < next_step:
+            return False, 0, f"step {at} is already computed (next step is {next_step})"
+        current = self.pending[0] if self.pending is not None else self.law
+        if law.same_as(current) and not strict:
+            return True, at, f"{law.name} with these parameters is already in place"
+        self.pending = (law, at)
+        return True, at, f"{law.name} from step {at}"

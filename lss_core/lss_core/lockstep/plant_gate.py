@@ -1,0 +1,230 @@
+"""The plant's lockstep gate: which commands step k is made of.
+
+After the plant publishes the measurements of step k it opens the gate for
+k (:meth:`LockstepGate.open_step`). Commands are offered as they arrive
+(:meth:`LockstepGate.offer_command`); the verdict says whether one is part
+of step k, or why not (and rejections are counted). The manager's ack is
+offered the same way. When every attached substructure has a command and
+the ack is in (:attr:`LockstepGate.ready`), :meth:`LockstepGate.commit`
+returns U_k, the forces held over the step (docs/model.md §6).
+
+A command that does not come within its timeout (``command_timeout``, or
+``startup_timeout`` before a controller's first answer) is replaced by the
+policy (:meth:`LockstepGate.expire`): ``hold_last`` (U of the previous step),
+``zero``, or ``abort``. A controller that timed out is *lost*: later steps do
+not wait for it (its substitute is applied at once) until it answers a step
+again (*recovered*).
+
+Between control steps (``control_every`` > 1) the last command is held and
+nobody is waited for. In free-running mode nothing is waited for: the newest
+command of each substructure is applied.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lss_core import defaults
+
+
+class Verdict(enum.Enum):
+    """What became of an offered command."""
+
+    ACCEPTED = "accepted"
+    #: Between control steps, or a step not (or no longer) waited for: dropped without counting.
+    IGNORED = "ignored"
+    REJECTED_SUBSTRUCTURE = "rejected_substructure"
+    REJECTED_NONFINITE = "rejected_nonfinite"
+    REJECTED_STALE = "rejected_stale"
+    REJECTED_FUTURE = "rejected_future"
+
+
+#: Counter names, as reported on /diagnostics.
+COUNTERS = ("rejected_nonfinite", "rejected_substructure", "rejected_stale", "rejected_future", "timeouts", "steps")
+
+
+@dataclass(frozen=True)
+class Timeout:
+    """A missing command replaced by the policy.
+
+    ``substructure`` is 1-based; ``waited`` in wall s; ``newly_lost`` is true
+    the first time (the controller was answering until now).
+    """
+
+    substructure: int
+    step: int
+    waited: float
+    policy: str
+    newly_lost: bool
+
+
+class LockstepGate:
+    """Command acceptance of the plant, one instance per run.
+
+    Parameters
+    ----------
+    policy : {"hold_last", "zero", "abort"}
+        What a missing command becomes.
+    command_timeout, startup_timeout : float
+        Wall s to wait for a step's command from a controller that has
+        answered before / that has not answered yet.
+    control_every : int
+        Controller sample period in steps (1: every step).
+    expect_controllers : bool
+        False: nobody is waited for (open loop); U stays 0.
+    gate_on_manager : bool
+        Wait for the manager's ack of each step.
+    free_running : bool
+        Free-running plant: nothing is waited for, the newest command applies.
+    """
+
+    def __init__(
+        self,
+        policy: str = defaults.TIMEOUT_POLICY,
+        command_timeout: float = defaults.COMMAND_TIMEOUT,
+        startup_timeout: float = defaults.CONTROLLER_STARTUP_TIMEOUT,
+        control_every: int = 1,
+        expect_controllers: bool = True,
+        gate_on_manager: bool = True,
+        free_running: bool = False,
+    ) -> None:
+        if policy not in defaults.TIMEOUT_POLICIES:
+            raise ValueError(f"timeout policy {policy!r}: must be one of {list(defaults.TIMEOUT_POLICIES)}")
+        if control_every < 1:
+            raise ValueError(f"control_every = {control_every}: must be >= 1")
+        self.policy = policy
+        self.command_timeout = float(command_timeout)
+        self.startup_timeout = float(startup_timeout)
+        self.control_every = int(control_every)
+        self.expect_controllers = bool(expect_controllers)
+        self.gate_on_manager = bool(gate_on_manager)
+        self.free_running = bool(free_running)
+        self.k = 0
+        self.opened_at = 0.0
+        #: U of the step being assembled, N, shape (n,).
+        self.u = np.zeros(0)
+        #: U applied over the previous step, N, shape (n,).
+        self.u_last = np.zeros(0)
+        self.have = np.zeros(0, dtype=bool)
+        self.answered_once = np.zeros(0, dtype=bool)
+        self.lost = np.zeros(0, dtype=bool)
+        self.ack_step = -1
+        self.finish_requested = False
+        self.counters = dict.fromkeys(COUNTERS, 0)
+
+    @property
+    def n(self) -> int:
+        """Substructures attached."""
+        return self.u.size
+
+    def add_substructure(self) -> None:
+        """A substructure was attached (it takes part from the next step opened)."""
+        self.u = np.append(self.u, 0.0)
+        self.u_last = np.append(self.u_last, 0.0)
+        self.have = np.append(self.have, False)
+        self.answered_once = np.append(self.answered_once, False)
+        self.lost = np.append(self.lost, False)
+
+    def is_control_step(self, k: int) -> bool:
+        return k % self.control_every == 0
+
+    def open_step(self, k: int, now: float) -> None:
+        """Step ``k``'s measurements are out: wait for its commands from wall time ``now`` (s)."""
+        self.k = k
+        self.opened_at = now
+        self.have[:] = False
+        if not self.expect_controllers or not self.is_control_step(k):
+            self.have[:] = True
+            if not self.is_control_step(k):
+                self.u[:] = self.u_last
+
+    def offer_command(self, topic_index: int, substructure: int, step: int, u: float) -> tuple[Verdict, bool]:
+        """A command from the control topic of 1-based ``topic_index`` claiming ``substructure``, ``step``, ``u`` (N).
+
+        Returns the verdict and whether a lost controller answered again.
+        """
+        idx = topic_index - 1
+        if substructure != topic_index or not 0 <= idx < self.n:
+            return self._count(Verdict.REJECTED_SUBSTRUCTURE), False
+        if not math.isfinite(u):
+            return self._count(Verdict.REJECTED_NONFINITE), False
+        if self.free_running:
+            if step + 1 < self.k - self.control_every:
+                return self._count(Verdict.REJECTED_STALE), False
+            self.u[idx] = self.u_last[idx] = u
+            self.answered_once[idx] = True
+            return Verdict.ACCEPTED, False
+        if step == self.k and not self.is_control_step(self.k):
+            return Verdict.IGNORED, False  # between control steps the last command is held
+        if step < self.k or (step == self.k and self.have[idx]):
+            return self._count(Verdict.REJECTED_STALE), False
+        if step > self.k:
+            return self._count(Verdict.REJECTED_FUTURE), False
+        self.u[idx] = u
+        self.have[idx] = True
+        self.answered_once[idx] = True
+        recovered = bool(self.lost[idx])
+        self.lost[idx] = False
+        return Verdict.ACCEPTED, recovered
+
+    def offer_ack(self, step: int, finish: bool) -> bool:
+        """The manager's ack of ``step`` (``finish``: end the run after it); True when it is the current step's."""
+        if self.free_running:
+            self.finish_requested = self.finish_requested or finish  # not paced by acks
+            return False
+        if step != self.k:
+            return False
+        self.ack_step = step
+        self.finish_requested = self.finish_requested or finish
+        return True
+
+    @property
+    def ready(self) -> bool:
+        """Every command of step k is in (or substituted) and, when gated, the manager acked it."""
+        if self.free_running:
+            return False
+        return bool(self.have.all()) and (not self.gate_on_manager or self.ack_step == self.k)
+
+    def expire(self, now: float) -> list[Timeout]:
+        """Substitute the commands whose timeout has passed at wall time ``now`` (s).
+
+        With the ``abort`` policy the first timeout is returned and nothing
+        is substituted: the caller ends the run.
+        """
+        if self.free_running:
+            return []
+        waited = now - self.opened_at
+        out = []
+        for idx in np.flatnonzero(~self.have):
+            limit = (
+                0.0 if self.lost[idx] else (self.command_timeout if self.answered_once[idx] else self.startup_timeout)
+            )
+            if waited < limit:
+                continue
+            self.counters["timeouts"] += 1
+            event = Timeout(int(idx) + 1, self.k, waited, self.policy, not bool(self.lost[idx]))
+            out.append(event)
+            if self.policy == "abort":
+                return out
+            self.lost[idx] = True
+            self.u[idx] = self.u_last[idx] if self.policy == "hold_last" else 0.0
+            self.have[idx] = True
+        return out
+
+    def commit(self) -> np.ndarray:
+        """U_k (N, shape (n,)), to be held over the step k -> k+1; it becomes the previous step's U."""
+        self.u_last[:] = self.u
+        self.counters["steps"] += 1
+        return self.u.copy()
+
+    def lost_substructures(self) -> list[int]:
+        """1-based indices of the controllers currently substituted."""
+        return [int(i) + 1 for i in np.flatnonzero(self.lost)]
+
+    def _count(self, verdict: Verdict) -> Verdict:
+        self.counters[verdict.value] += 1
+        return verdict

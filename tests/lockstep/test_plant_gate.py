@@ -1,0 +1,146 @@
+"""The plant's lockstep gate, without ROS: what step k is made of."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lss_core.lockstep.plant_gate import LockstepGate, Verdict
+
+
+def gate(n=2, **kw):
+    g = LockstepGate(**kw)
+    for _ in range(n):
+        g.add_substructure()
+    g.open_step(0, now=0.0)
+    return g
+
+
+def test_a_step_is_ready_only_with_every_command_and_the_ack():
+    g = gate()
+    assert g.offer_command(1, 1, 0, 1.5) == (Verdict.ACCEPTED, False)
+    assert not g.ready
+    assert g.offer_command(2, 2, 0, -0.5)[0] is Verdict.ACCEPTED
+    assert not g.ready  # the manager has not acked step 0
+    assert g.offer_ack(0, finish=False)
+    assert g.ready
+    assert np.array_equal(g.commit(), [1.5, -0.5]) and np.array_equal(g.u_last, [1.5, -0.5])
+    assert g.counters["steps"] == 1
+
+
+@pytest.mark.parametrize(
+    ("offer", "verdict"),
+    [
+        ((1, 2, 0, 1.0), Verdict.REJECTED_SUBSTRUCTURE),  # claims another substructure than its topic's
+        ((3, 3, 0, 1.0), Verdict.REJECTED_SUBSTRUCTURE),  # a topic of no attached substructure
+        ((1, 1, 0, math.nan), Verdict.REJECTED_NONFINITE),
+        ((1, 1, 0, math.inf), Verdict.REJECTED_NONFINITE),
+        ((1, 1, 4, 1.0), Verdict.REJECTED_FUTURE),
+    ],
+)
+def test_bad_commands_are_rejected_counted_and_change_nothing(offer, verdict):
+    g = gate()
+    assert g.offer_command(*offer) == (verdict, False)
+    assert g.counters[verdict.value] == 1
+    assert not g.have.any() and not g.u.any()
+
+
+def test_a_second_command_for_the_same_step_and_an_old_one_are_stale():
+    g = gate()
+    g.offer_command(1, 1, 0, 1.0)
+    assert g.offer_command(1, 1, 0, 9.0)[0] is Verdict.REJECTED_STALE
+    g.offer_command(2, 2, 0, 1.0)
+    g.offer_ack(0, False)
+    g.commit()
+    g.open_step(1, now=1.0)
+    assert g.offer_command(1, 1, 0, 9.0)[0] is Verdict.REJECTED_STALE
+    assert g.counters["rejected_stale"] == 2
+    assert g.u[0] == 1.0  # the first command of step 0 stood
+
+
+def test_an_ack_of_another_step_does_not_open_the_gate():
+    g = gate(n=0)
+    assert not g.offer_ack(3, finish=True)
+    assert not g.ready and not g.finish_requested
+    assert g.offer_ack(0, finish=True) and g.ready and g.finish_requested
+
+
+def test_hold_last_substitutes_the_previous_command_after_the_timeout_and_the_controller_is_lost():
+    g = gate(policy="hold_last", command_timeout=1.0, startup_timeout=5.0)
+    g.offer_command(1, 1, 0, 2.0)
+    g.offer_command(2, 2, 0, 3.0)
+    g.offer_ack(0, False)
+    g.commit()
+    g.open_step(1, now=10.0)
+    g.offer_command(1, 1, 1, 4.0)
+    g.offer_ack(1, False)
+    assert g.expire(10.9) == []  # not yet
+    [event] = g.expire(11.0)
+    assert (event.substructure, event.step, event.policy, event.newly_lost) == (2, 1, "hold_last", True)
+    assert g.ready and np.array_equal(g.commit(), [4.0, 3.0])
+    assert g.lost_substructures() == [2]
+    # The next step does not wait for a lost controller: its substitute applies at once.
+    g.open_step(2, now=20.0)
+    g.offer_command(1, 1, 2, 5.0)
+    [again] = g.expire(20.0)
+    assert not again.newly_lost and g.counters["timeouts"] == 2
+    # It answers again: it is no longer lost.
+    g.open_step(3, now=30.0)
+    assert g.offer_command(2, 2, 3, 6.0) == (Verdict.ACCEPTED, True)
+    assert g.lost_substructures() == []
+
+
+def test_zero_policy_and_the_startup_timeout_of_a_controller_that_never_answered():
+    g = gate(policy="zero", command_timeout=1.0, startup_timeout=5.0)
+    assert g.expire(4.9) == []  # a new controller gets the start-up timeout
+    events = g.expire(5.0)
+    assert [e.substructure for e in events] == [1, 2]
+    assert np.array_equal(g.u, [0.0, 0.0]) and g.have.all()
+
+
+def test_abort_reports_the_first_timeout_and_substitutes_nothing():
+    g = gate(policy="abort", startup_timeout=1.0)
+    events = g.expire(2.0)
+    assert len(events) == 1 and events[0].policy == "abort"
+    assert not g.have.any()
+
+
+def test_between_control_steps_the_last_command_is_held_and_nobody_is_waited_for():
+    g = gate(control_every=2)
+    g.offer_command(1, 1, 0, 1.0)
+    g.offer_command(2, 2, 0, 2.0)
+    g.offer_ack(0, False)
+    g.commit()
+    g.open_step(1, now=1.0)
+    assert g.offer_command(1, 1, 1, 7.0) == (Verdict.IGNORED, False)
+    g.offer_ack(1, False)
+    assert g.ready and np.array_equal(g.commit(), [1.0, 2.0])
+
+
+def test_open_loop_waits_for_no_controller():
+    g = gate(expect_controllers=False)
+    g.offer_ack(0, False)
+    assert g.ready and not g.commit().any()
+
+
+def test_free_running_applies_the_newest_command_and_refuses_old_ones():
+    g = gate(free_running=True, control_every=1)
+    g.open_step(10, now=0.0)
+    assert g.offer_command(1, 1, 9, 3.0)[0] is Verdict.ACCEPTED
+    assert g.u_last[0] == 3.0
+    assert g.offer_command(1, 1, 5, 1.0)[0] is Verdict.REJECTED_STALE
+    assert not g.ready and g.expire(1e9) == []
+
+
+def test_commands_that_arrive_while_the_plant_is_paused_still_count_for_the_step():
+    """Pause/resume: step k is published once; what arrives meanwhile is kept, not asked for again."""
+    g = gate()
+    g.offer_command(1, 1, 0, 1.0)  # the plant pauses now; the gate keeps taking step 0's commands
+    g.offer_command(2, 2, 0, 2.0)
+    g.offer_ack(0, False)
+    assert g.ready and np.array_equal(g.commit(), [1.0, 2.0])
+
+
+def test_a_bad_policy_is_refused():
+    with pytest.raises(ValueError, match="timeout policy 'later'"):
+        LockstepGate(policy="later")
