@@ -153,6 +153,9 @@ class McapStorage:
             raise
         self._schema_ids: dict[str, int] = {}
         self._channel_ids: dict[str, int] = {}
+        #: whether a chunk of messages is on disk; the header, metadata, schemas and channels alone can already
+        #: be larger than a small split size, and splitting on those would give one message per file.
+        self.has_chunk = False
 
     def size(self) -> int:
         """Bytes on disk: completed chunks and records only, not the chunk being filled."""
@@ -175,6 +178,7 @@ class McapStorage:
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int, sequence: int) -> None:
         """One serialized message on a registered topic (times in ns since the epoch)."""
+        before = self._stream.tell()
         self._writer.add_message(
             channel_id=self._channel_ids[topic],
             log_time=log_time_ns,
@@ -182,11 +186,15 @@ class McapStorage:
             publish_time=publish_time_ns,
             sequence=sequence & 0xFFFFFFFF,
         )
+        # The file grows during add_message only when the chunk became full and was written.
+        self.has_chunk = self.has_chunk or self._stream.tell() > before
 
     def flush(self) -> None:
         """Write the chunk being filled to the file now."""
         if self._writer is not None:
+            before = self._stream.tell()
             self._writer.flush()
+            self.has_chunk = self.has_chunk or self._stream.tell() > before
 
     def close(self, serialized_metadata: str) -> None:
         """The last ``rosbag2`` record, summary and footer; fsync the file and its directory. Idempotent."""

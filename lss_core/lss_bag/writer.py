@@ -9,7 +9,7 @@ The layout follows rosbag2_cpp's SequentialWriter:
   bag is readable on its own;
 - a file is split before the message that finds it at least ``split_size``
   bytes long (as rosbag2, only bytes already on disk count: completed
-  chunks), or whose log time is more than ``split_duration`` after the first
+  chunks; and not before its first chunk is on disk), or whose log time is more than ``split_duration`` after the first
   message of the file.
 
 One file is written by :class:`lss_bag.storage_mcap.McapStorage`; the
@@ -62,7 +62,8 @@ class Rosbag2McapWriter:
     :param split_size: bytes; start a new file once the current one has at
         least this many bytes on disk (None or 0: no split; minimum 1024).
         Only completed chunks are on disk, so a file ends up to one chunk
-        (``chunk_size`` uncompressed bytes) past this size.
+        (``chunk_size`` uncompressed bytes) past this size; every file holds
+        at least one chunk (a split size below a chunk gives one per file).
     :param split_duration: seconds; start a new file for a message logged
         more than this after the first message of the current file.
     :param compression: chunk compression, ``'zstd'`` (default), ``'lz4'`` or ``'none'``.
@@ -259,7 +260,7 @@ class Rosbag2McapWriter:
             raise ValueError(f"bag {self.directory} is closed")
 
     def _should_split(self, current: FileEntry, log_time_ns: int) -> bool:
-        if self.split_size and self._storage.size() >= self.split_size:
+        if self.split_size and self._storage.has_chunk and self._storage.size() >= self.split_size:
             return True
         if self._split_duration_ns and current.message_count:
             return log_time_ns - current.start > self._split_duration_ns

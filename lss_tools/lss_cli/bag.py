@@ -30,7 +30,7 @@ from pathlib import Path
 # Constants only: neither module imports mcap (only reading or writing a file does), so every `lss` command,
 # `lss db` included, starts without it. reindex and mcap are imported inside the functions that use them.
 from lss_bag.metadata import INT64_MAX
-from lss_bag.storage_mcap import MIN_SPLIT_SIZE
+from lss_bag.storage_mcap import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE
 from lss_core.errors import InputError
 
 #: The recorder node's ``compression`` choices (recorder_node.COMPRESSIONS; that module imports rclpy).
@@ -80,7 +80,10 @@ def register(subparsers) -> None:
         type=int,
         default=0,
         metavar="BYTES",
-        help=f"start a new .mcap file at this size, bytes (0: no split, default; else >= {MIN_SPLIT_SIZE})",
+        help=f"start a new .mcap file once the current one has this many bytes on disk (0: no split, default; else "
+        f">= {MIN_SPLIT_SIZE}). As rosbag2, the size is looked at when a chunk ({DEFAULT_CHUNK_SIZE // 1024} KiB "
+        "uncompressed, written compressed) is complete, so a file ends up to one chunk past the size and a size "
+        "smaller than one compressed chunk gives one chunk per file",
     )
     rec.add_argument(
         "--split-duration",
@@ -98,7 +101,8 @@ def register(subparsers) -> None:
         "info",
         help="summary of a bag (as ros2 bag info), with each topic's QoS",
         description="Print a bag's summary from its metadata.yaml in the format of `ros2 bag info` (Jazzy), plus "
-        "the offered QoS of each topic (reliability, durability, depth). Start and End are in local time.",
+        "the offered QoS of each topic (reliability, durability, then 'depth N' for keep_last history or 'history "
+        "NAME' for any other: keep_all, system_default, unknown). Start and End are in local time.",
     )
     info.add_argument("bag", metavar="DIR", help="bag directory")
     info.add_argument(
@@ -356,11 +360,17 @@ def format_time_point(ns: int | None) -> str:
 
 
 def format_qos(profiles: list) -> str:
+    """``QoS: reliability, durability, depth N`` per profile (``history NAME`` instead of the depth unless
+    keep_last: the depth means nothing for the others), profiles separated by ``; ``."""
     if not profiles:
         return "QoS: (none recorded)"
     parts = [
         f"{q.get('reliability', '?')}, {q.get('durability', '?')}, "
-        + (f"depth {q.get('depth', '?')}" if q.get("history", "keep_last") == "keep_last" else str(q.get("history")))
+        + (
+            f"depth {q.get('depth', '?')}"
+            if q.get("history", "keep_last") == "keep_last"
+            else f"history {q['history']}"
+        )
         for q in profiles
     ]
     return "QoS: " + "; ".join(parts)
