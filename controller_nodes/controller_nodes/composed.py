@@ -31,7 +31,7 @@ class ControllerContainer(Node):
     """
 
     def __init__(self, executor=None, **kwargs) -> None:
-        super().__init__("controller_container", namespace=ros_graph.NAMESPACE, **kwargs)
+        super().__init__(ros_graph.CONTROLLER_CONTAINER_NODE, namespace=ros_graph.NAMESPACE, **kwargs)
         specs = [s for s in controller_parameters() if s.name != "substructure"]
         self.p = declare_parameters(self, specs)
         self.executor_ref = executor

@@ -164,16 +164,6 @@ class TrussView:
             raise ValueError(f"displacement has {u.size} entries, expected 3 x {self.n_nodes} nodes")
         return self.node_xyz + float(exaggeration) * u.reshape(self.n_nodes, 3)
 
-    def rod_points(self, u, exaggeration: float = 1.0) -> list[np.ndarray]:
-        """Per substructure, the line-list points of its rods, (2 n_rods, 3), deformed."""
-        points = self.deformed(u, exaggeration)[self._all_segments]
-        return np.split(points, self._splits) if self.n_substructures > 1 else [points]
-
-    def actuator_centroids(self, u, exaggeration: float = 1.0) -> np.ndarray:
-        """Centroid of each substructure's actuator frame, (N, 3), deformed."""
-        x = self.deformed(u, exaggeration)
-        return np.array([x[a].mean(axis=0) for a in self.actuators]).reshape(-1, 3)
-
     def markers(self, u, exaggeration: float = 1.0) -> list[MarkerData]:
         """The marker data of the deformed structure (module docstring)."""
         x = self.deformed(u, exaggeration)

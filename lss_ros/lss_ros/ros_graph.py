@@ -21,6 +21,15 @@ MANAGER_CONTROL_SERVICE = NAMESPACE + "/assembly_manager/control"
 PLANT_NODE = "plant"
 MANAGER_NODE = "assembly_manager"
 RECORDER_NODE = "recorder"
+CONTROLLER_CONTAINER_NODE = "controller_container"
+
+#: What a run's recorder records by default: the namespace, the clock and the diagnostics.
+RECORDED_TOPICS = (NAMESPACE + "/**", CLOCK_TOPIC, DIAGNOSTICS_TOPIC)
+
+
+def node_fqn(name: str) -> str:
+    """Fully qualified name of a node of the run, e.g. ``/lss/plant`` (the key of a parameters file)."""
+    return f"{NAMESPACE}/{name}"
 
 
 def substructure_namespace(index: int) -> str:

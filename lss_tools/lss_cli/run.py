@@ -18,6 +18,7 @@ from pathlib import Path
 
 from lss_cli.common import add_database_option, check_plan_types, with_cli_swaps, write_plan_with_swaps
 from lss_core import defaults
+from lss_ros import ros_graph
 
 LAUNCH_FILES = {"process": "lss_run.launch.yaml", "composed": "lss_run_composed.launch.yaml"}
 
@@ -111,8 +112,6 @@ class Progress:
         from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
 
-        from lss_ros import ros_graph
-
         ctx = Context()
         rclpy.init(context=ctx, domain_id=domain)
         node = rclpy.create_node("lss_run_progress", context=ctx)
@@ -174,7 +173,7 @@ def run(args) -> int:
         # The manager reads the plan from a file: write the plan with the added swaps next to the run.
         plan_ref = str(write_plan_with_swaps(plan, out / "plan.yaml"))
     params = {
-        "/lss/plant": plant_parameters(
+        ros_graph.node_fqn(ros_graph.PLANT_NODE): plant_parameters(
             plan,
             str(db_path),
             args.method,
@@ -183,7 +182,7 @@ def run(args) -> int:
             args.command_timeout,
             args.free_running or 1.0,
         ),
-        "/lss/assembly_manager": manager_parameters(
+        ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager_parameters(
             plan_ref,
             str(db_path),
             args.deploy,
@@ -192,8 +191,9 @@ def run(args) -> int:
             str(out / "controllers"),
             wait_for_recorder=not args.no_record,
         ),
-        "/lss/controller_container": controller_parameters_for(plan),
     }
+    if args.deploy == "composed":  # the container that hosts the controllers takes their law and gains
+        params[ros_graph.node_fqn(ros_graph.CONTROLLER_CONTAINER_NODE)] = controller_parameters_for(plan)
     params_file = out / "params.yaml"
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)

@@ -27,11 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from lss_core.errors import InputError
+from lss_ros import ros_graph
 
 __all__ = ["RunData", "load_bag", "load_npz", "load_run_dir", "load_source"]
 
-PLANT_STEP_TOPIC = "/lss/plant/step"
-ASSEMBLY_STATE_TOPIC = "/lss/assembly_state"
+PLANT_STEP_TOPIC = ros_graph.PLANT_STEP_TOPIC
+ASSEMBLY_STATE_TOPIC = ros_graph.ASSEMBLY_STATE_TOPIC
 _SUBSTRUCTURE_TOPIC = re.compile(r"^/lss/substructure_(\d+)/(measurement|control)$")
 
 
@@ -191,7 +192,7 @@ def _read_method(run_dir: Path) -> str | None:
         import yaml
 
         params = yaml.safe_load(path.read_text()) or {}
-        return str(params["/lss/plant"]["ros__parameters"]["method"])
+        return str(params[ros_graph.node_fqn(ros_graph.PLANT_NODE)]["ros__parameters"]["method"])
     except Exception:
         return None
 

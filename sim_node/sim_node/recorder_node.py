@@ -54,8 +54,8 @@ from lss_ros import ros_graph
 __all__ = ["DEFAULT_TOPICS", "RecorderConfigError", "RecorderNode", "main", "offered_qos_dict", "topic_pattern"]
 
 NODE_NAME = ros_graph.RECORDER_NODE
-NODE_NAMESPACE = "/lss"
-DEFAULT_TOPICS = ["/lss/**", "/clock", "/diagnostics"]
+NODE_NAMESPACE = ros_graph.NAMESPACE
+DEFAULT_TOPICS = list(ros_graph.RECORDED_TOPICS)
 SUBSCRIPTION_DEPTH = 1000
 COMPRESSIONS = ("zstd", "none")
 SPIN_TIMEOUT = 1.0  # s, one spin of the executor between two looks at rclpy.ok()
@@ -227,10 +227,6 @@ class RecorderNode(Node):
     @property
     def writer(self) -> Rosbag2McapWriter | None:
         return self._writer
-
-    @property
-    def recorded_topics(self) -> list[str]:
-        return list(self._recorded)
 
     def selected(self, topic: str) -> bool:
         """Whether a topic name is to be recorded."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import sqlite3
@@ -14,7 +13,6 @@ import numpy as np
 import pytest
 import yaml
 
-from lss_cli import db as db_cli
 from lss_core import database, seed
 from lss_core.database import (
     DatabaseError,
@@ -474,33 +472,11 @@ def test_show(db_path, reference):
 # lss db
 
 
-def _main_available() -> bool:
-    try:
-        from lss_cli import main as cli_main
-
-        cli_main.build_parser()
-    except Exception:
-        return False
-    return True
-
-
 def run_lss(argv) -> int:
-    """``lss ARGV`` in-process: the real ``main`` once all its modules exist, else an
-    equivalent parser holding only ``db`` (same InputError -> exit 2 mapping)."""
-    if _main_available():
-        from lss_cli import main as cli_main
+    """``lss ARGV`` in-process."""
+    from lss_cli import main as cli_main
 
-        return cli_main.main(argv)
-    parser = argparse.ArgumentParser(prog="lss")
-    sub = parser.add_subparsers(dest="command")
-    sub.required = True
-    db_cli.register(sub)
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except InputError as exc:
-        print(f"lss {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    return cli_main.main(argv)
 
 
 def test_cli_list_and_show(tmp_path, capsys):
@@ -578,7 +554,6 @@ def test_cli_import_and_check(tmp_path, capsys):
     assert "corrupted" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not _main_available(), reason="lss_cli.main's other subcommand modules do not exist yet")
 def test_cli_subprocess(tmp_path):
     path = tmp_path / "sub.sqlite"
     cmd = [sys.executable, "-m", "lss_cli.main", "db", "show", "nope", "--database", str(path)]
