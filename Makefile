@@ -13,7 +13,7 @@ SETUP_INPUTS := requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) tools
 # DDS stays on loopback for every process make starts.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
-.PHONY: setup test run bench colcon clean
+.PHONY: setup test lint run bench colcon clean
 
 setup: $(STAMP)
 
@@ -24,6 +24,11 @@ $(STAMP): $(SETUP_INPUTS)
 	$(VPY) -m pip install --disable-pip-version-check -q --no-deps $(foreach p,$(PY_PACKAGES),-e $(p))
 	touch $(STAMP)
 
+# Lint and format check (configuration in pyproject.toml).
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
 test: setup
 	$(VENV)/bin/python -m pytest -q tests -p no:cacheprovider
 
@@ -33,8 +38,11 @@ run: setup
 	rm -rf runs/assembly10
 	$(VENV)/bin/lss run --plan assembly10 --out runs/assembly10
 
+# The benchmark (lss bench): table on the terminal, runs/bench/bench.json and bench.png.
+# OpenSeesPy is a benchmark-only dependency (requirements-bench.txt).
 bench: setup
-	$(VENV)/bin/python tests/bench/bench_step.py
+	$(VENV)/bin/pip install -q -r requirements-bench.txt
+	$(VENV)/bin/lss bench --json runs/bench/bench.json --plot runs/bench/bench.png
 
 # Build ros2_ws with colcon (pip toolchain, its own venv) and check the install.
 colcon:

@@ -50,20 +50,26 @@ def simulate_plan(
     models: Callable[[str], SubstructureModel],
     method: str = "mdma",
     progress: Callable[[int, int], None] | None = None,
+    build_progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run ``plan`` offline; ``models`` maps a type name to its model.
 
     Stages are attached as :class:`AssemblySchedule` decides (the same
     decisions the assembly-manager node takes): after the outputs of step k,
-    at the boundary to step k+1.
+    at the boundary to step k+1. The stages due at t = 0 are attached one by
+    one, by the same appends (MDMA: constant time each, one consistent
+    initialisation at the end); ``build_progress(done, total)`` reports them,
+    ``progress(k, steps)`` the steps.
     """
     n_total = len(plan.stages)
     steps = plan.n_steps
     schedule = AssemblySchedule(plan)
-    initial = schedule.initial_types()
+    initial = schedule.attach_initial()
     sim = StructureSimulator(models(initial[0]), plan.h, plan.rho_inf, plan.mass, method)
-    for name in initial[1:]:
+    for i, name in enumerate(initial[1:], start=2):
         sim.append(models(name))
+        if build_progress is not None:
+            build_progress(i, len(initial))
     laws = make_controllers(plan, n_total)
     shape = (steps + 1, n_total)
     rec = {k: np.full(shape, np.nan) for k in ("tip_z", "y", "ydot", "u")}

@@ -47,8 +47,9 @@ def parse_stage_range(text: str, option: str = "--stages") -> list:
 class ProgressBar:
     """A one-line progress display on stderr, shown only on a terminal."""
 
-    def __init__(self, label: str, stream=None, min_interval: float = 0.1) -> None:
+    def __init__(self, label: str, stream=None, min_interval: float = 0.1, unit: str = "steps") -> None:
         self.label = label
+        self.unit = unit
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty()
         self.min_interval = min_interval
@@ -66,7 +67,9 @@ class ProgressBar:
         width = 30
         bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
         rate = done / max(now - self._t0, 1e-9)
-        self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {done}/{total} steps  {rate:,.0f} steps/s")
+        self.stream.write(
+            f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {done}/{total} {self.unit}  {rate:,.0f} {self.unit}/s"
+        )
         if done >= total:
             self.stream.write("\n")
         self.stream.flush()

@@ -24,6 +24,7 @@ SUBCOMMAND_MODULES = (
     "lss_cli.launch",
     "lss_cli.bag",
     "lss_cli.plot",
+    "lss_cli.bench",
 )
 
 

@@ -76,7 +76,13 @@ def run(args) -> int:
 
     check_plan_types(plan, db)
     t0 = time.perf_counter()
-    result = simulate_plan(plan, models, args.method, progress=ProgressBar(f"{plan.name} {args.method}"))
+    result = simulate_plan(
+        plan,
+        models,
+        args.method,
+        progress=ProgressBar(f"{plan.name} {args.method}"),
+        build_progress=ProgressBar(f"{plan.name} building", unit="substructures"),
+    )
     wall = time.perf_counter() - t0
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

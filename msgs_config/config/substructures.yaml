@@ -69,3 +69,6 @@ assembly_sequences:
   assembly10:
     description: On-orbit assembly from 1 to 10 substructures, controllers on
     repeat: {type: truss_bay13, count: 10}
+  spine1000:
+    description: A kilometre-class spine, 1000 truss_bay13 (19.5 km, 168,000 DOF, 12,000 multipliers)
+    repeat: {type: truss_bay13, count: 1000}

@@ -177,7 +177,15 @@ class MDMAStructure:
 
         The first substructure's root frame is the fixed end (Eq. 5); each
         later one's root frame is connected to the previous tip frame (Eq. 2),
-        corner by corner in the order the frames list their nodes.
+        corner by corner in the order the frames list their nodes. The two
+        halves are :meth:`add_block` and :meth:`add_interface_rows`.
+        """
+        return self.add_interface_rows(self.add_block(model))
+
+    def add_block(self, model: SubstructureModel) -> SubstructureBlock:
+        """The block half of :meth:`append`: a reference to the type's matrices at the next DOF offset.
+
+        Call :meth:`add_interface_rows` with the block right after it.
         """
         model.mass_matrix(self.mass_kind)  # fail early on a missing mass kind
         index = len(self.blocks) + 1
@@ -193,12 +201,22 @@ class MDMAStructure:
         else:
             x_offset = 0.0
         block = SubstructureBlock(index=index, model=model, dof_offset=self.n_dof, x_offset=x_offset)
+        self.blocks.append(block)
+        self._n_dof += model.n_dof
+        return block
+
+    def add_interface_rows(self, block: SubstructureBlock) -> SubstructureBlock:
+        """The constraint half of :meth:`append`: the 12 rows of Eq. 5 (first block) or Eq. 2."""
+        index = block.index
+        if self.blocks[-1] is not block or len(self.constraints.blocks) != index - 1:
+            raise ValueError("interface rows must follow their block")
         root = block.global_frame_dofs("root").reshape(-1)
         if index == 1:
             dofs = root[:, None]
             coeffs = np.ones_like(dofs, dtype=np.float64)
             kind, subs = "boundary", (1,)
         else:
+            tip = self.blocks[-2].global_frame_dofs("tip")
             dofs = np.column_stack([tip.reshape(-1), root])
             coeffs = np.tile([1.0, -1.0], (dofs.shape[0], 1))
             kind, subs = "connection", (index - 1, index)
@@ -207,8 +225,6 @@ class MDMAStructure:
         self.constraints.append(
             ConstraintBlock(row_offset=self.constraints.n_rows, dofs=dofs, coeffs=coeffs, kind=kind, substructures=subs)
         )
-        self.blocks.append(block)
-        self._n_dof += model.n_dof
         return block
 
     # -- global matrices, on demand ------------------------------------------

@@ -212,6 +212,7 @@ class BlockLayout:
         self._phi_dofs = GrowableRows((2,), np.int64)
         self._phi_coeffs = GrowableRows((2,), np.float64)
         self.n_dof = 0
+        self._phi_cols = None
         self.sync()
 
     @property
@@ -265,9 +266,19 @@ class BlockLayout:
     def group_of(self, block_index: int) -> TypeGroup:
         return self._position[block_index][0]
 
-    def phi_times(self, g: np.ndarray) -> np.ndarray:
-        """Φ g, shape (n_rows,), for g of shape (n_dof,)."""
-        return (self.phi_coeffs * g[self.phi_dofs]).sum(axis=1)
+    def phi_columns(self):
+        """Φ as two gathers: ``Φ g = c0 * g[d0] + c1 * g[d1]``; (d0, c0, d1, c1), each (n_rows,), contiguous."""
+        if self._phi_cols is None or self._phi_cols[0].size != self.n_rows:
+            d, c = self.phi_dofs, self.phi_coeffs
+            self._phi_cols = tuple(np.ascontiguousarray(x) for x in (d[:, 0], c[:, 0], d[:, 1], c[:, 1]))
+        return self._phi_cols
+
+    def phi_times(self, g: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Φ g, shape (n_rows,), for g of shape (n_dof,) (into ``out`` if given)."""
+        d0, c0, d1, c1 = self.phi_columns()
+        out = np.multiply(g[d0], c0, out=out)
+        out += g[d1] * c1
+        return out
 
 
 class TypeOperators:
@@ -334,6 +345,7 @@ class BlockSaddleFactor:
         self._kd = 0
         self._band: GrowableRows | None = None  # (n_rows, kd + 1): row c holds L[c + o, c] at o
         self._mu_ext = np.zeros(1)
+        self._band_view = None
         self.extend()
 
     @property
@@ -410,12 +422,21 @@ class BlockSaddleFactor:
         """L in LAPACK lower band storage, shape (kd + 1, n_rows): ``band[i - j, j] = L[i, j]``."""
         return self._band.array.T
 
-    def solve_schur(self, rhs: np.ndarray) -> np.ndarray:
-        """μ with G μ = rhs, (n_rows,): one banded Cholesky solve."""
-        mu, info = lapack.dpbtrs(self.band, rhs.reshape(-1, 1), lower=1, overwrite_b=1)
+    def _solve_in_place(self, b: np.ndarray) -> None:
+        """b <- G⁻¹ b for a contiguous b (n_rows,): one banded Cholesky solve (LAPACK dpbtrs)."""
+        if self._band_view is None or self._band_view.shape[1] != b.size:
+            self._band_view = self.band  # F-contiguous: dpbtrs reads it without a copy
+        x, info = lapack.dpbtrs(self._band_view, b.reshape(-1, 1), lower=1, overwrite_b=1)
         if info != 0:
             raise RuntimeError(f"dpbtrs failed (info {info})")
-        return mu[:, 0]
+        if not np.shares_memory(x, b):
+            b[:] = x[:, 0]
+
+    def solve_schur(self, rhs: np.ndarray) -> np.ndarray:
+        """μ with G μ = rhs, (n_rows,): one banded Cholesky solve."""
+        mu = np.array(rhs, dtype=np.float64)
+        self._solve_in_place(mu)
+        return mu
 
     def constrain(self, z: np.ndarray, offset: np.ndarray | None = None):
         """Turn z = A⁻¹ r into the solution x of the saddle-point system, in place.
@@ -424,11 +445,13 @@ class BlockSaddleFactor:
         (``offset`` None: ``Φ x = 0``). z, offset: (n_dof,).
         """
         g = z if offset is None else z + offset
-        mu = self.solve_schur(self.layout.phi_times(g))
-        mu_ext = self._mu_ext
-        mu_ext[:-1] = mu  # the last slot stays 0: what a free tip's rows read
+        mu_ext = self._mu_ext  # the last slot stays 0: what a free tip's rows read
+        mu = mu_ext[:-1]
+        self.layout.phi_times(g, out=mu)
+        self._solve_in_place(mu)
         for grp in self.layout.groups:
             ops = self.type_ops[id(grp.model)]
-            loc = mu_ext[grp.rows] * grp.signs  # (n_g, 24): the multipliers acting on each member
+            loc = mu_ext[grp.rows]
+            loc *= grp.signs  # (n_g, 24): the multipliers acting on each member
             grp.subtract(z, loc @ ops.w_t)
-        return z, mu
+        return z, mu.copy()

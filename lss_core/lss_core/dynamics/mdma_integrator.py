@@ -19,6 +19,7 @@ substructures, and no dense 12N x 12N object.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -230,7 +231,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
             grp.scatter(z, zg)
         return factor.constrain(z)
 
-    def append(self, model: SubstructureModel) -> None:
+    def append(self, model: SubstructureModel, timings: dict | None = None) -> None:
         """Attach a substructure at the tip now (rigidly moved, docs/model.md section 5).
 
         Cost independent of N: one block and 12 constraint rows in the
@@ -238,14 +239,18 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         reused; a new type computes its own once). Call :meth:`initialize`
         with the new stage's forces afterwards: it makes the accelerations and
         multipliers consistent again (that one is a full solve, O(N)).
-        """
-        self.append_block(model)
-        self.extend_factors()
 
-    def append_block(self, model: SubstructureModel) -> None:
-        """The first half of :meth:`append`: the block, its rows and its attached state."""
+        ``timings``, if given, receives the wall seconds of each part:
+        ``block``, ``constraint_rows``, ``state`` (the rigid attachment and the
+        grown state vectors), ``factor_extension`` (index data and both factors).
+        """
+        clock = time.perf_counter
+        t0 = clock()
         prev = self.structure.blocks[-1]
-        block = self.structure.append(model)
+        block = self.structure.add_block(model)
+        t1 = clock()
+        self.structure.add_interface_rows(block)
+        t2 = clock()
         tip = prev.global_frame_dofs("tip")
         q_new, v_new = rigid_attachment_state(
             prev.global_node_xyz()[list(prev.model.frames["tip"])],
@@ -259,12 +264,13 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         # Placeholders until initialize(): a and λ of the new stage are not known yet.
         self.a = np.concatenate([self.a, np.zeros(model.n_dof)])
         self.lam = np.concatenate([self.lam, np.zeros(self.structure.n_multipliers - self.lam.size)])
+        t3 = clock()
         self.layout.sync()
-
-    def extend_factors(self) -> None:
-        """The second half of :meth:`append`: one new block row in each factor."""
         self._step_factor.extend()
         self._accel_factor.extend()
+        t4 = clock()
+        if timings is not None:
+            timings.update(block=t1 - t0, constraint_rows=t2 - t1, state=t3 - t2, factor_extension=t4 - t3)
 
     # -- outputs ----------------------------------------------------------------
     def frame_z_dofs(self, frame: str) -> np.ndarray:

@@ -73,11 +73,21 @@ class StructureSimulator:
         self._tip = self.integrator.frame_z_dofs("tip")
 
     def append(self, model: SubstructureModel) -> None:
-        """Attach ``model`` at the tip now; the next :meth:`step` re-initialises."""
+        """Attach ``model`` at the tip now; the next :meth:`step` re-initialises.
+
+        MDMA: constant time (one block, 12 rows, one factor block row, one
+        row of output indices); the consistent re-initialisation at the next
+        step is one O(N) solve. TDMA rebuilds its merged model (the baseline).
+        """
         self.integrator.append(model)
         self.models.append(model)
         self.attach_times.append(self.t)
-        self._index_outputs()
+        if self.method == "mdma":
+            block = self.integrator.structure.blocks[-1]
+            self._sensor = np.vstack([self._sensor, block.global_frame_dofs("sensor", 2)[None, :]])
+            self._tip = np.vstack([self._tip, block.global_frame_dofs("tip", 2)[None, :]])
+        else:
+            self._index_outputs()
         self._needs_init = True
 
     def outputs(self) -> StepOutputs:
