@@ -1,13 +1,19 @@
 """A test-side node that records every measurement and command of a run."""
 
+import json
 import threading
 from collections import defaultdict
+from pathlib import Path
+
+from waiting import wait_for
 
 
 class Collector:
     """Subscribes to the measurement and control topics of substructures 1..n in ``domain``.
 
     ``measurements[(step, i)] = (stage, y, ydot, tip_z)``, ``commands[(step, i)] = (u, law)``.
+    ``changed`` (a ``threading.Condition`` on ``lock``) is notified for every message received,
+    so a test waits for a message with ``wait_for`` instead of for a fixed time.
     """
 
     def __init__(self, domain: int, n: int):
@@ -34,19 +40,20 @@ class Collector:
         self.commands = {}
         self.duplicates = defaultdict(int)
         self.states = []
-        self.lock = threading.Lock()
+        self.newest = -1
+        self.n = n
+        self.lock = threading.RLock()  # re-entrant: wait_for predicates may call the methods below
+        self.changed = threading.Condition(self.lock)
         for i in range(1, n + 1):
             self.node.create_subscription(SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep)
             self.node.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep)
         self.node.create_subscription(
-            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.states.append, qos["assembly_state"]
+            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"]
         )
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.diagnostics = []
-        self.node.create_subscription(
-            DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self.diagnostics.append, qos["diagnostics"]
-        )
+        self.node.create_subscription(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self._on_diag, qos["diagnostics"])
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -65,6 +72,8 @@ class Collector:
             if key in self.measurements:
                 self.duplicates["measurement"] += 1
             self.measurements[key] = (m.stage, m.y, m.ydot, m.tip_z)
+            self.newest = max(self.newest, m.step)
+            self.changed.notify_all()
 
     def _on_cmd(self, c):
         with self.lock:
@@ -72,15 +81,75 @@ class Collector:
             if key in self.commands:
                 self.duplicates["command"] += 1
             self.commands[key] = (c.u, c.law)
+            self.changed.notify_all()
+
+    def _on_state(self, s):
+        with self.lock:
+            self.states.append(s)
+            self.changed.notify_all()
+
+    def _on_diag(self, d):
+        with self.lock:
+            self.diagnostics.append(d)
+            self.changed.notify_all()
 
     def latest_step(self) -> int:
         """Newest step measured so far (-1 before the first), safe while the spin thread adds."""
         with self.lock:
-            return max((k for k, _ in self.measurements), default=-1)
+            return self.newest
 
     def has_command_from(self, i: int) -> bool:
         with self.lock:
             return any(j == i for _, j in self.commands)
+
+    def wait_for(self, predicate, timeout: float, what: str) -> None:
+        """Block until ``predicate()`` holds, checked on every message; AssertionError after ``timeout`` s."""
+        wait_for(self.changed, predicate, timeout, what)
+
+    def wait_for_step(self, step: int, timeout: float = 120.0) -> None:
+        """Until some measurement of ``step`` or a later one has arrived."""
+        self.wait_for(lambda: self.newest >= step, timeout, f"a measurement of step {step} or later")
+
+    def plant_statuses(self) -> list:
+        """The messages of the plant's /diagnostics statuses received so far."""
+        with self.lock:
+            return [st.message for d in self.diagnostics for st in d.status]
+
+    def wait_for_run_end(
+        self, summary: Path, commands: bool = True, final_status: bool = False, timeout: float = 30.0
+    ) -> None:
+        """After a run: until the last step's messages (of the run's ``summary.json``) are in.
+
+        That is the measurement of every substructure 1..n at the last step, with
+        ``commands`` their command too, and with ``final_status`` the plant's final
+        /diagnostics status ("... at step LAST"). A topic's samples arrive in order,
+        so the last one means all the earlier ones that will ever come are in.
+        """
+        last = json.loads(Path(summary).read_text())["steps"] - 1
+        keys = [(last, i) for i in range(1, self.n + 1)]
+
+        def arrived():
+            return (
+                all(k in self.measurements for k in keys)
+                and (not commands or all(k in self.commands for k in keys))
+                and (not final_status or any(m.endswith(f" at step {last}") for m in self.plant_statuses()))
+            )
+
+        parts = ["measurements" + (" and commands" if commands else "") + f" of step {last} for 1..{self.n}"]
+        if final_status:
+            parts.append(f"the plant's final status 'at step {last}'")
+
+        def missing():
+            with self.lock:
+                meas = [k for k in keys if k not in self.measurements]
+                cmds = [k for k in keys if commands and k not in self.commands]
+                return (
+                    f"missing measurements {meas}, commands {cmds}; newest step measured {self.newest}, "
+                    f"{len(self.measurements)} measurements, {len(self.commands)} commands; "
+                    f"plant statuses {self.plant_statuses()[-3:]}"
+                )
+
+        wait_for(self.changed, arrived, timeout, " and ".join(parts), detail=missing)
 
     def close(self):
         import rclpy

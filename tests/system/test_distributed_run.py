@@ -1,12 +1,12 @@
 """The distributed system (plant, manager, controllers) against the offline closed loop."""
 
 import json
-import time
 
 import numpy as np
 import pytest
 from collector import Collector
 from conftest import node_cmd, pids_alive, ros_env, write_params
+from waiting import wait_for_exit
 
 from lss_cli.run_config import manager_parameters, plant_parameters
 from lss_core.offline import simulate_plan
@@ -70,17 +70,19 @@ def _run(tmp_path, domain, processes, plan_text, deploy, env_db):
                     tmp_path / "manager.log",
                 ),
             ]
-        deadline = time.monotonic() + 120
-        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        codes = [p.poll() for p in procs]
-        time.sleep(0.3)
+        codes = wait_for_exit(procs, 120, f"the {deploy} run's exit", detail=lambda: _logs(tmp_path))
+        if codes == [0] * len(procs):
+            collector.wait_for_run_end(tmp_path / "summary.json", commands=plan.controller.enabled)
     finally:
         collector.close()
-    logs = "\n".join(f.read_text() for f in tmp_path.glob("*.log"))
+    logs = _logs(tmp_path)
     assert codes == [0] * len(procs), logs
     offline = simulate_plan(plan, db.load_model)
     return plan, offline, collector, json.loads((tmp_path / "summary.json").read_text())
+
+
+def _logs(tmp_path) -> str:
+    return "\n".join(f.read_text() for f in tmp_path.glob("*.log"))
 
 
 def _assert_equal_to_offline(offline, col, rtol=1e-9):
@@ -132,8 +134,6 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
     """No controller process at all (deploy: none) but the plant expects them: policy 'zero'."""
     from dataclasses import replace
 
-    from lss_ros import ros_graph
-
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(C5_SHORT.replace("t_end: 2.5", "t_end: 1.0"))
     from lss_core.database import open_database
@@ -157,21 +157,17 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
         procs = [
             processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log")
         ]
-        # /diagnostics is volatile: let the collector discover the plant before the run starts.
-        deadline = time.monotonic() + 30
-        while collector.node.count_publishers(ros_graph.DIAGNOSTICS_TOPIC) < 1 and time.monotonic() < deadline:
-            time.sleep(0.1)
-        time.sleep(0.5)
+        # /diagnostics is volatile: the collector has the plant's status (sent every second while it
+        # waits) before the run starts.
+        collector.wait_for(lambda: collector.diagnostics, 30, "the plant's first status on /diagnostics")
         procs.append(
             processes.start(
                 node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
             )
         )
-        deadline = time.monotonic() + 60
-        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-            time.sleep(0.1)
+        wait_for_exit(procs, 60, "the run's exit", detail=(tmp_path / "plant.log").read_text)
         assert [p.poll() for p in procs] == [0, 0], (tmp_path / "plant.log").read_text()
-        time.sleep(0.3)
+        collector.wait_for_run_end(tmp_path / "summary.json", commands=False, final_status=True)
     finally:
         collector.close()
     diags = collector.diagnostics

@@ -2,11 +2,11 @@
 
 import subprocess
 import sys
-import time
 
 import numpy as np
 from collector import Collector
 from conftest import node_cmd, ros_env, write_params
+from waiting import wait_for_exit
 
 from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
 from lss_core.database import open_database
@@ -56,11 +56,9 @@ def _start(tmp_path, domain, processes, isolated_db, t_end, swaps, deploy="proce
     return plan, db, collector, procs, env
 
 
-def _wait(procs, timeout=120):
-    deadline = time.monotonic() + timeout
-    while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    return [p.poll() for p in procs]
+def _wait(procs, log, timeout=120):
+    """The exit codes of the run's processes, once they have all exited."""
+    return wait_for_exit(procs, timeout, "the run's exit", detail=log.read_text)
 
 
 def test_scripted_swaps_reproduce_the_offline_loop_with_the_same_swaps(tmp_path, domain, processes, isolated_db):
@@ -72,8 +70,8 @@ def test_scripted_swaps_reproduce_the_offline_loop_with_the_same_swaps(tmp_path,
     )
     plan, db, col, procs, _ = _start(tmp_path, domain, processes, isolated_db, 2.0, swaps)
     try:
-        assert _wait(procs) == [0, 0], (tmp_path / "manager.log").read_text()
-        time.sleep(0.3)
+        assert _wait(procs, tmp_path / "manager.log") == [0, 0], (tmp_path / "manager.log").read_text()
+        col.wait_for_run_end(tmp_path / "summary.json")
     finally:
         col.close()
     off = simulate_plan(plan, db.load_model)
@@ -96,9 +94,7 @@ def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_
     _plan, _db, col, procs, env = _start(tmp_path, domain, processes, isolated_db, 60.0, "")
     lss = [sys.executable, "-m", "lss_cli.main", "controller"]
     try:
-        deadline = time.monotonic() + 60
-        while not col.has_command_from(2) and time.monotonic() < deadline:
-            time.sleep(0.1)
+        col.wait_for(lambda: col.has_command_from(2), 60, "a command from controller 2")
         for _ in range(3):  # graph discovery on a loaded machine may miss a node: ask again
             listing = subprocess.run(
                 [*lss, "list", "--domain", str(domain)], env=env, capture_output=True, text=True, timeout=60
@@ -131,8 +127,8 @@ def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_
         )
         assert good.returncode == 0, good.stdout + good.stderr
         effective = int(good.stdout.rsplit("effective step ", 1)[1].rstrip(")\n"))
-        assert _wait(procs) == [0, 0], (tmp_path / "manager.log").read_text()
-        time.sleep(0.3)
+        assert _wait(procs, tmp_path / "manager.log") == [0, 0], (tmp_path / "manager.log").read_text()
+        col.wait_for_run_end(tmp_path / "summary.json")
     finally:
         col.close()
     laws = {k: v[1] for (k, i), v in col.commands.items() if i == 2}
