@@ -1,14 +1,23 @@
 """``lss run``: the main job, a distributed run recorded to a bag.
 
-Writes the nodes' parameters from the plan, runs the run's launch file
+Checks every option, the plan, the output directory and what the run needs
+(disk, memory, DDS participants) before anything starts; writes the nodes'
+parameters from the plan, runs the run's launch file
 (``msgs_config/launch/lss_run*.launch.yaml``) with ``lss launch``, shows a
-one-line live progress display on a terminal and prints a summary at the end.
+one-line live progress display on a terminal and prints a summary at the end
+that names every degradation (timeouts, lost controllers, rejected commands,
+an incomplete bag). Exit status: 0 for a clean run, 1 for a run that failed
+or was degraded, 2 for bad input, 128 + N when signal N ended it.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import json
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -18,9 +27,25 @@ from pathlib import Path
 
 from lss_cli.common import add_database_option, check_plan_types, with_cli_swaps, write_plan_with_swaps
 from lss_core import defaults
+from lss_core.errors import InputError
 from lss_ros import ros_graph
 
 LAUNCH_FILES = {"process": "lss_run.launch.yaml", "composed": "lss_run_composed.launch.yaml"}
+
+#: Valid ROS domain ids with Fast DDS on Linux: the ports 7400 + 250 d + ... must fit in 16 bits.
+MAX_DOMAIN_ID = 232
+#: Bytes the recorder writes per message (MCAP record, index and chunk overhead of the small lss messages).
+BYTES_PER_MESSAGE = 100
+#: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
+PLANT_BYTES_PER_STEP = 32
+#: Resident memory of one controller process (Python + rclpy + one node), measured: about 60 MB.
+CONTROLLER_PROCESS_BYTES = 60 * 2**20
+#: DDS participants (processes) on one host that Fast DDS discovery serves reliably (eProsima/Fast-DDS#6359).
+MAX_HOST_PARTICIPANTS = 100
+#: Signals that end ``lss run``; each ends the graph in order, as Ctrl-C does.
+ENDING_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+PR_SET_PDEATHSIG = 1
 
 
 def register(subparsers) -> None:
@@ -28,7 +53,9 @@ def register(subparsers) -> None:
         "run",
         help="distributed run: plant, assembly manager, one controller per substructure, recorder",
         description="Run an assembly plan as a ROS 2 graph (lockstep, deterministic: equal to `lss simulate`) and "
-        "record it to DIR/bag (rosbag2 layout, MCAP). DDS stays on loopback.",
+        "record it to DIR/bag (rosbag2 layout, MCAP). DDS stays on loopback. Exit status: 0 clean run, "
+        "1 a failed or degraded run (timeouts, lost controllers, rejected commands, incomplete bag), "
+        "2 bad input, 128+N ended by signal N (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).",
     )
     p.add_argument("--plan", default="assembly10", help="c5, c10, assembly10 (default) or a plan YAML file")
     p.add_argument(
@@ -47,6 +74,13 @@ def register(subparsers) -> None:
         "--method", choices=defaults.METHODS, default=defaults.METHOD, help="plant model (default %(default)s)"
     )
     p.add_argument(
+        "--t-end",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time, s (overrides the plan's t_end; finite, > 0, >= h)",
+    )
+    p.add_argument(
         "--timeout-policy",
         choices=defaults.TIMEOUT_POLICIES,
         default=defaults.TIMEOUT_POLICY,
@@ -56,15 +90,17 @@ def register(subparsers) -> None:
         "--command-timeout",
         type=float,
         default=defaults.COMMAND_TIMEOUT,
-        help="wall s to wait for a command (default %(default)s)",
+        metavar="S",
+        help="wall s to wait for a command (finite, > 0; default %(default)s)",
     )
     p.add_argument(
         "--free-running",
         type=float,
         default=None,
         metavar="RTF",
-        help="free-running plant paced at this real-time factor (simulated s per wall s) instead of lockstep: "
-        "it steps with the latest commands and does not wait (hardware-in-the-loop style; not deterministic)",
+        help="free-running plant paced at this real-time factor (simulated s per wall s, finite, > 0) instead of "
+        "lockstep: it steps with the latest commands and does not wait (hardware-in-the-loop style; not "
+        "deterministic)",
     )
     p.add_argument(
         "--swap",
@@ -77,7 +113,12 @@ def register(subparsers) -> None:
     p.add_argument("--respawn", action="store_true", help="restart a controller process that dies")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
     p.add_argument("--no-plots", action="store_true", help="do not write the figures into DIR/plots")
-    p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
+    p.add_argument(
+        "--domain",
+        type=int,
+        default=None,
+        help=f"ROS_DOMAIN_ID, 0-{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else 0)",
+    )
     add_database_option(p)
     p.set_defaults(func=run)
 
@@ -88,33 +129,245 @@ def _launch_file(deploy: str) -> Path:
     return config_dir().parent / "launch" / LAUNCH_FILES[deploy]
 
 
-class Progress:
-    """Live one-line display from /clock and /lss/assembly_state (its own rclpy context)."""
+# ----------------------------------------------------------------------------- checks before the start
 
-    def __init__(self, domain: int, n_total: int, stream=sys.stderr):
+
+def _positive_finite(option: str, value, why_zero: str = "") -> None:
+    if value is None:
+        return
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(option, option.lstrip("-").replace("-", "_"), value, "must be a finite number > 0" + why_zero)
+
+
+def domain_id(args) -> int:
+    """The run's ROS domain: ``--domain``, else ``$ROS_DOMAIN_ID``, else 0; InputError outside 0-232."""
+    if args.domain is not None:
+        source, value = "--domain", args.domain
+    else:
+        text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+        if not text:
+            return 0
+        source = "$ROS_DOMAIN_ID"
+        try:
+            value = int(text)
+        except ValueError:
+            raise InputError(source, "domain", text, f"must be an integer 0-{MAX_DOMAIN_ID}") from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise InputError(
+            source,
+            "domain",
+            value,
+            f"must be 0-{MAX_DOMAIN_ID} (Fast DDS on Linux: the ports 7400 + 250 * domain + ... must fit in 65535)",
+        )
+    return value
+
+
+def check_options(args) -> int:
+    """The numeric options and the domain (InputError, before anything is read or started); returns the domain."""
+    _positive_finite("--command-timeout", args.command_timeout)
+    _positive_finite(
+        "--free-running", args.free_running, " (0 would be lockstep: leave out --free-running for lockstep)"
+    )
+    _positive_finite("--t-end", args.t_end)
+    return domain_id(args)
+
+
+def check_out_directory(out: Path) -> list:
+    """Make ``out`` a writable directory without a bag in it (InputError if it cannot be).
+
+    Returns the directories it made (the caller removes them if the run is refused later).
+    """
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", "out", str(out), "exists and is not a directory")
+    bag = out / "bag"
+    if bag.exists() and (not bag.is_dir() or any(bag.iterdir())):
+        raise InputError("--out", "out", str(out), "holds a bag already: choose another directory")
+    base = _existing_ancestor(out)
+    if not base.is_dir():
+        raise InputError("--out", "out", str(out), f"cannot be made: {base} is not a directory")
+    made = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".lss-run-write-test-{os.getpid()}"
+        probe.write_bytes(b"x")
+        probe.unlink()
+    except OSError as exc:
+        remove_made(made)
+        raise InputError("--out", "out", str(out), f"cannot be written: {exc.strerror or exc}") from None
+    return made
+
+
+def remove_made(made) -> None:
+    """Remove the (empty) directories :func:`check_out_directory` made, innermost first."""
+    for p in made:
+        with contextlib.suppress(OSError):
+            p.rmdir()
+
+
+def _existing_ancestor(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _mem_available() -> int | None:
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _gb(n: float) -> str:
+    for unit, size in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n / 1e3:.3g} kB"
+
+
+def estimate(plan, record: bool, plots: bool) -> dict:
+    """What a run of ``plan`` needs: steps, recorded messages, bag bytes, memory growing with the run.
+
+    Messages per step: /clock, /lss/plant/step, the manager's ack, one
+    measurement per substructure and (controllers on) one command per
+    substructure, counted at the largest assembly (every stage attached).
+    Memory: the plant keeps one wall time per step (32 B); ``lss plot``
+    loads t and 6 values per substructure per step (8 B each).
+    """
+    n = max(1, len(plan.stages))
+    steps = round(plan.t_end / plan.h)
+    per_step = 3 + n * (2 if plan.controller.enabled else 1)
+    messages = steps * per_step if record else 0
+    memory = steps * (PLANT_BYTES_PER_STEP + (8 * (1 + 6 * n) if record and plots else 0))
+    return {
+        "steps": steps,
+        "substructures": n,
+        "messages": messages,
+        "bag_bytes": messages * BYTES_PER_MESSAGE,
+        "memory_bytes": memory,
+    }
+
+
+def participant_limit(domain: int) -> int:
+    """DDS participants one domain on this host serves: port room (7400 + 250 d + 11 + 2 p <= 65535), at most 100."""
+    return max(0, min(MAX_HOST_PARTICIPANTS, (65535 - 7411 - 250 * domain) // 2 + 1))
+
+
+def check_resources(plan, args, out: Path, domain: int) -> dict:
+    """Refuse (InputError) a run that would not fit on the disk, in memory, or in the deployment."""
+    need = estimate(plan, not args.no_record, not args.no_plots)
+    where = plan.source or plan.name
+    if need["bag_bytes"]:
+        st = os.statvfs(_existing_ancestor(out))
+        free = st.f_bavail * st.f_frsize
+        if need["bag_bytes"] > free:
+            raise InputError(
+                where,
+                "plan.t_end",
+                plan.t_end,
+                f"the bag would take about {_gb(need['bag_bytes'])} ({need['steps']:,} steps, "
+                f"{need['messages']:,} messages of ~{BYTES_PER_MESSAGE} bytes) but {out} has {_gb(free)} free: "
+                "shorten the run (--t-end), use --no-record or another --out",
+            )
+    available = _mem_available()
+    n = need["substructures"]
+    processes = n if (args.deploy == "process" and plan.controller.enabled) else 0
+    memory = need["memory_bytes"] + processes * CONTROLLER_PROCESS_BYTES
+    if available is not None and memory > available:
+        raise InputError(
+            where,
+            "plan.t_end" if need["memory_bytes"] > processes * CONTROLLER_PROCESS_BYTES else "plan.stages",
+            plan.t_end if need["memory_bytes"] > processes * CONTROLLER_PROCESS_BYTES else n,
+            f"the run would need about {_gb(memory)} of memory ({need['steps']:,} steps x "
+            f"{memory / max(need['steps'], 1):.0f} B"
+            + (f", {processes} controller processes x ~{CONTROLLER_PROCESS_BYTES >> 20} MB" if processes else "")
+            + f") but {_gb(available)} is available"
+            + (": use --deploy composed" if processes else ": shorten the run (--t-end) or use --no-plots"),
+        )
+    if args.deploy == "process" and plan.controller.enabled:
+        participants = n + 3 + (0 if args.no_record else 1)  # controllers, plant, manager, lss run (+ recorder)
+        limit = participant_limit(domain)
+        if participants > limit:
+            raise InputError(
+                where,
+                "plan.stages",
+                n,
+                f"--deploy process runs one DDS participant per controller: {participants} participants, but "
+                f"domain {domain} on one host serves at most {limit} (Fast DDS: ports, and discovery beyond "
+                f"{MAX_HOST_PARTICIPANTS} processes): use --deploy composed (one process)",
+            )
+    return need
+
+
+# ----------------------------------------------------------------------------- the live graph
+
+
+class GraphMonitor:
+    """Follows the run from /clock, /lss/assembly_state and /diagnostics (its own rclpy context).
+
+    Keeps the plant's last diagnostics (its counters and lost controllers),
+    every controller that was ever lost and how often each was lost. Shows a
+    live line on a terminal.
+    """
+
+    _LOST = re.compile(r"no command from controller (\d+) for step (\d+)")
+
+    def __init__(self, domain: int, n_total: int, stream=sys.stderr, start: bool = True):
         self.stream = stream
-        self.enabled = stream.isatty()
+        try:
+            self.show = stream.isatty()
+        except (AttributeError, ValueError):
+            self.show = False
         self.n_total = n_total
-        self.t = 0.0
+        self.t = None
         self.stage = 0
+        self.plant = {}  # the plant's last diagnostics values (str -> str)
+        self.plant_message = ""
+        self.lost_events = {}  # substructure -> times it was lost (timeouts that started a loss)
+        self.ever_lost = set()
+        self.lock = threading.Lock()
         self.t0 = time.monotonic()
         self.stop = threading.Event()
         self.thread = None
-        if self.enabled:
+        if start:
             self.thread = threading.Thread(target=self._run, args=(domain,), daemon=True)
             self.thread.start()
 
-    def _run(self, domain: int) -> None:
-        import rclpy
-        from lss_msgs.msg import AssemblyState
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import qos_profile_sensor_data
-        from rosgraph_msgs.msg import Clock
+    def on_diagnostics(self, msg) -> None:
+        for st in msg.status:
+            if st.hardware_id != "lss_plant":
+                continue
+            with self.lock:
+                self.plant = {kv.key: kv.value for kv in st.values}
+                self.plant_message = st.message
+                lost = self.plant.get("lost_controllers", "-")
+                if lost and lost != "-":
+                    self.ever_lost.update(int(x) for x in lost.split(",") if x.strip().isdigit())
+                m = self._LOST.search(st.message)
+                if m:
+                    i = int(m.group(1))
+                    self.lost_events[i] = self.lost_events.get(i, 0) + 1
+                    self.ever_lost.add(i)
 
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=domain)
-        node = rclpy.create_node("lss_run_progress", context=ctx)
+    def _run(self, domain: int) -> None:
+        try:
+            import rclpy
+            from diagnostic_msgs.msg import DiagnosticArray
+            from lss_msgs.msg import AssemblyState
+            from rclpy.context import Context
+            from rclpy.executors import SingleThreadedExecutor
+            from rclpy.qos import qos_profile_sensor_data
+            from rclpy.signals import SignalHandlerOptions
+            from rosgraph_msgs.msg import Clock
+
+            ctx = Context()
+            rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+        except Exception:  # no ROS here: no live line, no diagnostics (the summary says so)
+            return
+        node = rclpy.create_node("lss_run_monitor", namespace=ros_graph.NAMESPACE, context=ctx)
         node.create_subscription(
             Clock,
             ros_graph.CLOCK_TOPIC,
@@ -127,27 +380,144 @@ class Progress:
             lambda m: setattr(self, "stage", m.stage),
             ros_graph.qos_profiles()["assembly_state"],
         )
+        node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 50)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         last = 0.0
-        while not self.stop.is_set():
-            ex.spin_once(timeout_sec=0.05)
-            now = time.monotonic()
-            if now - last > 0.2:
-                last = now
-                rtf = self.t / max(now - self.t0, 1e-9)
-                self.stream.write(
-                    f"\rstage {self.stage}/{self.n_total}  t = {self.t:8.2f} s  real-time factor {rtf:6.1f}  "
-                )
-                self.stream.flush()
-        node.destroy_node()
-        ctx.try_shutdown()
+        try:
+            while not self.stop.is_set():
+                ex.spin_once(timeout_sec=0.05)
+                now = time.monotonic()
+                if self.show and now - last > 0.2:
+                    last = now
+                    t = self.t or 0.0
+                    rtf = t / max(now - self.t0, 1e-9)
+                    with contextlib.suppress(OSError, ValueError):
+                        self.stream.write(
+                            f"\rstage {self.stage}/{self.n_total}  t = {t:8.2f} s  real-time factor {rtf:6.1f}  "
+                        )
+                        self.stream.flush()
+        finally:
+            node.destroy_node()
+            ctx.try_shutdown()
 
-    def close(self) -> None:
+    def close(self, linger: float = 0.0) -> None:
+        """Stop following (after ``linger`` s for the last diagnostics)."""
         if self.thread is not None:
+            if linger > 0:
+                time.sleep(linger)
             self.stop.set()
             self.thread.join(2)
-            self.stream.write("\n")
+            if self.show:
+                with contextlib.suppress(OSError, ValueError):
+                    self.stream.write("\n")
+
+    def counters(self) -> dict:
+        """The plant's counters (ints) from its last diagnostics; {} if none came."""
+        from lss_core.lockstep.plant_gate import COUNTERS
+
+        with self.lock:
+            out = {}
+            for key in COUNTERS:
+                with contextlib.suppress(KeyError, ValueError):
+                    out[key] = int(self.plant[key])
+            for key in ("step", "substructures"):
+                with contextlib.suppress(KeyError, ValueError):
+                    out[key] = int(self.plant[key])
+            return out
+
+
+# ----------------------------------------------------------------------------- the summary
+
+
+def bag_state(bag: Path) -> str | None:
+    """None if the bag is complete, else what is wrong with it."""
+    from lss_cli.bag import _has_summary
+
+    if not bag.is_dir():
+        return "no bag was written"
+    mcaps = sorted(bag.glob("*.mcap"))
+    if not mcaps:
+        return "the bag has no .mcap file"
+    broken = [p.name for p in mcaps if not _has_summary(p)]
+    if broken:
+        return f"{', '.join(broken)} not finalized (the recorder did not close the bag)"
+    if not (bag / "metadata.yaml").is_file():
+        return "no metadata.yaml (the recorder did not close the bag)"
+    return None
+
+
+def degradations(summary: dict, monitor_counters: dict, lost_events: dict, ever_lost, bag_problem, bag) -> list:
+    """Every way the run was not clean, one line each (also stored in the summary)."""
+    out = []
+    timeouts = monitor_counters.get("timeouts", 0)
+    if timeouts:
+        per = ", ".join(f"{i}: lost {n}x" for i, n in sorted(lost_events.items()))
+        out.append(
+            f"{timeouts} command timeouts replaced by the timeout policy" + (f" (controllers {per})" if per else "")
+        )
+    if ever_lost:
+        out.append(f"lost controllers (substituted by the timeout policy): {', '.join(map(str, sorted(ever_lost)))}")
+    rejected = {k: v for k, v in monitor_counters.items() if k.startswith("rejected_") and v}
+    if rejected:
+        out.append(
+            f"{sum(rejected.values())} commands rejected ("
+            + ", ".join(f"{k.removeprefix('rejected_')} {v}" for k, v in rejected.items())
+            + ")"
+        )
+    if bag_problem:
+        out.append(f"the bag is incomplete: {bag_problem}; run `lss bag reindex {bag}`")
+    return out
+
+
+def _say(text: str, stream=None) -> None:
+    """Print, whatever became of the terminal (SIGHUP: it may be gone)."""
+    with contextlib.suppress(OSError, ValueError):
+        print(text, file=stream or sys.stdout, flush=True)
+
+
+def _tail(path: Path, lines: int = 5) -> list:
+    try:
+        return path.read_bytes()[-4000:].decode("utf-8", "replace").splitlines()[-lines:]
+    except OSError:
+        return []
+
+
+def _free_bytes(path: Path) -> int | None:
+    try:
+        st = os.statvfs(path)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+# ----------------------------------------------------------------------------- the run
+
+
+def _launcher_setup(parent: int):
+    """Between fork and exec of the launcher: SIGTERM when lss run dies (even by SIGKILL), so the graph
+    shuts down in order; exit at once if lss run is already gone."""
+
+    def setup() -> None:
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - not Linux
+            pass
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return setup
+
+
+def _write_run_plan(plan, path: Path) -> Path:
+    """The plan as the manager reads it (with --swap and --t-end applied), written to ``path``."""
+    import yaml
+
+    write_plan_with_swaps(plan, path)
+    data = yaml.safe_load(path.read_text())
+    data["plan"]["t_end"] = float(plan.t_end)
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
 
 
 def run(args) -> int:
@@ -155,38 +525,46 @@ def run(args) -> int:
 
     from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
     from lss_core.database import default_database_path, open_database
-    from lss_core.errors import InputError
     from lss_core.plan import load_plan
 
+    domain = check_options(args)
     db_path = Path(args.database) if args.database else default_database_path()
     db = open_database(db_path, create=True, readonly=True)
     plan = load_plan(args.plan, sequences=db.sequence)
+    if args.t_end is not None:
+        plan = plan.with_overrides(t_end=args.t_end)
     plan = with_cli_swaps(plan, args.swap)
     check_plan_types(plan, db)
     out = Path(args.out or f"runs/{plan.name}-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
+    made = check_out_directory(out)
+    try:
+        check_resources(plan, args, out, domain)
+    except InputError:
+        remove_made(made)
+        raise
     bag = out / "bag"
-    if bag.exists() and any(bag.iterdir()):
-        raise InputError("--out", "out", str(out), "holds a bag already: choose another directory")
-    out.mkdir(parents=True, exist_ok=True)
+    summary_path = out / "summary.json"
+    for stale in (summary_path, summary_path.with_name(summary_path.name + ".tmp")):
+        stale.unlink(missing_ok=True)  # a summary of an earlier run in DIR must not pass for this one's
     plan_ref = str(Path(plan.source).resolve()) if plan.source else args.plan
-    if args.swap:
-        # The manager reads the plan from a file: write the plan with the added swaps next to the run.
-        plan_ref = str(write_plan_with_swaps(plan, out / "plan.yaml"))
+    if args.swap or args.t_end is not None:
+        # The manager reads the plan from a file: write the plan as run next to the run.
+        plan_ref = str(_write_run_plan(plan, out / "plan.yaml"))
     params = {
         ros_graph.node_fqn(ros_graph.PLANT_NODE): plant_parameters(
             plan,
             str(db_path),
             args.method,
-            "free_running" if args.free_running else "lockstep",
+            "free_running" if args.free_running is not None else "lockstep",
             args.timeout_policy,
             args.command_timeout,
-            args.free_running or 1.0,
+            args.free_running if args.free_running is not None else 1.0,
         ),
         ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager_parameters(
             plan_ref,
             str(db_path),
             args.deploy,
-            str(out / "summary.json"),
+            str(summary_path),
             args.respawn or plan.controller.respawn,
             str(out / "controllers"),
             wait_for_recorder=not args.no_record,
@@ -198,7 +576,6 @@ def run(args) -> int:
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)
     )
-    domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
     env = {
         **os.environ,
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
@@ -215,41 +592,149 @@ def run(args) -> int:
         f"bag:={bag}",
         f"record:={'false' if args.no_record else 'true'}",
     ]
+    received = []  # the signals that ended lss run
+
+    def on_signal(signum, _frame) -> None:
+        received.append(signum)
+        if proc is not None and proc.poll() is None:
+            # one SIGINT: the launcher shuts the graph down in order; a second signal makes it escalate
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGINT)
+
+    proc = None
+    previous = {s: signal.getsignal(s) for s in ENDING_SIGNALS}
     t0 = time.monotonic()
-    with open(out / "launch.log", "wb") as log:
-        # Its own session: a Ctrl-C on the terminal reaches lss run only, which forwards one SIGINT
-        # (a second one would make the launcher escalate at once).
-        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        progress = Progress(domain, len(plan.stages))
-        try:
-            while proc.poll() is None:
-                time.sleep(0.1)
-        except KeyboardInterrupt:
+    monitor = None
+    try:
+        for s in ENDING_SIGNALS:
+            signal.signal(s, on_signal)
+        with open(out / "launch.log", "wb") as log:
+            # Its own session: a Ctrl-C on the terminal reaches lss run only, which forwards one SIGINT
+            # (a second one would make the launcher escalate at once). PR_SET_PDEATHSIG ties it to lss run.
+            proc = subprocess.Popen(
+                cmd,
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                preexec_fn=_launcher_setup(os.getpid()),
+            )
+            if received:  # a signal came before the launcher existed
+                on_signal(received[-1], None)
+            monitor = GraphMonitor(domain, len(plan.stages))
+            while True:
+                try:
+                    proc.wait()
+                    break
+                except KeyboardInterrupt:  # pragma: no cover - the handler replaces it
+                    on_signal(signal.SIGINT, None)
+    finally:
+        if proc is not None and proc.poll() is None:  # an error in lss run itself: still end the graph
             proc.send_signal(signal.SIGINT)
-            proc.wait()
-        finally:
-            progress.close()
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        if monitor is not None:
+            monitor.close()
+        for s, h in previous.items():
+            signal.signal(s, h)
     wall = time.monotonic() - t0
-    code = proc.returncode
-    summary_path = out / "summary.json"
-    if not summary_path.is_file():
-        print(f"lss run: the run did not finish (exit code {code}); see {out / 'launch.log'}", file=sys.stderr)
-        return code or 1
-    summary = json.loads(summary_path.read_text())
+    return _report(args, plan, out, bag, summary_path, proc.returncode, received, monitor, wall, db_path)
+
+
+def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, db_path) -> int:
+    """Print and write the summary; the exit status (0 only for a clean run)."""
+    interrupted = signal.Signals(received[0]).name if received else None
+    counters = monitor.counters() if monitor is not None else {}
+    lost_events = dict(monitor.lost_events) if monitor is not None else {}
+    ever_lost = set(monitor.ever_lost) if monitor is not None else set()
+    finished = summary_path.is_file()
+    problems = []
+    if finished:
+        try:
+            summary = json.loads(summary_path.read_text())
+        except (OSError, ValueError) as exc:
+            summary, finished = {}, False
+            problems.append(f"summary.json unreadable: {exc}")
+    else:
+        summary = {}
+    if not finished:
+        # A partial summary: what the monitor saw of the graph.
+        t = monitor.t if monitor is not None else None
+        summary = {
+            "plan": plan.name,
+            "stages": monitor.stage if monitor is not None else None,
+            "t_end_s": t,
+            "h_s": plan.h,
+            "partial": True,
+        }
+    h = summary.get("h_s") or plan.h
+    t_end = summary.get("t_end_s")
+    # steps = integration steps taken = t_end / h (t = 0 .. t_end has steps + 1 samples), as `lss simulate`.
+    summary["steps"] = None if t_end is None else round(t_end / h)
     summary["wall_time_s"] = wall
-    summary["real_time_factor"] = (summary.get("t_end_s") or 0.0) / wall if wall > 0 else None
+    summary["real_time_factor"] = (t_end or 0.0) / wall if wall > 0 else None
+    bag_problem = None if args.no_record else bag_state(bag)
     summary["bag"] = None if args.no_record else str(bag)
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
-    settle = ", ".join("-" if s is None else f"{s:.2f}" for s in summary["settling_times_s"])
-    print(
-        f"{summary['plan']} ({args.deploy}): {summary['stages']} substructures, t = 0 .. {summary['t_end_s']:g} s, {summary['steps']} steps"
-    )
-    print(f"  stage start times (s): {', '.join(f'{t:g}' for t in summary['stage_start_times_s'])}")
-    print(f"  settling times (s):    {settle}")
-    print(f"  peak control force {summary['peak_control_force_n']:.6g} N, peak |y| {summary['peak_y_m']:.6g} m")
-    print(f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor']:.1f} -> {out}")
-    if not args.no_record and not args.no_plots and code == 0:
+    summary["bag_complete"] = None if args.no_record else bag_problem is None
+    summary["timeouts"] = counters.get("timeouts")
+    summary["rejected"] = {k: v for k, v in counters.items() if k.startswith("rejected_")}
+    summary["lost_controllers"] = sorted(ever_lost)
+    summary["lost_per_substructure"] = {str(k): v for k, v in sorted(lost_events.items())}
+    degraded = degradations(summary, counters, lost_events, ever_lost, bag_problem, bag)
+    if monitor is not None and not counters:
+        degraded.append("no diagnostics from the plant were received: timeouts and rejections unknown")
+    failures = list(problems)
+    if interrupted:
+        failures.append(f"interrupted by {interrupted}: the run was stopped at t = {t_end or 0:g} s")
+    elif not finished:
+        failures.append(f"the run did not finish (the launcher exited with {code})")
+    elif code != 0:
+        failures.append(f"a process failed (the launcher exited with {code}; see {out / 'launch.log'})")
+    if not finished and not interrupted:
+        free = _free_bytes(out)
+        if summary_path.with_name(summary_path.name + ".tmp").is_file() or (free is not None and free < 2**20):
+            failures.append(
+                f"the file system of {out} is full or failing ({free} bytes free): the summary was not written"
+            )
+    exit_code = 128 + received[0] if received else (0 if not failures and not degraded else 1)
+    summary["clean"] = exit_code == 0
+    summary["exit_code"] = exit_code
+    summary["interrupted"] = interrupted
+    summary["failures"] = failures
+    summary["degradations"] = degraded
+    try:
+        summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    except OSError as exc:
+        failures.append(f"could not write {summary_path}: {exc.strerror or exc}")
+    if summary.get("partial"):
+        _say(
+            f"{plan.name} ({args.deploy}), partial: {summary['stages'] or 0}/{len(plan.stages)} substructures, "
+            f"t = 0 .. {t_end or 0:g} s, {summary['steps'] or 0} steps"
+        )
+    else:
+        settle = ", ".join("-" if s is None else f"{s:.2f}" for s in summary["settling_times_s"])
+        _say(
+            f"{summary['plan']} ({args.deploy}): {summary['stages']} substructures, t = 0 .. {summary['t_end_s']:g} s, "
+            f"{summary['steps']} steps"
+        )
+        _say(f"  stage start times (s): {', '.join(f'{t:g}' for t in summary['stage_start_times_s'])}")
+        _say(f"  settling times (s):    {settle}")
+        _say(f"  peak control force {summary['peak_control_force_n']:.6g} N, peak |y| {summary['peak_y_m']:.6g} m")
+    _say(f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor'] or 0:.1f} -> {out}")
+    for line in failures:
+        _say(f"  FAILED: {line}")
+    if failures and not interrupted:
+        for line in _tail(out / "launch.log"):
+            _say(f"    | {line}")
+    for line in degraded:
+        _say(f"  DEGRADED: {line}")
+    _say("  clean run" if exit_code == 0 else f"  not a clean run: exit code {exit_code}")
+    if exit_code == 0 and not args.no_record and not args.no_plots:
         from lss_cli.main import main as lss_main
 
         lss_main(["plot", str(out), "--out", str(out / "plots"), "--database", str(db_path)])
-    return code
+    return exit_code

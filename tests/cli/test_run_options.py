@@ -1,0 +1,158 @@
+"""``lss run`` refuses bad options, outputs and runs it cannot serve before any process starts (exit 2, one line)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from lss_cli import run as lss_run
+from lss_cli.main import main
+from lss_core.errors import InputError
+
+C5_SHORT = """
+plan:
+  name: c5short
+  sequence: c5
+  t_end: 2.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+
+def _refused(capsys, out, *argv):
+    t0 = time.monotonic()
+    code = main(["run", "--plan", "c5", "--out", str(out), "--no-plots", *argv])
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("lss run: error: ")
+    assert not (out / "launch.log").exists()  # nothing was started
+    assert time.monotonic() - t0 < 30
+    return err
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--command-timeout", "nan"], "--command-timeout"),
+        (["--command-timeout", "inf"], "--command-timeout"),
+        (["--command-timeout", "-1"], "--command-timeout"),
+        (["--command-timeout", "0"], "--command-timeout"),
+        (["--free-running", "-1"], "--free-running"),
+        (["--free-running", "nan"], "--free-running"),
+        (["--free-running", "0"], "0 would be lockstep"),
+        (["--domain", "300"], "0-232"),
+        (["--domain", "233"], "0-232"),
+        (["--domain", "-1"], "0-232"),
+        (["--t-end", "nan"], "--t-end"),
+        (["--t-end", "-2"], "--t-end"),
+        (["--t-end", "0.001"], "larger than t_end"),
+    ],
+)
+def test_bad_options_exit_2_before_anything_starts(tmp_path, isolated_db, capsys, argv, words):
+    err = _refused(capsys, tmp_path / "run", *argv)
+    assert words in err
+
+
+def test_a_bad_ros_domain_id_in_the_environment_is_refused(tmp_path, isolated_db, capsys, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", "250")
+    assert "$ROS_DOMAIN_ID" in _refused(capsys, tmp_path / "run")
+    monkeypatch.setenv("ROS_DOMAIN_ID", "abc")
+    assert "$ROS_DOMAIN_ID" in _refused(capsys, tmp_path / "run")
+
+
+def test_domain_limits():
+    assert lss_run.domain_id(argparse.Namespace(domain=0)) == 0
+    assert lss_run.domain_id(argparse.Namespace(domain=232)) == 232
+    with pytest.raises(InputError):
+        lss_run.domain_id(argparse.Namespace(domain=233))
+    # participants that fit: domain 232 leaves room for 63 (ports up to 65535), low domains for 100
+    assert lss_run.participant_limit(0) == 100
+    assert lss_run.participant_limit(232) == 63
+
+
+def test_out_on_an_existing_file_is_refused(tmp_path, isolated_db, capsys):
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    err = _refused(capsys, target)
+    assert "not a directory" in err
+
+
+def test_out_on_a_read_only_file_system_is_refused(isolated_db, capsys):
+    from pathlib import Path
+
+    out = Path("/sys/lss_run_out_test")  # sysfs is read-only here, even for root
+    err = _refused(capsys, out)
+    assert "cannot be written" in err
+
+
+def test_t_end_1e9_is_refused_with_the_estimate(tmp_path, isolated_db, capsys):
+    err = _refused(capsys, tmp_path / "run", "--t-end", "1e9")
+    assert "100,000,000,000 steps" in err and "~100 bytes" in err and "free" in err
+    assert not (tmp_path / "run").exists()  # not even the directory was made
+
+
+def test_t_end_1e9_without_a_bag_is_refused_for_memory(tmp_path, isolated_db, capsys):
+    err = _refused(capsys, tmp_path / "run", "--t-end", "1e9", "--no-record")
+    assert "memory" in err and "available" in err
+
+
+def _many(n: int) -> str:
+    return "plan:\n  name: many\n  t_end: 1.0\n  controller: {enabled: true, law: pd_consensus}\n  stages:\n" + "".join(
+        f"    - {{type: truss_bay13, start: {0.01 * i:g}}}\n" for i in range(n)
+    )
+
+
+def test_ten_thousand_controller_processes_are_refused_with_the_reason(tmp_path, isolated_db, capsys):
+    plan = tmp_path / "many.yaml"
+    plan.write_text(_many(10_000))
+    code = main(["run", "--plan", str(plan), "--out", str(tmp_path / "run"), "--no-plots"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1
+    assert "participants" in err or "memory" in err
+    assert "--deploy composed" in err
+    assert not (tmp_path / "run" / "launch.log").exists()
+
+
+def test_the_limits_allow_a_thousand_substructures_composed(tmp_path):
+    from lss_core.plan import load_plan
+
+    plan_file = tmp_path / "many.yaml"
+    plan_file.write_text(_many(1000))
+    plan = load_plan(str(plan_file), sequences=lambda name: [])
+    args = argparse.Namespace(deploy="composed", no_record=False, no_plots=False)
+    need = lss_run.check_resources(plan, args, tmp_path, 0)
+    assert need["substructures"] == 1000
+    assert need["steps"] == 100
+
+
+def test_t_end_overrides_the_plan_in_the_file_the_manager_reads(tmp_path, isolated_db):
+    from lss_core.database import open_database
+    from lss_core.plan import load_plan
+
+    src = tmp_path / "c5short.yaml"
+    src.write_text(C5_SHORT)
+    db = open_database(isolated_db, create=True, readonly=True)
+    plan = load_plan(str(src), sequences=db.sequence).with_overrides(t_end=0.5)
+    written = lss_run._write_run_plan(plan, tmp_path / "out.yaml")
+    again = load_plan(str(written), sequences=db.sequence)
+    assert again.t_end == 0.5 and again.name == "c5short"
+    assert len(again.stages) == 5
+
+
+def test_help_lists_t_end_and_the_exit_codes():
+    out = subprocess.run(
+        [sys.executable, "-m", "lss_cli.main", "run", "--help"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "COLUMNS": "200"},
+        check=True,
+    ).stdout
+    assert "--t-end" in out and "130" in out and "0-232" in out
