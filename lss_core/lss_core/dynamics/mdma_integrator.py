@@ -159,6 +159,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         self._accel_factor = BlockSaddleFactor(self.layout, lambda m: m.mass_matrix(kind).toarray(), accel_extra)
         self._inv_beta_h2 = 1.0 / (self.params.beta * self.h * self.h)
         self._coeffs = (alpha_m, c_va, c_qv, c_qa)
+        self._pred_n = -1  # step coefficients are rebuilt at the next step (they depend on the groups)
 
     @property
     def step_factor(self) -> BlockSaddleFactor:
@@ -170,52 +171,107 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         """The factor of the consistent-acceleration matrix ``[[M, Φᵀ], [Φ, 0]]``."""
         return self._accel_factor
 
-    def step(self, forces) -> None:
-        """Advance one step (the scheme of :class:`GeneralizedAlphaStepper`, fewer temporaries).
+    # -- the state, stored as one (3, n_dof) array [q; v; a] --------------------------------
+    # A step's predictor and updates are then a few products of that stack with 3 x 3
+    # coefficient matrices, not a dozen passes over separate vectors (at N = 18 each
+    # NumPy call costs about as much as the arithmetic it does).
+    def _set_state_row(self, row: int, value) -> None:
+        value = np.asarray(value, dtype=np.float64).reshape(-1)
+        x = self.__dict__.get("_x")
+        if x is None or x.shape[1] != value.size:
+            grown = np.zeros((3, value.size))
+            if x is not None:
+                m = min(x.shape[1], value.size)
+                grown[:, :m] = x[:, :m]
+            self._x = x = grown
+        x[row] = value
 
-        The same arithmetic as the base class, with the products fused in
-        place: at N = 1000 a step is memory-bound on its (168 000,) vectors.
-        """
+    q = property(lambda self: self._x[0], lambda self, v: self._set_state_row(0, v), doc="q, (n_dof,), m")
+    v = property(lambda self: self._x[1], lambda self, v: self._set_state_row(1, v), doc="q̇, (n_dof,), m/s")
+    a = property(lambda self: self._x[2], lambda self, v: self._set_state_row(2, v), doc="q̈, (n_dof,), m/s²")
+
+    def _step_coefficients(self) -> None:
+        """The 3 x 3 / 5 x 3 matrices acting on [q; v; a] in :meth:`step`."""
         p, h = self.params, self.h
-        q_hat = (h * h * (0.5 - p.beta)) * self.a
-        q_hat += self.q
-        q_hat += h * self.v
-        a_new, lam_alpha = self._solve_step(q_hat, None, forces)
-        v_new = (h * (1.0 - p.gamma)) * self.a
-        v_new += self.v
-        v_new += (p.gamma * h) * a_new
-        q_hat += (p.beta * h * h) * a_new
-        self.q, self.v, self.a = q_hat, v_new, a_new
-        self.lam = (lam_alpha - p.alpha_f * self.lam) / (1.0 - p.alpha_f)
+        alpha_m, c_va, c_qv, c_qa = self._coeffs
+        rows = [
+            [1.0, h, h * h * (0.5 - p.beta)],  # q̂
+            [0.0, 1.0, h * (1.0 - p.gamma)],  # v̂
+            [self._inv_beta_h2, self._inv_beta_h2 * h, self._inv_beta_h2 * h * h * (0.5 - p.beta)],  # q̂ / (β h²)
+        ]
+        self._fused = None
+        groups = self.layout.groups
+        if len(groups) == 1 and groups[0].sl == slice(0, self.layout.n_dof):
+            op = self._step_factor.type_ops[id(groups[0].model)].extra
+            if op.kind == "stiffness_proportional":
+                # Ŝ⁻¹ r = f_in - a αm / w_M - Ŝ⁻¹ K̄ (y - (w / w_M) αm a), y = q + c_qv v + c_qa a + β (v + c_va a):
+                # collected per state vector, y' = q + c1 v + c2 a feeds the one GEMM.
+                c1 = c_qv + op.beta
+                c2 = c_qa + op.beta * c_va - op.w_ratio * alpha_m
+                rows += [[1.0, c1, c2], [0.0, 0.0, -op.inv_w_m * alpha_m]]
+                self._fused = op
+        self._pred = np.array(rows)
+        self._upd = np.array([[p.beta * h * h], [p.gamma * h]])
+        self._lam_c = (1.0 / (1.0 - p.alpha_f), p.alpha_f / (1.0 - p.alpha_f))
+
+    def step(self, forces) -> None:
+        """Advance one step with the zero-order-held ``forces`` (N, 2), N.
+
+        The scheme of :class:`GeneralizedAlphaStepper`; the predictor, the
+        constraint offset and (one stiffness-proportional type) the folded
+        right-hand side come from one product of a coefficient matrix with
+        the state stack [q; v; a].
+        """
+        if self._pred_n != self.layout.n_dof:
+            self._step_coefficients()
+            self._pred_n = self.layout.n_dof
+        r = self._pred @ self._x  # rows: q̂, v̂, q̂/(βh²) [, y', -αm a / w_M]
+        forces = np.asarray(forces, dtype=np.float64)
+        op = self._fused
+        if op is not None:
+            n_g, d = len(self.structure.blocks), self.structure.blocks[0].model.n_dof
+            zg = r[4].reshape(n_g, d)
+            zg += forces @ op.inputs
+            zg -= r[3].reshape(n_g, d) @ op.op
+            z = r[4]
+        else:
+            z = self._rhs_by_group(forces)
+        a_new, lam_alpha = self._step_factor.constrain(z, r[2])
+        x = r[:3]
+        x[:2] += self._upd * a_new  # q = q̂ + β h² a', v = v̂ + γ h a'
+        x[2] = a_new
+        self._x = x
+        c_new, c_old = self._lam_c
+        self.lam = c_new * lam_alpha - c_old * self.lam
         self.step_index += 1
 
-    def _solve_step(self, q_hat, v_hat, forces):
-        forces = np.asarray(forces, dtype=np.float64)
+    def _rhs_by_group(self, forces) -> np.ndarray:
+        """z = Ŝ⁻¹ r block by block, one GEMM per type group (any mix of types), (n_dof,)."""
         alpha_m, c_va, c_qv, c_qa = self._coeffs
-        groups = self.layout.groups
+        z = np.empty(self.layout.n_dof)
         factor = self._step_factor
-        z = None if len(groups) == 1 and groups[0].sl == slice(0, self.layout.n_dof) else np.empty(self.layout.n_dof)
-        for grp in groups:
+        for grp in self.layout.groups:
             op = factor.type_ops[id(grp.model)].extra
             a, v, q = grp.gather(self.a), grp.gather(self.v), grp.gather(self.q)
+            f_in = forces[grp.members] @ op.inputs
             if op.kind == "stiffness_proportional":
-                # Ŝ⁻¹ r = f_in - a αm / w_M - Ŝ⁻¹ K̄ (y - (w / w_M) αm a), y = q + c_qv v + c_qa a + β (v + c_va a),
-                # collected per state vector: one GEMM on y' = q + c1 v + c2 a.
                 c1 = c_qv + op.beta
                 c2 = c_qa + op.beta * c_va - op.w_ratio * alpha_m
                 y = c1 * v
                 y += q
                 y += c2 * a
                 zg = (-op.inv_w_m * alpha_m) * a
-                zg += forces[grp.members] @ op.inputs
+                zg += f_in
                 zg -= y @ op.op
             else:
-                zg = forces[grp.members] @ op.inputs - np.concatenate([a, v, q], axis=1) @ op.op
-            if z is None:
-                z = zg.reshape(-1)  # one type covering every DOF: z is this group's result
-            else:
-                grp.scatter(z, zg)
-        return factor.constrain(z, q_hat * self._inv_beta_h2)
+                zg = f_in - np.concatenate([a, v, q], axis=1) @ op.op
+            grp.scatter(z, zg)
+        return z
+
+    def _solve_step(self, q_hat, v_hat, forces):
+        """(a', λ_α) of the step from the predictor (the base-class interface; :meth:`step` inlines it)."""
+        z = self._rhs_by_group(np.asarray(forces, dtype=np.float64))
+        return self._step_factor.constrain(z, q_hat * self._inv_beta_h2)
 
     def _consistent_acceleration(self, forces):
         forces = np.asarray(forces, dtype=np.float64)
@@ -259,10 +315,10 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
             block.global_node_xyz(),
             model.frames["root"],
         )
-        self.q = np.concatenate([self.q, q_new.ravel()])
-        self.v = np.concatenate([self.v, v_new.ravel()])
-        # Placeholders until initialize(): a and λ of the new stage are not known yet.
-        self.a = np.concatenate([self.a, np.zeros(model.n_dof)])
+        # One copy of the state stack; a of the new block is a placeholder until initialize().
+        new = np.zeros((3, model.n_dof))
+        new[0], new[1] = q_new.ravel(), v_new.ravel()
+        self._x = np.concatenate([self._x, new], axis=1)
         self.lam = np.concatenate([self.lam, np.zeros(self.structure.n_multipliers - self.lam.size)])
         t3 = clock()
         self.layout.sync()
