@@ -1,9 +1,10 @@
 """Reindex a rosbag2 bag with MCAP storage: rebuild ``metadata.yaml`` from its ``.mcap`` files.
 
-As ``ros2 bag reindex``: each file is read from its summary when it is
-complete, otherwise linearly up to the first incomplete or damaged record (a
-file cut by a SIGKILL), and such a file is rewritten as a complete MCAP file
-holding every record that was readable.
+As ``ros2 bag reindex``, and more: every file is read record by record and
+every chunk checked (CRC, decompression, its records), with damaged ranges
+skipped (:mod:`lss_bag.integrity`); a file that is not complete (cut by a
+SIGKILL, damaged, or with messages on lost channels) is rewritten as a
+complete MCAP file holding every readable message.
 
 ``mcap`` is imported by the functions that read or write a file, so that
 ``import lss_bag`` works where it is not installed.
@@ -14,14 +15,13 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import yaml
 
+from lss_bag.integrity import FileScan, scan_file
 from lss_bag.metadata import (
-    INT64_MAX,
     BagMetadata,
     FileEntry,
     TopicEntry,
@@ -39,108 +39,7 @@ from lss_bag.storage_mcap import (
     mcap_module,
 )
 
-if TYPE_CHECKING:  # pragma: no cover - annotations only
-    from mcap.records import Channel, Header, Metadata, Schema
-
-__all__ = ["reindex"]
-
-
-@dataclass
-class FileScan:
-    """What could be read of one ``.mcap`` file (times in ns since the epoch)."""
-
-    path: Path
-    complete: bool  # summary and footer were intact
-    header: Header | None = None
-    schemas: dict[int, Schema] = field(default_factory=dict)
-    channels: dict[int, Channel] = field(default_factory=dict)
-    channel_counts: dict[int, int] = field(default_factory=dict)
-    message_count: int = 0
-    start: int = INT64_MAX
-    end: int = -1
-    metadata: list[Metadata] = field(default_factory=list)
-    records: list[Any] = field(default_factory=list)  # in file order, only for a linear scan
-    compression: str = "zstd"
-    chunk_size: int = 0  # largest uncompressed chunk seen, bytes
-    error: str = ""  # why a linear scan stopped before the end of the data section
-
-
-def scan_summary(path: Path) -> FileScan | None:
-    """The file's statistics from its summary, or None if it has no intact summary."""
-    mcap_module()
-    from mcap.reader import SeekingReader
-
-    try:
-        with open(path, "rb") as handle:
-            reader = SeekingReader(handle)
-            header = reader.get_header()
-            summary = reader.get_summary()
-            if summary is None or summary.statistics is None:
-                return None
-            metadata = list(reader.iter_metadata())
-    except Exception:  # McapError, OSError, struct.error ...: no intact summary and footer
-        return None
-    stats = summary.statistics
-    scan = FileScan(path=path, complete=True, header=header, metadata=metadata)
-    scan.schemas = dict(summary.schemas)
-    scan.channels = dict(summary.channels)
-    scan.channel_counts = dict(stats.channel_message_counts)
-    scan.message_count = stats.message_count
-    if stats.message_count:
-        scan.start, scan.end = stats.message_start_time, stats.message_end_time
-    if summary.chunk_indexes:
-        scan.compression = summary.chunk_indexes[0].compression or "none"
-        scan.chunk_size = max(ci.uncompressed_size for ci in summary.chunk_indexes)
-    return scan
-
-
-def scan_linear(path: Path) -> FileScan:
-    """Every complete record from the start of the file, up to a cut or damage."""
-    mcap_module()
-    from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader, breakup_chunk
-
-    scan = FileScan(path=path, complete=False)
-    compressions: list[str] = []
-
-    def take(record: Any) -> None:
-        if isinstance(record, Schema):
-            scan.schemas[record.id] = record
-        elif isinstance(record, Channel):
-            scan.channels[record.id] = record
-        elif isinstance(record, Message):
-            scan.channel_counts[record.channel_id] = scan.channel_counts.get(record.channel_id, 0) + 1
-            scan.message_count += 1
-            scan.start = min(scan.start, record.log_time)
-            scan.end = max(scan.end, record.log_time)
-        else:
-            return
-        scan.records.append(record)
-
-    with open(path, "rb") as handle:
-        reader = StreamReader(handle, skip_magic=False, emit_chunks=True)
-        try:
-            for record in reader.records:
-                if isinstance(record, Header):
-                    scan.header = record
-                elif isinstance(record, Chunk):
-                    inner = breakup_chunk(record, validate_crc=True)  # all or nothing per chunk
-                    compressions.append(record.compression or "none")
-                    scan.chunk_size = max(scan.chunk_size, record.uncompressed_size)
-                    for item in inner:
-                        take(item)
-                elif isinstance(record, Metadata):
-                    scan.metadata.append(record)
-                    scan.records.append(record)
-                elif isinstance(record, (DataEnd, Footer)):
-                    break
-                else:
-                    take(record)
-        except Exception as err:  # a record cut by the kill, or damage: stop there
-            scan.error = f"{type(err).__name__}: {err}"
-    if compressions:
-        scan.compression = compressions[0]
-    return scan
+__all__ = ["reindex", "reindex_with_report", "rewrite"]
 
 
 def rewrite(scan: FileScan, default_chunk_size: int = DEFAULT_CHUNK_SIZE) -> None:
@@ -149,7 +48,7 @@ def rewrite(scan: FileScan, default_chunk_size: int = DEFAULT_CHUNK_SIZE) -> Non
     ``default_chunk_size`` (uncompressed bytes) is used when the scan saw no chunk.
     """
     mcap_module()
-    from mcap.records import Channel, Message, Metadata, Schema
+    from mcap.records import Message, Metadata
     from mcap.writer import Writer
 
     path = scan.path
@@ -169,14 +68,16 @@ def rewrite(scan: FileScan, default_chunk_size: int = DEFAULT_CHUNK_SIZE) -> Non
         )
         schema_ids: dict[int, int] = {0: 0}
         channel_ids: dict[int, int] = {}
+        # Every schema and channel first: the one that registered a channel may be in a lost chunk and be
+        # known from the summary only.
+        for schema_id, record in sorted(scan.schemas.items()):
+            schema_ids[schema_id] = writer.register_schema(record.name, record.encoding, record.data)
+        for channel_id, record in sorted(scan.channels.items()):
+            channel_ids[channel_id] = writer.register_channel(
+                record.topic, record.message_encoding, schema_ids.get(record.schema_id, 0), dict(record.metadata)
+            )
         for record in scan.records:
-            if isinstance(record, Schema):
-                schema_ids[record.id] = writer.register_schema(record.name, record.encoding, record.data)
-            elif isinstance(record, Channel):
-                channel_ids[record.id] = writer.register_channel(
-                    record.topic, record.message_encoding, schema_ids.get(record.schema_id, 0), dict(record.metadata)
-                )
-            elif isinstance(record, Message):
+            if isinstance(record, Message):
                 if record.channel_id in channel_ids:
                     writer.add_message(
                         channel_ids[record.channel_id],
@@ -219,16 +120,25 @@ def reindex(directory: str | os.PathLike, *, recover: bool = True) -> BagMetadat
     """Rebuild ``metadata.yaml`` of a bag from its ``.mcap`` files, as ``ros2 bag reindex``.
 
     Each ``*.mcap`` in the directory (ordered by the number in ``_N.mcap``) is
-    read: from its summary when the file is complete, otherwise linearly up to
-    the first incomplete or damaged record (a file cut by a SIGKILL). With
-    ``recover`` (default) such a file is rewritten, atomically, as a complete
-    MCAP file holding every record that was readable, so that readers which
-    need the summary and footer (rosbags, seeking mcap readers) accept it;
-    the unreadable tail is dropped. Topics come from the channels (type from
-    the schema name, QoS and type hash from the channel metadata);
-    ``ros_distro`` and ``custom_data`` from the last ``rosbag2`` metadata
-    record found. Returns the new metadata (``rosbag2_bagfile_information``).
+    read in full with :func:`lss_bag.integrity.scan_file`: every chunk's CRC,
+    decompression and records are checked, and reading resumes after a
+    damaged range at the next chunk that passes those checks, so the summary
+    is never taken on trust. With ``recover`` (default) a file that is not
+    complete (cut by a SIGKILL, damaged, or holding messages whose channel is
+    lost) is rewritten, atomically, as a complete MCAP file with every
+    readable message, so that readers which need the summary and footer
+    (rosbags, seeking mcap readers) read it in full; the unreadable ranges are
+    dropped. Topics come from the channels (type from the schema name, QoS and
+    type hash from the channel metadata); ``ros_distro`` and ``custom_data``
+    from the last ``rosbag2`` metadata record found. Returns the new metadata
+    (``rosbag2_bagfile_information``); :func:`reindex_with_report` returns the
+    file scans as well.
     """
+    return reindex_with_report(directory, recover=recover)[0]
+
+
+def reindex_with_report(directory: str | os.PathLike, *, recover: bool = True) -> tuple[BagMetadata, list[FileScan]]:
+    """:func:`reindex`, and what was found in each file (as it was before any rewrite)."""
     directory = Path(directory)
     if not directory.is_dir():
         raise NotADirectoryError(f"{directory} is not a bag directory")
@@ -237,11 +147,9 @@ def reindex(directory: str | os.PathLike, *, recover: bool = True) -> BagMetadat
         raise FileNotFoundError(f"no .mcap files in {directory}")
     scans = []
     for path in paths:
-        scan = scan_summary(path)
-        if scan is None:
-            scan = scan_linear(path)
-            if recover:
-                rewrite(scan)
+        scan = scan_file(path)
+        if recover and not scan.complete:
+            rewrite(scan)
         scans.append(scan)
 
     topics: dict[str, TopicEntry] = {}
@@ -281,4 +189,4 @@ def reindex(directory: str | os.PathLike, *, recover: bool = True) -> BagMetadat
         compression_mode=str(stored.get("compression_mode") or ""),
     )
     write_metadata_file(directory, metadata)
-    return metadata
+    return metadata, scans

@@ -314,6 +314,7 @@ def bag_summary(path_text: str) -> dict:
             }
         )
     topics.sort(key=lambda t: t["name"])  # ros2 bag info's default --sort name
+    readable = check_files(directory, files)
     message_count = int(info.get("message_count", 0) or 0)
     start = _ns(info.get("starting_time"), "nanoseconds_since_epoch")
     duration = _ns(info.get("duration"), "nanoseconds")
@@ -332,6 +333,52 @@ def bag_summary(path_text: str) -> dict:
         "compression_format": str(info.get("compression_format") or ""),
         "compression_mode": str(info.get("compression_mode") or ""),
         "topics": topics,
+        "readable": readable,
+    }
+
+
+def check_files(directory: Path, files: list[str]) -> dict:
+    """What is readable in the bag's files (:func:`lss_bag.integrity.scan_file`: every chunk's CRC,
+    decompression and records), or ``checked: False`` where ``mcap`` is not installed."""
+    try:
+        from lss_bag.integrity import scan_file
+        from lss_bag.storage_mcap import mcap_module
+
+        mcap_module()
+    except ImportError as err:
+        return {"checked": False, "reason": str(err), "files": []}
+    rows = []
+    for name in files:
+        path = directory / name
+        if not path.is_file():
+            rows.append({"path": name, "missing": True, "complete": False, "message_count": 0, "state": "missing"})
+            continue
+        try:
+            scan = scan_file(path)
+        except ImportError as err:  # a chunk compression whose decompressor is not installed
+            return {"checked": False, "reason": str(err), "files": []}
+        except OSError as err:
+            rows.append({"path": name, "missing": True, "complete": False, "message_count": 0, "state": str(err)})
+            continue
+        rows.append(
+            {
+                "path": name,
+                "missing": False,
+                "complete": scan.complete,
+                "message_count": scan.message_count,
+                "summary_message_count": scan.summary_messages,
+                "chunks_readable": scan.chunks_readable,
+                "chunks_damaged": scan.chunks_damaged,
+                "damaged_bytes": scan.damaged_bytes,
+                "damage": [{"offset": d.offset, "length": d.length, "reason": d.reason} for d in scan.damage],
+                "state": "complete" if scan.complete else scan.describe(),
+            }
+        )
+    return {
+        "checked": True,
+        "complete": all(r["complete"] for r in rows),
+        "message_count": sum(r["message_count"] for r in rows),
+        "files": rows,
     }
 
 
@@ -403,7 +450,29 @@ def format_summary(s: dict) -> str:
         out.append("Topic information: ")
     out.append("Service:           0")
     out.append("Service information: ")
+    out += format_readable(s)
     return "\n".join(out)
+
+
+def format_readable(s: dict) -> list[str]:
+    """The ``Readable:`` lines: what the check of every chunk found (not in ``ros2 bag info``)."""
+    check = s.get("readable") or {}
+    label = "Readable:          "
+    if not check.get("checked"):
+        return [label + f"not checked ({check.get('reason', 'no check')})"]
+    count, files = check["message_count"], check["files"]
+    if check["complete"]:
+        return [label + f"{count} messages, {len(files)} file(s) complete (chunk CRCs and decompression checked)"]
+    out = [
+        label + f"{count} of {s['message_count']} messages in metadata.yaml; DAMAGED or INCOMPLETE: "
+        f"`lss bag reindex {s['path']}` keeps the readable ones"
+    ]
+    for row in files:
+        if not row["complete"]:
+            total = row.get("summary_message_count")
+            of = f" of {total}" if total is not None and total != row["message_count"] else ""
+            out.append(" " * INDENT + f"{row['path']}: {row['message_count']}{of} messages readable ({row['state']})")
+    return out
 
 
 def run_info(args) -> int:
@@ -418,29 +487,18 @@ def run_info(args) -> int:
 # ----------------------------------------------------------------- reindex
 
 
-def _has_summary(path: Path) -> bool:
-    """Whether an .mcap file has an intact summary and footer (else reindex rewrites it)."""
-    from mcap.reader import SeekingReader
-
-    try:
-        with open(path, "rb") as handle:
-            summary = SeekingReader(handle).get_summary()
-            return summary is not None and summary.statistics is not None
-    except Exception:
-        return False
-
-
 def run_reindex(args) -> int:
-    from lss_bag import reindex
+    from lss_bag.reindex import reindex_with_report
 
     directory = _bag_directory(args.bag)
     paths = sorted(p for p in directory.glob("*.mcap") if p.is_file())
     if not paths:
         raise InputError(args.bag, ".mcap files", None, "not a bag: no .mcap files in the directory")
     had_metadata = (directory / "metadata.yaml").is_file()
-    complete = {p.name: _has_summary(p) for p in paths}
     try:
-        meta = reindex(directory)
+        meta, scans = reindex_with_report(directory)
+    except ImportError as err:  # mcap (or its zstd/lz4 decompressor) is not installed
+        raise InputError(args.bag, "reindex", None, f"{err}; `lss bag info` works without it") from None
     except (OSError, ValueError) as err:
         raise InputError(args.bag, "reindex", None, f"{type(err).__name__}: {err}") from None
     topics = meta["topics_with_message_count"]
@@ -449,10 +507,19 @@ def run_reindex(args) -> int:
         f"reindexed {directory}: {len(files)} file(s), {len(topics)} topic(s), {meta['message_count']} messages; "
         f"metadata.yaml {'rebuilt' if had_metadata else 'written'}"
     )
-    for f in files:
-        state = "complete" if complete.get(f["path"], True) else "incomplete: rewritten with its readable records"
-        print(f"  {f['path']}: {f['message_count']} messages ({state})")
+    for scan in scans:
+        if scan.complete:
+            print(f"  {scan.path.name}: {scan.message_count} messages (complete)")
+        else:
+            print(f"  {scan.path.name}: {_readable(scan)} ({scan.describe()}): rewritten with its readable records")
     for t in sorted(topics, key=lambda t: t["topic_metadata"]["name"]):
         tm = t["topic_metadata"]
         print(f"  {tm['name']} [{tm['type']}]: {t['message_count']} messages")
     return 0
+
+
+def _readable(scan) -> str:
+    """``N messages readable``, with ``of M`` when the file's summary counts another number."""
+    total = scan.summary_messages
+    of = f" of {total}" if total is not None and total != scan.message_count else ""
+    return f"{scan.message_count}{of} messages readable"

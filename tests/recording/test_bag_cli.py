@@ -100,6 +100,7 @@ def test_info_prints_ros2_bag_info_format(tmp_path, capsys, utc):
         pad + "  QoS: reliable, volatile, depth 10",
         "Service:           0",
         "Service information: ",
+        "Readable:          125 messages, 4 file(s) complete (chunk CRCs and decompression checked)",
     ]
     assert out.split("\n")[:-1] == expected and out.endswith("\n")
 
@@ -146,7 +147,8 @@ def test_reindex_rebuilds_deleted_metadata_and_a_cut_file(tmp_path, capsys):
     lines = out.splitlines()
     assert lines[0] == f"reindexed {bag}: 4 file(s), 2 topic(s), 125 messages; metadata.yaml written"
     assert f"  {wrote['files'][0]}: " in out and "(complete)" in out
-    assert f"  {last.name}: " in out and "(incomplete: rewritten with its readable records)" in out
+    assert f"  {last.name}: " in out and "(incomplete: cut short, no summary and footer" in out
+    assert "): rewritten with its readable records" in out
     assert "  /a/count [std_msgs/msg/Int32]: 25 messages" in lines
     assert "  /b/chatter [std_msgs/msg/String]: 100 messages" in lines
 
