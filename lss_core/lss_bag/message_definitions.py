@@ -17,6 +17,10 @@ resolved with arrays (``T[]``, ``T[N]``, ``T[<=N]``), bounded strings
 (``string<=N``) and constants understood, a type name without a package
 taken from the same package, and ``Header`` meaning ``std_msgs/Header``.
 
+:func:`import_message_class` imports a type's Python module only when the
+ament index lists the type (``share/ament_index/resource_index/rosidl_interfaces/<pkg>``
+under a ROS prefix): a type name advertised by a peer never names a module to import.
+
 The RIHS01 type hash comes from the ``share/<pkg>/msg/<Type>.json`` that
 rosidl installs next to the ``.msg`` (``type_hashes[0].hash_string``).
 """
@@ -32,11 +36,15 @@ from pathlib import Path
 from lss_core.config_paths import ros_prefixes
 
 __all__ = [
+    "AMENT_INTERFACES_INDEX",
     "SEPARATOR",
     "MessageDefinitionNotFound",
+    "MessageTypeNotInstalled",
     "dependencies",
     "find_interface_file",
     "import_message_class",
+    "installed_interfaces",
+    "is_installed_message",
     "message_definition_text",
     "normalize_type_name",
     "search_prefixes",
@@ -44,6 +52,8 @@ __all__ = [
     "type_description_hash",
 ]
 
+#: Where rosidl lists each interface package's interfaces, under a ROS prefix.
+AMENT_INTERFACES_INDEX = Path("share/ament_index/resource_index/rosidl_interfaces")
 #: The line between definitions in a ros2msg schema: exactly 80 ``=``.
 SEPARATOR = "=" * 80
 
@@ -187,9 +197,58 @@ def type_description_hash(type_name: str) -> str:
     return hash_string
 
 
+class MessageTypeNotInstalled(ImportError):
+    """A type name that is not a message of an installed interface package (the ament index)."""
+
+
+def installed_interfaces(package: str) -> frozenset[str] | None:
+    """The interfaces an installed package declares, or None if no ROS prefix lists it.
+
+    ``<prefix>/share/ament_index/resource_index/rosidl_interfaces/<package>``
+    (written by rosidl for every interface package) holds one interface per
+    line, for example ``msg/ControlCommand.msg`` and ``msg/ControlCommand.idl``.
+    The first prefix of :func:`search_prefixes` that lists the package is used
+    (an overlay hides the underlay), as ament_index does. Not cached: a
+    package installed while a recorder runs is found.
+    """
+    if not _TYPE_NAME.match(f"{package}/T"):  # a name that could leave the index directory
+        return None
+    for prefix in search_prefixes():
+        path = prefix / AMENT_INTERFACES_INDEX / package
+        if path.is_file():
+            try:
+                text = path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError):
+                return None
+            return frozenset(line.strip() for line in text.splitlines() if line.strip())
+    return None
+
+
+def is_installed_message(type_name: str) -> bool:
+    """Whether ``pkg/msg/Type`` is a message the ament index lists (``msg/Type.msg`` or ``.idl``)."""
+    try:
+        package, namespace, name = split_type_name(type_name)
+    except ValueError:
+        return False
+    interfaces = installed_interfaces(package)
+    return namespace == "msg" and interfaces is not None and bool({f"msg/{name}.msg", f"msg/{name}.idl"} & interfaces)
+
+
 def import_message_class(type_name: str):
-    """The Python message class: ``importlib.import_module(pkg + '.msg').Type``."""
+    """The Python message class of an installed message type: ``import_module(pkg + '.msg').Type``.
+
+    A type name often comes from a peer on the graph, so nothing is imported
+    unless the ament index lists ``msg/<Type>`` for the package
+    (:func:`is_installed_message`); otherwise :class:`MessageTypeNotInstalled`
+    (an ImportError) is raised before any import.
+    """
     package, namespace, name = split_type_name(type_name)
+    if not is_installed_message(type_name):
+        raise MessageTypeNotInstalled(
+            f"{normalize_type_name(type_name)} is not a message of an installed interface package "
+            f"(no msg/{name} in share/{AMENT_INTERFACES_INDEX.relative_to('share')}/{package} under "
+            f"{', '.join(str(p) for p in search_prefixes())}); nothing was imported"
+        )
     module = importlib.import_module(f"{package}.{namespace}")
     try:
         return getattr(module, name)

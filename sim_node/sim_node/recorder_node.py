@@ -258,11 +258,12 @@ class RecorderNode(Node):
             self._subscribe(name, types[0], publishers)
 
     def _subscribe(self, name: str, type_name: str, publishers) -> None:
+        # Only a message type the ament index lists is imported: the type name comes from a peer.
         try:
             message_class = message_definitions.import_message_class(type_name)
         except (ImportError, ValueError) as err:
             self._ignored.add(name)
-            self.get_logger().warning(f"not recording {name}: cannot import {type_name} ({err})")
+            self._warn_once(name, f"not recording {name}: {type_name} cannot be used ({err})")
             return
         offers = [p.qos_profile for p in publishers]
         try:
