@@ -84,3 +84,36 @@ def test_writing_a_bag_without_mcap_says_what_is_missing(tmp_path):
     )
     assert proc.returncode == 1
     assert "lss_bag needs the 'mcap' package" in proc.stderr
+
+
+def test_lss_bag_info_says_the_files_were_not_checked_without_mcap(tmp_path):
+    pytest.importorskip("mcap")
+    bag = tmp_path / "bag"
+    with lss_bag.Rosbag2McapWriter(bag, compression="none") as writer:
+        writer.add_topic("/x", "std_msgs/msg/String", lss_bag.qos_profiles_yaml([lss_bag.qos_profile_dict(depth=3)]))
+        writer.write("/x", EMPTY_STRING_CDR, 1_000)
+    proc = run_without_mcap(
+        "import sys\nfrom lss_cli.main import main\nsys.exit(main(['bag', 'info', sys.argv[1]]))\n", tmp_path, str(bag)
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "Readable:          not checked (lss_bag needs the 'mcap' package" in proc.stdout
+
+
+def test_lss_bag_reindex_without_mcap_is_a_one_line_error(tmp_path):
+    """Issue 12: `lss bag reindex` without mcap ended in a traceback; now one line and exit 2."""
+    pytest.importorskip("mcap")
+    bag = tmp_path / "bag"
+    with lss_bag.Rosbag2McapWriter(bag, compression="none") as writer:
+        writer.add_topic("/x", "std_msgs/msg/String", lss_bag.qos_profiles_yaml([lss_bag.qos_profile_dict(depth=3)]))
+        writer.write("/x", EMPTY_STRING_CDR, 1_000)
+    (bag / "metadata.yaml").unlink()
+    proc = run_without_mcap(
+        "import sys\nfrom lss_cli.main import main\nsys.exit(main(['bag', 'reindex', sys.argv[1]]))\n",
+        tmp_path,
+        str(bag),
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stdout == "" and "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(bag) in lines[0] and "pip install mcap" in lines[0], proc.stderr
+    assert not (bag / "metadata.yaml").exists()
