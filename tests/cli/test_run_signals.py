@@ -1,0 +1,170 @@
+"""Every signal that ends ``lss run`` ends the whole graph; SIGKILL of ``lss run`` too (PR_SET_PDEATHSIG).
+
+Each test starts a real run (c5, no bag) on a ROS domain of its own with a
+marker in the environment that every process of the run inherits, so the
+test sees the whole graph (lss run, launcher, plant, manager, controllers)
+and kills what is left at the end even when it fails.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+PLAN = """
+plan:
+  name: c5long
+  sequence: c5
+  t_end: 120.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+NO_BAG = ("--no-record", "--no-plots")
+_domains = iter(range(121, 131))
+
+
+def marked(marker: str) -> list:
+    """Live processes whose environment has LSS_TEST_MARKER=marker."""
+    found = []
+    needle = f"LSS_TEST_MARKER={marker}".encode()
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            with open(f"/proc/{entry}/environ", "rb") as f:
+                env = f.read().split(b"\0")
+            with open(f"/proc/{entry}/stat") as f:
+                state = f.read().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if needle in env and state != "Z":
+            found.append(int(entry))
+    return found
+
+
+def wait_gone(pids, timeout: float) -> list:
+    """Block on pidfds until every pid has ended (or ``timeout``); the pids still alive."""
+    fds = {}
+    for pid in pids:
+        with contextlib.suppress(ProcessLookupError):
+            fds[pid] = os.pidfd_open(pid)
+    end = time.monotonic() + timeout
+    try:
+        poller = select.poll()
+        for fd in fds.values():
+            poller.register(fd, select.POLLIN)
+        alive = set(fds)
+        while alive and time.monotonic() < end:
+            for fd, _ in poller.poll(max(1, int(1000 * (end - time.monotonic())))):
+                poller.unregister(fd)
+                alive -= {p for p, f in fds.items() if f == fd}
+        return sorted(p for p in alive if p in marked_cache(p))
+    finally:
+        for fd in fds.values():
+            os.close(fd)
+
+
+def marked_cache(pid) -> set:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return set() if f.read().rsplit(")", 1)[1].split()[0] == "Z" else {pid}
+    except OSError:
+        return set()
+
+
+def wait_for_line(path: Path, text: str, proc, timeout: float) -> None:
+    """Wait until ``text`` is in the file (a log the run writes); fails if the run ended first."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if path.is_file() and text in path.read_text(errors="replace"):
+            return
+        assert proc.poll() is None, f"lss run ended ({proc.returncode}) before {text!r}:\n{proc.stdout.read()}"
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(0.2)  # wakes at once if lss run ends
+    raise AssertionError(f"{text!r} not in {path} after {timeout} s")
+
+
+@pytest.fixture()
+def run_graph(tmp_path, isolated_db):
+    """Start ``lss run`` of a 120 s c5 run; yields (proc, out, marker); kills every marked process at the end."""
+    marker = uuid.uuid4().hex
+    started = []
+
+    def start():
+        plan = tmp_path / "c5long.yaml"
+        plan.write_text(PLAN)
+        out = tmp_path / "run"
+        env = {
+            **os.environ,
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "ROS_DOMAIN_ID": str(next(_domains)),
+            "LSS_DATABASE": str(isolated_db),
+            "LSS_TEST_MARKER": marker,
+        }
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan), "--out", str(out), *NO_BAG],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        started.append(proc)
+        wait_for_line(out / "launch.log", "started controller 5", proc, 120)
+        wait_for_line(out / "launch.log", "process started with pid", proc, 5)
+        return proc, out, marker
+
+    yield start
+    for pid in marked(marker):
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    for proc in started:
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(10)
+    assert wait_gone(marked(marker), 10) == []
+
+
+def test_sigkill_of_lss_run_ends_the_whole_graph(run_graph):
+    proc, out, marker = run_graph()
+    graph = marked(marker)
+    assert len(graph) >= 1 + 1 + 2 + 5  # lss run, launcher, plant, manager, 5 controllers
+    t0 = time.monotonic()
+    proc.kill()
+    proc.wait(5)
+    left = wait_gone(marked(marker), 20)
+    took = time.monotonic() - t0
+    assert left == [], f"still running {took:.1f} s after SIGKILL of lss run: {left}"
+    print(f"graph gone {took:.2f} s after SIGKILL of lss run")
+    assert "shutting down" in (out / "launch.log").read_text()  # in order, not killed
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)])
+def test_a_signal_ends_the_graph_in_order_with_a_partial_summary(run_graph, sig, code):
+    proc, out, marker = run_graph()
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    assert proc.wait(30) == code
+    left = wait_gone(marked(marker), 15)
+    took = time.monotonic() - t0
+    assert left == [], f"still running {took:.1f} s after {sig.name}: {left}"
+    print(f"graph gone {took:.2f} s after {sig.name}")
+    text = proc.stdout.read()
+    assert f"interrupted by {sig.name}" in text
+    assert "partial" in text and "did not finish" not in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exit_code"] == code and summary["interrupted"] == sig.name and not summary["clean"]
+    assert summary["partial"] is True
+    log = (out / "launch.log").read_text()
+    assert "shutting down" in log and "escalating" not in log
