@@ -11,8 +11,10 @@ as a child process with the matching parameters and forwards one SIGINT to
 it on Ctrl-C (or SIGTERM/SIGHUP); the recorder finalizes the bag and its exit
 code is returned. ``info`` prints what ``ros2 bag info`` prints (rosbag2
 Jazzy's ``format_bag_meta_data``), read from ``metadata.yaml``, plus one QoS
-line per topic. ``reindex`` rebuilds ``metadata.yaml`` from the ``.mcap``
-files (:func:`lss_bag.reindex`).
+line per topic and a ``Readable:`` line: what a check of every chunk of the
+``.mcap`` files found (:func:`lss_bag.integrity.scan_file`). ``reindex`` rebuilds ``metadata.yaml`` from the ``.mcap``
+files (:func:`lss_bag.reindex`), keeping every readable message of a damaged or
+cut file, and says per file how many messages are readable and what is damaged.
 """
 
 from __future__ import annotations
@@ -102,19 +104,30 @@ def register(subparsers) -> None:
         help="summary of a bag (as ros2 bag info), with each topic's QoS",
         description="Print a bag's summary from its metadata.yaml in the format of `ros2 bag info` (Jazzy), plus "
         "the offered QoS of each topic (reliability, durability, then 'depth N' for keep_last history or 'history "
-        "NAME' for any other: keep_all, system_default, unknown). Start and End are in local time.",
+        "NAME' for any other: keep_all, system_default, unknown). Start and End are in local time. A last "
+        "'Readable:' line says how many messages the .mcap files really hold: every chunk's CRC, decompression and "
+        "records are checked, and damaged or cut files are listed with their readable messages, lost chunks and "
+        "unreadable bytes (repair them with `lss bag reindex`).",
     )
     info.add_argument("bag", metavar="DIR", help="bag directory")
     info.add_argument(
         "--json", action="store_true", help="print the summary as JSON (times in ns since the epoch, sizes in bytes)"
+    )
+    info.add_argument(
+        "--no-check",
+        action="store_true",
+        help="do not read the .mcap files (by default every chunk's CRC, decompression and records are checked and "
+        "the 'Readable:' line says how many messages are readable; about 1 s per 25 MB)",
     )
     info.set_defaults(func=run_info)
 
     rx = sub.add_parser(
         "reindex",
         help="rebuild metadata.yaml from the .mcap files (as ros2 bag reindex)",
-        description="Rebuild DIR/metadata.yaml from DIR/*.mcap, for example after the recorder was killed. A file "
-        "without its summary (cut by a SIGKILL) is rewritten, atomically, with every record still readable.",
+        description="Rebuild DIR/metadata.yaml from DIR/*.mcap, for example after the recorder was killed. Every "
+        "chunk is checked (CRC, decompression, records); after a damaged range reading resumes at the next valid "
+        "chunk. A file that is cut short (no summary) or damaged is rewritten, atomically, with every readable "
+        "message, and the output says how many messages are readable and how many chunks and bytes were lost.",
     )
     rx.add_argument("bag", metavar="DIR", help="bag directory")
     rx.set_defaults(func=run_reindex)
@@ -280,7 +293,7 @@ def _qos_list(topic_metadata: dict) -> list:
     return [q for q in value if isinstance(q, dict)] if isinstance(value, list) else []
 
 
-def bag_summary(path_text: str) -> dict:
+def bag_summary(path_text: str, *, check: bool = True) -> dict:
     """Everything ``lss bag info`` shows, as plain data (``--json``)."""
     directory, info = load_metadata(path_text)
     files = [str(p) for p in info.get("relative_file_paths") or []]
@@ -314,7 +327,7 @@ def bag_summary(path_text: str) -> dict:
             }
         )
     topics.sort(key=lambda t: t["name"])  # ros2 bag info's default --sort name
-    readable = check_files(directory, files)
+    readable = check_files(directory, files) if check else {"checked": False, "reason": "--no-check", "files": []}
     message_count = int(info.get("message_count", 0) or 0)
     start = _ns(info.get("starting_time"), "nanoseconds_since_epoch")
     duration = _ns(info.get("duration"), "nanoseconds")
@@ -476,7 +489,7 @@ def format_readable(s: dict) -> list[str]:
 
 
 def run_info(args) -> int:
-    summary = bag_summary(args.bag)
+    summary = bag_summary(args.bag, check=not getattr(args, "no_check", False))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -132,6 +132,9 @@ def test_zeroed_middle_is_reported_and_reindex_keeps_every_readable_message(tmp_
     assert readable["checked"] and not readable["complete"] and readable["message_count"] == len(kept)
     assert readable["files"][0]["chunks_damaged"] == hit
 
+    code, out, _ = run_lss(capsys, "bag", "info", str(bag), "--no-check")
+    assert "Readable:          not checked (--no-check)" in out
+
     code, out, err = run_lss(capsys, "bag", "reindex", str(bag))
     assert code == 0, err
     assert f"1 topic(s), {len(kept)} messages; metadata.yaml rebuilt" in out.splitlines()[0]
