@@ -4,9 +4,12 @@
   and their version-9 YAML dump, :func:`read_metadata`;
 - :mod:`.storage_mcap`: one ``.mcap`` file, written in chunks (:class:`~.storage_mcap.McapStorage`);
 - :mod:`.writer`: :class:`Rosbag2McapWriter`, the bag front (topics, files, splitting);
-- :mod:`.reindex`: :func:`reindex`, rebuilding ``metadata.yaml`` and repairing cut files;
+- :mod:`.integrity`: :func:`~.integrity.scan_file`, what is readable in an ``.mcap`` file (every chunk's
+  CRC, decompression and records checked; reading resumes after a damaged range);
+- :mod:`.reindex`: :func:`reindex`, rebuilding ``metadata.yaml`` and repairing cut or damaged files;
 - :mod:`.message_definitions`: ros2msg schema texts and RIHS01 type hashes
-  from the installed ``share/<pkg>/msg`` files (no ROS needed).
+  from the installed ``share/<pkg>/msg`` files (no ROS needed), and message
+  classes imported only for types the ament index lists.
 
 The ``recorder`` rclpy node is :mod:`sim_node.recorder_node`. Importing this
 package does not import ``mcap``: it is needed only to read or write a file.
