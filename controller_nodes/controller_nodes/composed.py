@@ -18,7 +18,7 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from controller_nodes.controller_node import ControllerNode, controller_parameters
-from lss_ros import ros_graph
+from lss_ros import message_auth, ros_graph
 from lss_ros.node_parameters import declare_parameters
 from lss_ros.node_runtime import run_node
 
@@ -38,7 +38,11 @@ class ControllerContainer(Node):
         self.hosted: dict[int, ControllerNode] = {}
         self.pending: list[int] = []
         self.topic_subs: dict[int, object] = {}
+        #: The newest authentic measurement seen on each topic: a controller hosted later (a substructure
+        #: just attached) gets it at once, as a node of its own would from the topic's transient-local history.
+        self.latest: dict[int, object] = {}
         self.done = Future()
+        self.signer = message_auth.node_signer()
         self.create_subscription(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, ros_graph.qos_profiles()["assembly_state"]
         )
@@ -69,13 +73,23 @@ class ControllerContainer(Node):
                     )
             if self.executor_ref is not None:
                 self.executor_ref.add_node(node)
+            for j in node.reads:
+                if j in self.latest:
+                    node.on_measurement(j, self.latest[j], checked=True)
             self.get_logger().info(f"hosting controller {i}")
 
     def _dispatch(self, j: int, msg) -> None:
+        """Hand topic j's measurement to the controllers that read it; its MAC is checked once, here."""
+        authentic = message_auth.authentic(self.signer, msg)
+        if authentic and (j not in self.latest or msg.step >= self.latest[j].step):
+            self.latest[j] = msg
         for i in (j - 1, j, j + 1):
             node = self.hosted.get(i)
             if node is not None:
-                node.on_measurement(j, msg)
+                if authentic:
+                    node.on_measurement(j, msg, checked=True)
+                else:
+                    node._refuse("measurement")
 
     def on_shutdown(self) -> None:
         for node in self.hosted.values():

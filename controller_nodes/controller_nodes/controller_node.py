@@ -24,7 +24,7 @@ from lss_core.control.base import POSITIONS
 from lss_core.control.consensus_pd import PAPER_GAINS
 from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
 from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
-from lss_ros import ros_graph
+from lss_ros import message_auth, ros_graph
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 
@@ -106,6 +106,9 @@ class ControllerNode(Node):
             raise ValueError(
                 f"node {self.get_fully_qualified_name()}: parameter substructure must be set to a 1-based index"
             )
+        self.signer = message_auth.node_signer(self.get_logger())
+        #: Messages refused because their MAC is not the run's (a peer on the domain, not the run's plant/manager).
+        self.rejected_unauthenticated = 0
         self.sync = StepSynchroniser(self.index)
         self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
@@ -146,15 +149,30 @@ class ControllerNode(Node):
                 self.qos["measurement"],
             )
 
+    def _refuse(self, what: str) -> None:
+        self.rejected_unauthenticated += 1
+        if self.rejected_unauthenticated == 1:
+            self.get_logger().warning(f"refused an unauthenticated {what} (counted from now on)")
+
     def _on_state(self, msg: AssemblyState) -> None:
-        substructures = {int(s.index): list(s.neighbours) for s in msg.substructures}
+        if not message_auth.authentic(self.signer, msg):
+            self._refuse("assembly state")
+            return
+        substructures = {int(s.index): [int(j) for j in s.neighbours] for s in msg.substructures}
+        problem = self.sync.state_problem(int(msg.stage), substructures)
+        if problem is not None:
+            self.get_logger().error(f"assembly state refused: {problem}")
+            return
         ready, refused = self.sync.on_state(int(msg.stage), substructures)
         if refused:
             self.get_logger().error(f"neighbours {refused} are not adjacent in the chain: ignored")
         self._answer(ready)
 
-    def on_measurement(self, j: int, msg: SubstructureMeasurement) -> None:
-        """A step-k measurement of substructure j (own or a neighbour's)."""
+    def on_measurement(self, j: int, msg: SubstructureMeasurement, checked: bool = False) -> None:
+        """A step-k measurement of substructure j (own or a neighbour's); ``checked``: its MAC was verified."""
+        if msg.substructure != j or not (checked or message_auth.authentic(self.signer, msg)):
+            self._refuse("measurement")
+            return
         self._answer(self.sync.on_measurement(j, msg.step, msg.y, msg.ydot, msg.stage, msg.header.stamp))
 
     def _answer(self, ready) -> None:
@@ -166,7 +184,7 @@ class ControllerNode(Node):
             msg.header.stamp = inputs.stamp
             msg.substructure, msg.step, msg.law = self.index, inputs.step, law.name
             msg.u = float(law.compute(inputs.own, list(inputs.neighbours), inputs.position))
-            self.pub.publish(msg)
+            self.pub.publish(message_auth.sign(self.signer, msg))
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).
@@ -178,6 +196,9 @@ class ControllerNode(Node):
         """
         strict = request.strictness == SwitchControlLaw.Request.STRICT
         response.ok, response.effective_step = False, 0
+        if not message_auth.authentic(self.signer, request):
+            response.message = "refused: the request is not signed with the run's key"
+            return response
         if request.substructure not in (0, self.index):
             response.message = f"this is the controller of substructure {self.index}, not {request.substructure}"
             return response

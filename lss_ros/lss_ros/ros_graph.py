@@ -69,6 +69,12 @@ def qos_profiles():
         reader that matches late (a controller started for a new
         substructure, a neighbour that just subscribed) still gets the
         step's message, so no step waits on discovery.
+    ``control_reader``
+        The plant's reader of a control topic: RELIABLE, TRANSIENT_LOCAL,
+        KEEP_ALL. A flood of foreign messages on the topic cannot push the
+        real controller's command out of the reader's history (KEEP_LAST
+        would drop the oldest); a reliable writer that outruns the plant is
+        held back by the unacknowledged samples instead.
     ``assembly_state``
         RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: latched, so a controller that
         starts late still learns the structure and its neighbours.
@@ -89,7 +95,13 @@ def qos_profiles():
         )
 
     lockstep = profile(1000, DurabilityPolicy.TRANSIENT_LOCAL)
+    keep_all = QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
     return {
+        "control_reader": keep_all,
         "measurement": lockstep,
         "control": lockstep,
         "step_ack": lockstep,

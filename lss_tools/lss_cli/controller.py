@@ -36,6 +36,13 @@ def register(subparsers) -> None:
     )
     sw.add_argument("--timeout", type=float, default=5.0, help="wall s to wait for the controller (default 5)")
     sw.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run (default $ROS_DOMAIN_ID)")
+    sw.add_argument(
+        "--key",
+        metavar="FILE",
+        default=None,
+        help="the run's key file (DIR/run.key of `lss run`; default $LSS_RUN_KEY_FILE): the controller refuses "
+        "an unsigned switch in an authenticated run",
+    )
     sw.set_defaults(func=run_switch)
 
 
@@ -120,7 +127,8 @@ def run_switch(args) -> int:
     from lss_msgs.srv import SwitchControlLaw
     from rclpy.executors import SingleThreadedExecutor
 
-    from lss_ros import ros_graph
+    from lss_core.auth import KEY_FILE_ENV, RunKey, Signer
+    from lss_ros import message_auth, ros_graph
 
     params = {}
     for item in args.param:
@@ -131,6 +139,10 @@ def run_switch(args) -> int:
             raise InputError("--param", key, item, "must be name=number") from None
         if not sep:
             raise InputError("--param", key, item, "must be name=number")
+    try:
+        key = RunKey.from_file(args.key) if args.key else RunKey.from_environment()
+    except ValueError as exc:
+        raise InputError("--key", "key", args.key or os.environ.get(KEY_FILE_ENV), str(exc)) from None
     ctx, node = _context(args.domain)
     try:
         client = node.create_client(SwitchControlLaw, ros_graph.switch_law_service(args.substructure))
@@ -152,6 +164,7 @@ def run_switch(args) -> int:
         )
         req.param_names, req.param_values = list(params), [params[k] for k in params]
         req.timeout.sec = int(args.timeout)
+        message_auth.sign(Signer(key), req)
         future = client.call_async(req)
         ex.spin_until_future_complete(future, timeout_sec=max(0.1, deadline - time.monotonic()))
         res = future.result()

@@ -8,3 +8,4 @@ float64[] y                 # m, sensor-frame centroid z of substructures 1..N
 float64[] ydot              # m/s
 float64[] tip_z             # m, tip-frame centroid z
 float64[] u_applied         # N, U of step k-1 as applied over the last step (N values, 0 at k = 0)
+uint8[16] mac               # HMAC-SHA256 (first 16 bytes) under the run key (lss_core.auth); zeros: unauthenticated run

@@ -4,3 +4,4 @@
 std_msgs/Header header      # stamp = simulation time of the acknowledged step
 uint64 step                 # the step acknowledged
 bool finish                 # true: the plan is complete, end the run after this step
+uint8[16] mac               # HMAC-SHA256 (first 16 bytes) under the run key (lss_core.auth); zeros: unauthenticated run

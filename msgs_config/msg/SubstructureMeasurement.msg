@@ -8,3 +8,4 @@ float64 y                   # m, z displacement of the sensor-frame centroid
 float64 ydot                # m/s, z velocity of the sensor-frame centroid
 float64 tip_z               # m, z displacement of the tip-frame centroid
 float64 tip_zdot            # m/s, z velocity of the tip-frame centroid
+uint8[16] mac               # HMAC-SHA256 (first 16 bytes) under the run key (lss_core.auth); zeros: unauthenticated run

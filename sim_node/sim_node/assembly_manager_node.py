@@ -43,7 +43,7 @@ from lss_core.lockstep.run_state import (
     StartPlant,
 )
 from lss_core.plan import load_plan
-from lss_ros import ros_graph
+from lss_ros import message_auth, ros_graph
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 
@@ -87,6 +87,8 @@ class AssemblyManagerNode(Node):
         self.plan = load_plan(self.p["plan"], sequences=self.db.sequence)
         self.lengths = {s.type_name: self.db.load_model(s.type_name).length for s in self.plan.stages}
         self.run = RunStateMachine(self.plan)
+        self.signer = message_auth.node_signer(self.get_logger())
+        self.rejected_unauthenticated = 0
         self.qos = ros_graph.qos_profiles()
         self.state_pub = self.create_publisher(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.qos["assembly_state"]
@@ -123,10 +125,10 @@ class AssemblyManagerNode(Node):
     def _do(self, actions) -> None:
         for action in actions:
             if isinstance(action, AppendType):
-                req = AppendSubstructure.Request(type_name=action.type_name)
+                req = message_auth.sign(self.signer, AppendSubstructure.Request(type_name=action.type_name))
                 self.append_client.call_async(req).add_done_callback(self._append_answered)
             elif isinstance(action, PublishState):
-                self.state_pub.publish(self._state_msg(action.finished))
+                self.state_pub.publish(message_auth.sign(self.signer, self._state_msg(action.finished)))
             elif isinstance(action, StartControllers):
                 for i in action.substructures:
                     self._start_controller(i)
@@ -134,13 +136,13 @@ class AssemblyManagerNode(Node):
                 self.swap_queue.extend((sw, action.step) for sw in action.swaps)
                 self._send_ready_swaps()
             elif isinstance(action, StartPlant):
-                req = ManagerControl.Request(command="start")
+                req = message_auth.sign(self.signer, ManagerControl.Request(command="start"))
                 self.plant_client.call_async(req).add_done_callback(self._plant_started)
             elif isinstance(action, Ack):
                 out = StepAck(step=action.step, finish=action.finish)
                 if action.stamp is not None:
                     out.header.stamp = action.stamp
-                self.ack_pub.publish(out)
+                self.ack_pub.publish(message_auth.sign(self.signer, out))
             elif isinstance(action, EndRun):
                 self._end(action)
             elif isinstance(action, Log):
@@ -281,6 +283,9 @@ class AssemblyManagerNode(Node):
         return True
 
     def _on_step(self, msg: PlantStep) -> None:
+        if not message_auth.authentic(self.signer, msg):
+            self.rejected_unauthenticated += 1
+            return
         self._do(self.run.step(msg.step, msg.y, msg.u_applied, msg.header.stamp))
 
     # -- scripted law swaps -----------------------------------------------------
@@ -297,6 +302,7 @@ class AssemblyManagerNode(Node):
             )
             req.param_names = list((sw.params or {}).keys())
             req.param_values = [float(v) for v in (sw.params or {}).values()]
+            message_auth.sign(self.signer, req)
             client.call_async(req).add_done_callback(lambda fut, sw=sw, step=step: self._swap_done(fut, sw, step))
 
     def _swap_done(self, future, sw, step: int) -> None:
@@ -320,13 +326,19 @@ class AssemblyManagerNode(Node):
         if not self.swap_queue and self.swaps_in_flight == 0:
             self._do(self.run.swaps_done())
 
+    def _plant_control(self, command: str) -> None:
+        req = message_auth.sign(self.signer, ManagerControl.Request(command=command))
+        self.plant_client.call_async(req)
+
     def _on_control(self, request, response):
-        if request.command == "stop":
+        if not message_auth.authentic(self.signer, request):
+            response.ok, response.message = False, "refused: the request is not signed with the run's key"
+        elif request.command == "stop":
             response.ok, response.message = True, "stopping"
-            self.plant_client.call_async(ManagerControl.Request(command="stop"))
+            self._plant_control("stop")
             self._do(self.run.stop_requested())
         elif request.command in ("pause", "resume"):
-            self.plant_client.call_async(ManagerControl.Request(command=request.command))
+            self._plant_control(request.command)
             response.ok, response.message = True, f"{request.command} sent to the plant"
         else:
             response.ok, response.message = False, f"unknown command {request.command!r} (stop, pause, resume)"

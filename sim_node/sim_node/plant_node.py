@@ -34,7 +34,8 @@ from lss_core import defaults
 from lss_core.dynamics.simulation import StructureSimulator
 from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
 from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
-from lss_ros import ros_graph
+from lss_ros import message_auth, ros_graph
+from lss_ros.cdr import DecodeError, decode_control_command
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 from sim_node.visualization_markers import truss_marker_array_cdr
@@ -126,6 +127,7 @@ class PlantNode(Node):
             self.p["gate_on_manager"],
             self.free_running,
         )
+        self.signer = message_auth.node_signer(self.get_logger())
         self.loads = self._disturbance()
         self._db = None
         self.sim: StructureSimulator | None = None
@@ -196,6 +198,9 @@ class PlantNode(Node):
 
     # -- services -------------------------------------------------------------------
     def _on_append(self, request, response):
+        if not message_auth.authentic(self.signer, request):
+            response.ok, response.message = False, "refused: the request is not signed with the run's key"
+            return response
         if self.finished:
             response.ok, response.message = False, "the run is over"
             return response
@@ -218,7 +223,9 @@ class PlantNode(Node):
     def _on_control(self, request, response):
         cmd = request.command
         response.ok = True
-        if self.finished:
+        if not message_auth.authentic(self.signer, request):
+            response.ok, response.message = False, "refused: the request is not signed with the run's key"
+        elif self.finished:
             response.ok, response.message = cmd == "stop", f"the run is over (stopped at step {self.k})"
         elif cmd == "start":
             if self.sim is None:
@@ -258,12 +265,14 @@ class PlantNode(Node):
         self.meas_pubs.append(
             self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"])
         )
+        # Raw CDR, decoded by hand: a flood of foreign messages costs a few microseconds each (lss_ros.cdr).
         self.cmd_subs.append(
             self.create_subscription(
                 ControlCommand,
                 ros_graph.control_topic(i),
-                lambda msg, i=i: self._on_command(i, msg),
-                self._qos["control"],
+                lambda data, i=i: self._on_command(i, data),
+                self._qos["control_reader"],
+                raw=True,
             )
         )
 
@@ -294,21 +303,27 @@ class PlantNode(Node):
             u_applied=(self.gate.u_last if k else np.zeros(n)).tolist(),
         )
         step.header.stamp = stamp
-        self.step_pub.publish(step)
+        self.step_pub.publish(message_auth.sign(self.signer, step))
         for i in range(n):
             msg = SubstructureMeasurement()
             msg.header.stamp = stamp
             msg.stage, msg.substructure, msg.step = n, i + 1, k
             msg.y, msg.ydot = float(out.y[i]), float(out.ydot[i])
             msg.tip_z, msg.tip_zdot = float(out.tip_z[i]), float(out.tip_zdot[i])
-            self.meas_pubs[i].publish(msg)
+            self.meas_pubs[i].publish(message_auth.sign(self.signer, msg))
         if self.viz_every and k % self.viz_every == 0:
             # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
             self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], stamp))
         self._try_advance()
 
-    def _on_command(self, i: int, msg: ControlCommand) -> None:
-        verdict, recovered = self.gate.offer_command(i, msg.substructure, msg.step, msg.u)
+    def _on_command(self, i: int, data: bytes) -> None:
+        try:
+            msg = decode_control_command(data)
+        except DecodeError:
+            self.gate.offer_command(i, 0, 0, 0.0, authentic=False)  # counted as unauthenticated
+            return
+        authentic = message_auth.command_authentic(self.signer, msg)
+        verdict, recovered = self.gate.offer_command(i, msg.substructure, msg.step, msg.u, authentic)
         if recovered:
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
             self.get_logger().info(f"controller {i} answers again at step {self.k}")
@@ -316,7 +331,7 @@ class PlantNode(Node):
             self._try_advance()
 
     def _on_ack(self, msg: StepAck) -> None:
-        if self.gate.offer_ack(msg.step, msg.finish):
+        if self.gate.offer_ack(msg.step, msg.finish, message_auth.authentic(self.signer, msg)):
             self._try_advance()
 
     def _try_advance(self) -> None:

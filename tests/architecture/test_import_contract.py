@@ -52,7 +52,7 @@ ALLOWED = {
     "lss_core": ({"lss_core"}, {"numpy", "scipy", "yaml", "pydantic"}),
     "lss_bag": ({"lss_core", "lss_bag"}, {"yaml", "mcap", "zstandard", "lz4", "numpy"}),
     "lss_launch": ({"lss_core", "lss_launch"}, {"yaml", "lark"}),
-    "lss_ros": ({"lss_core", "lss_ros"}, ROS - {"lss_msgs"}),
+    "lss_ros": ({"lss_core", "lss_ros", "lss_msgs"}, ROS | {"numpy"}),
     "controller_nodes": ({"lss_core", "lss_ros", "lss_msgs", "controller_nodes"}, ROS | {"numpy"}),
     "sim_node": ({"lss_core", "lss_bag", "lss_ros", "lss_msgs", "controller_nodes", "sim_node"}, ROS | {"numpy"}),
     "lss_plots": ({"lss_core", "lss_bag", "lss_ros", "lss_plots"}, None),

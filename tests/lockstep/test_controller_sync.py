@@ -35,8 +35,8 @@ def test_an_older_or_foreign_assembly_state_is_ignored_and_non_adjacent_neighbou
     assert s.on_state(2, {1: [2], 2: [1]}) == ([], [])
     assert s.stage == 3 and s.neighbours == [1, 3]
     assert s.on_state(4, {1: [2], 3: [2]}) == ([], [])  # does not list substructure 2
-    _, refused = s.on_state(5, {2: [1, 3, 7], 1: [2], 3: [2]})
-    assert refused == [7] and s.neighbours == [1, 3]
+    _, refused = s.on_state(4, {1: [2], 2: [1, 3, 4], 3: [2], 4: [2]})  # 4 is attached but not adjacent
+    assert refused == [4] and s.neighbours == [1, 3]
 
 
 def test_a_late_starter_answers_the_newest_step_only():

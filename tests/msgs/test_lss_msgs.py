@@ -39,6 +39,7 @@ MESSAGES = {
         ("ydot", "float64"),
         ("tip_z", "float64"),
         ("tip_zdot", "float64"),
+        ("mac", "uint8[16]"),
     ],
     "ControlCommand": [
         ("header", "std_msgs/Header"),
@@ -46,6 +47,7 @@ MESSAGES = {
         ("step", "uint64"),
         ("u", "float64"),
         ("law", "string"),
+        ("mac", "uint8[16]"),
     ],
     "SubstructureInfo": [
         ("index", "uint32"),
@@ -61,11 +63,13 @@ MESSAGES = {
         ("stage_started_at", "float64"),
         ("plan", "string"),
         ("finished", "bool"),
+        ("mac", "uint8[16]"),
     ],
     "StepAck": [
         ("header", "std_msgs/Header"),
         ("step", "uint64"),
         ("finish", "bool"),
+        ("mac", "uint8[16]"),
     ],
     "PlantStep": [
         ("header", "std_msgs/Header"),
@@ -75,16 +79,17 @@ MESSAGES = {
         ("ydot", "float64[]"),
         ("tip_z", "float64[]"),
         ("u_applied", "float64[]"),
+        ("mac", "uint8[16]"),
     ],
 }
 
 SERVICES = {
     "AppendSubstructure": (
-        [("type_name", "string")],
+        [("type_name", "string"), ("mac", "uint8[16]")],
         [("ok", "bool"), ("message", "string"), ("stage", "uint32"), ("step", "uint64")],
     ),
     "ManagerControl": (
-        [("command", "string")],
+        [("command", "string"), ("mac", "uint8[16]")],
         [("ok", "bool"), ("message", "string")],
     ),
     "SwitchControlLaw": (
@@ -96,6 +101,7 @@ SERVICES = {
             ("strictness", "int32"),
             ("timeout", "builtin_interfaces/Duration"),
             ("at_step", "uint64"),
+            ("mac", "uint8[16]"),
         ],
         [("ok", "bool"), ("message", "string"), ("effective_step", "uint64")],
     ),

@@ -62,7 +62,7 @@ class StepSynchroniser:
         substructure, or of an older stage than the one known, is ignored.
         """
         mine = substructures.get(self.index)
-        if mine is None or stage < self.stage:
+        if mine is None or self.state_problem(stage, substructures) is not None:
             return [], []
         self.stage = stage
         self.n_present = len(substructures)
@@ -73,6 +73,24 @@ class StepSynchroniser:
         for step in sorted(self._buffer):
             ready.extend(self._try(step))
         return ready, refused
+
+    def state_problem(self, stage: int, substructures: dict[int, list[int]]) -> str | None:
+        """Why an assembly state cannot be the run's next one, or None.
+
+        Stages only grow; a state lists substructures 1..stage, each with
+        neighbours that are attached and list it back.
+        """
+        if stage < self.stage:
+            return f"stage {stage} is older than the stage {self.stage} known"
+        if stage < self.n_present:
+            return f"stage {stage} lists fewer substructures than the {self.n_present} known"
+        if sorted(substructures) != list(range(1, stage + 1)):
+            return f"stage {stage} must list substructures 1..{stage}, not {sorted(substructures)}"
+        for i, neighbours in substructures.items():
+            for j in neighbours:
+                if j not in substructures or i not in substructures[j] or j == i:
+                    return f"substructure {i} lists neighbour {j}, which does not list it back"
+        return None
 
     def on_measurement(self, j: int, step: int, y: float, ydot: float, stage: int, stamp=None) -> list[StepInputs]:
         """Substructure ``j``'s measurement of ``step``; returns the step if it is now complete."""

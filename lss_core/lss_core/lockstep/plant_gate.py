@@ -37,6 +37,8 @@ class Verdict(enum.Enum):
     ACCEPTED = "accepted"
     #: Between control steps, or a step not (or no longer) waited for: dropped without counting.
     IGNORED = "ignored"
+    #: Its MAC is not the run's (lss_core.auth): from a peer that is not the run's controller.
+    REJECTED_UNAUTHENTICATED = "rejected_unauthenticated"
     REJECTED_SUBSTRUCTURE = "rejected_substructure"
     REJECTED_NONFINITE = "rejected_nonfinite"
     REJECTED_STALE = "rejected_stale"
@@ -44,7 +46,15 @@ class Verdict(enum.Enum):
 
 
 #: Counter names, as reported on /diagnostics.
-COUNTERS = ("rejected_nonfinite", "rejected_substructure", "rejected_stale", "rejected_future", "timeouts", "steps")
+COUNTERS = (
+    "rejected_unauthenticated",
+    "rejected_nonfinite",
+    "rejected_substructure",
+    "rejected_stale",
+    "rejected_future",
+    "timeouts",
+    "steps",
+)
 
 
 @dataclass(frozen=True)
@@ -142,11 +152,17 @@ class LockstepGate:
             if not self.is_control_step(k):
                 self.u[:] = self.u_last
 
-    def offer_command(self, topic_index: int, substructure: int, step: int, u: float) -> tuple[Verdict, bool]:
+    def offer_command(
+        self, topic_index: int, substructure: int, step: int, u: float, authentic: bool = True
+    ) -> tuple[Verdict, bool]:
         """A command from the control topic of 1-based ``topic_index`` claiming ``substructure``, ``step``, ``u`` (N).
 
-        Returns the verdict and whether a lost controller answered again.
+        ``authentic``: its MAC is the run's. Returns the verdict and whether a
+        lost controller answered again. Nothing but an accepted command
+        changes the step.
         """
+        if not authentic:
+            return self._count(Verdict.REJECTED_UNAUTHENTICATED), False
         idx = topic_index - 1
         if substructure != topic_index or not 0 <= idx < self.n:
             return self._count(Verdict.REJECTED_SUBSTRUCTURE), False
@@ -171,8 +187,11 @@ class LockstepGate:
         self.lost[idx] = False
         return Verdict.ACCEPTED, recovered
 
-    def offer_ack(self, step: int, finish: bool) -> bool:
+    def offer_ack(self, step: int, finish: bool, authentic: bool = True) -> bool:
         """The manager's ack of ``step`` (``finish``: end the run after it); True when it is the current step's."""
+        if not authentic:
+            self._count(Verdict.REJECTED_UNAUTHENTICATED)
+            return False
         if self.free_running:
             self.finish_requested = self.finish_requested or finish  # not paced by acks
             return False

@@ -1,0 +1,149 @@
+"""Per-run message authentication: only the run's own nodes can change its physics.
+
+Fast DDS from PyPI has no DDS-Security plugins, so the run authenticates at
+the application level. ``lss run`` creates a random key for the run
+(:meth:`RunKey.generate`, written to a file readable by the user only) and
+hands the file's path to every process it starts through the environment
+variable :data:`KEY_FILE_ENV`, outside DDS. Every message that can change
+what is integrated (measurements, commands, acks, plant steps, the assembly
+state) and every request that changes the run (append, start/pause/stop,
+law switches) carries a MAC: the first :data:`MAC_BYTES` bytes of
+HMAC-SHA256 under the run key over the message's kind and fields, encoded
+canonically (:func:`canonical`). A receiver recomputes it and rejects (and
+counts) what does not match; a peer without the key cannot make a valid
+message, and a replayed one is stale (the step is part of the MAC).
+
+Without a key (a node started by hand, or by ``ros2 launch`` without the
+variable) nothing is signed or checked and the node says so at start-up.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import math
+import os
+import secrets
+import struct
+from pathlib import Path
+
+#: Environment variable that holds the path of the run's key file.
+KEY_FILE_ENV = "LSS_RUN_KEY_FILE"
+#: Bytes of the HMAC-SHA256 kept in a message (128 bits).
+MAC_BYTES = 16
+KEY_BYTES = 32
+#: The MAC field of an unsigned message.
+NO_MAC = bytes(MAC_BYTES)
+
+
+def canonical(kind: str, fields) -> bytes:
+    """A byte string that identifies ``kind`` and ``fields`` (ints, floats, bools, strings, sequences).
+
+    Each value is tagged with its type and packed at fixed width (int64,
+    IEEE double, length-prefixed UTF-8), so two different tuples never
+    encode the same; floats compare bit for bit (NaN has one encoding).
+    """
+    out = [_str(kind)]
+    for value in fields:
+        out.append(_value(value))
+    return b"".join(out)
+
+
+def _str(text: str) -> bytes:
+    data = str(text).encode("utf-8")
+    return b"s" + struct.pack("<I", len(data)) + data
+
+
+def _value(value) -> bytes:
+    if isinstance(value, bool):
+        return b"b1" if value else b"b0"
+    if isinstance(value, int):
+        return b"i" + struct.pack("<q", value)
+    if isinstance(value, float):
+        return b"f" + struct.pack("<d", math.nan if math.isnan(value) else value)
+    if isinstance(value, str):
+        return _str(value)
+    if isinstance(value, (bytes, bytearray)):
+        return b"y" + struct.pack("<I", len(value)) + bytes(value)
+    try:
+        items = list(value)
+    except TypeError:
+        raise TypeError(f"cannot authenticate a value of type {type(value).__name__}") from None
+    return b"l" + struct.pack("<I", len(items)) + b"".join(_value(_plain(v)) for v in items)
+
+
+def _plain(v):
+    """NumPy scalars and message array items as Python numbers."""
+    if isinstance(v, (bool, int, float, str, bytes, bytearray)):
+        return v
+    if hasattr(v, "item"):
+        return v.item()
+    return v
+
+
+class RunKey:
+    """The secret of one run; signs and checks MACs."""
+
+    def __init__(self, key: bytes) -> None:
+        if len(key) != KEY_BYTES:
+            raise ValueError(f"a run key has {KEY_BYTES} bytes, not {len(key)}")
+        self._key = bytes(key)
+
+    @classmethod
+    def generate(cls) -> RunKey:
+        return cls(secrets.token_bytes(KEY_BYTES))
+
+    @classmethod
+    def from_file(cls, path) -> RunKey:
+        """Read a key file written by :meth:`write` (hex text, one line)."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="ascii").strip()
+            key = bytes.fromhex(text)
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise ValueError(f"{path}: not a readable run key file ({exc})") from None
+        return cls(key)
+
+    @classmethod
+    def from_environment(cls, environ=None) -> RunKey | None:
+        """The key named by ``$LSS_RUN_KEY_FILE``, or None when the variable is unset or empty."""
+        path = (environ if environ is not None else os.environ).get(KEY_FILE_ENV, "")
+        return cls.from_file(path) if path else None
+
+    def write(self, path) -> Path:
+        """Write the key as hex to ``path``, readable and writable by the owner only (mode 0600)."""
+        path = Path(path)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w", encoding="ascii") as out:
+            out.write(self._key.hex() + "\n")
+        os.chmod(path, 0o600)
+        return path
+
+    def mac(self, kind: str, *fields) -> bytes:
+        """The MAC of a message of ``kind`` with ``fields`` (:data:`MAC_BYTES` bytes)."""
+        return hmac.new(self._key, canonical(kind, fields), hashlib.sha256).digest()[:MAC_BYTES]
+
+    def verify(self, mac, kind: str, *fields) -> bool:
+        """Whether ``mac`` (bytes or a sequence of ints) is the MAC of ``kind`` and ``fields``."""
+        try:
+            given = bytes(mac)
+        except (TypeError, ValueError):
+            return False
+        return len(given) == MAC_BYTES and hmac.compare_digest(given, self.mac(kind, *fields))
+
+
+class Signer:
+    """A node's view of authentication: the run key, or none (unauthenticated run)."""
+
+    def __init__(self, key: RunKey | None) -> None:
+        self.key = key
+
+    @property
+    def enabled(self) -> bool:
+        return self.key is not None
+
+    def mac(self, kind: str, *fields) -> bytes:
+        return self.key.mac(kind, *fields) if self.key is not None else NO_MAC
+
+    def verify(self, mac, kind: str, *fields) -> bool:
+        return True if self.key is None else self.key.verify(mac, kind, *fields)
