@@ -46,22 +46,11 @@ def _lss_run(tmp_path, domain, isolated_db, plan_text, *extra):
     return proc, out
 
 
-def _wait_for(path, text, timeout=90):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if path.is_file() and text in path.read_text():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"{text!r} not in {path}")
-
-
 def _wait_for_steps(domain, steps=200, timeout=120):
     """Until the run has stepped past ``steps`` (watched through the measurement topics)."""
     col = Collector(domain, 1)
     try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and col.latest_step() < steps:
-            time.sleep(0.1)
+        col.wait_for_step(steps, timeout)
         assert col.latest_step() >= steps
     finally:
         col.close()
@@ -173,9 +162,12 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
                 if msg is not None:
                     pub.publish(msg)
                     sent += 1
-            time.sleep(0.01)
+            # Garbage again once the plant has published the next step (or, while none comes, after
+            # at most 0.2 s: the processes may have ended).
+            with col.changed:
+                col.changed.wait_for(lambda k=k: col.latest_step() > k, 0.2)
         assert [p.poll() for p in procs] == [0, 0]
-        time.sleep(0.3)
+        col.wait_for_run_end(tmp_path / "s.json", final_status=True)
     finally:
         col.close()
         rogue.destroy_node()

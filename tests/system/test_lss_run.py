@@ -7,7 +7,9 @@ import subprocess
 import sys
 import time
 
+from collector import Collector
 from conftest import ros_env
+from waiting import wait_for_file, wait_for_processes_gone
 
 C5_SHORT = """
 plan:
@@ -42,27 +44,28 @@ def processes_in_domain(domain: int) -> list:
 def test_ctrl_c_ends_every_process_of_a_run(tmp_path, domain, isolated_db):
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "lss_cli.main", "run", "--plan", "c10", "--out", str(out), "--no-record"],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-    )
-    log = out / "launch.log"
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and not (log.is_file() and "started controller 10" in log.read_text()):
-        time.sleep(0.2)
-    assert "started controller 10" in log.read_text()
-    time.sleep(1.0)
+    col = Collector(domain, 10)
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "lss_cli.main", "run", "--plan", "c10", "--out", str(out), "--no-record"],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )
+        log = out / "launch.log"
+        wait_for_file(log, "started controller 10", 90)
+        assert "started controller 10" in log.read_text()
+        # The run is under way: the last controller started has answered a step.
+        col.wait_for(lambda: col.has_command_from(10), 60, "a command from controller 10")
+    finally:
+        col.close()
     before = processes_in_domain(domain)
     assert len(before) >= 1 + 1 + 2 + 10  # lss run, launcher, plant + manager, controllers
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     proc.wait(30)
     assert time.monotonic() - t0 < 15
-    deadline = time.monotonic() + 10
-    while processes_in_domain(domain) and time.monotonic() < deadline:
-        time.sleep(0.2)
+    wait_for_processes_gone(lambda: processes_in_domain(domain), 10, "the end of every process of the run")
     assert processes_in_domain(domain) == []
     text = log.read_text()
     assert "SIGINT" in text or "shutting down" in text
@@ -190,17 +193,18 @@ def test_every_process_of_a_run_stays_on_loopback(tmp_path, domain, isolated_db)
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
     )
+    col = Collector(domain, 5)
     try:
         log = out / "launch.log"
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (log.is_file() and "started controller 5" in log.read_text()):
-            time.sleep(0.2)
-        time.sleep(1.0)
+        wait_for_file(log, "started controller 5", 60)
+        # The run is under way: the last controller started has answered a step.
+        col.wait_for(lambda: col.has_command_from(5), 60, "a command from controller 5")
         pids = [p for p in processes_in_domain(domain) if p != proc.pid]
         assert len(pids) >= 8
         for pid in pids:
             with open(f"/proc/{pid}/environ", "rb") as f:
                 assert b"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST" in f.read().split(b"\0"), pid
     finally:
+        col.close()
         proc.send_signal(signal.SIGINT)
         proc.wait(30)

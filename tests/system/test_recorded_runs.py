@@ -4,11 +4,11 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 from conftest import ros_env
 from test_faults import _pid_of, _wait_for_steps
 from test_lss_run import processes_in_domain
+from waiting import wait_for_processes_gone
 
 C18 = """
 plan:
@@ -110,7 +110,5 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_reads_after_reindex(tmp_pat
             if con.topic == "/lss/substructure_1/measurement":
                 first.append(reader.deserialize(raw, con.msgtype).step)
     assert len(first) > 100 and first[:10] == list(range(10))
-    deadline = time.monotonic() + 10
-    while processes_in_domain(domain) and time.monotonic() < deadline:
-        time.sleep(0.2)
+    wait_for_processes_gone(lambda: processes_in_domain(domain), 10, "the end of every process of the run")
     assert processes_in_domain(domain) == []
