@@ -18,7 +18,10 @@ class ParameterSpec:
     """One parameter: name, default (its type fixes the parameter type), description, checks.
 
     ``choices`` restricts a string; ``low``/``high`` bound a number
-    (inclusive); ``check`` returns an error text or None.
+    (inclusive); ``check`` returns an error text or None. Parameters are
+    read-only by default: a node reads them once, so ``ros2 param set``
+    must refuse a change rather than report a success that has no effect
+    (laws change through ``switch_law``, the run through its plan).
     """
 
     name: str
@@ -27,7 +30,7 @@ class ParameterSpec:
     choices: Sequence[str] | None = None
     low: float | None = None
     high: float | None = None
-    read_only: bool = False
+    read_only: bool = True
     check: Callable[[Any], str | None] | None = None
 
     def problem(self, value) -> str | None:
@@ -46,6 +49,7 @@ class ParameterSpec:
 def declare_parameters(node, specs: Sequence[ParameterSpec]) -> dict:
     """Declare ``specs`` on ``node``; return {name: value}; raise ValueError on a bad value."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
     by_name = {s.name: s for s in specs}
     for s in specs:
@@ -68,7 +72,15 @@ def declare_parameters(node, specs: Sequence[ParameterSpec]) -> dict:
                     to_value=int(s.high if s.high is not None else 2**62),
                 )
             ]
-        node.declare_parameter(s.name, s.default, desc)
+        try:
+            node.declare_parameter(s.name, s.default, desc)
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            # rclpy refuses an override outside the descriptor's range before our check runs:
+            # report it the same way (one line naming node, parameter and value), not as a traceback.
+            override = getattr(node, "_parameter_overrides", {}).get(s.name)
+            value = override.value if override is not None else None
+            problem = s.problem(value) if value is not None else None
+            raise ValueError(f"node {node.get_fully_qualified_name()}: parameter {problem or exc}") from None
 
     def on_set(params):
         for p in params:
