@@ -30,8 +30,8 @@ class ScheduleDecision:
 class AssemblySchedule:
     """Stage bookkeeping of one run of ``plan``.
 
-    Without a ``stage_end`` rule, stage i is present from the first step
-    with t_k ≥ its start time and the run ends at t_end. With a rule, the
+    Without a ``stage_end`` rule, stage i is present from its start step
+    (:func:`lss_core.plan.step_of_time`, the rule swaps use too) and the run ends at t_end. With a rule, the
     next stage is attached at the boundary after the rule ends the current
     one, and the run ends when the last stage ends (or at t_end).
     """
@@ -49,7 +49,7 @@ class AssemblySchedule:
         if self.plan.stage_end is not None:
             stages = self.plan.stages[:1]
         else:
-            stages = [s for s in self.plan.stages if s.start <= 0.0]
+            stages = [s for s in self.plan.stages if s.step(self.plan.h) == 0]
         self._attached(len(stages), 0.0)
         return [s.type_name for s in stages]
 
@@ -78,7 +78,7 @@ class AssemblySchedule:
             return ScheduleDecision(append=(nxt,))
         if k >= plan.n_steps:
             return ScheduleDecision(finish=True)
-        due = [s.type_name for s in plan.stages[self.n_attached :] if s.start <= t_next]
+        due = [s.type_name for s in plan.stages[self.n_attached :] if s.step(plan.h) <= k + 1]
         self._attached(len(due), t_next)
         return ScheduleDecision(append=tuple(due))
 
