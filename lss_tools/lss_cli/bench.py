@@ -246,10 +246,25 @@ def per_step_rows(sizes, steps: int, repeats: int, opensees_note: str | None) ->
     return rows
 
 
-def _worker_mdma(n: int, steps: int, repeats: int) -> dict:
-    """In a fresh process: build, factor and step MDMA at N; its peak RSS."""
+def _peak_rss_bytes() -> int:
+    """This process's peak resident set size, bytes.
+
+    VmHWM of /proc/self/status: getrusage's ru_maxrss survives execve on
+    Linux, so a child started by a big parent would report the parent's peak.
+    """
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
     import resource
 
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
+
+
+def _worker_mdma(n: int, steps: int, repeats: int) -> dict:
+    """In a fresh process: build, factor and step MDMA at N; its peak RSS."""
     import numpy as np
 
     from lss_core.dynamics.assembly import build_structure
@@ -264,7 +279,7 @@ def _worker_mdma(n: int, steps: int, repeats: int) -> dict:
     ms = _best_step_ms(integ, f, steps, repeats)
     rq, _ = integ.constraint_residuals()
     peak = float(np.abs(integ.q).max())
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
+    rss = _peak_rss_bytes()
     return {
         "n": n,
         "dof": integ.structure.n_dof,
@@ -348,7 +363,7 @@ def append_rows(sizes, repeats: int, db, tdma_max: int) -> list[dict]:
 STEPS_RE = re.compile(r"(\d+(?:\.\d+)?) steps/s after start-up")
 
 
-def distributed_rows(sizes, deploys, database: str | None, t_end: float = 4.0) -> list[dict]:
+def distributed_rows(sizes, deploys, database: str | None, t_end: float = 10.0) -> list[dict]:
     """``lss run --no-record`` of an N-substructure closed loop; the plant's steps/s."""
     rows = []
     lss = [str(Path(sys.executable).with_name("lss"))]

@@ -54,8 +54,16 @@ def run(args) -> int:
     models = [cache.setdefault(t, db.load_model(t)) if t not in cache else cache[t] for t in types]
     result = []
     for n in stages:
-        freqs = natural_frequencies(models[:n], args.count, args.method, args.mass)
-        result.append({"stage": n, "frequencies_hz": [float(f) for f in freqs]})
+        check: dict = {}
+        freqs = natural_frequencies(models[:n], args.count, args.method, args.mass, check=check)
+        result.append(
+            {
+                "stage": n,
+                "frequencies_hz": [float(f) for f in freqs],
+                # The eigensolver's own values against the reported Rayleigh quotients (docs: modal.py).
+                "eigensolver_rel_gap": check.get("max_rel_gap"),
+            }
+        )
     if args.json:
         print(json.dumps({"method": args.method, "mass": args.mass, "stages": result}))
     else:
@@ -63,4 +71,11 @@ def run(args) -> int:
         print("stage  " + "  ".join(f"f{i + 1:<10d}" for i in range(args.count)))
         for row in result:
             print(f"{row['stage']:5d}  " + "  ".join(f"{f:<11.6g}" for f in row["frequencies_hz"]))
+        worst = max(result, key=lambda r: r["eigensolver_rel_gap"] or 0.0)
+        if (worst["eigensolver_rel_gap"] or 0.0) > 1e-6:
+            print(
+                f"note: at stage {worst['stage']} the eigensolver's own frequencies differ from the Rayleigh "
+                f"quotients (strain energy summed rod by rod) by up to {worst['eigensolver_rel_gap']:.1e}; "
+                "the quotients are reported"
+            )
     return 0

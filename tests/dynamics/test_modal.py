@@ -46,3 +46,20 @@ def test_lumped_mass_lowers_the_frequencies(truss_bay13):
     c = natural_frequencies([truss_bay13] * 2, 6, "mdma", "consistent")
     lumped = natural_frequencies([truss_bay13] * 2, 6, "mdma", "lumped")
     assert np.all(lumped < c)
+
+
+def test_first_frequency_at_stage_1000_follows_the_cantilever_law():
+    """f1 ∝ 1/L² from stage 100 to 1000: 2.86e-6 Hz, found by shift-invert plus the Rayleigh quotient.
+
+    The eigensolver's own value is far off there (its operator K⁻¹ is conditioned ~1e19);
+    the quotient of its mode must not be.
+    """
+    from lss_core.dynamics.truss import build_truss_model, truss_bay13_spec
+
+    model = build_truss_model("truss_bay13", truss_bay13_spec())
+    f100 = natural_frequencies([model] * 100, 1)[0]
+    check = {}
+    f1000 = natural_frequencies([model] * 1000, 1, check=check)[0]
+    assert abs(f1000 / f100 - 0.01) < 1e-4 * 0.01
+    assert 2.8e-6 < f1000 < 2.9e-6
+    assert check["max_rel_gap"] > 1e-3  # the quotient is what makes it right

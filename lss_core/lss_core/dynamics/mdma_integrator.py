@@ -175,16 +175,34 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
     # A step's predictor and updates are then a few products of that stack with 3 x 3
     # coefficient matrices, not a dozen passes over separate vectors (at N = 18 each
     # NumPy call costs about as much as the arithmetic it does).
+    # The stack lives in the first 3 rows of a (5, capacity) buffer: the step writes its
+    # 5-row product into a fresh buffer of the same capacity, and an append fills spare
+    # columns in place (a copy only when the capacity doubles), so attaching stage N does
+    # not copy the state of the N - 1 before it.
     def _set_state_row(self, row: int, value) -> None:
         value = np.asarray(value, dtype=np.float64).reshape(-1)
         x = self.__dict__.get("_x")
         if x is None or x.shape[1] != value.size:
-            grown = np.zeros((3, value.size))
+            buf = np.zeros((5, max(16, value.size)))
             if x is not None:
                 m = min(x.shape[1], value.size)
-                grown[:, :m] = x[:, :m]
-            self._x = x = grown
-        x[row] = value
+                buf[:3, :m] = x[:, :m]
+            self._buf, self._x = buf, buf[:3, : value.size]
+        self._x[row] = value
+
+    def _grow_state(self, new: np.ndarray) -> None:
+        """Append columns (3, k) to the state stack; amortised O(k)."""
+        n, k = self._x.shape[1], new.shape[1]
+        buf = self._buf
+        if n + k > buf.shape[1] or self._x.base is not buf:
+            cap = max(buf.shape[1], 16)
+            while cap < n + k:
+                cap *= 2
+            grown = np.empty((5, cap))
+            grown[:3, :n] = self._x
+            self._buf = buf = grown
+        buf[:3, n : n + k] = new
+        self._x = buf[:3, : n + k]
 
     q = property(lambda self: self._x[0], lambda self, v: self._set_state_row(0, v), doc="q, (n_dof,), m")
     v = property(lambda self: self._x[1], lambda self, v: self._set_state_row(1, v), doc="q̇, (n_dof,), m/s")
@@ -225,7 +243,10 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         if self._pred_n != self.layout.n_dof:
             self._step_coefficients()
             self._pred_n = self.layout.n_dof
-        r = self._pred @ self._x  # rows: q̂, v̂, q̂/(βh²) [, y', -αm a / w_M]
+        n = self._x.shape[1]
+        buf = np.empty((5, self._buf.shape[1]))  # fresh: arrays handed out before the step stay valid
+        r = buf[: self._pred.shape[0], :n]
+        np.matmul(self._pred, self._x, out=r)  # rows: q̂, v̂, q̂/(βh²) [, y', -αm a / w_M]
         forces = np.asarray(forces, dtype=np.float64)
         op = self._fused
         if op is not None:
@@ -240,7 +261,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         x = r[:3]
         x[:2] += self._upd * a_new  # q = q̂ + β h² a', v = v̂ + γ h a'
         x[2] = a_new
-        self._x = x
+        self._buf, self._x = buf, x
         c_new, c_old = self._lam_c
         self.lam = c_new * lam_alpha - c_old * self.lam
         self.step_index += 1
@@ -318,7 +339,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         # One copy of the state stack; a of the new block is a placeholder until initialize().
         new = np.zeros((3, model.n_dof))
         new[0], new[1] = q_new.ravel(), v_new.ravel()
-        self._x = np.concatenate([self._x, new], axis=1)
+        self._grow_state(new)
         self.lam = np.concatenate([self.lam, np.zeros(self.structure.n_multipliers - self.lam.size)])
         t3 = clock()
         self.layout.sync()

@@ -28,13 +28,27 @@ from lss_core.dynamics.tdma import build_tdma
 DENSE_LIMIT = 600
 
 
+#: Shift of the shift-invert solve, rad²/s². The pencil is positive definite (the first
+#: root frame is fixed), so σ = 0 is admissible and is the nearest point to the lowest
+#: modes. Any positive σ near ω1² would not help: at N = 1000 ω1² ≈ 3e-10 rad²/s² lies
+#: below the precision of the factor of K itself (ε ‖K‖ / m ≈ 1e-9), so the factorisation
+#: cannot tell it from 0; what resolves ω1 is the Rayleigh quotient below.
+SHIFT = 0.0
+#: ARPACK's relative tolerance on the eigenvalues 1/(ω² - σ) of the inverted operator. Tighter
+#: than what the factor of K delivers for soft modes, on purpose: the eigenvectors must be
+#: as good as the factor allows, since the Rayleigh quotient's error is their error squared.
+TOLERANCE = 1e-12
+
+
 def _lowest(k, m, count: int):
     """Lowest ``count`` eigenpairs of the pencil (k, m) by shift-invert ARPACK, ascending.
 
     The start vector is fixed, so results are reproducible.
     """
     v0 = np.linspace(1.0, 2.0, k.shape[0])
-    vals, vecs = spla.eigsh(sp.csc_matrix(k), k=count, M=sp.csc_matrix(m), sigma=0.0, which="LM", tol=0.0, v0=v0)
+    vals, vecs = spla.eigsh(
+        sp.csc_matrix(k), k=count, M=sp.csc_matrix(m), sigma=SHIFT, which="LM", tol=TOLERANCE, v0=v0
+    )
     order = np.argsort(vals)
     return vals[order], vecs[:, order]
 
@@ -67,14 +81,24 @@ def rod_strain_energy_x2(node_xyz, rods, axial_stiffness, u) -> np.ndarray:
 
 
 def _refined_mdma(models, st, vecs) -> np.ndarray:
-    """Rayleigh quotients 2U / (φᵀ M φ) of MDMA modes, U summed rod by rod."""
+    """Rayleigh quotients 2U / (φᵀ M φ) of MDMA modes, U summed rod by rod.
+
+    Blocks of one type are evaluated together: the modes' displacements of
+    all of them as one (n_blocks, d, n_modes) array (no loop over blocks).
+    """
     phi = vecs[: st.n_dof]
     twice_u = np.zeros(phi.shape[1])
+    by_model: dict[int, list] = {}
     for blk in st.blocks:
-        p = blk.model.parameters
-        twice_u += rod_strain_energy_x2(
-            blk.model.node_xyz, np.asarray(blk.model.rods), p["youngs_modulus"] * p["area"], phi[blk.dofs]
-        )
+        by_model.setdefault(id(blk.model), []).append(blk)
+    for blocks in by_model.values():
+        model = blocks[0].model
+        p = model.parameters
+        idx = np.array([b.dof_offset for b in blocks])[:, None] + np.arange(model.n_dof)
+        u = phi[idx]  # (n_blocks, d, n_modes)
+        u = np.moveaxis(u, 0, 1).reshape(model.n_dof, -1)  # each block's modes side by side
+        per = rod_strain_energy_x2(model.node_xyz, np.asarray(model.rods), p["youngs_modulus"] * p["area"], u)
+        twice_u += per.reshape(len(blocks), -1).sum(axis=0)
     return twice_u / np.einsum("im,im->m", phi, st.mass_matrix() @ phi)
 
 
@@ -101,13 +125,21 @@ def natural_frequencies(
     method: str = "mdma",
     mass: str = "consistent",
     refine: bool = True,
+    check: dict | None = None,
 ) -> np.ndarray:
     """Lowest ``count`` natural frequencies (Hz) of the stage made of ``models``, ascending.
 
     With ``refine`` (rod models), each ω² is the Rayleigh quotient of its
     mode with the strain energy summed rod by rod: the eigensolvers' round-off
     on the soft, long structure (~1e-8 relative at 18 stages, from products
-    with the assembled K) drops to ~1e-12.
+    with the assembled K) drops to ~1e-12. At 1000 stages the eigensolver's
+    own ω1² is ~13 % off (its operator is K⁻¹, conditioned ~1e19), while the
+    Rayleigh quotient of its mode follows the Euler-Bernoulli 1/L² law to
+    ~1e-5: the mode is good to ~sqrt of that, and the quotient's error is
+    the square of the mode's.
+
+    ``check``, if given, receives ``solver_hz`` (the eigensolver's values,
+    same order) and ``max_rel_gap`` = max |f_solver - f| / f.
     """
     if method == "mdma":
         st = build_structure(models, mass)
@@ -117,14 +149,22 @@ def natural_frequencies(
         solve = _lowest_dense if k.shape[0] <= DENSE_LIMIT else _lowest
         omega2, vecs = solve(k, m, count)
         vecs = basis @ vecs
+        solver = omega2
         if refine and _is_rod_model(models):
             omega2 = _refined_mdma(models, st, vecs)
     elif method == "tdma":
         model = build_tdma(models, mass)
         solve = _lowest_dense if model.n_dof <= DENSE_LIMIT else _lowest
         omega2, vecs = solve(model.stiffness, model.mass, count)
+        solver = omega2
         if refine:
             omega2 = _refined_tdma(model, vecs)
     else:
         raise ValueError(f"method {method!r} not one of ('mdma', 'tdma')")
-    return np.sort(np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * np.pi))
+    hz = np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * np.pi)
+    order = np.argsort(hz)
+    if check is not None:
+        solver_hz = (np.sqrt(np.maximum(solver, 0.0)) / (2.0 * np.pi))[order]
+        check["solver_hz"] = solver_hz
+        check["max_rel_gap"] = float(np.max(np.abs(solver_hz - hz[order]) / hz[order]))
+    return hz[order]
