@@ -432,14 +432,31 @@ class GraphMonitor:
 
 def bag_state(bag: Path) -> str | None:
     """None if the bag is complete, else what is wrong with it."""
-    from lss_cli.bag import _has_summary
+    try:
+        return _bag_problem(bag)
+    except Exception as exc:  # the summary must come whatever the bag holds
+        return f"could not be checked ({type(exc).__name__}: {exc})"
 
+
+def _finalized(path: Path) -> bool:
+    """Whether an .mcap file has its summary and footer (a recorder that closed it)."""
+    from mcap.reader import SeekingReader
+
+    try:
+        with open(path, "rb") as handle:
+            summary = SeekingReader(handle).get_summary()
+            return summary is not None and summary.statistics is not None
+    except Exception:
+        return False
+
+
+def _bag_problem(bag: Path) -> str | None:
     if not bag.is_dir():
         return "no bag was written"
     mcaps = sorted(bag.glob("*.mcap"))
     if not mcaps:
         return "the bag has no .mcap file"
-    broken = [p.name for p in mcaps if not _has_summary(p)]
+    broken = [p.name for p in mcaps if not _finalized(p)]
     if broken:
         return f"{', '.join(broken)} not finalized (the recorder did not close the bag)"
     if not (bag / "metadata.yaml").is_file():
@@ -481,6 +498,16 @@ def _tail(path: Path, lines: int = 5) -> list:
         return path.read_bytes()[-4000:].decode("utf-8", "replace").splitlines()[-lines:]
     except OSError:
         return []
+
+
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted, or "-" when it is missing."""
+    if value is None:
+        return "-"
+    try:
+        return format(value, spec)
+    except (TypeError, ValueError):
+        return str(value)
 
 
 def _free_bytes(path: Path) -> int | None:
@@ -716,14 +743,17 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
             f"t = 0 .. {t_end or 0:g} s, {summary['steps'] or 0} steps"
         )
     else:
-        settle = ", ".join("-" if s is None else f"{s:.2f}" for s in summary["settling_times_s"])
+        settle = ", ".join(_fmt(s, ".2f") for s in summary.get("settling_times_s") or [])
         _say(
-            f"{summary['plan']} ({args.deploy}): {summary['stages']} substructures, t = 0 .. {summary['t_end_s']:g} s, "
-            f"{summary['steps']} steps"
+            f"{summary.get('plan')} ({args.deploy}): {summary.get('stages')} substructures, "
+            f"t = 0 .. {_fmt(t_end, 'g')} s, {_fmt(summary['steps'], 'd')} steps"
         )
-        _say(f"  stage start times (s): {', '.join(f'{t:g}' for t in summary['stage_start_times_s'])}")
+        _say(f"  stage start times (s): {', '.join(_fmt(t, 'g') for t in summary.get('stage_start_times_s') or [])}")
         _say(f"  settling times (s):    {settle}")
-        _say(f"  peak control force {summary['peak_control_force_n']:.6g} N, peak |y| {summary['peak_y_m']:.6g} m")
+        _say(
+            f"  peak control force {_fmt(summary.get('peak_control_force_n'), '.6g')} N, "
+            f"peak |y| {_fmt(summary.get('peak_y_m'), '.6g')} m"
+        )
     _say(f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor'] or 0:.1f} -> {out}")
     for line in failures:
         _say(f"  FAILED: {line}")
