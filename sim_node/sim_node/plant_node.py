@@ -317,13 +317,14 @@ class PlantNode(Node):
         self._try_advance()
 
     def _on_command(self, i: int, data: bytes) -> None:
+        now = time.monotonic()
         try:
             msg = decode_control_command(data)
         except DecodeError:
-            self.gate.offer_command(i, 0, 0, 0.0, authentic=False)  # counted as unauthenticated
+            self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
             return
         authentic = message_auth.command_authentic(self.signer, msg)
-        verdict, recovered = self.gate.offer_command(i, msg.substructure, msg.step, msg.u, authentic)
+        verdict, recovered = self.gate.offer_command(i, msg.substructure, msg.step, msg.u, authentic, now)
         if recovered:
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
             self.get_logger().info(f"controller {i} answers again at step {self.k}")
@@ -331,7 +332,7 @@ class PlantNode(Node):
             self._try_advance()
 
     def _on_ack(self, msg: StepAck) -> None:
-        if self.gate.offer_ack(msg.step, msg.finish, message_auth.authentic(self.signer, msg)):
+        if self.gate.offer_ack(msg.step, msg.finish, message_auth.authentic(self.signer, msg), time.monotonic()):
             self._try_advance()
 
     def _try_advance(self) -> None:

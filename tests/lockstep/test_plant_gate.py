@@ -144,3 +144,24 @@ def test_commands_that_arrive_while_the_plant_is_paused_still_count_for_the_step
 def test_a_bad_policy_is_refused():
     with pytest.raises(ValueError, match="timeout policy 'later'"):
         LockstepGate(policy="later")
+
+
+def test_a_flood_of_rejected_messages_holds_the_timeout_off_but_not_forever():
+    """A real command queued behind a flood is waited for; the wait is bounded by FLOOD_WAIT_FACTOR."""
+    from lss_core.lockstep.plant_gate import FLOOD_WAIT_FACTOR
+
+    g = gate(n=1, command_timeout=1.0, startup_timeout=1.0)
+    for t in np.arange(0.0, 3.0, 0.01):  # 3 s of forged traffic, one message every 10 ms
+        g.offer_command(1, 1, 0, 5.0, authentic=False, now=float(t))
+    assert g.expire(3.0) == []  # 3 s waited, but the plant was never quiet for 1 s
+    assert g.offer_command(1, 1, 0, 0.25, now=3.0)[0] is Verdict.ACCEPTED  # the real command, at last
+    g2 = gate(n=1, command_timeout=1.0, startup_timeout=1.0)
+    g2.offer_command(1, 1, 0, 5.0, authentic=False, now=0.5)
+    assert g2.expire(1.4) == [] and len(g2.expire(1.5)) == 1  # 1 s of quiet after the last rejection
+    g3 = gate(n=1, command_timeout=1.0, startup_timeout=1.0)
+    for t in np.arange(0.0, FLOOD_WAIT_FACTOR + 1, 0.1):
+        g3.offer_command(1, 1, 0, 5.0, authentic=False, now=float(t))
+        events = g3.expire(float(t))
+        if events:
+            break
+    assert events and events[0].waited >= FLOOD_WAIT_FACTOR  # a dead controller under a flood is substituted

@@ -16,7 +16,8 @@ class Collector:
     so a test waits for a message with ``wait_for`` instead of for a fixed time.
     """
 
-    def __init__(self, domain: int, n: int):
+    def __init__(self, domain: int, n: int, key=None):
+        """``key``: the run's ``lss_core.auth.RunKey``; messages without its MAC are counted in ``foreign``, not kept."""
         import rclpy
         from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
         from rclpy.context import Context
@@ -36,6 +37,10 @@ class Collector:
             reliability=qos["measurement"].reliability,
             durability=qos["measurement"].durability,
         )
+        from lss_core.auth import Signer
+
+        self.signer = Signer(key)
+        self.foreign = 0
         self.measurements = {}
         self.commands = {}
         self.duplicates = defaultdict(int)
@@ -66,7 +71,18 @@ class Collector:
             except Exception:
                 break
 
+    def _authentic(self, m) -> bool:
+        from lss_ros import message_auth
+
+        if message_auth.authentic(self.signer, m):
+            return True
+        with self.lock:
+            self.foreign += 1
+        return False
+
     def _on_meas(self, m):
+        if not self._authentic(m):
+            return
         with self.lock:
             key = (m.step, m.substructure)
             if key in self.measurements:
@@ -76,6 +92,8 @@ class Collector:
             self.changed.notify_all()
 
     def _on_cmd(self, c):
+        if not self._authentic(c):
+            return
         with self.lock:
             key = (c.step, c.substructure)
             if key in self.commands:
@@ -84,6 +102,8 @@ class Collector:
             self.changed.notify_all()
 
     def _on_state(self, s):
+        if not self._authentic(s):
+            return
         with self.lock:
             self.states.append(s)
             self.changed.notify_all()

@@ -112,16 +112,21 @@ def test_distributed_c5_equals_the_offline_closed_loop(tmp_path, domain, process
     assert abs(summary["peak_control_force_n"] - np.abs(offline.u).max()) <= 1e-9
 
 
-def test_a_substructure_appended_mid_run_gets_its_controller_and_neighbours(tmp_path, domain, processes, isolated_db):
-    _plan, offline, col, summary = _run(tmp_path, domain, processes, GROW, "process", isolated_db)
+@pytest.mark.parametrize("deploy", ["process", "composed"])
+def test_a_substructure_appended_mid_run_gets_its_controller_and_neighbours(
+    tmp_path, domain, processes, isolated_db, deploy
+):
+    """A growing plan equals the offline loop in every deployment, without a stall at an append (issue 12 item 19)."""
+    _plan, offline, col, summary = _run(tmp_path, domain, processes, GROW, deploy, isolated_db)
+    assert "no command from controller" not in _logs(tmp_path)
     assert list(offline.stage_start_step) == [0, 51, 102]
     _assert_equal_to_offline(offline, col)
     # The neighbour lists grew with the structure, ending with a chain of three.
     last = col.states[-1]
     assert last.stage == 3 and [list(s.neighbours) for s in last.substructures] == [[2], [1, 3], [2]]
     assert summary["stage_start_times_s"] == pytest.approx([0.0, 0.51, 1.02])
-    # Every process is gone after the run, the manager's controllers included.
-    assert not pids_alive([int(x) for x in _controller_pids(tmp_path)])
+    if deploy == "process":  # every process is gone after the run, the manager's controllers included
+        assert not pids_alive([int(x) for x in _controller_pids(tmp_path)])
 
 
 def _controller_pids(tmp_path):

@@ -15,6 +15,14 @@ policy (:meth:`LockstepGate.expire`): ``hold_last`` (U of the previous step),
 not wait for it (its substitute is applied at once) until it answers a step
 again (*recovered*).
 
+A flood of rejected messages (a peer on the domain, a broken node) can
+hold a real command up in the plant's queue. A timeout therefore counts
+*quiet* time only: the wait restarts after every rejected message, so
+substitutes are applied only once the plant has had ``command_timeout`` of
+quiet without the command, or after :data:`FLOOD_WAIT_FACTOR` times the
+timeout in all. A flood can slow a run down; it cannot change what is
+integrated.
+
 Between control steps (``control_every`` > 1) the last command is held and
 nobody is waited for. In free-running mode nothing is waited for: the newest
 command of each substructure is applied.
@@ -44,6 +52,9 @@ class Verdict(enum.Enum):
     REJECTED_STALE = "rejected_stale"
     REJECTED_FUTURE = "rejected_future"
 
+
+#: Under a flood of rejected messages a wait lasts at most this many timeouts.
+FLOOD_WAIT_FACTOR = 10.0
 
 #: Counter names, as reported on /diagnostics.
 COUNTERS = (
@@ -124,6 +135,7 @@ class LockstepGate:
         self.lost = np.zeros(0, dtype=bool)
         self.ack_step = -1
         self.finish_requested = False
+        self.last_rejected = -math.inf  # wall s of the newest rejected message
         self.counters = dict.fromkeys(COUNTERS, 0)
 
     @property
@@ -153,33 +165,34 @@ class LockstepGate:
                 self.u[:] = self.u_last
 
     def offer_command(
-        self, topic_index: int, substructure: int, step: int, u: float, authentic: bool = True
+        self, topic_index: int, substructure: int, step: int, u: float, authentic: bool = True, now: float | None = None
     ) -> tuple[Verdict, bool]:
         """A command from the control topic of 1-based ``topic_index`` claiming ``substructure``, ``step``, ``u`` (N).
 
-        ``authentic``: its MAC is the run's. Returns the verdict and whether a
+        ``authentic``: its MAC is the run's; ``now``: wall s of its arrival
+        (a rejection restarts the timeout clock). Returns the verdict and whether a
         lost controller answered again. Nothing but an accepted command
         changes the step.
         """
         if not authentic:
-            return self._count(Verdict.REJECTED_UNAUTHENTICATED), False
+            return self._count(Verdict.REJECTED_UNAUTHENTICATED, now), False
         idx = topic_index - 1
         if substructure != topic_index or not 0 <= idx < self.n:
-            return self._count(Verdict.REJECTED_SUBSTRUCTURE), False
+            return self._count(Verdict.REJECTED_SUBSTRUCTURE, now), False
         if not math.isfinite(u):
-            return self._count(Verdict.REJECTED_NONFINITE), False
+            return self._count(Verdict.REJECTED_NONFINITE, now), False
         if self.free_running:
             if step + 1 < self.k - self.control_every:
-                return self._count(Verdict.REJECTED_STALE), False
+                return self._count(Verdict.REJECTED_STALE, now), False
             self.u[idx] = self.u_last[idx] = u
             self.answered_once[idx] = True
             return Verdict.ACCEPTED, False
         if step == self.k and not self.is_control_step(self.k):
             return Verdict.IGNORED, False  # between control steps the last command is held
         if step < self.k or (step == self.k and self.have[idx]):
-            return self._count(Verdict.REJECTED_STALE), False
+            return self._count(Verdict.REJECTED_STALE, now), False
         if step > self.k:
-            return self._count(Verdict.REJECTED_FUTURE), False
+            return self._count(Verdict.REJECTED_FUTURE, now), False
         self.u[idx] = u
         self.have[idx] = True
         self.answered_once[idx] = True
@@ -187,10 +200,10 @@ class LockstepGate:
         self.lost[idx] = False
         return Verdict.ACCEPTED, recovered
 
-    def offer_ack(self, step: int, finish: bool, authentic: bool = True) -> bool:
+    def offer_ack(self, step: int, finish: bool, authentic: bool = True, now: float | None = None) -> bool:
         """The manager's ack of ``step`` (``finish``: end the run after it); True when it is the current step's."""
         if not authentic:
-            self._count(Verdict.REJECTED_UNAUTHENTICATED)
+            self._count(Verdict.REJECTED_UNAUTHENTICATED, now)
             return False
         if self.free_running:
             self.finish_requested = self.finish_requested or finish  # not paced by acks
@@ -217,12 +230,13 @@ class LockstepGate:
         if self.free_running:
             return []
         waited = now - self.opened_at
+        quiet = now - max(self.opened_at, self.last_rejected)
         out = []
         for idx in np.flatnonzero(~self.have):
             limit = (
                 0.0 if self.lost[idx] else (self.command_timeout if self.answered_once[idx] else self.startup_timeout)
             )
-            if waited < limit:
+            if quiet < limit and waited < FLOOD_WAIT_FACTOR * limit:
                 continue
             self.counters["timeouts"] += 1
             event = Timeout(int(idx) + 1, self.k, waited, self.policy, not bool(self.lost[idx]))
@@ -244,6 +258,8 @@ class LockstepGate:
         """1-based indices of the controllers currently substituted."""
         return [int(i) + 1 for i in np.flatnonzero(self.lost)]
 
-    def _count(self, verdict: Verdict) -> Verdict:
+    def _count(self, verdict: Verdict, now: float | None = None) -> Verdict:
         self.counters[verdict.value] += 1
+        if now is not None:
+            self.last_rejected = max(self.last_rejected, now)
         return verdict

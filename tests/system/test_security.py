@@ -1,0 +1,95 @@
+"""A peer on the domain without the run's key changes nothing of the run (issue 12 items 1-3).
+
+The rogue (rogue_peer.py, a process of its own) forges commands for
+substructure 3 at the current step (5 N and 1e300 N) at 10,000 messages per
+second, a finishing ack, an assembly state, and calls that stop the plant,
+append a substructure and switch a law. The run must still equal the
+offline loop, every forged message that reached the plant must be counted
+as rejected_unauthenticated, and every service call must be refused.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from collector import Collector
+from conftest import node_cmd, ros_env, write_params
+from test_distributed_run import _assert_equal_to_offline, _logs
+from waiting import wait_for_exit
+
+from lss_cli.run_config import manager_parameters, plant_parameters
+from lss_core.auth import KEY_FILE_ENV, RunKey
+from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan
+
+C5_FLOODED = """
+plan:
+  name: c5short
+  sequence: c5
+  t_end: 5.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+ROGUE = Path(__file__).with_name("rogue_peer.py")
+
+
+def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_offline_loop(
+    tmp_path, domain, processes, isolated_db
+):
+    from lss_core.database import open_database
+
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(C5_FLOODED)
+    db = open_database(isolated_db, create=True)
+    plan = load_plan(str(plan_file), sequences=db.sequence)
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
+            "/lss/assembly_manager": manager_parameters(
+                str(plan_file), database=str(isolated_db), summary=str(tmp_path / "summary.json")
+            ),
+        },
+    )
+    key = RunKey.generate()
+    env = ros_env(domain, LSS_DATABASE=isolated_db, **{KEY_FILE_ENV: key.write(tmp_path / "run.key")})
+    collector = Collector(domain, len(plan.stages), key=key)
+    try:
+        procs = [
+            processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+            processes.start(
+                node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
+            ),
+        ]
+        rogue_env = ros_env(domain)
+        rogue_env.pop(KEY_FILE_ENV, None)
+        rogue = subprocess.run(
+            [sys.executable, str(ROGUE), str(domain), "3.0", "10000"],
+            env=rogue_env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert rogue.returncode == 0, rogue.stderr
+        report = json.loads(rogue.stdout.strip().splitlines()[-1])
+        codes = wait_for_exit(procs, 120, "the run's exit", detail=lambda: _logs(tmp_path))
+        assert codes == [0, 0], _logs(tmp_path)
+        collector.wait_for_run_end(tmp_path / "summary.json", final_status=True)
+    finally:
+        collector.close()
+    assert report["rate"] >= 9000, report  # the flood really was one (paced at 10,000 msg/s)
+    assert {name: a["ok"] for name, a in report["answers"].items()} == {"stop": False, "append": False, "switch": False}
+    assert all("not signed" in a["message"] for a in report["answers"].values())
+    offline = simulate_plan(plan, db.load_model)
+    _assert_equal_to_offline(offline, collector)
+    last = [st for d in collector.diagnostics for st in d.status if st.name == "/lss/plant"][-1]
+    status = {kv.key: kv.value for kv in last.values}
+    assert int(status["timeouts"]) == 0 and status["lost_controllers"] == "-"
+    # Every forged message the plant received was counted (the rogue's own writer may drop some it could not send).
+    assert 0.5 * report["sent"] <= int(status["rejected_unauthenticated"]) <= report["sent"] + 10_000
+    assert collector.foreign > 0  # the forged messages were on the topics, and the collector saw them too
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["stages"] == 5 and abs(summary["peak_control_force_n"]) < 10.0
