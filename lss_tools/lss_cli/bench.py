@@ -426,6 +426,10 @@ def check_targets(res: dict) -> list[dict]:
         if 10 in ap:
             ratio = a / ap[10]["mdma_total_ms"]
             add("append N=1000 / append N=10", ratio, TARGET_APPEND_FLATNESS, ratio <= TARGET_APPEND_FLATNESS)
+            # The consistent re-initialisation is one full solve (O(N), like a step); the rest is the append proper.
+            proper = [ap[k]["mdma_total_ms"] - ap[k]["mdma_reinitialization_ms"] for k in (1000, 10)]
+            ratio = proper[0] / proper[1]
+            add("  same without re-init", ratio, TARGET_APPEND_FLATNESS, ratio <= TARGET_APPEND_FLATNESS)
         tr = ap[1000].get("tdma_over_mdma")
         add("TDMA rebuild / append at N=1000", tr, TARGET_APPEND_VS_TDMA_N1000, tr and tr >= 100.0)
     return out

@@ -77,3 +77,48 @@ def test_growth_agrees_between_mdma_and_tdma(truss_bay13):
         assert list(a.stage_start_step) == [0, 100, 250]
         assert np.isnan(a.y[99, 1]) and not np.isnan(a.y[100, 1]) and np.isnan(a.y[249, 2])
         assert a.constraint_residual.max() < 1e-13 * peak
+
+
+def test_stages_all_due_at_t0_are_appended_one_by_one_with_one_initialisation(truss_bay13, monkeypatch):
+    """A plan of many stages at t = 0 costs that many appends and one consistent initialisation, no refactorisation."""
+    from lss_core.dynamics.block_factor import BlockSaddleFactor
+    from lss_core.dynamics.mdma_integrator import MDMAIntegrator
+
+    n = 40
+    counts = {"init": 0, "factor": 0}
+    real_init, real_factor = MDMAIntegrator.initialize, BlockSaddleFactor.__init__
+
+    def init(self, forces):
+        counts["init"] += 1
+        real_init(self, forces)
+
+    def factor(self, *args, **kwargs):
+        counts["factor"] += 1
+        real_factor(self, *args, **kwargs)
+
+    monkeypatch.setattr(MDMAIntegrator, "initialize", init)
+    monkeypatch.setattr(BlockSaddleFactor, "__init__", factor)
+    plan = Plan(
+        name="flat",
+        stages=tuple(StageSpec("truss_bay13", 0.0) for _ in range(n)),
+        loads=(LoadSpec("every", "tip", 0.05, 0.0, 1.0),),
+        controller=ControllerSpec(enabled=False),
+        t_end=0.2,
+    )
+    built = []
+    res = simulate_plan(plan, lambda name: truss_bay13, "mdma", build_progress=lambda k, total: built.append(k))
+    assert counts == {"init": 1, "factor": 2}  # the step and acceleration factors, once, then extended
+    assert built == list(range(2, n + 1))
+    assert res.meta["stages_assembled"] == n and not np.isnan(res.tip_z).any()
+    # The same run as a structure built at once (the factor is built by the same extensions).
+    from lss_core.dynamics.assembly import build_structure
+
+    monkeypatch.undo()
+    integ = MDMAIntegrator(build_structure([truss_bay13] * n), plan.h, plan.rho_inf)
+    f = np.zeros((n, 2))
+    f[:, 1] = 0.05
+    integ.initialize(f)
+    tip = integ.frame_z_dofs("tip")
+    for k in range(1, res.t.size):
+        integ.step(f)
+        assert np.array_equal(integ.q[tip].mean(axis=1), res.tip_z[k])
