@@ -506,11 +506,19 @@ def write_plot(res: dict, path: str) -> None:
     fig, ax = plt.subplots(figsize=(7, 5))
     scal = [r for r in res["mdma_scaling"] if "error" not in r]
     ps = res["per_step"]
+    mdma_step: dict[int, float] = {}
+    for n, ms in [(r["n"], r["mdma_ms"]) for r in ps] + [(r["n"], r["step_ms"]) for r in scal]:
+        mdma_step[n] = min(ms, mdma_step.get(n, ms))  # N = 18 is measured in both groups
     series = [
-        ("MDMA step", sorted({(r["n"], r["mdma_ms"]) for r in ps} | {(r["n"], r["step_ms"]) for r in scal}), "o-"),
+        ("MDMA step", list(mdma_step.items()), "o-"),
         ("TDMA step", [(r["n"], r["tdma_ms"]) for r in ps], "s-"),
         ("OpenSeesPy step", [(r["n"], r["opensees_ms"]) for r in ps if r.get("opensees_ms") is not None], "^-"),
         ("MDMA append (incl. re-init)", [(r["n"], r["mdma_total_ms"]) for r in res["append"]], "o--"),
+        (
+            "MDMA append without re-init",
+            [(r["n"], r["mdma_total_ms"] - r["mdma_reinitialization_ms"]) for r in res["append"]],
+            "o:",
+        ),
         (
             "TDMA rebuild",
             [(r["n"], r["tdma_rebuild_ms"]) for r in res["append"] if r.get("tdma_rebuild_ms") is not None],
