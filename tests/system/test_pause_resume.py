@@ -1,0 +1,114 @@
+"""Pause, resume and stop during a run (issue 12 items 6 and 7)."""
+
+import json
+import threading
+
+import pytest
+from collector import Collector
+from conftest import node_cmd, ros_env, write_params
+from test_distributed_run import C5_SHORT, _assert_equal_to_offline, _logs
+
+from waiting import wait_for_exit
+
+from lss_cli.run_config import manager_parameters, plant_parameters
+from lss_core.auth import KEY_FILE_ENV, RunKey, Signer
+from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan
+
+# Long enough (2000 steps) that a pause asked for at step 60 arrives while the run goes on.
+C5_LONG = C5_SHORT.replace("t_end: 2.5", "t_end: 20.0")
+
+
+def _call(domain, service, command, key):
+    """A signed lss_msgs/srv/ManagerControl call; returns (ok, message)."""
+    import rclpy
+    from lss_msgs.srv import ManagerControl
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from lss_ros import message_auth
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("test_operator", context=ctx)
+    try:
+        client = node.create_client(ManagerControl, service)
+        assert client.wait_for_service(timeout_sec=20), f"{service} did not appear"
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        future = client.call_async(message_auth.sign(Signer(key), ManagerControl.Request(command=command)))
+        ex.spin_until_future_complete(future, timeout_sec=20)
+        res = future.result()
+        assert res is not None, f"{service} {command}: no answer"
+        return res.ok, res.message
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def _start(tmp_path, domain, processes, isolated_db, plan_text=C5_SHORT):
+    from lss_core.database import open_database
+
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(plan_text)
+    db = open_database(isolated_db, create=True)
+    plan = load_plan(str(plan_file), sequences=db.sequence)
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
+            "/lss/assembly_manager": manager_parameters(
+                str(plan_file), database=str(isolated_db), summary=str(tmp_path / "summary.json")
+            ),
+        },
+    )
+    key = RunKey.generate()
+    env = ros_env(domain, LSS_DATABASE=isolated_db, **{KEY_FILE_ENV: key.write(tmp_path / "run.key")})
+    collector = Collector(domain, len(plan.stages), key=key)
+    procs = [
+        processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+        processes.start(
+            node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
+        ),
+    ]
+    return plan, db, key, collector, procs
+
+
+@pytest.mark.parametrize("service", ["/lss/plant/control", "/lss/assembly_manager/control"])
+def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, domain, processes, isolated_db, service):
+    plan, db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db, C5_LONG)
+    try:
+        collector.wait_for_step(60, timeout=60)
+        assert _call(domain, service, "pause", key)[0]
+        paused_at = collector.latest_step()
+        # Paused for longer than the command timeout (1 s): no step, and no timeout, meanwhile.
+        quiet = threading.Event()
+        assert not quiet.wait(1.5)  # the pause itself: the test holds the run paused this long on purpose
+        assert collector.latest_step() <= paused_at + 1
+        assert _call(domain, service, "resume", key)[0]
+        codes = wait_for_exit(procs, 120, "the run's exit", detail=lambda: _logs(tmp_path))
+        assert codes == [0, 0], _logs(tmp_path)
+        collector.wait_for_run_end(tmp_path / "summary.json")
+    finally:
+        collector.close()
+    assert not collector.duplicates  # every step's messages exactly once
+    assert "no command from controller" not in _logs(tmp_path)
+    _assert_equal_to_offline(simulate_plan(plan, db.load_model), collector)
+
+
+def test_stop_is_final(tmp_path, domain, processes, isolated_db):
+    _plan, _db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db)
+    try:
+        collector.wait_for_step(20, timeout=60)
+        ok, message = _call(domain, "/lss/plant/control", "stop", key)
+        assert ok and "stopped at step" in message
+        stopped_at = int(message.rsplit(" ", 1)[-1])
+        codes = wait_for_exit(procs[:1], 30, "the plant's exit after stop", detail=lambda: _logs(tmp_path))
+        assert codes == [0]
+    finally:
+        collector.close()
+    assert collector.latest_step() <= stopped_at
+    summary_file = tmp_path / "summary.json"
+    wait_for_exit(procs[1:], 30, "the manager's exit once the plant is gone", detail=lambda: _logs(tmp_path))
+    if summary_file.exists():
+        assert json.loads(summary_file.read_text())["steps"] <= stopped_at + 1
