@@ -7,7 +7,6 @@ import pytest
 from collector import Collector
 from conftest import node_cmd, ros_env, write_params
 from test_distributed_run import C5_SHORT, _assert_equal_to_offline, _logs
-
 from waiting import wait_for_exit
 
 from lss_cli.run_config import manager_parameters, plant_parameters
