@@ -20,6 +20,8 @@ from collections.abc import Callable
 WAKE_PERIOD = 0.2
 #: Wall seconds a finishing node waits for its reliable readers to acknowledge what it published.
 ACK_WAIT = 3.0
+#: The same after a failure (a non-zero exit code).
+FAILED_ACK_WAIT = 0.3
 
 
 def _wait_for_readers(nodes, timeout: float) -> None:
@@ -92,7 +94,9 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
             end = time.monotonic() + linger
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
-            _wait_for_readers(getattr(node, "nodes", [node]), ACK_WAIT)
+            # A failed run does not wait long: a dead peer's readers stay matched until their lease
+            # expires and would hold the exit back for the whole budget.
+            _wait_for_readers(getattr(node, "nodes", [node]), ACK_WAIT if code == 0 else FAILED_ACK_WAIT)
     except ValueError as exc:
         print(f"{program}: error: {exc}", file=sys.stderr, flush=True)
         code = 2

@@ -21,6 +21,7 @@ import sys
 import time
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray
 from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
 from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
 from rclpy.node import Node
@@ -48,6 +49,9 @@ from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 
 DEPLOYMENTS = ("process", "composed", "none")
+#: Wall s without a word from the plant (a step or its /diagnostics status, sent every second even
+#: while it waits) after which a running plant is taken for dead and the run ends.
+PLANT_SILENCE = 2.0
 
 PARAMETERS = (
     ParameterSpec("plan", "c5", "assembly plan: a built-in name (c5, c10, assembly10, ...) or a plan YAML file"),
@@ -110,7 +114,10 @@ class AssemblyManagerNode(Node):
         self.done = Future()  # completed when the run is over
         self.exit_code = 0
         self.t0_wall = time.monotonic()
-        self.plant_missing_since: float | None = None
+        self.plant_heard = time.monotonic()
+        self.create_subscription(
+            DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self._on_diagnostics, self.qos["diagnostics"]
+        )
         self.timer = self.create_timer(0.01, self._tick)
         self.get_logger().info(
             f"plan {self.plan.name}: {len(self.plan.stages)} substructures, controllers "
@@ -243,12 +250,10 @@ class AssemblyManagerNode(Node):
         state = self.run.state
         if state is RunState.RUNNING and self.run.types:
             # The plant publishes every measurement topic; none left means it is gone.
-            if self.count_publishers(ros_graph.measurement_topic(1)) == 0:
-                self.plant_missing_since = self.plant_missing_since or time.monotonic()
-                if time.monotonic() - self.plant_missing_since > 2.0:
-                    self._do(self.run.plant_gone())
-            else:
-                self.plant_missing_since = None
+            # The plant steps, or reports its status every second while it waits: silence means it is
+            # gone (SIGKILL, a crash) long before DDS notices its participant's lease has expired.
+            if time.monotonic() - self.plant_heard > PLANT_SILENCE:
+                self._do(self.run.plant_gone())
         elif state is RunState.CONNECTING:
             services = self.append_client.service_is_ready() and self.plant_client.service_is_ready()
             if services and self._recorder_reads([ros_graph.ASSEMBLY_STATE_TOPIC]):
@@ -282,7 +287,12 @@ class AssemblyManagerNode(Node):
                 return False
         return True
 
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        if any(st.name == ros_graph.node_fqn(ros_graph.PLANT_NODE) for st in msg.status):
+            self.plant_heard = time.monotonic()
+
     def _on_step(self, msg: PlantStep) -> None:
+        self.plant_heard = time.monotonic()
         if not message_auth.authentic(self.signer, msg):
             self.rejected_unauthenticated += 1
             return

@@ -92,7 +92,13 @@ PARAMETERS = (
     ParameterSpec("disturbance.start", 0.0, "disturbance window start, s", low=0.0),
     ParameterSpec("disturbance.end", -1.0, "disturbance window end, s, inclusive (-1 = never ends)", low=-1.0),
     ParameterSpec("disturbance.each_stage", False, "window measured from each stage's start (the assembly impact)"),
-    ParameterSpec("status_period", 1.0, "wall s between /diagnostics status reports", low=0.01),
+    ParameterSpec(
+        "status_period",
+        1.0,
+        "wall s between /diagnostics status reports (the manager takes 2 s of silence for a dead plant)",
+        low=0.01,
+        high=1.0,
+    ),
     ParameterSpec(
         "visualization_rate",
         10.0,
@@ -421,7 +427,7 @@ class PlantNode(Node):
         arr.header.stamp = self._stamp()
         st = DiagnosticStatus(
             level=level,
-            name=f"{ros_graph.NAMESPACE}/{ros_graph.PLANT_NODE}",
+            name=ros_graph.node_fqn(ros_graph.PLANT_NODE),
             message=message,
             hardware_id="lss_plant",
         )

@@ -193,7 +193,11 @@ def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
     proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"))
     _wait_for_steps(domain)
     os.kill(_pid_of(r"sim_node.plant_node import main|bin/plant ", domain), signal.SIGKILL)
+    killed = time.monotonic()
     _text, _ = proc.communicate(timeout=120)
+    ended = time.monotonic() - killed
+    # Noticed from the lockstep (2 s without a step or a status), not from the DDS lease (about 20 s).
+    assert ended <= 5.0, f"the run ended {ended:.1f} s after the plant was killed"
     assert proc.returncode != 0
     assert "the plant is gone" in (out / "launch.log").read_text()
     counts = {}
