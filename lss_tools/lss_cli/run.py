@@ -38,8 +38,8 @@ MAX_DOMAIN_ID = 232
 BYTES_PER_MESSAGE = 100
 #: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
 PLANT_BYTES_PER_STEP = 32
-#: Resident memory of one controller process (Python + rclpy + one node), measured: about 60 MB.
-CONTROLLER_PROCESS_BYTES = 60 * 2**20
+#: Resident memory of one controller process (Python + rclpy + one node): RSS 60-71 MB measured in a c5 run.
+CONTROLLER_PROCESS_BYTES = 70 * 2**20
 #: DDS participants (processes) on one host that Fast DDS discovery serves reliably (eProsima/Fast-DDS#6359).
 MAX_HOST_PARTICIPANTS = 100
 #: Signals that end ``lss run``; each ends the graph in order, as Ctrl-C does.
