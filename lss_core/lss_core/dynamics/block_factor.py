@@ -191,7 +191,8 @@ class TypeGroup:
         """flat[members' DOF] -= values (n_g, d), in place."""
         views = self._view()
         if views[4] is not None:
-            flat[views[4]].reshape(views[5])[...] -= values
+            view = flat[views[4]].reshape(views[5])
+            np.subtract(view, values, out=view)
         else:
             flat[views[1]] -= values
 

@@ -228,6 +228,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
                 c2 = c_qa + op.beta * c_va - op.w_ratio * alpha_m
                 rows += [[1.0, c1, c2], [0.0, 0.0, -op.inv_w_m * alpha_m]]
                 self._fused = op
+                self._fused_shape = (len(self.structure.blocks), groups[0].model.n_dof)
         self._pred = np.array(rows)
         self._upd = np.array([[p.beta * h * h], [p.gamma * h]])
         self._lam_c = (1.0 / (1.0 - p.alpha_f), p.alpha_f / (1.0 - p.alpha_f))
@@ -250,10 +251,10 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         forces = np.asarray(forces, dtype=np.float64)
         op = self._fused
         if op is not None:
-            n_g, d = len(self.structure.blocks), self.structure.blocks[0].model.n_dof
-            zg = r[4].reshape(n_g, d)
+            shape = self._fused_shape
+            zg = r[4].reshape(shape)
             zg += forces @ op.inputs
-            zg -= r[3].reshape(n_g, d) @ op.op
+            zg -= r[3].reshape(shape) @ op.op
             z = r[4]
         else:
             z = self._rhs_by_group(forces)
