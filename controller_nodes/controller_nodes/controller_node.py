@@ -58,6 +58,12 @@ def controller_parameters() -> tuple:
     specs = [
         ParameterSpec("substructure", 0, "1-based index of the substructure this node controls", low=1),
         ParameterSpec(
+            "last_substructure",
+            0,
+            "number of substructures of the plan (0 = unknown): no measurement topic past it is subscribed",
+            low=0,
+        ),
+        ParameterSpec(
             "law",
             defaults.CONTROL_LAW,
             "control law, a name registered in the lss.control_laws entry-point group",
@@ -109,7 +115,7 @@ class ControllerNode(Node):
         self.signer = message_auth.node_signer(self.get_logger())
         #: Messages refused because their MAC is not the run's (a peer on the domain, not the run's plant/manager).
         self.rejected_unauthenticated = 0
-        self.sync = StepSynchroniser(self.index)
+        self.sync = StepSynchroniser(self.index, int(self.p["last_substructure"]))
         self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()

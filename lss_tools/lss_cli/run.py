@@ -27,8 +27,12 @@ from pathlib import Path
 
 from lss_cli.common import add_database_option, check_plan_types, with_cli_swaps, write_plan_with_swaps
 from lss_core import defaults
+from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.errors import InputError
 from lss_ros import ros_graph
+
+#: The node lss run watches the run with (its live line and the summary's counters).
+MONITOR_NODE = "lss_run_monitor"
 
 LAUNCH_FILES = {"process": "lss_run.launch.yaml", "composed": "lss_run_composed.launch.yaml"}
 
@@ -367,7 +371,7 @@ class GraphMonitor:
             rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
         except Exception:  # no ROS here: no live line, no diagnostics (the summary says so)
             return
-        node = rclpy.create_node("lss_run_monitor", namespace=ros_graph.NAMESPACE, context=ctx)
+        node = rclpy.create_node(MONITOR_NODE, namespace=ros_graph.NAMESPACE, context=ctx)
         node.create_subscription(
             Clock,
             ros_graph.CLOCK_TOPIC,
@@ -464,8 +468,14 @@ def _bag_problem(bag: Path) -> str | None:
     return None
 
 
-def degradations(summary: dict, monitor_counters: dict, lost_events: dict, ever_lost, bag_problem, bag) -> list:
-    """Every way the run was not clean, one line each (also stored in the summary)."""
+def degradations(
+    summary: dict, monitor_counters: dict, lost_events: dict, ever_lost, bag_problem, bag, free_running: bool = False
+) -> list:
+    """Every way the run was not clean, one line each (also stored in the summary).
+
+    A free-running plant does not wait for its controllers, so commands that
+    arrive after their step (``rejected_stale``) are its normal course there.
+    """
     out = []
     timeouts = monitor_counters.get("timeouts", 0)
     if timeouts:
@@ -475,7 +485,11 @@ def degradations(summary: dict, monitor_counters: dict, lost_events: dict, ever_
         )
     if ever_lost:
         out.append(f"lost controllers (substituted by the timeout policy): {', '.join(map(str, sorted(ever_lost)))}")
-    rejected = {k: v for k, v in monitor_counters.items() if k.startswith("rejected_") and v}
+    rejected = {
+        k: v
+        for k, v in monitor_counters.items()
+        if k.startswith("rejected_") and v and not (free_running and k == "rejected_stale")
+    }
     if rejected:
         out.append(
             f"{sum(rejected.values())} commands rejected ("
@@ -595,6 +609,8 @@ def run(args) -> int:
             args.respawn or plan.controller.respawn,
             str(out / "controllers"),
             wait_for_recorder=not args.no_record,
+            # lss run's own monitor reads /diagnostics (volatile) for the summary: from step 0 on.
+            wait_for_readers=ros_graph.node_fqn(MONITOR_NODE),
         ),
     }
     if args.deploy == "composed":  # the container that hosts the controllers takes their law and gains
@@ -603,11 +619,15 @@ def run(args) -> int:
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)
     )
+    # The run's key authenticates every message that can change its physics (lss_core.auth); it goes
+    # to the processes through the environment and a file only the user can read, never over DDS.
+    key_file = RunKey.generate().write(out / "run.key")
     env = {
         **os.environ,
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "ROS_DOMAIN_ID": str(domain),
         "LSS_DATABASE": str(db_path),
+        KEY_FILE_ENV: str(key_file.resolve()),
     }
     cmd = [
         sys.executable,
@@ -711,7 +731,15 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
     summary["rejected"] = {k: v for k, v in counters.items() if k.startswith("rejected_")}
     summary["lost_controllers"] = sorted(ever_lost)
     summary["lost_per_substructure"] = {str(k): v for k, v in sorted(lost_events.items())}
-    degraded = degradations(summary, counters, lost_events, ever_lost, bag_problem, bag)
+    degraded = degradations(
+        summary,
+        counters,
+        lost_events,
+        ever_lost,
+        bag_problem,
+        bag,
+        free_running=getattr(args, "free_running", None) is not None,
+    )
     if monitor is not None and not counters:
         degraded.append("no diagnostics from the plant were received: timeouts and rejections unknown")
     failures = list(problems)

@@ -72,6 +72,7 @@ def manager_parameters(
     respawn: bool = False,
     controller_log_dir: str = "",
     wait_for_recorder: bool = False,
+    wait_for_readers: str = "",
 ) -> dict:
     """Parameters of ``/lss/assembly_manager``."""
     return {
@@ -82,9 +83,14 @@ def manager_parameters(
         "respawn": bool(respawn),
         "controller_log_dir": str(controller_log_dir),
         "wait_for_recorder": bool(wait_for_recorder),
+        "wait_for_readers": str(wait_for_readers),
     }
 
 
 def controller_parameters_for(plan: Plan) -> dict:
     """Parameters shared by every controller (law and gain overrides of the plan)."""
-    return {"law": plan.controller.law, "law_params": law_params_text(plan.controller.params)}
+    return {
+        "law": plan.controller.law,
+        "law_params": law_params_text(plan.controller.params),
+        "last_substructure": len(plan.stages),
+    }

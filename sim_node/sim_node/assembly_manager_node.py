@@ -71,6 +71,12 @@ PARAMETERS = (
         "start only when the recorder reads the assembly state, and step only when it reads every topic of step 0",
     ),
     ParameterSpec(
+        "wait_for_readers",
+        "",
+        "comma-separated fully qualified node names (e.g. /observer) that must read the assembly state, "
+        "then every topic of step 0 they subscribe to (and /diagnostics), before the run steps",
+    ),
+    ParameterSpec(
         "startup_timeout",
         defaults.MANAGER_STARTUP_TIMEOUT,
         "wall s to wait for the plant and the first controllers",
@@ -175,6 +181,8 @@ class AssemblyManagerNode(Node):
             "-p",
             f"substructure:={i}",
             "-p",
+            f"last_substructure:={len(self.plan.stages)}",
+            "-p",
             f"law:='{c.law}'",
         ]  # quoted: YAML would read a law named off as false
         if c.params:
@@ -276,16 +284,34 @@ class AssemblyManagerNode(Node):
         return topics + [ros_graph.measurement_topic(i) for i in range(1, n + 1)]
 
     def _recorder_reads(self, topics) -> bool:
-        """Whether the run's recorder (``/lss/recorder``) subscribes to every one of ``topics`` (always, unrecorded)."""
-        if not self.p["wait_for_recorder"]:
-            return True
-        for topic in topics:
-            readers = self.get_subscriptions_info_by_topic(topic)
-            if not any(
-                r.node_name == ros_graph.RECORDER_NODE and r.node_namespace == ros_graph.NAMESPACE for r in readers
-            ):
+        """Whether the readers the run waits for subscribe to ``topics``.
+
+        The recorder (``/lss/recorder``, when ``wait_for_recorder``) must read
+        all of them; each node of ``wait_for_readers`` the assembly state and
+        the measurement topics among them.
+        """
+        wanted = {}
+        if self.p["wait_for_recorder"]:
+            wanted[ros_graph.node_fqn(ros_graph.RECORDER_NODE)] = list(topics)
+        for name in filter(None, (x.strip() for x in self.p["wait_for_readers"].split(","))):
+            reads = self._subscribed_topics(name)
+            if reads is None or ros_graph.ASSEMBLY_STATE_TOPIC not in reads:
                 return False
+            wanted[name] = [t for t in [*topics, ros_graph.DIAGNOSTICS_TOPIC] if t in reads]
+        for name, needed in wanted.items():
+            for topic in needed:
+                readers = self.get_subscriptions_info_by_topic(topic)
+                if not any(f"{r.node_namespace.rstrip('/')}/{r.node_name}" == name for r in readers):
+                    return False
         return True
+
+    def _subscribed_topics(self, fqn: str) -> set[str] | None:
+        """Topics node ``fqn`` subscribes to, as the graph shows them (None while it is not discovered)."""
+        ns, _, name = fqn.rpartition("/")
+        try:
+            return {t for t, _ in self.get_subscriber_names_and_types_by_node(name, ns or "/")}
+        except Exception:  # rclpy's NodeNameNonExistentError: not (yet) on the graph
+            return None
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         if any(st.name == ros_graph.node_fqn(ros_graph.PLANT_NODE) for st in msg.status):

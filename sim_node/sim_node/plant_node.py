@@ -156,6 +156,7 @@ class PlantNode(Node):
             else None
         )
         self.meas_pubs: list = []
+        self.controller_seen: list[bool] = []  # a writer was seen on the control topic
         self.cmd_subs: list = []
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"])
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
@@ -267,6 +268,7 @@ class PlantNode(Node):
         else:
             self.sim.append(model)
         self.gate.add_substructure()
+        self.controller_seen.append(False)
         i = self.n
         self.meas_pubs.append(
             self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"])
@@ -381,11 +383,24 @@ class PlantNode(Node):
             self._attach_pending()
             self._publish_step()
             return
+        self._notice_departed_controllers()
         for event in self.gate.expire(now):
             self._on_timeout(event)
             if self.finished:
                 return
         self._try_advance()
+
+    def _notice_departed_controllers(self) -> None:
+        """A controller that was on its topic and left before its first answer gets the command timeout."""
+        for idx, sub in enumerate(self.cmd_subs):
+            if self.gate.answered_once[idx] or self.gate.gone[idx]:
+                continue
+            writers = sub.get_publisher_count()
+            if writers:
+                self.controller_seen[idx] = True
+            elif self.controller_seen[idx]:
+                self.gate.controller_gone(idx + 1)
+                self.get_logger().warning(f"controller {idx + 1} left before its first command")
 
     def _on_timeout(self, event: Timeout) -> None:
         text = (

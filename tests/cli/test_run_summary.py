@@ -201,7 +201,7 @@ def test_rejections_and_timeouts_per_substructure_are_in_the_summary(tmp_path, c
     text = capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     assert code == 1 and summary["clean"] is False
-    assert summary["steps"] == 200  # the manager's 201 corrected to t_end / h
+    assert summary["steps"] == 200  # t_end / h
     assert summary["timeouts"] == 7 and summary["lost_per_substructure"] == {"2": 3}
     assert summary["rejected"]["rejected_nonfinite"] == 2
     assert "3 commands rejected (nonfinite 2, stale 1)" in text

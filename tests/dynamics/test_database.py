@@ -369,7 +369,7 @@ def test_reimporting_the_seed_changes_nothing(db_path):
     with open_database(readonly=False) as db:
         report = db.import_yaml(SEED)
     assert report.types_unchanged == ["truss_bay13"]
-    assert sorted(report.sequences_unchanged) == ["assembly10", "c10", "c5", "v18", "v6"]
+    assert sorted(report.sequences_unchanged) == ["assembly10", "c10", "c5", "spine1000", "v18", "v6"]
     assert not (report.types_added or report.types_replaced or report.sequences_replaced)
 
 
@@ -521,7 +521,7 @@ def test_cli_default_database_is_lss_database(capsys):
 def test_cli_init(tmp_path, capsys):
     path = tmp_path / "init.sqlite"
     assert run_lss(["db", "init", "--database", str(path)]) == 0
-    assert "1 substructure types, 5 assembly sequences" in capsys.readouterr().out
+    assert "1 substructure types, 6 assembly sequences" in capsys.readouterr().out
     assert run_lss(["db", "init", "--database", str(path)]) == 2
     assert "--force" in capsys.readouterr().err
     assert run_lss(["db", "init", "--force", "--database", str(path)]) == 0

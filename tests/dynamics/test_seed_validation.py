@@ -375,7 +375,7 @@ def test_seed_file_defines_the_paper_truss_and_sequences():
     assert t.model.content_hash == ref.content_hash
     assert t.rigid_body_modes == 6
     assert t.spec["frames"] == {"root": 0, "tip": 13, "sensor": 7, "actuator": 7}
-    expected = {"v6": 6, "c5": 5, "c10": 10, "v18": 18, "assembly10": 10}
+    expected = {"v6": 6, "c5": 5, "c10": 10, "v18": 18, "assembly10": 10, "spine1000": 1000}
     assert {n: len(s.types) for n, s in parsed.sequences.items()} == expected
     assert all(set(s.types) == {"truss_bay13"} for s in parsed.sequences.values())
 

@@ -61,3 +61,9 @@ def test_a_switch_to_a_step_already_computed_is_refused_and_best_effort_accepts_
     assert laws.request(create_law("off"), at_step=1, next_step=2, strict=True)[0] is False
     ok, at, message = laws.request(create_law("pd_consensus"), at_step=0, next_step=2, strict=False)
     assert ok and at == 2 and "already in place" in message and laws.pending is None
+
+
+def test_the_last_substructure_of_the_plan_has_no_neighbour_topic_past_it():
+    assert StepSynchroniser(5, last=5).reads == [4, 5]
+    assert StepSynchroniser(5).reads == [4, 5, 6]  # the plan's length unknown
+    assert StepSynchroniser(1, last=1).reads == [1]

@@ -165,3 +165,11 @@ def test_a_flood_of_rejected_messages_holds_the_timeout_off_but_not_forever():
         if events:
             break
     assert events and events[0].waited >= FLOOD_WAIT_FACTOR  # a dead controller under a flood is substituted
+
+
+def test_a_controller_that_left_before_its_first_answer_gets_the_command_timeout_not_the_start_up_one():
+    g = gate(n=1, command_timeout=1.0, startup_timeout=30.0)
+    assert g.expire(1.0) == []  # still starting: 30 s allowed
+    g.controller_gone(1)
+    [event] = g.expire(1.0)
+    assert event.substructure == 1 and event.newly_lost

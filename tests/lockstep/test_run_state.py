@@ -83,7 +83,7 @@ def test_the_last_step_finishes_the_run_with_a_final_state():
     assert actions == [Ack(1, True), PublishState(finished=True), EndRun(0, 1, "end of plan")]
     assert m.state is RunState.FINISHED
     s = m.summary()
-    assert (s["steps"], s["peak_control_force_n"], s["peak_y_m"]) == (2, 3.0, 0.2)
+    assert (s["steps"], s["peak_control_force_n"], s["peak_y_m"]) == (1, 3.0, 0.2)
 
 
 def test_a_refused_append_ends_the_run_with_an_error():

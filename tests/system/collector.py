@@ -145,7 +145,7 @@ class Collector:
         /diagnostics status ("... at step LAST"). A topic's samples arrive in order,
         so the last one means all the earlier ones that will ever come are in.
         """
-        last = json.loads(Path(summary).read_text())["steps"] - 1
+        last = json.loads(Path(summary).read_text())["steps"]  # integration steps: the last step index
         keys = [(last, i) for i in range(1, self.n + 1)]
 
         def arrived():

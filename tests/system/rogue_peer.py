@@ -18,6 +18,7 @@ from lss_msgs.msg import AssemblyState, ControlCommand, StepAck, SubstructureInf
 from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import serialize_message
 
 from lss_ros import ros_graph
 
@@ -71,14 +72,19 @@ def main() -> int:
         )
     states.publish(bogus)
     sent, start = 0, time.monotonic()
-    msg = ControlCommand(substructure=3, law="pd_consensus")
+    forged_for = {}  # step -> the two forged commands, serialized once (publishing bytes is the fastest way)
     while time.monotonic() - start < seconds:
         ex.spin_once(timeout_sec=0)
-        acks.publish(StepAck(step=max(latest[0], 0), finish=True))
+        step = max(latest[0], 0)
+        acks.publish(StepAck(step=step, finish=True))
+        if step not in forged_for:
+            forged_for[step] = [
+                serialize_message(ControlCommand(substructure=3, step=step, u=u, law="pd_consensus"))
+                for u in (1e300, 5.0)
+            ]
+        forged = forged_for[step]
         for _ in range(100):
-            msg.step = max(latest[0], 0)
-            msg.u = 5.0 if sent % 2 else 1e300
-            commands.publish(msg)
+            commands.publish(forged[sent % 2])
             sent += 1
         ahead = start + sent / rate - time.monotonic()
         if ahead > 0:

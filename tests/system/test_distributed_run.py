@@ -46,7 +46,11 @@ def _run(tmp_path, domain, processes, plan_text, deploy, env_db):
         {
             "/lss/plant": plant_parameters(plan, database=str(env_db)),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file), database=str(env_db), deploy=deploy, summary=str(tmp_path / "summary.json")
+                str(plan_file),
+                database=str(env_db),
+                deploy=deploy,
+                summary=str(tmp_path / "summary.json"),
+                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
             ),
         },
     )
@@ -152,7 +156,11 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
         {
             "/lss/plant": plant,
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file), database=str(isolated_db), deploy="none", summary=str(tmp_path / "summary.json")
+                str(plan_file),
+                database=str(isolated_db),
+                deploy="none",
+                summary=str(tmp_path / "summary.json"),
+                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
             ),
         },
     )

@@ -76,12 +76,14 @@ def test_a_killed_controller_makes_the_plant_apply_its_policy_and_go_on(tmp_path
     _wait_for_steps(domain)
     os.kill(_pid_of(r"substructure:=3 ", domain), signal.SIGKILL)
     text, _ = proc.communicate(timeout=240)
-    assert proc.returncode == 0, text
+    assert proc.returncode == 1, text  # the run went on, but it is not a clean one: the summary says why
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["clean"] and summary["lost_controllers"] == [3], summary
     log = (out / "launch.log").read_text()
     noticed = re.search(r"no command from controller 3 for step (\d+) after ([0-9.]+) s: hold_last", log)
     assert noticed, log
     assert 1.0 <= float(noticed.group(2)) < 2.0  # command_timeout = 1 s, checked every 5 ms
-    assert json.loads((out / "summary.json").read_text())["steps"] == 2001
+    assert summary["steps"] == 2000
     cmds, _steps = _bag(out)
     lost = int(noticed.group(1))
     assert max(cmds[3]) == lost - 1 and max(cmds[2]) == 2000  # 3 fell silent, the others went on to the end
@@ -92,7 +94,10 @@ def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, is
     _wait_for_steps(domain)
     os.kill(_pid_of(r"substructure:=3 ", domain), signal.SIGKILL)
     text, _ = proc.communicate(timeout=240)
-    assert proc.returncode == 0, text
+    summary = json.loads((out / "summary.json").read_text())
+    # Clean if the new process answered before the timeout, else the substituted steps are reported.
+    assert proc.returncode == (0 if summary["clean"] else 1), text
+    assert summary["clean"] == (summary["timeouts"] == 0), summary
     log = (out / "launch.log").read_text()
     assert "controller 3 exited with code -9" in log and log.count("started controller 3 ") == 2
     cmds, steps = _bag(out)

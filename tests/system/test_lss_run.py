@@ -3,6 +3,7 @@
 import json
 import os
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -105,9 +106,12 @@ def test_lss_run_c5_writes_a_summary_equal_to_the_offline_run(tmp_path, domain, 
     summary = json.loads((out / "summary.json").read_text())
     db = open_database(isolated_db)
     offline = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)
-    assert summary["stages"] == 5 and summary["steps"] == offline.t.size
+    assert summary["stages"] == 5 and summary["steps"] == offline.t.size - 1
     assert abs(summary["peak_y_m"] - np.abs(offline.y).max()) <= 1e-9 * np.abs(offline.y).max()
     assert "5 substructures" in res.stdout and "real-time factor" in res.stdout
+    # The run is authenticated: a key only the user can read, and no node ran without it.
+    assert stat.S_IMODE((out / "run.key").stat().st_mode) == 0o600
+    assert "not authenticated" not in (out / "launch.log").read_text()
     assert processes_in_domain(domain) == []
 
 

@@ -57,7 +57,10 @@ def _start(tmp_path, domain, processes, isolated_db, plan_text=C5_SHORT):
         {
             "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file), database=str(isolated_db), summary=str(tmp_path / "summary.json")
+                str(plan_file),
+                database=str(isolated_db),
+                summary=str(tmp_path / "summary.json"),
+                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
             ),
         },
     )

@@ -50,7 +50,10 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
         {
             "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file), database=str(isolated_db), summary=str(tmp_path / "summary.json")
+                str(plan_file),
+                database=str(isolated_db),
+                summary=str(tmp_path / "summary.json"),
+                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
             ),
         },
     )

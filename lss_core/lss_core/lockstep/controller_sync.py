@@ -39,14 +39,16 @@ class StepSynchroniser:
     ----------
     index : int
         1-based substructure this controller controls.
+    last : int
+        Substructures of the plan (0: unknown); none past it is read.
     """
 
-    def __init__(self, index: int) -> None:
+    def __init__(self, index: int, last: int = 0) -> None:
         if index < 1:
             raise ValueError(f"substructure index {index} must be >= 1")
         self.index = index
         #: Substructures whose measurements this controller may read: itself and its chain neighbours.
-        self.reads = [j for j in (index - 1, index, index + 1) if j >= 1]
+        self.reads = [j for j in (index - 1, index, index + 1) if j >= 1 and (not last or j <= last)]
         self.stage = 0  # stage of the assembly state known
         self.neighbours: list[int] = []
         self.n_present = 0

@@ -133,6 +133,7 @@ class LockstepGate:
         self.have = np.zeros(0, dtype=bool)
         self.answered_once = np.zeros(0, dtype=bool)
         self.lost = np.zeros(0, dtype=bool)
+        self.gone = np.zeros(0, dtype=bool)  # its controller was seen and has left before its first answer
         self.ack_step = -1
         self.finish_requested = False
         self.last_rejected = -math.inf  # wall s of the newest rejected message
@@ -150,6 +151,15 @@ class LockstepGate:
         self.have = np.append(self.have, False)
         self.answered_once = np.append(self.answered_once, False)
         self.lost = np.append(self.lost, False)
+        self.gone = np.append(self.gone, False)
+
+    def controller_gone(self, substructure: int) -> None:
+        """The controller of 1-based ``substructure`` left before it ever answered (its process exited).
+
+        It gets ``command_timeout``, not the start-up timeout: nothing is
+        starting any more.
+        """
+        self.gone[substructure - 1] = True
 
     def is_control_step(self, k: int) -> bool:
         return k % self.control_every == 0
@@ -196,6 +206,7 @@ class LockstepGate:
         self.u[idx] = u
         self.have[idx] = True
         self.answered_once[idx] = True
+        self.gone[idx] = False
         recovered = bool(self.lost[idx])
         self.lost[idx] = False
         return Verdict.ACCEPTED, recovered
@@ -233,9 +244,12 @@ class LockstepGate:
         quiet = now - max(self.opened_at, self.last_rejected)
         out = []
         for idx in np.flatnonzero(~self.have):
-            limit = (
-                0.0 if self.lost[idx] else (self.command_timeout if self.answered_once[idx] else self.startup_timeout)
-            )
+            if self.lost[idx]:
+                limit = 0.0
+            elif self.answered_once[idx] or self.gone[idx]:
+                limit = self.command_timeout
+            else:
+                limit = self.startup_timeout
             if quiet < limit and waited < FLOOD_WAIT_FACTOR * limit:
                 continue
             self.counters["timeouts"] += 1

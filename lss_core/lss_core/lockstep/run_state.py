@@ -277,7 +277,8 @@ class RunStateMachine:
             "peak_control_force_n": max(self.peak_u.values(), default=0.0),
             "peak_control_force_per_substructure_n": {str(k): v for k, v in sorted(self.peak_u.items())},
             "peak_y_m": max(self.peak_y.values(), default=0.0),
-            "steps": None if last is None else last + 1,
+            # Integration steps taken, t_end / h, as `lss simulate` counts them (samples: steps + 1).
+            "steps": None if last is None else last,
             "t_end_s": None if last is None else last * h,
             "h_s": h,
         }
