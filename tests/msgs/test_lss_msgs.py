@@ -311,9 +311,7 @@ def test_append_substructure_is_answered_across_nodes(srv, ros_context):
             executor.add_node(node)
         assert _spin_until(executor, client.service_is_ready), "service not discovered in 10 s"
 
-        future = client.call_async(
-            srv.AppendSubstructure.Request(type_name="truss_bay13")
-        )
+        future = client.call_async(srv.AppendSubstructure.Request(type_name="truss_bay13"))
         assert _spin_until(executor, future.done), "no response in 10 s"
         response = future.result()
         assert (response.ok, response.stage, response.step) == (True, 2, 1234)
