@@ -118,10 +118,14 @@ def load_source(path) -> RunData:
 def _meta_of(npz) -> dict:
     if "meta" not in npz.files:
         return {}
+    text = str(npz["meta"])
     try:
-        meta = ast.literal_eval(str(npz["meta"]))
-    except (ValueError, SyntaxError):
-        return {}
+        meta = json.loads(text)
+    except ValueError:
+        try:  # files written before the metadata was JSON held a Python repr
+            meta = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            return {}
     return meta if isinstance(meta, dict) else {}
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from lss_core.dynamics.substructure import DOF_PER_NODE, SubstructureModel
+from lss_core.dynamics.substructure import SubstructureModel
 
 
 @dataclass(frozen=True)
@@ -278,9 +278,3 @@ def build_structure(models: Sequence[SubstructureModel], mass_kind: str = "consi
     for model in models:
         structure.append(model)
     return structure
-
-
-def node_dofs(nodes: np.ndarray) -> np.ndarray:
-    """DOF indices of nodes, shape (len(nodes), 3)."""
-    nodes = np.asarray(nodes, dtype=np.int64)
-    return DOF_PER_NODE * nodes[:, None] + np.arange(DOF_PER_NODE)

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -144,5 +145,5 @@ class SimulationResult:
             constraint_velocity_residual=self.constraint_velocity_residual,
             stage_start_step=self.stage_start_step,
             settling_time=self.settling_time,
-            meta=np.array(repr(self.meta)),
+            meta=np.array(json.dumps(self.meta, sort_keys=True, default=str)),  # JSON text: any reader can parse it
         )

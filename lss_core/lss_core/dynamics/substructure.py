@@ -18,8 +18,6 @@ REQUIRED_FRAMES = ("root", "tip", "sensor", "actuator")
 #: Translational DOF per node.
 DOF_PER_NODE = 3
 
-MASS_KINDS = ("consistent", "lumped")
-
 
 @dataclass(frozen=True)
 class SubstructureModel:
