@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from lss_core import defaults
 from lss_core.assembly_schedule import AssemblySchedule
 from lss_core.control.base import Measurement, position_of
 from lss_core.control.registry import create_law
@@ -48,7 +49,7 @@ def control_commands(laws, out: StepOutputs) -> np.ndarray:
 def simulate_plan(
     plan: Plan,
     models: Callable[[str], SubstructureModel],
-    method: str = "mdma",
+    method: str = defaults.METHOD,
     progress: Callable[[int, int], None] | None = None,
     build_progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:

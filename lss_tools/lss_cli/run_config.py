@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from lss_core import defaults
 from lss_core.control.registry import law_params_text
 from lss_core.errors import InputError
 from lss_core.plan import Plan
@@ -18,10 +19,10 @@ from lss_core.plan import Plan
 def plant_parameters(
     plan: Plan,
     database: str = "",
-    method: str = "mdma",
+    method: str = defaults.METHOD,
     mode: str = "lockstep",
-    timeout_policy: str = "hold_last",
-    command_timeout: float = 1.0,
+    timeout_policy: str = defaults.TIMEOUT_POLICY,
+    command_timeout: float = defaults.COMMAND_TIMEOUT,
     real_time_factor: float = 1.0,
 ) -> dict:
     """Parameters of ``/lss/plant`` for ``plan``.

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from lss_core import defaults
 from lss_core.dynamics.substructure import SubstructureModel
 
 
@@ -153,7 +154,7 @@ class MDMAStructure:
         Which stored mass matrix the blocks use.
     """
 
-    def __init__(self, mass_kind: str = "consistent") -> None:
+    def __init__(self, mass_kind: str = defaults.MASS) -> None:
         self.mass_kind = mass_kind
         self.blocks: list[SubstructureBlock] = []
         self.constraints = ConstraintSet()
@@ -272,7 +273,7 @@ class MDMAStructure:
         return np.vstack([b.global_node_xyz() for b in self.blocks])
 
 
-def build_structure(models: Sequence[SubstructureModel], mass_kind: str = "consistent") -> MDMAStructure:
+def build_structure(models: Sequence[SubstructureModel], mass_kind: str = defaults.MASS) -> MDMAStructure:
     """An MDMA structure with the given substructures appended in order."""
     structure = MDMAStructure(mass_kind)
     for model in models:

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lss_core import defaults
+
 
 @dataclass(frozen=True)
 class GeneralizedAlphaParameters:
@@ -75,7 +77,7 @@ class GeneralizedAlphaStepper:
         Lagrange multipliers λ at ``t``, N.
     """
 
-    def __init__(self, h: float, rho_inf: float = 0.9, t0_index: int = 0) -> None:
+    def __init__(self, h: float, rho_inf: float = defaults.RHO_INF, t0_index: int = 0) -> None:
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"h = {h!r}: the step size must be a positive number of seconds")
         self.h = float(h)

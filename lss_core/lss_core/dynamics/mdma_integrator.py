@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lss_core import defaults
 from lss_core.dynamics.assembly import MDMAStructure
 from lss_core.dynamics.block_factor import BlockLayout, BlockSaddleFactor
 from lss_core.dynamics.generalized_alpha import GeneralizedAlphaStepper
@@ -99,7 +100,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
     use a d x 3d operator on [a, v, q].
     """
 
-    def __init__(self, structure: MDMAStructure, h: float = 0.01, rho_inf: float = 0.9) -> None:
+    def __init__(self, structure: MDMAStructure, h: float = defaults.H, rho_inf: float = defaults.RHO_INF) -> None:
         super().__init__(h, rho_inf)
         self.structure = structure
         n = structure.n_dof

@@ -20,6 +20,7 @@ import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from lss_core import defaults
 from lss_core.dynamics.assembly import build_structure
 from lss_core.dynamics.substructure import SubstructureModel
 from lss_core.dynamics.tdma import build_tdma
@@ -122,8 +123,8 @@ def _is_rod_model(models) -> bool:
 def natural_frequencies(
     models: Sequence[SubstructureModel],
     count: int = 6,
-    method: str = "mdma",
-    mass: str = "consistent",
+    method: str = defaults.METHOD,
+    mass: str = defaults.MASS,
     refine: bool = True,
     check: dict | None = None,
 ) -> np.ndarray:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lss_core import defaults
 from lss_core.dynamics.assembly import MDMAStructure
 from lss_core.dynamics.mdma_integrator import MDMAIntegrator
 from lss_core.dynamics.substructure import SubstructureModel
@@ -41,7 +42,12 @@ class StructureSimulator:
     """
 
     def __init__(
-        self, first: SubstructureModel, h: float, rho_inf: float, mass: str = "consistent", method: str = "mdma"
+        self,
+        first: SubstructureModel,
+        h: float,
+        rho_inf: float,
+        mass: str = defaults.MASS,
+        method: str = defaults.METHOD,
     ):
         if method not in METHODS:
             raise ValueError(f"method {method!r} not one of {METHODS}")

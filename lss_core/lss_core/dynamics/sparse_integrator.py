@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from lss_core import defaults
 from lss_core.dynamics.generalized_alpha import GeneralizedAlphaStepper
 
 
@@ -28,7 +29,9 @@ class SparseIntegrator(GeneralizedAlphaStepper):
     h, rho_inf : step size (s) and spectral radius at infinity.
     """
 
-    def __init__(self, mass, damping, stiffness, input_matrix, constraints=None, h=0.01, rho_inf=0.9):
+    def __init__(
+        self, mass, damping, stiffness, input_matrix, constraints=None, h=defaults.H, rho_inf=defaults.RHO_INF
+    ):
         super().__init__(h, rho_inf)
         self.mass = sp.csr_matrix(mass)
         self.damping = sp.csr_matrix(damping)

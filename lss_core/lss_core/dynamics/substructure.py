@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from lss_core import defaults
+
 #: Frame names every substructure type must define (docs/model.md sections 2-4).
 REQUIRED_FRAMES = ("root", "tip", "sensor", "actuator")
 
@@ -80,7 +82,7 @@ class SubstructureModel:
         dofs = DOF_PER_NODE * nodes[:, None] + np.arange(DOF_PER_NODE)[None, :]
         return dofs[:, component] if component is not None else dofs
 
-    def mass_matrix(self, kind: str = "consistent") -> sp.csr_matrix:
+    def mass_matrix(self, kind: str = defaults.MASS) -> sp.csr_matrix:
         if kind not in self.mass:
             raise ValueError(f"mass matrix kind {kind!r} not one of {sorted(self.mass)}")
         return self.mass[kind]

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from lss_core import defaults
 from lss_core.dynamics.mdma_integrator import INPUT_FRAMES
 from lss_core.dynamics.rigid_attach import rigid_attachment_state
 from lss_core.dynamics.sparse_integrator import SparseIntegrator
@@ -78,7 +79,7 @@ class TDMAModel:
         )
 
 
-def build_tdma(models: Sequence[SubstructureModel], mass_kind: str = "consistent") -> TDMAModel:
+def build_tdma(models: Sequence[SubstructureModel], mass_kind: str = defaults.MASS) -> TDMAModel:
     """Assemble the merged model of substructures ``models`` from scratch."""
     node_map, xyz_parts = [], []
     n_nodes = 0
@@ -124,7 +125,9 @@ def build_tdma(models: Sequence[SubstructureModel], mass_kind: str = "consistent
 class TDMAIntegrator(SparseIntegrator):
     """Generalized-α on the TDMA model; :meth:`append` rebuilds it from scratch."""
 
-    def __init__(self, models: Sequence[SubstructureModel], h=0.01, rho_inf=0.9, mass_kind="consistent"):
+    def __init__(
+        self, models: Sequence[SubstructureModel], h=defaults.H, rho_inf=defaults.RHO_INF, mass_kind=defaults.MASS
+    ):
         self.mass_kind = mass_kind
         self.model = build_tdma(models, mass_kind)
         super().__init__(
