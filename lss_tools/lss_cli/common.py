@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import re
 import sys
+import tempfile
 import time
 
 from lss_core.errors import InputError
@@ -24,9 +27,16 @@ def open_db(args):
     return open_database(args.database, create=True, readonly=True)
 
 
-def parse_stage_range(text: str, option: str = "--stages") -> list:
-    """'1-18' or '1,3,5-7' -> sorted unique positive ints."""
+def parse_stages(text, option: str = "--stages", limit: int | None = None, what: str = "the sequence") -> list:
+    """The one ``--stages`` syntax of ``lss modes`` and ``lss plot``: sorted unique stage numbers >= 1.
+
+    ``N`` (stage N), ``A-B`` (A to B), or a comma list of both (``1,6,18``, ``1,3,5-7``). With
+    ``limit`` (the sequence's length), a range reaching past it is cut at ``limit``, a single
+    stage past it is an error naming ``what``.
+    """
+    text = str(text)
     out = set()
+    singles = []
     try:
         for part in text.split(","):
             part = part.strip()
@@ -34,14 +44,87 @@ def parse_stage_range(text: str, option: str = "--stages") -> list:
                 lo, hi = (int(x) for x in part.split("-", 1))
                 if lo > hi:
                     raise ValueError
+                if limit is not None and lo <= limit < hi:
+                    hi = limit
                 out.update(range(lo, hi + 1))
             else:
                 out.add(int(part))
+                singles.append(int(part))
     except ValueError:
-        raise InputError(option, option.lstrip("-"), text, "must be a range like 1-18 or a list like 1,3,5-7") from None
+        raise InputError(
+            option, option.lstrip("-"), text, "must be a stage N, a range like 1-18 or a list like 1,6,18 or 1,3,5-7"
+        ) from None
     if not out or min(out) < 1:
         raise InputError(option, option.lstrip("-"), text, "stages are numbered from 1")
+    if limit is not None and max(out) > limit:
+        raise InputError(option, option.lstrip("-"), text, f"{what} has only {limit} substructures")
     return sorted(out)
+
+
+def parse_stage_range(text: str, option: str = "--stages") -> list:
+    """'1-18' or '1,3,5-7' -> sorted unique positive ints (:func:`parse_stages` without a limit)."""
+    return parse_stages(text, option)
+
+
+_UNSAFE_NAME_CHARS = re.compile(r"[^A-Za-z0-9_.-]")
+
+
+def safe_name(name, fallback: str = "plan") -> str:
+    """``name`` usable as one path component of a default output path.
+
+    Letters, digits and ``_ . -`` are kept, anything else becomes ``_``; leading dots are
+    replaced too, so the result is never ``.``, ``..`` or a hidden file; empty -> ``fallback``.
+    """
+    text = _UNSAFE_NAME_CHARS.sub("_", str(name))
+    stripped = text.lstrip(".")
+    text = "_" * (len(text) - len(stripped)) + stripped
+    return text[:120] or fallback
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available now: MemAvailable of /proc/meminfo, else the free pages; None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes as ``12.3 GiB`` (binary units)."""
+    for unit, size in (("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def check_writable_file(path, option: str = "--out") -> None:
+    """Refuse (InputError) an output file that cannot be written, before any work is done.
+
+    Creates the parent directories, then creates and removes a temporary file next to
+    ``path``; an existing ``path`` must be a writable file.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    field = option.lstrip("-")
+    if path.is_dir():
+        raise InputError(option, field, str(path), "is a directory, not a file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:40]}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        os.unlink(tmp)
+        if path.exists() and not os.access(path, os.W_OK):
+            raise PermissionError(13, "Permission denied")
+    except OSError as exc:
+        raise InputError(option, field, str(path), f"cannot be written: {exc.strerror or exc}") from None
 
 
 class ProgressBar:

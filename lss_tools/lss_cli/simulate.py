@@ -5,8 +5,25 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from lss_cli.common import ProgressBar, add_database_option, check_plan_types, open_db, with_cli_swaps
+from lss_cli.common import (
+    ProgressBar,
+    add_database_option,
+    available_memory,
+    check_plan_types,
+    check_writable_file,
+    format_bytes,
+    open_db,
+    with_cli_swaps,
+)
 from lss_core import defaults
+
+#: Dense matrices kept per substructure type (its model: M consistent and lumped, K, C, ...).
+MATRICES_PER_TYPE = 6
+#: Dense DOF x DOF arrays per attached substructure in the integrator (its block's factor and iteration matrix).
+MATRICES_PER_SUBSTRUCTURE = 1
+#: Arrays of (steps+1) x N float64 in the result (tip_z, y, ydot, u) and of (steps+1,) (t, two residuals).
+RESULT_COLUMN_ARRAYS = 4
+RESULT_VECTOR_ARRAYS = 3
 
 
 def register(subparsers) -> None:
@@ -42,7 +59,8 @@ def register(subparsers) -> None:
         "--out",
         metavar="FILE.npz",
         required=True,
-        help="output: t (steps+1), tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)",
+        help="output file; .npz is appended unless it ends in .npz (the path written is printed). "
+        "Arrays: t (steps+1), tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)",
     )
     p.add_argument(
         "--swap",
@@ -75,6 +93,9 @@ def run(args) -> int:
         return cache[name]
 
     check_plan_types(plan, db)
+    out = output_path(args.out)
+    check_memory(plan, models)
+    check_writable_file(out)
     t0 = time.perf_counter()
     result = simulate_plan(
         plan,
@@ -84,11 +105,58 @@ def run(args) -> int:
         build_progress=ProgressBar(f"{plan.name} building", unit="substructures"),
     )
     wall = time.perf_counter() - t0
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    result.save(out)
+    try:
+        result.save(out)
+    except OSError as exc:
+        raise InputError("--out", "out", str(out), f"cannot be written: {exc.strerror or exc}") from None
     print(summary_text(plan, args.method, result, wall, out))
     return 0
+
+
+def output_path(out) -> Path:
+    """The file ``lss simulate --out OUT`` writes: OUT, with ``.npz`` appended unless it ends in ``.npz`` (numpy's rule)."""
+    out = Path(out)
+    return out if out.name.endswith(".npz") else out.with_name(out.name + ".npz")
+
+
+def memory_estimate(plan, models) -> dict:
+    """Bytes the offline run of ``plan`` holds at its largest: the result arrays and the model.
+
+    Result: t, the two residuals ((steps+1) float64 each) and tip_z, y, ydot, u ((steps+1) x N
+    float64 each), twice while compressing at the end is not counted. Model: every distinct type
+    keeps :data:`MATRICES_PER_TYPE` dense DOF x DOF float64 matrices, every attached
+    substructure :data:`MATRICES_PER_SUBSTRUCTURE` more.
+    """
+    steps = plan.n_steps
+    n = max(1, len(plan.stages))
+    result = 8 * (steps + 1) * (RESULT_COLUMN_ARRAYS * n + RESULT_VECTOR_ARRAYS)
+    dof = {}
+    for stage in plan.stages:
+        if stage.type_name not in dof:
+            dof[stage.type_name] = int(models(stage.type_name).n_dof)
+    model = sum(MATRICES_PER_TYPE * 8 * d * d for d in dof.values())
+    model += sum(MATRICES_PER_SUBSTRUCTURE * 8 * dof[s.type_name] ** 2 for s in plan.stages)
+    return {"steps": steps, "substructures": n, "result_bytes": result, "model_bytes": model, "bytes": result + model}
+
+
+def check_memory(plan, models, available: int | None = None) -> dict:
+    """Refuse (InputError) a run whose :func:`memory_estimate` exceeds the available memory."""
+    from lss_core.errors import InputError
+
+    need = memory_estimate(plan, models)
+    available = available_memory() if available is None else available
+    if available is not None and need["bytes"] > available:
+        result_bound = need["result_bytes"] >= need["model_bytes"]
+        raise InputError(
+            plan.source or plan.name,
+            "plan.t_end / plan.h" if result_bound else "plan.stages",
+            f"{plan.t_end:g} / {plan.h:g}" if result_bound else need["substructures"],
+            f"the run would need about {format_bytes(need['bytes'])} of memory ({need['steps']:,} steps x "
+            f"{need['substructures']:,} substructures: results {format_bytes(need['result_bytes'])}, model "
+            f"{format_bytes(need['model_bytes'])}) but {format_bytes(available)} is available: "
+            + ("use a larger --h or a shorter --t-end" if result_bound else "use fewer substructures"),
+        )
+    return need
 
 
 def summary_text(plan, method: str, result, wall: float, out) -> str:
