@@ -342,6 +342,118 @@ def _file_sha256(path) -> str:
 
 
 # --------------------------------------------------------------------------
+# Size and writability checks (before any work starts)
+
+#: Dense DOF x DOF float64 matrices built per substructure type while it is parsed and stored
+#: (mass consistent and lumped, stiffness, damping and their encoded copies).
+DENSE_MATRICES_PER_TYPE = 6
+#: Bytes per entry of an assembly sequence while it is expanded and stored (name, row, index).
+BYTES_PER_SEQUENCE_ENTRY = 200
+
+
+def _available_memory() -> int | None:
+    """Bytes of memory available now (MemAvailable, else the free pages); None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _format_bytes(n: float) -> str:
+    for unit, size in (("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def _type_dof(entry) -> tuple[int, str, object] | None:
+    """(DOF, field path, value) a raw type entry would have, from its size field; None if not yet checkable."""
+    if not isinstance(entry, dict) or not isinstance(entry.get("geometry"), dict):
+        return None
+    geometry = entry["geometry"]
+    if entry.get("kind") == "bay_truss":
+        bays = geometry.get("bays")
+        if isinstance(bays, int) and not isinstance(bays, bool) and bays >= 1:
+            return 4 * (bays + 1) * DOF_PER_NODE, "geometry.bays", bays
+    elif entry.get("kind") == "truss":
+        nodes = geometry.get("nodes")
+        if isinstance(nodes, list):
+            return len(nodes) * DOF_PER_NODE, "geometry.nodes", f"{len(nodes)} nodes"
+    return None
+
+
+def estimate_seed_memory(data) -> list:
+    """(bytes, field path, value, what) of each type and sequence of a raw seed document, largest first."""
+    items = []
+    types = data.get("substructure_types") if isinstance(data, dict) else None
+    for name, entry in (types or {}).items() if isinstance(types, dict) else ():
+        dof = _type_dof(entry)
+        if dof is not None:
+            n, field_name, value = dof
+            need = DENSE_MATRICES_PER_TYPE * 8 * n * n
+            what = f"{n:,} DOF: {DENSE_MATRICES_PER_TYPE} dense {n:,} x {n:,} float64 matrices"
+            items.append((need, f"substructure_types.{name}.{field_name}", value, what))
+    sequences = data.get("assembly_sequences") if isinstance(data, dict) else None
+    for name, entry in (sequences or {}).items() if isinstance(sequences, dict) else ():
+        repeat = entry.get("repeat") if isinstance(entry, dict) else None
+        count = repeat.get("count") if isinstance(repeat, dict) else None
+        if isinstance(count, int) and not isinstance(count, bool) and count > 0:
+            items.append(
+                (
+                    count * BYTES_PER_SEQUENCE_ENTRY,
+                    f"assembly_sequences.{name}.repeat.count",
+                    count,
+                    f"{count:,} entries",
+                )
+            )
+    return sorted(items, key=lambda item: -item[0])
+
+
+def check_seed_size(data, source: str, available: int | None = None) -> int:
+    """Refuse (InputError) a seed/import document whose models would not fit in memory; returns the estimate.
+
+    Estimated from the raw document before anything is built: a ``bay_truss`` with B bays has
+    4(B+1) nodes and 12(B+1) DOF, a ``truss`` 3 DOF per node, and each type's
+    :data:`DENSE_MATRICES_PER_TYPE` dense matrices take 8 DOF² bytes each.
+    """
+    items = estimate_seed_memory(data)
+    total = sum(item[0] for item in items)
+    available = _available_memory() if available is None else available
+    if items and available is not None and total > available:
+        need, field_path, value, what = items[0]
+        raise InputError(
+            source,
+            field_path,
+            value,
+            f"the import would need about {_format_bytes(total)} of memory ({what}, {_format_bytes(need)}) "
+            f"but {_format_bytes(available)} is available",
+        )
+    return total
+
+
+def _check_writable(path: Path) -> None:
+    """Refuse (DatabaseError) a database file, or its directory (journal), that cannot be written."""
+    for where, what in ((path, "the database file"), (path.parent, "its directory (for the journal)")):
+        if not os.access(where, os.W_OK):
+            reason = "is on a read-only file system" if _read_only_fs(where) else "is not writable"
+            raise DatabaseError(path, "(file)", str(path), f"{what} {reason}; nothing was imported")
+
+
+def _read_only_fs(path: Path) -> bool:
+    try:
+        return bool(os.statvfs(path).f_flag & os.ST_RDONLY)
+    except OSError:
+        return False
+
+
+# --------------------------------------------------------------------------
 # Creation
 
 
@@ -368,7 +480,9 @@ def _build_database_file(path: Path, seed: Path, replace: bool) -> bool:
     Returns False if ``replace`` is false and ``path`` appeared meanwhile
     (the other process's database is kept).
     """
-    parsed = parse_seed(read_yaml(seed), str(seed))
+    data = read_yaml(seed)
+    check_seed_size(data, str(seed))
+    parsed = parse_seed(data, str(seed))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -835,12 +949,21 @@ class SubstructureDatabase:
             raise self._error(
                 "(file)", str(self.path), "opened read-only; open with readonly=False to import", DatabaseError
             )
+        _check_writable(self.path)
         data = read_yaml(path)
-        with _transaction(self.connection) as con:
-            known = self.interfaces()
-            parsed = parse_seed(data, str(path), known)
-            self._check_stored_sequences(parsed, known)
-            return _write_content(con, parsed, str(path), ImportReport(str(path)))
+        check_seed_size(data, str(path))
+        try:
+            with _transaction(self.connection) as con:
+                known = self.interfaces()
+                parsed = parse_seed(data, str(path), known)
+                self._check_stored_sequences(parsed, known)
+                return _write_content(con, parsed, str(path), ImportReport(str(path)))
+        except sqlite3.OperationalError as exc:
+            if "readonly" not in str(exc) and "read-only" not in str(exc):
+                raise
+            raise self._error(
+                "(file)", str(self.path), f"cannot be written ({exc}); nothing was imported", DatabaseError
+            ) from None
 
     def _check_stored_sequences(self, parsed: SeedFile, known: dict) -> None:
         """Stored sequences the file does not replace must still fit its new types."""

@@ -121,7 +121,7 @@ def cmd_list(args) -> int:
         _print_json(
             {
                 "database": str(db.path),
-                "types": [t.as_dict() for t in types],
+                "types": [type_json(t) for t in types],
                 "sequences": [s.as_dict() for s in sequences],
             }
         )
@@ -193,6 +193,13 @@ def cmd_check(args) -> int:
 
 # --------------------------------------------------------------------------
 # Formatting
+
+
+def type_json(summary) -> dict:
+    """One type of ``db list --json``: the summary's fields, the length as ``length_m`` (as in ``db show --json``)."""
+    d = summary.as_dict()
+    d["length_m"] = d.pop("length")
+    return d
 
 
 def format_show(info: dict) -> list:
