@@ -25,6 +25,9 @@ METHOD = "mdma"
 # -- control --------------------------------------------------------------------
 #: The law a plan's controllers run unless it names another (Eq. 23).
 CONTROL_LAW = "pd_consensus"
+#: Saturation of the control force |U|, N: generous (Eq. 24 on the reference cases stays below 3 N);
+#: a law that asks for more is clipped, and the clip is counted and reported.
+U_MAX = 1000.0
 
 # -- the distributed run ----------------------------------------------------------
 #: What a command that did not arrive in time becomes.

@@ -14,6 +14,7 @@ import numpy as np
 
 from lss_core import defaults
 from lss_core.assembly_schedule import AssemblySchedule
+from lss_core.control.applied import applied_commands
 from lss_core.control.base import Measurement, position_of
 from lss_core.control.registry import create_law
 from lss_core.dynamics.simulation import SimulationResult, StepOutputs, StructureSimulator
@@ -52,6 +53,7 @@ def simulate_plan(
     method: str = defaults.METHOD,
     progress: Callable[[int, int], None] | None = None,
     build_progress: Callable[[int, int], None] | None = None,
+    timeout_policy: str = defaults.TIMEOUT_POLICY,
 ) -> SimulationResult:
     """Run ``plan`` offline; ``models`` maps a type name to its model.
 
@@ -60,7 +62,9 @@ def simulate_plan(
     at the boundary to step k+1. The stages due at t = 0 are attached one by
     one, by the same appends (MDMA: constant time each, one consistent
     initialisation at the end); ``build_progress(done, total)`` reports them,
-    ``progress(k, steps)`` the steps.
+    ``progress(k, steps)`` the steps. The laws' U is applied as the plant
+    applies it (:func:`lss_core.control.applied.applied_commands`): clipped
+    to the plan's ``u_max``, a non-finite one replaced by ``timeout_policy``.
     """
     n_total = len(plan.stages)
     steps = plan.n_steps
@@ -77,6 +81,8 @@ def simulate_plan(
     res = np.zeros(steps + 1)
     vres = np.zeros(steps + 1)
     stage_step = np.zeros(n_total, dtype=np.int64)
+    u_last = np.zeros(n_total)
+    saturated, substituted = 0, 0
     k = 0
     while True:
         t = k * plan.h
@@ -85,7 +91,14 @@ def simulate_plan(
         decision = schedule.after_step(k, out.y)
         if laws is not None:
             apply_swaps(plan, laws, k)
-        u = control_commands(laws, out) if laws is not None else np.zeros(n)
+        if laws is not None:
+            u, clips, subs = applied_commands(
+                control_commands(laws, out), u_last[:n], plan.controller.u_max, timeout_policy, k
+            )
+            saturated, substituted = saturated + clips, substituted + len(subs)
+            u_last[:n] = u
+        else:
+            u = np.zeros(n)
         rec["tip_z"][k, :n] = out.tip_z
         rec["y"][k, :n] = out.y
         rec["ydot"][k, :n] = out.ydot
@@ -113,6 +126,8 @@ def simulate_plan(
         "mass": plan.mass,
         "t_end": k * plan.h,
         "stages_assembled": sim.n_present,
+        "saturated_commands": saturated,
+        "substituted_commands": substituted,
     }
     keep = slice(0, k + 1)
     return SimulationResult(

@@ -84,6 +84,7 @@ class ControllerSpec:
     law: str = defaults.CONTROL_LAW
     params: dict | None = None
     respawn: bool = False  # the manager restarts a controller process that dies
+    u_max: float = defaults.U_MAX  # N, |U| is clipped to this
 
 
 @dataclass(frozen=True)
@@ -235,6 +236,11 @@ class ControllerSchema(_PlanSchema):
         f"gains are within the law's BOUNDS, by default 0 .. {MAX_GAIN:g})",
     )
     respawn: Boolean = Field(False, description="the manager restarts a controller process that dies, -")
+    u_max: Real = Field(
+        defaults.U_MAX,
+        gt=0,
+        description="saturation of the control force: |U| is clipped to it and every clip is counted, N",
+    )
 
     def flat_params(self) -> dict[str, float]:
         return {**(self.gains.flat() if self.gains else {}), **self.params}
@@ -353,6 +359,7 @@ class PlanBodySchema(PlanNumericsSchema):
                 self.controller.law,
                 self.controller.flat_params() or None,
                 self.controller.respawn,
+                self.controller.u_max,
             ),
             t_end=self.t_end,
             h=self.h,

@@ -27,6 +27,10 @@ def open_db(args):
     return open_database(args.database, create=True, readonly=True)
 
 
+#: The ``--stages`` syntax of ``lss modes`` and ``lss plot`` (:func:`parse_stages`), for their --help.
+STAGES_SYNTAX = "a stage N, a range A-B or a comma list of both (18, 1-18, 1,6,18, 1,3,5-7)"
+
+
 def parse_stages(text, option: str = "--stages", limit: int | None = None, what: str = "the sequence") -> list:
     """The one ``--stages`` syntax of ``lss modes`` and ``lss plot``: sorted unique stage numbers >= 1.
 

@@ -12,6 +12,7 @@ import importlib
 import os
 import sys
 
+from lss_core.control.applied import LawFailure
 from lss_core.errors import InputError  # importing sim_node pins BLAS to one thread
 
 #: Subcommand modules, in the order ``lss --help`` lists them.
@@ -48,6 +49,9 @@ def main(argv=None) -> int:
     except InputError as exc:
         print(f"lss {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except LawFailure as exc:  # the run itself failed (timeout policy abort): not bad input
+        print(f"lss {args.command}: error: {exc}", file=sys.stderr)
+        return 3
     except BrokenPipeError:  # output piped into e.g. head
         sys.stdout = open(os.devnull, "w")
         return 0

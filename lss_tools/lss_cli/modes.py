@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 
-from lss_cli.common import add_database_option, open_db, parse_stage_range
+from lss_cli.common import STAGES_SYNTAX, add_database_option, open_db, parse_stages
 from lss_core import defaults
+
+DEFAULT_STAGES = "1-18"
 
 
 def register(subparsers) -> None:
@@ -15,7 +17,12 @@ def register(subparsers) -> None:
         description="Lowest natural frequencies (Hz) of the structure after each stage. Stage N is the first N "
         "substructures of the assembly sequence, root of the first fixed.",
     )
-    p.add_argument("--stages", default="1-18", help="stages to analyse, e.g. 1-18 or 1,6,18 (default 1-18)")
+    p.add_argument(
+        "--stages",
+        default=None,
+        help=f"stages to analyse: {STAGES_SYNTAX}; a range is cut at the sequence's length, a single stage past it "
+        "is an error (default 1-18, i.e. every stage of a sequence of up to 18)",
+    )
     p.add_argument("--count", type=int, default=6, help="number of frequencies per stage (default 6)")
     p.add_argument(
         "--method",
@@ -41,15 +48,12 @@ def run(args) -> int:
     from lss_core.dynamics.modal import natural_frequencies
     from lss_core.errors import InputError
 
-    stages = parse_stage_range(args.stages)
     if args.count < 1:
         raise InputError("--count", "count", args.count, "must be at least 1")
+    parse_stages(args.stages or DEFAULT_STAGES)  # the syntax, before the database is opened
     db = open_db(args)
     types = db.sequence(args.sequence)
-    if stages[-1] > len(types):
-        raise InputError(
-            "--stages", "stages", args.stages, f"sequence {args.sequence!r} has only {len(types)} substructures"
-        )
+    stages = parse_stages(args.stages or DEFAULT_STAGES, limit=len(types), what=f"sequence {args.sequence!r}")
     cache = {}
     models = [cache.setdefault(t, db.load_model(t)) if t not in cache else cache[t] for t in types]
     result = []

@@ -430,6 +430,18 @@ class GraphMonitor:
                     out[key] = int(self.plant[key])
             return out
 
+    def per_substructure(self) -> dict:
+        """{substructure: {counter: count}} from the plant's ``<counter>_<i>`` diagnostics values."""
+        from lss_core.lockstep.plant_gate import COUNTERS
+
+        out: dict[int, dict[str, int]] = {}
+        with self.lock:
+            for key, value in self.plant.items():
+                name, _, index = key.rpartition("_")
+                if name in COUNTERS and index.isdigit() and value.isdigit():
+                    out.setdefault(int(index), {})[name] = int(value)
+        return dict(sorted(out.items()))
+
 
 # ----------------------------------------------------------------------------- the summary
 
@@ -496,6 +508,9 @@ def degradations(
             + ", ".join(f"{k.removeprefix('rejected_')} {v}" for k, v in rejected.items())
             + ")"
         )
+    saturated = monitor_counters.get("saturated", 0)
+    if saturated:
+        out.append(f"{saturated} commands clipped to the plan's u_max")
     if bag_problem:
         out.append(f"the bag is incomplete: {bag_problem}; run `lss bag reindex {bag}`")
     return out
@@ -731,6 +746,8 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
     summary["rejected"] = {k: v for k, v in counters.items() if k.startswith("rejected_")}
     summary["lost_controllers"] = sorted(ever_lost)
     summary["lost_per_substructure"] = {str(k): v for k, v in sorted(lost_events.items())}
+    per = monitor.per_substructure() if monitor is not None and hasattr(monitor, "per_substructure") else {}
+    summary["counters_per_substructure"] = {str(k): v for k, v in per.items()}
     degraded = degradations(
         summary,
         counters,

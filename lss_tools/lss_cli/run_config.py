@@ -50,6 +50,7 @@ def plant_parameters(
         "gate_on_manager": True,
         "timeout_policy": timeout_policy,
         "command_timeout": float(command_timeout),
+        "u_max": float(plan.controller.u_max),
     }
     for ld in plan.loads:
         params.update(

@@ -60,6 +60,7 @@ PARAMETERS = (
         choices=defaults.PLANT_MODES,
     ),
     ParameterSpec("real_time_factor", 1.0, "free-running pace: simulated s per wall s", low=1e-3, high=1e4),
+    ParameterSpec("u_max", defaults.U_MAX, "saturation of the control force |U|, N (clips are counted)", low=1e-9),
     ParameterSpec("expect_controllers", True, "wait for a controller command from every attached substructure"),
     ParameterSpec("gate_on_manager", True, "wait for the assembly manager's step ack before each step"),
     ParameterSpec(
@@ -132,6 +133,7 @@ class PlantNode(Node):
             self.p["expect_controllers"],
             self.p["gate_on_manager"],
             self.free_running,
+            self.p["u_max"],
         )
         self.signer = message_auth.node_signer(self.get_logger())
         self.loads = self._disturbance()
@@ -447,6 +449,8 @@ class PlantNode(Node):
             hardware_id="lss_plant",
         )
         values = {"step": self.k, "t": self.k * self.h, "substructures": self.n, **self.gate.counters}
+        for i, per in sorted(self.gate.per_substructure.items()):
+            values.update({f"{name}_{i}": count for name, count in sorted(per.items())})
         values["lost_controllers"] = ",".join(str(i) for i in self.gate.lost_substructures()) or "-"
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]
         arr.status = [st]

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lss_core import defaults
+from lss_core.control.applied import saturate
 
 
 class Verdict(enum.Enum):
@@ -58,6 +59,7 @@ FLOOD_WAIT_FACTOR = 10.0
 
 #: Counter names, as reported on /diagnostics.
 COUNTERS = (
+    "saturated",
     "rejected_unauthenticated",
     "rejected_nonfinite",
     "rejected_substructure",
@@ -101,6 +103,8 @@ class LockstepGate:
         Wait for the manager's ack of each step.
     free_running : bool
         Free-running plant: nothing is waited for, the newest command applies.
+    u_max : float
+        Saturation of |U|, N: an accepted command beyond it is clipped and counted.
     """
 
     def __init__(
@@ -112,6 +116,7 @@ class LockstepGate:
         expect_controllers: bool = True,
         gate_on_manager: bool = True,
         free_running: bool = False,
+        u_max: float = defaults.U_MAX,
     ) -> None:
         if policy not in defaults.TIMEOUT_POLICIES:
             raise ValueError(f"timeout policy {policy!r}: must be one of {list(defaults.TIMEOUT_POLICIES)}")
@@ -124,6 +129,7 @@ class LockstepGate:
         self.expect_controllers = bool(expect_controllers)
         self.gate_on_manager = bool(gate_on_manager)
         self.free_running = bool(free_running)
+        self.u_max = float(u_max)
         self.k = 0
         self.opened_at = 0.0
         #: U of the step being assembled, N, shape (n,).
@@ -138,6 +144,8 @@ class LockstepGate:
         self.finish_requested = False
         self.last_rejected = -math.inf  # wall s of the newest rejected message
         self.counters = dict.fromkeys(COUNTERS, 0)
+        #: Per 1-based substructure: {substructure: {counter: count}} of timeouts, rejections and clips.
+        self.per_substructure: dict[int, dict[str, int]] = {}
 
     @property
     def n(self) -> int:
@@ -185,24 +193,27 @@ class LockstepGate:
         changes the step.
         """
         if not authentic:
-            return self._count(Verdict.REJECTED_UNAUTHENTICATED, now), False
+            return self._count(Verdict.REJECTED_UNAUTHENTICATED, now, topic_index), False
         idx = topic_index - 1
         if substructure != topic_index or not 0 <= idx < self.n:
-            return self._count(Verdict.REJECTED_SUBSTRUCTURE, now), False
+            return self._count(Verdict.REJECTED_SUBSTRUCTURE, now, topic_index), False
         if not math.isfinite(u):
-            return self._count(Verdict.REJECTED_NONFINITE, now), False
+            return self._count(Verdict.REJECTED_NONFINITE, now, topic_index), False
+        u, clipped = saturate(u, self.u_max)
+        if clipped:
+            self._note(topic_index, "saturated")
         if self.free_running:
             if step + 1 < self.k - self.control_every:
-                return self._count(Verdict.REJECTED_STALE, now), False
+                return self._count(Verdict.REJECTED_STALE, now, topic_index), False
             self.u[idx] = self.u_last[idx] = u
             self.answered_once[idx] = True
             return Verdict.ACCEPTED, False
         if step == self.k and not self.is_control_step(self.k):
             return Verdict.IGNORED, False  # between control steps the last command is held
         if step < self.k or (step == self.k and self.have[idx]):
-            return self._count(Verdict.REJECTED_STALE, now), False
+            return self._count(Verdict.REJECTED_STALE, now, topic_index), False
         if step > self.k:
-            return self._count(Verdict.REJECTED_FUTURE, now), False
+            return self._count(Verdict.REJECTED_FUTURE, now, topic_index), False
         self.u[idx] = u
         self.have[idx] = True
         self.answered_once[idx] = True
@@ -253,6 +264,7 @@ class LockstepGate:
             if quiet < limit and waited < FLOOD_WAIT_FACTOR * limit:
                 continue
             self.counters["timeouts"] += 1
+            self._note(int(idx) + 1, "timeouts", count=False)
             event = Timeout(int(idx) + 1, self.k, waited, self.policy, not bool(self.lost[idx]))
             out.append(event)
             if self.policy == "abort":
@@ -272,8 +284,18 @@ class LockstepGate:
         """1-based indices of the controllers currently substituted."""
         return [int(i) + 1 for i in np.flatnonzero(self.lost)]
 
-    def _count(self, verdict: Verdict, now: float | None = None) -> Verdict:
+    def _note(self, substructure: int, counter: str, count: bool = True) -> None:
+        """Count ``counter`` for ``substructure`` (and in the totals, unless ``count`` is False)."""
+        if count:
+            self.counters[counter] += 1
+        per = self.per_substructure.setdefault(int(substructure), {})
+        per[counter] = per.get(counter, 0) + 1
+
+    def _count(self, verdict: Verdict, now: float | None = None, substructure: int | None = None) -> Verdict:
         self.counters[verdict.value] += 1
+        if substructure is not None:
+            per = self.per_substructure.setdefault(int(substructure), {})
+            per[verdict.value] = per.get(verdict.value, 0) + 1
         if now is not None:
             self.last_rejected = max(self.last_rejected, now)
         return verdict
