@@ -65,11 +65,6 @@ def parse_stages(text, option: str = "--stages", limit: int | None = None, what:
     return sorted(out)
 
 
-def parse_stage_range(text: str, option: str = "--stages") -> list:
-    """'1-18' or '1,3,5-7' -> sorted unique positive ints (:func:`parse_stages` without a limit)."""
-    return parse_stages(text, option)
-
-
 _UNSAFE_NAME_CHARS = re.compile(r"[^A-Za-z0-9_.-]")
 
 

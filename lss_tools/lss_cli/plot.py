@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lss_cli.common import add_database_option, open_db
+from lss_cli.common import STAGES_SYNTAX, add_database_option, open_db, parse_stages
 
 #: (file name, paper figure) in the order they are made.
 FIGURES = (
@@ -43,10 +43,10 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--stages",
-        type=int,
         default=None,
-        help="stages of the frequency figure, 1..N (default: the run's number of substructures; "
-        f"{DEFAULT_STAGES_NPZ} for an .npz without growth)",
+        help=f"stages of the frequency figure: {STAGES_SYNTAX}, as in `lss modes`; a range is cut at the "
+        "sequence's length (default 1-N, N the run's number of substructures; "
+        f"1-{DEFAULT_STAGES_NPZ} for an .npz without growth)",
     )
     p.add_argument(
         "--sequence",
@@ -84,8 +84,8 @@ def run(args) -> int:
 
     if not (0 < args.dpi <= 1200):
         raise InputError("--dpi", "dpi", args.dpi, "must be in (0, 1200]")
-    if args.stages is not None and args.stages < 1:
-        raise InputError("--stages", "stages", args.stages, "must be at least 1")
+    if args.stages is not None:
+        parse_stages(args.stages)  # the syntax, before anything is loaded
     data = load_source(args.source)
     compare = load_source(args.compare) if args.compare else None
     out = Path(args.out)
@@ -113,18 +113,16 @@ def run(args) -> int:
         types = list(data.types)
         types_from = "the run's types"
     if args.stages is not None:
-        n_stages = args.stages
-        if n_stages > len(types):
-            raise InputError("--stages", "stages", args.stages, f"{types_from} has only {len(types)} substructures")
+        stages = parse_stages(args.stages, limit=len(types), what=types_from)
     elif data.kind == "run" or data.grows:
-        n_stages = min(data.n_substructures, len(types))
+        stages = list(range(1, min(data.n_substructures, len(types)) + 1))
     else:
-        n_stages = min(DEFAULT_STAGES_NPZ, len(types))
+        stages = list(range(1, min(DEFAULT_STAGES_NPZ, len(types)) + 1))
+    n_stages = stages[-1]
     models = _models(db, types[:n_stages])
     model_label = f"{data.name}: {types_from}"
 
     # Fig. 5
-    stages = list(range(1, n_stages + 1))
     freqs = [float(natural_frequencies(models[:n], 1)[0]) for n in stages]
     save(
         F.first_frequency_figure(stages, freqs, model_label, types[:n_stages], highlight=data.n_substructures),
