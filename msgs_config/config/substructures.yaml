@@ -1,8 +1,8 @@
 # Seed of the substructure database (lss_core.database).
 # `lss db init` creates the database from this file; `lss db import FILE`
 # adds or replaces types and sequences from a file of the same format.
-# Units are SI. Field reference: README.md, "Substructure database";
-# the validator is sim_node/sim_node/dynamics/seed.py.
+# Units are SI. Field reference: docs/formats.md and README.md, "Substructure
+# database"; the validator is lss_core/lss_core/seed.py.
 #
 # substructure_types.NAME (NAME: letters, digits, _ . -):
 #   kind: bay_truss | truss
@@ -24,7 +24,9 @@
 #   A free substructure must have exactly 6 rigid-body modes (no mechanisms).
 # assembly_sequences.NAME:
 #   description: text (optional)
-#   types: [TYPE, ...]   or   repeat: {type: TYPE, count: int >= 1}
+#   exactly one of these two keys, side by side with description:
+#   types: [TYPE, ...]                          a list, or
+#   repeat: {type: TYPE, count: int >= 1}       TYPE count times (not under types)
 #   TYPE: defined in the same file or already in the database.
 # Numbers are YAML 1.2 (7.0e10 is a float); unknown fields are errors.
 schema_version: 1
