@@ -122,18 +122,51 @@ class Supervisor:
         self._sel: selectors.BaseSelector | None = None
         self._pipes = {}  # fd -> [proc, stream, buffer]
         self._dead_streams = set()
+        self._lost = {}  # id(stream) -> [lines not written, last error]
         self._my_pid = os.getpid()
         self._my_sid = os.getsid(0)
 
     # ------------------------------------------------------------------ output
     def _write(self, stream, text: str) -> None:
-        if id(stream) in self._dead_streams:
+        """Write and flush ``text``; a failed write loses only that text.
+
+        A closed stream or a broken pipe ends the output to that stream. Any other
+        ``OSError`` (a full disk: ENOSPC, EIO) is counted and the next writes are tried
+        again; the first one that succeeds is preceded by a line saying how many were lost.
+        """
+        key = id(stream)
+        if key in self._dead_streams:
             return
         try:
+            lost = self._lost.get(key)
+            if lost is not None:
+                stream.write(self._lost_line(lost))
+                stream.flush()
+                del self._lost[key]
             stream.write(text)
             stream.flush()
-        except (BrokenPipeError, ValueError, OSError):
-            self._dead_streams.add(id(stream))
+        except (BrokenPipeError, ValueError):
+            self._dead_streams.add(key)
+        except OSError as exc:
+            entry = self._lost.setdefault(key, [0, ""])
+            entry[0] += 1
+            entry[1] = exc.strerror or str(exc)
+
+    @staticmethod
+    def _lost_line(lost) -> str:
+        return f"[WARNING] [launch]: {lost[0]} line(s) of output could not be written here ({lost[1]})\n"
+
+    def _report_lost(self) -> None:
+        """At the end: one last try to say that output was lost (on each stream that lost some)."""
+        for stream in (self.out, self.err):
+            lost = self._lost.get(id(stream))
+            if lost is not None and id(stream) not in self._dead_streams:
+                try:
+                    stream.write(self._lost_line(lost))
+                    stream.flush()
+                    del self._lost[id(stream)]
+                except (ValueError, OSError):
+                    pass
 
     def log(self, level: str, who: str, message: str) -> None:
         self._write(self.out, f"[{level}] [{who}]: {message}\n")
@@ -419,7 +452,9 @@ class Supervisor:
                 "launch",
                 f"{len(self.failures)} process(es) failed: " + ", ".join(f"{n} ({why})" for n, why in self.failures),
             )
+            self._report_lost()
             return 1
+        self._report_lost()
         return 0
 
     def _cleanup(self) -> None:
