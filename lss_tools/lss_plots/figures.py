@@ -157,8 +157,55 @@ def _sci(x: float) -> str:
     return f"${mant}\\times10^{{{int(exp)}}}$"
 
 
+#: Room the title cannot use on the left of the figure (y tick labels and y label) and a safety margin, inches.
+_TITLE_LEFT_MARGIN_IN = 1.0
+
+
+def _text_width_pt(text: str, fontsize: float) -> float:
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.textpath import text_to_path
+
+    prop = FontProperties(family=mpl.rcParams["font.family"], size=fontsize)
+    return text_to_path.get_text_width_height_descent(text, prop, ismath=False)[0]
+
+
+def _wrap(text: str, fig, fontsize: float) -> str:
+    """``text`` broken at spaces into lines that fit the figure from the axes' left edge (mathtext left whole)."""
+    if "$" in text:
+        return text
+    room = (fig.get_figwidth() - _TITLE_LEFT_MARGIN_IN) * 72.0
+    lines, line = [], ""
+    for word in text.split(" "):
+        candidate = f"{line} {word}" if line else word
+        if line and _text_width_pt(candidate, fontsize) > room:
+            lines.append(line)
+            line = word
+        else:
+            line = candidate
+    lines.append(line)
+    return "\n".join(lines)
+
+
 def _title(ax, what: str, run: str) -> None:
-    ax.set_title(f"{what}\n{run}", loc="left")
+    """Two-part title at the left: what the figure shows and, below, the run; wrapped to the figure's width."""
+    size = mpl.rcParams["axes.titlesize"]
+    size = float(size) if not isinstance(size, str) else mpl.font_manager.FontProperties(size=size).get_size_in_points()
+    fig = ax.get_figure()
+    ax.set_title(f"{_wrap(what, fig, size)}\n{_wrap(run, fig, size)}", loc="left")
+
+
+def _stage_marks(ax, data) -> list:
+    """Dotted vertical lines at the stage starts of an assembly run (U jumps there: new gains, a new neighbour).
+
+    Returns the legend entry (empty if nothing was attached after t = 0).
+    """
+    starts = np.asarray(data.stage_start_times, dtype=float)
+    starts = np.unique(starts[np.isfinite(starts) & (starts > 0.0)])
+    for t in starts:
+        ax.axvline(t, color="0.35", linestyle=(0, (1.0, 2.0)), linewidth=0.8, zorder=0.5)
+    if not starts.size:
+        return []
+    return [(Line2D([], [], color="0.35", linestyle=(0, (1.0, 2.0)), linewidth=0.8), "stage start (attach)")]
 
 
 def _time_axis(ax, t_end: float) -> None:
@@ -177,7 +224,7 @@ def types_text(types: Sequence[str]) -> str:
     types = list(types)
     if types and all(t == types[0] for t in types):
         return f"{len(types)} × {types[0]}"
-    return ", ".join(types) if len(types) <= 4 else ", ".join(types[:3]) + f", … ({len(types)} types)"
+    return ", ".join(types) if len(types) <= 4 else ", ".join(types[:3]) + f", … ({len(types)}\u00a0substructures)"
 
 
 # -- Fig. 5 --------------------------------------------------------------------
@@ -341,6 +388,7 @@ def control_response_figure(data, open_loop=None) -> Figure:
         t_end = max(t_end, open_loop.t_end)
     _lines(ax, data.t, data.y, colors, scale, linewidth=1.1)
     ax.axhline(0.0, color="0.5", linewidth=0.5, zorder=0)
+    extra = list(extra) + _stage_marks(ax, data)
     _time_axis(ax, t_end)
     ax.set_ylabel(f"sensor displacement $y$ ({unit})")
     run = data.label + (f"; dashed: {open_loop.label}" if open_loop is not None else "")
@@ -357,10 +405,11 @@ def control_force_figure(data) -> Figure:
     ax = fig.add_subplot()
     _lines(ax, data.t, data.u, substructure_colors(n), linewidth=1.0)
     ax.axhline(0.0, color="0.5", linewidth=0.5, zorder=0)
+    marks = _stage_marks(ax, data)
     _time_axis(ax, data.t_end)
     ax.set_ylabel("control force $U$ (N)")
     _title(ax, f"Control force of every substructure (Eq. 23; peak |U| = {_peak(data.u):.3g} N)", data.label)
-    _legend(ax, n)
+    _legend(ax, n, marks)
     return fig
 
 
