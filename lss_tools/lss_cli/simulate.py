@@ -105,12 +105,30 @@ def run(args) -> int:
         build_progress=ProgressBar(f"{plan.name} building", unit="substructures"),
     )
     wall = time.perf_counter() - t0
-    try:
-        result.save(out)
-    except OSError as exc:
-        raise InputError("--out", "out", str(out), f"cannot be written: {exc.strerror or exc}") from None
+    save_result(result, out)
     print(summary_text(plan, args.method, result, wall, out))
     return 0
+
+
+def save_result(result, out: Path) -> None:
+    """Write ``result`` to ``out`` through a temporary file in the same directory: ``out`` is complete or untouched."""
+    import os
+    import tempfile
+
+    from lss_core.errors import InputError
+
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.name[:40]}.", suffix=".tmp.npz", dir=out.parent)
+        os.close(fd)
+        result.save(tmp)
+        os.replace(tmp, out)
+        tmp = None
+    except OSError as exc:
+        raise InputError("--out", "out", str(out), f"cannot be written: {exc.strerror or exc}") from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def output_path(out) -> Path:

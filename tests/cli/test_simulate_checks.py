@@ -101,3 +101,19 @@ def test_safe_name_is_one_harmless_path_component(name):
     assert safe not in (".", "..") and not safe.startswith(".")
     assert all(c.isascii() and (c.isalnum() or c in "_.-") for c in safe)
     assert common.safe_name("c5_run-2.b") == "c5_run-2.b"
+
+
+def test_a_write_error_at_the_end_is_one_line_and_leaves_no_partial_file(tmp_path, capsys, database, monkeypatch):
+    import errno
+
+    from lss_core.dynamics.simulation import SimulationResult
+
+    def full_disk(self, path):
+        with open(path, "wb") as f:
+            f.write(b"partial")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(SimulationResult, "save", full_disk)
+    err = _refused(capsys, "v6", "--t-end", "0.05", "--out", str(tmp_path / "r.npz"), "--database", database)
+    assert "No space left on device" in err
+    assert list(tmp_path.iterdir()) == []
