@@ -25,7 +25,7 @@ import threading
 import time
 from pathlib import Path
 
-from lss_cli.common import add_database_option, check_plan_types, with_cli_swaps, write_plan_with_swaps
+from lss_cli.common import add_database_option, check_plan_types, safe_name, with_cli_swaps, write_plan_with_swaps
 from lss_core import defaults
 from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.errors import InputError
@@ -591,7 +591,7 @@ def run(args) -> int:
         plan = plan.with_overrides(t_end=args.t_end)
     plan = with_cli_swaps(plan, args.swap)
     check_plan_types(plan, db)
-    out = Path(args.out or f"runs/{plan.name}-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
+    out = Path(args.out or f"runs/{safe_name(plan.name)}-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
     made = check_out_directory(out)
     try:
         check_resources(plan, args, out, domain)

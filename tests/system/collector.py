@@ -41,6 +41,7 @@ class Collector:
 
         self.signer = Signer(key)
         self.foreign = 0
+        self.errors: list[str] = []  # exceptions raised in the collector's callbacks
         self.measurements = {}
         self.commands = {}
         self.duplicates = defaultdict(int)
@@ -65,11 +66,17 @@ class Collector:
         self.thread.start()
 
     def _spin(self):
+        from rclpy.executors import ExternalShutdownException
+
         while self.ctx.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:
+            except (ExternalShutdownException, KeyboardInterrupt):
                 break
+            except Exception as exc:  # a callback failed: keep collecting, and say so in the test's report
+                if not self.ctx.ok():
+                    break
+                self.errors.append(repr(exc))
 
     def _authentic(self, m) -> bool:
         from lss_ros import message_auth

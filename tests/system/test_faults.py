@@ -95,9 +95,9 @@ def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, is
     os.kill(_pid_of(r"substructure:=3 ", domain), signal.SIGKILL)
     text, _ = proc.communicate(timeout=240)
     summary = json.loads((out / "summary.json").read_text())
-    # Clean if the new process answered before the timeout, else the substituted steps are reported.
+    # Clean if the new process took over without a substitute or a late answer; else the summary says what.
     assert proc.returncode == (0 if summary["clean"] else 1), text
-    assert summary["clean"] == (summary["timeouts"] == 0), summary
+    assert summary["clean"] == (not summary["degradations"]), summary
     log = (out / "launch.log").read_text()
     assert "controller 3 exited with code -9" in log and log.count("started controller 3 ") == 2
     cmds, steps = _bag(out)
@@ -198,11 +198,17 @@ def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
     proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"))
     _wait_for_steps(domain)
     os.kill(_pid_of(r"sim_node.plant_node import main|bin/plant ", domain), signal.SIGKILL)
-    killed = time.monotonic()
+    killed, killed_wall = time.monotonic(), time.time()
     _text, _ = proc.communicate(timeout=120)
     ended = time.monotonic() - killed
-    # Noticed from the lockstep (2 s without a step or a status), not from the DDS lease (about 20 s).
-    assert ended <= 5.0, f"the run ended {ended:.1f} s after the plant was killed"
+    # Noticed from the lockstep (2 s without a step or a status), not from the DDS lease (about 20 s):
+    # the manager's log line is stamped with the wall clock the kill was timed with.
+    noticed = re.search(
+        r"\[ERROR\] \[(\d+\.\d+)\] \[lss\.assembly_manager\]: the plant is gone", (out / "launch.log").read_text()
+    )
+    assert noticed, (out / "launch.log").read_text()
+    assert float(noticed.group(1)) - killed_wall <= 3.0, f"noticed {float(noticed.group(1)) - killed_wall:.1f} s after"
+    assert ended <= 10.0, f"the run ended {ended:.1f} s after the plant was killed"
     assert proc.returncode != 0
     assert "the plant is gone" in (out / "launch.log").read_text()
     counts = {}

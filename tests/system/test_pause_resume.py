@@ -82,11 +82,19 @@ def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, doma
     try:
         collector.wait_for_step(60, timeout=60)
         assert _call(domain, service, "pause", key)[0]
+        # The plant reports "waiting" once paused (its status, every second); what it published before
+        # has arrived by then, so the newest step seen is the step it is paused at.
+        seen = len(collector.diagnostics)
+        collector.wait_for(
+            lambda: any(st.message == "waiting" for d in collector.diagnostics[seen:] for st in d.status),
+            10,
+            "the plant's 'waiting' status after the pause",
+        )
         paused_at = collector.latest_step()
         # Paused for longer than the command timeout (1 s): no step, and no timeout, meanwhile.
         quiet = threading.Event()
         assert not quiet.wait(1.5)  # the pause itself: the test holds the run paused this long on purpose
-        assert collector.latest_step() <= paused_at + 1
+        assert collector.latest_step() == paused_at
         assert _call(domain, service, "resume", key)[0]
         codes = wait_for_exit(procs, 120, "the run's exit", detail=lambda: _logs(tmp_path))
         assert codes == [0, 0], _logs(tmp_path)
@@ -99,7 +107,7 @@ def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, doma
 
 
 def test_stop_is_final(tmp_path, domain, processes, isolated_db):
-    _plan, _db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db)
+    _plan, _db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db, C5_LONG)
     try:
         collector.wait_for_step(20, timeout=60)
         ok, message = _call(domain, "/lss/plant/control", "stop", key)
