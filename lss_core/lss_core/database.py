@@ -59,6 +59,7 @@ from lss_core.durable_files import fsync_directory
 from lss_core.dynamics.substructure import DOF_PER_NODE, SubstructureModel, model_hash
 from lss_core.dynamics.truss import rigid_body_mode_count
 from lss_core.errors import InputError
+from lss_core.resources import available_memory, format_bytes
 from lss_core.seed import (
     Interface,
     SeedFile,
@@ -351,28 +352,6 @@ DENSE_MATRICES_PER_TYPE = 6
 BYTES_PER_SEQUENCE_ENTRY = 200
 
 
-def _available_memory() -> int | None:
-    """Bytes of memory available now (MemAvailable, else the free pages); None if unknown."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
-def _format_bytes(n: float) -> str:
-    for unit, size in (("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
-        if n >= size:
-            return f"{n / size:.3g} {unit}"
-    return f"{n:.0f} B"
-
-
 def _type_dof(entry) -> tuple[int, str, object] | None:
     """(DOF, field path, value) a raw type entry would have, from its size field; None if not yet checkable."""
     if not isinstance(entry, dict) or not isinstance(entry.get("geometry"), dict):
@@ -425,15 +404,15 @@ def check_seed_size(data, source: str, available: int | None = None) -> int:
     """
     items = estimate_seed_memory(data)
     total = sum(item[0] for item in items)
-    available = _available_memory() if available is None else available
+    available = available_memory() if available is None else available
     if items and available is not None and total > available:
         need, field_path, value, what = items[0]
         raise InputError(
             source,
             field_path,
             value,
-            f"the import would need about {_format_bytes(total)} of memory ({what}, {_format_bytes(need)}) "
-            f"but {_format_bytes(available)} is available",
+            f"the import would need about {format_bytes(total)} of memory ({what}, {format_bytes(need)}) "
+            f"but {format_bytes(available)} is available",
         )
     return total
 

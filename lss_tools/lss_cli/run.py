@@ -29,6 +29,7 @@ from lss_cli.common import add_database_option, check_plan_types, safe_name, wit
 from lss_core import defaults
 from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.errors import InputError
+from lss_core.resources import available_memory
 from lss_ros import ros_graph
 
 #: The node lss run watches the run with (its live line and the summary's counters).
@@ -214,17 +215,6 @@ def _existing_ancestor(path: Path) -> Path:
     return path
 
 
-def _mem_available() -> int | None:
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
-
-
 def _gb(n: float) -> str:
     for unit, size in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
         if n >= size:
@@ -276,7 +266,7 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
                 f"{need['messages']:,} messages of ~{BYTES_PER_MESSAGE} bytes) but {out} has {_gb(free)} free: "
                 "shorten the run (--t-end), use --no-record or another --out",
             )
-    available = _mem_available()
+    available = available_memory()
     n = need["substructures"]
     processes = n if (args.deploy == "process" and plan.controller.enabled) else 0
     memory = need["memory_bytes"] + processes * CONTROLLER_PROCESS_BYTES

@@ -8,14 +8,13 @@ from pathlib import Path
 from lss_cli.common import (
     ProgressBar,
     add_database_option,
-    available_memory,
     check_plan_types,
     check_writable_file,
-    format_bytes,
     open_db,
     with_cli_swaps,
 )
 from lss_core import defaults
+from lss_core.resources import available_memory, format_bytes
 
 #: Dense matrices kept per substructure type (its model: M consistent and lumped, K, C, ...).
 MATRICES_PER_TYPE = 6
