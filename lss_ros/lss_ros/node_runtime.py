@@ -94,9 +94,10 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
             end = time.monotonic() + linger
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
-            # A failed run does not wait long: a dead peer's readers stay matched until their lease
-            # expires and would hold the exit back for the whole budget.
-            _wait_for_readers(getattr(node, "nodes", [node]), ACK_WAIT if code == 0 else FAILED_ACK_WAIT)
+        # Every node, a controller stopped at the end of a run too: what it published reaches slow
+        # readers (a recorder behind a flood) before its writers go. A failed run does not wait
+        # long: a dead peer's readers stay matched until their lease expires.
+        _wait_for_readers(getattr(node, "nodes", [node]), ACK_WAIT if code == 0 else FAILED_ACK_WAIT)
     except ValueError as exc:
         print(f"{program}: error: {exc}", file=sys.stderr, flush=True)
         code = 2

@@ -221,7 +221,8 @@ class AssemblyManagerNode(Node):
     def on_shutdown(self) -> None:
         self.stop_children()
 
-    def stop_children(self, grace: float = 3.0) -> None:
+    def stop_children(self, grace: float = 5.0) -> None:
+        """SIGINT to every controller process; SIGKILL after ``grace`` wall s (more than a node's ACK_WAIT)."""
         for proc in self.children.values():
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)

@@ -11,6 +11,7 @@ from waiting import wait_for_exit
 from lss_cli.run_config import manager_parameters, plant_parameters
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
+from runs import logs, start_run
 
 C5_SHORT = """
 plan:
@@ -35,58 +36,19 @@ plan:
 
 
 def _run(tmp_path, domain, processes, plan_text, deploy, env_db):
-    plan_file = tmp_path / "plan.yaml"
-    plan_file.write_text(plan_text)
-    from lss_core.database import open_database
-
-    db = open_database(env_db, create=True)
-    plan = load_plan(str(plan_file), sequences=db.sequence)
-    params = write_params(
-        tmp_path / "params.yaml",
-        {
-            "/lss/plant": plant_parameters(plan, database=str(env_db)),
-            "/lss/assembly_manager": manager_parameters(
-                str(plan_file),
-                database=str(env_db),
-                deploy=deploy,
-                summary=str(tmp_path / "summary.json"),
-                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
-            ),
-        },
-    )
-    env = ros_env(domain, LSS_DATABASE=env_db)
-    collector = Collector(domain, len(plan.stages))
+    run = start_run(tmp_path, domain, processes, env_db, plan_text, deploy)
     try:
-        if deploy == "composed":
-            procs = [
-                processes.start(
-                    node_cmd("sim_node.container", "--params-file", str(params)), env, tmp_path / "container.log"
-                )
-            ]
-        else:
-            procs = [
-                processes.start(
-                    node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"
-                ),
-                processes.start(
-                    node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)),
-                    env,
-                    tmp_path / "manager.log",
-                ),
-            ]
-        codes = wait_for_exit(procs, 120, f"the {deploy} run's exit", detail=lambda: _logs(tmp_path))
-        if codes == [0] * len(procs):
-            collector.wait_for_run_end(tmp_path / "summary.json", commands=plan.controller.enabled)
+        codes = wait_for_exit(run.procs, 120, f"the {deploy} run's exit", detail=lambda: _logs(tmp_path))
+        if codes == [0] * len(run.procs):
+            run.collector.wait_for_run_end(tmp_path / "summary.json", commands=run.plan.controller.enabled)
     finally:
-        collector.close()
-    logs = _logs(tmp_path)
-    assert codes == [0] * len(procs), logs
-    offline = simulate_plan(plan, db.load_model)
-    return plan, offline, collector, json.loads((tmp_path / "summary.json").read_text())
+        run.collector.close()
+    assert codes == [0] * len(run.procs), _logs(tmp_path)
+    offline = simulate_plan(run.plan, run.db.load_model)
+    return run.plan, offline, run.collector, json.loads((tmp_path / "summary.json").read_text())
 
 
-def _logs(tmp_path) -> str:
-    return "\n".join(f.read_text() for f in tmp_path.glob("*.log"))
+_logs = logs
 
 
 def _assert_equal_to_offline(offline, col, rtol=1e-9):

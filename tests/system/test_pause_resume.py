@@ -4,15 +4,12 @@ import json
 import threading
 
 import pytest
-from collector import Collector
-from conftest import node_cmd, ros_env, write_params
 from test_distributed_run import C5_SHORT, _assert_equal_to_offline, _logs
 from waiting import wait_for_exit
 
-from lss_cli.run_config import manager_parameters, plant_parameters
-from lss_core.auth import KEY_FILE_ENV, RunKey, Signer
+from lss_core.auth import Signer
 from lss_core.offline import simulate_plan
-from lss_core.plan import load_plan
+from runs import start_run
 
 # Long enough (2000 steps) that a pause asked for at step 60 arrives while the run goes on.
 C5_LONG = C5_SHORT.replace("t_end: 2.5", "t_end: 20.0")
@@ -46,34 +43,8 @@ def _call(domain, service, command, key):
 
 
 def _start(tmp_path, domain, processes, isolated_db, plan_text=C5_SHORT):
-    from lss_core.database import open_database
-
-    plan_file = tmp_path / "plan.yaml"
-    plan_file.write_text(plan_text)
-    db = open_database(isolated_db, create=True)
-    plan = load_plan(str(plan_file), sequences=db.sequence)
-    params = write_params(
-        tmp_path / "params.yaml",
-        {
-            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
-            "/lss/assembly_manager": manager_parameters(
-                str(plan_file),
-                database=str(isolated_db),
-                summary=str(tmp_path / "summary.json"),
-                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
-            ),
-        },
-    )
-    key = RunKey.generate()
-    env = ros_env(domain, LSS_DATABASE=isolated_db, **{KEY_FILE_ENV: key.write(tmp_path / "run.key")})
-    collector = Collector(domain, len(plan.stages), key=key)
-    procs = [
-        processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
-        processes.start(
-            node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
-        ),
-    ]
-    return plan, db, key, collector, procs
+    run = start_run(tmp_path, domain, processes, isolated_db, plan_text)
+    return run.plan, run.db, run.key, run.collector, run.procs
 
 
 @pytest.mark.parametrize("service", ["/lss/plant/control", "/lss/assembly_manager/control"])

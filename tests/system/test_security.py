@@ -13,15 +13,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-from collector import Collector
-from conftest import node_cmd, ros_env, write_params
+from conftest import ros_env
 from test_distributed_run import _assert_equal_to_offline, _logs
 from waiting import wait_for_exit
 
-from lss_cli.run_config import manager_parameters, plant_parameters
-from lss_core.auth import KEY_FILE_ENV, RunKey
+from lss_core.auth import KEY_FILE_ENV
 from lss_core.offline import simulate_plan
-from lss_core.plan import load_plan
+from runs import start_run
 
 C5_FLOODED = """
 plan:
@@ -39,34 +37,9 @@ ROGUE = Path(__file__).with_name("rogue_peer.py")
 def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_offline_loop(
     tmp_path, domain, processes, isolated_db
 ):
-    from lss_core.database import open_database
-
-    plan_file = tmp_path / "plan.yaml"
-    plan_file.write_text(C5_FLOODED)
-    db = open_database(isolated_db, create=True)
-    plan = load_plan(str(plan_file), sequences=db.sequence)
-    params = write_params(
-        tmp_path / "params.yaml",
-        {
-            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
-            "/lss/assembly_manager": manager_parameters(
-                str(plan_file),
-                database=str(isolated_db),
-                summary=str(tmp_path / "summary.json"),
-                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
-            ),
-        },
-    )
-    key = RunKey.generate()
-    env = ros_env(domain, LSS_DATABASE=isolated_db, **{KEY_FILE_ENV: key.write(tmp_path / "run.key")})
-    collector = Collector(domain, len(plan.stages), key=key)
+    run = start_run(tmp_path, domain, processes, isolated_db, C5_FLOODED)
+    plan, db, collector, procs = run.plan, run.db, run.collector, run.procs
     try:
-        procs = [
-            processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
-            processes.start(
-                node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
-            ),
-        ]
         rogue_env = ros_env(domain)
         rogue_env.pop(KEY_FILE_ENV, None)
         rogue = subprocess.run(

@@ -1,0 +1,68 @@
+"""Starting a run's plant and manager (and, composed, its controllers) for a system test."""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from collector import Collector
+from conftest import node_cmd, ros_env, write_params
+
+from lss_cli.run_config import manager_parameters, plant_parameters
+from lss_core.auth import KEY_FILE_ENV, RunKey
+from lss_core.plan import load_plan
+
+
+@dataclass
+class StartedRun:
+    plan: object
+    db: object
+    key: RunKey
+    collector: Collector
+    procs: list
+
+
+def start_run(tmp_path: Path, domain: int, processes, db_path, plan_text: str, deploy: str = "process") -> StartedRun:
+    """Write the plan and the parameters, start the nodes with a run key, and a collector that has that key.
+
+    The manager waits for the collector (``wait_for_readers``), so the
+    collector sees the run from step 0. The caller closes the collector.
+    """
+    from lss_core.database import open_database
+
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(plan_text)
+    db = open_database(db_path, create=True)
+    plan = load_plan(str(plan_file), sequences=db.sequence)
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "/lss/plant": plant_parameters(plan, database=str(db_path)),
+            "/lss/assembly_manager": manager_parameters(
+                str(plan_file),
+                database=str(db_path),
+                deploy=deploy,
+                summary=str(tmp_path / "summary.json"),
+                wait_for_readers="/test_collector",  # the test's collector sees the run from step 0
+            ),
+        },
+    )
+    key = RunKey.generate()
+    env = ros_env(domain, LSS_DATABASE=db_path, **{KEY_FILE_ENV: key.write(tmp_path / "run.key")})
+    collector = Collector(domain, len(plan.stages), key=key)
+    if deploy == "composed":
+        procs = [
+            processes.start(
+                node_cmd("sim_node.container", "--params-file", str(params)), env, tmp_path / "container.log"
+            )
+        ]
+    else:
+        procs = [
+            processes.start(node_cmd("sim_node.plant_node", "--params-file", str(params)), env, tmp_path / "plant.log"),
+            processes.start(
+                node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
+            ),
+        ]
+    return StartedRun(plan, db, key, collector, procs)
+
+
+def logs(tmp_path: Path) -> str:
+    return "\n".join(f.read_text() for f in sorted(tmp_path.glob("*.log")))
