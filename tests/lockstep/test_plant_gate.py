@@ -173,3 +173,24 @@ def test_a_controller_that_left_before_its_first_answer_gets_the_command_timeout
     g.controller_gone(1)
     [event] = g.expire(1.0)
     assert event.substructure == 1 and event.newly_lost
+
+
+def test_a_lost_controller_that_answers_late_is_waited_for_again_and_rejoins():
+    """A respawned controller behind the loop: its late answer makes the next step wait for it."""
+    g = gate(n=1, command_timeout=1.0, startup_timeout=1.0)
+    g.offer_command(1, 1, 0, 1.0)
+    g.offer_ack(0, False)
+    g.commit()
+    g.open_step(1, now=10.0)
+    assert len(g.expire(11.0)) == 1 and g.lost_substructures() == [1]
+    g.offer_ack(1, False)
+    g.commit()
+    g.open_step(2, now=20.0)
+    assert [e.newly_lost for e in g.expire(20.0)] == [False]  # lost: substituted at once
+    g.offer_ack(2, False)
+    g.commit()
+    g.open_step(3, now=30.0)
+    assert g.offer_command(1, 1, 2, 2.0, now=30.0)[0] is Verdict.REJECTED_STALE  # alive, one step late
+    assert g.expire(30.5) == []  # so step 3 waits for it
+    assert g.offer_command(1, 1, 3, 3.0, now=30.6) == (Verdict.ACCEPTED, True)
+    assert g.lost_substructures() == []

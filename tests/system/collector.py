@@ -42,6 +42,8 @@ class Collector:
         self.signer = Signer(key)
         self.foreign = 0
         self.errors: list[str] = []  # exceptions raised in the collector's callbacks
+        #: U applied over step k-1, per substructure, from the plant's (authenticated) step message of step k.
+        self.applied = {}
         self.measurements = {}
         self.commands = {}
         self.duplicates = defaultdict(int)
@@ -50,6 +52,9 @@ class Collector:
         self.n = n
         self.lock = threading.RLock()  # re-entrant: wait_for predicates may call the methods below
         self.changed = threading.Condition(self.lock)
+        from lss_msgs.msg import PlantStep
+
+        self.node.create_subscription(PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, deep)
         for i in range(1, n + 1):
             self.node.create_subscription(SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep)
             self.node.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep)
@@ -96,6 +101,13 @@ class Collector:
                 self.duplicates["measurement"] += 1
             self.measurements[key] = (m.stage, m.y, m.ydot, m.tip_z)
             self.newest = max(self.newest, m.step)
+            self.changed.notify_all()
+
+    def _on_plant_step(self, s):
+        if not self._authentic(s):
+            return
+        with self.lock:
+            self.applied[int(s.step)] = list(s.u_applied)
             self.changed.notify_all()
 
     def _on_cmd(self, c):

@@ -138,7 +138,10 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
         {
             "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file), database=str(isolated_db), summary=str(tmp_path / "s.json")
+                str(plan_file),
+                database=str(isolated_db),
+                summary=str(tmp_path / "s.json"),
+                wait_for_readers="/test_collector",  # the collector sees the run (and its statuses) from step 0
             ),
         },
     )

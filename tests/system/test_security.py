@@ -13,8 +13,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 from conftest import ros_env
-from test_distributed_run import _assert_equal_to_offline, _logs
+from test_distributed_run import _logs
 from waiting import wait_for_exit
 
 from lss_core.auth import KEY_FILE_ENV
@@ -60,7 +61,19 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
     assert {name: a["ok"] for name, a in report["answers"].items()} == {"stop": False, "append": False, "switch": False}
     assert all("not signed" in a["message"] for a in report["answers"].values())
     offline = simulate_plan(plan, db.load_model)
-    _assert_equal_to_offline(offline, collector)
+    assert not collector.errors
+    # Every measurement, and the U the plant applied at every step, equal the offline loop. (The
+    # collector is a Python node behind the same flood: the commands it read are checked where it has them.)
+    steps, n = offline.y.shape
+    scale_y, scale_u = np.nanmax(np.abs(offline.y)), np.nanmax(np.abs(offline.u))
+    for k in range(steps):
+        for i in range(n):
+            assert abs(collector.measurements[(k, i + 1)][1] - offline.y[k, i]) <= 1e-9 * scale_y, (k, i)
+            if k:
+                assert abs(collector.applied[k][i] - offline.u[k - 1, i]) <= 1e-9 * scale_u, (k, i)
+            if (k, i + 1) in collector.commands:
+                assert abs(collector.commands[(k, i + 1)][0] - offline.u[k, i]) <= 1e-9 * scale_u, (k, i)
+    assert len(collector.commands) >= 0.9 * offline.u.size
     last = [st for d in collector.diagnostics for st in d.status if st.name == "/lss/plant"][-1]
     status = {kv.key: kv.value for kv in last.values}
     assert int(status["timeouts"]) == 0 and status["lost_controllers"] == "-"

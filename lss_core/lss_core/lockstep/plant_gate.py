@@ -140,6 +140,7 @@ class LockstepGate:
         self.answered_once = np.zeros(0, dtype=bool)
         self.lost = np.zeros(0, dtype=bool)
         self.gone = np.zeros(0, dtype=bool)  # its controller was seen and has left before its first answer
+        self.rejoining = np.zeros(0, dtype=bool)  # lost, but it answered a step late: wait for it again
         self.ack_step = -1
         self.finish_requested = False
         self.last_rejected = -math.inf  # wall s of the newest rejected message
@@ -160,6 +161,7 @@ class LockstepGate:
         self.answered_once = np.append(self.answered_once, False)
         self.lost = np.append(self.lost, False)
         self.gone = np.append(self.gone, False)
+        self.rejoining = np.append(self.rejoining, False)
 
     def controller_gone(self, substructure: int) -> None:
         """The controller of 1-based ``substructure`` left before it ever answered (its process exited).
@@ -211,6 +213,10 @@ class LockstepGate:
         if step == self.k and not self.is_control_step(self.k):
             return Verdict.IGNORED, False  # between control steps the last command is held
         if step < self.k or (step == self.k and self.have[idx]):
+            if self.lost[idx] and step < self.k:
+                # A lost controller that answers, if late, is alive (a respawned process catching up):
+                # the next steps wait for it again instead of substituting at once, so it can rejoin.
+                self.rejoining[idx] = True
             return self._count(Verdict.REJECTED_STALE, now, topic_index), False
         if step > self.k:
             return self._count(Verdict.REJECTED_FUTURE, now, topic_index), False
@@ -218,6 +224,7 @@ class LockstepGate:
         self.have[idx] = True
         self.answered_once[idx] = True
         self.gone[idx] = False
+        self.rejoining[idx] = False
         recovered = bool(self.lost[idx])
         self.lost[idx] = False
         return Verdict.ACCEPTED, recovered
@@ -255,7 +262,7 @@ class LockstepGate:
         quiet = now - max(self.opened_at, self.last_rejected)
         out = []
         for idx in np.flatnonzero(~self.have):
-            if self.lost[idx]:
+            if self.lost[idx] and not self.rejoining[idx]:
                 limit = 0.0
             elif self.answered_once[idx] or self.gone[idx]:
                 limit = self.command_timeout
@@ -270,6 +277,7 @@ class LockstepGate:
             if self.policy == "abort":
                 return out
             self.lost[idx] = True
+            self.rejoining[idx] = False
             self.u[idx] = self.u_last[idx] if self.policy == "hold_last" else 0.0
             self.have[idx] = True
         return out
