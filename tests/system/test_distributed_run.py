@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from collector import Collector
 from conftest import node_cmd, pids_alive, ros_env, write_params
+from system_runs import logs, start_run
 from waiting import wait_for_exit
 
 from lss_cli.run_config import manager_parameters, plant_parameters
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
-from runs import logs, start_run
 
 C5_SHORT = """
 plan:

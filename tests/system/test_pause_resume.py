@@ -4,12 +4,12 @@ import json
 import threading
 
 import pytest
+from system_runs import start_run
 from test_distributed_run import C5_SHORT, _assert_equal_to_offline, _logs
 from waiting import wait_for_exit
 
 from lss_core.auth import Signer
 from lss_core.offline import simulate_plan
-from runs import start_run
 
 # Long enough (2000 steps) that a pause asked for at step 60 arrives while the run goes on.
 C5_LONG = C5_SHORT.replace("t_end: 2.5", "t_end: 20.0")

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 from conftest import ros_env
+from system_runs import start_run
 from test_distributed_run import _logs
 from waiting import wait_for_exit
 
 from lss_core.auth import KEY_FILE_ENV
 from lss_core.offline import simulate_plan
-from runs import start_run
 
 C5_FLOODED = """
 plan:
