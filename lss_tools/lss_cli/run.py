@@ -697,6 +697,17 @@ def run(args) -> int:
     return _report(args, plan, out, bag, summary_path, proc.returncode, received, monitor, wall, db_path)
 
 
+def counters_of(values: dict) -> dict:
+    """The plant's counters (ints) from its /diagnostics values (str -> str)."""
+    from lss_core.lockstep.plant_gate import COUNTERS
+
+    out = {}
+    for key in (*COUNTERS, "step", "substructures"):
+        with contextlib.suppress(KeyError, ValueError):
+            out[key] = int(values[key])
+    return out
+
+
 def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, db_path) -> int:
     """Print and write the summary; the exit status (0 only for a clean run)."""
     interrupted = signal.Signals(received[0]).name if received else None
@@ -713,6 +724,10 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
             problems.append(f"summary.json unreadable: {exc}")
     else:
         summary = {}
+    if not counters and finished:
+        # lss run's monitor heard nothing (a short run that ended before it matched the plant's
+        # volatile /diagnostics): the manager's last copy of the plant's status is in its summary.
+        counters = counters_of(summary.get("plant_status") or {})
     if not finished:
         # A partial summary: what the monitor saw of the graph.
         t = monitor.t if monitor is not None else None

@@ -121,6 +121,7 @@ class AssemblyManagerNode(Node):
         self.exit_code = 0
         self.t0_wall = time.monotonic()
         self.plant_heard = time.monotonic()
+        self.plant_status: dict[str, str] = {}  # the plant's last /diagnostics values (its counters)
         self.create_subscription(
             DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self._on_diagnostics, self.qos["diagnostics"]
         )
@@ -315,8 +316,10 @@ class AssemblyManagerNode(Node):
             return None
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        if any(st.name == ros_graph.node_fqn(ros_graph.PLANT_NODE) for st in msg.status):
-            self.plant_heard = time.monotonic()
+        for st in msg.status:
+            if st.name == ros_graph.node_fqn(ros_graph.PLANT_NODE):
+                self.plant_heard = time.monotonic()
+                self.plant_status = {kv.key: kv.value for kv in st.values}
 
     def _on_step(self, msg: PlantStep) -> None:
         self.plant_heard = time.monotonic()
@@ -387,6 +390,7 @@ class AssemblyManagerNode(Node):
             "wall_time_s": time.monotonic() - self.t0_wall,
             "deploy": self.p["deploy"],
             "swaps": self.swap_results,
+            "plant_status": self.plant_status,
         }
 
     def _end(self, action: EndRun) -> None:

@@ -181,7 +181,7 @@ def _manager_summary(path: Path, last_step: int = 200):
                 "peak_control_force_n": 1.0,
                 "peak_control_force_per_substructure_n": {},
                 "peak_y_m": 0.01,
-                "steps": last_step + 1,  # the manager's count (last step + 1)
+                "steps": last_step,  # integration steps, t_end / h
                 "t_end_s": last_step * 0.01,
                 "h_s": 0.01,
             }
@@ -220,3 +220,18 @@ def test_a_full_disk_is_named_when_the_summary_was_not_written(tmp_path, capsys,
     text = capsys.readouterr().out
     assert code == 1
     assert "full" in text and "No space left on device" in text
+
+
+def test_the_plant_counters_come_from_the_managers_summary_when_the_monitor_heard_nothing(tmp_path, capsys):
+    """A short run can end before lss run's monitor matched the plant's volatile /diagnostics."""
+    from lss_cli.run import _report
+
+    out = tmp_path
+    _manager_summary(out / "summary.json")
+    summary = json.loads((out / "summary.json").read_text())
+    summary["plant_status"] = {"timeouts": "0", "rejected_stale": "0", "steps": "200", "lost_controllers": "-"}
+    (out / "summary.json").write_text(json.dumps(summary))
+    code = _report(_args(), _plan(tmp_path), out, out / "bag", out / "summary.json", 0, [], FakeMonitor(), 2.0, "")
+    written = json.loads((out / "summary.json").read_text())
+    assert code == 0 and written["clean"] is True, capsys.readouterr().out
+    assert "no diagnostics" not in capsys.readouterr().out
