@@ -751,7 +751,7 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
     summary["rejected"] = {k: v for k, v in counters.items() if k.startswith("rejected_")}
     summary["lost_controllers"] = sorted(ever_lost)
     summary["lost_per_substructure"] = {str(k): v for k, v in sorted(lost_events.items())}
-    per = monitor.per_substructure() if monitor is not None and hasattr(monitor, "per_substructure") else {}
+    per = monitor.per_substructure() if monitor is not None else {}
     summary["counters_per_substructure"] = {str(k): v for k, v in per.items()}
     degraded = degradations(
         summary,
@@ -760,7 +760,7 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
         ever_lost,
         bag_problem,
         bag,
-        free_running=getattr(args, "free_running", None) is not None,
+        free_running=args.free_running is not None,
     )
     if monitor is not None and not counters:
         degraded.append("no diagnostics from the plant were received: timeouts and rejections unknown")

@@ -152,11 +152,14 @@ class FakeMonitor:
     def counters(self):
         return dict(self._counters)
 
+    def per_substructure(self):
+        return {}
+
 
 def _args(**kw):
     import argparse
 
-    base = {"deploy": "process", "no_record": True, "no_plots": True}
+    base = {"deploy": "process", "no_record": True, "no_plots": True, "free_running": None}
     base.update(kw)
     return argparse.Namespace(**base)
 
