@@ -19,7 +19,6 @@ variable) nothing is signed or checked and the node says so at start-up.
 
 from __future__ import annotations
 
-import hashlib
 import hmac
 import math
 import os
@@ -121,15 +120,23 @@ class RunKey:
 
     def mac(self, kind: str, *fields) -> bytes:
         """The MAC of a message of ``kind`` with ``fields`` (:data:`MAC_BYTES` bytes)."""
-        return hmac.new(self._key, canonical(kind, fields), hashlib.sha256).digest()[:MAC_BYTES]
+        return self.mac_of(canonical(kind, fields))
+
+    def mac_of(self, encoded: bytes) -> bytes:
+        """The MAC of an already :func:`canonical` encoding (the lockstep path packs it in one go)."""
+        return hmac.digest(self._key, encoded, "sha256")[:MAC_BYTES]
 
     def verify(self, mac, kind: str, *fields) -> bool:
         """Whether ``mac`` (bytes or a sequence of ints) is the MAC of ``kind`` and ``fields``."""
+        return self.verify_of(mac, canonical(kind, fields))
+
+    def verify_of(self, mac, encoded: bytes) -> bool:
+        """Whether ``mac`` is the MAC of the :func:`canonical` encoding ``encoded``."""
         try:
             given = bytes(mac)
         except (TypeError, ValueError):
             return False
-        return len(given) == MAC_BYTES and hmac.compare_digest(given, self.mac(kind, *fields))
+        return len(given) == MAC_BYTES and hmac.compare_digest(given, self.mac_of(encoded))
 
 
 class Signer:
@@ -147,3 +154,9 @@ class Signer:
 
     def verify(self, mac, kind: str, *fields) -> bool:
         return True if self.key is None else self.key.verify(mac, kind, *fields)
+
+    def mac_of(self, encoded: bytes) -> bytes:
+        return self.key.mac_of(encoded) if self.key is not None else NO_MAC
+
+    def verify_of(self, mac, encoded: bytes) -> bool:
+        return True if self.key is None else self.key.verify_of(mac, encoded)

@@ -7,11 +7,15 @@ left out (it is derived from the step).
 
 from __future__ import annotations
 
+import math
+import struct
+
 import numpy as np
 from lss_msgs.msg import AssemblyState, ControlCommand, PlantStep, StepAck, SubstructureMeasurement
 from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
 
 from lss_core.auth import Signer
+from lss_ros import wire
 
 
 def _state_fields(m):
@@ -74,14 +78,6 @@ def authentic(signer: Signer, msg) -> bool:
     return signer.verify(np.asarray(msg.mac, dtype=np.uint8).tobytes(), kind, *fields(msg))
 
 
-def command_authentic(signer: Signer, command) -> bool:
-    """The check of :func:`authentic` on a raw-decoded command (:class:`lss_ros.cdr.Command`)."""
-    if not signer.enabled:
-        return True
-    kind, _ = FIELDS[ControlCommand]
-    return signer.verify(command.mac, kind, int(command.substructure), int(command.step), float(command.u), command.law)
-
-
 def node_signer(logger=None) -> Signer:
     """The signer of a node process, from ``$LSS_RUN_KEY_FILE`` (ValueError on an unreadable key file)."""
     from lss_core.auth import KEY_FILE_ENV, RunKey
@@ -90,3 +86,66 @@ def node_signer(logger=None) -> Signer:
     if logger is not None and not signer.enabled:
         logger.warning(f"{KEY_FILE_ENV} is not set: this run is not authenticated (any peer can set a force)")
     return signer
+
+
+# -- the lockstep path: MACs of raw-decoded messages (lss_ros.wire), packed in one struct call -----------
+# Each packer writes exactly what lss_core.auth.canonical writes for the kind's fields (the tests compare
+# them); a NaN is first made the one NaN canonical() uses.
+def _kind(kind: str) -> bytes:
+    data = kind.encode("ascii")
+    return b"s" + struct.pack("<I", len(data)) + data
+
+
+_MEASUREMENT_KIND, _COMMAND_KIND, _ACK_KIND, _STEP_KIND = (
+    _kind(k) for k in ("measurement", "command", "step_ack", "plant_step")
+)
+_MEASUREMENT_FIELDS = struct.Struct("<" + "cq" * 3 + "cd" * 4)
+_COMMAND_FIELDS = struct.Struct("<cqcqcdcI")
+_ACK_FIELDS = struct.Struct("<cq2s")
+
+
+def _f(x: float) -> float:
+    return math.nan if x != x else x
+
+
+def measurement_canonical(m: wire.Measurement) -> bytes:
+    return _MEASUREMENT_KIND + _MEASUREMENT_FIELDS.pack(
+        b"i", m.stage, b"i", m.substructure, b"i", m.step,
+        b"f", _f(m.y), b"f", _f(m.ydot), b"f", _f(m.tip_z), b"f", _f(m.tip_zdot),
+    )  # fmt: skip
+
+
+def command_canonical(c: wire.Command) -> bytes:
+    law = c.law.encode("utf-8")
+    return _COMMAND_KIND + _COMMAND_FIELDS.pack(b"i", c.substructure, b"i", c.step, b"f", _f(c.u), b"s", len(law)) + law
+
+
+def ack_canonical(a: wire.Ack) -> bytes:
+    return _ACK_KIND + _ACK_FIELDS.pack(b"i", a.step, b"b1" if a.finish else b"b0")
+
+
+def plant_step_canonical(p: wire.PlantStep) -> bytes:
+    out = [_STEP_KIND, struct.pack("<cqcq", b"i", p.step, b"i", p.stage)]
+    for values in (p.y, p.ydot, p.tip_z, p.u_applied):
+        n = len(values)
+        out.append(struct.pack("<cI" + "cd" * n, b"l", n, *(x for v in values for x in (b"f", _f(float(v))))))
+    return b"".join(out)
+
+
+#: wire tuple type -> its canonical encoder
+_CANONICAL = {
+    wire.Measurement: measurement_canonical,
+    wire.Command: command_canonical,
+    wire.Ack: ack_canonical,
+    wire.PlantStep: plant_step_canonical,
+}
+
+
+def signed(signer: Signer, fields):
+    """``fields`` (a :mod:`lss_ros.wire` tuple) with its ``mac`` set."""
+    return fields._replace(mac=signer.mac_of(_CANONICAL[type(fields)](fields)))
+
+
+def wire_authentic(signer: Signer, fields) -> bool:
+    """Whether a raw-decoded message (a :mod:`lss_ros.wire` tuple) carries the run's MAC."""
+    return not signer.enabled or signer.verify_of(fields.mac, _CANONICAL[type(fields)](fields))

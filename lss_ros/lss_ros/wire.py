@@ -1,0 +1,223 @@
+"""The lockstep messages in their serialized (CDR) form, encoded and decoded with ``struct``.
+
+The lockstep path never builds a Python message object: the plant, the
+controllers and the assembly manager publish bytes (rclpy's ``publish``
+takes an already-serialized message) and read raw subscriptions
+(``raw=True``). A message object costs about 25 µs per delivery here, the
+bytes about 8 µs (measured with 18 topics each way in one process).
+
+The layout is XCDR1 little-endian, as Fast DDS writes it: a 4-byte
+encapsulation header (``00 01 00 00``), then the fields, each primitive
+aligned to its size relative to the end of the header; a string is a uint32
+length counting its terminating NUL, then the bytes; a sequence is a uint32
+count, then the items; ``uint8[16]`` is 16 bytes with no count. The
+encoders write an empty ``header.frame_id`` (the project's nodes always do);
+the decoders read any frame_id (a foreign publisher's), taking a fixed-size
+fast path when it is empty. ``tests/lockstep/test_wire.py`` checks every
+encoder and decoder against rclpy's own serialization.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple
+
+ENCAPSULATION = b"\x00\x01\x00\x00"
+_CDR_LE = ENCAPSULATION[:2]
+
+
+class DecodeError(ValueError):
+    """Bytes that are not a message of the expected type."""
+
+
+class _Reader:
+    __slots__ = ("data", "pos")
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4 or data[:2] != _CDR_LE:
+            raise DecodeError("not little-endian CDR")
+        self.data = memoryview(data)[4:]
+        self.pos = 0
+
+    def _align(self, n: int) -> None:
+        self.pos += -self.pos % n
+
+    def take(self, fmt: str, size: int):
+        self._align(size)
+        end = self.pos + size
+        if end > len(self.data):
+            raise DecodeError("message ends early")
+        (value,) = struct.unpack_from(fmt, self.data, self.pos)
+        self.pos = end
+        return value
+
+    def string(self) -> str:
+        n = self.take("<I", 4)
+        end = self.pos + n
+        if n == 0 or end > len(self.data) or self.data[end - 1] != 0:
+            raise DecodeError("bad string")
+        text = bytes(self.data[self.pos : end - 1]).decode("utf-8", errors="replace")
+        self.pos = end
+        return text
+
+    def raw(self, n: int) -> bytes:
+        end = self.pos + n
+        if end > len(self.data):
+            raise DecodeError("message ends early")
+        out = bytes(self.data[self.pos : end])
+        self.pos = end
+        return out
+
+
+# header (stamp sec, nanosec, frame_id "" = length 1 + NUL) ends at offset 13 of the payload.
+_HEADER = "iII1s"
+_MEASUREMENT = struct.Struct("<4s" + _HEADER + "3xIIQdddd16s")
+_COMMAND_HEAD = struct.Struct("<4s" + _HEADER + "3xI4xQdI")  # then the law's bytes + NUL, then the MAC
+_ACK = struct.Struct("<4s" + _HEADER + "3xQ?16s")
+_CLOCK = struct.Struct("<4siI")
+_STEP_HEAD = struct.Struct("<4s" + _HEADER + "3xQI")  # then y, ydot, tip_z, u_applied sequences, then the MAC
+_NUL = b"\x00"
+
+
+def _stamp(ns: int) -> tuple[int, int]:
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+# -- SubstructureMeasurement ------------------------------------------------------------------------
+class Measurement(NamedTuple):
+    """The fields of an ``lss_msgs/SubstructureMeasurement`` (stamp in ns, ``mac`` as 16 bytes)."""
+
+    stamp_ns: int
+    stage: int
+    substructure: int
+    step: int
+    y: float
+    ydot: float
+    tip_z: float
+    tip_zdot: float
+    mac: bytes
+
+
+def encode_measurement(m: Measurement) -> bytes:
+    sec, nsec = _stamp(m.stamp_ns)
+    return _MEASUREMENT.pack(
+        ENCAPSULATION, sec, nsec, 1, _NUL, m.stage, m.substructure, m.step, m.y, m.ydot, m.tip_z, m.tip_zdot, m.mac
+    )
+
+
+def decode_measurement(data: bytes) -> Measurement:
+    """Decode a serialized ``lss_msgs/msg/SubstructureMeasurement``; DecodeError on anything else."""
+    if len(data) == _MEASUREMENT.size and data[:2] == ENCAPSULATION[:2] and data[12:17] == b"\x01\x00\x00\x00\x00":
+        _, sec, nsec, _, _, stage, sub, step, y, ydot, tz, tzd, mac = _MEASUREMENT.unpack(data)
+        return Measurement(sec * 1_000_000_000 + nsec, stage, sub, step, y, ydot, tz, tzd, mac)
+    r = _Reader(data)
+    sec, nsec = r.take("<i", 4), r.take("<I", 4)
+    r.string()
+    fields = [r.take("<I", 4), r.take("<I", 4), r.take("<Q", 8)] + [r.take("<d", 8) for _ in range(4)]
+    return Measurement(sec * 1_000_000_000 + nsec, *fields, r.raw(16))
+
+
+# -- ControlCommand -----------------------------------------------------------------------------------
+class Command(NamedTuple):
+    """The fields of an ``lss_msgs/ControlCommand`` (stamp in ns, ``mac`` as 16 bytes)."""
+
+    stamp_ns: int
+    substructure: int
+    step: int
+    u: float
+    law: str
+    mac: bytes
+
+
+def encode_command(c: Command) -> bytes:
+    sec, nsec = _stamp(c.stamp_ns)
+    law = c.law.encode("utf-8") + _NUL
+    return _COMMAND_HEAD.pack(ENCAPSULATION, sec, nsec, 1, _NUL, c.substructure, c.step, c.u, len(law)) + law + c.mac
+
+
+def decode_command(data: bytes) -> Command:
+    """Decode a serialized ``lss_msgs/msg/ControlCommand``; DecodeError on anything else."""
+    r = _Reader(data)
+    sec, nsec = r.take("<i", 4), r.take("<I", 4)
+    r.string()
+    sub, step, u = r.take("<I", 4), r.take("<Q", 8), r.take("<d", 8)
+    law = r.string()
+    return Command(sec * 1_000_000_000 + nsec, sub, step, u, law, r.raw(16))
+
+
+# -- StepAck ------------------------------------------------------------------------------------------
+class Ack(NamedTuple):
+    stamp_ns: int
+    step: int
+    finish: bool
+    mac: bytes
+
+
+def encode_ack(a: Ack) -> bytes:
+    sec, nsec = _stamp(a.stamp_ns)
+    return _ACK.pack(ENCAPSULATION, sec, nsec, 1, _NUL, a.step, a.finish, a.mac)
+
+
+def decode_ack(data: bytes) -> Ack:
+    """Decode a serialized ``lss_msgs/msg/StepAck``; DecodeError on anything else."""
+    r = _Reader(data)
+    sec, nsec = r.take("<i", 4), r.take("<I", 4)
+    r.string()
+    step = r.take("<Q", 8)
+    finish = r.take("<B", 1)
+    if finish > 1:
+        raise DecodeError("bad bool")
+    return Ack(sec * 1_000_000_000 + nsec, step, bool(finish), r.raw(16))
+
+
+# -- PlantStep ----------------------------------------------------------------------------------------
+class PlantStep(NamedTuple):
+    """The fields of an ``lss_msgs/PlantStep``; the arrays as tuples of floats (N each)."""
+
+    stamp_ns: int
+    step: int
+    stage: int
+    y: tuple
+    ydot: tuple
+    tip_z: tuple
+    u_applied: tuple
+    mac: bytes
+
+
+def encode_plant_step(p: PlantStep) -> bytes:
+    sec, nsec = _stamp(p.stamp_ns)
+    out = bytearray(_STEP_HEAD.pack(ENCAPSULATION, sec, nsec, 1, _NUL, p.step, p.stage))
+    for values in (p.y, p.ydot, p.tip_z, p.u_applied):
+        out += b"\x00" * (-(len(out) - 4) % 4)
+        out += struct.pack("<I", len(values))
+        if values:
+            out += b"\x00" * (-(len(out) - 4) % 8)
+            out += struct.pack(f"<{len(values)}d", *values)
+    return bytes(out) + p.mac
+
+
+def decode_plant_step(data: bytes) -> PlantStep:
+    """Decode a serialized ``lss_msgs/msg/PlantStep``; DecodeError on anything else."""
+    r = _Reader(data)
+    sec, nsec = r.take("<i", 4), r.take("<I", 4)
+    r.string()
+    step, stage = r.take("<Q", 8), r.take("<I", 4)
+    arrays = []
+    for _ in range(4):
+        n = r.take("<I", 4)
+        if n:
+            r._align(8)
+            end = r.pos + 8 * n
+            if end > len(r.data):
+                raise DecodeError("message ends early")
+            arrays.append(struct.unpack_from(f"<{n}d", r.data, r.pos))
+            r.pos = end
+        else:
+            arrays.append(())
+    return PlantStep(sec * 1_000_000_000 + nsec, step, stage, *arrays, r.raw(16))
+
+
+# -- rosgraph_msgs/Clock ------------------------------------------------------------------------------
+def encode_clock(stamp_ns: int) -> bytes:
+    sec, nsec = _stamp(stamp_ns)
+    return _CLOCK.pack(ENCAPSULATION, sec, nsec)
