@@ -26,9 +26,12 @@ and ``meta.schema_version``; ``PRAGMA application_id`` = :data:`APPLICATION_ID`)
   seed (path) and seed_sha256;
 - ``substructure_types``: name, kind, description, spec_json (the validated
   definition, :attr:`~lss_core.seed.TypeDefinition.spec`),
-  parameters_json (E Pa, ρ kg/m³, A m², β s, ν), n_nodes, n_rods,
+  parameters_json (E Pa, ρ kg/m³, A m², β s, ν; a plate's h m, D N·m, size,
+  mesh and gap), n_nodes, n_rods (0 for a plate),
   node_xyz (BLOB float64 ``<f8``, shape (n_nodes, 3), m), rods (BLOB int64
-  ``<i8``, shape (n_rods, 2)), frames_json ({name: [node, ...]}),
+  ``<i8``, shape (n_rods, 2)), n_elements and elements (a plate's four-node
+  elements, BLOB int64 ``<i8``, shape (n_elements, 4); schema version 2),
+  frames_json ({name: [node, ...]}),
   length (m), mass_kg, content_hash (:func:`~lss_core.dynamics.substructure.model_hash`),
   source (file imported from), created;
 - ``type_matrices``: one row per type and matrix ``mass_consistent``,
@@ -70,8 +73,11 @@ from lss_core.seed import (
     read_yaml,
 )
 
-#: Version of the SQLite schema this module reads and writes.
-DATABASE_SCHEMA_VERSION = 1
+#: Version of the SQLite schema this module writes. Version 2 added the plate
+#: elements (``n_elements``, ``elements``) and allows ``n_rods = 0``.
+DATABASE_SCHEMA_VERSION = 2
+#: Versions it reads: a version-1 database holds trusses only (plates cannot be imported into it).
+READABLE_SCHEMA_VERSIONS = (1, 2)
 
 #: ``PRAGMA application_id`` of an lss substructure database ("LSSD").
 APPLICATION_ID = 0x4C535344
@@ -98,9 +104,11 @@ CREATE TABLE substructure_types (
     spec_json       TEXT NOT NULL,
     parameters_json TEXT NOT NULL,
     n_nodes         INTEGER NOT NULL CHECK (n_nodes > 0),
-    n_rods          INTEGER NOT NULL CHECK (n_rods > 0),
+    n_rods          INTEGER NOT NULL CHECK (n_rods >= 0),
     node_xyz        BLOB NOT NULL,
     rods            BLOB NOT NULL,
+    n_elements      INTEGER NOT NULL DEFAULT 0 CHECK (n_elements >= 0),
+    elements        BLOB NOT NULL DEFAULT x'',
     frames_json     TEXT NOT NULL,
     length          REAL NOT NULL,
     mass_kg         REAL NOT NULL,
@@ -146,6 +154,8 @@ _TYPE_COLUMNS = (
     "n_rods",
     "node_xyz",
     "rods",
+    "n_elements",
+    "elements",
     "frames_json",
     "length",
     "mass_kg",
@@ -329,9 +339,11 @@ def _array(blob: bytes, dtype: str, shape: tuple) -> np.ndarray:
     return np.frombuffer(blob, dtype=dt).reshape(shape).astype(dt.newbyteorder("="), copy=True)
 
 
-def _mass_kg(mass_consistent) -> float:
-    """Total mass, kg: sum of the consistent mass matrix over 3 directions."""
-    return float(mass_consistent.sum()) / DOF_PER_NODE
+def _mass_kg(model: SubstructureModel) -> float:
+    """Total mass, kg: the kinetic-energy mass of a unit translation along z (rᵀ M r, consistent M)."""
+    r = np.zeros(model.n_dof)
+    r[model.z_component :: DOF_PER_NODE] = 1.0
+    return float(r @ (model.mass["consistent"] @ r))
 
 
 def _now() -> str:
@@ -365,6 +377,11 @@ def _type_dof(entry) -> tuple[int, str, object] | None:
         nodes = geometry.get("nodes")
         if isinstance(nodes, list):
             return len(nodes) * DOF_PER_NODE, "geometry.nodes", f"{len(nodes)} nodes"
+    elif entry.get("kind") == "plate":
+        mesh = entry.get("mesh")
+        counts = [mesh.get(k) for k in ("nx", "ny")] if isinstance(mesh, dict) else []
+        if len(counts) == 2 and all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in counts):
+            return (counts[0] + 1) * (counts[1] + 1) * DOF_PER_NODE, "mesh", dict(mesh)
     return None
 
 
@@ -594,18 +611,29 @@ def _write_type(con, definition: TypeDefinition, source: str, created: str, repo
         "n_rods": int(model.rods.shape[0]),
         "node_xyz": np.ascontiguousarray(model.node_xyz, dtype=_DATA_DTYPE).tobytes(),
         "rods": np.ascontiguousarray(model.rods, dtype=_INDEX_DTYPE).tobytes(),
+        "n_elements": int(model.elements.shape[0]),
+        "elements": np.ascontiguousarray(model.elements, dtype=_INDEX_DTYPE).tobytes(),
         "frames_json": json.dumps({k: [int(n) for n in v] for k, v in model.frames.items()}),
         "length": float(model.length),
-        "mass_kg": _mass_kg(model.mass["consistent"]),
+        "mass_kg": _mass_kg(model),
         "content_hash": model.content_hash,
         "source": source,
         "created": created,
     }
-    updates = ", ".join(f"{c} = excluded.{c}" for c in _TYPE_COLUMNS[1:])
+    columns = _type_columns(con)
+    if "elements" not in columns and model.kind != "truss":
+        raise InputError(
+            source,
+            f"substructure_types.{definition.name}.kind",
+            definition.kind,
+            "this database has schema version 1, which holds trusses only; re-create it with "
+            "`lss db init --force` (it is then seeded with the panel types too) and import again",
+        )
+    updates = ", ".join(f"{c} = excluded.{c}" for c in columns[1:])
     con.execute(
-        f"INSERT INTO substructure_types ({', '.join(_TYPE_COLUMNS)}) VALUES ({', '.join('?' * len(row))}) "
+        f"INSERT INTO substructure_types ({', '.join(columns)}) VALUES ({', '.join('?' * len(columns))}) "
         f"ON CONFLICT(name) DO UPDATE SET {updates}",
-        tuple(row[c] for c in _TYPE_COLUMNS),
+        tuple(row[c] for c in columns),
     )
     con.execute("DELETE FROM type_matrices WHERE type_name = ?", (definition.name,))
     for matrix_name, mat in _model_matrices(model).items():
@@ -615,6 +643,12 @@ def _write_type(con, definition: TypeDefinition, source: str, created: str, repo
             tuple(cols[c] for c in _MATRIX_COLUMNS),
         )
     (report.types_replaced if old is not None else report.types_added).append(definition.name)
+
+
+def _type_columns(con) -> tuple:
+    """The columns of ``substructure_types`` this database has (version 1: no plate elements)."""
+    have = {r[1] for r in con.execute("PRAGMA table_info(substructure_types)")}
+    return tuple(c for c in _TYPE_COLUMNS if c in have)
 
 
 def _write_sequence(con, seq, source: str, created: str, report: ImportReport) -> None:
@@ -717,7 +751,7 @@ class SubstructureDatabase:
                 "upgrade sim_node or re-create the database with `lss db init --force`",
                 DatabaseError,
             )
-        if version != DATABASE_SCHEMA_VERSION:
+        if version not in READABLE_SCHEMA_VERSIONS:
             raise self._error(
                 "schema_version",
                 version,
@@ -778,15 +812,17 @@ class SubstructureDatabase:
         try:
             xyz = _array(row["node_xyz"], _DATA_DTYPE, (row["n_nodes"], 3))
             rods = _array(row["rods"], _INDEX_DTYPE, (row["n_rods"], 2))
+            n_el = row["n_elements"] if "n_elements" in row.keys() else 0  # noqa: SIM118 - a Row iterates values
+            elements = _array(row["elements"], _INDEX_DTYPE, (n_el, 4)) if n_el else np.zeros((0, 4), np.int64)
             frames = {k: tuple(int(n) for n in v) for k, v in json.loads(row["frames_json"]).items()}
             parameters = json.loads(row["parameters_json"])
         except (ValueError, TypeError) as exc:
             raise self._error(where, name, f"malformed stored geometry: {exc}", DatabaseIntegrityError) from exc
         mats = self._load_matrices(name)
-        xyz.setflags(write=False)
-        rods.setflags(write=False)
+        for arr in (xyz, rods, elements):
+            arr.setflags(write=False)
         mass = {"consistent": mats["mass_consistent"], "lumped": mats["mass_lumped"]}
-        digest = model_hash(xyz, rods, frames, row["length"], mass, mats["stiffness"], mats["damping"])
+        digest = model_hash(xyz, rods, frames, row["length"], mass, mats["stiffness"], mats["damping"], elements)
         if digest != row["content_hash"]:
             raise self._error(
                 f"{where}.content_hash",
@@ -806,6 +842,8 @@ class SubstructureDatabase:
             damping=mats["damping"],
             parameters=parameters,
             content_hash=digest,
+            kind="plate" if row["kind"] == "plate" else "truss",
+            elements=elements,
         )
 
     def _load_matrices(self, name: str) -> dict:
@@ -835,12 +873,14 @@ class SubstructureDatabase:
 
     def interfaces(self) -> dict:
         """Root/tip frame geometry and length of every stored type (name -> Interface)."""
-        rows = self.connection.execute("SELECT name, n_nodes, node_xyz, frames_json, length FROM substructure_types")
+        rows = self.connection.execute(
+            "SELECT name, kind, n_nodes, node_xyz, frames_json, length FROM substructure_types"
+        )
         out = {}
         for r in rows:
             try:
                 xyz = _array(r["node_xyz"], _DATA_DTYPE, (r["n_nodes"], 3))
-                out[r["name"]] = Interface.of(xyz, json.loads(r["frames_json"]), r["length"])
+                out[r["name"]] = Interface.of(xyz, json.loads(r["frames_json"]), r["length"], r["kind"])
             except (ValueError, TypeError, KeyError, IndexError) as exc:
                 raise self._error(
                     f"substructure_types.{r['name']}",
@@ -889,8 +929,9 @@ class SubstructureDatabase:
             "n_nodes": model.n_nodes,
             "n_dof": model.n_dof,
             "n_rods": int(model.rods.shape[0]),
+            "n_elements": int(model.elements.shape[0]),
             "length_m": model.length,
-            "mass_kg": _mass_kg(model.mass["consistent"]),
+            "mass_kg": _mass_kg(model),
             "rigid_body_modes": rigid_body_mode_count(model.stiffness),
             "content_hash": model.content_hash,
             "matrices": matrices,
@@ -947,9 +988,7 @@ class SubstructureDatabase:
     def _check_stored_sequences(self, parsed: SeedFile, known: dict) -> None:
         """Stored sequences the file does not replace must still fit its new types."""
         final = dict(known)
-        final.update(
-            {n: Interface.of(t.model.node_xyz, t.model.frames, t.model.length) for n, t in parsed.types.items()}
-        )
+        final.update({n: Interface.of_model(t.model) for n, t in parsed.types.items()})
         for seq in self.list_sequences():
             if seq.name in parsed.sequences or not set(seq.types) & set(parsed.types):
                 continue
@@ -1008,7 +1047,7 @@ class SubstructureDatabase:
         except InputError as exc:
             return [f"type {name}: {exc.field}: {exc.reason}"]
         problems = []
-        if abs(row["mass_kg"] - _mass_kg(model.mass["consistent"])) > 1e-12 * max(1.0, abs(row["mass_kg"])):
+        if abs(row["mass_kg"] - _mass_kg(model)) > 1e-12 * max(1.0, abs(row["mass_kg"])):
             problems.append(f"type {name}: mass_kg {row['mass_kg']} does not match the stored mass matrix")
         try:
             rebuilt = parse_type(
@@ -1047,6 +1086,8 @@ def _compare_models(stored: SubstructureModel, rebuilt: SubstructureModel) -> li
         problems.append("node coordinates differ from the stored spec")
     if not np.array_equal(stored.rods, rebuilt.rods):
         problems.append("rods differ from the stored spec")
+    if not np.array_equal(stored.elements, rebuilt.elements) or stored.kind != rebuilt.kind:
+        problems.append("plate elements differ from the stored spec")
     if dict(stored.frames) != dict(rebuilt.frames):
         problems.append("frames differ from the stored spec")
     if stored.length != rebuilt.length:

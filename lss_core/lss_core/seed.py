@@ -6,11 +6,12 @@ A seed file (``msgs_config/config/substructures.yaml``) and the files given to
     schema_version: 1
     substructure_types:
       NAME:
-        kind: bay_truss | truss
+        kind: bay_truss | truss | plate
         description: ...                      # optional
         geometry: {...}                       # depends on kind, see below
         material: {youngs_modulus: Pa, density: kg/m^3, poisson_ratio: -}
-        section: {area: m^2}
+        section: {area: m^2}                  # trusses only
+        mesh: {nx, ny}                        # plates only
         damping: {stiffness_proportional: s}  # C = beta K
         frames: {root: ..., tip: ..., sensor: ..., actuator: ..., [more]}
     assembly_sequences:
@@ -25,7 +26,12 @@ index 0..bays (expanded to its four corner nodes by
 :func:`~lss_core.dynamics.truss.frame_nodes`); the substructure length is
 ``bays * bay_length``. ``kind: truss`` is an explicit pin-jointed truss:
 ``geometry: {nodes: [[x, y, z], ...] (m), rods: [[a, b], ...], length (m)}``;
-a frame is a list of node indices.
+a frame is a list of node indices. ``kind: plate`` is the solar-array panel
+of docs/model.md section 8: ``geometry: {size_x (m), size_y (m), thickness
+(m), gap (m)}``, ``mesh: {nx, ny}`` ACM elements, ν in (0, 0.5); a frame is
+a point or line of the mesh, ``{x: m}`` (the nodes on that line, an edge),
+``{y: m}`` or ``{x: m, y: m}`` (one node); the substructure length is
+``size_x + gap``.
 
 Every problem raises :class:`~lss_core.errors.InputError` naming the
 file, the dotted field path (``substructure_types.NAME.material.density``,
@@ -45,6 +51,14 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import AfterValidator, Discriminator, Field, Strict, Tag, ValidationInfo, field_validator, model_validator
 
+from lss_core.dynamics.plate import (
+    PLATE_RIGID_BODY_MODES,
+    PlateSpec,
+    build_plate_model,
+    edge_nodes,
+    plate_grid,
+    plate_rigid_modes,
+)
 from lss_core.dynamics.substructure import REQUIRED_FRAMES, SubstructureModel
 from lss_core.dynamics.truss import TrussSpec, bay_truss_geometry, build_truss_model, frame_nodes, rigid_body_mode_count
 from lss_core.errors import InputError
@@ -55,10 +69,13 @@ from lss_core.yaml_io import parse_yaml_text, read_yaml  # noqa: F401 - re-expor
 SCHEMA_VERSION = 1
 
 #: Substructure kinds understood by :func:`parse_type`.
-KINDS = ("bay_truss", "truss")
+KINDS = ("bay_truss", "truss", "plate")
 
 #: Zero-energy modes of a free, mechanism-free 3-D substructure.
 RIGID_BODY_MODES = 6
+
+#: Largest element aspect ratio (longer side / shorter side) a plate mesh may have.
+PLATE_MAX_ASPECT = 10.0
 
 #: Relative tolerance (of the largest coordinate, at least 1 m) for
 #: interface-frame positions to coincide when substructures are joined.
@@ -114,16 +131,24 @@ class Interface:
         Local coordinates of the root and tip frame nodes, m.
     length : float
         x offset to the next substructure, m.
+    kind : {"truss", "plate"}
+        The substructure kind (which joint it takes, docs/model.md sections 3 and 8).
     """
 
     root_xyz: np.ndarray
     tip_xyz: np.ndarray
     length: float
+    kind: str = "truss"
 
     @classmethod
-    def of(cls, node_xyz, frames: Mapping[str, Iterable[int]], length: float) -> Interface:
+    def of(cls, node_xyz, frames: Mapping[str, Iterable[int]], length: float, kind: str = "truss") -> Interface:
         xyz = np.asarray(node_xyz, dtype=np.float64)
-        return cls(xyz[list(frames["root"])], xyz[list(frames["tip"])], float(length))
+        kind = "plate" if kind == "plate" else "truss"
+        return cls(xyz[list(frames["root"])], xyz[list(frames["tip"])], float(length), kind)
+
+    @classmethod
+    def of_model(cls, model: SubstructureModel) -> Interface:
+        return cls.of(model.node_xyz, model.frames, model.length, model.kind)
 
 
 @dataclass(frozen=True)
@@ -279,8 +304,103 @@ class TrussTypeSchema(_TypeSchema):
         return self
 
 
+class PlateMaterialSchema(_SeedSchema):
+    """``material`` of ``kind: plate``: an isotropic plate."""
+
+    youngs_modulus: Real = Field(gt=0, description="Young's modulus E, Pa")
+    density: Real = Field(gt=0, description="density rho, kg/m^3")
+    poisson_ratio: Real = Field(gt=0.0, lt=0.5, description="Poisson's ratio nu, 0 < nu < 0.5, -")
+
+
+class PlateGeometrySchema(_SeedSchema):
+    """``geometry`` of ``kind: plate``: a rectangular panel in the x-y plane (docs/model.md section 8)."""
+
+    size_x: Real = Field(gt=0, description="side a along x (the assembly direction), m")
+    size_y: Real = Field(gt=0, description="side b along y, m")
+    thickness: Real = Field(gt=0, description="plate thickness h, m")
+    gap: Real = Field(
+        0.0, ge=0, description="rigid link l_c from the tip edge to the next panel's root edge (Eq. 1), m"
+    )
+
+
+class PlateMeshSchema(_SeedSchema):
+    """``mesh`` of ``kind: plate``: nx x ny four-node ACM rectangles."""
+
+    nx: Integer = Field(ge=1, le=200, description="elements along x, -")
+    ny: Integer = Field(ge=1, le=200, description="elements along y, -")
+
+
+class PlatePointSchema(_SeedSchema):
+    """A plate frame: the mesh nodes on the line x (an edge), on the line y, or at the point (x, y)."""
+
+    x: Real | None = Field(None, description="x of the nodes, m")
+    y: Real | None = Field(None, description="y of the nodes, m")
+
+    @model_validator(mode="after")
+    def _some(self) -> PlatePointSchema:
+        if self.x is None and self.y is None:
+            raise field_error(("x",), None, "give x (an edge), y, or both (one node)")
+        return self
+
+
+class PlateTypeSchema(_SeedSchema):
+    """``kind: plate``: a solar-array panel; a frame names mesh nodes by coordinates."""
+
+    kind: Literal["plate"] = Field(description="rectangular Kirchhoff plate panel, ACM elements, -")
+    description: str | None = Field(None, description="one line for listings, -")
+    geometry: PlateGeometrySchema = Field(description="size, thickness and gap")
+    mesh: PlateMeshSchema = Field(description="element counts")
+    material: PlateMaterialSchema = Field(description="plate material")
+    damping: DampingSchema = Field(description="structural damping")
+    frames: dict[FrameName, PlatePointSchema] = Field(
+        description=f"mesh lines or nodes: {_FRAMES_TEXT}; root and tip are edges x = const, -"
+    )
+
+    @field_validator("frames")
+    @classmethod
+    def _frames(cls, frames: dict) -> dict:
+        return _required_frames(frames)
+
+    @model_validator(mode="after")
+    def _mesh_and_frames(self) -> PlateTypeSchema:
+        g, m = self.geometry, self.mesh
+        dx, dy = g.size_x / m.nx, g.size_y / m.ny
+        if max(dx, dy) > PLATE_MAX_ASPECT * min(dx, dy):
+            raise field_error(
+                ("mesh",),
+                {"nx": m.nx, "ny": m.ny},
+                f"the mesh does not fit the size {g.size_x:g} x {g.size_y:g} m: its elements are {dx:g} x {dy:g} m, "
+                f"an aspect ratio above {PLATE_MAX_ASPECT:g}",
+            )
+        self._nodes()
+        return self
+
+    def _nodes(self) -> dict:
+        """Each frame's local node indices; FieldError for a frame that names no node."""
+        xyz, _ = plate_grid(self.geometry.size_x, self.geometry.size_y, self.mesh.nx, self.mesh.ny)
+        out = {}
+        for name, point in self.frames.items():
+            nodes = edge_nodes(xyz, point.x, point.y)
+            if not nodes:
+                raise field_error(
+                    ("frames", name),
+                    point.model_dump(exclude_none=True),
+                    f"names no node of the {self.mesh.nx} x {self.mesh.ny} mesh (node lines at x = k "
+                    f"{self.geometry.size_x / self.mesh.nx:g} m, y = k {self.geometry.size_y / self.mesh.ny:g} m)",
+                )
+            out[name] = nodes
+        for name in ("root", "tip"):
+            if self.frames[name].x is None or self.frames[name].y is not None:
+                raise field_error(
+                    ("frames", name), self.frames[name].model_dump(exclude_none=True), "must be an edge {x: m}"
+                )
+        shown = self.frames["tip"].model_dump(exclude_none=True)
+        _check_root_tip(out, {"tip": shown})
+        return out
+
+
 #: One substructure type: its ``kind`` chooses the geometry and frame forms.
-SubstructureTypeSchema = Annotated[BayTrussTypeSchema | TrussTypeSchema, Field(discriminator="kind")]
+SubstructureTypeSchema = Annotated[BayTrussTypeSchema | TrussTypeSchema | PlateTypeSchema, Field(discriminator="kind")]
 
 
 def _known_type(value: str, info: ValidationInfo) -> str:
@@ -403,8 +523,54 @@ def parse_type(name: str, entry, source: str, prefix: str | None = None) -> Type
     return _build_type(name, validate(SubstructureTypeSchema, entry, source, path), source, path)
 
 
-def _build_type(name: str, t: BayTrussTypeSchema | TrussTypeSchema, source: str, path: str) -> TypeDefinition:
+def _build_plate_type(name: str, t: PlateTypeSchema, source: str, path: str) -> TypeDefinition:
+    """The matrices of a validated plate type, and the check that it has 3 rigid-body modes."""
+    g, m = t.geometry, t.mesh
+    material = {
+        "youngs_modulus": t.material.youngs_modulus,
+        "density": t.material.density,
+        "poisson_ratio": t.material.poisson_ratio,
+    }
+    spec = PlateSpec(
+        size_x=g.size_x,
+        size_y=g.size_y,
+        elements_x=m.nx,
+        elements_y=m.ny,
+        thickness=g.thickness,
+        youngs_modulus=material["youngs_modulus"],
+        poisson_ratio=material["poisson_ratio"],
+        density=material["density"],
+        damping_beta=t.damping.stiffness_proportional,
+        gap=g.gap,
+        frames=t._nodes(),
+    )
+    model = build_plate_model(name, spec)
+    # The ACM mesh has no mechanism; what is checked (cheaply, without an eigensolve of a fine mesh)
+    # is that the three rigid motions cost no energy.
+    rigid = plate_rigid_modes(model.node_xyz)
+    residual = np.abs(model.stiffness @ rigid).max()
+    if residual > 1e-9 * abs(model.stiffness).max() * max(1.0, np.abs(rigid).max()):
+        raise InputError(source, f"{path}.mesh", m.model_dump(), "the free plate's rigid motions carry strain energy")
+    modes = PLATE_RIGID_BODY_MODES
+    description = t.description or ""
+    normalised = {
+        "kind": "plate",
+        "description": description,
+        "geometry": {"size_x": g.size_x, "size_y": g.size_y, "thickness": g.thickness, "gap": g.gap},
+        "mesh": {"nx": m.nx, "ny": m.ny},
+        "material": material,
+        "damping": {"stiffness_proportional": t.damping.stiffness_proportional},
+        "frames": {k: v.model_dump(exclude_none=True) for k, v in t.frames.items()},
+    }
+    return TypeDefinition(name, "plate", description, normalised, model, modes)
+
+
+def _build_type(
+    name: str, t: BayTrussTypeSchema | TrussTypeSchema | PlateTypeSchema, source: str, path: str
+) -> TypeDefinition:
     """The matrices of a validated type, and the check that it is no mechanism."""
+    if t.kind == "plate":
+        return _build_plate_type(name, t, source, path)
     material = {
         "youngs_modulus": t.material.youngs_modulus,
         "density": t.material.density,
@@ -494,6 +660,29 @@ def interface_mismatch(types: Iterable[str], interfaces: Mapping[str, Interface]
     types = list(types)
     for k in range(len(types) - 1):
         a, b = interfaces[types[k]], interfaces[types[k + 1]]
+        if (a.kind, b.kind) == ("truss", "plate"):
+            continue  # the rigid fit to the truss frame: any panel edge (docs/model.md section 8)
+        if (a.kind, b.kind) == ("plate", "truss"):
+            return (
+                k + 1,
+                f"{types[k + 1]} is a truss and {types[k]} a panel: a truss cannot be attached to a panel's tip",
+            )
+        if a.kind == "plate":
+            placed = b.root_xyz + np.array([a.length, 0.0, 0.0])
+            scale = max(1.0, float(np.max(np.abs(a.tip_xyz))), a.length)
+            if a.tip_xyz.shape != b.root_xyz.shape or np.max(np.abs(placed[:, 1:] - a.tip_xyz[:, 1:])) > (
+                INTERFACE_TOL * scale
+            ):
+                return k + 1, (
+                    f"root edge of {types[k + 1]} ({len(b.root_xyz)} nodes) does not face the tip edge of "
+                    f"{types[k]} ({len(a.tip_xyz)} nodes) node by node at the same y"
+                )
+            if np.min(placed[:, 0] - a.tip_xyz[:, 0]) < -INTERFACE_TOL * scale:
+                return (
+                    k + 1,
+                    f"root edge of {types[k + 1]}, placed {a.length:g} m after {types[k]}, overlaps its tip edge",
+                )
+            continue
         if a.tip_xyz.shape != b.root_xyz.shape:
             return k + 1, (
                 f"root frame of {types[k + 1]} has {len(b.root_xyz)} nodes but tip frame of "
@@ -536,7 +725,7 @@ def parse_seed(data, source: str, known_types: Mapping[str, Interface] | None = 
         for name, entry in (doc.substructure_types or {}).items()
     }
     interfaces = dict(known_types or {})
-    interfaces.update({n: Interface.of(t.model.node_xyz, t.model.frames, t.model.length) for n, t in types.items()})
+    interfaces.update({n: Interface.of_model(t.model) for n, t in types.items()})
     sequences = {}
     for name, entry in (doc.assembly_sequences or {}).items():
         seq = SequenceDefinition(name, entry.description or "", entry.type_names())

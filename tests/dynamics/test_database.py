@@ -28,6 +28,9 @@ from lss_core.errors import InputError
 REPO = Path(__file__).resolve().parents[2]
 SEED = REPO / "msgs_config" / "config" / "substructures.yaml"
 PAPER_MASS_KG = 81.5419
+#: The seed's types and sequences (docs/model.md sections 2 and 8).
+SEED_TYPES = ["panel_2x1", "plate_leissa_1x1", "truss_bay13"]
+SEED_SEQUENCES = ["assembly10", "c10", "c5", "leissa_cfff", "solar_wing6", "spine1000", "sps_segment", "v18", "v6"]
 
 
 @pytest.fixture(autouse=True)
@@ -205,7 +208,7 @@ def test_readers_are_read_only(db_path):
             db.connection.execute("DELETE FROM substructure_types")
         with pytest.raises(DatabaseError, match="read-only"):
             db.import_yaml(SEED)
-        assert db.type_names() == ["truss_bay13"]
+        assert db.type_names() == SEED_TYPES
     assert sha256(db_path) == before
 
 
@@ -218,7 +221,9 @@ def test_unknown_type_and_sequence_list_known_names(db_path):
         with pytest.raises(InputError) as info:
             db.load_model("truss_bay14")
         assert info.value.source == str(db_path)
-        assert "truss_bay14" in str(info.value) and "known types: truss_bay13" in str(info.value)
+        assert "truss_bay14" in str(info.value) and "known types: panel_2x1, plate_leissa_1x1, truss_bay13" in str(
+            info.value
+        )
         with pytest.raises(InputError) as info:
             db.sequence("v7")
         assert str(db_path) in str(info.value) and "'v7'" in str(info.value)
@@ -368,8 +373,8 @@ def test_import_replaces_a_type(tmp_path, db_path, reference):
 def test_reimporting_the_seed_changes_nothing(db_path):
     with open_database(readonly=False) as db:
         report = db.import_yaml(SEED)
-    assert report.types_unchanged == ["truss_bay13"]
-    assert sorted(report.sequences_unchanged) == ["assembly10", "c10", "c5", "spine1000", "v18", "v6"]
+    assert sorted(report.types_unchanged) == SEED_TYPES
+    assert sorted(report.sequences_unchanged) == SEED_SEQUENCES
     assert not (report.types_added or report.types_replaced or report.sequences_replaced)
 
 
@@ -409,7 +414,7 @@ def test_failing_import_is_rolled_back(tmp_path, db_path, monkeypatch):
     with open_database(readonly=False) as db:
         with pytest.raises(RuntimeError, match="simulated"):
             db.import_yaml(path)
-        assert db.type_names() == ["truss_bay13"]
+        assert db.type_names() == SEED_TYPES
         assert not db.connection.in_transaction
     assert sha256(db_path) == before
 
@@ -490,7 +495,7 @@ def test_cli_list_and_show(tmp_path, capsys):
 
     assert run_lss(["db", "--database", str(path), "list", "--json"]) == 0
     listing = json.loads(capsys.readouterr().out)
-    assert listing["types"][0]["n_dof"] == 168
+    assert {t["name"]: t["n_dof"] for t in listing["types"]}["truss_bay13"] == 168
     assert {s["name"] for s in listing["sequences"]} >= {"v6", "c5", "c10", "v18", "assembly10"}
 
     assert run_lss(["db", "show", "truss_bay13", "--database", str(path)]) == 0
@@ -521,7 +526,7 @@ def test_cli_default_database_is_lss_database(capsys):
 def test_cli_init(tmp_path, capsys):
     path = tmp_path / "init.sqlite"
     assert run_lss(["db", "init", "--database", str(path)]) == 0
-    assert "1 substructure types, 6 assembly sequences" in capsys.readouterr().out
+    assert "3 substructure types, 9 assembly sequences" in capsys.readouterr().out
     assert run_lss(["db", "init", "--database", str(path)]) == 2
     assert "--force" in capsys.readouterr().err
     assert run_lss(["db", "init", "--force", "--database", str(path)]) == 0

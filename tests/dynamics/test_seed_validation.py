@@ -376,8 +376,10 @@ def test_seed_file_defines_the_paper_truss_and_sequences():
     assert t.rigid_body_modes == 6
     assert t.spec["frames"] == {"root": 0, "tip": 13, "sensor": 7, "actuator": 7}
     expected = {"v6": 6, "c5": 5, "c10": 10, "v18": 18, "assembly10": 10, "spine1000": 1000}
-    assert {n: len(s.types) for n, s in parsed.sequences.items()} == expected
-    assert all(set(s.types) == {"truss_bay13"} for s in parsed.sequences.values())
+    trusses = {n: len(s.types) for n, s in parsed.sequences.items() if set(s.types) == {"truss_bay13"}}
+    assert trusses == expected
+    panels = {"solar_wing6": 6, "leissa_cfff": 1, "sps_segment": 6}  # docs/model.md section 8
+    assert {n: len(s.types) for n, s in parsed.sequences.items() if n not in trusses} == panels
 
 
 def test_explicit_truss_matches_build_truss_model(tmp_path, db):

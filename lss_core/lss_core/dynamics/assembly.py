@@ -1,8 +1,10 @@
 """The MDMA model of a growing structure: substructure blocks and constraints.
 
-docs/model.md sections 1 and 3 (Eq. 2, 5, 9-12). Appending substructure i+1
-appends one block to M, C, K (the type's immutable matrices, shared, never
-copied) and 12 rows to Φ; no existing block or row is recomputed.
+docs/model.md sections 1, 3 and 8 (Eq. 1, 2, 4, 5, 9-12). Appending
+substructure i+1 appends one block to M, C, K (the type's immutable
+matrices, shared, never copied) and one row per root-frame DOF to Φ (12 for
+a truss, 15 for a ``panel_2x1``); no existing block or row is recomputed.
+The joint rows come from :func:`lss_core.dynamics.joints.joint_matrix`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from lss_core import defaults
+from lss_core.dynamics.joints import joint_matrix, joint_rows
 from lss_core.dynamics.substructure import SubstructureModel
 
 
@@ -45,6 +48,10 @@ class SubstructureBlock:
     def global_frame_dofs(self, frame: str, component: int | None = None) -> np.ndarray:
         return self.dof_offset + self.model.frame_dofs(frame, component)
 
+    def frame_z_dofs(self, frame: str) -> np.ndarray:
+        """Global DOF of the z displacement (a truss's z, a plate's w) of a frame's nodes, (n_frame_nodes,)."""
+        return self.global_frame_dofs(frame, self.model.z_component)
+
     def global_node_xyz(self) -> np.ndarray:
         """Undeformed node coordinates in the global frame, shape (n_nodes, 3), m."""
         xyz = np.array(self.model.node_xyz, dtype=np.float64)
@@ -54,11 +61,13 @@ class SubstructureBlock:
 
 @dataclass(frozen=True)
 class ConstraintBlock:
-    """12 (in general 3·n_interface_nodes) rows of Φ added by one stage.
+    """The rows of Φ added by one stage: one per DOF of the new root frame.
 
-    Row r enforces ``sum_j coeffs[r, j] * q[dofs[r, j]] = 0``. The boundary
-    block (Eq. 5) has one term per row, a connection block (Eq. 2) two:
-    ``u(s, tip) - u(s+1, root) = 0``.
+    Row r enforces ``sum_j coeffs[r, j] * q[dofs[r, j]] = 0`` and ends on
+    root DOF r. The boundary block (Eq. 5, Eq. 4) has one term per row, a
+    truss connection block (Eq. 2) two: ``u(s, tip) - u(s+1, root) = 0``;
+    a panel joint (Eq. 1) up to three, a truss-to-panel joint 13
+    (:mod:`lss_core.dynamics.joints`; shorter rows padded with zero terms).
 
     Attributes
     ----------
@@ -176,10 +185,12 @@ class MDMAStructure:
     def append(self, model: SubstructureModel) -> SubstructureBlock:
         """Append a substructure at the free tip; returns its block.
 
-        The first substructure's root frame is the fixed end (Eq. 5); each
-        later one's root frame is connected to the previous tip frame (Eq. 2),
-        corner by corner in the order the frames list their nodes. The two
-        halves are :meth:`add_block` and :meth:`add_interface_rows`.
+        The first substructure's root frame is the fixed end (Eq. 5, or the
+        clamped edge of Eq. 4); each later one's root frame is connected to
+        the previous tip frame, node by node in the order the frames list
+        their nodes (Eq. 2 between trusses, Eq. 1 between panels, the rigid
+        fit from a truss to a panel). The two halves are :meth:`add_block`
+        and :meth:`add_interface_rows`.
         """
         return self.add_interface_rows(self.add_block(model))
 
@@ -193,12 +204,9 @@ class MDMAStructure:
         if self.blocks:
             prev = self.blocks[-1]
             x_offset = prev.x_offset + prev.model.length
-            tip = prev.global_frame_dofs("tip")
-            if len(model.frames["root"]) != len(tip):
-                raise ValueError(
-                    f"cannot connect {model.type_name!r} (root frame of {len(model.frames['root'])} nodes) "
-                    f"to {prev.model.type_name!r} (tip frame of {len(tip)} nodes)"
-                )
+            xyz = np.array(model.node_xyz, dtype=np.float64)
+            xyz[:, 0] += x_offset
+            joint_matrix(prev.model, prev.global_node_xyz(), model, xyz)  # refuses frames that do not meet
         else:
             x_offset = 0.0
         block = SubstructureBlock(index=index, model=model, dof_offset=self.n_dof, x_offset=x_offset)
@@ -207,7 +215,7 @@ class MDMAStructure:
         return block
 
     def add_interface_rows(self, block: SubstructureBlock) -> SubstructureBlock:
-        """The constraint half of :meth:`append`: the 12 rows of Eq. 5 (first block) or Eq. 2."""
+        """The constraint half of :meth:`append`: the boundary rows (first block) or the joint's."""
         index = block.index
         if self.blocks[-1] is not block or len(self.constraints.blocks) != index - 1:
             raise ValueError("interface rows must follow their block")
@@ -217,9 +225,14 @@ class MDMAStructure:
             coeffs = np.ones_like(dofs, dtype=np.float64)
             kind, subs = "boundary", (1,)
         else:
-            tip = self.blocks[-2].global_frame_dofs("tip")
-            dofs = np.column_stack([tip.reshape(-1), root])
-            coeffs = np.tile([1.0, -1.0], (dofs.shape[0], 1))
+            prev = self.blocks[-2]
+            tip = prev.global_frame_dofs("tip").reshape(-1)
+            if prev.model.kind == block.model.kind == "truss":
+                dofs = np.column_stack([tip, root])
+                coeffs = np.tile([1.0, -1.0], (dofs.shape[0], 1))
+            else:
+                j = joint_matrix(prev.model, prev.global_node_xyz(), block.model, block.global_node_xyz())
+                dofs, coeffs = joint_rows(j, tip, root)
             kind, subs = "connection", (index - 1, index)
         dofs.setflags(write=False)
         coeffs.setflags(write=False)
@@ -254,19 +267,28 @@ class MDMAStructure:
 
     # -- inputs and outputs (docs/model.md section 4) -----------------------------
     def frame_z_dofs(self, frame: str) -> np.ndarray:
-        """Global z DOF of a frame's nodes for every substructure, shape (N, n_frame_nodes)."""
-        return np.vstack([b.global_frame_dofs(frame, 2) for b in self.blocks])
+        """Global z DOF of a frame's nodes for every substructure, shape (N, n_frame_nodes).
+
+        The z DOF is a truss node's z, a plate node's w. Needs the same node
+        count in every substructure's frame (see :meth:`frame_z_dof_lists`).
+        """
+        return np.vstack([b.frame_z_dofs(frame) for b in self.blocks])
+
+    def frame_z_dof_lists(self, frame: str) -> list:
+        """As :meth:`frame_z_dofs`, one array per substructure (frames of any size)."""
+        return [b.frame_z_dofs(frame) for b in self.blocks]
 
     def frame_force_matrix(self, frame: str) -> sp.csr_matrix:
         """Maps total z forces on each substructure's frame (N,) to F (n_dof,).
 
         Each total force is split equally over the frame's nodes (docs/model.md
-        section 4). Shape (n_dof, N).
+        sections 4 and 8). Shape (n_dof, N).
         """
-        dofs = self.frame_z_dofs(frame)
-        n, k = dofs.shape
-        cols = np.repeat(np.arange(n), k)
-        return sp.csr_matrix((np.full(n * k, 1.0 / k), (dofs.ravel(), cols)), shape=(self.n_dof, n))
+        lists = self.frame_z_dof_lists(frame)
+        rows = np.concatenate(lists)
+        cols = np.repeat(np.arange(len(lists)), [d.size for d in lists])
+        vals = np.concatenate([np.full(d.size, 1.0 / d.size) for d in lists])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_dof, len(lists)))
 
     def global_node_xyz(self) -> np.ndarray:
         """Undeformed coordinates of every node, shape (n_dof/3, 3), m."""

@@ -7,14 +7,19 @@ The iteration matrix of a step (and the consistent-acceleration matrix) is::
 and is solved by block elimination: ``z = A⁻¹ r``, ``G μ = Φ z``,
 ``x = z - A⁻¹ Φᵀ μ`` with the Schur complement ``G = Φ A⁻¹ Φᵀ``.
 
-Structure used (docs/model.md section 3): constraint block j (the rows the
-j-th append added, 12 for the 4-node frames) touches substructure j-1's tip
-frame and substructure j's root frame only, so G is block tridiagonal::
+Structure used (docs/model.md sections 3 and 8): constraint block j (the
+rows the j-th append added, one per DOF of substructure j's root frame: 12
+for the 4-node truss frames, 15 for a 5-node panel edge) touches
+substructure j-1's tip frame and substructure j's root frame only, so G is
+block tridiagonal::
 
-    G_jj     = D_t,j A_{j-1}⁻¹[tip, tip] D_t,j + D_r,j A_j⁻¹[root, root] D_r,j
-    G_j,j-1  = D_t,j A_{j-1}⁻¹[tip, root] D_r,j-1
+    G_jj     = C_t,j A_{j-1}⁻¹[tip, tip] C_t,jᵀ + D_r,j A_j⁻¹[root, root] D_r,j
+    G_j,j-1  = C_t,j A_{j-1}⁻¹[tip, root] D_r,j-1
 
-(D the diagonal of the rows' ±1 coefficients). Its Cholesky factor is block
+(D_r the diagonal of the rows' root coefficients, C_t the rows'
+coefficients on the previous tip's DOF: ±1 on the diagonal for the truss
+joint of Eq. 2, with the -l_c entries of Eq. 1 for panels, dense for the
+truss-to-panel fit). Its Cholesky factor is block
 bidiagonal, and appending substructure N+1 adds exactly one block row::
 
     B_{N+1}     = G_{N+1,N} L_NN⁻ᵀ
@@ -106,6 +111,10 @@ class TypeGroup:
     rows : (n_g, m_r + m_t) multiplier indices touching each member: its root rows,
         then its tip rows (-1 = not there yet, i.e. the free tip: reads a zero slot).
     signs : (n_g, m_r + m_t) the coefficient of the member's DOF in those rows (0 for -1).
+    extra_rows, extra_signs : (n_g, m_r + m_t, k) or None
+        Further rows on the same interface DOF (a panel tip's θy is in two rows of
+        Eq. 1; a truss tip feeding a panel in up to 15): (Φᵀ μ) at a slot is
+        ``signs μ[rows] + Σ extra_signs μ[extra_rows]``. None while no member needs them.
     """
 
     def __init__(self, model: SubstructureModel) -> None:
@@ -117,6 +126,7 @@ class TypeGroup:
         self._dof_index = GrowableRows((model.n_dof,), np.int64)
         self._rows = GrowableRows((width,), np.int64, fill=-1)
         self._signs = GrowableRows((width,), np.float64)
+        self._extra: tuple[GrowableRows, GrowableRows] | None = None
         self._contiguous = True
         self._views = None
 
@@ -133,13 +143,62 @@ class TypeGroup:
         rows[:m_r], signs[:m_r] = root_rows, root_signs
         self._rows.extend(rows)
         self._signs.extend(signs)
+        if self._extra is not None:
+            self._extra[0].extend(np.full(self._extra[0]._tail, -1))
+            self._extra[1].extend(np.zeros(self._extra[1]._tail))
         self._views = None
         return pos
 
     def set_tip_rows(self, pos: int, tip_rows, tip_signs) -> None:
+        """One row per tip DOF (the truss joint): row ``tip_rows[p]`` has ``tip_signs[p]`` on tip DOF p."""
         m_r = self.root_local.size
         self._rows.array[pos, m_r:] = tip_rows
         self._signs.array[pos, m_r:] = tip_signs
+
+    def set_tip_terms(self, pos: int, row_offset: int, c_tip: np.ndarray) -> None:
+        """The rows of the next joint on this member's tip DOF: ``c_tip`` (n_rows, m_t), rows from ``row_offset``."""
+        m_r = self.root_local.size
+        nz = c_tip != 0.0
+        per_dof = nz.sum(axis=0)
+        if per_dof.max(initial=0) > 1:
+            self._widen_extra(int(per_dof.max()) - 1)
+        for p in range(c_tip.shape[1]):
+            rows = np.flatnonzero(nz[:, p])
+            if rows.size == 0:
+                continue
+            self._rows.array[pos, m_r + p] = row_offset + rows[0]
+            self._signs.array[pos, m_r + p] = c_tip[rows[0], p]
+            if rows.size > 1:
+                k = rows.size - 1
+                self._extra[0].array[pos, m_r + p, :k] = row_offset + rows[1:]
+                self._extra[1].array[pos, m_r + p, :k] = c_tip[rows[1:], p]
+        self._views = None
+
+    def _widen_extra(self, k: int) -> None:
+        """Room for k further rows per interface DOF (once per new width: copies this group's index rows)."""
+        old = self._extra
+        if old is not None and old[0]._tail[1] >= k:
+            return
+        width = self.root_local.size + self.tip_local.size
+        rows = GrowableRows((width, k), np.int64, fill=-1)
+        signs = GrowableRows((width, k), np.float64)
+        n = self._members.n
+        rows.extend(np.full((n, width, k), -1))
+        signs.extend(np.zeros((n, width, k)))
+        if old is not None:
+            k0 = old[0]._tail[1]
+            rows.array[:, :, :k0] = old[0].array
+            signs.array[:, :, :k0] = old[1].array
+        self._extra = (rows, signs)
+
+    def multipliers_on_interface(self, mu_ext: np.ndarray) -> np.ndarray:
+        """(Φᵀ μ) on each member's root and tip DOF, (n_g, m_r + m_t); ``mu_ext`` ends with a 0 slot."""
+        loc = mu_ext[self.rows]
+        loc *= self.signs
+        if self._extra is not None:
+            views = self._view()
+            loc += np.einsum("gsk,gsk->gs", mu_ext[views[6]], views[7])
+        return loc
 
     def _view(self):
         # The per-step accessors, built once per growth (a step makes no Python-level rebuilds).
@@ -149,7 +208,16 @@ class TypeGroup:
             if self._contiguous:
                 first = int(self._dof_index.array[0, 0])
                 sl = slice(first, first + n * d)
-            self._views = (self._members.array, self._dof_index.array, self._rows.array, self._signs.array, sl, (n, d))
+            extra = (None, None) if self._extra is None else (self._extra[0].array, self._extra[1].array)
+            self._views = (
+                self._members.array,
+                self._dof_index.array,
+                self._rows.array,
+                self._signs.array,
+                sl,
+                (n, d),
+                *extra,
+            )
         return self._views
 
     @property
@@ -201,8 +269,10 @@ class BlockLayout:
     """Index data of a growing :class:`MDMAStructure`, extended on each append.
 
     Holds the type groups and Φ as a gather (each row is
-    ``Σ_j coeffs[r, j] g[dofs[r, j]]``, at most two terms). Shared by the
-    factors of one integrator.
+    ``Σ_j coeffs[r, j] g[dofs[r, j]]``: two terms for trusses, three for
+    panels, 13 for a truss-to-panel joint; shorter rows padded with zero
+    terms), and each joint's coefficients ``C_t`` (n_rows, m_t) on the
+    previous tip's DOF. Shared by the factors of one integrator.
     """
 
     def __init__(self, structure: MDMAStructure) -> None:
@@ -212,6 +282,7 @@ class BlockLayout:
         self._position: list[tuple[TypeGroup, int]] = []
         self._phi_dofs = GrowableRows((2,), np.int64)
         self._phi_coeffs = GrowableRows((2,), np.float64)
+        self.tip_coeffs: list[np.ndarray | None] = []  # C_t of each constraint block (None: the boundary)
         self.n_dof = 0
         self._phi_cols = None
         self.sync()
@@ -247,38 +318,76 @@ class BlockLayout:
             # The block's root DOF are the last term of its rows (docs/model.md section 3).
             if not np.array_equal(cb.dofs[:, -1], blk.dof_offset + grp.root_local):
                 raise ValueError(f"constraint rows of substructure {i + 1} do not end on its root frame")
+            c_tip = None
             if i > 0:
                 prev_grp, prev_pos = self._position[i - 1]
                 prev = st.blocks[i - 1]
-                if not np.array_equal(cb.dofs[:, 0], prev.dof_offset + prev_grp.tip_local):
-                    raise ValueError(f"constraint rows of substructure {i + 1} do not start on the tip of {i}")
-                prev_grp.set_tip_rows(prev_pos, rows, cb.coeffs[:, 0])
+                c_tip = self._tip_coefficients(cb, prev.dof_offset + prev_grp.tip_local, i)
+                if cb.dofs.shape[1] == 2 and np.array_equal(cb.dofs[:, 0], prev.dof_offset + prev_grp.tip_local):
+                    prev_grp.set_tip_rows(prev_pos, rows, cb.coeffs[:, 0])  # one row per tip DOF (Eq. 2)
+                else:
+                    prev_grp.set_tip_terms(prev_pos, cb.row_offset, c_tip)
+            self.tip_coeffs.append(c_tip)
             pos = grp.add(i, blk.dof_offset, rows, cb.coeffs[:, -1])
             self._position.append((grp, pos))
-            dofs = np.zeros((cb.n_rows, 2), dtype=np.int64)
-            coeffs = np.zeros((cb.n_rows, 2))
-            dofs[:, : cb.dofs.shape[1]] = cb.dofs
-            coeffs[:, : cb.dofs.shape[1]] = cb.coeffs
+            width = max(2, cb.dofs.shape[1])
+            if width > self._phi_dofs._tail[0]:
+                self._widen_phi(width)
+            width = self._phi_dofs._tail[0]
+            dofs = np.zeros((cb.n_rows, width), dtype=np.int64)
+            coeffs = np.zeros((cb.n_rows, width))
+            # Padding goes before the last term (each row ends on its root DOF) and reads DOF 0 with weight 0.
+            dofs[:, : cb.dofs.shape[1] - 1] = cb.dofs[:, :-1]
+            coeffs[:, : cb.dofs.shape[1] - 1] = cb.coeffs[:, :-1]
+            dofs[:, -1], coeffs[:, -1] = cb.dofs[:, -1], cb.coeffs[:, -1]
             self._phi_dofs.extend(dofs)
             self._phi_coeffs.extend(coeffs)
             self.n_dof = blk.dof_offset + blk.model.n_dof
         return new
 
+    @staticmethod
+    def _tip_coefficients(cb, tip_dofs: np.ndarray, index: int) -> np.ndarray:
+        """C_t (n_rows, m_t): the rows' coefficients on the previous tip's DOF ``tip_dofs``."""
+        pos = {int(d): p for p, d in enumerate(tip_dofs)}
+        c_tip = np.zeros((cb.n_rows, tip_dofs.size))
+        for col in range(cb.dofs.shape[1] - 1):
+            for r in np.flatnonzero(cb.coeffs[:, col] != 0.0):
+                p = pos.get(int(cb.dofs[r, col]))
+                if p is None:
+                    raise ValueError(f"constraint rows of substructure {index + 1} reach beyond the tip of {index}")
+                c_tip[r, p] += cb.coeffs[r, col]
+        return c_tip
+
+    def _widen_phi(self, width: int) -> None:
+        """Room for rows of ``width`` terms (once per new width: copies the stored rows, padded)."""
+        old_d, old_c = self._phi_dofs, self._phi_coeffs
+        self._phi_dofs = GrowableRows((width,), np.int64)
+        self._phi_coeffs = GrowableRows((width,), np.float64)
+        dofs = np.zeros((old_d.n, width), dtype=np.int64)
+        coeffs = np.zeros((old_d.n, width))
+        w0 = old_d._tail[0]
+        dofs[:, : w0 - 1], coeffs[:, : w0 - 1] = old_d.array[:, :-1], old_c.array[:, :-1]
+        dofs[:, -1], coeffs[:, -1] = old_d.array[:, -1], old_c.array[:, -1]
+        self._phi_dofs.extend(dofs)
+        self._phi_coeffs.extend(coeffs)
+        self._phi_cols = None
+
     def group_of(self, block_index: int) -> TypeGroup:
         return self._position[block_index][0]
 
     def phi_columns(self):
-        """Φ as two gathers: ``Φ g = c0 * g[d0] + c1 * g[d1]``; (d0, c0, d1, c1), each (n_rows,), contiguous."""
+        """Φ as gathers: ``Φ g = c0 * g[d0] + c1 * g[d1] + ...``; (d0, c0, d1, c1, ...), each (n_rows,), contiguous."""
         if self._phi_cols is None or self._phi_cols[0].size != self.n_rows:
             d, c = self.phi_dofs, self.phi_coeffs
-            self._phi_cols = tuple(np.ascontiguousarray(x) for x in (d[:, 0], c[:, 0], d[:, 1], c[:, 1]))
+            self._phi_cols = tuple(np.ascontiguousarray(x) for j in range(d.shape[1]) for x in (d[:, j], c[:, j]))
         return self._phi_cols
 
     def phi_times(self, g: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Φ g, shape (n_rows,), for g of shape (n_dof,) (into ``out`` if given)."""
-        d0, c0, d1, c1 = self.phi_columns()
-        out = np.multiply(g[d0], c0, out=out)
-        out += g[d1] * c1
+        cols = self.phi_columns()
+        out = np.multiply(g[cols[0]], cols[1], out=out)
+        for j in range(2, len(cols), 2):
+            out += g[cols[j]] * cols[j + 1]
         return out
 
 
@@ -377,10 +486,10 @@ class BlockSaddleFactor:
             b = None
             if i > 0:
                 ops_p = self.ops(self.layout.group_of(i - 1))
-                c_t = cb.coeffs[:, 0]
+                c_t = self.layout.tip_coeffs[i]
                 c_rp = st.constraints.blocks[i - 1].coeffs[:, -1]
-                g_diag = g_diag + c_t[:, None] * ops_p.s_tt * c_t[None, :]
-                g_off = c_t[:, None] * ops_p.s_tr * c_rp[None, :]
+                g_diag = g_diag + c_t @ ops_p.s_tt @ c_t.T
+                g_off = (c_t @ ops_p.s_tr) * c_rp[None, :]
                 # B = G_off L_prev⁻ᵀ, i.e. L_prev Bᵀ = G_offᵀ.
                 b = la.solve_triangular(self.diag_blocks[-1], g_off.T, lower=True).T
                 g_diag = g_diag - b @ b.T
@@ -452,7 +561,6 @@ class BlockSaddleFactor:
         self._solve_in_place(mu)
         for grp in self.layout.groups:
             ops = self.type_ops[id(grp.model)]
-            loc = mu_ext[grp.rows]
-            loc *= grp.signs  # (n_g, 24): the multipliers acting on each member
+            loc = grp.multipliers_on_interface(mu_ext)  # (n_g, m_r + m_t): Φᵀ μ on each member's interface
             grp.subtract(z, loc @ ops.w_t)
         return z, mu.copy()

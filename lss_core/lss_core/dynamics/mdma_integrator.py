@@ -28,7 +28,7 @@ from lss_core import defaults
 from lss_core.dynamics.assembly import MDMAStructure
 from lss_core.dynamics.block_factor import BlockLayout, BlockSaddleFactor
 from lss_core.dynamics.generalized_alpha import GeneralizedAlphaStepper
-from lss_core.dynamics.rigid_attach import rigid_attachment_state
+from lss_core.dynamics.rigid_attach import plate_attachment_state, rigid_attachment_state
 from lss_core.dynamics.substructure import SubstructureModel
 
 #: Frames that take external z forces, in the column order of ``forces``.
@@ -56,7 +56,7 @@ def frame_force_vectors(model: SubstructureModel) -> np.ndarray:
     """B̄ columns: a unit total z force spread over each input frame, (d, n_inputs)."""
     b = np.zeros((model.n_dof, len(INPUT_FRAMES)))
     for j, frame in enumerate(INPUT_FRAMES):
-        dofs = model.frame_dofs(frame, 2)
+        dofs = model.frame_dofs(frame, model.z_component)
         b[dofs, j] = 1.0 / len(dofs)
     return b
 
@@ -76,6 +76,29 @@ def stiffness_proportional_beta(model: SubstructureModel):
     mismatch = abs(diff).max() if diff.nnz else 0.0
     scale = abs(c).max() if c.nnz else 1.0
     return float(beta) if mismatch <= 1e-12 * scale else None
+
+
+def attachment_state(rows, prev, block, q, v):
+    """State (q, v), each (n_nodes, 3), of ``block`` attached now to ``prev`` (docs/model.md sections 5.8, 8).
+
+    A truss after a truss: :func:`rigid_attachment_state`. A panel: its root
+    DOF from the joint ``rows`` (``ConstraintBlock``; J q_tip(prev), exactly),
+    the rest by the plate's rigid motion fitted to them.
+    """
+    tip = prev.global_frame_dofs("tip")
+    if block.model.kind == "truss":
+        return rigid_attachment_state(
+            prev.global_node_xyz()[list(prev.model.frames["tip"])],
+            q[tip],
+            v[tip],
+            block.global_node_xyz(),
+            block.model.frames["root"],
+        )
+    # Row r: Σ c q[d] over the tip terms - q_root[r] = 0, so q_root[r] = Σ c q[d].
+    tip_terms, tip_coeffs = rows.dofs[:, :-1], rows.coeffs[:, :-1]
+    root_q = (q[tip_terms] * tip_coeffs).sum(axis=1)
+    root_v = (v[tip_terms] * tip_coeffs).sum(axis=1)
+    return plate_attachment_state(block.global_node_xyz(), block.model.frames["root"], root_q, root_v)
 
 
 class MDMAIntegrator(GeneralizedAlphaStepper):
@@ -330,14 +353,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         t1 = clock()
         self.structure.add_interface_rows(block)
         t2 = clock()
-        tip = prev.global_frame_dofs("tip")
-        q_new, v_new = rigid_attachment_state(
-            prev.global_node_xyz()[list(prev.model.frames["tip"])],
-            self.q[tip],
-            self.v[tip],
-            block.global_node_xyz(),
-            model.frames["root"],
-        )
+        q_new, v_new = attachment_state(self.structure.constraints.blocks[-1], prev, block, self.q, self.v)
         # One copy of the state stack; a of the new block is a placeholder until initialize().
         new = np.zeros((3, model.n_dof))
         new[0], new[1] = q_new.ravel(), v_new.ravel()
@@ -355,6 +371,10 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
     def frame_z_dofs(self, frame: str) -> np.ndarray:
         """Global z DOF of ``frame`` per substructure, (N, n_frame_nodes)."""
         return self.structure.frame_z_dofs(frame)
+
+    def frame_z_dof_lists(self, frame: str) -> list:
+        """Global z DOF of ``frame``, one array per substructure (frames of any size)."""
+        return self.structure.frame_z_dof_lists(frame)
 
     def constraint_residuals(self):
         """(‖Φ q‖, ‖Φ q̇‖), m and m/s."""

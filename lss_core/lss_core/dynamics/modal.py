@@ -117,7 +117,8 @@ def _refined_tdma(model, vecs) -> np.ndarray:
 
 
 def _is_rod_model(models) -> bool:
-    return all({"youngs_modulus", "area"} <= set(m.parameters) for m in models)
+    """Every substructure a rod truss: the Rayleigh refinement sums rod energies (plates are solved as they are)."""
+    return all(m.kind == "truss" and {"youngs_modulus", "area"} <= set(m.parameters) for m in models)
 
 
 def natural_frequencies(
@@ -158,7 +159,7 @@ def natural_frequencies(
         solve = _lowest_dense if model.n_dof <= DENSE_LIMIT else _lowest
         omega2, vecs = solve(model.stiffness, model.mass, count)
         solver = omega2
-        if refine:
+        if refine and _is_rod_model(models):
             omega2 = _refined_tdma(model, vecs)
     else:
         raise ValueError(f"method {method!r} not one of ('mdma', 'tdma')")

@@ -51,6 +51,20 @@ def fit_rigid_motion(xyz: np.ndarray, u: np.ndarray):
     return centre, sol[:3], sol[3:]
 
 
+def rigid_fit_matrix(xyz: np.ndarray):
+    """The least-squares fit of :func:`fit_rigid_motion` as a matrix.
+
+    Returns ``(centre (3,), P (6, 3 n))`` with ``[t; θ] = P u`` for the
+    displacements ``u`` (3 n,) of the points ``xyz`` (n, 3), node-major
+    (x, y, z per point). Used by the truss-to-plate joint (docs/model.md section 8).
+    """
+    xyz = np.asarray(xyz, dtype=np.float64)
+    centre = xyz.mean(axis=0)
+    r = xyz - centre
+    a = np.concatenate([np.tile(np.eye(3), (r.shape[0], 1, 1)), -_skew(r)], axis=2).reshape(-1, 6)
+    return centre, np.linalg.pinv(a)
+
+
 def rigid_field(xyz: np.ndarray, centre, t, theta) -> np.ndarray:
     """``t + θ × (xyz - centre)`` for points xyz (n, 3); returns (n, 3)."""
     return np.asarray(t)[None, :] + np.cross(np.asarray(theta)[None, :], np.asarray(xyz) - np.asarray(centre)[None, :])
@@ -81,3 +95,27 @@ def rigid_attachment_state(interface_xyz, interface_q, interface_v, new_xyz, new
     q[root] = interface_q
     v[root] = interface_v
     return q, v
+
+
+def plate_attachment_state(new_xyz, root_nodes, root_q, root_v):
+    """Displacements and velocities of a newly attached plate (docs/model.md section 8).
+
+    The plate's root-edge DOF ``root_q``, ``root_v`` (n_root, 3), as (w, θx, θy)
+    per node, come from its joint (J times the previous tip); the plate's
+    rigid motion (w translation and the two rotations) is fitted to them by
+    least squares and applied to every node, and the root nodes then take
+    their values exactly. Returns ``q, v`` of shape (n_nodes, 3).
+    """
+    from lss_core.dynamics.plate import plate_rigid_modes
+
+    xyz = np.asarray(new_xyz, dtype=np.float64)
+    modes = plate_rigid_modes(xyz - xyz[list(root_nodes)].mean(axis=0)).reshape(xyz.shape[0], 3, 3)
+    basis = modes[list(root_nodes)].reshape(-1, 3)
+    out = []
+    for values in (root_q, root_v):
+        values = np.asarray(values, dtype=np.float64).reshape(-1, 3)
+        coef, *_ = np.linalg.lstsq(basis, values.reshape(-1), rcond=None)
+        field = modes @ coef
+        field[list(root_nodes)] = values
+        out.append(field)
+    return out[0], out[1]

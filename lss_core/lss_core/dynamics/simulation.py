@@ -33,6 +33,44 @@ class StepOutputs:
     tip_zdot: np.ndarray
 
 
+class FrameAverages:
+    """Means of a vector over each substructure's frame DOF: y, ẏ, tip_z (docs/model.md sections 4, 8).
+
+    Frames of equal size (every truss: 4 corners) are one (N, k) gather and a
+    mean; frames of different sizes (a truss frame and a panel edge) a padded
+    gather with weights 1/k_s.
+    """
+
+    def __init__(self, dof_lists) -> None:
+        self._lists = [np.asarray(d, dtype=np.int64) for d in dof_lists]
+        self._build()
+
+    def _build(self) -> None:
+        sizes = {d.size for d in self._lists}
+        if len(sizes) == 1:
+            self._index, self._weights = np.vstack(self._lists), None
+            return
+        width = max(sizes)
+        self._index = np.zeros((len(self._lists), width), dtype=np.int64)
+        self._weights = np.zeros((len(self._lists), width))
+        for s, d in enumerate(self._lists):
+            self._index[s, : d.size] = d
+            self._weights[s, : d.size] = 1.0 / d.size
+
+    def append(self, dofs) -> None:
+        self._lists.append(np.asarray(dofs, dtype=np.int64))
+        if self._weights is None and dofs.size == self._index.shape[1]:
+            self._index = np.vstack([self._index, self._lists[-1][None, :]])
+        else:
+            self._build()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """The mean of ``x`` over each substructure's frame, (N,)."""
+        if self._weights is None:
+            return x[self._index].mean(axis=1)
+        return (x[self._index] * self._weights).sum(axis=1)
+
+
 class StructureSimulator:
     """A growing structure and its integrator, stepped with frame forces.
 
@@ -76,8 +114,8 @@ class StructureSimulator:
         return self.integrator.t
 
     def _index_outputs(self) -> None:
-        self._sensor = self.integrator.frame_z_dofs("sensor")
-        self._tip = self.integrator.frame_z_dofs("tip")
+        self._sensor = FrameAverages(self.integrator.frame_z_dof_lists("sensor"))
+        self._tip = FrameAverages(self.integrator.frame_z_dof_lists("tip"))
 
     def append(self, model: SubstructureModel) -> None:
         """Attach ``model`` at the tip now; the next :meth:`step` re-initialises.
@@ -91,20 +129,15 @@ class StructureSimulator:
         self.attach_times.append(self.t)
         if self.method == "mdma":
             block = self.integrator.structure.blocks[-1]
-            self._sensor = np.vstack([self._sensor, block.global_frame_dofs("sensor", 2)[None, :]])
-            self._tip = np.vstack([self._tip, block.global_frame_dofs("tip", 2)[None, :]])
+            self._sensor.append(block.frame_z_dofs("sensor"))
+            self._tip.append(block.frame_z_dofs("tip"))
         else:
             self._index_outputs()
         self._needs_init = True
 
     def outputs(self) -> StepOutputs:
         q, v = self.integrator.q, self.integrator.v
-        return StepOutputs(
-            q[self._sensor].mean(axis=1),
-            v[self._sensor].mean(axis=1),
-            q[self._tip].mean(axis=1),
-            v[self._tip].mean(axis=1),
-        )
+        return StepOutputs(self._sensor(q), self._sensor(v), self._tip(q), self._tip(v))
 
     def prepare(self, forces: np.ndarray) -> None:
         """Consistent accelerations for this step's forces if the stage just changed."""

@@ -1,7 +1,10 @@
 """The model of one substructure type, as stored in the substructure database.
 
 A :class:`SubstructureModel` is immutable once built: MDMA appends copies of
-its blocks and never changes them (docs/model.md section 1).
+its blocks and never changes them (docs/model.md section 1). Two kinds exist:
+``"truss"`` (pin-jointed rods, DOF (x, y, z) per node, section 2) and
+``"plate"`` (ACM plate elements, DOF (w, θx, θy) per node, section 8); both
+have 3 DOF per node.
 """
 
 from __future__ import annotations
@@ -17,8 +20,12 @@ from lss_core import defaults
 #: Frame names every substructure type must define (docs/model.md sections 2-4).
 REQUIRED_FRAMES = ("root", "tip", "sensor", "actuator")
 
-#: Translational DOF per node.
+#: DOF per node: (x, y, z) translations of a truss node, (w, θx, θy) of a plate node.
 DOF_PER_NODE = 3
+
+#: Substructure kinds and, per kind, the node DOF that is the displacement along global z.
+KINDS = ("truss", "plate")
+Z_COMPONENT = {"truss": 2, "plate": 0}
 
 
 @dataclass(frozen=True)
@@ -32,7 +39,7 @@ class SubstructureModel:
     node_xyz : ndarray, shape (n_nodes, 3)
         Node coordinates in the local frame, m.
     rods : ndarray of int, shape (n_rods, 2)
-        Local node indices of each pin-jointed rod.
+        Local node indices of each pin-jointed rod (none for a plate).
     frames : mapping str -> tuple of int
         Interface frames; each is a tuple of local node indices. ``root`` and
         ``tip`` are the connection frames (same node count, matched by
@@ -51,6 +58,10 @@ class SubstructureModel:
     content_hash : str
         SHA-256 over geometry, elements, frames and matrices (hex), see
         :func:`model_hash`.
+    kind : {"truss", "plate"}
+        What the nodes' 3 DOF are (see the module docstring).
+    elements : ndarray of int, shape (n_elements, 4)
+        A plate's four-node elements, corners counter-clockwise (none for a truss).
     """
 
     type_name: str
@@ -63,6 +74,13 @@ class SubstructureModel:
     damping: sp.csr_matrix
     parameters: Mapping[str, float] = field(default_factory=dict)
     content_hash: str = ""
+    kind: str = "truss"
+    elements: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=np.int64))
+
+    @property
+    def z_component(self) -> int:
+        """The node DOF (0, 1, 2) that is the displacement along global z: 2 for a truss, 0 (w) for a plate."""
+        return Z_COMPONENT[self.kind]
 
     @property
     def n_nodes(self) -> int:
@@ -75,8 +93,9 @@ class SubstructureModel:
     def frame_dofs(self, frame: str, component: int | None = None) -> np.ndarray:
         """Local DOF indices of a frame's nodes.
 
-        With ``component`` (0 x, 1 y, 2 z) the result has shape (n_frame_nodes,);
-        without, shape (n_frame_nodes, 3) ordered x, y, z per node.
+        With ``component`` (a node DOF 0, 1, 2: x, y, z of a truss, w, θx, θy of a
+        plate) the result has shape (n_frame_nodes,); without, shape
+        (n_frame_nodes, 3) in node DOF order.
         """
         nodes = np.asarray(self.frames[frame], dtype=np.int64)
         dofs = DOF_PER_NODE * nodes[:, None] + np.arange(DOF_PER_NODE)[None, :]
@@ -94,13 +113,20 @@ def _update_array(h, arr: np.ndarray) -> None:
     h.update(arr.tobytes())
 
 
-def model_hash(node_xyz, rods, frames, length, mass, stiffness, damping) -> str:
-    """SHA-256 (hex) of a model's content, independent of how it was stored."""
+def model_hash(node_xyz, rods, frames, length, mass, stiffness, damping, elements=None) -> str:
+    """SHA-256 (hex) of a model's content, independent of how it was stored.
+
+    ``elements`` (a plate's) enter the hash when there are any, so a truss's
+    hash is what it was before plates existed.
+    """
     import hashlib
 
     h = hashlib.sha256()
     _update_array(h, np.asarray(node_xyz, dtype=np.float64))
     _update_array(h, np.asarray(rods, dtype=np.int64))
+    if elements is not None and np.asarray(elements).size:
+        h.update(b"elements")
+        _update_array(h, np.asarray(elements, dtype=np.int64))
     for name in sorted(frames):
         h.update(name.encode())
         _update_array(h, np.asarray(frames[name], dtype=np.int64))
