@@ -1,4 +1,4 @@
-"""``lss modes``: natural frequencies per stage (docs/model.md case F18)."""
+"""``lss modes``: natural frequencies per stage (docs/model.md case F18, section 8 for panels)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,17 @@ from lss_cli.common import STAGES_SYNTAX, add_database_option, open_db, parse_st
 from lss_core import defaults
 
 DEFAULT_STAGES = "1-18"
+DEFAULT_SEQUENCE = "v18"
+
+
+def check_joints(types, db, what: str) -> None:
+    """Refuse (InputError) a chain whose substructures cannot be joined (e.g. a truss after a panel)."""
+    from lss_core.errors import InputError
+    from lss_core.seed import interface_mismatch
+
+    bad = interface_mismatch(types, db.interfaces())
+    if bad is not None:
+        raise InputError(what, f"stages[{bad[0]}]", types[bad[0]], bad[1])
 
 
 def register(subparsers) -> None:
@@ -37,7 +48,14 @@ def register(subparsers) -> None:
         help="element mass matrix (default %(default)s)",
     )
     p.add_argument(
-        "--sequence", default="v18", help="assembly sequence from the database (default v18: 18 x truss_bay13)"
+        "--sequence", default=None, help="assembly sequence from the database (default v18: 18 x truss_bay13)"
+    )
+    p.add_argument(
+        "--plan",
+        default=None,
+        metavar="PLAN",
+        help="take the substructures from a plan instead (a built-in name such as solar_wing6 or leissa_cfff, "
+        "or a plan file): stage N is the plan's first N stages",
     )
     p.add_argument("--json", action="store_true", help='print {"stages": [{"stage": N, "frequencies_hz": [...]}, ...]}')
     add_database_option(p)
@@ -51,9 +69,19 @@ def run(args) -> int:
     if args.count < 1:
         raise InputError("--count", "count", args.count, "must be at least 1")
     parse_stages(args.stages or DEFAULT_STAGES)  # the syntax, before the database is opened
+    if args.plan is not None and args.sequence is not None:
+        raise InputError("command line", "--plan/--sequence", args.plan, "give at most one of --plan and --sequence")
     db = open_db(args)
-    types = db.sequence(args.sequence)
-    stages = parse_stages(args.stages or DEFAULT_STAGES, limit=len(types), what=f"sequence {args.sequence!r}")
+    if args.plan is not None:
+        from lss_core.plan import load_plan
+
+        types = [stage.type_name for stage in load_plan(args.plan, sequences=db.sequence).stages]
+        what = f"plan {args.plan!r}"
+    else:
+        types = db.sequence(args.sequence or DEFAULT_SEQUENCE)
+        what = f"sequence {args.sequence or DEFAULT_SEQUENCE!r}"
+    check_joints(types, db, what)
+    stages = parse_stages(args.stages or DEFAULT_STAGES, limit=len(types), what=what)
     cache = {}
     models = [cache.setdefault(t, db.load_model(t)) if t not in cache else cache[t] for t in types]
     result = []
@@ -70,16 +98,18 @@ def run(args) -> int:
         )
     if args.json:
         print(json.dumps({"method": args.method, "mass": args.mass, "stages": result}))
-    else:
-        print(f"natural frequencies (Hz), {args.method.upper()}, {args.mass} mass")
-        print("stage  " + "  ".join(f"f{i + 1:<10d}" for i in range(args.count)))
-        for row in result:
-            print(f"{row['stage']:5d}  " + "  ".join(f"{f:<11.6g}" for f in row["frequencies_hz"]))
-        worst = max(result, key=lambda r: r["eigensolver_rel_gap"] or 0.0)
-        if (worst["eigensolver_rel_gap"] or 0.0) > 1e-6:
-            print(
-                f"note: at stage {worst['stage']} the eigensolver's own frequencies differ from the Rayleigh "
-                f"quotients (strain energy summed rod by rod) by up to {worst['eigensolver_rel_gap']:.1e}; "
-                "the quotients are reported"
-            )
+        return 0
+    if args.plan is not None:
+        print(f"plan {args.plan}: {len(types)} stages ({', '.join(types)})")
+    print(f"natural frequencies (Hz), {args.method.upper()}, {args.mass} mass")
+    print("stage  " + "  ".join(f"f{i + 1:<10d}" for i in range(args.count)))
+    for row in result:
+        print(f"{row['stage']:5d}  " + "  ".join(f"{f:<11.6g}" for f in row["frequencies_hz"]))
+    worst = max(result, key=lambda r: r["eigensolver_rel_gap"] or 0.0)
+    if (worst["eigensolver_rel_gap"] or 0.0) > 1e-6:
+        print(
+            f"note: at stage {worst['stage']} the eigensolver's own frequencies differ from the Rayleigh "
+            f"quotients (strain energy summed rod by rod) by up to {worst['eigensolver_rel_gap']:.1e}; "
+            "the quotients are reported"
+        )
     return 0

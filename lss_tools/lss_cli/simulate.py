@@ -13,6 +13,7 @@ from lss_cli.common import (
     open_db,
     with_cli_swaps,
 )
+from lss_cli.modes import check_joints
 from lss_core import defaults
 from lss_core.resources import available_memory, format_bytes
 
@@ -92,6 +93,7 @@ def run(args) -> int:
         return cache[name]
 
     check_plan_types(plan, db)
+    check_joints([stage.type_name for stage in plan.stages], db, plan.source or plan.name)
     out = output_path(args.out)
     check_memory(plan, models)
     check_writable_file(out)
