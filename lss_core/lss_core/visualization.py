@@ -1,19 +1,24 @@
-"""The live 3-D view of the truss as marker data (ROS-free: NumPy only).
+"""The live 3-D view of the structure as marker data (ROS-free: NumPy only).
 
 :class:`TrussView` holds what does not change during a stage: the undeformed
-global node coordinates, each substructure's rods as pairs of global node
-indices, and its actuator-frame nodes. :meth:`TrussView.markers` turns a
+global node coordinates, each substructure's lines as pairs of global node
+indices (a truss's rods; a panel's element edges), a panel's surface as
+triangles, and its actuator-frame nodes. :meth:`TrussView.markers` turns a
 displacement vector (3 per node) and an exaggeration factor into the data of
 a ``visualization_msgs/MarkerArray`` (:class:`MarkerData`, one per marker):
 
 - per substructure i (1-based), a ``LINE_LIST`` in namespace
-  ``substructure_<i>`` with id i: the rods of the deformed shape
-  ``x + exaggeration * u``, two points per rod, one colour per substructure
-  from :data:`PALETTE`, line width :data:`LINE_WIDTH`;
+  ``substructure_<i>`` with id i: the rods (a panel: its mesh lines) of the
+  deformed shape ``x + exaggeration * u``, two points per line, one colour
+  per substructure from :data:`PALETTE`, line width :data:`LINE_WIDTH`;
+- per panel i, a ``TRIANGLE_LIST`` in namespace ``panel_<i>`` with id i: its
+  deformed surface, two triangles per element, its colour at alpha
+  :data:`PANEL_ALPHA`;
 - one ``SPHERE_LIST`` in namespace ``actuators`` (id 0): the centroid of each
   substructure's actuator frame, deformed the same way, coloured like its
   substructure.
 
+A panel node's DOF are (w, θx, θy): it is drawn displaced by (0, 0, w).
 All coordinates are in the frame :data:`FRAME_ID` (global x along the
 structure, m). :mod:`sim_node.visualization_markers` builds the message.
 """
@@ -33,6 +38,8 @@ ACTUATOR_DIAMETER = 0.4  # m, scale of the SPHERE_LIST marker
 ACTUATOR_NAMESPACE = "actuators"
 LINE_LIST = "LINE_LIST"
 SPHERE_LIST = "SPHERE_LIST"
+TRIANGLE_LIST = "TRIANGLE_LIST"
+PANEL_ALPHA = 0.6  # opacity of a panel's surface
 
 #: RGBA, one per substructure (cycled beyond 20): Tableau 20, dark tones first.
 PALETTE: tuple[tuple[float, float, float, float], ...] = tuple(
@@ -71,6 +78,25 @@ def substructure_namespace(index: int) -> str:
     return f"substructure_{index}"
 
 
+def panel_namespace(index: int) -> str:
+    return f"panel_{index}"
+
+
+def drawn_lines(model) -> np.ndarray:
+    """Local node pairs drawn as lines, (n_lines, 2): a truss's rods, a plate's element edges (each once)."""
+    if model.kind != "plate":
+        return np.asarray(model.rods, dtype=np.int64)
+    el = np.asarray(model.elements, dtype=np.int64)
+    edges = np.concatenate([el[:, [0, 1]], el[:, [1, 2]], el[:, [2, 3]], el[:, [3, 0]]])
+    return np.unique(np.sort(edges, axis=1), axis=0)
+
+
+def drawn_triangles(model) -> np.ndarray:
+    """Local node triples of a plate's surface, two per element, (n_tri, 3); none for a truss."""
+    el = np.asarray(model.elements, dtype=np.int64).reshape(-1, 4)
+    return np.concatenate([el[:, [0, 1, 2]], el[:, [0, 2, 3]]]) if el.size else np.zeros((0, 3), dtype=np.int64)
+
+
 @dataclass(frozen=True)
 class MarkerData:
     """The content of one Marker: ``points`` (n, 3) m, in :data:`FRAME_ID`.
@@ -99,9 +125,15 @@ class TrussView:
         Per substructure, the global node indices of each rod.
     actuator_nodes : sequence of int arrays
         Per substructure, the global node indices of its actuator frame.
+    plate_nodes : int array, optional
+        Global indices of the nodes whose DOF are (w, θx, θy) (drawn at (0, 0, w)).
+    triangles : sequence of (n_tri_s, 3) int arrays, optional
+        Per substructure, the global node triples of its surface (empty for a truss).
     """
 
-    def __init__(self, node_xyz, rod_nodes: Sequence, actuator_nodes: Sequence) -> None:
+    def __init__(
+        self, node_xyz, rod_nodes: Sequence, actuator_nodes: Sequence, plate_nodes=(), triangles: Sequence = ()
+    ) -> None:
         self.node_xyz = np.ascontiguousarray(node_xyz, dtype=np.float64)
         if self.node_xyz.ndim != 2 or self.node_xyz.shape[1] != 3:
             raise ValueError(f"node_xyz must have shape (n_nodes, 3), not {self.node_xyz.shape}")
@@ -122,6 +154,8 @@ class TrussView:
         self._all_segments = np.concatenate(self.segments) if self.segments else np.zeros(0, dtype=np.int64)
         self._splits = np.cumsum([s.size for s in self.segments])[:-1]
         self.colors = np.array([substructure_color(i + 1) for i in range(self.n_substructures)]).reshape(-1, 4)
+        self.plate_nodes = np.asarray(plate_nodes, dtype=np.int64).reshape(-1)
+        self.triangles = [np.asarray(t, dtype=np.int64).reshape(-1) for t in triangles]
 
     @property
     def n_substructures(self) -> int:
@@ -135,19 +169,26 @@ class TrussView:
     @classmethod
     def from_structure(cls, structure) -> TrussView:
         """From an :class:`~lss_core.dynamics.assembly.MDMAStructure` (q in block order, 3 per node)."""
-        rods, actuators = [], []
+        rods, actuators, plates, triangles = [], [], [], []
         for block in structure.blocks:
             first = block.dof_offset // DOF_PER_NODE
-            rods.append(first + np.asarray(block.model.rods, dtype=np.int64))
+            rods.append(first + drawn_lines(block.model))
             actuators.append(first + np.asarray(block.model.frames["actuator"], dtype=np.int64))
-        return cls(structure.global_node_xyz(), rods, actuators)
+            triangles.append(first + drawn_triangles(block.model))
+            if block.model.kind == "plate":
+                plates.append(first + np.arange(block.model.n_nodes))
+        plate_nodes = np.concatenate(plates) if plates else ()
+        return cls(structure.global_node_xyz(), rods, actuators, plate_nodes, triangles)
 
     @classmethod
     def from_tdma_model(cls, model) -> TrussView:
         """From a :class:`~lss_core.dynamics.tdma.TDMAModel` (merged nodes, ``node_map``)."""
-        rods = [nm[np.asarray(m.rods, dtype=np.int64)] for m, nm in zip(model.models, model.node_map)]
-        actuators = [nm[list(m.frames["actuator"])] for m, nm in zip(model.models, model.node_map)]
-        return cls(model.node_xyz, rods, actuators)
+        pairs = list(zip(model.models, model.node_map))
+        rods = [nm[drawn_lines(m)] for m, nm in pairs]
+        actuators = [nm[list(m.frames["actuator"])] for m, nm in pairs]
+        triangles = [nm[drawn_triangles(m)] for m, nm in pairs]
+        plates = [nm for m, nm in pairs if m.kind == "plate"]
+        return cls(model.node_xyz, rods, actuators, np.concatenate(plates) if plates else (), triangles)
 
     @classmethod
     def from_simulator(cls, sim) -> TrussView:
@@ -162,7 +203,13 @@ class TrussView:
         u = np.asarray(u, dtype=np.float64)
         if u.size != 3 * self.n_nodes:
             raise ValueError(f"displacement has {u.size} entries, expected 3 x {self.n_nodes} nodes")
-        return self.node_xyz + float(exaggeration) * u.reshape(self.n_nodes, 3)
+        u = u.reshape(self.n_nodes, 3)
+        if self.plate_nodes.size:
+            u = u.copy()
+            w = u[self.plate_nodes, 0].copy()
+            u[self.plate_nodes] = 0.0
+            u[self.plate_nodes, 2] = w
+        return self.node_xyz + float(exaggeration) * u
 
     def markers(self, u, exaggeration: float = 1.0) -> list[MarkerData]:
         """The marker data of the deformed structure (module docstring)."""
@@ -175,6 +222,14 @@ class TrussView:
             )
             for i, pts in enumerate(parts)
         ]
+        for i, tri in enumerate(self.triangles):
+            if tri.size:
+                r, g, b, _ = substructure_color(i + 1)
+                out.append(
+                    MarkerData(
+                        panel_namespace(i + 1), i + 1, TRIANGLE_LIST, x[tri], (r, g, b, PANEL_ALPHA), (1.0, 1.0, 1.0)
+                    )
+                )
         centroids = np.array([x[a].mean(axis=0) for a in self.actuators]).reshape(-1, 3)
         out.append(
             MarkerData(
@@ -193,13 +248,11 @@ class TrussView:
 def node_displacements(sim) -> np.ndarray:
     """The simulator's current displacement of every node of its view, (n_nodes, 3), m.
 
-    MDMA: q itself (block order, 3 per node). TDMA: q expanded to every merged
-    node, the fixed root frame's DOF zero.
+    MDMA: q itself (block order, 3 per node). TDMA: q expanded to every
+    node, the fixed root frame's DOF zero, an eliminated panel root edge from
+    its joint. A panel node's 3 values are (w, θx, θy) (see :meth:`TrussView.deformed`).
     """
     q = np.asarray(sim.integrator.q, dtype=np.float64)
     if sim.method == "tdma":
-        model = sim.integrator.model
-        full = np.zeros(DOF_PER_NODE * model.node_xyz.shape[0])
-        full[model.free_dofs] = q
-        q = full
+        q = sim.integrator.model.expand(q)
     return q.reshape(-1, DOF_PER_NODE)

@@ -1,5 +1,8 @@
 """The live 3-D view as a ``visualization_msgs/MarkerArray`` (needs the ROS message packages).
 
+Trusses are drawn as line lists of their rods, panels as line lists of their
+mesh and triangle lists of their surface (:mod:`lss_core.visualization`).
+
 :func:`truss_marker_array` builds the message from a
 :class:`~lss_core.dynamics.simulation.StructureSimulator` (the marker data
 come from :mod:`lss_core.visualization`). :func:`truss_marker_array_cdr`
@@ -24,11 +27,19 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from lss_core.visualization import FRAME_ID, LINE_LIST, SPHERE_LIST, MarkerData, TrussView, node_displacements
+from lss_core.visualization import (
+    FRAME_ID,
+    LINE_LIST,
+    SPHERE_LIST,
+    TRIANGLE_LIST,
+    MarkerData,
+    TrussView,
+    node_displacements,
+)
 
 __all__ = ["marker_array", "marker_array_cdr", "truss_marker_array", "truss_marker_array_cdr", "view_of"]
 
-_TYPES = {LINE_LIST: Marker.LINE_LIST, SPHERE_LIST: Marker.SPHERE_LIST}
+_TYPES = {LINE_LIST: Marker.LINE_LIST, SPHERE_LIST: Marker.SPHERE_LIST, TRIANGLE_LIST: Marker.TRIANGLE_LIST}
 _views: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
