@@ -126,6 +126,7 @@ def simulate_plan(
         "mass": plan.mass,
         "t_end": k * plan.h,
         "stages_assembled": sim.n_present,
+        "types": [stage.type_name for stage in plan.stages],
         "saturated_commands": saturated,
         "substituted_commands": substituted,
     }

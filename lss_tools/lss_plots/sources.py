@@ -165,10 +165,18 @@ def load_npz(path) -> RunData:
         h=h,
         stage_start_times=start_step[:n] * h,
         settling_times=settling_full,
-        types=None,
+        types=_npz_types(meta, n),
         method=str(meta["method"]) if meta.get("method") else None,
         meta=meta,
     )
+
+
+def _npz_types(meta: dict, n: int) -> list[str] | None:
+    """The substructure types ``lss simulate`` recorded in its metadata (newer files), None otherwise."""
+    types = meta.get("types")
+    if isinstance(types, list) and len(types) >= n and all(isinstance(t, str) for t in types):
+        return list(types)
+    return None
 
 
 # -- lss run: RUN_DIR/{bag, summary.json} -------------------------------------

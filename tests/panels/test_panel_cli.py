@@ -56,3 +56,7 @@ def test_lss_simulate_mdma_equals_tdma_and_the_commands_are_eq23(tmp_path, eq23_
     full = ~np.isnan(a["y"]).any(axis=1)  # the steps with every substructure attached
     np.testing.assert_allclose(a["u"][full], eq23_commands(a["y"][full], a["ydot"][full]), rtol=1e-12, atol=1e-15)
     assert np.all(a["tip_z"][0, ~np.isnan(a["tip_z"][0])] == 0.0)  # starts at rest
+    from lss_plots.sources import load_npz
+
+    types = load_npz(tmp_path / f"{plan}_mdma.npz").types  # the plots take the model figures' types from the file
+    assert types[-1] == "panel_2x1" and len(types) == a["y"].shape[1]
