@@ -112,7 +112,7 @@ def test_closed_loop_npz_with_open_loop_compare(files, database, tmp_path, capsy
             "--database",
             database,
             "--stages",
-            "4",
+            "3",  # the file records its 3 substructure types, so 3 is the last stage
             "--dpi",
             "80",
         ],
