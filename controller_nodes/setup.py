@@ -14,12 +14,12 @@ setup(
     zip_safe=True,
     maintainer="lss maintainers",
     maintainer_email="maintainers@users.noreply.lss.example",
-    description="One controller node per substructure, and a container hosting several",
+    description="One controller node per substructure, and controller hosts that hold several",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "controller = controller_nodes.controller_node:main",
-            "controller_container = controller_nodes.composed:main",
+            "controller_host = controller_nodes.host:main",
         ]
     },
 )

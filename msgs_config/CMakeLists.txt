@@ -41,6 +41,7 @@ endif()
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(rcl_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SubstructureMeasurement.msg"
@@ -52,7 +53,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/AppendSubstructure.srv"
   "srv/ManagerControl.srv"
   "srv/SwitchControlLaw.srv"
-  DEPENDENCIES std_msgs builtin_interfaces
+  "srv/LoadController.srv"
+  "srv/UnloadController.srv"
+  "srv/ListControllers.srv"
+  DEPENDENCIES std_msgs builtin_interfaces rcl_interfaces
 )
 
 # The wheels' exported CMake targets carry the include dirs of the machine

@@ -20,11 +20,12 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from lss_core import defaults
+from lss_core.auth import NO_MAC
 from lss_core.control.base import POSITIONS
 from lss_core.control.consensus_pd import PAPER_GAINS
 from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
 from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
-from lss_ros import message_auth, ros_graph
+from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 
@@ -151,9 +152,19 @@ class ControllerNode(Node):
             self.subs[j] = self.create_subscription(
                 SubstructureMeasurement,
                 ros_graph.measurement_topic(j),
-                lambda msg, j=j: self.on_measurement(j, msg),
+                lambda data, j=j: self.on_raw_measurement(j, data),
                 self.qos["measurement"],
+                raw=True,
             )
+
+    def on_raw_measurement(self, j: int, data: bytes) -> None:
+        """Topic j's serialized measurement: decoded and checked here (:mod:`lss_ros.wire`)."""
+        try:
+            m = wire.decode_measurement(data)
+        except wire.DecodeError:
+            self._refuse("measurement")
+            return
+        self.on_measurement(j, m)
 
     def _refuse(self, what: str) -> None:
         self.rejected_unauthenticated += 1
@@ -174,23 +185,21 @@ class ControllerNode(Node):
             self.get_logger().error(f"neighbours {refused} are not adjacent in the chain: ignored")
         self._answer(ready)
 
-    def on_measurement(self, j: int, msg: SubstructureMeasurement, checked: bool = False) -> None:
+    def on_measurement(self, j: int, m: wire.Measurement, checked: bool = False) -> None:
         """A step-k measurement of substructure j (own or a neighbour's); ``checked``: its MAC was verified."""
-        if msg.substructure != j or not (checked or message_auth.authentic(self.signer, msg)):
+        if m.substructure != j or not (checked or message_auth.wire_authentic(self.signer, m)):
             self._refuse("measurement")
             return
-        self._answer(self.sync.on_measurement(j, msg.step, msg.y, msg.ydot, msg.stage, msg.header.stamp))
+        self._answer(self.sync.on_measurement(j, m.step, m.y, m.ydot, m.stage, m.stamp_ns))
 
     def _answer(self, ready) -> None:
         for inputs in ready:
             law, switched = self.laws.law_for(inputs.step)
             if switched:
                 self.get_logger().info(f"law {law.name} in effect from step {inputs.step}")
-            msg = ControlCommand()
-            msg.header.stamp = inputs.stamp
-            msg.substructure, msg.step, msg.law = self.index, inputs.step, law.name
-            msg.u = float(law.compute(inputs.own, list(inputs.neighbours), inputs.position))
-            self.pub.publish(message_auth.sign(self.signer, msg))
+            u = float(law.compute(inputs.own, list(inputs.neighbours), inputs.position))
+            cmd = wire.Command(inputs.stamp, self.index, inputs.step, u, law.name, NO_MAC)
+            self.pub.publish(wire.encode_command(message_auth.signed(self.signer, cmd)))
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).

@@ -39,8 +39,11 @@ COMMAND_TIMEOUT = 1.0
 CONTROLLER_STARTUP_TIMEOUT = 30.0
 #: Wall s the manager waits for the plant and the first controllers.
 MANAGER_STARTUP_TIMEOUT = 60.0
-#: How the controllers are deployed: one process each, or all in one process.
-DEPLOYMENTS = ("process", "composed")
+#: How the controllers are deployed: one process each, all in the run's one process, or hosted by K
+#: controller-host processes (``hosts:K``, contiguous substructure ranges).
+DEPLOYMENTS = ("process", "composed", "hosts")
 DEPLOYMENT = "process"
+#: Controller hosts of ``--deploy hosts`` when no K is given.
+HOSTS = 2
 #: Plant modes: lockstep (each step waits for its commands) or free running.
 PLANT_MODES = ("lockstep", "free_running")

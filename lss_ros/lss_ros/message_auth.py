@@ -12,7 +12,7 @@ import struct
 
 import numpy as np
 from lss_msgs.msg import AssemblyState, ControlCommand, PlantStep, StepAck, SubstructureMeasurement
-from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
+from lss_msgs.srv import AppendSubstructure, LoadController, ManagerControl, SwitchControlLaw, UnloadController
 
 from lss_core.auth import Signer
 from lss_ros import wire
@@ -24,6 +24,19 @@ def _state_fields(m):
         for s in m.substructures
     ]
     return (int(m.stage), m.plan, bool(m.finished), float(m.stage_started_at), subs)
+
+
+def _parameters(params):
+    """(name, type, value) of each rcl_interfaces/Parameter, the value as Python (lists as lists)."""
+    from rclpy.parameter import parameter_value_to_python
+
+    out = []
+    for p in params:
+        value = parameter_value_to_python(p.value)
+        if hasattr(value, "tolist"):
+            value = value.tolist()
+        out.append((p.name, int(p.value.type), value if value is not None else ""))
+    return out
 
 
 #: message class -> (kind, fields of a message)
@@ -48,6 +61,11 @@ FIELDS = {
     ),
     AssemblyState: ("assembly_state", _state_fields),
     AppendSubstructure.Request: ("append_substructure", lambda m: (m.type_name,)),
+    LoadController.Request: (
+        "load_controller",
+        lambda m: (m.node_name, m.node_namespace, _parameters(m.parameters)),
+    ),
+    UnloadController.Request: ("unload_controller", lambda m: (int(m.unique_id),)),
     ManagerControl.Request: ("control", lambda m: (m.command,)),
     SwitchControlLaw.Request: (
         "switch_law",

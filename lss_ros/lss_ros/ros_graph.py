@@ -51,6 +51,16 @@ def controller_node_name(index: int) -> str:
     return f"controller_{index}"
 
 
+def controller_host_node_name(host: int) -> str:
+    """``controller_host_<k>``: the k-th controller host of ``--deploy hosts:K`` (1-based)."""
+    return f"controller_host_{host}"
+
+
+def load_controller_service(host_node: str) -> str:
+    """``/lss/<host>/load_controller`` (lss_msgs/srv/LoadController) of a controller host node."""
+    return f"{NAMESPACE}/{host_node}/load_controller"
+
+
 def switch_law_service(index: int) -> str:
     """``/lss/controller_<i>/switch_law`` (lss_msgs/srv/SwitchControlLaw)."""
     return f"{NAMESPACE}/{controller_node_name(index)}/switch_law"

@@ -35,7 +35,12 @@ from lss_ros import ros_graph
 #: The node lss run watches the run with (its live line and the summary's counters).
 MONITOR_NODE = "lss_run_monitor"
 
-LAUNCH_FILES = {"process": "lss_run.launch.yaml", "composed": "lss_run_composed.launch.yaml"}
+#: Launch file per deployment: in ``hosts`` the manager starts the host processes, as it starts controllers.
+LAUNCH_FILES = {
+    "process": "lss_run.launch.yaml",
+    "hosts": "lss_run.launch.yaml",
+    "composed": "lss_run_composed.launch.yaml",
+}
 
 #: Valid ROS domain ids with Fast DDS on Linux: the ports 7400 + 250 d + ... must fit in 16 bits.
 MAX_DOMAIN_ID = 232
@@ -71,9 +76,11 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--deploy",
-        choices=tuple(LAUNCH_FILES),
-        default="process",
-        help="process: one process per controller (default); composed: the whole run in one process",
+        type=parse_deploy,
+        default=("process", 0),
+        metavar="{process,composed,hosts:K}",
+        help="process: one process per controller (default); composed: the whole run in one process; hosts:K: "
+        f"the controllers in K controller-host processes, contiguous ranges (hosts = hosts:{defaults.HOSTS})",
     )
     p.add_argument(
         "--method", choices=defaults.METHODS, default=defaults.METHOD, help="plant model (default %(default)s)"
@@ -126,6 +133,30 @@ def register(subparsers) -> None:
     )
     add_database_option(p)
     p.set_defaults(func=run)
+
+
+def parse_deploy(text: str) -> tuple[str, int]:
+    """``process``, ``composed``, ``hosts`` or ``hosts:K`` -> (deployment, hosts); argparse's type."""
+    import argparse
+
+    kind, _, count = str(text).partition(":")
+    if kind in ("process", "composed") and not count:
+        return kind, 0
+    if kind == "hosts":
+        try:
+            k = int(count) if count else defaults.HOSTS
+        except ValueError:
+            k = 0
+        if k >= 1:
+            return kind, k
+        raise argparse.ArgumentTypeError(f"{text!r}: hosts:K needs a whole number of hosts K >= 1")
+    raise argparse.ArgumentTypeError(f"{text!r}: choose process, composed or hosts:K")
+
+
+def deploy_text(args) -> str:
+    """The deployment as the user writes it: process, composed or hosts:K."""
+    kind, k = args.deploy
+    return f"{kind}:{k}" if kind == "hosts" else kind
 
 
 def _launch_file(deploy: str) -> Path:
@@ -268,7 +299,8 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
             )
     available = available_memory()
     n = need["substructures"]
-    processes = n if (args.deploy == "process" and plan.controller.enabled) else 0
+    kind, hosts = args.deploy
+    processes = (n if kind == "process" else min(hosts, n) if kind == "hosts" else 0) if plan.controller.enabled else 0
     memory = need["memory_bytes"] + processes * CONTROLLER_PROCESS_BYTES
     if available is not None and memory > available:
         raise InputError(
@@ -279,19 +311,20 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
             f"{memory / max(need['steps'], 1):.0f} B"
             + (f", {processes} controller processes x ~{CONTROLLER_PROCESS_BYTES >> 20} MB" if processes else "")
             + f") but {_gb(available)} is available"
-            + (": use --deploy composed" if processes else ": shorten the run (--t-end) or use --no-plots"),
+            + (": use --deploy hosts:K or composed" if processes else ": shorten the run (--t-end) or use --no-plots"),
         )
-    if args.deploy == "process" and plan.controller.enabled:
-        participants = n + 3 + (0 if args.no_record else 1)  # controllers, plant, manager, lss run (+ recorder)
+    if processes:
+        participants = processes + 3 + (0 if args.no_record else 1)  # controllers, plant, manager, lss run (+ recorder)
         limit = participant_limit(domain)
         if participants > limit:
             raise InputError(
                 where,
                 "plan.stages",
                 n,
-                f"--deploy process runs one DDS participant per controller: {participants} participants, but "
+                f"--deploy {deploy_text(args)} runs one DDS participant per controller process: {participants} "
+                "participants, but "
                 f"domain {domain} on one host serves at most {limit} (Fast DDS: ports, and discovery beyond "
-                f"{MAX_HOST_PARTICIPANTS} processes): use --deploy composed (one process)",
+                f"{MAX_HOST_PARTICIPANTS} processes): use --deploy hosts:K or composed",
             )
     return need
 
@@ -569,7 +602,7 @@ def _write_run_plan(plan, path: Path) -> Path:
 def run(args) -> int:
     import yaml
 
-    from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
+    from lss_cli.run_config import manager_parameters, plant_parameters
     from lss_core.database import default_database_path, open_database
     from lss_core.plan import load_plan
 
@@ -609,7 +642,7 @@ def run(args) -> int:
         ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager_parameters(
             plan_ref,
             str(db_path),
-            args.deploy,
+            args.deploy[0],
             str(summary_path),
             args.respawn or plan.controller.respawn,
             str(out / "controllers"),
@@ -618,8 +651,8 @@ def run(args) -> int:
             wait_for_readers=ros_graph.node_fqn(MONITOR_NODE),
         ),
     }
-    if args.deploy == "composed":  # the container that hosts the controllers takes their law and gains
-        params[ros_graph.node_fqn(ros_graph.CONTROLLER_CONTAINER_NODE)] = controller_parameters_for(plan)
+    if args.deploy[0] == "hosts":
+        params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["hosts"] = args.deploy[1]
     params_file = out / "params.yaml"
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)
@@ -639,7 +672,7 @@ def run(args) -> int:
         "-m",
         "lss_cli.main",
         "launch",
-        str(_launch_file(args.deploy)),
+        str(_launch_file(args.deploy[0])),
         f"params_file:={params_file}",
         f"bag:={bag}",
         f"record:={'false' if args.no_record else 'true'}",
@@ -789,13 +822,13 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
         failures.append(f"could not write {summary_path}: {exc.strerror or exc}")
     if summary.get("partial"):
         _say(
-            f"{plan.name} ({args.deploy}), partial: {summary['stages'] or 0}/{len(plan.stages)} substructures, "
+            f"{plan.name} ({deploy_text(args)}), partial: {summary['stages'] or 0}/{len(plan.stages)} substructures, "
             f"t = 0 .. {t_end or 0:g} s, {summary['steps'] or 0} steps"
         )
     else:
         settle = ", ".join(_fmt(s, ".2f") for s in summary.get("settling_times_s") or [])
         _say(
-            f"{summary.get('plan')} ({args.deploy}): {summary.get('stages')} substructures, "
+            f"{summary.get('plan')} ({deploy_text(args)}): {summary.get('stages')} substructures, "
             f"t = 0 .. {_fmt(t_end, 'g')} s, {_fmt(summary['steps'], 'd')} steps"
         )
         _say(f"  stage start times (s): {', '.join(_fmt(t, 'g') for t in summary.get('stage_start_times_s') or [])}")

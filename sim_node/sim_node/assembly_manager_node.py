@@ -23,14 +23,17 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
-from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
+from lss_msgs.srv import AppendSubstructure, LoadController, ManagerControl, SwitchControlLaw
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV
 from lss_core import defaults
+from lss_core.auth import NO_MAC
 from lss_core.control.registry import law_params_text
 from lss_core.durable_files import write_json_atomically
+from lss_core.lockstep.host_ranges import contiguous_ranges, format_ranges
 from lss_core.lockstep.run_state import (
     Ack,
     AppendType,
@@ -44,11 +47,14 @@ from lss_core.lockstep.run_state import (
     StartPlant,
 )
 from lss_core.plan import load_plan
-from lss_ros import message_auth, ros_graph
+from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 
-DEPLOYMENTS = ("process", "composed", "none")
+DEPLOYMENTS = (*defaults.DEPLOYMENTS, "none")
+#: Wall s after which a load request that got no answer is sent again (a request sent just as the
+#: host's service matched can be lost; a host answers a repeated load with the node it already has).
+LOAD_RETRY = 0.5
 #: Wall s without a word from the plant (a step or its /diagnostics status, sent every second even
 #: while it waits) after which a running plant is taken for dead and the run ends.
 PLANT_SILENCE = 2.0
@@ -59,9 +65,11 @@ PARAMETERS = (
     ParameterSpec(
         "deploy",
         "process",
-        "controllers: one process each (process), hosted by a container (composed), or none",
+        "controllers: one process each (process), loaded into the run's container (composed), loaded into "
+        "`hosts` controller-host processes this node starts (hosts), or none",
         choices=DEPLOYMENTS,
     ),
+    ParameterSpec("hosts", defaults.HOSTS, "controller-host processes of deploy hosts (contiguous ranges)", low=1),
     ParameterSpec("respawn", False, "restart a controller process that exits during the run"),
     ParameterSpec("summary", "", "write the run summary (JSON) to this file at the end ('' = none)"),
     ParameterSpec("controller_log_dir", "", "directory for the controller processes' output ('' = inherit)"),
@@ -116,10 +124,13 @@ class AssemblyManagerNode(Node):
         self.swaps_in_flight = 0
         self.swap_results: list[dict] = []
         self.children: dict[int, subprocess.Popen] = {}
-        self.create_subscription(PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["plant_step"])
+        self._setup_hosts()
+        self.create_subscription(PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["plant_step"], raw=True)
         self.done = Future()  # completed when the run is over
         self.exit_code = 0
         self.t0_wall = time.monotonic()
+        self.t0_epoch = time.time()
+        self.step0_wall: float | None = None  # time.time() when the plant published step 0
         self.plant_heard = time.monotonic()
         self.plant_status: dict[str, str] = {}  # the plant's last /diagnostics values (its counters)
         self.create_subscription(
@@ -153,10 +164,8 @@ class AssemblyManagerNode(Node):
                 req = message_auth.sign(self.signer, ManagerControl.Request(command="start"))
                 self.plant_client.call_async(req).add_done_callback(self._plant_started)
             elif isinstance(action, Ack):
-                out = StepAck(step=action.step, finish=action.finish)
-                if action.stamp is not None:
-                    out.header.stamp = action.stamp
-                self.ack_pub.publish(message_auth.sign(self.signer, out))
+                out = wire.Ack(action.stamp or 0, action.step, action.finish, NO_MAC)
+                self.ack_pub.publish(wire.encode_ack(message_auth.signed(self.signer, out)))
             elif isinstance(action, EndRun):
                 self._end(action)
             elif isinstance(action, Log):
@@ -191,23 +200,116 @@ class AssemblyManagerNode(Node):
         return [sys.executable, "-m", "controller_nodes.controller_node", *args]
 
     def _start_controller(self, i: int) -> None:
-        if not self.plan.controller.enabled or self.p["deploy"] != "process":
+        if not self.plan.controller.enabled or self.p["deploy"] == "none":
             return
+        if self.p["deploy"] != "process":
+            self.load_queue.append(i)  # sent by _send_ready_loads once the host's service is up
+            self._send_ready_loads()
+            return
+        self.children[i] = self._spawn(self._controller_command(i), f"controller_{i}.log")
+        self.get_logger().info(f"started controller {i} (pid {self.children[i].pid})")
+
+    def _spawn(self, command: list[str], log_name: str) -> subprocess.Popen:
+        """A child process that exits with this node (even after a SIGKILL of it), DDS on loopback by default."""
         out = None
         if self.p["controller_log_dir"]:
             Path(self.p["controller_log_dir"]).mkdir(parents=True, exist_ok=True)
-            out = open(Path(self.p["controller_log_dir"]) / f"controller_{i}.log", "ab")
+            out = open(Path(self.p["controller_log_dir"]) / log_name, "ab")
         env = {
             **os.environ,
             "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
             EXIT_WITH_PARENT_ENV: str(os.getpid()),
         }
-        self.children[i] = subprocess.Popen(
-            self._controller_command(i), env=env, stdout=out, stderr=subprocess.STDOUT if out else None
-        )
+        proc = subprocess.Popen(command, env=env, stdout=out, stderr=subprocess.STDOUT if out else None)
         if out is not None:
             out.close()  # the child has its own copy
-        self.get_logger().info(f"started controller {i} (pid {self.children[i].pid})")
+        return proc
+
+    # -- controller hosts (deploy hosts and composed) ----------------------------------------
+    def _setup_hosts(self) -> None:
+        """Load clients of every host, created up front; ``hosts``: start the host processes."""
+        deploy = self.p["deploy"]
+        self.host_of: dict[int, int] = {}  # substructure -> host number (1-based; 0: the composed container)
+        self.host_names: dict[int, str] = {}
+        self.host_ranges: dict[int, str] = {}
+        self.host_procs: dict[int, subprocess.Popen] = {}
+        self.load_clients: dict[int, object] = {}
+        self.load_queue: list[int] = []  # substructures whose controller is to be loaded
+        self.loads_in_flight: dict[int, float] = {}  # substructure -> wall time the request was sent
+        self.loaded: dict[int, int] = {}  # substructure -> unique id in its host
+        n = len(self.plan.stages)
+        if deploy == "composed":
+            self.host_names[0] = ros_graph.CONTROLLER_CONTAINER_NODE
+            self.host_of = dict.fromkeys(range(1, n + 1), 0)
+        elif deploy == "hosts":
+            k = min(int(self.p["hosts"]), n)
+            for h, (lo, hi) in enumerate(contiguous_ranges(n, k), start=1):
+                self.host_names[h] = ros_graph.controller_host_node_name(h)
+                self.host_ranges[h] = format_ranges(range(lo, hi + 1))
+                self.host_of.update(dict.fromkeys(range(lo, hi + 1), h))
+        for h, name in self.host_names.items():
+            self.load_clients[h] = self.create_client(LoadController, ros_graph.load_controller_service(name))
+        if self.plan.controller.enabled:
+            for h in self.host_ranges:
+                self._start_host(h)
+
+    def _start_host(self, h: int) -> None:
+        command = [
+            sys.executable,
+            "-m",
+            "controller_nodes.host",
+            "--ros-args",
+            "-r",
+            f"__node:={self.host_names[h]}",
+            "-r",
+            f"__ns:={ros_graph.NAMESPACE}",
+            "-p",
+            f"substructures:='{self.host_ranges[h]}'",
+        ]
+        self.host_procs[h] = self._spawn(command, f"{self.host_names[h]}.log")
+        self.get_logger().info(
+            f"started controller host {h} for substructures {self.host_ranges[h]} (pid {self.host_procs[h].pid})"
+        )
+
+    def _load_request(self, i: int):
+        c = self.plan.controller
+        params = [
+            Parameter("substructure", value=i),
+            Parameter("last_substructure", value=len(self.plan.stages)),
+            Parameter("law", value=c.law),
+        ]
+        if c.params:
+            params.append(Parameter("law_params", value=law_params_text(c.params)))
+        req = LoadController.Request(node_name=ros_graph.controller_node_name(i), node_namespace=ros_graph.NAMESPACE)
+        req.parameters = [p.to_parameter_msg() for p in params]
+        return message_auth.sign(self.signer, req)
+
+    def _send_ready_loads(self) -> None:
+        now = time.monotonic()
+        for i, sent in list(self.loads_in_flight.items()):
+            if now - sent > LOAD_RETRY and i not in self.load_queue:
+                self.get_logger().warning(f"no answer to the load of controller {i} after {LOAD_RETRY} s: sent again")
+                del self.loads_in_flight[i]
+                self.load_queue.append(i)
+        for i in list(self.load_queue):
+            client = self.load_clients[self.host_of[i]]
+            if not client.service_is_ready():
+                continue  # a host still starting: the next tick tries again
+            self.load_queue.remove(i)
+            self.loads_in_flight[i] = now
+            client.call_async(self._load_request(i)).add_done_callback(lambda fut, i=i: self._loaded(i, fut))
+
+    def _loaded(self, i: int, future) -> None:
+        if i in self.loaded:
+            return  # the answer to a repeated request
+        self.loads_in_flight.pop(i, None)
+        res = future.result()
+        if res is not None and res.success:
+            self.loaded[i] = int(res.unique_id)
+            self.get_logger().info(f"controller {i} loaded into {self.host_names[self.host_of[i]]}")
+        else:
+            why = res.error_message if res is not None else "no response"
+            self.get_logger().error(f"controller {i} could not be loaded: {why}")
 
     def _check_children(self) -> None:
         for i, proc in list(self.children.items()):
@@ -218,23 +320,39 @@ class AssemblyManagerNode(Node):
             del self.children[i]
             if self.p["respawn"] and not self.finished:
                 self._start_controller(i)
+        for h, proc in list(self.host_procs.items()):
+            code = proc.poll()
+            if code is None:
+                continue
+            lost = sorted(i for i in self.loaded if self.host_of[i] == h)
+            self.get_logger().warning(
+                f"controller host {h} exited with code {code}: controllers {format_ranges(lost) or 'none'} lost"
+            )
+            del self.host_procs[h]
+            for i in lost:
+                del self.loaded[i]
+            if self.p["respawn"] and not self.finished:
+                self._start_host(h)
+                self.load_queue.extend(i for i in lost if i not in self.load_queue)
 
     def on_shutdown(self) -> None:
         self.stop_children()
 
     def stop_children(self, grace: float = 5.0) -> None:
         """SIGINT to every controller process; SIGKILL after ``grace`` wall s (more than a node's ACK_WAIT)."""
-        for proc in self.children.values():
+        procs = [*self.children.values(), *self.host_procs.values()]
+        for proc in procs:
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
         end = time.monotonic() + grace
-        for proc in self.children.values():
+        for proc in procs:
             try:
                 proc.wait(max(0.0, end - time.monotonic()))
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
         self.children.clear()
+        self.host_procs.clear()
 
     # -- structure ------------------------------------------------------------------
     def _state_msg(self, finished: bool = False) -> AssemblyState:
@@ -256,6 +374,7 @@ class AssemblyManagerNode(Node):
     # -- the run ------------------------------------------------------------------------
     def _tick(self) -> None:
         self._check_children()
+        self._send_ready_loads()
         self._send_ready_swaps()
         state = self.run.state
         if state is RunState.RUNNING and self.run.types:
@@ -321,12 +440,19 @@ class AssemblyManagerNode(Node):
                 self.plant_heard = time.monotonic()
                 self.plant_status = {kv.key: kv.value for kv in st.values}
 
-    def _on_step(self, msg: PlantStep) -> None:
+    def _on_step(self, data: bytes) -> None:
+        """The plant's step k (raw CDR, :mod:`lss_ros.wire`): the schedule decides, then the ack goes out."""
         self.plant_heard = time.monotonic()
-        if not message_auth.authentic(self.signer, msg):
+        try:
+            msg = wire.decode_plant_step(data)
+        except wire.DecodeError:
+            msg = None
+        if msg is None or not message_auth.wire_authentic(self.signer, msg):
             self.rejected_unauthenticated += 1
             return
-        self._do(self.run.step(msg.step, msg.y, msg.u_applied, msg.header.stamp))
+        if msg.step == 0 and self.step0_wall is None:
+            self.step0_wall = time.time()
+        self._do(self.run.step(msg.step, msg.y, msg.u_applied, msg.stamp_ns))
 
     # -- scripted law swaps -----------------------------------------------------
     def _send_ready_swaps(self) -> None:
@@ -388,7 +514,9 @@ class AssemblyManagerNode(Node):
         return {
             **self.run.summary(),
             "wall_time_s": time.monotonic() - self.t0_wall,
-            "deploy": self.p["deploy"],
+            "deploy": self.p["deploy"] + (f":{len(self.host_ranges)}" if self.host_ranges else ""),
+            "step0_wall_time": self.step0_wall,
+            "startup_s": None if self.step0_wall is None else self.step0_wall - self.t0_epoch,
             "swaps": self.swap_results,
             "plant_status": self.plant_status,
         }

@@ -2,14 +2,16 @@
 
 The fastest deployment (``lss run --deploy composed``): one EventsExecutor
 spins the plant, the manager (with ``deploy: composed``, so it starts no
-processes) and a :class:`ControllerContainer` that hosts one controller node
-per attached substructure. Node names, topics, services and parameters are
+processes) and a :class:`ControllerHost` named ``/lss/controller_container``,
+into which the manager loads one controller node per attached substructure
+(``load_controller``, as in the hosts deployment). Node names, topics, services and parameters are
 those of the multi-process deployment, so a parameters file serves both.
 """
 
 from __future__ import annotations
 
-from controller_nodes.composed import ControllerContainer
+from controller_nodes.host import ControllerHost
+from lss_ros import ros_graph
 from lss_ros.node_runtime import run_node
 from sim_node.assembly_manager_node import AssemblyManagerNode
 from sim_node.plant_node import PlantNode
@@ -21,7 +23,7 @@ class RunComposition:
     def __init__(self, executor) -> None:
         self.plant = PlantNode()
         self.manager = AssemblyManagerNode()
-        self.controllers = ControllerContainer(executor)
+        self.controllers = ControllerHost(executor, node_name=ros_graph.CONTROLLER_CONTAINER_NODE)
         self.nodes = [self.plant, self.manager, self.controllers]
         self.done = self.manager.done
 
@@ -29,7 +31,6 @@ class RunComposition:
         return self.manager.get_logger()
 
     def poll(self) -> None:
-        self.controllers.poll()
         if self.plant.done.done() and not self.manager.done.done() and self.plant.exit_code:
             self.manager.done.set_result(self.plant.exit_code)
 

@@ -31,11 +31,11 @@ from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
 from lss_core import defaults
+from lss_core.auth import NO_MAC
 from lss_core.dynamics.simulation import StructureSimulator
 from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
 from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
-from lss_ros import message_auth, ros_graph
-from lss_ros.cdr import DecodeError, decode_control_command
+from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 from sim_node.visualization_markers import truss_marker_array_cdr
@@ -160,7 +160,7 @@ class PlantNode(Node):
         self.meas_pubs: list = []
         self.controller_seen: list[bool] = []  # a writer was seen on the control topic
         self.cmd_subs: list = []
-        self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"])
+        self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"], raw=True)
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
         self.last_status = time.monotonic()
@@ -298,51 +298,51 @@ class PlantNode(Node):
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def _publish_step(self) -> None:
-        """Publish /clock and the measurements of step k, then wait for its commands."""
-        stamp = self._stamp()
+        """Publish /clock and the measurements of step k, then wait for its commands.
+
+        Every lockstep message goes out already serialized (:mod:`lss_ros.wire`): no message object.
+        """
         k, n = self.k, self.n
+        stamp_ns = round(k * self.h * 1e9)
         self.gate.open_step(k, time.monotonic())
-        self.clock_pub.publish(Clock(clock=stamp))
+        self.clock_pub.publish(wire.encode_clock(stamp_ns))
         out = self.sim.outputs()
-        step = PlantStep(
-            step=k,
-            stage=n,
-            y=out.y.tolist(),
-            ydot=out.ydot.tolist(),
-            tip_z=out.tip_z.tolist(),
-            u_applied=(self.gate.u_last if k else np.zeros(n)).tolist(),
-        )
-        step.header.stamp = stamp
-        self.step_pub.publish(message_auth.sign(self.signer, step))
+        y, ydot, tip_z, tip_zdot = out.y.tolist(), out.ydot.tolist(), out.tip_z.tolist(), out.tip_zdot.tolist()
+        u_applied = self.gate.u_last.tolist() if k else [0.0] * n
+        step = wire.PlantStep(stamp_ns, k, n, tuple(y), tuple(ydot), tuple(tip_z), tuple(u_applied), NO_MAC)
+        self.step_pub.publish(wire.encode_plant_step(message_auth.signed(self.signer, step)))
+        signer, encode, pubs = self.signer, wire.encode_measurement, self.meas_pubs
         for i in range(n):
-            msg = SubstructureMeasurement()
-            msg.header.stamp = stamp
-            msg.stage, msg.substructure, msg.step = n, i + 1, k
-            msg.y, msg.ydot = float(out.y[i]), float(out.ydot[i])
-            msg.tip_z, msg.tip_zdot = float(out.tip_z[i]), float(out.tip_zdot[i])
-            self.meas_pubs[i].publish(message_auth.sign(self.signer, msg))
+            m = wire.Measurement(stamp_ns, n, i + 1, k, y[i], ydot[i], tip_z[i], tip_zdot[i], NO_MAC)
+            pubs[i].publish(encode(message_auth.signed(signer, m)))
         if self.viz_every and k % self.viz_every == 0:
             # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
-            self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], stamp))
+            self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], self._stamp()))
         self._try_advance()
 
     def _on_command(self, i: int, data: bytes) -> None:
         now = time.monotonic()
         try:
-            msg = decode_control_command(data)
-        except DecodeError:
+            cmd = wire.decode_command(data)
+        except wire.DecodeError:
             self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
             return
-        authentic = message_auth.command_authentic(self.signer, msg)
-        verdict, recovered = self.gate.offer_command(i, msg.substructure, msg.step, msg.u, authentic, now)
+        authentic = message_auth.wire_authentic(self.signer, cmd)
+        verdict, recovered = self.gate.offer_command(i, cmd.substructure, cmd.step, cmd.u, authentic, now)
         if recovered:
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
             self.get_logger().info(f"controller {i} answers again at step {self.k}")
         if verdict is Verdict.ACCEPTED:
             self._try_advance()
 
-    def _on_ack(self, msg: StepAck) -> None:
-        if self.gate.offer_ack(msg.step, msg.finish, message_auth.authentic(self.signer, msg), time.monotonic()):
+    def _on_ack(self, data: bytes) -> None:
+        try:
+            ack = wire.decode_ack(data)
+        except wire.DecodeError:
+            ack = None
+        authentic = ack is not None and message_auth.wire_authentic(self.signer, ack)
+        step, finish = (ack.step, ack.finish) if ack is not None else (0, False)
+        if self.gate.offer_ack(step, finish, authentic, time.monotonic()):
             self._try_advance()
 
     def _try_advance(self) -> None:

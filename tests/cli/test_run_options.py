@@ -117,7 +117,7 @@ def test_ten_thousand_controller_processes_are_refused_with_the_reason(tmp_path,
     assert code == 2, err
     assert len(err.splitlines()) == 1
     assert "participants" in err or "memory" in err
-    assert "--deploy composed" in err
+    assert "--deploy hosts:K or composed" in err
     assert not (tmp_path / "run" / "launch.log").exists()
 
 
@@ -127,10 +127,34 @@ def test_the_limits_allow_a_thousand_substructures_composed(tmp_path):
     plan_file = tmp_path / "many.yaml"
     plan_file.write_text(_many(1000))
     plan = load_plan(str(plan_file), sequences=lambda name: [])
-    args = argparse.Namespace(deploy="composed", no_record=False, no_plots=False)
+    args = argparse.Namespace(deploy=("composed", 0), no_record=False, no_plots=False)
     need = lss_run.check_resources(plan, args, tmp_path, 0)
     assert need["substructures"] == 1000
     assert need["steps"] == 100
+
+
+@pytest.mark.parametrize("text, parsed", [("process", ("process", 0)), ("composed", ("composed", 0)),
+                                          ("hosts", ("hosts", 2)), ("hosts:5", ("hosts", 5))])  # fmt: skip
+def test_the_deployments_parse(text, parsed):
+    assert lss_run.parse_deploy(text) == parsed
+
+
+@pytest.mark.parametrize("text", ["hosts:0", "hosts:x", "host", "process:2", ""])
+def test_a_bad_deployment_is_refused_before_anything_starts(text, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--plan", "c5", "--out", str(tmp_path / "run"), "--deploy", text])
+    assert exc.value.code == 2 and "--deploy" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_thousand_substructures_over_two_hosts_are_two_participants(tmp_path):
+    from lss_core.plan import load_plan
+
+    plan_file = tmp_path / "many.yaml"
+    plan_file.write_text(_many(1000))
+    plan = load_plan(str(plan_file), sequences=lambda name: [])
+    args = argparse.Namespace(deploy=("hosts", 2), no_record=True, no_plots=True)
+    assert lss_run.check_resources(plan, args, tmp_path, 0)["substructures"] == 1000
 
 
 def test_t_end_overrides_the_plan_in_the_file_the_manager_reads(tmp_path, isolated_db):

@@ -159,7 +159,7 @@ class FakeMonitor:
 def _args(**kw):
     import argparse
 
-    base = {"deploy": "process", "no_record": True, "no_plots": True, "free_running": None}
+    base = {"deploy": ("process", 0), "no_record": True, "no_plots": True, "free_running": None}
     base.update(kw)
     return argparse.Namespace(**base)
 

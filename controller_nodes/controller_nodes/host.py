@@ -1,0 +1,207 @@
+"""A controller host: one process that holds several controller nodes, as a component container does.
+
+Node ``/lss/controller_host_<k>`` (``lss run --deploy hosts:K`` starts K of
+them; the composed deployment holds one, ``/lss/controller_container``, in
+the run's single process). Each hosted controller is still its own node
+(``/lss/controller_<i>``, its own parameters and ``switch_law`` service);
+the assembly manager loads and unloads them through services shaped like
+composition_interfaces' LoadNode/UnloadNode/ListNodes:
+
+- ``~/load_controller`` (lss_msgs/srv/LoadController): node name,
+  namespace and parameters (``substructure`` required); signed with the
+  run's key. The node exists when the host answers.
+- ``~/unload_controller`` (lss_msgs/srv/UnloadController): by the
+  ``unique_id`` the load returned; signed.
+- ``~/list_controllers`` (lss_msgs/srv/ListControllers).
+
+Each measurement topic is subscribed once per host (raw CDR), decoded and
+authenticated once, and handed to the hosted controllers that read it (up
+to three). A controller loaded while the run goes on gets the newest
+measurement of each topic it reads at once, as it would from a latched topic.
+
+Parameter ``substructures`` (e.g. ``1-9``, ``1,3,5-7``; '' = any) is the
+set this host serves; a load for another substructure is refused.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+
+from lss_msgs.msg import SubstructureMeasurement
+from lss_msgs.srv import ListControllers, LoadController, UnloadController
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+
+from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV, ControllerNode
+from lss_core.lockstep.host_ranges import parse_substructures
+from lss_ros import message_auth, ros_graph, wire
+from lss_ros.node_parameters import ParameterSpec, declare_parameters
+from lss_ros.node_runtime import run_node
+
+
+def _substructures_problem(text: str):
+    try:
+        parse_substructures(text)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+PARAMETERS = (
+    ParameterSpec(
+        "substructures",
+        "",
+        "substructures this host serves, e.g. 1-9 or 1,3,5-7 ('' = any)",
+        check=_substructures_problem,
+    ),
+)
+
+
+class ControllerHost(Node):
+    """Loads, feeds and unloads :class:`ControllerNode` s in its own executor."""
+
+    def __init__(self, executor=None, node_name: str = "controller_host", **kwargs) -> None:
+        super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
+        self.p = declare_parameters(self, PARAMETERS)
+        self.serves = parse_substructures(self.p["substructures"])
+        self.executor_ref = executor
+        self.signer = message_auth.node_signer()
+        self.hosted: dict[int, tuple[int, ControllerNode]] = {}  # substructure -> (unique id, node)
+        self._ids = itertools.count(1)
+        self.topic_subs: dict[int, object] = {}
+        #: Newest authentic measurement of each topic read: handed to a controller loaded later.
+        self.latest: dict[int, wire.Measurement] = {}
+        self.rejected_unauthenticated = 0
+        self.done = Future()
+        self.create_service(LoadController, "~/load_controller", self._on_load)
+        self.create_service(UnloadController, "~/unload_controller", self._on_unload)
+        self.create_service(ListControllers, "~/list_controllers", self._on_list)
+        self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
+        if self.parent:
+            self.create_timer(0.5, self._check_parent)
+        served = self.p["substructures"] or "any substructure"
+        self.get_logger().info(f"controller host {self.get_fully_qualified_name()} serves {served}")
+
+    def _check_parent(self) -> None:
+        if os.getppid() != self.parent and not self.done.done():
+            self.get_logger().warning(f"parent process {self.parent} is gone: exiting")
+            self.done.set_result(0)
+
+    # -- services ---------------------------------------------------------------------
+    def _on_load(self, request, response):
+        response.success, response.unique_id = False, 0
+        if not message_auth.authentic(self.signer, request):
+            response.error_message = "refused: the request is not signed with the run's key"
+            return response
+        try:
+            params = [Parameter.from_parameter_msg(p) for p in request.parameters]
+        except Exception as exc:  # an unknown parameter type
+            response.error_message = f"bad parameters: {exc}"
+            return response
+        index = next((p.value for p in params if p.name == "substructure"), None)
+        if not isinstance(index, int) or index < 1:
+            response.error_message = f"parameter substructure must be a 1-based integer, not {index!r}"
+            return response
+        if self.serves and index not in self.serves:
+            response.error_message = f"this host serves {self.p['substructures']}, not substructure {index}"
+            return response
+        namespace = request.node_namespace or ros_graph.NAMESPACE
+        name = request.node_name or ros_graph.controller_node_name(index)
+        if index in self.hosted:
+            # A repeated request (the manager re-sends one whose answer it did not get) loads nothing new.
+            uid, node = self.hosted[index]
+            if node.get_name() == name and node.get_namespace() == namespace:
+                response.success, response.unique_id = True, uid
+                response.full_node_name = node.get_fully_qualified_name()
+            else:
+                response.error_message = f"controller {index} is already loaded as {node.get_fully_qualified_name()}"
+            return response
+        try:
+            node = ControllerNode(name, subscribe_measurements=False, namespace=namespace, parameter_overrides=params)
+        except Exception as exc:  # a parameter out of range, an unknown law: the node says which
+            response.error_message = str(exc)
+            return response
+        uid = next(self._ids)
+        self.hosted[index] = (uid, node)
+        for j in node.reads:
+            if j not in self.topic_subs:
+                self.topic_subs[j] = self.create_subscription(
+                    SubstructureMeasurement,
+                    ros_graph.measurement_topic(j),
+                    lambda data, j=j: self._dispatch(j, data),
+                    ros_graph.qos_profiles()["measurement"],
+                    raw=True,
+                )
+        if self.executor_ref is not None:
+            self.executor_ref.add_node(node)
+        for j in node.reads:
+            if j in self.latest:
+                node.on_measurement(j, self.latest[j], checked=True)
+        response.success, response.unique_id = True, uid
+        response.full_node_name = node.get_fully_qualified_name()
+        self.get_logger().info(f"loaded {response.full_node_name} (id {uid})")
+        return response
+
+    def _on_unload(self, request, response):
+        response.success = False
+        if not message_auth.authentic(self.signer, request):
+            response.error_message = "refused: the request is not signed with the run's key"
+            return response
+        found = next((i for i, (uid, _) in self.hosted.items() if uid == request.unique_id), None)
+        if found is None:
+            response.error_message = f"no controller with id {request.unique_id}"
+            return response
+        self._unload(found)
+        response.success = True
+        return response
+
+    def _on_list(self, request, response):
+        for i, (uid, node) in sorted(self.hosted.items()):
+            response.full_node_names.append(node.get_fully_qualified_name())
+            response.unique_ids.append(uid)
+            response.substructures.append(i)
+        return response
+
+    def _unload(self, index: int) -> None:
+        uid, node = self.hosted.pop(index)
+        if self.executor_ref is not None:
+            self.executor_ref.remove_node(node)
+        name = node.get_fully_qualified_name()
+        node.destroy_node()
+        self.get_logger().info(f"unloaded {name} (id {uid})")
+
+    # -- the lockstep path ------------------------------------------------------------------
+    def _dispatch(self, j: int, data: bytes) -> None:
+        """Topic j's measurement to the hosted controllers that read it: decoded and checked once, here."""
+        try:
+            m = wire.decode_measurement(data)
+            authentic = m.substructure == j and message_auth.wire_authentic(self.signer, m)
+        except wire.DecodeError:
+            authentic = False
+        if not authentic:
+            self.rejected_unauthenticated += 1
+            for i in (j - 1, j, j + 1):
+                if i in self.hosted:
+                    self.hosted[i][1]._refuse("measurement")
+            return
+        if j not in self.latest or m.step >= self.latest[j].step:
+            self.latest[j] = m
+        hosted = self.hosted
+        for i in (j - 1, j, j + 1):
+            entry = hosted.get(i)
+            if entry is not None:
+                entry[1].on_measurement(j, m, checked=True)
+
+    def on_shutdown(self) -> None:
+        for index in list(self.hosted):
+            self._unload(index)
+
+
+def main(args=None) -> int:
+    return run_node(ControllerHost, "controller_host", args, pass_executor=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
