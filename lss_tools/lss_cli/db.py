@@ -39,6 +39,11 @@ UNITS = {
     "bay_length": "m",
     "width": "m",
     "length": "m",
+    "size_x": "m",
+    "size_y": "m",
+    "thickness": "m",
+    "gap": "m",
+    "flexural_rigidity": "N m",
 }
 
 
@@ -218,13 +223,15 @@ def format_show(info: dict) -> list:
         lines.append(f"  {key:<16}{shown}".rstrip())
     lines.append("parameters:")
     for key, value in info["parameters"].items():
-        lines.append(f"  {key:<16}{value:g} {UNITS.get(key, '')}".rstrip())
+        lines.append(f"  {key:<18}{value:g} {UNITS.get(key, '')}".rstrip())
     lines.append("frames:")
     for name, frame in info["frames"].items():
         where = f"frame {frame['spec']}" if isinstance(frame["spec"], int) else f"{len(frame['nodes'])} nodes"
         lines.append(f"  {name:<10}{where:<10}nodes {' '.join(str(n) for n in frame['nodes'])}")
     lines += [
-        f"nodes {info['n_nodes']}, DOF {info['n_dof']}, rods {info['n_rods']}, length {info['length_m']:g} m",
+        f"nodes {info['n_nodes']}, DOF {info['n_dof']}, "
+        + (f"plate elements {info['n_elements']}" if info.get("n_elements") else f"rods {info['n_rods']}")
+        + f", length {info['length_m']:g} m",
         f"mass {info['mass_kg']:.4f} kg",
         f"rigid-body modes {info['rigid_body_modes']}",
         "matrices:",

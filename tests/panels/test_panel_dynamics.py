@@ -157,3 +157,20 @@ def test_undamped_wing_conserves_energy_with_rho_inf_one(panel_2x1):
     e = 0.5 * integ.v @ (m @ integ.v) + 0.5 * integ.q @ (k @ integ.q)
     assert abs(e - e0) < 1e-8 * e0
     assert np.abs(phi @ integ.q).max() < 1e-12 * np.abs(q0).max()
+
+
+def test_appending_a_panel_costs_the_same_at_400_panels_as_at_20(panel_2x1):
+    """Constant-time append (issue 9) holds for panels: one block row of the factor, no O(N) rebuild."""
+    import time
+
+    st = MDMAStructure()
+    st.append(panel_2x1)
+    integ = MDMAIntegrator(st, 0.01, 0.9)
+    cost = []
+    for _ in range(400):
+        t0 = time.perf_counter()
+        integ.append(panel_2x1)
+        cost.append(time.perf_counter() - t0)
+    early, late = np.median(cost[10:40]), np.median(cost[-30:])
+    assert late < 4.0 * early, (early, late)  # an O(N) append would be ~10-20 times dearer at the end
+    assert integ.layout.phi_dofs.shape[1] == 3  # Eq. 1 rows: w_j, θy_j, w_k
