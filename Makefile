@@ -6,7 +6,9 @@ VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
 # The project's Python packages, lowest layer first (README "Architecture").
 PY_PACKAGES := lss_core lss_ros controller_nodes sim_node lss_tools
-SETUP_INPUTS := requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) tools/build_msgs.sh \
+# Packages whose console scripts are node executables: they go to .venv/lib/<pkg>/, as ROS installs them.
+NODE_PACKAGES := sim_node controller_nodes
+SETUP_INPUTS := requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) tools/build_msgs.sh tools/ros_executables.py \
 	$(wildcard msgs_config/msg/*.msg msgs_config/srv/*.srv) msgs_config/CMakeLists.txt \
 	msgs_config/package.xml msgs_config/pyproject.toml msgs_config/build-requirements.txt
 
@@ -22,6 +24,7 @@ $(STAMP): $(SETUP_INPUTS)
 	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
 	bash tools/build_msgs.sh $(VENV)
 	$(VPY) -m pip install --disable-pip-version-check -q --no-deps $(foreach p,$(PY_PACKAGES),-e $(p))
+	$(VPY) tools/ros_executables.py $(VENV) $(NODE_PACKAGES)
 	touch $(STAMP)
 
 # Lint and format check (configuration in pyproject.toml).

@@ -153,7 +153,7 @@ class ControllerNode(Node):
                 SubstructureMeasurement,
                 ros_graph.measurement_topic(j),
                 lambda data, j=j: self.on_raw_measurement(j, data),
-                self.qos["measurement"],
+                self.qos["lockstep_reader"],
                 raw=True,
             )
 

@@ -131,7 +131,7 @@ class ControllerHost(Node):
                     SubstructureMeasurement,
                     ros_graph.measurement_topic(j),
                     lambda data, j=j: self._dispatch(j, data),
-                    ros_graph.qos_profiles()["measurement"],
+                    ros_graph.qos_profiles()["lockstep_reader"],
                     raw=True,
                 )
         if self.executor_ref is not None:

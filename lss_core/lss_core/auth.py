@@ -19,6 +19,7 @@ variable) nothing is signed or checked and the node says so at start-up.
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import math
 import os
@@ -31,6 +32,8 @@ KEY_FILE_ENV = "LSS_RUN_KEY_FILE"
 #: Bytes of the HMAC-SHA256 kept in a message (128 bits).
 MAC_BYTES = 16
 KEY_BYTES = 32
+#: SHA-256's block size, bytes (the HMAC key pads).
+_SHA256_BLOCK = 64
 #: The MAC field of an unsigned message.
 NO_MAC = bytes(MAC_BYTES)
 
@@ -87,6 +90,11 @@ class RunKey:
         if len(key) != KEY_BYTES:
             raise ValueError(f"a run key has {KEY_BYTES} bytes, not {len(key)}")
         self._key = bytes(key)
+        # HMAC's keyed inner and outer SHA-256 states, computed once (RFC 2104): a MAC is then two copies
+        # and two small updates, 0.7 µs instead of 1.6 µs for hmac.digest (the lockstep path makes ~80 a step).
+        padded = self._key.ljust(_SHA256_BLOCK, b"\0")
+        self._inner = hashlib.sha256(bytes(b ^ 0x36 for b in padded))
+        self._outer = hashlib.sha256(bytes(b ^ 0x5C for b in padded))
 
     @classmethod
     def generate(cls) -> RunKey:
@@ -124,7 +132,11 @@ class RunKey:
 
     def mac_of(self, encoded: bytes) -> bytes:
         """The MAC of an already :func:`canonical` encoding (the lockstep path packs it in one go)."""
-        return hmac.digest(self._key, encoded, "sha256")[:MAC_BYTES]
+        inner = self._inner.copy()
+        inner.update(encoded)
+        outer = self._outer.copy()
+        outer.update(inner.digest())
+        return outer.digest()[:MAC_BYTES]
 
     def verify(self, mac, kind: str, *fields) -> bool:
         """Whether ``mac`` (bytes or a sequence of ints) is the MAC of ``kind`` and ``fields``."""

@@ -161,7 +161,8 @@ _CANONICAL = {
 
 def signed(signer: Signer, fields):
     """``fields`` (a :mod:`lss_ros.wire` tuple) with its ``mac`` set."""
-    return fields._replace(mac=signer.mac_of(_CANONICAL[type(fields)](fields)))
+    cls = type(fields)
+    return cls(*fields[:-1], signer.mac_of(_CANONICAL[cls](fields)))
 
 
 def wire_authentic(signer: Signer, fields) -> bool:

@@ -23,6 +23,11 @@ MANAGER_NODE = "assembly_manager"
 RECORDER_NODE = "recorder"
 CONTROLLER_CONTAINER_NODE = "controller_container"
 
+#: History of the lockstep topics' writers: the samples a reader that matches late still gets.
+LOCKSTEP_WRITER_DEPTH = 1000
+#: History of the lockstep topics' readers (messages a reader may fall behind by without a loss).
+LOCKSTEP_READER_DEPTH = 1000
+
 #: What a run's recorder records by default: the namespace, the clock and the diagnostics.
 RECORDED_TOPICS = (NAMESPACE + "/**", CLOCK_TOPIC, DIAGNOSTICS_TOPIC)
 
@@ -69,22 +74,27 @@ def switch_law_service(index: int) -> str:
 def qos_profiles():
     """The QoS profiles, built on demand so this module imports without rclpy.
 
-    Returns a dict with:
+    Returns a dict with (writers' profiles unless it says reader):
 
     ``measurement``, ``control``, ``step_ack``, ``plant_step``
-        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000: lockstep traffic, one
-        writer per topic; the depth lets a slow reader (a recorder) fall
-        1000 steps behind before a reliable writer overwrites what it has
-        not yet acknowledged; a
-        reader that matches late (a controller started for a new
-        substructure, a neighbour that just subscribed) still gets the
-        step's message, so no step waits on discovery.
+        The lockstep topics' writers: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1.
+        The current step's message is latched and nothing older: a reader
+        that joins late (a controller started for a new substructure, a
+        neighbour that just subscribed, a host that reloads a controller,
+        ``ros2 topic echo``) gets the step the run is at, not a replay of old
+        steps. One step is all the lockstep needs: the plant publishes step
+        k+1 only when every command of step k is in, so no reader in the loop
+        is ever two steps behind on a topic.
+    ``lockstep_reader``
+        Their readers in the loop (controllers, hosts, the manager's plant
+        step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000. A
+        reader keeps what DDS delivered until its callback takes it, so a busy
+        process falls behind without losing a sample.
     ``control_reader``
         The plant's reader of a control topic: RELIABLE, TRANSIENT_LOCAL,
         KEEP_ALL. A flood of foreign messages on the topic cannot push the
         real controller's command out of the reader's history (KEEP_LAST
-        would drop the oldest); a reliable writer that outruns the plant is
-        held back by the unacknowledged samples instead.
+        would drop the oldest).
     ``assembly_state``
         RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: latched, so a controller that
         starts late still learns the structure and its neighbours.
@@ -96,6 +106,11 @@ def qos_profiles():
     ``visualization``
         RELIABLE, VOLATILE, KEEP_LAST 10: the plant's live 3-D view
         (visualization_msgs/MarkerArray); reliable and best-effort readers (RViz) both match.
+
+    The recorder reads every topic with the reliability and durability its
+    writers offer and a history of its own (KEEP_LAST 1000, as rosbag2 does),
+    so it records everything from step 0 while it is less than 1000 messages
+    behind on a topic.
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -104,7 +119,7 @@ def qos_profiles():
             history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=durability
         )
 
-    lockstep = profile(1000, DurabilityPolicy.TRANSIENT_LOCAL)
+    latched_step = profile(LOCKSTEP_WRITER_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
     keep_all = QoSProfile(
         history=HistoryPolicy.KEEP_ALL,
         reliability=ReliabilityPolicy.RELIABLE,
@@ -112,10 +127,11 @@ def qos_profiles():
     )
     return {
         "control_reader": keep_all,
-        "measurement": lockstep,
-        "control": lockstep,
-        "step_ack": lockstep,
-        "plant_step": lockstep,
+        "lockstep_reader": profile(LOCKSTEP_READER_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL),
+        "measurement": latched_step,
+        "control": latched_step,
+        "step_ack": latched_step,
+        "plant_step": latched_step,
         "assembly_state": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
         "clock": profile(10),
         "diagnostics": profile(10),

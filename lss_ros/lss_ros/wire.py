@@ -77,6 +77,8 @@ _ACK = struct.Struct("<4s" + _HEADER + "3xQ?16s")
 _CLOCK = struct.Struct("<4siI")
 _STEP_HEAD = struct.Struct("<4s" + _HEADER + "3xQI")  # then y, ydot, tip_z, u_applied sequences, then the MAC
 _NUL = b"\x00"
+#: An empty header.frame_id at its place (offset 12 with the encapsulation header): length 1, then NUL.
+_EMPTY_FRAME_ID = b"\x01\x00\x00\x00\x00"
 
 
 def _stamp(ns: int) -> tuple[int, int]:
@@ -107,7 +109,7 @@ def encode_measurement(m: Measurement) -> bytes:
 
 def decode_measurement(data: bytes) -> Measurement:
     """Decode a serialized ``lss_msgs/msg/SubstructureMeasurement``; DecodeError on anything else."""
-    if len(data) == _MEASUREMENT.size and data[:2] == ENCAPSULATION[:2] and data[12:17] == b"\x01\x00\x00\x00\x00":
+    if len(data) == _MEASUREMENT.size and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
         _, sec, nsec, _, _, stage, sub, step, y, ydot, tz, tzd, mac = _MEASUREMENT.unpack(data)
         return Measurement(sec * 1_000_000_000 + nsec, stage, sub, step, y, ydot, tz, tzd, mac)
     r = _Reader(data)
@@ -137,6 +139,12 @@ def encode_command(c: Command) -> bytes:
 
 def decode_command(data: bytes) -> Command:
     """Decode a serialized ``lss_msgs/msg/ControlCommand``; DecodeError on anything else."""
+    head = _COMMAND_HEAD.size
+    if len(data) > head + 16 and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
+        _, sec, nsec, _, _, sub, step, u, n = _COMMAND_HEAD.unpack_from(data)
+        if n >= 1 and len(data) == head + n + 16 and data[head + n - 1] == 0:
+            law = data[head : head + n - 1].decode("utf-8", errors="replace")
+            return Command(sec * 1_000_000_000 + nsec, sub, step, u, law, data[head + n :])
     r = _Reader(data)
     sec, nsec = r.take("<i", 4), r.take("<I", 4)
     r.string()
@@ -160,6 +168,9 @@ def encode_ack(a: Ack) -> bytes:
 
 def decode_ack(data: bytes) -> Ack:
     """Decode a serialized ``lss_msgs/msg/StepAck``; DecodeError on anything else."""
+    if len(data) == _ACK.size and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID and data[24 + 4] <= 1:
+        _, sec, nsec, _, _, step, finish, mac = _ACK.unpack(data)
+        return Ack(sec * 1_000_000_000 + nsec, step, finish, mac)
     r = _Reader(data)
     sec, nsec = r.take("<i", 4), r.take("<I", 4)
     r.string()

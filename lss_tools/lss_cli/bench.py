@@ -10,8 +10,10 @@ Rows (h = 0.01 s, ρ∞ = 0.9, one BLAS thread, truss_bay13 chains):
 * ``append``: the cost of attaching stage N (database fetch reported apart;
   block, constraint rows, state, factor extension, consistent
   re-initialisation) against a TDMA rebuild of stage N;
-* ``distributed``: lockstep steps/s of ``lss run`` (process and composed) at
-  N = 6 and 18, read from the plant's "steps/s after start-up" log line.
+* ``distributed``: ``lss run`` of an N = 6, 18, 100 closed loop in every
+  deployment (process, hosts:2, composed), without and with a bag: the
+  plant's steps/s after start-up, the start-up time to step 0, and the
+  messages the bag lacks (``--distributed-only`` runs these rows alone).
 
 Times are the best of several repeats (the machine is shared: the minimum is
 the least disturbed sample); ratios come from the same run.
@@ -22,7 +24,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import re
 import subprocess
 import sys
 import tempfile
@@ -60,6 +61,11 @@ def register(subparsers) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="write cost against N (log-log) as a PNG")
     p.add_argument("--repeats", type=int, default=None, help="repeats per timing (default 5, --quick 2)")
     p.add_argument("--no-distributed", action="store_true", help="skip the lss run rows")
+    p.add_argument(
+        "--distributed-only",
+        action="store_true",
+        help="only the lss run rows: N = 6, 18, 100 in every deployment, without and with a bag",
+    )
     add_database_option(p)
     p.set_defaults(func=run)
 
@@ -360,45 +366,79 @@ def append_rows(sizes, repeats: int, db, tdma_max: int) -> list[dict]:
     return rows
 
 
-STEPS_RE = re.compile(r"(\d+(?:\.\d+)?) steps/s after start-up")
+#: The distributed rows: sizes, deployments (process at N = 100 is 100 processes: refused by lss run).
+DISTRIBUTED_SIZES = (6, 18, 100)
+DISTRIBUTED_DEPLOYS = ("process", "hosts:2", "composed")
+#: Targets of issue 10 at N = 18 (steps/s after start-up, start-up s), N = 100 hosts:2, recording overhead.
+TARGET_STEPS_PER_S = {"composed": 1000.0, "hosts:2": 600.0, "process": 200.0}
+TARGET_STARTUP_S = {"composed": 3.0, "hosts:2": 5.0, "process": 10.0}
+TARGET_STEPS_PER_S_N100_HOSTS2 = 100.0
+TARGET_RECORDING_SLOWDOWN = 0.15
 
 
-def distributed_rows(sizes, deploys, database: str | None, t_end: float = 10.0) -> list[dict]:
-    """``lss run --no-record`` of an N-substructure closed loop; the plant's steps/s."""
+def _bench_plan(path: Path, n: int, t_end: float) -> None:
+    path.write_text(
+        "plan:\n"
+        f"  name: bench{n}\n"
+        f"  stages: [{', '.join('{type: truss_bay13, start: 0.0}' for _ in range(n))}]\n"
+        f"  t_end: {t_end}\n"
+        "  loads:\n    - {target: every, frame: tip, force: 0.05, start: 0.0, end: 1.0}\n"
+        "  controller: {enabled: true}\n"
+    )
+
+
+def _bag_losses(bag: Path, n: int, steps: int) -> int | None:
+    """Messages missing from the bag: /clock, /lss/plant/step and every measurement topic hold steps + 1."""
+    import yaml
+
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, KeyError, TypeError, ValueError):
+        return None
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    wanted = ["/clock", "/lss/plant/step"] + [f"/lss/substructure_{i}/measurement" for i in range(1, n + 1)]
+    return sum(max(0, steps + 1 - counts.get(topic, 0)) for topic in wanted)
+
+
+def distributed_rows(
+    sizes=DISTRIBUTED_SIZES, deploys=DISTRIBUTED_DEPLOYS, database: str | None = None, t_end: float = 10.0
+) -> list[dict]:
+    """``lss run`` of an N-substructure closed loop from t = 0, without and with a bag, per deployment.
+
+    Each row: the plant's steps/s after start-up, the start-up time from ``lss run`` to step 0 and the
+    wall time (all from the run's summary.json); with a bag, the messages it lacks.
+    """
     rows = []
     lss = [str(Path(sys.executable).with_name("lss"))]
     for n in sizes:
         for deploy in deploys:
-            with tempfile.TemporaryDirectory(prefix="lss_bench_") as tmp:
-                plan = Path(tmp) / f"bench{n}.yaml"
-                plan.write_text(
-                    "plan:\n"
-                    f"  name: bench{n}\n"
-                    f"  stages: [{', '.join('{type: truss_bay13, start: 0.0}' for _ in range(n))}]\n"
-                    f"  t_end: {t_end}\n"
-                    "  loads:\n    - {target: every, frame: tip, force: 0.05, start: 0.0, end: 1.0}\n"
-                    "  controller: {enabled: true}\n"
-                )
-                out = Path(tmp) / "run"
-                cmd = [*lss, "run", "--plan", str(plan), "--out", str(out), "--no-record", "--no-plots"]
-                cmd += ["--deploy", deploy]
-                if database:
-                    cmd += ["--database", database]
-                row = {"n": n, "deploy": deploy, "steps_per_s": None}
-                t0 = time.perf_counter()
-                try:
-                    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-                    log = (out / "launch.log").read_text() if (out / "launch.log").exists() else ""
-                    found = STEPS_RE.findall(log + res.stdout + res.stderr)
-                    if found:
-                        row["steps_per_s"] = float(found[-1])
-                    if res.returncode != 0 or not found:
-                        tail = (res.stderr.strip() or res.stdout.strip() or "no output").splitlines()[-1]
-                        row["error"] = f"lss run exit {res.returncode}: {tail}"
-                except subprocess.TimeoutExpired:
-                    row["error"] = "lss run timed out after 300 s"
-                row["wall_s"] = time.perf_counter() - t0
-                rows.append(row)
+            for record in (False, True):
+                with tempfile.TemporaryDirectory(prefix="lss_bench_") as tmp:
+                    plan = Path(tmp) / f"bench{n}.yaml"
+                    _bench_plan(plan, n, t_end)
+                    out = Path(tmp) / "run"
+                    cmd = [*lss, "run", "--plan", str(plan), "--out", str(out), "--no-plots", "--deploy", deploy]
+                    cmd += [] if record else ["--no-record"]
+                    if database:
+                        cmd += ["--database", database]
+                    row = {"n": n, "deploy": deploy, "record": record, "steps_per_s": None, "startup_s": None}
+                    t0 = time.perf_counter()
+                    try:
+                        res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+                        summary = (
+                            json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+                        )
+                        row["steps_per_s"] = summary.get("steps_per_s")
+                        row["startup_s"] = summary.get("startup_s")
+                        if record and summary.get("steps") is not None:
+                            row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"])
+                        if res.returncode != 0 or row["steps_per_s"] is None:
+                            tail = (res.stderr.strip() or res.stdout.strip() or "no output").splitlines()[-1]
+                            row["error"] = f"lss run exit {res.returncode}: {tail}"
+                    except subprocess.TimeoutExpired:
+                        row["error"] = "lss run timed out after 600 s"
+                    row["wall_s"] = time.perf_counter() - t0
+                    rows.append(row)
     return rows
 
 
@@ -432,6 +472,36 @@ def check_targets(res: dict) -> list[dict]:
             add("  same without re-init", ratio, TARGET_APPEND_FLATNESS, ratio <= TARGET_APPEND_FLATNESS)
         tr = ap[1000].get("tdma_over_mdma")
         add("TDMA rebuild / append at N=1000", tr, TARGET_APPEND_VS_TDMA_N1000, tr and tr >= 100.0)
+    rows = {(r["n"], r["deploy"], r.get("record", False)): r for r in res.get("distributed", [])}
+    for deploy, limit in TARGET_STEPS_PER_S.items():
+        r = rows.get((18, deploy, False))
+        if r is not None:
+            v = r.get("steps_per_s")
+            add(f"N=18 {deploy} steps/s", v, limit, v is not None and v >= limit)
+            v = r.get("startup_s")
+            add(
+                f"N=18 {deploy} start-up (s)",
+                v,
+                TARGET_STARTUP_S[deploy],
+                v is not None and v <= TARGET_STARTUP_S[deploy],
+            )
+        rec = rows.get((18, deploy, True))
+        if r is not None and rec is not None and r.get("steps_per_s") and rec.get("steps_per_s"):
+            slow = 1.0 - rec["steps_per_s"] / r["steps_per_s"]
+            add(
+                f"N=18 {deploy} slowdown with a bag", slow, TARGET_RECORDING_SLOWDOWN, slow <= TARGET_RECORDING_SLOWDOWN
+            )
+            lost = rec.get("bag_lost_messages")
+            add(f"N=18 {deploy} bag lost messages", lost, 0, lost == 0)
+    r = rows.get((100, "hosts:2", False))
+    if r is not None:
+        v = r.get("steps_per_s")
+        add(
+            "N=100 hosts:2 steps/s",
+            v,
+            TARGET_STEPS_PER_S_N100_HOSTS2,
+            v is not None and v >= TARGET_STEPS_PER_S_N100_HOSTS2,
+        )
     return out
 
 
@@ -483,12 +553,20 @@ def table_text(res: dict) -> str:
             f"{_f(r.get('tdma_rebuild_ms'), '{:.1f}'):>13} {_f(r.get('tdma_over_mdma'), '{:.0f}x'):>10}"
         )
     lines.append("")
-    lines.append("distributed lockstep (lss run --no-record, closed loop)")
+    lines.append("distributed lockstep (lss run, closed loop from t = 0, 10 s simulated)")
     if not res["distributed"]:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")
+    else:
+        lines.append(
+            f"{'N':>5} {'deploy':<9} {'bag':<4} {'steps/s':>8} {'start-up s':>11} {'wall s':>7} {'bag lost':>9}"
+        )
     for r in res["distributed"]:
-        sps = "-" if r["steps_per_s"] is None else f"{r['steps_per_s']:.0f} steps/s"
-        lines.append(f"  N = {r['n']:>2} {r['deploy']:<9} {sps:>14}  {r.get('error', '')}")
+        lost = r.get("bag_lost_messages")
+        lines.append(
+            f"{r['n']:>5} {r['deploy']:<9} {'yes' if r.get('record') else 'no':<4} "
+            f"{_f(r['steps_per_s'], '{:.0f}'):>8} {_f(r.get('startup_s'), '{:.2f}'):>11} {r['wall_s']:>7.1f} "
+            f"{'-' if lost is None else lost:>9}  {r.get('error', '')}"
+        )
     lines.append("")
     lines.append("targets")
     for t in res["targets"]:
@@ -565,14 +643,18 @@ def run(args) -> int:
         "python": platform.python_version(),
     }
     t0 = time.perf_counter()
-    res["per_step"] = per_step_rows((6, 18), 200 if quick else 1000, repeats, note)
-    res["mdma_scaling"] = mdma_scaling_rows((18, 100) if quick else (18, 100, 300, 1000), repeats)
-    res["append"] = append_rows((2, 10, 18, 100) if quick else (2, 10, 18, 100, 1000), repeats, db, 1000)
-    if quick or args.no_distributed:
+    if not args.distributed_only:
+        res["per_step"] = per_step_rows((6, 18), 200 if quick else 1000, repeats, note)
+        res["mdma_scaling"] = mdma_scaling_rows((18, 100) if quick else (18, 100, 300, 1000), repeats)
+        res["append"] = append_rows((2, 10, 18, 100) if quick else (2, 10, 18, 100, 1000), repeats, db, 1000)
+    if args.distributed_only:
+        res["per_step"], res["mdma_scaling"], res["append"] = [], [], []
+        res["distributed"] = distributed_rows(database=args.database)
+    elif quick or args.no_distributed:
         res["distributed"] = []
         res["distributed_note"] = "--quick" if quick else "--no-distributed"
     else:
-        res["distributed"] = distributed_rows((6, 18), ("process", "composed"), args.database)
+        res["distributed"] = distributed_rows(database=args.database)
     res["targets"] = check_targets(res)
     res["wall_s"] = time.perf_counter() - t0
     print(table_text(res))

@@ -606,6 +606,7 @@ def run(args) -> int:
     from lss_core.database import default_database_path, open_database
     from lss_core.plan import load_plan
 
+    args.started_at = time.time()  # the start-up time reported is from here to the plant's step 0
     domain = check_options(args)
     db_path = Path(args.database) if args.database else default_database_path()
     db = open_database(db_path, create=True, readonly=True)
@@ -775,6 +776,12 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
     t_end = summary.get("t_end_s")
     # steps = integration steps taken = t_end / h (t = 0 .. t_end has steps + 1 samples), as `lss simulate`.
     summary["steps"] = None if t_end is None else round(t_end / h)
+    step0 = summary.get("step0_wall_time")
+    started = getattr(args, "started_at", None)
+    summary["startup_s"] = step0 - started if step0 and started else None
+    rate = monitor.plant.get("steps_per_s") if monitor is not None else None
+    rate = rate or (summary.get("plant_status") or {}).get("steps_per_s")  # the plant's final status
+    summary["steps_per_s"] = float(rate) if rate not in (None, "") else None
     summary["wall_time_s"] = wall
     summary["real_time_factor"] = (t_end or 0.0) / wall if wall > 0 else None
     bag_problem = None if args.no_record else bag_state(bag)
@@ -837,7 +844,11 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
             f"  peak control force {_fmt(summary.get('peak_control_force_n'), '.6g')} N, "
             f"peak |y| {_fmt(summary.get('peak_y_m'), '.6g')} m"
         )
-    _say(f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor'] or 0:.1f} -> {out}")
+    _say(
+        f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor'] or 0:.1f}, start-up to step 0 "
+        f"{_fmt(summary['startup_s'], '.2f')} s, {_fmt(summary['steps_per_s'], '.0f')} steps/s after start-up "
+        f"-> {out}"
+    )
     for line in failures:
         _say(f"  FAILED: {line}")
     if failures and not interrupted:

@@ -55,6 +55,9 @@ DEPLOYMENTS = (*defaults.DEPLOYMENTS, "none")
 #: Wall s after which a load request that got no answer is sent again (a request sent just as the
 #: host's service matched can be lost; a host answers a repeated load with the node it already has).
 LOAD_RETRY = 0.5
+#: Wall s a new topic's writer and the run's readers must have been on the graph before the first step
+#: of a stage is acknowledged: the time a reader needs to match a writer it has just discovered.
+READER_SETTLE = 0.1
 #: Wall s without a word from the plant (a step or its /diagnostics status, sent every second even
 #: while it waits) after which a running plant is taken for dead and the run ends.
 PLANT_SILENCE = 2.0
@@ -120,12 +123,19 @@ class AssemblyManagerNode(Node):
             i: self.create_client(SwitchControlLaw, ros_graph.switch_law_service(i))
             for i in range(1, len(self.plan.stages) + 1)
         }
+        self.held_acks: list[Ack] = []  # acks waiting for the readers to read a stage's new topics
+        self.stage_seen = 0  # substructures in the newest plant step
+        self.readers_have = 0  # substructures whose topics the run's readers were seen reading
+        self.held_since = time.monotonic()
+        self.readers_seen_at: float | None = None  # since when the new topics' writers and readers are seen
         self.swap_queue: list[tuple] = []  # (swap, step) waiting for the controller's service
         self.swaps_in_flight = 0
         self.swap_results: list[dict] = []
         self.children: dict[int, subprocess.Popen] = {}
         self._setup_hosts()
-        self.create_subscription(PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["plant_step"], raw=True)
+        self.create_subscription(
+            PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["lockstep_reader"], raw=True
+        )
         self.done = Future()  # completed when the run is over
         self.exit_code = 0
         self.t0_wall = time.monotonic()
@@ -164,12 +174,65 @@ class AssemblyManagerNode(Node):
                 req = message_auth.sign(self.signer, ManagerControl.Request(command="start"))
                 self.plant_client.call_async(req).add_done_callback(self._plant_started)
             elif isinstance(action, Ack):
-                out = wire.Ack(action.stamp or 0, action.step, action.finish, NO_MAC)
-                self.ack_pub.publish(wire.encode_ack(message_auth.signed(self.signer, out)))
+                self._ack(action)
             elif isinstance(action, EndRun):
                 self._end(action)
             elif isinstance(action, Log):
                 getattr(self.get_logger(), action.level)(action.text)
+
+    # -- acks, held until the run's readers read a stage's new topics ------------------------
+    def _ack(self, action: Ack) -> None:
+        """Acknowledge a step, or hold the ack while the readers the run waits for miss a new topic.
+
+        The lockstep topics latch one step (lss_ros.ros_graph): a reader that matches a new
+        substructure's topics late gets only the newest message. So the first step of a stage is
+        acknowledged (and the plant steps on) only when the recorder and ``wait_for_readers`` read
+        the new measurement and control topics, their writers are on the graph, and
+        :data:`READER_SETTLE` has passed; a control topic that does not appear within
+        ``startup_timeout`` (a controller that did not start) is given up on, with a warning.
+        """
+        self.held_acks.append(action)
+        self._release_acks()
+
+    def _release_acks(self) -> None:
+        while self.held_acks:
+            topics = self._new_topics()
+            if topics:
+                now = time.monotonic()
+                seen = all(self.count_publishers(t) for t in topics) and self._recorder_reads(topics)
+                if seen and self.readers_seen_at is None:
+                    self.readers_seen_at = now
+                settled = seen and now - self.readers_seen_at >= READER_SETTLE
+                if not seen:
+                    self.readers_seen_at = None
+                if not settled:
+                    if now - self.held_since < self.p["startup_timeout"]:
+                        return
+                    self.get_logger().warning(
+                        f"the run's readers do not read {', '.join(topics)}: their first messages may be missing"
+                    )
+            if topics:
+                self.get_logger().info(
+                    f"step {self.held_acks[0].step}: the run's readers read {', '.join(topics)} "
+                    f"(acknowledged after {time.monotonic() - self.held_since:.3f} s)"
+                )
+            self.readers_have = self.stage_seen
+            self.readers_seen_at = None
+            action = self.held_acks.pop(0)
+            out = wire.Ack(action.stamp or 0, action.step, action.finish, NO_MAC)
+            self.ack_pub.publish(wire.encode_ack(message_auth.signed(self.signer, out)))
+            self.held_since = time.monotonic()
+
+    def _new_topics(self) -> list[str]:
+        """Measurement and control topics of the substructures attached since the readers were last checked."""
+        if not (self.p["wait_for_recorder"] or self.p["wait_for_readers"]):
+            return []
+        topics = []
+        for i in range(self.readers_have + 1, self.stage_seen + 1):
+            topics.append(ros_graph.measurement_topic(i))
+            if self.plan.controller.enabled and self.p["deploy"] != "none":
+                topics.append(ros_graph.control_topic(i))
+        return topics
 
     def _append_answered(self, future) -> None:
         res = future.result()
@@ -376,6 +439,7 @@ class AssemblyManagerNode(Node):
         self._check_children()
         self._send_ready_loads()
         self._send_ready_swaps()
+        self._release_acks()
         state = self.run.state
         if state is RunState.RUNNING and self.run.types:
             # The plant publishes every measurement topic; none left means it is gone.
@@ -452,6 +516,9 @@ class AssemblyManagerNode(Node):
             return
         if msg.step == 0 and self.step0_wall is None:
             self.step0_wall = time.time()
+        if msg.stage > self.stage_seen:
+            self.stage_seen = msg.stage
+            self.held_since = time.monotonic()
         self._do(self.run.step(msg.step, msg.y, msg.u_applied, msg.stamp_ns))
 
     # -- scripted law swaps -----------------------------------------------------

@@ -160,7 +160,7 @@ class PlantNode(Node):
         self.meas_pubs: list = []
         self.controller_seen: list[bool] = []  # a writer was seen on the control topic
         self.cmd_subs: list = []
-        self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["step_ack"], raw=True)
+        self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["lockstep_reader"], raw=True)
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
         self.last_status = time.monotonic()
@@ -452,6 +452,8 @@ class PlantNode(Node):
         for i, per in sorted(self.gate.per_substructure.items()):
             values.update({f"{name}_{i}": count for name, count in sorted(per.items())})
         values["lost_controllers"] = ",".join(str(i) for i in self.gate.lost_substructures()) or "-"
+        if self.finished:
+            values["steps_per_s"] = f"{self.steps_per_second():.1f}"
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]
         arr.status = [st]
         self.diag_pub.publish(arr)

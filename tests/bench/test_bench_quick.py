@@ -37,8 +37,34 @@ def test_quick_bench_writes_every_row_group(quick_result):
     assert (out / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_lockstep_rate_is_parsed_from_the_plant_log_line():
-    from lss_cli.bench import STEPS_RE
+def test_the_bag_losses_count_what_a_bag_lacks_of_each_step(tmp_path):
+    import yaml
 
-    line = "[plant-1] [INFO] [lss.plant]: stopped at step 400 (t = 4 s), 18 substructures; 312 steps/s after start-up"
-    assert STEPS_RE.findall(line) == ["312"]
+    from lss_cli.bench import _bag_losses
+
+    counts = {"/clock": 101, "/lss/plant/step": 100, "/lss/substructure_1/measurement": 101,
+              "/lss/substructure_2/measurement": 98, "/lss/substructure_1/control": 7}  # fmt: skip
+    meta = {"rosbag2_bagfile_information": {"topics_with_message_count": [
+        {"topic_metadata": {"name": k}, "message_count": v} for k, v in counts.items()]}}  # fmt: skip
+    (tmp_path / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    assert _bag_losses(tmp_path, 2, 100) == 1 + 3
+    assert _bag_losses(tmp_path, 3, 100) == 1 + 3 + 101  # substructure 3's topic is missing altogether
+    assert _bag_losses(tmp_path / "none", 2, 100) is None
+
+
+def test_the_distributed_targets_are_checked_from_the_rows():
+    from lss_cli.bench import check_targets
+
+    rows = [
+        {"n": 18, "deploy": "composed", "record": False, "steps_per_s": 1200.0, "startup_s": 1.0},
+        {"n": 18, "deploy": "composed", "record": True, "steps_per_s": 900.0, "startup_s": 1.0, "bag_lost_messages": 0},
+        {"n": 18, "deploy": "process", "record": False, "steps_per_s": 150.0, "startup_s": 12.0},
+        {"n": 100, "deploy": "hosts:2", "record": False, "steps_per_s": 120.0, "startup_s": 3.0},
+    ]
+    res = {"per_step": [], "mdma_scaling": [], "append": [], "distributed": rows}
+    got = {t["target"]: t["holds"] for t in check_targets(res)}
+    assert got["N=18 composed steps/s"] and got["N=18 composed start-up (s)"]
+    assert not got["N=18 composed slowdown with a bag"]  # 25 % slower with a bag: over 15 %
+    assert got["N=18 composed bag lost messages"]
+    assert not got["N=18 process steps/s"] and not got["N=18 process start-up (s)"]
+    assert got["N=100 hosts:2 steps/s"]

@@ -148,6 +148,7 @@ class FakeMonitor:
         self.ever_lost = set(self.lost_events)
         self.t = t
         self.stage = stage
+        self.plant = {}  # the plant's last diagnostics values
 
     def counters(self):
         return dict(self._counters)

@@ -75,3 +75,15 @@ def test_an_inconsistent_assembly_state_is_refused(stage, subs, why):
     assert why in s.state_problem(stage, subs)
     assert s.on_state(stage, subs) == ([], [])
     assert s.stage == 3 and s.neighbours == [1, 3]
+
+
+def test_the_mac_is_hmac_sha256_of_the_canonical_encoding():
+    """The precomputed HMAC states give what the standard library's HMAC gives (RFC 2104)."""
+    import hashlib
+    import hmac
+
+    key = RunKey.generate()
+    raw = bytes.fromhex(key._key.hex())
+    for fields in [(3, 120, 5.0, "pd_consensus"), (0, 0, -0.0, ""), (2**40, 7, 1e300, "x" * 200)]:
+        expected = hmac.new(raw, canonical("command", fields), hashlib.sha256).digest()[:MAC_BYTES]
+        assert key.mac("command", *fields) == expected

@@ -200,7 +200,7 @@ def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
 
     proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"))
     _wait_for_steps(domain)
-    os.kill(_pid_of(r"sim_node.plant_node import main|bin/plant ", domain), signal.SIGKILL)
+    os.kill(_pid_of(r"sim_node.plant_node import main|/plant ", domain), signal.SIGKILL)
     killed, killed_wall = time.monotonic(), time.time()
     _text, _ = proc.communicate(timeout=120)
     ended = time.monotonic() - killed

@@ -8,7 +8,7 @@ from collector import Collector
 from conftest import node_cmd, ros_env, write_params
 from waiting import wait_for_exit
 
-from lss_cli.run_config import controller_parameters_for, manager_parameters, plant_parameters
+from lss_cli.run_config import manager_parameters, plant_parameters
 from lss_core.database import open_database
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
@@ -36,9 +36,12 @@ def _start(tmp_path, domain, processes, isolated_db, t_end, swaps, deploy="proce
         {
             "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file), database=str(isolated_db), deploy=deploy, summary=str(tmp_path / "summary.json")
+                str(plan_file),
+                database=str(isolated_db),
+                deploy=deploy,
+                summary=str(tmp_path / "summary.json"),
+                wait_for_readers="/test_collector",  # the lockstep topics latch one step: see the run from step 0
             ),
-            "/lss/controller_container": controller_parameters_for(plan),
         },
     )
     env = ros_env(domain, LSS_DATABASE=isolated_db)
@@ -56,7 +59,7 @@ def _start(tmp_path, domain, processes, isolated_db, t_end, swaps, deploy="proce
     return plan, db, collector, procs, env
 
 
-def _wait(procs, log, timeout=120):
+def _wait(procs, log, timeout=180):
     """The exit codes of the run's processes, once they have all exited."""
     return wait_for_exit(procs, timeout, "the run's exit", detail=log.read_text)
 
@@ -91,7 +94,7 @@ def test_scripted_swaps_reproduce_the_offline_loop_with_the_same_swaps(tmp_path,
 def test_live_switch_strict_unknown_law_changes_nothing_and_a_real_switch_takes_effect(
     tmp_path, domain, processes, isolated_db
 ):
-    _plan, _db, col, procs, env = _start(tmp_path, domain, processes, isolated_db, 60.0, "")
+    _plan, _db, col, procs, env = _start(tmp_path, domain, processes, isolated_db, 150.0, "")
     lss = [sys.executable, "-m", "lss_cli.main", "controller"]
     try:
         col.wait_for(lambda: col.has_command_from(2), 60, "a command from controller 2")

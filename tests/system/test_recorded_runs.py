@@ -92,7 +92,7 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_reads_after_reindex(tmp_pat
     )
     try:
         _wait_for_steps(domain, 1500)
-        os.kill(_pid_of(r"sim_node.recorder_node import main|bin/recorder ", domain), signal.SIGKILL)
+        os.kill(_pid_of(r"sim_node.recorder_node import main|/recorder ", domain), signal.SIGKILL)
         proc.wait(240)
     finally:
         if proc.poll() is None:
