@@ -117,6 +117,8 @@ class ControllerNode(Node):
         #: Messages refused because their MAC is not the run's (a peer on the domain, not the run's plant/manager).
         self.rejected_unauthenticated = 0
         self.sync = StepSynchroniser(self.index, int(self.p["last_substructure"]))
+        #: Set by a composed container (lss_ros.intra_process): each command also goes straight to the plant.
+        self.local = None
         self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
@@ -199,7 +201,10 @@ class ControllerNode(Node):
                 self.get_logger().info(f"law {law.name} in effect from step {inputs.step}")
             u = float(law.compute(inputs.own, list(inputs.neighbours), inputs.position))
             cmd = wire.Command(inputs.stamp, self.index, inputs.step, u, law.name, NO_MAC)
-            self.pub.publish(wire.encode_command(message_auth.signed(self.signer, cmd)))
+            data = wire.encode_command(message_auth.signed(self.signer, cmd))
+            self.pub.publish(data)
+            if self.local is not None:
+                self.local.command(self.index, data)
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).

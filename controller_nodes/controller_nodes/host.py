@@ -9,7 +9,8 @@ composition_interfaces' LoadNode/UnloadNode/ListNodes:
 
 - ``~/load_controller`` (lss_msgs/srv/LoadController): node name,
   namespace and parameters (``substructure`` required); signed with the
-  run's key. The node exists when the host answers.
+  run's key. The host answers at once and creates the node between two
+  executor spins (within 0.2 s; never inside a callback).
 - ``~/unload_controller`` (lss_msgs/srv/UnloadController): by the
   ``unique_id`` the load returned; signed.
 - ``~/list_controllers`` (lss_msgs/srv/ListControllers).
@@ -69,11 +70,15 @@ class ControllerHost(Node):
         self.executor_ref = executor
         self.signer = message_auth.node_signer()
         self.hosted: dict[int, tuple[int, ControllerNode]] = {}  # substructure -> (unique id, node)
+        self.to_create: list = []  # loads answered, their nodes created by poll()
         self._ids = itertools.count(1)
         self.topic_subs: dict[int, object] = {}
         #: Newest authentic measurement of each topic read: handed to a controller loaded later.
         self.latest: dict[int, wire.Measurement] = {}
         self.rejected_unauthenticated = 0
+        #: In the composed deployment, the plant of this process (lss_ros.intra_process): measurements come from
+        #: it directly and commands go to it directly; the topics are not read over DDS here.
+        self.local = None
         self.done = Future()
         self.create_service(LoadController, "~/load_controller", self._on_load)
         self.create_service(UnloadController, "~/unload_controller", self._on_unload)
@@ -109,6 +114,11 @@ class ControllerHost(Node):
             return response
         namespace = request.node_namespace or ros_graph.NAMESPACE
         name = request.node_name or ros_graph.controller_node_name(index)
+        queued = next((t for t in self.to_create if t[0] == index), None)
+        if queued is not None:  # a repeated request before the node is created
+            response.success, response.unique_id = True, queued[1]
+            response.full_node_name = f"{queued[3].rstrip('/')}/{queued[2]}"
+            return response
         if index in self.hosted:
             # A repeated request (the manager re-sends one whose answer it did not get) loads nothing new.
             uid, node = self.hosted[index]
@@ -118,31 +128,40 @@ class ControllerHost(Node):
             else:
                 response.error_message = f"controller {index} is already loaded as {node.get_fully_qualified_name()}"
             return response
-        try:
-            node = ControllerNode(name, subscribe_measurements=False, namespace=namespace, parameter_overrides=params)
-        except Exception as exc:  # a parameter out of range, an unknown law: the node says which
-            response.error_message = str(exc)
-            return response
         uid = next(self._ids)
-        self.hosted[index] = (uid, node)
-        for j in node.reads:
-            if j not in self.topic_subs:
-                self.topic_subs[j] = self.create_subscription(
-                    SubstructureMeasurement,
-                    ros_graph.measurement_topic(j),
-                    lambda data, j=j: self._dispatch(j, data),
-                    ros_graph.qos_profiles()["lockstep_reader"],
-                    raw=True,
-                )
-        if self.executor_ref is not None:
-            self.executor_ref.add_node(node)
-        for j in node.reads:
-            if j in self.latest:
-                node.on_measurement(j, self.latest[j], checked=True)
+        self.to_create.append((index, uid, name, namespace, params))
         response.success, response.unique_id = True, uid
-        response.full_node_name = node.get_fully_qualified_name()
-        self.get_logger().info(f"loaded {response.full_node_name} (id {uid})")
+        response.full_node_name = f"{namespace.rstrip('/')}/{name}"
         return response
+
+    def poll(self) -> None:
+        """Create the controllers loaded since the last poll (between spins, never inside a callback)."""
+        while self.to_create:
+            index, uid, name, namespace, params = self.to_create.pop(0)
+            try:
+                node = ControllerNode(
+                    name, subscribe_measurements=False, namespace=namespace, parameter_overrides=params
+                )
+            except Exception as exc:  # a parameter out of range, an unknown law: the node says which
+                self.get_logger().error(f"controller {index} could not be created: {exc}")
+                continue
+            self.hosted[index] = (uid, node)
+            node.local = self.local
+            for j in node.reads if self.local is None else ():
+                if j not in self.topic_subs:
+                    self.topic_subs[j] = self.create_subscription(
+                        SubstructureMeasurement,
+                        ros_graph.measurement_topic(j),
+                        lambda data, j=j: self._dispatch(j, data),
+                        ros_graph.qos_profiles()["lockstep_reader"],
+                        raw=True,
+                    )
+            if self.executor_ref is not None:
+                self.executor_ref.add_node(node)
+            for j in node.reads:
+                if j in self.latest:
+                    node.on_measurement(j, self.latest[j], checked=True)
+            self.get_logger().info(f"loaded {node.get_fully_qualified_name()} (id {uid})")
 
     def _on_unload(self, request, response):
         response.success = False
@@ -164,8 +183,15 @@ class ControllerHost(Node):
             response.substructures.append(i)
         return response
 
+    def use_local_plant(self, local) -> None:
+        """Take the measurements of the plant in this process from ``local`` (lss_ros.intra_process)."""
+        self.local = local
+        local.measurement_reader = lambda j, data: self._dispatch(j, data, local=True)
+
     def _unload(self, index: int) -> None:
         uid, node = self.hosted.pop(index)
+        if self.local is not None and self.local.controller_unloaded is not None:
+            self.local.controller_unloaded(index)
         if self.executor_ref is not None:
             self.executor_ref.remove_node(node)
         name = node.get_fully_qualified_name()
@@ -173,11 +199,14 @@ class ControllerHost(Node):
         self.get_logger().info(f"unloaded {name} (id {uid})")
 
     # -- the lockstep path ------------------------------------------------------------------
-    def _dispatch(self, j: int, data: bytes) -> None:
-        """Topic j's measurement to the hosted controllers that read it: decoded and checked once, here."""
+    def _dispatch(self, j: int, data: bytes, local: bool = False) -> None:
+        """Topic j's measurement to the hosted controllers that read it: decoded and checked once, here.
+
+        ``local``: from the plant of this process (composed), which needs no MAC check.
+        """
         try:
             m = wire.decode_measurement(data)
-            authentic = m.substructure == j and message_auth.wire_authentic(self.signer, m)
+            authentic = m.substructure == j and (local or message_auth.wire_authentic(self.signer, m))
         except wire.DecodeError:
             authentic = False
         if not authentic:

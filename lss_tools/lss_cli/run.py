@@ -653,7 +653,7 @@ def run(args) -> int:
         ),
     }
     if args.deploy[0] == "hosts":
-        params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["hosts"] = args.deploy[1]
+        params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["hosts"] = args.deploy[1]  # the K of hosts:K
     params_file = out / "params.yaml"
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)

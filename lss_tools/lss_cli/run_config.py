@@ -75,12 +75,14 @@ def manager_parameters(
     controller_log_dir: str = "",
     wait_for_recorder: bool = False,
     wait_for_readers: str = "",
+    hosts: int = defaults.HOSTS,
 ) -> dict:
-    """Parameters of ``/lss/assembly_manager``."""
+    """Parameters of ``/lss/assembly_manager`` (``hosts``: K of ``deploy: hosts``)."""
     return {
         "plan": str(plan_ref),
         "database": str(database),
         "deploy": deploy,
+        "hosts": int(hosts),
         "summary": str(summary),
         "respawn": bool(respawn),
         "controller_log_dir": str(controller_log_dir),

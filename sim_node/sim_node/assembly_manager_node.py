@@ -312,9 +312,15 @@ class AssemblyManagerNode(Node):
                 self.host_of.update(dict.fromkeys(range(lo, hi + 1), h))
         for h, name in self.host_names.items():
             self.load_clients[h] = self.create_client(LoadController, ros_graph.load_controller_service(name))
-        if self.plan.controller.enabled:
-            for h in self.host_ranges:
-                self._start_host(h)
+        self.hosts_to_start = sorted(self.host_ranges) if self.plan.controller.enabled else []
+        self._start_next_host()
+
+    def _start_next_host(self) -> None:
+        """Start the hosts one after the other, each once the previous one serves: processes that start at
+        the same instant were seen to miss one another's discovery for seconds (a test's reader then got no
+        message from some writers of a short run)."""
+        if self.hosts_to_start and all(self.load_clients[h].service_is_ready() for h in self.host_procs):
+            self._start_host(self.hosts_to_start.pop(0))
 
     def _start_host(self, h: int) -> None:
         command = [
@@ -437,6 +443,7 @@ class AssemblyManagerNode(Node):
     # -- the run ------------------------------------------------------------------------
     def _tick(self) -> None:
         self._check_children()
+        self._start_next_host()
         self._send_ready_loads()
         self._send_ready_swaps()
         self._release_acks()

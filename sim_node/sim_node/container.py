@@ -4,7 +4,9 @@ The fastest deployment (``lss run --deploy composed``): one EventsExecutor
 spins the plant, the manager (with ``deploy: composed``, so it starts no
 processes) and a :class:`ControllerHost` named ``/lss/controller_container``,
 into which the manager loads one controller node per attached substructure
-(``load_controller``, as in the hosts deployment). Node names, topics, services and parameters are
+(``load_controller``, as in the hosts deployment). The plant hands its
+measurements to the container and takes the commands from it in-process
+(:mod:`lss_ros.intra_process`); every message is also on its topic. Node names, topics, services and parameters are
 those of the multi-process deployment, so a parameters file serves both.
 """
 
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 from controller_nodes.host import ControllerHost
 from lss_ros import ros_graph
+from lss_ros.intra_process import LocalDelivery
 from lss_ros.node_runtime import run_node
 from sim_node.assembly_manager_node import AssemblyManagerNode
 from sim_node.plant_node import PlantNode
@@ -24,6 +27,11 @@ class RunComposition:
         self.plant = PlantNode()
         self.manager = AssemblyManagerNode()
         self.controllers = ControllerHost(executor, node_name=ros_graph.CONTROLLER_CONTAINER_NODE)
+        # Plant and controllers of this process exchange the lockstep messages directly (lss_ros.intra_process);
+        # the topics still carry every message for every other reader.
+        self.local = LocalDelivery()
+        self.plant.use_local_controllers(self.local)
+        self.controllers.use_local_plant(self.local)
         self.nodes = [self.plant, self.manager, self.controllers]
         self.done = self.manager.done
 
@@ -31,6 +39,7 @@ class RunComposition:
         return self.manager.get_logger()
 
     def poll(self) -> None:
+        self.controllers.poll()
         if self.plant.done.done() and not self.manager.done.done() and self.plant.exit_code:
             self.manager.done.set_result(self.plant.exit_code)
 

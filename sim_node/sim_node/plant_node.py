@@ -157,6 +157,9 @@ class PlantNode(Node):
             if self.viz_every
             else None
         )
+        #: In the composed deployment, the controllers of this process (lss_ros.intra_process): the plant hands
+        #: them its measurements and takes their commands directly, and reads no control topic over DDS.
+        self.local = None
         self.meas_pubs: list = []
         self.controller_seen: list[bool] = []  # a writer was seen on the control topic
         self.cmd_subs: list = []
@@ -275,16 +278,28 @@ class PlantNode(Node):
         self.meas_pubs.append(
             self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"])
         )
-        # Raw CDR, decoded by hand: a flood of foreign messages costs a few microseconds each (lss_ros.cdr).
-        self.cmd_subs.append(
-            self.create_subscription(
-                ControlCommand,
-                ros_graph.control_topic(i),
-                lambda data, i=i: self._on_command(i, data),
-                self._qos["control_reader"],
-                raw=True,
-            )
+        self.cmd_subs.append(None if self.local is not None else self._command_subscription(i))
+
+    def _command_subscription(self, i: int):
+        # Raw CDR, decoded by hand: a flood of foreign messages costs a few microseconds each (lss_ros.wire).
+        return self.create_subscription(
+            ControlCommand,
+            ros_graph.control_topic(i),
+            lambda data, i=i: self._on_command(i, data),
+            self._qos["control_reader"],
+            raw=True,
         )
+
+    def use_local_controllers(self, local) -> None:
+        """Take the commands of the controllers in this process from ``local`` (lss_ros.intra_process)."""
+        self.local = local
+        local.command_reader = lambda i, data: self._on_command(i, data, local=True)
+        local.controller_unloaded = self._controller_unloaded
+
+    def _controller_unloaded(self, i: int) -> None:
+        """Controller i left this process: from now on its commands come over DDS (another node may answer)."""
+        if not self.finished and 1 <= i <= len(self.cmd_subs) and self.cmd_subs[i - 1] is None:
+            self.cmd_subs[i - 1] = self._command_subscription(i)
 
     def _forces(self, u: np.ndarray) -> np.ndarray:
         """Frame forces (n, 2) of step k: the disturbance, and -U on the actuator frames."""
@@ -311,23 +326,30 @@ class PlantNode(Node):
         u_applied = self.gate.u_last.tolist() if k else [0.0] * n
         step = wire.PlantStep(stamp_ns, k, n, tuple(y), tuple(ydot), tuple(tip_z), tuple(u_applied), NO_MAC)
         self.step_pub.publish(wire.encode_plant_step(message_auth.signed(self.signer, step)))
-        signer, encode, pubs = self.signer, wire.encode_measurement, self.meas_pubs
+        signer, encode, pubs, local = self.signer, wire.encode_measurement, self.meas_pubs, self.local
         for i in range(n):
             m = wire.Measurement(stamp_ns, n, i + 1, k, y[i], ydot[i], tip_z[i], tip_zdot[i], NO_MAC)
-            pubs[i].publish(encode(message_auth.signed(signer, m)))
-        if self.viz_every and k % self.viz_every == 0:
+            data = encode(message_auth.signed(signer, m))
+            pubs[i].publish(data)
+            if local is not None:
+                local.measurement(i + 1, data)
+        if self.viz_every and k % self.viz_every == 0 and self.viz_pub.get_subscription_count():
+            # Nobody reading the live view (no RViz, no recorder): the markers are not built at all.
             # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
             self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], self._stamp()))
+        if local is not None:
+            local.drain()  # the controllers of this process answer; the last command may complete the step
         self._try_advance()
 
-    def _on_command(self, i: int, data: bytes) -> None:
+    def _on_command(self, i: int, data: bytes, local: bool = False) -> None:
+        """Controller i's serialized command: from its control topic, or (``local``) from this process."""
         now = time.monotonic()
         try:
             cmd = wire.decode_command(data)
         except wire.DecodeError:
             self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
             return
-        authentic = message_auth.wire_authentic(self.signer, cmd)
+        authentic = local or message_auth.wire_authentic(self.signer, cmd)
         verdict, recovered = self.gate.offer_command(i, cmd.substructure, cmd.step, cmd.u, authentic, now)
         if recovered:
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
@@ -395,7 +417,7 @@ class PlantNode(Node):
     def _notice_departed_controllers(self) -> None:
         """A controller that was on its topic and left before its first answer gets the command timeout."""
         for idx, sub in enumerate(self.cmd_subs):
-            if self.gate.answered_once[idx] or self.gate.gone[idx]:
+            if sub is None or self.gate.answered_once[idx] or self.gate.gone[idx]:
                 continue
             writers = sub.get_publisher_count()
             if writers:

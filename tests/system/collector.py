@@ -185,7 +185,8 @@ class Collector:
                 return (
                     f"missing measurements {meas}, commands {cmds}; newest step measured {self.newest}, "
                     f"{len(self.measurements)} measurements, {len(self.commands)} commands; "
-                    f"plant statuses {self.plant_statuses()[-3:]}"
+                    f"plant statuses {self.plant_statuses()[-3:]}; {self.foreign} refused as foreign, "
+                    f"callback errors {self.errors[:3]}"
                 )
 
         wait_for(self.changed, arrived, timeout, " and ".join(parts), detail=missing)

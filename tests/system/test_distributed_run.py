@@ -68,7 +68,7 @@ def _assert_equal_to_offline(offline, col, rtol=1e-9):
             assert law == "pd_consensus"
 
 
-@pytest.mark.parametrize("deploy", ["process", "composed"])
+@pytest.mark.parametrize("deploy", ["process", "composed", "hosts"])
 def test_distributed_c5_equals_the_offline_closed_loop(tmp_path, domain, processes, isolated_db, deploy):
     _plan, offline, col, summary = _run(tmp_path, domain, processes, C5_SHORT, deploy, isolated_db)
     assert len(col.measurements) == offline.y.size and len(col.commands) == offline.u.size
@@ -78,7 +78,7 @@ def test_distributed_c5_equals_the_offline_closed_loop(tmp_path, domain, process
     assert abs(summary["peak_control_force_n"] - np.abs(offline.u).max()) <= 1e-9
 
 
-@pytest.mark.parametrize("deploy", ["process", "composed"])
+@pytest.mark.parametrize("deploy", ["process", "composed", "hosts"])
 def test_a_substructure_appended_mid_run_gets_its_controller_and_neighbours(
     tmp_path, domain, processes, isolated_db, deploy
 ):

@@ -118,6 +118,25 @@ def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, is
     print(f"longest wait for a step: {gaps.max():.2f} s; steps held by the policy: {len(missing)}")
 
 
+def test_a_killed_controller_host_loses_its_controllers_and_is_restarted(tmp_path, domain, isolated_db):
+    """hosts:2 over c5 (1-3 and 4-5): SIGKILL of host 1 is a dead controller for 1, 2 and 3."""
+    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="true"), "--deploy", "hosts:2")
+    _wait_for_steps(domain)
+    os.kill(_pid_of(r"__node:=controller_host_1 ", domain), signal.SIGKILL)
+    text, _ = proc.communicate(timeout=240)
+    summary = json.loads((out / "summary.json").read_text())
+    assert proc.returncode == (0 if summary["clean"] else 1), text
+    log = (out / "launch.log").read_text()
+    assert "controller host 1 exited with code -9: controllers 1-3 lost" in log, log
+    assert log.count("started controller host 1 ") == 2 and log.count("started controller host 2 ") == 1
+    assert summary["steps"] == 2000
+    cmds, _steps = _bag(out)
+    for i in (1, 2, 3):  # loaded again into the new host, they answer to the end
+        assert max(cmds[i]) == 2000, i
+    for i in (4, 5):  # host 2 never stopped: every step
+        assert set(range(2001)) <= set(cmds[i]), i
+
+
 def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, domain, processes, isolated_db):
     import rclpy
     from lss_msgs.msg import ControlCommand

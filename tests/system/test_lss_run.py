@@ -185,6 +185,8 @@ def test_free_running_plant_is_paced_by_the_wall_clock(tmp_path, domain, isolate
     assert summary["t_end_s"] >= 2.0
     # 2 s of simulated time at a real-time factor of 2: at least 1 s of wall time once running.
     assert time.monotonic() - t0 >= 1.0
+    # The plant's rate is the pace asked for (RTF / h = 200 steps/s), not the 0 it once logged.
+    assert 100.0 <= summary["steps_per_s"] <= 250.0, summary["steps_per_s"]
 
 
 def test_every_process_of_a_run_stays_on_loopback(tmp_path, domain, isolated_db):

@@ -1,0 +1,66 @@
+"""In-process delivery of the lockstep messages between nodes of one process (the composed deployment).
+
+rclcpp delivers a message between publisher and subscription of one process
+without the middleware ("intra-process communication"); rclpy has no such
+path, and a delivery through Fast DDS and the executor costs about 8 µs of
+this process's one thread, 36 of them a step at N = 18. The composed
+deployment (plant, manager and every controller in one process) therefore
+hands the plant's measurements to the controller container and the
+controllers' commands to the plant directly, through a :class:`LocalDelivery`
+the composition owns. Every message is still published on its topic for
+every other reader (the recorder, ``ros2 topic echo``), byte for byte the
+same; only the readers in this process skip DDS, and they do not subscribe
+to those topics at all (so they do not get each message twice).
+
+Deliveries are queued and run in order by :meth:`LocalDelivery.drain`, never
+inside the publishing call: a command that completes a step would otherwise
+advance the plant from inside its own publishing loop, one stack frame
+deeper every step.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+
+
+class LocalDelivery:
+    """Readers in this process of the measurement and control topics, and a queue of messages for them.
+
+    ``measurement_reader(j, data)`` and ``command_reader(i, data)`` get the
+    serialized message (``bytes``, as a raw subscription would).
+    """
+
+    def __init__(self) -> None:
+        self.measurement_reader: Callable[[int, bytes], None] | None = None
+        self.command_reader: Callable[[int, bytes], None] | None = None
+        #: Called with i when controller i leaves this process (unloaded): its topic is then read over DDS.
+        self.controller_unloaded: Callable[[int], None] | None = None
+        self._queue: deque = deque()
+        self._draining = False
+        self.delivered = 0
+
+    def measurement(self, j: int, data: bytes) -> None:
+        """Queue topic j's measurement for the readers here; the publisher drains after its last one."""
+        if self.measurement_reader is not None:
+            self._queue.append((self.measurement_reader, j, data))
+
+    def command(self, i: int, data: bytes) -> None:
+        """Deliver controller i's command to the plant (queued behind what is being delivered)."""
+        if self.command_reader is not None:
+            self._queue.append((self.command_reader, i, data))
+            self.drain()
+
+    def drain(self) -> None:
+        """Run the queued deliveries (and those they queue) in order; a no-op when already draining."""
+        if self._draining:
+            return
+        self._draining = True
+        try:
+            queue = self._queue
+            while queue:
+                reader, index, data = queue.popleft()
+                self.delivered += 1
+                reader(index, data)
+        finally:
+            self._draining = False
