@@ -781,7 +781,7 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
     summary["startup_s"] = step0 - started if step0 and started else None
     rate = monitor.plant.get("steps_per_s") if monitor is not None else None
     rate = rate or (summary.get("plant_status") or {}).get("steps_per_s")  # the plant's final status
-    summary["steps_per_s"] = float(rate) if rate not in (None, "") else None
+    summary["steps_per_s"] = float(rate) if rate not in (None, "") and float(rate) > 0 else None
     summary["wall_time_s"] = wall
     summary["real_time_factor"] = (t_end or 0.0) / wall if wall > 0 else None
     bag_problem = None if args.no_record else bag_state(bag)

@@ -474,8 +474,7 @@ class PlantNode(Node):
         for i, per in sorted(self.gate.per_substructure.items()):
             values.update({f"{name}_{i}": count for name, count in sorted(per.items())})
         values["lost_controllers"] = ",".join(str(i) for i in self.gate.lost_substructures()) or "-"
-        if self.finished:
-            values["steps_per_s"] = f"{self.steps_per_second():.1f}"
+        values["steps_per_s"] = f"{self.steps_per_second():.1f}"  # so far (a ms at 10^5 steps, once a second)
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]
         arr.status = [st]
         self.diag_pub.publish(arr)
