@@ -6,6 +6,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+# The project's Fast DDS profile (faster discovery announcements), as lss run sets it for its processes.
+from lss_core.config_paths import dds_profile_environment
+
+os.environ.update(dds_profile_environment())
 
 import pytest
 

@@ -46,3 +46,20 @@ def config_dir() -> Path:
 
 def plans_dir() -> Path:
     return config_dir() / "plans"
+
+
+#: Environment variables that name a Fast DDS XML profile file (Fast DDS 2.x reads the first).
+DDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def dds_profile_environment(environ=None) -> dict[str, str]:
+    """``{FASTRTPS_DEFAULT_PROFILES_FILE: <config>/fastdds_profile.xml}`` unless a profile file is already set.
+
+    The project's profile shortens Fast DDS discovery announcements (see the file); a user's own
+    profile file always wins. Empty when the file is not installed.
+    """
+    environ = os.environ if environ is None else environ
+    if any(environ.get(v) for v in DDS_PROFILE_VARIABLES):
+        return {}
+    profile = config_dir() / "fastdds_profile.xml"
+    return {DDS_PROFILE_VARIABLES[0]: str(profile)} if profile.is_file() else {}

@@ -661,6 +661,9 @@ def run(args) -> int:
     # The run's key authenticates every message that can change its physics (lss_core.auth); it goes
     # to the processes through the environment and a file only the user can read, never over DDS.
     key_file = RunKey.generate().write(out / "run.key")
+    from lss_core.config_paths import dds_profile_environment
+
+    os.environ.update(dds_profile_environment())  # this process's monitor too, before its rclpy.init
     env = {
         **os.environ,
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",

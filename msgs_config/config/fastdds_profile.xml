@@ -1,0 +1,25 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  The Fast DDS participant profile of every process lss run (and the test suite) starts, through
+  FASTRTPS_DEFAULT_PROFILES_FILE unless the user sets a profile file of their own.
+
+  It changes discovery timing only: a participant announces itself every 0.5 s (Fast DDS: 3 s) and
+  ten times at 0.1 s when it starts (Fast DDS: five). A participant that missed the burst of another
+  that started at the same instant otherwise found it only at the next 3 s announcement: measured
+  with lss run (hosts:2, N = 18, recording), start-up to step 0 was 4.4-4.8 s without this file and
+  1.6-1.9 s with it. The lease (20 s) is Fast DDS's default. Transports and the discovery range are
+  left to rmw_fastrtps (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST still applies).
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="lss_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>20</sec></leaseDuration>
+          <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          <initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>100000000</nanosec></period></initialAnnouncements>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
