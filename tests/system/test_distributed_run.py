@@ -168,3 +168,21 @@ def test_a_plan_with_another_law_and_parameters_runs_distributed_as_offline(tmp_
         for i in range(n):
             u, law = col.commands[(k, i + 1)]
             assert law == "dvf" and abs(u - offline.u[k, i]) <= 1e-9 * np.abs(offline.u).max()
+
+
+W6_SHORT = """
+plan:
+  name: w6short
+  sequence: solar_wing6
+  t_end: 0.5
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+
+def test_a_solar_wing_of_six_panels_runs_on_two_hosts_as_offline(tmp_path, domain, processes, isolated_db):
+    """Panels (plate substructures, Eq. 1 joints, Eq. 4 root) through the same graph: equal to the offline loop."""
+    _plan, offline, col, summary = _run(tmp_path, domain, processes, W6_SHORT, "hosts", isolated_db)
+    assert summary["stages"] == 6
+    _assert_equal_to_offline(offline, col)
