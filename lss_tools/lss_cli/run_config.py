@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 from lss_core import defaults
-from lss_core.control.registry import law_params_text
 from lss_core.errors import InputError
 from lss_core.plan import Plan
 
@@ -88,13 +87,4 @@ def manager_parameters(
         "controller_log_dir": str(controller_log_dir),
         "wait_for_recorder": bool(wait_for_recorder),
         "wait_for_readers": str(wait_for_readers),
-    }
-
-
-def controller_parameters_for(plan: Plan) -> dict:
-    """Parameters shared by every controller (law and gain overrides of the plan)."""
-    return {
-        "law": plan.controller.law,
-        "law_params": law_params_text(plan.controller.params),
-        "last_substructure": len(plan.stages),
     }
