@@ -3,10 +3,21 @@
 It reads substructure 3's measurement topic and forges what the run must refuse:
 commands for the current step (u = 5 N and 1e300 N, at RATE messages per second
 for SECONDS), an assembly state, an ack that finishes the run, and service calls
-that stop the plant, append a substructure and switch controller 3's law. It
-prints one JSON line: the messages sent, the rate reached and each service's answer.
+that stop the plant, append a substructure and switch controller 3's law.
 
-    python rogue_peer.py DOMAIN SECONDS RATE
+Then a counted burst: the flood's writer (KEEP_LAST, which drops what the
+readers do not take in time) is gone, and BURST forged commands go out on a
+KEEP_ALL writer that drops nothing (it waits for its readers), so every one of
+them reaches the plant. The plant's ``rejected_unauthenticated_3`` (on
+/diagnostics) is read before the burst, once the plant has drained the flood
+(two reports in a row with the same count), and again after: it must rise by
+exactly BURST.
+
+It prints one JSON line: the messages sent, the rate reached, each service's
+answer, the steps seen when the flood and the burst ended, and the plant's
+count before and after the burst.
+
+    python rogue_peer.py DOMAIN SECONDS RATE BURST
 """
 
 import json
@@ -14,17 +25,24 @@ import sys
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from lss_msgs.msg import AssemblyState, ControlCommand, StepAck, SubstructureInfo, SubstructureMeasurement
 from lss_msgs.srv import AppendSubstructure, ManagerControl, SwitchControlLaw
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 
 from lss_ros import ros_graph
 
+#: The step the run is at when the attack starts.
+FLOOD_FROM_STEP = 100
+
 
 def main() -> int:
-    domain, seconds, rate = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
+    domain, seconds, rate, burst = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("rogue", context=ctx)
@@ -39,6 +57,15 @@ def main() -> int:
         lambda m: latest.__setitem__(0, max(latest[0], m.step)),
         qos["measurement"],
     )
+    counts = []  # the plant's rejected_unauthenticated_3, one per status report
+
+    def on_diagnostics(arr):
+        for st in arr.status:
+            if st.name == "/lss/plant":
+                values = {kv.key: kv.value for kv in st.values}
+                counts.append(int(values.get("rejected_unauthenticated_3", 0)))
+
+    node.create_subscription(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, on_diagnostics, qos["diagnostics"])
     clients = {
         "stop": (
             node.create_client(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE),
@@ -56,7 +83,10 @@ def main() -> int:
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     deadline = time.monotonic() + 60
-    while latest[0] < 0 and time.monotonic() < deadline:  # the run's first step is out
+    # The attacker arrives while the run goes on: every controller has answered (the loop is at step
+    # 100). A flood while the run's own participants are still discovering each other is another
+    # matter (README, "What the system guarantees"): DDS discovery is not protected.
+    while latest[0] < FLOOD_FROM_STEP and time.monotonic() < deadline:
         ex.spin_once(timeout_sec=0.05)
     answers = {}
     for name, (client, request) in clients.items():
@@ -90,7 +120,52 @@ def main() -> int:
         if ahead > 0:
             time.sleep(ahead)  # pacing the attacker, not waiting on the system under test
     elapsed = time.monotonic() - start
-    print(json.dumps({"sent": sent, "rate": sent / elapsed, "answers": answers}), flush=True)
+    flood_end_step = latest[0]
+    node.destroy_publisher(commands)
+    node.destroy_publisher(acks)
+
+    def spin_until(done, timeout):
+        end = time.monotonic() + timeout
+        while not done() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        return done()
+
+    # Drained: two status reports in a row with the same count (the plant reports once a second).
+    start_reports = len(counts)
+    spin_until(lambda: len(counts) >= start_reports + 2 and counts[-1] == counts[-2], 30)
+    before = counts[-1] if counts else None
+    keep_all = QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    burst_pub = node.create_publisher(ControlCommand, ros_graph.control_topic(3), keep_all)
+    spin_until(lambda: burst_pub.get_subscription_count() > 0, 10)
+    spin_until(lambda: False, 0.5)  # matched on both sides before the first sample
+    forged = serialize_message(ControlCommand(substructure=3, step=max(latest[0], 0), u=5.0, law="pd_consensus"))
+    published = 0
+    while published < burst:
+        try:
+            burst_pub.publish(forged)
+            published += 1
+        except RCLError:  # the KEEP_ALL history is full: the readers are behind, wait for them
+            ex.spin_once(timeout_sec=0.01)
+    acked = burst_pub.wait_for_all_acked(Duration(seconds=30))
+    spin_until(lambda: before is not None and counts and counts[-1] >= before + burst, 30)
+    after_reports = len(counts)
+    spin_until(lambda: len(counts) >= after_reports + 1, 5)  # one more report: nothing counted twice
+    report = {
+        "sent": sent,
+        "rate": sent / elapsed,
+        "answers": answers,
+        "flood_end_step": flood_end_step,
+        "burst": burst,
+        "burst_acked": bool(acked),
+        "burst_end_step": latest[0],
+        "counted_before": before,
+        "counted_after": counts[-1] if counts else None,
+    }
+    print(json.dumps(report), flush=True)
     node.destroy_node()
     ctx.try_shutdown()
     return 0

@@ -26,13 +26,15 @@ C5_FLOODED = """
 plan:
   name: c5short
   sequence: c5
-  t_end: 5.0
+  t_end: 40.0
   loads:
     - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
   controller: {enabled: true, law: pd_consensus}
 """
 
 ROGUE = Path(__file__).with_name("rogue_peer.py")
+#: Forged commands the rogue sends after the flood on a writer that drops none of them.
+BURST = 2000
 
 
 def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_offline_loop(
@@ -44,7 +46,7 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
         rogue_env = ros_env(domain)
         rogue_env.pop(KEY_FILE_ENV, None)
         rogue = subprocess.run(
-            [sys.executable, str(ROGUE), str(domain), "3.0", "10000"],
+            [sys.executable, str(ROGUE), str(domain), "3.0", "10000", str(BURST)],
             env=rogue_env,
             capture_output=True,
             text=True,
@@ -77,8 +79,15 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
     last = [st for d in collector.diagnostics for st in d.status if st.name == "/lss/plant"][-1]
     status = {kv.key: kv.value for kv in last.values}
     assert int(status["timeouts"]) == 0 and status["lost_controllers"] == "-"
-    # Every forged message the plant received was counted (the rogue's own writer may drop some it could not send).
-    assert 0.5 * report["sent"] <= int(status["rejected_unauthenticated"]) <= report["sent"] + 10_000
+    # The flood and the burst both came while the run went on (4001 steps).
+    assert report["flood_end_step"] < report["burst_end_step"] < steps - 1, report
+    # Every forged message that reached the plant was counted: the burst's writer drops nothing
+    # (KEEP_ALL, every sample acknowledged), and the plant's count rose by exactly the burst.
+    # (The flood's KEEP_LAST writer drops what its readers do not take in time: only bounded above.)
+    assert report["burst_acked"], report
+    assert report["counted_after"] - report["counted_before"] == BURST, report
+    assert int(status["rejected_unauthenticated_3"]) <= report["sent"] + BURST
+    assert int(status["rejected_unauthenticated"]) <= report["sent"] * 1.01 + BURST  # + one forged ack per 100
     assert collector.foreign > 0  # the forged messages were on the topics, and the collector saw them too
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["stages"] == 5 and abs(summary["peak_control_force_n"]) < 10.0
