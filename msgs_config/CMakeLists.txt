@@ -50,6 +50,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AssemblyState.msg"
   "msg/StepAck.msg"
   "msg/PlantStep.msg"
+  "msg/ControllerHostAnnouncement.msg"
   "srv/AppendSubstructure.srv"
   "srv/ManagerControl.srv"
   "srv/SwitchControlLaw.srv"

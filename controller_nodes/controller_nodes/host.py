@@ -21,15 +21,23 @@ to three). A controller loaded while the run goes on gets the newest
 measurement of each topic it reads at once, as it would from a latched topic.
 
 Parameter ``substructures`` (e.g. ``1-9``, ``1,3,5-7``; '' = any) is the
-set this host serves; a load for another substructure is refused.
+set this host serves; a load for another substructure is refused. The host
+announces it, signed, on the latched ``/lss/controller_hosts``
+(lss_msgs/ControllerHostAnnouncement): the assembly manager of
+``lss run --deploy external`` learns there which host on which machine
+serves which substructure. ``exit_when_run_ends`` (``lss host`` sets it):
+the host exits once the run's (authentic) assembly state says the run is
+over, since the next run has a key of its own.
 """
 
 from __future__ import annotations
 
 import itertools
 import os
+import secrets
+import time
 
-from lss_msgs.msg import SubstructureMeasurement
+from lss_msgs.msg import AssemblyState, ControllerHostAnnouncement, SubstructureMeasurement
 from lss_msgs.srv import ListControllers, LoadController, UnloadController
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -50,6 +58,9 @@ def _substructures_problem(text: str):
     return None
 
 
+#: Wall s without a measurement, after the run's finished state, before an exit_when_run_ends host exits.
+RUN_END_QUIET = 1.0
+
 PARAMETERS = (
     ParameterSpec(
         "substructures",
@@ -57,6 +68,7 @@ PARAMETERS = (
         "substructures this host serves, e.g. 1-9 or 1,3,5-7 ('' = any)",
         check=_substructures_problem,
     ),
+    ParameterSpec("exit_when_run_ends", False, "exit when the run's assembly state says it is finished"),
 )
 
 
@@ -86,8 +98,46 @@ class ControllerHost(Node):
         self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
         if self.parent:
             self.create_timer(0.5, self._check_parent)
+        self.run_over_at: float | None = None  # when the run's finished state came (exit_when_run_ends)
+        self.last_measurement_at = 0.0
+        self.incarnation = secrets.randbits(63)  # a restarted host announces a new one: the manager loads again
+        self.announcement_pub = self.create_publisher(
+            ControllerHostAnnouncement, ros_graph.CONTROLLER_HOSTS_TOPIC, ros_graph.qos_profiles()["controller_hosts"]
+        )
+        self.announcement_pub.publish(self.announcement())
+        if self.p["exit_when_run_ends"]:
+            self.create_subscription(
+                AssemblyState,
+                ros_graph.ASSEMBLY_STATE_TOPIC,
+                self._on_state,
+                ros_graph.qos_profiles()["assembly_state"],
+            )
         served = self.p["substructures"] or "any substructure"
         self.get_logger().info(f"controller host {self.get_fully_qualified_name()} serves {served}")
+
+    def announcement(self) -> ControllerHostAnnouncement:
+        """This host's signed announcement: its node name and the substructures it serves."""
+        msg = ControllerHostAnnouncement(
+            node=self.get_fully_qualified_name(),
+            substructures=self.p["substructures"],
+            served=sorted(self.serves),
+            incarnation=self.incarnation,
+        )
+        return message_auth.sign(self.signer, msg)
+
+    def _on_state(self, msg) -> None:
+        if msg.finished and message_auth.authentic(self.signer, msg) and self.run_over_at is None:
+            # The plant still publishes the run's last step after the manager's finished state: the
+            # controllers answer it, and the host exits once no measurement came for RUN_END_QUIET s.
+            self.run_over_at = time.monotonic()
+            self.get_logger().info(f"the run {msg.plan} is over: exiting after its last step")
+            self.create_timer(0.1, self._exit_when_quiet)
+
+    def _exit_when_quiet(self) -> None:
+        now = time.monotonic()
+        quiet = now - max(self.run_over_at, self.last_measurement_at) >= RUN_END_QUIET
+        if quiet and not self.done.done():
+            self.done.set_result(0)
 
     def _check_parent(self) -> None:
         if os.getppid() != self.parent and not self.done.done():
@@ -139,8 +189,15 @@ class ControllerHost(Node):
         while self.to_create:
             index, uid, name, namespace, params = self.to_create.pop(0)
             try:
+                # use_global_arguments=False, as rclcpp's component manager loads a node: the host's own
+                # command line (-r __node:=controller_host_b, -p substructures:=...) must not rename or
+                # configure the controllers it loads.
                 node = ControllerNode(
-                    name, subscribe_measurements=False, namespace=namespace, parameter_overrides=params
+                    name,
+                    subscribe_measurements=False,
+                    namespace=namespace,
+                    parameter_overrides=params,
+                    use_global_arguments=False,
                 )
             except Exception as exc:  # a parameter out of range, an unknown law: the node says which
                 self.get_logger().error(f"controller {index} could not be created: {exc}")
@@ -204,6 +261,7 @@ class ControllerHost(Node):
 
         ``local``: from the plant of this process (composed), which needs no MAC check.
         """
+        self.last_measurement_at = time.monotonic()
         try:
             m = wire.decode_measurement(data)
             authentic = m.substructure == j and (local or message_auth.wire_authentic(self.signer, m))

@@ -40,10 +40,13 @@ CONTROLLER_STARTUP_TIMEOUT = 30.0
 #: Wall s the manager waits for the plant and the first controllers.
 MANAGER_STARTUP_TIMEOUT = 60.0
 #: How the controllers are deployed: one process each, all in the run's one process, or hosted by K
-#: controller-host processes (``hosts:K``, contiguous substructure ranges).
-DEPLOYMENTS = ("process", "composed", "hosts")
+#: controller-host processes (``hosts:K``, contiguous substructure ranges), or by controller hosts that
+#: others started, on this machine or another (``external``: ``lss host``, found through discovery).
+DEPLOYMENTS = ("process", "composed", "hosts", "external")
 DEPLOYMENT = "process"
 #: Controller hosts of ``--deploy hosts`` when no K is given.
 HOSTS = 2
+#: Wall s ``--deploy external`` waits for hosts to announce every substructure before it gives up.
+HOST_WAIT = 30.0
 #: Plant modes: lockstep (each step waits for its commands) or free running.
 PLANT_MODES = ("lockstep", "free_running")

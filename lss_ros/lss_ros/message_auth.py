@@ -11,7 +11,14 @@ import math
 import struct
 
 import numpy as np
-from lss_msgs.msg import AssemblyState, ControlCommand, PlantStep, StepAck, SubstructureMeasurement
+from lss_msgs.msg import (
+    AssemblyState,
+    ControlCommand,
+    ControllerHostAnnouncement,
+    PlantStep,
+    StepAck,
+    SubstructureMeasurement,
+)
 from lss_msgs.srv import AppendSubstructure, LoadController, ManagerControl, SwitchControlLaw, UnloadController
 
 from lss_core.auth import Signer
@@ -60,6 +67,10 @@ FIELDS = {
         lambda m: (int(m.step), int(m.stage), list(m.y), list(m.ydot), list(m.tip_z), list(m.u_applied)),
     ),
     AssemblyState: ("assembly_state", _state_fields),
+    ControllerHostAnnouncement: (
+        "controller_host",
+        lambda m: (m.node, m.substructures, [int(i) for i in m.served], int(m.incarnation)),
+    ),
     AppendSubstructure.Request: ("append_substructure", lambda m: (m.type_name,)),
     LoadController.Request: (
         "load_controller",

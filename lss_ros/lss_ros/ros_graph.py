@@ -14,6 +14,8 @@ ASSEMBLY_STATE_TOPIC = NAMESPACE + "/assembly_state"
 STEP_ACK_TOPIC = NAMESPACE + "/assembly_manager/step_ack"
 PLANT_STEP_TOPIC = NAMESPACE + "/plant/step"
 VISUALIZATION_TOPIC = NAMESPACE + "/visualization"
+#: lss_msgs/ControllerHostAnnouncement: which substructures each controller host serves (latched).
+CONTROLLER_HOSTS_TOPIC = NAMESPACE + "/controller_hosts"
 APPEND_SERVICE = NAMESPACE + "/plant/append_substructure"
 PLANT_CONTROL_SERVICE = NAMESPACE + "/plant/control"
 MANAGER_CONTROL_SERVICE = NAMESPACE + "/assembly_manager/control"
@@ -77,14 +79,13 @@ def qos_profiles():
     Returns a dict with (writers' profiles unless it says reader):
 
     ``measurement``, ``control``, ``step_ack``, ``plant_step``
-        The lockstep topics' writers: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1.
-        The current step's message is latched and nothing older: a reader
-        that joins late (a controller started for a new substructure, a
-        neighbour that just subscribed, a host that reloads a controller,
-        ``ros2 topic echo``) gets the step the run is at, not a replay of old
-        steps. One step is all the lockstep needs: the plant publishes step
-        k+1 only when every command of step k is in, so no reader in the loop
-        is ever two steps behind on a topic.
+        The lockstep topics' writers: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST
+        1000 (:data:`LOCKSTEP_WRITER_DEPTH`). A reader that matches a writer
+        late (a controller started for a new substructure, a recorder, a host
+        that reloads a controller, a link that comes back) still gets the
+        steps it missed, up to 1000 of them; the readers in the loop drop the
+        stale ones (the plant gate, the controllers). Depth 1 was tried: a
+        reader that matched during a step lost that step's message.
     ``lockstep_reader``
         Their readers in the loop (controllers, hosts, the manager's plant
         step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000. A
@@ -98,6 +99,11 @@ def qos_profiles():
     ``assembly_state``
         RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: latched, so a controller that
         starts late still learns the structure and its neighbours.
+    ``controller_hosts``
+        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 100: each host publishes one
+        announcement, latched, so a manager that starts after the hosts still
+        learns what each serves; the reader's depth must hold one sample per
+        host (a keyless topic's depth-1 reader keeps only one of them).
     ``clock``
         RELIABLE, VOLATILE, KEEP_LAST 10 (readable by the BEST_EFFORT clock
         subscriptions of ``use_sim_time`` nodes).
@@ -133,6 +139,7 @@ def qos_profiles():
         "step_ack": latched_step,
         "plant_step": latched_step,
         "assembly_state": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
+        "controller_hosts": profile(100, DurabilityPolicy.TRANSIENT_LOCAL),
         "clock": profile(10),
         "diagnostics": profile(10),
         "visualization": profile(10),

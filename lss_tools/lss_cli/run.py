@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 from lss_cli.common import add_database_option, check_plan_types, safe_name, with_cli_swaps, write_plan_with_swaps
+from lss_cli.discovery import add_discovery_options, discovery_environment
 from lss_core import defaults
 from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.errors import InputError
@@ -40,6 +41,7 @@ LAUNCH_FILES = {
     "process": "lss_run.launch.yaml",
     "hosts": "lss_run.launch.yaml",
     "composed": "lss_run_composed.launch.yaml",
+    "external": "lss_run.launch.yaml",
 }
 
 #: Valid ROS domain ids with Fast DDS on Linux: the ports 7400 + 250 d + ... must fit in 16 bits.
@@ -78,9 +80,25 @@ def register(subparsers) -> None:
         "--deploy",
         type=parse_deploy,
         default=("process", 0),
-        metavar="{process,composed,hosts:K}",
+        metavar="{process,composed,hosts:K,external}",
         help="process: one process per controller (default); composed: the whole run in one process; hosts:K: "
-        f"the controllers in K controller-host processes, contiguous ranges (hosts = hosts:{defaults.HOSTS})",
+        f"the controllers in K controller-host processes, contiguous ranges (hosts = hosts:{defaults.HOSTS}); "
+        "external: in controller hosts started with `lss host`, on this machine or others, found through discovery",
+    )
+    p.add_argument(
+        "--host-wait",
+        type=float,
+        default=defaults.HOST_WAIT,
+        metavar="S",
+        help="--deploy external: wall s to wait for hosts that serve every substructure before the run fails "
+        "(default %(default)s)",
+    )
+    p.add_argument(
+        "--key",
+        metavar="FILE",
+        default=None,
+        help="the run's key file: used if it exists, else created there (default: a new key in DIR/run.key); "
+        "give the same file to `lss host --key` on the other machines",
     )
     p.add_argument(
         "--method", choices=defaults.METHODS, default=defaults.METHOD, help="plant model (default %(default)s)"
@@ -131,6 +149,7 @@ def register(subparsers) -> None:
         default=None,
         help=f"ROS_DOMAIN_ID, 0-{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else 0)",
     )
+    add_discovery_options(p)
     add_database_option(p)
     p.set_defaults(func=run)
 
@@ -140,7 +159,7 @@ def parse_deploy(text: str) -> tuple[str, int]:
     import argparse
 
     kind, _, count = str(text).partition(":")
-    if kind in ("process", "composed") and not count:
+    if kind in ("process", "composed", "external") and not count:
         return kind, 0
     if kind == "hosts":
         try:
@@ -150,11 +169,11 @@ def parse_deploy(text: str) -> tuple[str, int]:
         if k >= 1:
             return kind, k
         raise argparse.ArgumentTypeError(f"{text!r}: hosts:K needs a whole number of hosts K >= 1")
-    raise argparse.ArgumentTypeError(f"{text!r}: choose process, composed or hosts:K")
+    raise argparse.ArgumentTypeError(f"{text!r}: choose process, composed, hosts:K or external")
 
 
 def deploy_text(args) -> str:
-    """The deployment as the user writes it: process, composed or hosts:K."""
+    """The deployment as the user writes it: process, composed, hosts:K or external."""
     kind, k = args.deploy
     return f"{kind}:{k}" if kind == "hosts" else kind
 
@@ -205,6 +224,8 @@ def check_options(args) -> int:
         "--free-running", args.free_running, " (0 would be lockstep: leave out --free-running for lockstep)"
     )
     _positive_finite("--t-end", args.t_end)
+    if getattr(args, "host_wait", None) is not None and not (math.isfinite(args.host_wait) and args.host_wait >= 0):
+        raise InputError("--host-wait", "host_wait", args.host_wait, "must be a finite number >= 0")
     return domain_id(args)
 
 
@@ -599,6 +620,20 @@ def _write_run_plan(plan, path: Path) -> Path:
     return path
 
 
+def run_key_file(given: str | None, out: Path) -> Path:
+    """The run's key file: ``given`` if it exists (checked), created there if not; else a new DIR/run.key."""
+    if given is None:
+        return RunKey.generate().write(out / "run.key")
+    path = Path(given).resolve()
+    if not path.exists():
+        return RunKey.generate().write(path)
+    try:
+        RunKey.from_file(path)
+    except ValueError as exc:
+        raise InputError("--key", "key", str(path), f"is not a readable run key: {exc}") from None
+    return path
+
+
 def run(args) -> int:
     import yaml
 
@@ -608,6 +643,7 @@ def run(args) -> int:
 
     args.started_at = time.time()  # the start-up time reported is from here to the plant's step 0
     domain = check_options(args)
+    discovery = discovery_environment(args)
     db_path = Path(args.database) if args.database else default_database_path()
     db = open_database(db_path, create=True, readonly=True)
     plan = load_plan(args.plan, sequences=db.sequence)
@@ -654,19 +690,26 @@ def run(args) -> int:
     }
     if args.deploy[0] == "hosts":
         params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["hosts"] = args.deploy[1]  # the K of hosts:K
+    params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["host_wait"] = float(args.host_wait)
     params_file = out / "params.yaml"
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)
     )
     # The run's key authenticates every message that can change its physics (lss_core.auth); it goes
     # to the processes through the environment and a file only the user can read, never over DDS.
-    key_file = RunKey.generate().write(out / "run.key")
+    key_file = run_key_file(args.key, out)
     from lss_core.config_paths import dds_profile_environment
 
-    os.environ.update(dds_profile_environment())  # this process's monitor too, before its rclpy.init
+    # Before this process's monitor calls rclpy.init: the profile, and how far discovery reaches.
+    os.environ.update({**dds_profile_environment(), **discovery}, ROS_DOMAIN_ID=str(domain))
+    if args.deploy[0] == "external":
+        _say(
+            f"waiting up to {args.host_wait:g} s for controller hosts to serve substructures "
+            f"1-{len(plan.stages)}: on each machine, `lss host --substructures RANGES --key {key_file}` "
+            f"(the key copied there), domain {domain}, discovery {args.discovery}"
+        )
     env = {
         **os.environ,
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "ROS_DOMAIN_ID": str(domain),
         "LSS_DATABASE": str(db_path),
         KEY_FILE_ENV: str(key_file.resolve()),

@@ -75,13 +75,15 @@ def manager_parameters(
     wait_for_recorder: bool = False,
     wait_for_readers: str = "",
     hosts: int = defaults.HOSTS,
+    host_wait: float = defaults.HOST_WAIT,
 ) -> dict:
-    """Parameters of ``/lss/assembly_manager`` (``hosts``: K of ``deploy: hosts``)."""
+    """Parameters of ``/lss/assembly_manager`` (``hosts``: K of ``deploy: hosts``; ``host_wait``: of external)."""
     return {
         "plan": str(plan_ref),
         "database": str(database),
         "deploy": deploy,
         "hosts": int(hosts),
+        "host_wait": float(host_wait),
         "summary": str(summary),
         "respawn": bool(respawn),
         "controller_log_dir": str(controller_log_dir),

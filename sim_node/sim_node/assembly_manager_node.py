@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
-from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureInfo
+from lss_msgs.msg import AssemblyState, ControllerHostAnnouncement, PlantStep, StepAck, SubstructureInfo
 from lss_msgs.srv import AppendSubstructure, LoadController, ManagerControl, SwitchControlLaw
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -34,6 +34,7 @@ from lss_core.auth import NO_MAC
 from lss_core.control.registry import law_params_text
 from lss_core.durable_files import write_json_atomically
 from lss_core.lockstep.host_ranges import contiguous_ranges, format_ranges
+from lss_core.lockstep.host_registry import HostRegistry
 from lss_core.lockstep.run_state import (
     Ack,
     AppendType,
@@ -69,8 +70,15 @@ PARAMETERS = (
         "deploy",
         "process",
         "controllers: one process each (process), loaded into the run's container (composed), loaded into "
-        "`hosts` controller-host processes this node starts (hosts), or none",
+        "`hosts` controller-host processes this node starts (hosts), loaded into controller hosts that "
+        "announce themselves on /lss/controller_hosts (external: lss host, on any machine), or none",
         choices=DEPLOYMENTS,
+    ),
+    ParameterSpec(
+        "host_wait",
+        defaults.HOST_WAIT,
+        "deploy external: wall s to wait for hosts that serve every substructure before the run fails",
+        low=0.0,
     ),
     ParameterSpec("hosts", defaults.HOSTS, "controller-host processes of deploy hosts (contiguous ranges)", low=1),
     ParameterSpec("respawn", False, "restart a controller process that exits during the run"),
@@ -266,6 +274,8 @@ class AssemblyManagerNode(Node):
         if not self.plan.controller.enabled or self.p["deploy"] == "none":
             return
         if self.p["deploy"] != "process":
+            if self.p["deploy"] == "external":
+                self.requested.add(i)
             self.load_queue.append(i)  # sent by _send_ready_loads once the host's service is up
             self._send_ready_loads()
             return
@@ -310,10 +320,75 @@ class AssemblyManagerNode(Node):
                 self.host_names[h] = ros_graph.controller_host_node_name(h)
                 self.host_ranges[h] = format_ranges(range(lo, hi + 1))
                 self.host_of.update(dict.fromkeys(range(lo, hi + 1), h))
+        elif deploy == "external":
+            self.registry = HostRegistry(n)
+            self.announcements: list = []  # authentic announcements not yet acted on (by _tick)
+            self.requested: set[int] = set()  # substructures whose controller was asked for
+            self.create_subscription(
+                ControllerHostAnnouncement,
+                ros_graph.CONTROLLER_HOSTS_TOPIC,
+                self._on_announcement,
+                self.qos["controller_hosts"],
+            )
         for h, name in self.host_names.items():
             self.load_clients[h] = self.create_client(LoadController, ros_graph.load_controller_service(name))
         self.hosts_to_start = sorted(self.host_ranges) if self.plan.controller.enabled else []
         self._start_next_host()
+
+    # -- external hosts (lss host, on this machine or another) ------------------------------
+    def _on_announcement(self, msg) -> None:
+        if not message_auth.authentic(self.signer, msg):
+            self.rejected_unauthenticated += 1
+            self.get_logger().warning(f"refused an unauthenticated controller-host announcement from {msg.node!r}")
+            return
+        self.announcements.append(msg)
+
+    def _take_announcements(self) -> None:
+        """Clients for newly announced hosts (made here, in the timer, not in a subscription callback)."""
+        while self.announcements:
+            msg = self.announcements.pop(0)
+            event = self.registry.announce(msg.node, msg.served, msg.incarnation)
+            if event.repeated:
+                continue
+            h = next((k for k, name in self.host_names.items() if name == msg.node), None)
+            if h is None:
+                h = len(self.host_names) + 1
+                self.host_names[h] = msg.node  # a fully qualified name: load_controller_service keeps it
+                self.load_clients[h] = self.create_client(LoadController, f"{msg.node}/load_controller")
+            for i in event.assigned:
+                self.host_of[i] = h
+            self.host_ranges[h] = format_ranges(self.registry.hosts()[msg.node]) or "-"
+            verb = "restarted, serves" if event.restarted else "serves"
+            self.get_logger().info(f"controller host {msg.node} {verb} {self.host_ranges[h]}")
+            for i, owner in event.taken:
+                self.get_logger().warning(f"{msg.node} also announces substructure {i}, which {owner} serves")
+            if event.restarted:
+                again = [i for i in event.assigned if i in self.requested]
+                for i in again:
+                    self.loaded.pop(i, None)
+                    self.loads_in_flight.pop(i, None)
+                    if i not in self.load_queue:
+                        self.load_queue.append(i)
+                if again:
+                    self.get_logger().warning(f"loading controllers {format_ranges(again)} into {msg.node} again")
+
+    def _hosts_serve_every_substructure(self) -> bool:
+        """deploy external: whether every substructure has a host; False while waiting, ends the run after host_wait."""
+        if self.p["deploy"] != "external" or not self.plan.controller.enabled:
+            return True
+        unserved = self.registry.unserved()
+        if not unserved:
+            return True
+        waited = time.monotonic() - self.t0_wall
+        if waited > self.p["host_wait"]:
+            seen = ", ".join(f"{h} serves {format_ranges(s) or 'nothing'}" for h, s in self.registry.hosts().items())
+            self._do(
+                self.run.startup_failed(
+                    f"no controller host serves substructure {format_ranges(unserved)} after {waited:.1f} s "
+                    f"(host_wait {self.p['host_wait']:g} s; hosts seen: {seen or 'none'})"
+                )
+            )
+        return False
 
     def _start_next_host(self) -> None:
         """Start the hosts one after the other, each once the previous one serves: processes that start at
@@ -361,6 +436,8 @@ class AssemblyManagerNode(Node):
                 del self.loads_in_flight[i]
                 self.load_queue.append(i)
         for i in list(self.load_queue):
+            if i not in self.host_of:
+                continue  # deploy external: no host announced it yet
             client = self.load_clients[self.host_of[i]]
             if not client.service_is_ready():
                 continue  # a host still starting: the next tick tries again
@@ -442,6 +519,8 @@ class AssemblyManagerNode(Node):
 
     # -- the run ------------------------------------------------------------------------
     def _tick(self) -> None:
+        if self.p["deploy"] == "external":
+            self._take_announcements()
         self._check_children()
         self._start_next_host()
         self._send_ready_loads()
@@ -455,6 +534,8 @@ class AssemblyManagerNode(Node):
             if time.monotonic() - self.plant_heard > PLANT_SILENCE:
                 self._do(self.run.plant_gone())
         elif state is RunState.CONNECTING:
+            if not self._hosts_serve_every_substructure():
+                return
             services = self.append_client.service_is_ready() and self.plant_client.service_is_ready()
             if services and self._recorder_reads([ros_graph.ASSEMBLY_STATE_TOPIC]):
                 self._do(self.run.services_ready())
@@ -589,6 +670,7 @@ class AssemblyManagerNode(Node):
             **self.run.summary(),
             "wall_time_s": time.monotonic() - self.t0_wall,
             "deploy": self.p["deploy"] + (f":{len(self.host_ranges)}" if self.host_ranges else ""),
+            "controller_hosts": {self.host_names[h]: r for h, r in sorted(self.host_ranges.items())},
             "step0_wall_time": self.step0_wall,
             "startup_s": None if self.step0_wall is None else self.step0_wall - self.t0_epoch,
             "swaps": self.swap_results,
@@ -599,6 +681,9 @@ class AssemblyManagerNode(Node):
         self.exit_code = action.code
         if action.code:
             self.get_logger().error(f"{action.reason}: ending the run")
+            # The end of a plan publishes its finished state; a failed run says so too, so that controller
+            # hosts started for it (lss host) exit instead of waiting for a run that is over.
+            self.state_pub.publish(message_auth.sign(self.signer, self._state_msg(finished=True)))
         if self.p["summary"]:
             write_json_atomically(Path(self.p["summary"]), self.summary())
         self.get_logger().info(f"run finished with code {action.code}")

@@ -143,6 +143,12 @@ class RunStateMachine:
             return []
         return self._end(1, f"{what} did not appear")
 
+    def startup_failed(self, reason: str) -> list:
+        """The run cannot start (e.g. no controller host serves a substructure): it ends with code 1."""
+        if self.state in (RunState.RUNNING, RunState.FINISHED):
+            return []
+        return self._end(1, reason)
+
     def append_done(self, ok: bool, message: str = "") -> list:
         """The plant answered the last :class:`AppendType`."""
         if not self._append_queue:

@@ -1,0 +1,143 @@
+"""``lss host``: a controller host for runs on other machines (``lss run --deploy external``).
+
+It runs ``msgs_config/launch/controller_host.launch.yaml`` (``lss launch``;
+``ros2 launch`` runs the same file) with the run's key, domain and
+discovery settings: one process that announces the substructures it serves
+on ``/lss/controller_hosts`` and loads their controllers when the run's
+assembly manager asks for them. It exits when the run is over (or on
+Ctrl-C), with the launcher's exit status.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+from lss_cli.discovery import add_discovery_options, discovery_environment
+from lss_core.errors import InputError
+
+_EPILOG = """\
+The key is the run.key that `lss run` wrote in its --out DIR (or the file given to
+`lss run --key`): copy it to this machine over a channel you trust (scp), never over DDS.
+Example, the plant on host A (10.0.0.1), controllers 6-10 on host B (10.0.0.2):
+  A$ lss run --plan c10 --deploy external --key run.key --peer 10.0.0.2 --out runs/c10
+  B$ lss host --substructures 6-10 --key run.key --peer 10.0.0.1
+(and a host for 1-5, on A or elsewhere). Both sides need the same ROS_DOMAIN_ID (--domain)."""
+
+
+def register(subparsers) -> None:
+    import argparse
+
+    p = subparsers.add_parser(
+        "host",
+        help="serve some substructures' controllers for a run on another machine (--deploy external)",
+        description="Start a controller host: it announces the substructures it serves and loads their "
+        "controllers when the run's assembly manager asks (lss run --deploy external, on this machine or another).",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--substructures",
+        required=True,
+        metavar="RANGES",
+        help="the substructures this host serves: ranges and lists, e.g. 1-5, 10-18 or 1,3,5-7",
+    )
+    p.add_argument(
+        "--key", metavar="FILE", default=None, help="the run's key file (default $LSS_RUN_KEY_FILE); required"
+    )
+    p.add_argument(
+        "--name",
+        default=None,
+        help="the host's node name, unique on the domain (default controller_host_<this machine's name>)",
+    )
+    p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
+    add_discovery_options(p)
+    p.add_argument("--print", dest="print_only", action="store_true", help="print the command, do not run it")
+    p.set_defaults(func=run)
+
+
+def default_name(hostname: str | None = None) -> str:
+    """``controller_host_<machine>``, with what a ROS node name cannot hold made ``_``."""
+    machine = re.sub(r"[^A-Za-z0-9_]", "_", (hostname or socket.gethostname()).split(".")[0]) or "unnamed"
+    return f"controller_host_{machine}"
+
+
+def check_name(name: str) -> str:
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise InputError("--name", "name", name, "must be a ROS node name: letters, digits and '_', not first a digit")
+    return name
+
+
+def run(args) -> int:
+    from lss_cli.run import domain_id
+    from lss_core.auth import KEY_FILE_ENV, RunKey
+    from lss_core.config_paths import config_dir, dds_profile_environment
+    from lss_core.lockstep.host_ranges import parse_substructures
+
+    try:
+        served = parse_substructures(args.substructures)
+    except ValueError as exc:
+        raise InputError("--substructures", "substructures", args.substructures, str(exc)) from None
+    if not served:
+        raise InputError("--substructures", "substructures", args.substructures, "must name at least one substructure")
+    key_text = args.key or os.environ.get(KEY_FILE_ENV, "")
+    if not key_text:
+        raise InputError(
+            "--key", "key", None, "is required: the run.key lss run wrote in its output directory (or its --key FILE)"
+        )
+    key_file = Path(key_text).resolve()
+    try:
+        RunKey.from_file(key_file)
+    except (OSError, ValueError) as exc:
+        raise InputError("--key", "key", str(key_file), f"is not a readable run key: {exc}") from None
+    name = check_name(args.name or default_name())
+    domain = domain_id(args)
+    env = {
+        **os.environ,
+        **dds_profile_environment(),
+        **discovery_environment(args),
+        "ROS_DOMAIN_ID": str(domain),
+        KEY_FILE_ENV: str(key_file),
+    }
+    launch_file = config_dir().parent / "launch" / "controller_host.launch.yaml"
+    cmd = [
+        sys.executable,
+        "-m",
+        "lss_cli.main",
+        "launch",
+        str(launch_file),
+        f"substructures:={args.substructures}",
+        f"name:={name}",
+    ]
+    if args.print_only:
+        shown = {
+            k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", KEY_FILE_ENV)
+        }
+        print(" ".join(f"{k}={v!r}" for k, v in shown.items()), *cmd)
+        return 0
+    print(
+        f"lss host: /lss/{name} serves substructures {args.substructures} on domain {domain} "
+        f"(discovery {args.discovery}{', peers ' + ', '.join(args.peer) if args.peer else ''})",
+        file=sys.stderr,
+    )
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True)
+
+    def forward(signum, _frame) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            proc.send_signal(signal.SIGINT)  # the launcher shuts the host down in order
+
+    previous = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        return proc.wait()
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

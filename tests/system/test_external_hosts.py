@@ -1,0 +1,138 @@
+"""``lss run --deploy external`` with ``lss host`` processes (on this machine; tests/netns runs one in another
+network namespace): the run equals the offline loop; a substructure no host serves, or a host without the
+run's key, is a clear error after --host-wait, not a stall."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+from conftest import ros_env
+from test_distributed_run import _assert_equal_to_offline
+
+from lss_core.auth import RunKey
+from lss_core.database import open_database
+from lss_core.offline import simulate_plan
+from lss_core.plan import load_plan
+
+C5_SHORT = """
+plan:
+  name: c5short
+  sequence: c5
+  t_end: 2.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+
+def lss(*args) -> list:
+    return [sys.executable, "-m", "lss_cli.main", *map(str, args)]
+
+
+def bag_as_collected(bag: Path):
+    """The measurements and commands of a bag, keyed as tests/system/collector.py keys them."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    col = SimpleNamespace(measurements={}, commands={})
+    for path in sorted(bag.glob("*.mcap")):
+        for m in read_ros2_messages(str(path)):
+            msg = m.ros_msg
+            if m.channel.topic.endswith("/measurement"):
+                col.measurements[(msg.step, msg.substructure)] = (msg.stage, msg.y, msg.ydot, msg.tip_z)
+            elif m.channel.topic.endswith("/control"):
+                col.commands[(msg.step, msg.substructure)] = (msg.u, msg.law)
+    return col
+
+
+def _host(key, ranges, name, domain, env, log):
+    cmd = lss("host", "--substructures", ranges, "--name", name, "--key", key, "--domain", domain)
+    return subprocess.Popen(cmd, env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+        p.wait()
+
+
+def test_two_lss_hosts_serve_an_external_run_equal_to_the_offline_loop(tmp_path, domain, isolated_db):
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(C5_SHORT)
+    key = RunKey.generate().write(tmp_path / "run.key")
+    env = ros_env(domain, LSS_DATABASE=isolated_db)
+    # The hosts first: they wait for the run (its manager finds their latched announcements).
+    hosts = [
+        _host(key, "1-2", "controller_host_left", domain, env, tmp_path / "left.log"),
+        _host(key, "3,4-5", "controller_host_right", domain, env, tmp_path / "right.log"),
+    ]
+    try:
+        out = tmp_path / "run"
+        res = subprocess.run(
+            lss("run", "--plan", plan_file, "--deploy", "external", "--key", key, "--out", out, "--no-plots"),
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert res.returncode == 0, res.stdout + res.stderr + (out / "launch.log").read_text()
+        assert [h.wait(30) for h in hosts] == [0, 0]  # each host exits with the run it served
+    finally:
+        _stop(hosts)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["deploy"] == "external:2"
+    assert summary["controller_hosts"] == {"/lss/controller_host_left": "1-2", "/lss/controller_host_right": "3-5"}
+    db = open_database(isolated_db)
+    offline = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)
+    col = bag_as_collected(out / "bag")
+    assert len(col.measurements) == offline.y.size and len(col.commands) == offline.u.size
+    _assert_equal_to_offline(offline, col)
+    assert "loaded /lss/controller_4" in (tmp_path / "right.log").read_text()
+
+
+def test_a_substructure_no_host_serves_and_a_host_without_the_key_end_the_run_after_host_wait(
+    tmp_path, domain, isolated_db
+):
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(C5_SHORT)
+    key = RunKey.generate().write(tmp_path / "run.key")
+    other_key = RunKey.generate().write(tmp_path / "other.key")
+    env = ros_env(domain, LSS_DATABASE=isolated_db)
+    hosts = [
+        _host(key, "1-3", "controller_host_good", domain, env, tmp_path / "good.log"),
+        _host(other_key, "4-5", "controller_host_rogue", domain, env, tmp_path / "rogue.log"),
+    ]
+    try:
+        out = tmp_path / "run"
+        res = subprocess.run(
+            lss(
+                "run",
+                "--plan",
+                plan_file,
+                "--deploy",
+                "external",
+                "--key",
+                key,
+                "--out",
+                out,
+                "--no-plots",
+                "--host-wait",
+                4,
+            ),
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        log = (out / "launch.log").read_text()
+        assert res.returncode == 1, res.stdout + res.stderr + log
+        assert "no controller host serves substructure 4-5 after" in log
+        assert "/lss/controller_host_good serves 1-3" in log
+        assert "refused an unauthenticated controller-host announcement from '/lss/controller_host_rogue'" in log
+        assert hosts[0].wait(30) == 0  # the failed run's finished state ends the host that served it
+    finally:
+        _stop(hosts)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps"] in (0, None)
