@@ -8,12 +8,12 @@
 # The run's key is handed over outside DDS: `lss run --key` creates /keys/run.key in a volume that
 # only these two containers mount; the host waits for it. The bag lands in ./runs/c5-external.
 # Discovery: LOCALHOST plus a static peer each way (--peer), so each container finds the other at
-# its fixed address and nothing else; UDPv4 only (each container has its own /dev/shm).
+# its fixed address and nothing else (data goes over UDP: each container has its own /dev/shm and
+# addresses, so Fast DDS does not try shared memory between them).
 name: lss-two-hosts
 
 x-ros-env: &ros-env
   ROS_DOMAIN_ID: "7"
-  FASTDDS_BUILTIN_TRANSPORTS: UDPv4
 
 services:
   plant:

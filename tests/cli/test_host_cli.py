@@ -102,4 +102,4 @@ def test_the_compose_file_runs_the_commands_the_tests_run():
     assert run.command == "run" and run.deploy == ("external", 0) and host.command == "host"
     assert run.key == host.key  # the key in the shared volume
     assert run.peer == [addr["controllers"]] and host.peer == [addr["plant"]]
-    assert services["plant"]["environment"]["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"
+    assert services["plant"]["environment"] == services["controllers"]["environment"]  # one domain
