@@ -21,10 +21,12 @@ set +u
 source install/setup.bash
 set -u
 for exe in sim_node/lib/sim_node/plant sim_node/lib/sim_node/assembly_manager lss_tools/lib/lss_tools/lss \
-           controller_nodes/lib/controller_nodes/controller; do
+           controller_nodes/lib/controller_nodes/controller controller_nodes/lib/controller_nodes/controller_host; do
     [[ -x install/$exe ]] || { echo "missing install/$exe"; exit 1; }
 done
 python -c "import lss_msgs.msg, lss_msgs.srv, sim_node.plant_node, controller_nodes.controller_node; print('imports: ok')"
-[[ -f install/lss_msgs/share/lss_msgs/launch/lss_run.launch.yaml ]] || { echo "launch file not installed"; exit 1; }
+for launch in lss_run.launch.yaml lss_run_composed.launch.yaml controller_host.launch.yaml; do
+    [[ -f install/lss_msgs/share/lss_msgs/launch/$launch ]] || { echo "launch file $launch not installed"; exit 1; }
+done
 LSS_DATABASE=$(mktemp -d)/db.sqlite install/lss_tools/lib/lss_tools/lss simulate c5 --t-end 1 --out "$(mktemp -d)/c5.npz"
 echo "colcon workspace: ok"
