@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import time
 
+from lss_cli.discovery import add_discovery_options, discovery_environment
 from lss_core.errors import InputError
 
 
@@ -19,6 +20,7 @@ def register(subparsers) -> None:
         "--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run to look at (default $ROS_DOMAIN_ID)"
     )
     lst.add_argument("--laws-only", action="store_true", help="only the registered laws (do not look at the ROS graph)")
+    add_discovery_options(lst)  # a run whose controllers are on other machines: --peer each of them
     lst.set_defaults(func=run_list)
     sw = sub.add_parser(
         "switch",
@@ -43,14 +45,16 @@ def register(subparsers) -> None:
         help="the run's key file (DIR/run.key of `lss run`; default $LSS_RUN_KEY_FILE): the controller refuses "
         "an unsigned switch in an authenticated run",
     )
+    add_discovery_options(sw)
     sw.set_defaults(func=run_switch)
 
 
-def _context(domain):
+def _context(args):
     import rclpy
     from rclpy.context import Context
 
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = args.domain
+    os.environ.update(discovery_environment(args))  # before rclpy.init: how far this process discovers
     ctx = Context()
     d = domain if domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
     rclpy.init(context=ctx, domain_id=d)
@@ -73,7 +77,7 @@ def run_list(args) -> int:
 
     from lss_ros import ros_graph
 
-    ctx, node = _context(args.domain)
+    ctx, node = _context(args)
     try:
         latest = {}
         ex = SingleThreadedExecutor(context=ctx)
@@ -143,7 +147,7 @@ def run_switch(args) -> int:
         key = RunKey.from_file(args.key) if args.key else RunKey.from_environment()
     except ValueError as exc:
         raise InputError("--key", "key", args.key or os.environ.get(KEY_FILE_ENV), str(exc)) from None
-    ctx, node = _context(args.domain)
+    ctx, node = _context(args)
     try:
         client = node.create_client(SwitchControlLaw, ros_graph.switch_law_service(args.substructure))
         ex = SingleThreadedExecutor(context=ctx)

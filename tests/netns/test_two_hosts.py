@@ -219,6 +219,44 @@ def test_a_link_cut_mid_run_is_substituted_and_the_loop_resumes_when_it_comes_ba
         pytest.fail(f"{what}: not within {timeout} s\n{_logs(tmp_path)}")
 
     wait_for(lambda r: r["step"] >= 300 and r["lost"] == "-", 120, "step 300 with every controller answering")
+    # lss controller list and switch from the plant's side see and reach the remote controllers.
+    cli_env = ros_env(domain)
+    listed = ns.run(
+        ns.a,
+        lss("controller", "list", "--domain", domain, "--peer", ns.addr_b),
+        env=cli_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert listed.returncode == 0, listed.stderr
+    assert "controllers on the graph: 5" in listed.stdout, listed.stdout
+    assert "/lss/controller_4: law pd_consensus" in listed.stdout, listed.stdout
+    key = tmp_path / "cut.key"
+    switched = ns.run(
+        ns.a,
+        lss(
+            "controller",
+            "switch",
+            4,
+            "dvf",
+            "--param",
+            "gain=20",
+            "--key",
+            key,
+            "--domain",
+            domain,
+            "--peer",
+            ns.addr_b,
+        ),
+        env=cli_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert switched.returncode == 0, switched.stdout + switched.stderr
+    checked_at = time.time()
+    wait_for(lambda r: r["wall"] > checked_at and r["lost"] == "-", 30, "a status after the switch")
     cut_at = time.time()
     ns.link_down(ns.b)
     lost = wait_for(

@@ -9,22 +9,12 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from conftest import ros_env
-from test_distributed_run import _assert_equal_to_offline
+from test_distributed_run import C5_SHORT, _assert_equal_to_offline
 
 from lss_core.auth import RunKey
 from lss_core.database import open_database
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
-
-C5_SHORT = """
-plan:
-  name: c5short
-  sequence: c5
-  t_end: 2.0
-  loads:
-    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
-  controller: {enabled: true, law: pd_consensus}
-"""
 
 
 def lss(*args) -> list:
@@ -51,6 +41,19 @@ def _host(key, ranges, name, domain, env, log):
     return subprocess.Popen(cmd, env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT, start_new_session=True)
 
 
+def _run_external(plan_file, key, out, env, timeout, *extra):
+    """``lss run --deploy external`` to the end: (exit status, its output and launch.log)."""
+    res = subprocess.run(
+        lss("run", "--plan", plan_file, "--deploy", "external", "--key", key, "--out", out, "--no-plots", *extra),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    log = out / "launch.log"
+    return res.returncode, res.stdout + res.stderr + (log.read_text() if log.exists() else "")
+
+
 def _stop(procs):
     for p in procs:
         if p.poll() is None:
@@ -70,14 +73,8 @@ def test_two_lss_hosts_serve_an_external_run_equal_to_the_offline_loop(tmp_path,
     ]
     try:
         out = tmp_path / "run"
-        res = subprocess.run(
-            lss("run", "--plan", plan_file, "--deploy", "external", "--key", key, "--out", out, "--no-plots"),
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        assert res.returncode == 0, res.stdout + res.stderr + (out / "launch.log").read_text()
+        code, output = _run_external(plan_file, key, out, env, 300)
+        assert code == 0, output
         assert [h.wait(30) for h in hosts] == [0, 0]  # each host exits with the run it served
     finally:
         _stop(hosts)
@@ -106,28 +103,8 @@ def test_a_substructure_no_host_serves_and_a_host_without_the_key_end_the_run_af
     ]
     try:
         out = tmp_path / "run"
-        res = subprocess.run(
-            lss(
-                "run",
-                "--plan",
-                plan_file,
-                "--deploy",
-                "external",
-                "--key",
-                key,
-                "--out",
-                out,
-                "--no-plots",
-                "--host-wait",
-                4,
-            ),
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        log = (out / "launch.log").read_text()
-        assert res.returncode == 1, res.stdout + res.stderr + log
+        code, log = _run_external(plan_file, key, out, env, 120, "--host-wait", 4)
+        assert code == 1, log
         assert "no controller host serves substructure 4-5 after" in log
         assert "/lss/controller_host_good serves 1-3" in log
         assert "refused an unauthenticated controller-host announcement from '/lss/controller_host_rogue'" in log
