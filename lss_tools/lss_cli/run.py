@@ -856,6 +856,8 @@ def _report(args, plan, out, bag, summary_path, code, received, monitor, wall, d
     elif not finished:
         failures.append(f"the run did not finish (the launcher exited with {code})")
     elif code != 0:
+        if summary.get("end_code") and summary.get("end_reason"):
+            failures.append(f"the assembly manager ended the run: {summary['end_reason']}")
         failures.append(f"a process failed (the launcher exited with {code}; see {out / 'launch.log'})")
     if not finished and not interrupted:
         free = _free_bytes(out)

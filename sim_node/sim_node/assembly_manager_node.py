@@ -675,10 +675,13 @@ class AssemblyManagerNode(Node):
             "startup_s": None if self.step0_wall is None else self.step0_wall - self.t0_epoch,
             "swaps": self.swap_results,
             "plant_status": self.plant_status,
+            "end_code": self.exit_code,
+            "end_reason": getattr(self, "end_reason", None),
         }
 
     def _end(self, action: EndRun) -> None:
         self.exit_code = action.code
+        self.end_reason = action.reason
         if action.code:
             self.get_logger().error(f"{action.reason}: ending the run")
             # The end of a plan publishes its finished state; a failed run says so too, so that controller

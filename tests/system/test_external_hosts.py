@@ -105,7 +105,7 @@ def test_a_substructure_no_host_serves_and_a_host_without_the_key_end_the_run_af
         out = tmp_path / "run"
         code, log = _run_external(plan_file, key, out, env, 120, "--host-wait", 4)
         assert code == 1, log
-        assert "no controller host serves substructure 4-5 after" in log
+        assert "FAILED: the assembly manager ended the run: no controller host serves substructure 4-5 after" in log
         assert "/lss/controller_host_good serves 1-3" in log
         assert "refused an unauthenticated controller-host announcement from '/lss/controller_host_rogue'" in log
         assert hosts[0].wait(30) == 0  # the failed run's finished state ends the host that served it
