@@ -60,6 +60,12 @@ class _Reader:
         self.pos = end
         return text
 
+    def header(self) -> int:
+        """A std_msgs/Header: its stamp in ns (the frame_id, of any length, is read past)."""
+        sec, nsec = self.take("<i", 4), self.take("<I", 4)
+        self.string()
+        return sec * 1_000_000_000 + nsec
+
     def raw(self, n: int) -> bytes:
         end = self.pos + n
         if end > len(self.data):
@@ -113,10 +119,9 @@ def decode_measurement(data: bytes) -> Measurement:
         _, sec, nsec, _, _, stage, sub, step, y, ydot, tz, tzd, mac = _MEASUREMENT.unpack(data)
         return Measurement(sec * 1_000_000_000 + nsec, stage, sub, step, y, ydot, tz, tzd, mac)
     r = _Reader(data)
-    sec, nsec = r.take("<i", 4), r.take("<I", 4)
-    r.string()
+    stamp = r.header()
     fields = [r.take("<I", 4), r.take("<I", 4), r.take("<Q", 8)] + [r.take("<d", 8) for _ in range(4)]
-    return Measurement(sec * 1_000_000_000 + nsec, *fields, r.raw(16))
+    return Measurement(stamp, *fields, r.raw(16))
 
 
 # -- ControlCommand -----------------------------------------------------------------------------------
@@ -146,11 +151,10 @@ def decode_command(data: bytes) -> Command:
             law = data[head : head + n - 1].decode("utf-8", errors="replace")
             return Command(sec * 1_000_000_000 + nsec, sub, step, u, law, data[head + n :])
     r = _Reader(data)
-    sec, nsec = r.take("<i", 4), r.take("<I", 4)
-    r.string()
+    stamp = r.header()
     sub, step, u = r.take("<I", 4), r.take("<Q", 8), r.take("<d", 8)
     law = r.string()
-    return Command(sec * 1_000_000_000 + nsec, sub, step, u, law, r.raw(16))
+    return Command(stamp, sub, step, u, law, r.raw(16))
 
 
 # -- StepAck ------------------------------------------------------------------------------------------
@@ -172,13 +176,12 @@ def decode_ack(data: bytes) -> Ack:
         _, sec, nsec, _, _, step, finish, mac = _ACK.unpack(data)
         return Ack(sec * 1_000_000_000 + nsec, step, finish, mac)
     r = _Reader(data)
-    sec, nsec = r.take("<i", 4), r.take("<I", 4)
-    r.string()
+    stamp = r.header()
     step = r.take("<Q", 8)
     finish = r.take("<B", 1)
     if finish > 1:
         raise DecodeError("bad bool")
-    return Ack(sec * 1_000_000_000 + nsec, step, bool(finish), r.raw(16))
+    return Ack(stamp, step, bool(finish), r.raw(16))
 
 
 # -- PlantStep ----------------------------------------------------------------------------------------
@@ -210,8 +213,7 @@ def encode_plant_step(p: PlantStep) -> bytes:
 def decode_plant_step(data: bytes) -> PlantStep:
     """Decode a serialized ``lss_msgs/msg/PlantStep``; DecodeError on anything else."""
     r = _Reader(data)
-    sec, nsec = r.take("<i", 4), r.take("<I", 4)
-    r.string()
+    stamp = r.header()
     step, stage = r.take("<Q", 8), r.take("<I", 4)
     arrays = []
     for _ in range(4):
@@ -225,7 +227,7 @@ def decode_plant_step(data: bytes) -> PlantStep:
             r.pos = end
         else:
             arrays.append(())
-    return PlantStep(sec * 1_000_000_000 + nsec, step, stage, *arrays, r.raw(16))
+    return PlantStep(stamp, step, stage, *arrays, r.raw(16))
 
 
 # -- rosgraph_msgs/Clock ------------------------------------------------------------------------------
