@@ -3,6 +3,7 @@ network namespace): the run equals the offline loop; a substructure no host serv
 run's key, is a clear error after --host-wait, not a stall."""
 
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,8 @@ from types import SimpleNamespace
 
 from conftest import ros_env
 from test_distributed_run import C5_SHORT, _assert_equal_to_offline
+from test_lss_run import processes_in_domain
+from waiting import wait_for_processes_gone
 
 from lss_core.auth import RunKey
 from lss_core.database import open_database
@@ -54,11 +57,30 @@ def _run_external(plan_file, key, out, env, timeout, *extra):
     return res.returncode, res.stdout + res.stderr + (log.read_text() if log.exists() else "")
 
 
+def _processes_named(text: str, domain: int) -> list[int]:
+    """PIDs of live processes of this test's domain whose command line contains ``text``."""
+    found = []
+    for pid in processes_in_domain(domain):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                if text.encode() in f.read():
+                    found.append(pid)
+        except OSError:
+            pass
+    return found
+
+
 def _stop(procs):
+    """Ctrl-C for each lss host still running (it stops its launcher and host in order), SIGKILL after 10 s."""
     for p in procs:
         if p.poll() is None:
-            p.kill()
-        p.wait()
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()  # its launcher gets SIGTERM (PR_SET_PDEATHSIG) and still ends the host
+            p.wait()
 
 
 def test_two_lss_hosts_serve_an_external_run_equal_to_the_offline_loop(tmp_path, domain, isolated_db):
@@ -111,5 +133,7 @@ def test_a_substructure_no_host_serves_and_a_host_without_the_key_end_the_run_af
         assert hosts[0].wait(30) == 0  # the failed run's finished state ends the host that served it
     finally:
         _stop(hosts)
+    # Nothing of the rogue host is left: lss host and the launcher and host process it started.
+    wait_for_processes_gone(lambda: _processes_named("controller_host_rogue", domain), 15, "the rogue host's processes")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["steps"] in (0, None)
