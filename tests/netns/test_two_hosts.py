@@ -9,6 +9,7 @@ here): everything between the two goes over the veth, as between two machines (c
 """
 
 import json
+import re
 import subprocess
 import sys
 import time
@@ -259,12 +260,17 @@ def test_a_link_cut_mid_run_is_substituted_and_the_loop_resumes_when_it_comes_ba
     wait_for(lambda r: r["wall"] > checked_at and r["lost"] == "-", 30, "a status after the switch")
     cut_at = time.time()
     ns.link_down(ns.b)
+    first = wait_for(
+        lambda r: r["wall"] > cut_at and set(r["lost"].split(",")) & {"3", "4", "5"},
+        20,
+        "a remote controller reported lost",
+    )
     lost = wait_for(
         lambda r: r["wall"] > cut_at and set(r["lost"].split(",")) >= {"3", "4", "5"},
         20,
         "the remote controllers reported lost",
     )
-    detected = lost["wall"] - cut_at
+    detected, all_detected = first["wall"] - cut_at, lost["wall"] - cut_at
     assert set(lost["lost"].split(",")) == {"3", "4", "5"}  # the local controllers 1-2 still answer
     time.sleep(3.0)  # the link stays down; the plant goes on with the timeout policy meanwhile
     during = reports()[-1]
@@ -273,8 +279,15 @@ def test_a_link_cut_mid_run_is_substituted_and_the_loop_resumes_when_it_comes_ba
     ns.link_up(ns.b)
     back = wait_for(lambda r: r["wall"] > up_at and r["lost"] == "-", 30, "the remote controllers answering again")
     resumed = back["wall"] - up_at
-    print(f"link cut: remote controllers lost after {detected:.3f} s; link up: answering again after {resumed:.3f} s")
+    print(
+        f"link cut: a remote controller lost after {detected:.3f} s, all three after {all_detected:.3f} s; "
+        f"link up: answering again after {resumed:.3f} s"
+    )
+    # Each remote controller is given up on one command timeout after the first step it does not answer:
+    # the first within one timeout of the cut; one that had already answered the step being waited on
+    # misses the next step, a timeout later.
     assert detected <= COMMAND_TIMEOUT + 0.5, detected
+    assert all_detected <= 2 * COMMAND_TIMEOUT + 0.5, all_detected
     code = _wait(run, 300, tmp_path)
     assert code == 1, _logs(tmp_path)  # a degraded run: commands were substituted
     assert [_wait(h, 60, tmp_path) for h in hosts] == [0, 0], _logs(tmp_path)
@@ -285,3 +298,9 @@ def test_a_link_cut_mid_run_is_substituted_and_the_loop_resumes_when_it_comes_ba
         "timeouts_5",
     }
     assert status["lost_controllers"] == "-"
+    # The plant waited one command timeout for each, not more (its log: "... after W s: hold_last").
+    waits = re.findall(
+        r"no command from controller ([345]) for step \d+ after ([\d.]+) s", (out / "launch.log").read_text()
+    )
+    assert sorted({i for i, _ in waits}) == ["3", "4", "5"], waits
+    assert all(float(w) <= 1.1 * COMMAND_TIMEOUT for _, w in waits), waits
