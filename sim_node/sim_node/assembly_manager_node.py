@@ -62,6 +62,8 @@ READER_SETTLE = 0.1
 #: Wall s without a word from the plant (a step or its /diagnostics status, sent every second even
 #: while it waits) after which a running plant is taken for dead and the run ends.
 PLANT_SILENCE = 2.0
+#: Wall s between two runs of the manager's own loop (acks held, loads, swaps, the plant's silence).
+TICK_PERIOD = 0.01
 
 PARAMETERS = (
     ParameterSpec("plan", "c5", "assembly plan: a built-in name (c5, c10, assembly10, ...) or a plan YAML file"),
@@ -154,7 +156,8 @@ class AssemblyManagerNode(Node):
         self.create_subscription(
             DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self._on_diagnostics, self.qos["diagnostics"]
         )
-        self.timer = self.create_timer(0.01, self._tick)
+        self.last_tick = time.monotonic()
+        self.timer = self.create_timer(TICK_PERIOD, self._tick)
         self.get_logger().info(
             f"plan {self.plan.name}: {len(self.plan.stages)} substructures, controllers "
             f"{'on (' + self.p['deploy'] + ')' if self.plan.controller.enabled else 'off'}"
@@ -519,6 +522,13 @@ class AssemblyManagerNode(Node):
 
     # -- the run ------------------------------------------------------------------------
     def _tick(self) -> None:
+        now = time.monotonic()
+        stalled = now - self.last_tick - TICK_PERIOD
+        if stalled > 0.2:
+            # This node itself did not run (seen: 2 s in a call to a host that had just been SIGKILLed):
+            # the plant's messages of that time are still queued, so it is not the plant's silence.
+            self.plant_heard += stalled
+        self.last_tick = now
         if self.p["deploy"] == "external":
             self._take_announcements()
         self._check_children()
