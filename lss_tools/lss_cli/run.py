@@ -354,11 +354,15 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
 
 
 class GraphMonitor:
-    """Follows the run from /clock, /lss/assembly_state and /diagnostics (its own rclpy context).
+    """Follows the run from /lss/assembly_state and /diagnostics (its own rclpy context).
 
     Keeps the plant's last diagnostics (its counters and lost controllers),
     every controller that was ever lost and how often each was lost. Shows a
-    live line on a terminal.
+    live line on a terminal. The simulated time comes from the plant's status
+    (every ``status_period``, 1 s of wall time), not from /clock: a reader of
+    /clock gets every step, and in this Python process that cost 0.4 ms of CPU
+    per step on a 2-core machine where the graph itself is CPU-bound (measured
+    with N = 18 on hosts:2: about a tenth of the graph's CPU).
     """
 
     _LOST = re.compile(r"no command from controller (\d+) for step (\d+)")
@@ -391,6 +395,8 @@ class GraphMonitor:
             with self.lock:
                 self.plant = {kv.key: kv.value for kv in st.values}
                 self.plant_message = st.message
+                with contextlib.suppress(KeyError, ValueError):
+                    self.t = float(self.plant["t"])
                 lost = self.plant.get("lost_controllers", "-")
                 if lost and lost != "-":
                     self.ever_lost.update(int(x) for x in lost.split(",") if x.strip().isdigit())
@@ -407,21 +413,13 @@ class GraphMonitor:
             from lss_msgs.msg import AssemblyState
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
-            from rclpy.qos import qos_profile_sensor_data
             from rclpy.signals import SignalHandlerOptions
-            from rosgraph_msgs.msg import Clock
 
             ctx = Context()
             rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
         except Exception:  # no ROS here: no live line, no diagnostics (the summary says so)
             return
         node = rclpy.create_node(MONITOR_NODE, namespace=ros_graph.NAMESPACE, context=ctx)
-        node.create_subscription(
-            Clock,
-            ros_graph.CLOCK_TOPIC,
-            lambda m: setattr(self, "t", m.clock.sec + 1e-9 * m.clock.nanosec),
-            qos_profile_sensor_data,
-        )
         node.create_subscription(
             AssemblyState,
             ros_graph.ASSEMBLY_STATE_TOPIC,
