@@ -216,8 +216,9 @@ class ControllerNode(Node):
         """
         strict = request.strictness == SwitchControlLaw.Request.STRICT
         response.ok, response.effective_step = False, 0
-        if not message_auth.authentic(self.signer, request):
-            response.message = "refused: the request is not signed with the run's key"
+        refused = message_auth.request_refusal(self.signer, request)
+        if refused:
+            response.message = refused
             return response
         if request.substructure not in (0, self.index):
             response.message = f"this is the controller of substructure {self.index}, not {request.substructure}"

@@ -147,8 +147,9 @@ class ControllerHost(Node):
     # -- services ---------------------------------------------------------------------
     def _on_load(self, request, response):
         response.success, response.unique_id = False, 0
-        if not message_auth.authentic(self.signer, request):
-            response.error_message = "refused: the request is not signed with the run's key"
+        refused = message_auth.request_refusal(self.signer, request)
+        if refused:
+            response.error_message = refused
             return response
         try:
             params = [Parameter.from_parameter_msg(p) for p in request.parameters]
@@ -222,8 +223,9 @@ class ControllerHost(Node):
 
     def _on_unload(self, request, response):
         response.success = False
-        if not message_auth.authentic(self.signer, request):
-            response.error_message = "refused: the request is not signed with the run's key"
+        refused = message_auth.request_refusal(self.signer, request)
+        if refused:
+            response.error_message = refused
             return response
         found = next((i for i, (uid, _) in self.hosted.items() if uid == request.unique_id), None)
         if found is None:

@@ -13,6 +13,13 @@ canonically (:func:`canonical`). A receiver recomputes it and rejects (and
 counts) what does not match; a peer without the key cannot make a valid
 message, and a replayed one is stale (the step is part of the MAC).
 
+A request has no step, so each carries a random ``nonce`` and the caller's
+wall clock ``issued_ns``, both under the MAC; a server keeps a
+:class:`ReplayGuard` that refuses a nonce it has seen and a request issued
+more than :data:`REQUEST_WINDOW_S` from its own clock. A request captured on
+the wire and sent again is refused; so is one held back and sent a minute
+later, to this server or to a restarted one.
+
 Without a key (a node started by hand, or by ``ros2 launch`` without the
 variable) nothing is signed or checked and the node says so at start-up.
 """
@@ -36,6 +43,11 @@ KEY_BYTES = 32
 _SHA256_BLOCK = 64
 #: The MAC field of an unsigned message.
 NO_MAC = bytes(MAC_BYTES)
+#: A request issued further than this from the server's wall clock is refused, s (machines of one run
+#: keep their clocks within this of each other: NTP does far better).
+REQUEST_WINDOW_S = 60.0
+#: Nonces a :class:`ReplayGuard` remembers at most (requests are rare: loads, swaps, appends, pauses).
+MAX_REMEMBERED_NONCES = 100_000
 
 
 def canonical(kind: str, fields) -> bytes:
@@ -172,3 +184,47 @@ class Signer:
 
     def verify_of(self, mac, encoded: bytes) -> bool:
         return True if self.key is None else self.key.verify_of(mac, encoded)
+
+
+def new_nonce() -> int:
+    """A random request nonce (64 bits, never 0: 0 is an unsigned request's)."""
+    return secrets.randbits(64) or 1
+
+
+class ReplayGuard:
+    """Refuses requests seen before or issued outside the window (one per server process).
+
+    ``check`` is called once per request whose MAC is valid. A nonce is
+    remembered until its request falls out of the window (after that the
+    window refuses it anyway); with :data:`MAX_REMEMBERED_NONCES` inside the
+    window, further requests are refused until some leave it.
+    """
+
+    def __init__(self, window_s: float = REQUEST_WINDOW_S, max_nonces: int = MAX_REMEMBERED_NONCES) -> None:
+        self.window_ns = int(window_s * 1e9)
+        self.max_nonces = max_nonces
+        self._seen: dict[int, int] = {}  # nonce -> issued_ns, in arrival order
+
+    def check(self, nonce: int, issued_ns: int, now_ns: int) -> str | None:
+        """None if the request is fresh (and remember it), else why it is refused."""
+        if nonce == 0:
+            return "refused: the request has no nonce"
+        skew = (issued_ns - now_ns) / 1e9
+        if abs(issued_ns - now_ns) > self.window_ns:
+            return (
+                f"refused: the request was issued {skew:+.1f} s from this machine's clock "
+                f"(accepted within +-{self.window_ns / 1e9:g} s)"
+            )
+        if nonce in self._seen:
+            return "refused: a replayed request (its nonce was seen before)"
+        self._forget(now_ns)
+        if len(self._seen) >= self.max_nonces:
+            # Forgetting a nonce still inside the window would let its request be replayed: refuse instead
+            # (only the run's own nodes can get here: the MAC was valid).
+            return f"refused: more than {self.max_nonces} requests within {self.window_ns / 1e9:g} s"
+        self._seen[nonce] = issued_ns
+        return None
+
+    def _forget(self, now_ns: int) -> None:
+        for n in [n for n, t in self._seen.items() if now_ns - t > self.window_ns]:
+            del self._seen[n]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 
 import numpy as np
 from lss_msgs.msg import (
@@ -21,7 +22,7 @@ from lss_msgs.msg import (
 )
 from lss_msgs.srv import AppendSubstructure, LoadController, ManagerControl, SwitchControlLaw, UnloadController
 
-from lss_core.auth import Signer
+from lss_core.auth import ReplayGuard, Signer, new_nonce
 from lss_ros import wire
 
 
@@ -44,6 +45,11 @@ def _parameters(params):
             value = value.tolist()
         out.append((p.name, int(p.value.type), value if value is not None else ""))
     return out
+
+
+def _freshness(m):
+    """A request's nonce and issue time (both under its MAC: see lss_core.auth.ReplayGuard)."""
+    return (int(m.nonce).to_bytes(8, "little"), int(m.issued_ns))  # uint64 as bytes: canonical ints are int64
 
 
 #: message class -> (kind, fields of a message)
@@ -71,13 +77,13 @@ FIELDS = {
         "controller_host",
         lambda m: (m.node, m.substructures, [int(i) for i in m.served], int(m.incarnation)),
     ),
-    AppendSubstructure.Request: ("append_substructure", lambda m: (m.type_name,)),
+    AppendSubstructure.Request: ("append_substructure", lambda m: (m.type_name, *_freshness(m))),
     LoadController.Request: (
         "load_controller",
-        lambda m: (m.node_name, m.node_namespace, _parameters(m.parameters)),
+        lambda m: (m.node_name, m.node_namespace, _parameters(m.parameters), *_freshness(m)),
     ),
-    UnloadController.Request: ("unload_controller", lambda m: (int(m.unique_id),)),
-    ManagerControl.Request: ("control", lambda m: (m.command,)),
+    UnloadController.Request: ("unload_controller", lambda m: (int(m.unique_id), *_freshness(m))),
+    ManagerControl.Request: ("control", lambda m: (m.command, *_freshness(m))),
     SwitchControlLaw.Request: (
         "switch_law",
         lambda m: (
@@ -87,14 +93,35 @@ FIELDS = {
             [float(v) for v in m.param_values],
             int(m.strictness),
             int(m.at_step),
+            *_freshness(m),
         ),
     ),
 }
 
 
+#: The request types: each signed one gets a new nonce and issue time (:func:`sign`), checked by
+#: :func:`request_refusal`.
+REQUESTS = (
+    AppendSubstructure.Request,
+    LoadController.Request,
+    UnloadController.Request,
+    ManagerControl.Request,
+    SwitchControlLaw.Request,
+)
+#: This process's memory of the requests it took (every server of the process shares it: a nonce is
+#: random and used once, whatever the service).
+_GUARD = ReplayGuard()
+
+
 def sign(signer: Signer, msg):
-    """Set ``msg.mac`` (zeros when the run is unauthenticated); returns ``msg``."""
+    """Set ``msg.mac`` (zeros when the run is unauthenticated); returns ``msg``.
+
+    A request is given a new nonce and the wall clock first: sign each request once, and sign a new one
+    to ask again (the same request sent twice is refused as replayed).
+    """
     kind, fields = FIELDS[type(msg)]
+    if signer.enabled and isinstance(msg, REQUESTS):
+        msg.nonce, msg.issued_ns = new_nonce(), time.time_ns()
     msg.mac = np.frombuffer(signer.mac(kind, *fields(msg)), dtype=np.uint8)
     return msg
 
@@ -105,6 +132,20 @@ def authentic(signer: Signer, msg) -> bool:
         return True
     kind, fields = FIELDS[type(msg)]
     return signer.verify(np.asarray(msg.mac, dtype=np.uint8).tobytes(), kind, *fields(msg))
+
+
+def request_refusal(signer: Signer, request, guard: ReplayGuard | None = None) -> str | None:
+    """None if a server may act on ``request``, else why it is refused (the text for the response).
+
+    Refused: a MAC that is not the run's, a nonce this process took before, an issue time outside the
+    window (:class:`lss_core.auth.ReplayGuard`). Call it once per request. An unauthenticated run
+    refuses nothing.
+    """
+    if not signer.enabled:
+        return None
+    if not authentic(signer, request):
+        return "refused: the request is not signed with the run's key"
+    return (guard or _GUARD).check(int(request.nonce), int(request.issued_ns), time.time_ns())
 
 
 def node_signer(logger=None) -> Signer:

@@ -662,8 +662,9 @@ class AssemblyManagerNode(Node):
         self.plant_client.call_async(req)
 
     def _on_control(self, request, response):
-        if not message_auth.authentic(self.signer, request):
-            response.ok, response.message = False, "refused: the request is not signed with the run's key"
+        refused = message_auth.request_refusal(self.signer, request)
+        if refused:
+            response.ok, response.message = False, refused
         elif request.command == "stop":
             response.ok, response.message = True, "stopping"
             self._plant_control("stop")

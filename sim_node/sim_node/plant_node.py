@@ -210,8 +210,9 @@ class PlantNode(Node):
 
     # -- services -------------------------------------------------------------------
     def _on_append(self, request, response):
-        if not message_auth.authentic(self.signer, request):
-            response.ok, response.message = False, "refused: the request is not signed with the run's key"
+        refused = message_auth.request_refusal(self.signer, request)
+        if refused:
+            response.ok, response.message = False, refused
             return response
         if self.finished:
             response.ok, response.message = False, "the run is over"
@@ -235,8 +236,9 @@ class PlantNode(Node):
     def _on_control(self, request, response):
         cmd = request.command
         response.ok = True
-        if not message_auth.authentic(self.signer, request):
-            response.ok, response.message = False, "refused: the request is not signed with the run's key"
+        refused = message_auth.request_refusal(self.signer, request)
+        if refused:
+            response.ok, response.message = False, refused
         elif self.finished:
             response.ok, response.message = cmd == "stop", f"the run is over (stopped at step {self.k})"
         elif cmd == "start":

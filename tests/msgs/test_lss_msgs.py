@@ -85,11 +85,11 @@ MESSAGES = {
 
 SERVICES = {
     "AppendSubstructure": (
-        [("type_name", "string"), ("mac", "uint8[16]")],
+        [("type_name", "string"), ("nonce", "uint64"), ("issued_ns", "int64"), ("mac", "uint8[16]")],
         [("ok", "bool"), ("message", "string"), ("stage", "uint32"), ("step", "uint64")],
     ),
     "ManagerControl": (
-        [("command", "string"), ("mac", "uint8[16]")],
+        [("command", "string"), ("nonce", "uint64"), ("issued_ns", "int64"), ("mac", "uint8[16]")],
         [("ok", "bool"), ("message", "string")],
     ),
     "SwitchControlLaw": (
@@ -101,6 +101,8 @@ SERVICES = {
             ("strictness", "int32"),
             ("timeout", "builtin_interfaces/Duration"),
             ("at_step", "uint64"),
+            ("nonce", "uint64"),
+            ("issued_ns", "int64"),
             ("mac", "uint8[16]"),
         ],
         [("ok", "bool"), ("message", "string"), ("effective_step", "uint64")],

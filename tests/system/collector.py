@@ -155,22 +155,31 @@ class Collector:
             return [st.message for d in self.diagnostics for st in d.status]
 
     def wait_for_run_end(
-        self, summary: Path, commands: bool = True, final_status: bool = False, timeout: float = 30.0
+        self,
+        summary: Path,
+        commands: bool = True,
+        final_status: bool = False,
+        timeout: float = 30.0,
+        flooded: tuple = (),
     ) -> None:
         """After a run: until the last step's messages (of the run's ``summary.json``) are in.
 
         That is the measurement of every substructure 1..n at the last step, with
         ``commands`` their command too, and with ``final_status`` the plant's final
         /diagnostics status ("... at step LAST"). A topic's samples arrive in order,
-        so the last one means all the earlier ones that will ever come are in.
+        so the last one means all the earlier ones that will ever come are in. The
+        command topics of ``flooded`` substructures are not waited for: this Python
+        reader, behind a flood on them, can lose any of their samples for good (its
+        history overflows before it takes them), the last one too.
         """
         last = json.loads(Path(summary).read_text())["steps"]  # integration steps: the last step index
         keys = [(last, i) for i in range(1, self.n + 1)]
+        command_keys = [k for k in keys if k[1] not in flooded]
 
         def arrived():
             return (
                 all(k in self.measurements for k in keys)
-                and (not commands or all(k in self.commands for k in keys))
+                and (not commands or all(k in self.commands for k in command_keys))
                 and (not final_status or any(m.endswith(f" at step {last}") for m in self.plant_statuses()))
             )
 
@@ -181,7 +190,7 @@ class Collector:
         def missing():
             with self.lock:
                 meas = [k for k in keys if k not in self.measurements]
-                cmds = [k for k in keys if commands and k not in self.commands]
+                cmds = [k for k in command_keys if commands and k not in self.commands]
                 return (
                     f"missing measurements {meas}, commands {cmds}; newest step measured {self.newest}, "
                     f"{len(self.measurements)} measurements, {len(self.commands)} commands; "

@@ -15,8 +15,16 @@ from lss_core.offline import simulate_plan
 C5_LONG = C5_SHORT.replace("t_end: 2.5", "t_end: 20.0")
 
 
-def _call(domain, service, command, key):
-    """A signed lss_msgs/srv/ManagerControl call; returns (ok, message)."""
+def _signed(command, key):
+    from lss_msgs.srv import ManagerControl
+
+    from lss_ros import message_auth
+
+    return message_auth.sign(Signer(key), ManagerControl.Request(command=command))
+
+
+def _call(domain, service, command, key, request=None):
+    """A signed lss_msgs/srv/ManagerControl call (or ``request`` as it is); returns (ok, message)."""
     import rclpy
     from lss_msgs.srv import ManagerControl
     from rclpy.context import Context
@@ -32,7 +40,7 @@ def _call(domain, service, command, key):
         assert client.wait_for_service(timeout_sec=20), f"{service} did not appear"
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        future = client.call_async(message_auth.sign(Signer(key), ManagerControl.Request(command=command)))
+        future = client.call_async(request or message_auth.sign(Signer(key), ManagerControl.Request(command=command)))
         ex.spin_until_future_complete(future, timeout_sec=20)
         res = future.result()
         assert res is not None, f"{service} {command}: no answer"
@@ -52,7 +60,8 @@ def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, doma
     plan, db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db, C5_LONG)
     try:
         collector.wait_for_step(60, timeout=60)
-        assert _call(domain, service, "pause", key)[0]
+        pause = _signed("pause", key)
+        assert _call(domain, service, "pause", key, pause)[0]
         # The plant reports "waiting" once paused (its status, every second); what it published before
         # has arrived by then, so the newest step seen is the step it is paused at.
         seen = len(collector.diagnostics)
@@ -67,6 +76,9 @@ def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, doma
         assert not quiet.wait(1.5)  # the pause itself: the test holds the run paused this long on purpose
         assert collector.latest_step() == paused_at
         assert _call(domain, service, "resume", key)[0]
+        # The same signed pause, captured and sent again (a peer that recorded it): refused, the run goes on.
+        ok, message = _call(domain, service, "pause", key, pause)
+        assert not ok and "replayed" in message, message
         codes = wait_for_exit(procs, 120, "the run's exit", detail=lambda: _logs(tmp_path))
         assert codes == [0, 0], _logs(tmp_path)
         collector.wait_for_run_end(tmp_path / "summary.json")

@@ -56,7 +56,7 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
         report = json.loads(rogue.stdout.strip().splitlines()[-1])
         codes = wait_for_exit(procs, 120, "the run's exit", detail=lambda: _logs(tmp_path))
         assert codes == [0, 0], _logs(tmp_path)
-        collector.wait_for_run_end(tmp_path / "summary.json", final_status=True)
+        collector.wait_for_run_end(tmp_path / "summary.json", final_status=True, flooded=(3,))
     finally:
         collector.close()
     assert report["rate"] >= 9000, report  # the flood really was one (paced at 10,000 msg/s)
@@ -75,7 +75,8 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
                 assert abs(collector.applied[k][i] - offline.u[k - 1, i]) <= 1e-9 * scale_u, (k, i)
             if (k, i + 1) in collector.commands:
                 assert abs(collector.commands[(k, i + 1)][0] - offline.u[k, i]) <= 1e-9 * scale_u, (k, i)
-    assert len(collector.commands) >= 0.9 * offline.u.size
+    # Every command of the substructures not flooded is in; of substructure 3, those the collector kept.
+    assert all((k, i) in collector.commands for k in range(steps) for i in (1, 2, 4, 5))
     last = [st for d in collector.diagnostics for st in d.status if st.name == "/lss/plant"][-1]
     status = {kv.key: kv.value for kv in last.values}
     assert int(status["timeouts"]) == 0 and status["lost_controllers"] == "-"
