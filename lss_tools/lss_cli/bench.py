@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 from lss_cli.common import add_database_option
+from lss_cli.process_cpu import TreeSampler, steady_cpu_per_step
 
 #: Targets of issue 9 (ms, x, GiB), checked at the end of a run.
 TARGET_STEP_MS_N18 = 0.1
@@ -400,13 +401,38 @@ def _bag_losses(bag: Path, n: int, steps: int) -> int | None:
     return sum(max(0, steps + 1 - counts.get(topic, 0)) for topic in wanted)
 
 
+def _run_sampled(cmd: list[str], log: Path, row: dict, timeout: float = 600.0) -> tuple[int | None, str]:
+    """Run ``cmd`` (output to ``log``), sampling its process tree's CPU every 0.25 s into ``row["_sampler"]``.
+
+    Returns (exit code or None on timeout, the last line of its output).
+    """
+    with open(log, "w") as handle:
+        proc = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT, text=True)
+        sampler = row["_sampler"] = TreeSampler(proc.pid)
+        end = time.monotonic() + timeout
+        code = None
+        while time.monotonic() < end:
+            sampler.sample()
+            try:
+                code = proc.wait(0.25)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        if code is None:
+            proc.kill()
+            proc.wait()
+    lines = log.read_text(errors="replace").strip().splitlines()
+    return code, lines[-1] if lines else "no output"
+
+
 def distributed_rows(
     sizes=DISTRIBUTED_SIZES, deploys=DISTRIBUTED_DEPLOYS, database: str | None = None, t_end: float = 10.0
 ) -> list[dict]:
     """``lss run`` of an N-substructure closed loop from t = 0, without and with a bag, per deployment.
 
     Each row: the plant's steps/s after start-up, the start-up time from ``lss run`` to step 0 and the
-    wall time (all from the run's summary.json); with a bag, the messages it lacks.
+    wall time (all from the run's summary.json); with a bag, the messages it lacks; ``cpu``: the CPU
+    each kind of process spent per step in the run's steady state (:mod:`lss_cli.process_cpu`).
     """
     rows = []
     lss = [str(Path(sys.executable).with_name("lss"))]
@@ -423,20 +449,19 @@ def distributed_rows(
                         cmd += ["--database", database]
                     row = {"n": n, "deploy": deploy, "record": record, "steps_per_s": None, "startup_s": None}
                     t0 = time.perf_counter()
-                    try:
-                        res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-                        summary = (
-                            json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
-                        )
-                        row["steps_per_s"] = summary.get("steps_per_s")
-                        row["startup_s"] = summary.get("startup_s")
-                        if record and summary.get("steps") is not None:
-                            row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"])
-                        if res.returncode != 0 or row["steps_per_s"] is None:
-                            tail = (res.stderr.strip() or res.stdout.strip() or "no output").splitlines()[-1]
-                            row["error"] = f"lss run exit {res.returncode}: {tail}"
-                    except subprocess.TimeoutExpired:
+                    code, tail = _run_sampled(cmd, Path(tmp) / "lss_run.log", row)
+                    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+                    row["steps_per_s"] = summary.get("steps_per_s")
+                    row["startup_s"] = summary.get("startup_s")
+                    if record and summary.get("steps") is not None:
+                        row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"])
+                    row["cpu"] = steady_cpu_per_step(
+                        row.pop("_sampler"), summary.get("step0_wall_time"), summary.get("steps"), row["steps_per_s"]
+                    )
+                    if code is None:
                         row["error"] = "lss run timed out after 600 s"
+                    elif code != 0 or row["steps_per_s"] is None:
+                        row["error"] = f"lss run exit {code}: {tail}"
                     row["wall_s"] = time.perf_counter() - t0
                     rows.append(row)
     return rows
@@ -558,14 +583,24 @@ def table_text(res: dict) -> str:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")
     else:
         lines.append(
-            f"{'N':>5} {'deploy':<9} {'bag':<4} {'steps/s':>8} {'start-up s':>11} {'wall s':>7} {'bag lost':>9}"
+            f"{'N':>5} {'deploy':<9} {'bag':<4} {'steps/s':>8} {'start-up s':>11} {'wall s':>7} {'bag lost':>9} "
+            f"{'CPU ms/step':>12} {'cores busy':>11}  CPU ms/step by process"
         )
     for r in res["distributed"]:
         lost = r.get("bag_lost_messages")
+        cpu = r.get("cpu") or {}
+        roles = ", ".join(f"{role} {ms:.2f}" for role, ms in (cpu.get("by_role") or {}).items() if ms >= 0.005)
         lines.append(
             f"{r['n']:>5} {r['deploy']:<9} {'yes' if r.get('record') else 'no':<4} "
             f"{_f(r['steps_per_s'], '{:.0f}'):>8} {_f(r.get('startup_s'), '{:.2f}'):>11} {r['wall_s']:>7.1f} "
-            f"{'-' if lost is None else lost:>9}  {r.get('error', '')}"
+            f"{'-' if lost is None else lost:>9} {_f(cpu.get('total_ms_per_step'), '{:.2f}'):>12} "
+            f"{_f(cpu.get('cores_busy'), '{:.2f}'):>11}  {roles}  {r.get('error', '')}".rstrip()
+        )
+    if res["distributed"]:
+        lines.append(
+            f"  CPU: user + system time of every process of the run (threads included) over 20-90 % of its "
+            f"stepping, per step; this machine has {os.cpu_count()} cores: a run whose cores busy is near that "
+            f"is bound by CPU"
         )
     lines.append("")
     lines.append("targets")

@@ -1,0 +1,123 @@
+"""CPU time of a process tree by role (plant, manager, hosts, ...), sampled from /proc (Linux).
+
+``lss bench`` uses it to show what bounds the distributed lockstep rate: the
+CPU each process of a ``lss run`` spends per step, summed over the run's
+processes and compared with the cores the machine has. When the sum per step
+is close to (cores x wall time per step) the run is CPU-bound, and only less
+work per step (fewer messages, less Python per message) makes it faster.
+
+psutil would give the same numbers; it is not a dependency of this project
+and the two fields read here (utime, stime of /proc/PID/stat) do not justify one.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+#: (substring of the command line, role), first match wins.
+ROLES = (
+    ("sim_node/plant", "plant"),
+    ("sim_node/assembly_manager", "manager"),
+    ("sim_node/recorder", "recorder"),
+    ("sim_node/container", "composed"),
+    ("controller_nodes.host", "hosts"),
+    ("controller_nodes/controller_host", "hosts"),
+    ("controller_nodes.controller", "controllers"),
+    ("controller_nodes/controller", "controllers"),
+    ("lss_cli.main launch", "launcher"),
+    ("lss run", "lss run"),
+)
+
+
+def role_of(cmdline: str) -> str:
+    """The role of a process of a run from its command line ('other' if none fits)."""
+    for needle, role in ROLES:
+        if needle in cmdline:
+            return role
+    return "other"
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as handle:
+                out.extend(int(x) for x in handle.read().split())
+    except OSError:  # the process is gone
+        pass
+    return out
+
+
+def _cpu_seconds(pid: int) -> tuple[str, float] | None:
+    """(command line, user + system CPU s) of ``pid``, or None if it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            stat = handle.read()
+        with open(f"/proc/{pid}/cmdline", "rb") as handle:
+            cmdline = handle.read().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return None
+    fields = stat.rsplit(")", 1)[1].split()  # after the (comm) field, which may hold spaces
+    return cmdline, (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+@dataclass
+class TreeSampler:
+    """Samples the CPU time of ``root`` and all its descendants; call :meth:`sample` periodically."""
+
+    root: int
+    #: (wall time s since the epoch, {pid: (role, CPU s)}) per sample
+    samples: list = field(default_factory=list)
+
+    def sample(self) -> None:
+        now, seen, stack = time.time(), {}, [self.root]
+        while stack:
+            pid = stack.pop()
+            stack.extend(_children(pid))
+            got = _cpu_seconds(pid)
+            if got is not None:
+                seen[pid] = (role_of(got[0]), got[1])
+        self.samples.append((now, seen))
+
+    def cpu_by_role(self, t_from: float, t_to: float) -> tuple[float, dict[str, float]] | None:
+        """(wall s, {role: CPU s}) between the samples nearest ``t_from`` and ``t_to`` (epoch s).
+
+        Only processes present in both samples count (a process started or ended between them
+        is left out: the window should lie inside the run's steady state).
+        """
+        if len(self.samples) < 2:
+            return None
+        a = min(self.samples, key=lambda s: abs(s[0] - t_from))
+        b = min(self.samples, key=lambda s: abs(s[0] - t_to))
+        if b[0] <= a[0]:
+            return None
+        roles: dict[str, float] = {}
+        for pid, (role, cpu) in b[1].items():
+            if pid in a[1]:
+                roles[role] = roles.get(role, 0.0) + cpu - a[1][pid][1]
+        return b[0] - a[0], roles
+
+
+def steady_cpu_per_step(sampler: TreeSampler, step0: float, steps: int, steps_per_s: float) -> dict | None:
+    """CPU ms per step by role over the middle of a run (20 % to 90 % of its stepping time).
+
+    ``step0``: the wall time (epoch s) of step 0; the stepping lasted about ``steps / steps_per_s``
+    s. Returns {"window_s", "cores_busy", "total_ms_per_step", "by_role": {role: ms per step}}.
+    """
+    if not (step0 and steps and steps_per_s):
+        return None
+    duration = steps / steps_per_s
+    got = sampler.cpu_by_role(step0 + 0.2 * duration, step0 + 0.9 * duration)
+    if got is None:
+        return None
+    wall, roles = got
+    stepped = steps_per_s * wall
+    by_role = {role: 1e3 * cpu / stepped for role, cpu in sorted(roles.items(), key=lambda x: -x[1]) if cpu > 0}
+    return {
+        "window_s": wall,
+        "cores_busy": sum(roles.values()) / wall,
+        "total_ms_per_step": sum(by_role.values()),
+        "by_role": by_role,
+    }
