@@ -51,6 +51,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StepAck.msg"
   "msg/PlantStep.msg"
   "msg/ControllerHostAnnouncement.msg"
+  "msg/ControlCommandBatch.msg"
   "srv/AppendSubstructure.srv"
   "srv/ManagerControl.srv"
   "srv/SwitchControlLaw.srv"

@@ -119,6 +119,8 @@ class ControllerNode(Node):
         self.sync = StepSynchroniser(self.index, int(self.p["last_substructure"]))
         #: Set by a composed container (lss_ros.intra_process): each command also goes straight to the plant.
         self.local = None
+        #: Set by a controller host: each command (a lss_ros.wire.Command) also goes into the host's batch.
+        self.batch = None
         self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
@@ -205,6 +207,8 @@ class ControllerNode(Node):
             self.pub.publish(data)
             if self.local is not None:
                 self.local.command(self.index, data)
+            if self.batch is not None:
+                self.batch(cmd)
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).

@@ -15,10 +15,21 @@ composition_interfaces' LoadNode/UnloadNode/ListNodes:
   ``unique_id`` the load returned; signed.
 - ``~/list_controllers`` (lss_msgs/srv/ListControllers).
 
-Each measurement topic is subscribed once per host (raw CDR), decoded and
-authenticated once, and handed to the hosted controllers that read it (up
-to three). A controller loaded while the run goes on gets the newest
-measurement of each topic it reads at once, as it would from a latched topic.
+The lockstep path of a host takes two messages a step, whatever the number
+of controllers it holds. It reads the plant's ``/lss/plant/step``
+(lss_msgs/PlantStep: every substructure's y and ydot, the values of the
+measurement topics), authenticated once, and hands each hosted controller its
+own and its neighbours' measurements. It publishes the commands its
+controllers computed from that message in one signed
+``/lss/controller_commands`` (lss_msgs/ControlCommandBatch), which the plant
+reads instead of their control topics; each controller still publishes its
+command on its own ``/lss/substructure_<i>/control`` for every other reader
+(the recorder, ``ros2 topic echo``). Per-message middleware cost is what
+bounds the lockstep rate on two cores (``lss bench``): this took ``--deploy
+hosts:2`` at N = 18 from about 420 to about 650 steps/s. A controller loaded
+while the run goes on gets the newest measurements at once, as it would from
+a latched topic. In the composed deployment (``use_local_plant``) the
+messages are handed over in-process instead, and neither topic is used.
 
 Parameter ``substructures`` (e.g. ``1-9``, ``1,3,5-7``; '' = any) is the
 set this host serves; a load for another substructure is refused. The host
@@ -33,17 +44,19 @@ over, since the next run has a key of its own.
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import secrets
 import time
 
-from lss_msgs.msg import AssemblyState, ControllerHostAnnouncement, SubstructureMeasurement
+from lss_msgs.msg import AssemblyState, ControlCommandBatch, ControllerHostAnnouncement, PlantStep
 from lss_msgs.srv import ListControllers, LoadController, UnloadController
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV, ControllerNode
+from lss_core.auth import NO_MAC
 from lss_core.lockstep.host_ranges import parse_substructures
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
@@ -84,14 +97,22 @@ class ControllerHost(Node):
         self.hosted: dict[int, tuple[int, ControllerNode]] = {}  # substructure -> (unique id, node)
         self.to_create: list = []  # loads answered, their nodes created by poll()
         self._ids = itertools.count(1)
-        self.topic_subs: dict[int, object] = {}
-        #: Newest authentic measurement of each topic read: handed to a controller loaded later.
+        #: Newest authentic plant step, and (composed: from the local plant) measurement of each substructure:
+        #: handed to a controller loaded later.
+        self.latest_step: wire.PlantStep | None = None
         self.latest: dict[int, wire.Measurement] = {}
+        #: The commands of the plant step being dispatched, published as one batch after it (None: not dispatching).
+        self._collecting: list | None = None
         self.rejected_unauthenticated = 0
         #: In the composed deployment, the plant of this process (lss_ros.intra_process): measurements come from
         #: it directly and commands go to it directly; the topics are not read over DDS here.
         self.local = None
         self.done = Future()
+        qos = ros_graph.qos_profiles()
+        self.step_sub = self.create_subscription(
+            PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, qos["lockstep_reader"], raw=True
+        )
+        self.batch_pub = self.create_publisher(ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, qos["control"])
         self.create_service(LoadController, "~/load_controller", self._on_load)
         self.create_service(UnloadController, "~/unload_controller", self._on_unload)
         self.create_service(ListControllers, "~/list_controllers", self._on_list)
@@ -205,20 +226,20 @@ class ControllerHost(Node):
                 continue
             self.hosted[index] = (uid, node)
             node.local = self.local
-            for j in node.reads if self.local is None else ():
-                if j not in self.topic_subs:
-                    self.topic_subs[j] = self.create_subscription(
-                        SubstructureMeasurement,
-                        ros_graph.measurement_topic(j),
-                        lambda data, j=j: self._dispatch(j, data),
-                        ros_graph.qos_profiles()["lockstep_reader"],
-                        raw=True,
-                    )
+            if self.local is None:
+                node.batch = self._batch
             if self.executor_ref is not None:
                 self.executor_ref.add_node(node)
-            for j in node.reads:
-                if j in self.latest:
-                    node.on_measurement(j, self.latest[j], checked=True)
+            self._collecting = []
+            try:
+                for j in node.reads:
+                    m = self._newest(j)
+                    if m is not None:
+                        node.on_measurement(j, m, checked=True)
+            finally:
+                commands, self._collecting = self._collecting, None
+            if commands and self.batch_pub is not None:
+                self._publish_batch(commands)
             self.get_logger().info(f"loaded {node.get_fully_qualified_name()} (id {uid})")
 
     def _on_unload(self, request, response):
@@ -243,9 +264,15 @@ class ControllerHost(Node):
         return response
 
     def use_local_plant(self, local) -> None:
-        """Take the measurements of the plant in this process from ``local`` (lss_ros.intra_process)."""
+        """Take the measurements of the plant in this process from ``local`` (lss_ros.intra_process).
+
+        Call before any controller is loaded. The host then reads no plant step and publishes no batch.
+        """
         self.local = local
-        local.measurement_reader = lambda j, data: self._dispatch(j, data, local=True)
+        local.measurement_reader = self._dispatch_local
+        self.destroy_subscription(self.step_sub)
+        self.destroy_publisher(self.batch_pub)
+        self.step_sub = self.batch_pub = None
 
     def _unload(self, index: int) -> None:
         uid, node = self.hosted.pop(index)
@@ -256,26 +283,75 @@ class ControllerHost(Node):
         name = node.get_fully_qualified_name()
         node.destroy_node()
         self.get_logger().info(f"unloaded {name} (id {uid})")
+        if self.batch_pub is not None:
+            self._publish_batch([])  # the plant learns at once that it must read this control topic again
 
     # -- the lockstep path ------------------------------------------------------------------
-    def _dispatch(self, j: int, data: bytes, local: bool = False) -> None:
-        """Topic j's measurement to the hosted controllers that read it: decoded and checked once, here.
+    def _on_plant_step(self, data: bytes) -> None:
+        """The plant's step: each hosted controller's measurements, then their commands in one batch."""
+        self.last_measurement_at = time.monotonic()
+        try:
+            p = wire.decode_plant_step(data)
+            authentic = message_auth.wire_authentic(self.signer, p)
+        except wire.DecodeError:
+            authentic = False
+        if not authentic or not len(p.y) == len(p.ydot) == len(p.tip_z) == p.stage:
+            self.rejected_unauthenticated += 1
+            for _, node in self.hosted.values():
+                node._refuse("plant step")
+            return
+        if self.latest_step is None or p.step >= self.latest_step.step:
+            self.latest_step = p
+        wanted = {j for i in self.hosted for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}
+        self._collecting = []
+        try:
+            for j in sorted(wanted):
+                self._deliver(j, _measurement(p, j))
+        finally:
+            commands, self._collecting = self._collecting, None
+        if commands:
+            self._publish_batch(commands)
 
-        ``local``: from the plant of this process (composed), which needs no MAC check.
-        """
+    def _batch(self, cmd: wire.Command) -> None:
+        """A hosted controller's command: into the batch of the step being dispatched, or sent on its own."""
+        if self._collecting is not None:
+            self._collecting.append(cmd)
+        else:  # computed outside a plant step (an assembly state, a load catching up)
+            self._publish_batch([cmd])
+
+    def _publish_batch(self, commands: list) -> None:
+        batch = wire.CommandBatch(
+            commands[0].stamp_ns if commands else 0,
+            self.get_fully_qualified_name(),
+            tuple(sorted(self.hosted)),
+            tuple(c.substructure for c in commands),
+            tuple(c.step for c in commands),
+            tuple(c.u for c in commands),
+            tuple(c.law for c in commands),
+            NO_MAC,
+        )
+        self.batch_pub.publish(wire.encode_command_batch(message_auth.signed(self.signer, batch)))
+
+    def _dispatch_local(self, j: int, data: bytes) -> None:
+        """Topic j's measurement from the plant of this process (composed): no MAC check needed."""
         self.last_measurement_at = time.monotonic()
         try:
             m = wire.decode_measurement(data)
-            authentic = m.substructure == j and (local or message_auth.wire_authentic(self.signer, m))
         except wire.DecodeError:
-            authentic = False
-        if not authentic:
-            self.rejected_unauthenticated += 1
-            for i in (j - 1, j, j + 1):
-                if i in self.hosted:
-                    self.hosted[i][1]._refuse("measurement")
             return
-        if j not in self.latest or m.step >= self.latest[j].step:
+        if m.substructure == j:
+            self._deliver(j, m)
+
+    def _newest(self, j: int) -> wire.Measurement | None:
+        """The newest authentic measurement of substructure j this host has (None: none yet)."""
+        if self.local is not None:
+            return self.latest.get(j)
+        p = self.latest_step
+        return _measurement(p, j) if p is not None and 1 <= j <= p.stage else None
+
+    def _deliver(self, j: int, m: wire.Measurement) -> None:
+        """Substructure j's (authentic) measurement to the hosted controllers that read it."""
+        if self.local is not None and (j not in self.latest or m.step >= self.latest[j].step):
             self.latest[j] = m
         hosted = self.hosted
         for i in (j - 1, j, j + 1):
@@ -286,6 +362,11 @@ class ControllerHost(Node):
     def on_shutdown(self) -> None:
         for index in list(self.hosted):
             self._unload(index)
+
+
+def _measurement(p: wire.PlantStep, j: int) -> wire.Measurement:
+    """Substructure j's measurement in plant step ``p`` (the values its measurement topic carries; no tip_zdot)."""
+    return wire.Measurement(p.stamp_ns, p.stage, j, p.step, p.y[j - 1], p.ydot[j - 1], p.tip_z[j - 1], math.nan, NO_MAC)
 
 
 def main(args=None) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 from lss_msgs.msg import (
     AssemblyState,
     ControlCommand,
+    ControlCommandBatch,
     ControllerHostAnnouncement,
     PlantStep,
     StepAck,
@@ -22,7 +23,7 @@ from lss_msgs.msg import (
 )
 from lss_msgs.srv import AppendSubstructure, LoadController, ManagerControl, SwitchControlLaw, UnloadController
 
-from lss_core.auth import ReplayGuard, Signer, new_nonce
+from lss_core.auth import ReplayGuard, Signer, canonical, new_nonce
 from lss_ros import wire
 
 
@@ -52,6 +53,20 @@ def _freshness(m):
     return (int(m.nonce).to_bytes(8, "little"), int(m.issued_ns))  # uint64 as bytes: canonical ints are int64
 
 
+def _batch_fields(host, hosted, substructure, step, u, law):
+    """A command batch's fields, each array packed whole (one struct call, not one tagged value per item):
+    length-prefixed by canonical(), so the encoding stays unambiguous; u bit for bit; laws NUL-separated
+    (a CDR string holds no NUL)."""
+    return (
+        host,
+        struct.pack(f"<{len(hosted)}I", *hosted),
+        struct.pack(f"<{len(substructure)}I", *substructure),
+        struct.pack(f"<{len(step)}Q", *step),
+        struct.pack(f"<{len(u)}d", *u),
+        b"\0".join(name.encode("utf-8") for name in law),
+    )
+
+
 #: message class -> (kind, fields of a message)
 FIELDS = {
     ControlCommand: ("command", lambda m: (int(m.substructure), int(m.step), float(m.u), m.law)),
@@ -73,6 +88,10 @@ FIELDS = {
         lambda m: (int(m.step), int(m.stage), list(m.y), list(m.ydot), list(m.tip_z), list(m.u_applied)),
     ),
     AssemblyState: ("assembly_state", _state_fields),
+    ControlCommandBatch: (
+        "command_batch",
+        lambda m: _batch_fields(m.host, m.hosted, m.substructure, m.step, m.u, m.law),
+    ),
     ControllerHostAnnouncement: (
         "controller_host",
         lambda m: (m.node, m.substructures, [int(i) for i in m.served], int(m.incarnation)),
@@ -202,12 +221,17 @@ def plant_step_canonical(p: wire.PlantStep) -> bytes:
     return b"".join(out)
 
 
+def command_batch_canonical(b: wire.CommandBatch) -> bytes:
+    return canonical("command_batch", _batch_fields(b.host, b.hosted, b.substructure, b.step, b.u, b.law))
+
+
 #: wire tuple type -> its canonical encoder
 _CANONICAL = {
     wire.Measurement: measurement_canonical,
     wire.Command: command_canonical,
     wire.Ack: ack_canonical,
     wire.PlantStep: plant_step_canonical,
+    wire.CommandBatch: command_batch_canonical,
 }
 
 

@@ -16,6 +16,8 @@ PLANT_STEP_TOPIC = NAMESPACE + "/plant/step"
 VISUALIZATION_TOPIC = NAMESPACE + "/visualization"
 #: lss_msgs/ControllerHostAnnouncement: which substructures each controller host serves (latched).
 CONTROLLER_HOSTS_TOPIC = NAMESPACE + "/controller_hosts"
+#: lss_msgs/ControlCommandBatch: each controller host's commands of a step in one message (to the plant).
+COMMAND_BATCH_TOPIC = NAMESPACE + "/controller_commands"
 APPEND_SERVICE = NAMESPACE + "/plant/append_substructure"
 PLANT_CONTROL_SERVICE = NAMESPACE + "/plant/control"
 MANAGER_CONTROL_SERVICE = NAMESPACE + "/assembly_manager/control"

@@ -230,6 +230,96 @@ def decode_plant_step(data: bytes) -> PlantStep:
     return PlantStep(stamp, step, stage, *arrays, r.raw(16))
 
 
+# -- ControlCommandBatch ------------------------------------------------------------------------------
+class CommandBatch(NamedTuple):
+    """The fields of an ``lss_msgs/ControlCommandBatch``; the per-command arrays as tuples of equal length."""
+
+    stamp_ns: int
+    host: str
+    hosted: tuple
+    substructure: tuple
+    step: tuple
+    u: tuple
+    law: tuple
+    mac: bytes
+
+    def commands(self):
+        """(substructure, step, u, law) of each command, in order."""
+        return zip(self.substructure, self.step, self.u, self.law)
+
+
+class _Writer:
+    """XCDR1 little-endian, aligned relative to the end of the encapsulation header."""
+
+    __slots__ = ("out",)
+
+    def __init__(self) -> None:
+        self.out = bytearray(ENCAPSULATION)
+
+    def _align(self, n: int) -> None:
+        self.out += b"\x00" * (-(len(self.out) - 4) % n)
+
+    def put(self, fmt: str, size: int, value) -> None:
+        self._align(size)
+        self.out += struct.pack(fmt, value)
+
+    def string(self, text: str) -> None:
+        data = text.encode("utf-8") + _NUL
+        self.put("<I", 4, len(data))
+        self.out += data
+
+    def sequence(self, fmt: str, size: int, values) -> None:
+        self.put("<I", 4, len(values))
+        if values:
+            self._align(size)
+            self.out += struct.pack(f"<{len(values)}{fmt}", *values)
+
+
+def encode_command_batch(b: CommandBatch) -> bytes:
+    sec, nsec = _stamp(b.stamp_ns)
+    w = _Writer()
+    w.put("<i", 4, sec)
+    w.put("<I", 4, nsec)
+    w.string("")
+    w.string(b.host)
+    w.sequence("I", 4, b.hosted)
+    w.sequence("I", 4, b.substructure)
+    w.sequence("Q", 8, b.step)
+    w.sequence("d", 8, b.u)
+    w.put("<I", 4, len(b.law))
+    for law in b.law:
+        w.string(law)
+    return bytes(w.out) + b.mac
+
+
+def decode_command_batch(data: bytes) -> CommandBatch:
+    """Decode a serialized ``lss_msgs/msg/ControlCommandBatch``; DecodeError on anything else
+    (the per-command arrays of different lengths too)."""
+    r = _Reader(data)
+    stamp = r.header()
+    host = r.string()
+    arrays = []
+    for fmt, size in (("I", 4), ("I", 4), ("Q", 8), ("d", 8)):
+        n = r.take("<I", 4)
+        if n:
+            r._align(size)
+            end = r.pos + size * n
+            if end > len(r.data):
+                raise DecodeError("message ends early")
+            arrays.append(struct.unpack_from(f"<{n}{fmt}", r.data, r.pos))
+            r.pos = end
+        else:
+            arrays.append(())
+    n = r.take("<I", 4)
+    if n > len(r.data):
+        raise DecodeError("message ends early")
+    laws = tuple(r.string() for _ in range(n))
+    hosted, subs, steps, us = arrays
+    if not len(subs) == len(steps) == len(us) == len(laws):
+        raise DecodeError("the per-command arrays differ in length")
+    return CommandBatch(stamp, host, hosted, subs, steps, us, laws, r.raw(16))
+
+
 # -- rosgraph_msgs/Clock ------------------------------------------------------------------------------
 def encode_clock(stamp_ns: int) -> bytes:
     sec, nsec = _stamp(stamp_ns)

@@ -23,7 +23,7 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from lss_msgs.msg import ControlCommand, PlantStep, StepAck, SubstructureMeasurement
+from lss_msgs.msg import ControlCommand, ControlCommandBatch, PlantStep, StepAck, SubstructureMeasurement
 from lss_msgs.srv import AppendSubstructure, ManagerControl
 from rclpy.node import Node
 from rclpy.task import Future
@@ -163,7 +163,13 @@ class PlantNode(Node):
         self.meas_pubs: list = []
         self.controller_seen: list[bool] = []  # a writer was seen on the control topic
         self.cmd_subs: list = []
+        #: host node -> the substructures its latest command batch says it hosts: their control topics are not
+        #: read (the batch carries their commands); a timeout of one of them drops the claim (poll reads it again).
+        self.batched: dict[str, set[int]] = {}
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["lockstep_reader"], raw=True)
+        self.batch_sub = self.create_subscription(
+            ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, self._on_batch, qos["control_reader"], raw=True
+        )
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
         self.last_status = time.monotonic()
@@ -295,6 +301,8 @@ class PlantNode(Node):
     def use_local_controllers(self, local) -> None:
         """Take the commands of the controllers in this process from ``local`` (lss_ros.intra_process)."""
         self.local = local
+        self.destroy_subscription(self.batch_sub)  # no controller host here: its controllers are in-process
+        self.batch_sub = None
         local.command_reader = lambda i, data: self._on_command(i, data, local=True)
         local.controller_unloaded = self._controller_unloaded
 
@@ -352,12 +360,59 @@ class PlantNode(Node):
             self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
             return
         authentic = local or message_auth.wire_authentic(self.signer, cmd)
-        verdict, recovered = self.gate.offer_command(i, cmd.substructure, cmd.step, cmd.u, authentic, now)
+        if authentic and self._is_batched(i):
+            return  # its host's batch carries it (this reader is left until the next poll): not a second copy
+        if self._offer(i, cmd.substructure, cmd.step, cmd.u, authentic, now) is Verdict.ACCEPTED:
+            self._try_advance()
+
+    def _offer(self, i: int, substructure: int, step: int, u: float, authentic: bool, now: float) -> Verdict:
+        verdict, recovered = self.gate.offer_command(i, substructure, step, u, authentic, now)
         if recovered:
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
             self.get_logger().info(f"controller {i} answers again at step {self.k}")
-        if verdict is Verdict.ACCEPTED:
+        return verdict
+
+    def _is_batched(self, i: int) -> bool:
+        return any(i in hosted for hosted in self.batched.values())
+
+    def _on_batch(self, data: bytes) -> None:
+        """A controller host's commands (lss_msgs/ControlCommandBatch), each offered as if from its topic.
+
+        What fails to decode or authenticate is counted as ``rejected_unauthenticated_0`` (0: this topic).
+        A command of a substructure whose topic was read until now may already be in: not a second copy.
+        """
+        now = time.monotonic()
+        try:
+            batch = wire.decode_command_batch(data)
+            authentic = message_auth.wire_authentic(self.signer, batch)
+        except wire.DecodeError:
+            authentic = False
+        if not authentic:
+            self.gate.offer_command(0, 0, 0, 0.0, authentic=False, now=now)
+            return
+        hosted = {int(i) for i in batch.hosted}
+        was_batched = {i for i in hosted if self._is_batched(i)}
+        self.batched[batch.host] = hosted
+        accepted = False
+        for i, step, u, _law in batch.commands():
+            if i not in was_batched and 1 <= i <= len(self.cmd_subs) and self.cmd_subs[i - 1] is not None:
+                if step < self.gate.k or (step == self.gate.k and self.gate.have[i - 1]):
+                    continue  # read from its topic already
+            accepted |= self._offer(i, i, step, u, True, now) is Verdict.ACCEPTED
+        if accepted:
             self._try_advance()
+
+    def poll(self) -> None:
+        """Between spins: read the control topics no host's batch carries, and no others (never in a callback)."""
+        if self.local is not None or self.finished:
+            return
+        for idx, sub in enumerate(self.cmd_subs):
+            batched = self._is_batched(idx + 1)
+            if sub is None and not batched:
+                self.cmd_subs[idx] = self._command_subscription(idx + 1)
+            elif sub is not None and batched:
+                self.destroy_subscription(sub)
+                self.cmd_subs[idx] = None
 
     def _on_ack(self, data: bytes) -> None:
         try:
@@ -429,6 +484,8 @@ class PlantNode(Node):
                 self.get_logger().warning(f"controller {idx + 1} left before its first command")
 
     def _on_timeout(self, event: Timeout) -> None:
+        for hosted in self.batched.values():
+            hosted.discard(event.substructure)  # its host may be gone: its control topic is read again (poll)
         text = (
             f"no command from controller {event.substructure} for step {event.step} "
             f"after {event.waited:.3f} s: {event.policy}"

@@ -162,3 +162,65 @@ def test_a_signed_wire_message_checks_and_a_changed_one_does_not(fields, kind, o
     assert good.mac == signer.mac(kind, *of(fields))  # the same MAC as the message-object path
     changed = good._replace(step=good.step + 1)
     assert not message_auth.wire_authentic(signer, changed)
+
+
+# -- ControlCommandBatch (a controller host's commands in one message) --------------------------------------
+def _batch(n):
+    return wire.CommandBatch(
+        3_000_000_007,
+        "/lss/controller_host_1",
+        tuple(range(1, 10)),
+        tuple(range(1, n + 1)),
+        tuple(2**34 + k for k in range(n)),
+        tuple(0.25 * k - 1e-3 for k in range(n)),
+        tuple("pd_consensus" if k % 2 else "off" for k in range(n)),
+        MAC,
+    )
+
+
+def _batch_message(b, frame_id=""):
+    from lss_msgs.msg import ControlCommandBatch
+
+    return _message(ControlCommandBatch, frame_id, b.stamp_ns, host=b.host, hosted=list(b.hosted),
+                    substructure=list(b.substructure), step=list(b.step), u=list(b.u), law=list(b.law))  # fmt: skip
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 9])
+def test_a_command_batch_round_trips_through_rclpy(n):
+    from lss_msgs.msg import ControlCommandBatch
+
+    b = _batch(n)
+    m = _roundtrip(wire.encode_command_batch(b), ControlCommandBatch)
+    got = (_stamp_ns(m), m.host, tuple(m.hosted), tuple(m.substructure), tuple(m.step), tuple(m.u), tuple(m.law))
+    assert got == tuple(b)[:-1] and m.mac.tobytes() == MAC
+    for frame_id in ("", "ab"):
+        assert wire.decode_command_batch(_serialize(_batch_message(b, frame_id))) == b
+    assert list(b.commands()) == list(zip(b.substructure, b.step, b.u, b.law))
+
+
+def test_a_batch_with_arrays_of_different_lengths_or_cut_short_is_a_decode_error():
+    b = _batch(3)
+    with pytest.raises(wire.DecodeError):
+        wire.decode_command_batch(_serialize(_batch_message(b._replace(u=b.u[:2]))))
+    with pytest.raises(wire.DecodeError):
+        wire.decode_command_batch(wire.encode_command_batch(b)[:-5])
+    with pytest.raises(wire.DecodeError):
+        wire.decode_command_batch(b"\x00\x01\x00\x00" + bytes(3))
+
+
+def test_a_signed_batch_checks_on_both_paths_and_any_changed_field_fails():
+    signer, other = Signer(RunKey.generate()), Signer(RunKey.generate())
+    good = message_auth.signed(signer, _batch(4))
+    assert message_auth.wire_authentic(signer, good) and not message_auth.wire_authentic(other, good)
+    msg = _batch_message(good)
+    msg.mac = np.frombuffer(good.mac, dtype=np.uint8)
+    assert message_auth.authentic(signer, msg)  # the message-object path computes the same MAC
+    for changed in (
+        good._replace(host="/lss/controller_host_2"),
+        good._replace(hosted=good.hosted[:-1]),
+        good._replace(substructure=(2, 1, 3, 4)),
+        good._replace(step=(good.step[0] + 1, *good.step[1:])),
+        good._replace(u=(good.u[0] + 1e-12, *good.u[1:])),
+        good._replace(law=("off", *good.law[1:]) if good.law[0] != "off" else ("pd_local", *good.law[1:])),
+    ):
+        assert not message_auth.wire_authentic(signer, changed), changed
