@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 from lss_cli.common import add_database_option
-from lss_cli.process_cpu import TreeSampler, steady_cpu_per_step
+from lss_cli.process_cpu import TreeSampler, stepping_cpu_per_step
 
 #: Targets of issue 9 (ms, x, GiB), checked at the end of a run.
 TARGET_STEP_MS_N18 = 0.1
@@ -401,8 +401,26 @@ def _bag_losses(bag: Path, n: int, steps: int) -> int | None:
     return sum(max(0, steps + 1 - counts.get(topic, 0)) for topic in wanted)
 
 
+def _steady_state(out: Path) -> tuple[float, float, int] | None:
+    """(start, end, steps) of the run after its first 10 % of steps: wall times (epoch s) and the steps
+    between, from the plant's "end of run" line in the run's launch.log ("... (mean R: S steps in T s)")."""
+    import re
+
+    try:
+        text = (out / "launch.log").read_text(errors="replace")
+    except OSError:
+        return None
+    found = re.findall(
+        r"\[(\d+\.\d+)\] \[lss\.plant\]: end of run at step .*\(mean \d+: (\d+) steps in ([\d.]+) s\)", text
+    )
+    if not found:
+        return None
+    end, steps, span = found[-1]
+    return float(end) - float(span), float(end), int(steps)
+
+
 def _run_sampled(cmd: list[str], log: Path, row: dict, timeout: float = 600.0) -> tuple[int | None, str]:
-    """Run ``cmd`` (output to ``log``), sampling its process tree's CPU every 0.25 s into ``row["_sampler"]``.
+    """Run ``cmd`` (output to ``log``), sampling its process tree's CPU every 0.05 s into ``row["_sampler"]``.
 
     Returns (exit code or None on timeout, the last line of its output).
     """
@@ -414,7 +432,7 @@ def _run_sampled(cmd: list[str], log: Path, row: dict, timeout: float = 600.0) -
         while time.monotonic() < end:
             sampler.sample()
             try:
-                code = proc.wait(0.25)
+                code = proc.wait(0.05)
                 break
             except subprocess.TimeoutExpired:
                 continue
@@ -432,7 +450,7 @@ def distributed_rows(
 
     Each row: the plant's steps/s after start-up, the start-up time from ``lss run`` to step 0 and the
     wall time (all from the run's summary.json); with a bag, the messages it lacks; ``cpu``: the CPU
-    each kind of process spent per step in the run's steady state (:mod:`lss_cli.process_cpu`).
+    each kind of process spent per step from step 0 to the last (:mod:`lss_cli.process_cpu`).
     """
     rows = []
     lss = [str(Path(sys.executable).with_name("lss"))]
@@ -455,9 +473,9 @@ def distributed_rows(
                     row["startup_s"] = summary.get("startup_s")
                     if record and summary.get("steps") is not None:
                         row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"])
-                    row["cpu"] = steady_cpu_per_step(
-                        row.pop("_sampler"), summary.get("step0_wall_time"), summary.get("steps"), row["steps_per_s"]
-                    )
+                    steady = _steady_state(out)
+                    row["cpu"] = stepping_cpu_per_step(row.pop("_sampler"), *(steady or (None, None, None)))
+                    row["mean_steps_per_s"] = steady[2] / (steady[1] - steady[0]) if steady else None
                     if code is None:
                         row["error"] = "lss run timed out after 600 s"
                     elif code != 0 or row["steps_per_s"] is None:
@@ -583,7 +601,7 @@ def table_text(res: dict) -> str:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")
     else:
         lines.append(
-            f"{'N':>5} {'deploy':<9} {'bag':<4} {'steps/s':>8} {'start-up s':>11} {'wall s':>7} {'bag lost':>9} "
+            f"{'N':>5} {'deploy':<9} {'bag':<4} {'steps/s':>8} {'mean':>6} {'start-up s':>11} {'wall s':>7} {'bag lost':>9} "
             f"{'CPU ms/step':>12} {'cores busy':>11}  CPU ms/step by process"
         )
     for r in res["distributed"]:
@@ -592,15 +610,17 @@ def table_text(res: dict) -> str:
         roles = ", ".join(f"{role} {ms:.2f}" for role, ms in (cpu.get("by_role") or {}).items() if ms >= 0.005)
         lines.append(
             f"{r['n']:>5} {r['deploy']:<9} {'yes' if r.get('record') else 'no':<4} "
-            f"{_f(r['steps_per_s'], '{:.0f}'):>8} {_f(r.get('startup_s'), '{:.2f}'):>11} {r['wall_s']:>7.1f} "
+            f"{_f(r['steps_per_s'], '{:.0f}'):>8} {_f(r.get('mean_steps_per_s'), '{:.0f}'):>6} "
+            f"{_f(r.get('startup_s'), '{:.2f}'):>11} {r['wall_s']:>7.1f} "
             f"{'-' if lost is None else lost:>9} {_f(cpu.get('total_ms_per_step'), '{:.2f}'):>12} "
             f"{_f(cpu.get('cores_busy'), '{:.2f}'):>11}  {roles}  {r.get('error', '')}".rstrip()
         )
     if res["distributed"]:
         lines.append(
-            f"  CPU: user + system time of every process of the run (threads included) over 20-90 % of its "
-            f"stepping, per step; this machine has {os.cpu_count()} cores: a run whose cores busy is near that "
-            f"is bound by CPU"
+            f"  steps/s: the plant's median after its first 10 % of steps (its log); mean: the same span's mean. "
+            f"CPU: user + system time of every process of the run (threads included) over that span, per step "
+            f"(sampled from /proc every 0.05 s); this machine has {os.cpu_count()} cores: a run whose cores busy "
+            f"is near that is bound by CPU"
         )
     lines.append("")
     lines.append("targets")

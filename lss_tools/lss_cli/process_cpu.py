@@ -85,7 +85,7 @@ class TreeSampler:
         """(wall s, {role: CPU s}) between the samples nearest ``t_from`` and ``t_to`` (epoch s).
 
         Only processes present in both samples count (a process started or ended between them
-        is left out: the window should lie inside the run's steady state).
+        is left out: the window should lie inside the run's stepping).
         """
         if len(self.samples) < 2:
             return None
@@ -100,21 +100,21 @@ class TreeSampler:
         return b[0] - a[0], roles
 
 
-def steady_cpu_per_step(sampler: TreeSampler, step0: float, steps: int, steps_per_s: float) -> dict | None:
-    """CPU ms per step by role over the middle of a run (20 % to 90 % of its stepping time).
+def stepping_cpu_per_step(
+    sampler: TreeSampler, start: float | None, stop: float | None, steps: int | None
+) -> dict | None:
+    """CPU ms per step by role between two wall times of a run's stepping.
 
-    ``step0``: the wall time (epoch s) of step 0; the stepping lasted about ``steps / steps_per_s``
-    s. Returns {"window_s", "cores_busy", "total_ms_per_step", "by_role": {role: ms per step}}.
+    ``start`` and ``stop``: the wall times (epoch s) of two steps; ``steps`` taken between them. Returns {"window_s", "cores_busy", "total_ms_per_step",
+    "by_role": {role: ms per step}}, or None without the times.
     """
-    if not (step0 and steps and steps_per_s):
+    if not (start and stop and steps) or stop <= start:
         return None
-    duration = steps / steps_per_s
-    got = sampler.cpu_by_role(step0 + 0.2 * duration, step0 + 0.9 * duration)
+    got = sampler.cpu_by_role(start, stop)
     if got is None:
         return None
     wall, roles = got
-    stepped = steps_per_s * wall
-    by_role = {role: 1e3 * cpu / stepped for role, cpu in sorted(roles.items(), key=lambda x: -x[1]) if cpu > 0}
+    by_role = {role: 1e3 * cpu / steps for role, cpu in sorted(roles.items(), key=lambda x: -x[1]) if cpu > 0}
     return {
         "window_s": wall,
         "cores_busy": sum(roles.values()) / wall,

@@ -507,10 +507,24 @@ class PlantNode(Node):
         self._diagnose(
             DiagnosticStatus.OK if self.exit_code == 0 else DiagnosticStatus.ERROR, f"{why} at step {self.k}"
         )
+        window = self.steady_window()
+        mean = f" (mean {window[0] / window[1]:.0f}: {window[0]} steps in {window[1]:.3f} s)" if window else ""
         self.get_logger().info(
             f"{why} at step {self.k} (t = {self.k * self.h:g} s), {self.n} substructures; "
-            f"{self.steps_per_second():.0f} steps/s after start-up"
+            f"{self.steps_per_second():.0f} steps/s after start-up{mean}"
         )
+
+    def steady_window(self) -> tuple[int, float] | None:
+        """(steps, wall s) of the run after its first 10 % of steps, up to now (None: fewer than 10 steps).
+
+        ``lss bench`` reads it from the end-of-run line to know the steady state's span.
+        """
+        times = self.step_walls
+        if len(times) < 10:
+            return None
+        first = len(times) // 10
+        span = times[-1] - times[first]
+        return (len(times) - 1 - first, span) if span > 0 else None
 
     def steps_per_second(self) -> float:
         """Median stepping rate over the run, ignoring the first 10 % (controller start-up)."""
