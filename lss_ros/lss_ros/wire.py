@@ -66,6 +66,19 @@ class _Reader:
         self.string()
         return sec * 1_000_000_000 + nsec
 
+    def sequence(self, fmt: str, size: int) -> tuple:
+        """A sequence of primitives (struct format ``fmt`` of ``size`` bytes): its count, then the items."""
+        n = self.take("<I", 4)
+        if not n:
+            return ()
+        self._align(size)
+        end = self.pos + size * n
+        if end > len(self.data):
+            raise DecodeError("message ends early")
+        values = struct.unpack_from(f"<{n}{fmt}", self.data, self.pos)
+        self.pos = end
+        return values
+
     def raw(self, n: int) -> bytes:
         end = self.pos + n
         if end > len(self.data):
@@ -215,18 +228,7 @@ def decode_plant_step(data: bytes) -> PlantStep:
     r = _Reader(data)
     stamp = r.header()
     step, stage = r.take("<Q", 8), r.take("<I", 4)
-    arrays = []
-    for _ in range(4):
-        n = r.take("<I", 4)
-        if n:
-            r._align(8)
-            end = r.pos + 8 * n
-            if end > len(r.data):
-                raise DecodeError("message ends early")
-            arrays.append(struct.unpack_from(f"<{n}d", r.data, r.pos))
-            r.pos = end
-        else:
-            arrays.append(())
+    arrays = [r.sequence("d", 8) for _ in range(4)]
     return PlantStep(stamp, step, stage, *arrays, r.raw(16))
 
 
@@ -298,18 +300,7 @@ def decode_command_batch(data: bytes) -> CommandBatch:
     r = _Reader(data)
     stamp = r.header()
     host = r.string()
-    arrays = []
-    for fmt, size in (("I", 4), ("I", 4), ("Q", 8), ("d", 8)):
-        n = r.take("<I", 4)
-        if n:
-            r._align(size)
-            end = r.pos + size * n
-            if end > len(r.data):
-                raise DecodeError("message ends early")
-            arrays.append(struct.unpack_from(f"<{n}{fmt}", r.data, r.pos))
-            r.pos = end
-        else:
-            arrays.append(())
+    arrays = [r.sequence(fmt, size) for fmt, size in (("I", 4), ("I", 4), ("Q", 8), ("d", 8))]
     n = r.take("<I", 4)
     if n > len(r.data):
         raise DecodeError("message ends early")
