@@ -88,7 +88,8 @@ PARAMETERS = (
 class ControllerHost(Node):
     """Loads, feeds and unloads :class:`ControllerNode` s in its own executor."""
 
-    def __init__(self, executor=None, node_name: str = "controller_host", **kwargs) -> None:
+    def __init__(self, executor=None, node_name: str = "controller_host", local=None, **kwargs) -> None:
+        """``local``: the composed deployment's in-process delivery (:meth:`use_local_plant`)."""
         super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
         self.p = declare_parameters(self, PARAMETERS)
         self.serves = parse_substructures(self.p["substructures"])
@@ -108,11 +109,15 @@ class ControllerHost(Node):
         #: it directly and commands go to it directly; the topics are not read over DDS here.
         self.local = None
         self.done = Future()
-        qos = ros_graph.qos_profiles()
-        self.step_sub = self.create_subscription(
-            PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, qos["lockstep_reader"], raw=True
-        )
-        self.batch_pub = self.create_publisher(ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, qos["control"])
+        self.step_sub = self.batch_pub = None
+        if local is None:
+            qos = ros_graph.qos_profiles()
+            self.step_sub = self.create_subscription(
+                PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, qos["lockstep_reader"], raw=True
+            )
+            self.batch_pub = self.create_publisher(ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, qos["control"])
+        else:
+            self.use_local_plant(local)
         self.create_service(LoadController, "~/load_controller", self._on_load)
         self.create_service(UnloadController, "~/unload_controller", self._on_unload)
         self.create_service(ListControllers, "~/list_controllers", self._on_list)
@@ -270,9 +275,10 @@ class ControllerHost(Node):
         """
         self.local = local
         local.measurement_reader = self._dispatch_local
-        self.destroy_subscription(self.step_sub)
-        self.destroy_publisher(self.batch_pub)
-        self.step_sub = self.batch_pub = None
+        if self.step_sub is not None:
+            self.destroy_subscription(self.step_sub)
+            self.destroy_publisher(self.batch_pub)
+            self.step_sub = self.batch_pub = None
 
     def _unload(self, index: int) -> None:
         uid, node = self.hosted.pop(index)

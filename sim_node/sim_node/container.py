@@ -24,14 +24,13 @@ class RunComposition:
     """Plant + manager + controller container; done when the manager is done."""
 
     def __init__(self, executor) -> None:
-        self.plant = PlantNode()
-        self.manager = AssemblyManagerNode()
-        self.controllers = ControllerHost(executor, node_name=ros_graph.CONTROLLER_CONTAINER_NODE)
         # Plant and controllers of this process exchange the lockstep messages directly (lss_ros.intra_process);
-        # the topics still carry every message for every other reader.
+        # the topics still carry every message for every other reader. Given at construction, so neither
+        # creates the entities of the DDS path (the hosts' plant-step reader and batches).
         self.local = LocalDelivery()
-        self.plant.use_local_controllers(self.local)
-        self.controllers.use_local_plant(self.local)
+        self.plant = PlantNode(local=self.local)
+        self.manager = AssemblyManagerNode()
+        self.controllers = ControllerHost(executor, node_name=ros_graph.CONTROLLER_CONTAINER_NODE, local=self.local)
         self.nodes = [self.plant, self.manager, self.controllers]
         self.done = self.manager.done
 

@@ -113,7 +113,8 @@ PARAMETERS = (
 class PlantNode(Node):
     """Owns a :class:`StructureSimulator` and a :class:`LockstepGate`; moves numbers between them and the graph."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, local=None, **kwargs) -> None:
+        """``local``: the composed deployment's in-process delivery (:meth:`use_local_controllers`)."""
         super().__init__(ros_graph.PLANT_NODE, namespace=ros_graph.NAMESPACE, **kwargs)
         self.p = declare_parameters(self, PARAMETERS)
         self.h = self.p["h"]
@@ -167,9 +168,13 @@ class PlantNode(Node):
         #: read (the batch carries their commands); a timeout of one of them drops the claim (poll reads it again).
         self.batched: dict[str, set[int]] = {}
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["lockstep_reader"], raw=True)
-        self.batch_sub = self.create_subscription(
-            ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, self._on_batch, qos["control_reader"], raw=True
-        )
+        self.batch_sub = None
+        if local is None:
+            self.batch_sub = self.create_subscription(
+                ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, self._on_batch, qos["control_reader"], raw=True
+            )
+        else:
+            self.use_local_controllers(local)
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
         self.last_status = time.monotonic()
@@ -301,8 +306,9 @@ class PlantNode(Node):
     def use_local_controllers(self, local) -> None:
         """Take the commands of the controllers in this process from ``local`` (lss_ros.intra_process)."""
         self.local = local
-        self.destroy_subscription(self.batch_sub)  # no controller host here: its controllers are in-process
-        self.batch_sub = None
+        if self.batch_sub is not None:  # no controller host here: its controllers are in-process
+            self.destroy_subscription(self.batch_sub)
+            self.batch_sub = None
         local.command_reader = lambda i, data: self._on_command(i, data, local=True)
         local.controller_unloaded = self._controller_unloaded
 
