@@ -564,6 +564,8 @@ class AssemblyManagerNode(Node):
         topics = [ros_graph.CLOCK_TOPIC, ros_graph.PLANT_STEP_TOPIC, ros_graph.STEP_ACK_TOPIC]
         if self.count_publishers(ros_graph.VISUALIZATION_TOPIC):
             topics.append(ros_graph.VISUALIZATION_TOPIC)
+        if self.plan.controller.enabled and self.p["deploy"] in ("hosts", "external"):
+            topics.append(ros_graph.COMMAND_BATCH_TOPIC)  # the hosts' batches, recorded from the first
         return topics + [ros_graph.measurement_topic(i) for i in range(1, n + 1)]
 
     def _recorder_reads(self, topics) -> bool:
