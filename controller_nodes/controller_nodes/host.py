@@ -43,6 +43,7 @@ over, since the next run has a key of its own.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import os
@@ -235,16 +236,11 @@ class ControllerHost(Node):
                 node.batch = self._batch
             if self.executor_ref is not None:
                 self.executor_ref.add_node(node)
-            self._collecting = []
-            try:
+            with self._one_batch():
                 for j in node.reads:
                     m = self._newest(j)
                     if m is not None:
                         node.on_measurement(j, m, checked=True)
-            finally:
-                commands, self._collecting = self._collecting, None
-            if commands and self.batch_pub is not None:
-                self._publish_batch(commands)
             self.get_logger().info(f"loaded {node.get_fully_qualified_name()} (id {uid})")
 
     def _on_unload(self, request, response):
@@ -309,13 +305,19 @@ class ControllerHost(Node):
         if self.latest_step is None or p.step >= self.latest_step.step:
             self.latest_step = p
         wanted = {j for i in self.hosted for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}
-        self._collecting = []
-        try:
+        with self._one_batch():
             for j in sorted(wanted):
                 self._deliver(j, _measurement(p, j))
+
+    @contextlib.contextmanager
+    def _one_batch(self):
+        """The hosted controllers' commands computed inside go out together, in one batch (none in composed)."""
+        self._collecting = []
+        try:
+            yield
         finally:
             commands, self._collecting = self._collecting, None
-        if commands:
+        if commands and self.batch_pub is not None:
             self._publish_batch(commands)
 
     def _batch(self, cmd: wire.Command) -> None:
