@@ -2,8 +2,9 @@
 
 Node ``/lss/controller_<i>`` (parameter ``substructure:=i``). It learns its
 neighbours from the latched ``/lss/assembly_state`` and follows it as the
-structure grows; for every step k it waits for its own and its neighbours'
-step-k measurements, computes U_k with its control law and publishes it on
+structure grows; for every step k it takes its own and its neighbours'
+step-k measurements from the plant's ``/lss/plant/step`` (one message
+carries every substructure's), computes U_k with its control law and publishes it on
 ``/lss/substructure_<i>/control`` for the same step. A measurement of a
 newer stage than the assembly state it knows is held until that state
 arrives, so neighbour lists and gain positions are always those of the
@@ -14,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
+from lss_msgs.msg import AssemblyState, ControlCommand, PlantStep
 from lss_msgs.srv import SwitchControlLaw
 from rclpy.node import Node
 from rclpy.task import Future
@@ -104,8 +105,8 @@ class ControllerNode(Node):
     """
 
     def __init__(self, node_name: str = "controller", subscribe_measurements: bool = True, **kwargs) -> None:
-        """``subscribe_measurements=False``: a container feeds :meth:`on_measurement` instead
-        (one subscription per topic shared by the controllers that read it)."""
+        """``subscribe_measurements=False``: a host or container feeds :meth:`on_measurement` instead
+        (one plant-step reader per process, shared by the controllers in it)."""
         super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
         self.p = declare_parameters(self, controller_parameters())
         self.index = int(self.p["substructure"])
@@ -124,16 +125,18 @@ class ControllerNode(Node):
         self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
-        self.subs: dict[int, object] = {}
         self.pub = self.create_publisher(ControlCommand, ros_graph.control_topic(self.index), self.qos["control"])
         self.create_subscription(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"]
         )
-        # A chain's neighbours are i-1 and i+1: subscribe to all three topics now. Entities
-        # are never created inside callbacks (the EventsExecutor can deadlock on that).
+        # A chain's neighbours are i-1 and i+1; all three measurements come in the plant's one step
+        # message (the lockstep exchange, latched: a controller that starts late gets the current step).
+        # Entities are never created inside callbacks (the EventsExecutor can deadlock on that).
         self.reads = self.sync.reads
-        for j in self.reads if subscribe_measurements else ():
-            self._subscribe(j)
+        if subscribe_measurements:
+            self.create_subscription(
+                PlantStep, ros_graph.PLANT_STEP_TOPIC, self.on_raw_plant_step, self.qos["lockstep_reader"], raw=True
+            )
         self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
         self.done = Future()  # completed when the node should exit
         if self.parent:
@@ -151,24 +154,18 @@ class ControllerNode(Node):
             if not self.done.done():
                 self.done.set_result(0)
 
-    def _subscribe(self, j: int) -> None:
-        if j not in self.subs:
-            self.subs[j] = self.create_subscription(
-                SubstructureMeasurement,
-                ros_graph.measurement_topic(j),
-                lambda data, j=j: self.on_raw_measurement(j, data),
-                self.qos["lockstep_reader"],
-                raw=True,
-            )
-
-    def on_raw_measurement(self, j: int, data: bytes) -> None:
-        """Topic j's serialized measurement: decoded and checked here (:mod:`lss_ros.wire`)."""
+    def on_raw_plant_step(self, data: bytes) -> None:
+        """The plant's serialized step k: authenticated once, then this node's own and neighbours' measurements."""
         try:
-            m = wire.decode_measurement(data)
+            p = wire.decode_plant_step(data)
         except wire.DecodeError:
-            self._refuse("measurement")
+            p = None
+        if p is None or not wire.well_formed_step(p) or not message_auth.wire_authentic(self.signer, p):
+            self._refuse("plant step")
             return
-        self.on_measurement(j, m)
+        for j in self.reads:
+            if j <= p.stage:
+                self.on_measurement(j, wire.measurement_in_step(p, j), checked=True)
 
     def _refuse(self, what: str) -> None:
         self.rejected_unauthenticated += 1

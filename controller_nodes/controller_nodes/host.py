@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import math
 import os
 import secrets
 import time
@@ -297,7 +296,7 @@ class ControllerHost(Node):
             authentic = message_auth.wire_authentic(self.signer, p)
         except wire.DecodeError:
             authentic = False
-        if not authentic or not len(p.y) == len(p.ydot) == len(p.tip_z) == p.stage:
+        if not authentic or not wire.well_formed_step(p):
             self.rejected_unauthenticated += 1
             for _, node in self.hosted.values():
                 node._refuse("plant step")
@@ -307,7 +306,7 @@ class ControllerHost(Node):
         wanted = {j for i in self.hosted for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}
         with self._one_batch():
             for j in sorted(wanted):
-                self._deliver(j, _measurement(p, j))
+                self._deliver(j, wire.measurement_in_step(p, j))
 
     @contextlib.contextmanager
     def _one_batch(self):
@@ -355,7 +354,7 @@ class ControllerHost(Node):
         if self.local is not None:
             return self.latest.get(j)
         p = self.latest_step
-        return _measurement(p, j) if p is not None and 1 <= j <= p.stage else None
+        return wire.measurement_in_step(p, j) if p is not None and 1 <= j <= p.stage else None
 
     def _deliver(self, j: int, m: wire.Measurement) -> None:
         """Substructure j's (authentic) measurement to the hosted controllers that read it."""
@@ -370,11 +369,6 @@ class ControllerHost(Node):
     def on_shutdown(self) -> None:
         for index in list(self.hosted):
             self._unload(index)
-
-
-def _measurement(p: wire.PlantStep, j: int) -> wire.Measurement:
-    """Substructure j's measurement in plant step ``p`` (the values its measurement topic carries; no tip_zdot)."""
-    return wire.Measurement(p.stamp_ns, p.stage, j, p.step, p.y[j - 1], p.ydot[j - 1], p.tip_z[j - 1], math.nan, NO_MAC)
 
 
 def main(args=None) -> int:

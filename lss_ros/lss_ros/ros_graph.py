@@ -75,19 +75,46 @@ def switch_law_service(index: int) -> str:
     return f"{NAMESPACE}/{controller_node_name(index)}/switch_law"
 
 
+def parse_node_names(text: str) -> list[str]:
+    """``"/a, /b"`` -> ``["/a", "/b"]`` (a ``wait_for_readers`` parameter)."""
+    return [name for name in (x.strip() for x in text.split(",")) if name]
+
+
+def readers_matched(node, publisher, topic: str, names) -> bool:
+    """Whether each node of ``names`` (fully qualified) reads ``topic`` and ``publisher`` has matched them.
+
+    The graph says who subscribes; the writer's own count of matched readers
+    says that this process has discovered them too (the two views of the
+    graph converge independently). ``node``: an rclpy node.
+    """
+    readers = [f"{r.node_namespace.rstrip('/')}/{r.node_name}" for r in node.get_subscriptions_info_by_topic(topic)]
+    wanted = [r for r in readers if r in names]
+    return set(names) <= set(wanted) and publisher.get_subscription_count() >= len(wanted)
+
+
 def qos_profiles():
     """The QoS profiles, built on demand so this module imports without rclpy.
 
     Returns a dict with (writers' profiles unless it says reader):
 
-    ``measurement``, ``control``, ``step_ack``, ``plant_step``
-        The lockstep topics' writers: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST
-        1000 (:data:`LOCKSTEP_WRITER_DEPTH`). A reader that matches a writer
-        late (a controller started for a new substructure, a recorder, a host
-        that reloads a controller, a link that comes back) still gets the
-        steps it missed, up to 1000 of them; the readers in the loop drop the
-        stale ones (the plant gate, the controllers). Depth 1 was tried: a
-        reader that matched during a step lost that step's message.
+    ``plant_step``, ``control``, ``step_ack``
+        The lockstep exchange's writers (every controller reads the plant's
+        step, the plant reads commands and acks): RELIABLE, TRANSIENT_LOCAL,
+        KEEP_LAST 1000 (:data:`LOCKSTEP_WRITER_DEPTH`). A reader that matches a
+        writer late (a controller started for a new substructure, a respawned
+        one, a host that reloads a controller, a link that comes back) still
+        gets the steps it missed; the readers in the loop drop the stale ones
+        (the plant gate, the controllers). Depth 1 was tried: a reader that
+        matched during a step lost that step's message.
+    ``measurement``
+        The per-substructure stream for observers and the recorder (no node of
+        the loop reads it): RELIABLE, VOLATILE, KEEP_LAST 1000. A late joiner
+        (``ros2 topic echo``, Foxglove) gets the steps from the one it joined
+        at, with no replay of old ones; the depth serves reliable repair to a
+        reader that falls behind. The plant publishes the first message of a
+        new measurement topic only once the readers it waits for
+        (``wait_for_readers``: the recorder, a test's collector) have matched
+        it, so the bag still holds every step.
     ``lockstep_reader``
         Their readers in the loop (controllers, hosts, the manager's plant
         step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000. A
@@ -136,7 +163,7 @@ def qos_profiles():
     return {
         "control_reader": keep_all,
         "lockstep_reader": profile(LOCKSTEP_READER_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL),
-        "measurement": latched_step,
+        "measurement": profile(LOCKSTEP_WRITER_DEPTH),
         "control": latched_step,
         "step_ack": latched_step,
         "plant_step": latched_step,

@@ -19,6 +19,7 @@ encoder and decoder against rclpy's own serialization.
 
 from __future__ import annotations
 
+import math
 import struct
 from typing import NamedTuple
 
@@ -230,6 +231,20 @@ def decode_plant_step(data: bytes) -> PlantStep:
     step, stage = r.take("<Q", 8), r.take("<I", 4)
     arrays = [r.sequence("d", 8) for _ in range(4)]
     return PlantStep(stamp, step, stage, *arrays, r.raw(16))
+
+
+def measurement_in_step(p: PlantStep, j: int) -> Measurement:
+    """Substructure j's (1-based) measurement in plant step ``p``: the values its measurement topic carries.
+
+    ``tip_zdot`` is NaN (a plant step does not carry it; no control law reads it) and ``mac`` is
+    zeros: the plant step's own MAC covers the values.
+    """
+    return Measurement(p.stamp_ns, p.stage, j, p.step, p.y[j - 1], p.ydot[j - 1], p.tip_z[j - 1], math.nan, bytes(16))
+
+
+def well_formed_step(p: PlantStep) -> bool:
+    """Whether every array of ``p`` has one value per attached substructure."""
+    return len(p.y) == len(p.ydot) == len(p.tip_z) == p.stage
 
 
 # -- ControlCommandBatch ------------------------------------------------------------------------------

@@ -673,6 +673,8 @@ def run(args) -> int:
             args.timeout_policy,
             args.command_timeout,
             args.free_running if args.free_running is not None else 1.0,
+            # The measurement topics are volatile: the recorder reads each new one before its first message.
+            wait_for_readers="" if args.no_record else ros_graph.node_fqn(ros_graph.RECORDER_NODE),
         ),
         ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager_parameters(
             plan_ref,

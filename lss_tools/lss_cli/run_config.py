@@ -23,8 +23,13 @@ def plant_parameters(
     timeout_policy: str = defaults.TIMEOUT_POLICY,
     command_timeout: float = defaults.COMMAND_TIMEOUT,
     real_time_factor: float = 1.0,
+    wait_for_readers: str = "",
 ) -> dict:
     """Parameters of ``/lss/plant`` for ``plan``.
+
+    ``wait_for_readers``: the nodes (comma-separated, fully qualified) that
+    must read each new measurement topic before its first message (the
+    recorder when recording).
 
     The plant takes one disturbance; a plan with more than one load is
     refused with an error naming the plan file.
@@ -50,6 +55,7 @@ def plant_parameters(
         "timeout_policy": timeout_policy,
         "command_timeout": float(command_timeout),
         "u_max": float(plan.controller.u_max),
+        "wait_for_readers": str(wait_for_readers),
     }
     for ld in plan.loads:
         params.update(

@@ -195,8 +195,8 @@ class AssemblyManagerNode(Node):
     def _ack(self, action: Ack) -> None:
         """Acknowledge a step, or hold the ack while the readers the run waits for miss a new topic.
 
-        The lockstep topics latch one step (lss_ros.ros_graph): a reader that matches a new
-        substructure's topics late gets only the newest message. So the first step of a stage is
+        A reader that matches a new substructure's topics late gets no older message of a volatile
+        measurement topic, and the bag must hold every step. So the first step of a stage is
         acknowledged (and the plant steps on) only when the recorder and ``wait_for_readers`` read
         the new measurement and control topics, their writers are on the graph, and
         :data:`READER_SETTLE` has passed; a control topic that does not appear within

@@ -106,6 +106,12 @@ PARAMETERS = (
         "live 3-D view on /lss/visualization (MarkerArray), Hz of simulation time (0 = off)",
         low=0.0,
     ),
+    ParameterSpec(
+        "wait_for_readers",
+        "",
+        "comma-separated fully qualified node names (e.g. /lss/recorder) that must read a new measurement topic "
+        "(a volatile stream) before its first message goes out; given up on after startup_timeout",
+    ),
     ParameterSpec("visualization_exaggeration", 100.0, "displacement scale factor of the live 3-D view", low=0.0),
 )
 
@@ -162,6 +168,11 @@ class PlantNode(Node):
         #: them its measurements and takes their commands directly, and reads no control topic over DDS.
         self.local = None
         self.meas_pubs: list = []
+        #: Measurement writers (0-based) whose first message waits for the readers of ``wait_for_readers``;
+        #: while they wait (since ``held_since``, wall s) step k is not published and nothing advances.
+        self.wait_names = ros_graph.parse_node_names(self.p["wait_for_readers"])
+        self.unconfirmed: list[int] = []
+        self.held_since: float | None = None
         self.controller_seen: list[bool] = []  # a writer was seen on the control topic
         self.cmd_subs: list = []
         #: host node -> the substructures its latest command batch says it hosts: their control topics are not
@@ -292,6 +303,8 @@ class PlantNode(Node):
             self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"])
         )
         self.cmd_subs.append(None if self.local is not None else self._command_subscription(i))
+        if self.wait_names:
+            self.unconfirmed.append(i - 1)
 
     def _command_subscription(self, i: int):
         # Raw CDR, decoded by hand: a flood of foreign messages costs a few microseconds each (lss_ros.wire).
@@ -333,6 +346,8 @@ class PlantNode(Node):
 
         Every lockstep message goes out already serialized (:mod:`lss_ros.wire`): no message object.
         """
+        if not self._readers_ready():
+            return  # the timer publishes it once they are
         k, n = self.k, self.n
         stamp_ns = round(k * self.h * 1e9)
         self.gate.open_step(k, time.monotonic())
@@ -356,6 +371,39 @@ class PlantNode(Node):
         if local is not None:
             local.drain()  # the controllers of this process answer; the last command may complete the step
         self._try_advance()
+
+    def _readers_ready(self) -> bool:
+        """Whether the readers of ``wait_for_readers`` have matched every new measurement writer.
+
+        A measurement topic is volatile (lss_ros.ros_graph): a reader that matches after a message
+        never gets it. So the first step on a new topic waits here (the timer asks again every 5 ms),
+        at most ``startup_timeout``.
+        """
+        if not self.unconfirmed:
+            return True
+        now = time.monotonic()
+        if self.held_since is None:
+            self.held_since = now
+        waiting = [
+            i + 1
+            for i in self.unconfirmed
+            if not ros_graph.readers_matched(
+                self, self.meas_pubs[i], ros_graph.measurement_topic(i + 1), self.wait_names
+            )
+        ]
+        waited = now - self.held_since
+        if waiting and waited < self.p["startup_timeout"]:
+            return False
+        if waiting:
+            self.get_logger().warning(
+                f"step {self.k}: {', '.join(self.wait_names)} do not read the measurements of {waiting} "
+                f"after {waited:.1f} s: their first messages may be missing"
+            )
+        else:
+            self.get_logger().debug(f"step {self.k}: new measurement topics matched after {waited:.3f} s")
+        self.unconfirmed.clear()
+        self.held_since = None
+        return True
 
     def _on_command(self, i: int, data: bytes, local: bool = False) -> None:
         """Controller i's serialized command: from its control topic, or (``local``) from this process."""
@@ -431,7 +479,7 @@ class PlantNode(Node):
             self._try_advance()
 
     def _try_advance(self) -> None:
-        if self.running and self.gate.ready:
+        if self.running and self.held_since is None and self.gate.ready:
             self._advance()
 
     def _end_reached(self) -> bool:
@@ -460,6 +508,9 @@ class PlantNode(Node):
             level = DiagnosticStatus.WARN if self.gate.lost_substructures() else DiagnosticStatus.OK
             self._diagnose(level, "running" if self.running else ("finished" if self.finished else "waiting"))
         if not self.running or self.sim is None:
+            return
+        if self.held_since is not None:  # step k waits for the readers of its new measurement topics
+            self._publish_step()
             return
         if self.free_running:
             if self._end_reached():

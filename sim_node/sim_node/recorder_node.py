@@ -332,7 +332,13 @@ def main(args=None) -> None:
         # timeout it sleeps, and the shutdown from rclpy's signal handler wakes it.
         never = Future()
         while rclpy.ok():
-            executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
+            try:
+                executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
+            except Exception:
+                # A signal shut the context down between the check and the spin (rclpy raises an
+                # RCLError, "the given context is not valid", seen in CI): finalize as after any signal.
+                if rclpy.ok():
+                    raise
     except RecorderConfigError as err:
         print(f"recorder: {err}", file=sys.stderr)
         status = 2

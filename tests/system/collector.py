@@ -21,7 +21,7 @@ class Collector:
         import rclpy
         from lss_msgs.msg import AssemblyState, ControlCommand, SubstructureMeasurement
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
 
         from lss_ros import ros_graph
 
@@ -36,6 +36,14 @@ class Collector:
             depth=100000,
             reliability=qos["measurement"].reliability,
             durability=qos["measurement"].durability,
+        )
+        # Commands latch (the plant must get one its reader matched late); measurements are a
+        # volatile stream that the plant starts only once this collector reads it (wait_for_readers).
+        deep_latched = QoSProfile(
+            history=qos["control"].history,
+            depth=100000,
+            reliability=qos["control"].reliability,
+            durability=qos["control"].durability,
         )
         from lss_core.auth import Signer
 
@@ -54,10 +62,18 @@ class Collector:
         self.changed = threading.Condition(self.lock)
         from lss_msgs.msg import PlantStep
 
-        self.node.create_subscription(PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, deep)
+        # Raw CDR, decoded by lss_ros.wire (as the run's nodes do): a Python reader that builds message
+        # objects falls behind a fast run on two busy cores and loses samples (seen at 420 steps/s).
+        self.node.create_subscription(
+            PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, deep_latched, raw=True
+        )
         for i in range(1, n + 1):
-            self.node.create_subscription(SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep)
-            self.node.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep)
+            self.node.create_subscription(
+                SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep, raw=True
+            )
+            self.node.create_subscription(
+                ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep_latched, raw=True
+            )
         self.node.create_subscription(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"]
         )
@@ -65,17 +81,22 @@ class Collector:
 
         self.diagnostics = []
         self.node.create_subscription(DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self._on_diag, qos["diagnostics"])
-        self.executor = SingleThreadedExecutor(context=self.ctx)
+        # The EventsExecutor: SingleThreadedExecutor.spin_once rebuilds its wait set for every message
+        # (about 0.1 ms with a dozen subscriptions), and on two cores shared with a run of 420 steps/s
+        # this reader fell behind by more than the writers' history and lost samples.
+        self.executor = EventsExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
     def _spin(self):
         from rclpy.executors import ExternalShutdownException
+        from rclpy.task import Future
 
+        never = Future()
         while self.ctx.ok():
             try:
-                self.executor.spin_once(timeout_sec=0.05)
+                self.executor.spin_until_future_complete(never, timeout_sec=0.05)
             except (ExternalShutdownException, KeyboardInterrupt):
                 break
             except Exception as exc:  # a callback failed: keep collecting, and say so in the test's report
@@ -92,8 +113,25 @@ class Collector:
             self.foreign += 1
         return False
 
-    def _on_meas(self, m):
-        if not self._authentic(m):
+    def _wire_authentic(self, decode, data):
+        """The decoded message if it carries the run's MAC, else None (counted in ``foreign``)."""
+        from lss_ros import message_auth, wire
+
+        try:
+            m = decode(data)
+        except wire.DecodeError:
+            m = None
+        if m is not None and message_auth.wire_authentic(self.signer, m):
+            return m
+        with self.lock:
+            self.foreign += 1
+        return None
+
+    def _on_meas(self, data):
+        from lss_ros import wire
+
+        m = self._wire_authentic(wire.decode_measurement, data)
+        if m is None:
             return
         with self.lock:
             key = (m.step, m.substructure)
@@ -103,15 +141,21 @@ class Collector:
             self.newest = max(self.newest, m.step)
             self.changed.notify_all()
 
-    def _on_plant_step(self, s):
-        if not self._authentic(s):
+    def _on_plant_step(self, data):
+        from lss_ros import wire
+
+        s = self._wire_authentic(wire.decode_plant_step, data)
+        if s is None:
             return
         with self.lock:
             self.applied[int(s.step)] = list(s.u_applied)
             self.changed.notify_all()
 
-    def _on_cmd(self, c):
-        if not self._authentic(c):
+    def _on_cmd(self, data):
+        from lss_ros import wire
+
+        c = self._wire_authentic(wire.decode_command, data)
+        if c is None:
             return
         with self.lock:
             key = (c.step, c.substructure)

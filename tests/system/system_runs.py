@@ -35,7 +35,7 @@ def start_run(tmp_path: Path, domain: int, processes, db_path, plan_text: str, d
     params = write_params(
         tmp_path / "params.yaml",
         {
-            "/lss/plant": plant_parameters(plan, database=str(db_path)),
+            "/lss/plant": plant_parameters(plan, database=str(db_path), wait_for_readers="/test_collector"),
             "/lss/assembly_manager": manager_parameters(
                 str(plan_file),
                 database=str(db_path),

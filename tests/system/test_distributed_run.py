@@ -111,7 +111,9 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
 
     db = open_database(isolated_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
-    plant = plant_parameters(plan, database=str(isolated_db), timeout_policy="zero", command_timeout=0.2)
+    plant = plant_parameters(
+        plan, database=str(isolated_db), timeout_policy="zero", command_timeout=0.2, wait_for_readers="/test_collector"
+    )
     plant["startup_timeout"] = 0.5
     params = write_params(
         tmp_path / "params.yaml",

@@ -86,7 +86,10 @@ def test_a_killed_controller_makes_the_plant_apply_its_policy_and_go_on(tmp_path
     assert summary["steps"] == 2000
     cmds, _steps = _bag(out)
     lost = int(noticed.group(1))
-    assert max(cmds[3]) == lost - 1 and max(cmds[2]) == 2000  # 3 fell silent, the others went on to the end
+    # 3 fell silent, the others went on to the end. The kill can land while controller 3 publishes its
+    # command for the lost step: DDS hands a sample to each reader in turn, so the recorder may hold a
+    # command that the plant never got (seen once in CI); the plant held U_3 for that step all the same.
+    assert max(cmds[3]) in (lost - 1, lost) and max(cmds[2]) == 2000
 
 
 def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, isolated_db):
@@ -155,7 +158,7 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
     params = write_params(
         tmp_path / "params.yaml",
         {
-            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
+            "/lss/plant": plant_parameters(plan, database=str(isolated_db), wait_for_readers="/test_collector"),
             "/lss/assembly_manager": manager_parameters(
                 str(plan_file),
                 database=str(isolated_db),

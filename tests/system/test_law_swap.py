@@ -34,7 +34,7 @@ def _start(tmp_path, domain, processes, isolated_db, t_end, swaps, deploy="proce
     params = write_params(
         tmp_path / "params.yaml",
         {
-            "/lss/plant": plant_parameters(plan, database=str(isolated_db)),
+            "/lss/plant": plant_parameters(plan, database=str(isolated_db), wait_for_readers="/test_collector"),
             "/lss/assembly_manager": manager_parameters(
                 str(plan_file),
                 database=str(isolated_db),

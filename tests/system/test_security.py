@@ -8,7 +8,9 @@ offline loop, every forged message that reached the plant must be counted
 as rejected_unauthenticated, and every service call must be refused.
 """
 
+import contextlib
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +19,7 @@ import numpy as np
 from conftest import ros_env
 from system_runs import start_run
 from test_distributed_run import _logs
+from test_lss_run import processes_in_domain
 from waiting import wait_for_exit
 
 from lss_core.auth import KEY_FILE_ENV
@@ -45,6 +48,12 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
     try:
         rogue_env = ros_env(domain)
         rogue_env.pop(KEY_FILE_ENV, None)
+        # The run's processes yield the CPU to the attacker (nice 10; controllers started later inherit
+        # it from the manager): on two cores shared with the run, the rogue otherwise reached only
+        # 7,900-8,300 msg/s once the run stepped at full speed. A stronger attack, the same checks.
+        for pid in processes_in_domain(domain):
+            with contextlib.suppress(OSError):
+                os.setpriority(os.PRIO_PROCESS, pid, 10)
         rogue = subprocess.run(
             [sys.executable, str(ROGUE), str(domain), "3.0", "10000", str(BURST)],
             env=rogue_env,
