@@ -131,10 +131,10 @@ def test_a_late_observer_sees_measurements_from_where_it_joined_and_the_current_
         with observer.lock:
             measured = list(observer.steps["/lss/substructure_2/measurement"])
             stepped = list(observer.steps["/lss/plant/step"])
-        # No replay of old steps: the first measurement is one published after the observer joined,
-        # then every step in order.
+        # No replay of old steps: the first measurement is one published after the observer joined, then
+        # newer ones in order (a depth-10 reader slower than the run keeps the newest 10, as echo does).
         assert measured[0] >= joined, (joined, measured[:5])
-        assert measured == list(range(measured[0], measured[0] + len(measured)))
+        assert all(b > a for a, b in zip(measured, measured[1:])), measured
         # The latched exchange hands a late node steps published before it joined (a controller started
         # mid-run gets the current step at once).
         assert min(stepped) <= joined, (joined, stepped[:3])
