@@ -29,6 +29,7 @@ from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
+from lss_ros.stream_writer import StreamWriter
 
 #: A process started with this variable set to a pid exits when that process is gone
 #: (the assembly manager sets it for the controllers it starts: no orphans, even after a SIGKILL).
@@ -78,6 +79,22 @@ def controller_parameters() -> tuple:
     ]
     specs.append(
         ParameterSpec(
+            "wait_for_readers",
+            "",
+            "comma-separated fully qualified node names (e.g. /lss/plant,/lss/recorder) that must read the control "
+            "topic (a volatile stream) before its first command goes out; given up on after startup_timeout",
+        )
+    )
+    specs.append(
+        ParameterSpec(
+            "startup_timeout",
+            defaults.CONTROLLER_STARTUP_TIMEOUT,
+            "wall s to wait for the readers of wait_for_readers before the first command goes out anyway",
+            low=1e-3,
+        )
+    )
+    specs.append(
+        ParameterSpec(
             "law_params",
             "",
             "law parameters as name=value pairs separated by commas, e.g. 'last.kd=20,kp=80' (override gains.*)",
@@ -125,7 +142,16 @@ class ControllerNode(Node):
         self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
-        self.pub = self.create_publisher(ControlCommand, ros_graph.control_topic(self.index), self.qos["control"])
+        topic = ros_graph.control_topic(self.index)
+        self.pub = StreamWriter(
+            self,
+            self.create_publisher(ControlCommand, topic, self.qos["control"]),
+            topic,
+            ros_graph.parse_node_names(self.p["wait_for_readers"]),
+            self.p["startup_timeout"],
+        )
+        # Until the readers match, a queued command may be what the plant waits for: look every 5 ms.
+        self._gate_timer = None if self.pub.is_open else self.create_timer(0.005, self._open_stream)
         self.create_subscription(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"]
         )
@@ -135,13 +161,20 @@ class ControllerNode(Node):
         self.reads = self.sync.reads
         if subscribe_measurements:
             self.create_subscription(
-                PlantStep, ros_graph.PLANT_STEP_TOPIC, self.on_raw_plant_step, self.qos["lockstep_reader"], raw=True
+                PlantStep, ros_graph.PLANT_STEP_TOPIC, self.on_raw_plant_step, self.qos["step_reader"], raw=True
             )
         self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
         self.done = Future()  # completed when the node should exit
         if self.parent:
             self.create_timer(0.5, self._check_parent)
-        self.get_logger().info(f"controller for substructure {self.index}: law {self.laws.law.name}")
+        waits = f"; its first command waits for {', '.join(self.pub.wait_for)}" if self.pub.wait_for else ""
+        self.get_logger().info(f"controller for substructure {self.index}: law {self.laws.law.name}{waits}")
+
+    def _open_stream(self) -> None:
+        if self.pub.poll() and self._gate_timer is not None:
+            self._gate_timer.cancel()
+            self.destroy_timer(self._gate_timer)
+            self._gate_timer = None
 
     @property
     def law(self):
@@ -200,12 +233,15 @@ class ControllerNode(Node):
                 self.get_logger().info(f"law {law.name} in effect from step {inputs.step}")
             u = float(law.compute(inputs.own, list(inputs.neighbours), inputs.position))
             cmd = wire.Command(inputs.stamp, self.index, inputs.step, u, law.name, NO_MAC)
+            if self.batch is not None:
+                self.batch(cmd)  # the host signs its batch
+            if self.local is None and not self.pub.read:
+                continue  # nobody reads the control topic (a hosted controller, no bag): nothing to build
             data = wire.encode_command(message_auth.signed(self.signer, cmd))
-            self.pub.publish(data)
+            if self.pub.read:
+                self.pub.publish(data)
             if self.local is not None:
                 self.local.command(self.index, data)
-            if self.batch is not None:
-                self.batch(cmd)
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).

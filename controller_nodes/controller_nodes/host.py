@@ -113,9 +113,11 @@ class ControllerHost(Node):
         if local is None:
             qos = ros_graph.qos_profiles()
             self.step_sub = self.create_subscription(
-                PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, qos["lockstep_reader"], raw=True
+                PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, qos["step_reader"], raw=True
             )
-            self.batch_pub = self.create_publisher(ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, qos["control"])
+            self.batch_pub = self.create_publisher(
+                ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, qos["command_batch"]
+            )
         else:
             self.use_local_plant(local)
         self.create_service(LoadController, "~/load_controller", self._on_load)

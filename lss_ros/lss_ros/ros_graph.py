@@ -84,12 +84,28 @@ def readers_matched(node, publisher, topic: str, names) -> bool:
     """Whether each node of ``names`` (fully qualified) reads ``topic`` and ``publisher`` has matched them.
 
     The graph says who subscribes; the writer's own count of matched readers
-    says that this process has discovered them too (the two views of the
-    graph converge independently). ``node``: an rclpy node.
+    says that it has matched them too (the graph and the writer learn of a
+    reader at about the same moment, not at once). The count covers every
+    reader, so it must reach the number of readers on the graph whose QoS can
+    match at all (a reader that requests more than is offered never does).
+    ``node``: an rclpy node; ``publisher``: its rclpy publisher of ``topic``.
     """
-    readers = [f"{r.node_namespace.rstrip('/')}/{r.node_name}" for r in node.get_subscriptions_info_by_topic(topic)]
-    wanted = [r for r in readers if r in names]
-    return set(names) <= set(wanted) and publisher.get_subscription_count() >= len(wanted)
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    # The writers here are reliable: a reader is incompatible only if it asks for a history that a
+    # volatile writer does not keep. (rclpy's qos_check_compatible is no help with the graph's profiles:
+    # it reads their "infinite" deadline and lease as requested ones.)
+    offered = publisher.qos_profile
+    volatile = offered.durability == DurabilityPolicy.VOLATILE
+    best_effort = offered.reliability == ReliabilityPolicy.BEST_EFFORT
+    readers = [
+        r
+        for r in node.get_subscriptions_info_by_topic(topic)
+        if not (volatile and r.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+        and not (best_effort and r.qos_profile.reliability == ReliabilityPolicy.RELIABLE)
+    ]
+    names_on_graph = {f"{r.node_namespace.rstrip('/')}/{r.node_name}" for r in readers}
+    return set(names) <= names_on_graph and publisher.get_subscription_count() >= len(readers)
 
 
 def qos_profiles():
@@ -97,34 +113,46 @@ def qos_profiles():
 
     Returns a dict with (writers' profiles unless it says reader):
 
-    ``plant_step``, ``control``, ``step_ack``
+    ``plant_step``, ``command_batch``, ``step_ack``
         The lockstep exchange's writers (every controller reads the plant's
-        step, the plant reads commands and acks): RELIABLE, TRANSIENT_LOCAL,
-        KEEP_LAST 1000 (:data:`LOCKSTEP_WRITER_DEPTH`). A reader that matches a
-        writer late (a controller started for a new substructure, a respawned
-        one, a host that reloads a controller, a link that comes back) still
-        gets the steps it missed; the readers in the loop drop the stale ones
-        (the plant gate, the controllers). Depth 1 was tried: a reader that
-        matched during a step lost that step's message.
-    ``measurement``
-        The per-substructure stream for observers and the recorder (no node of
-        the loop reads it): RELIABLE, VOLATILE, KEEP_LAST 1000. A late joiner
+        step, the plant reads the hosts' command batches and the manager's
+        acks): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000
+        (:data:`LOCKSTEP_WRITER_DEPTH`). A reader that matches a writer late (a
+        controller started for a new substructure, a respawned one, a host
+        that reloads a controller, a link that comes back) still gets the steps
+        it missed; the readers in the loop drop the stale ones (the plant gate,
+        the controllers). Depth 1 was tried: a reader that matched during a
+        step lost that step's message.
+    ``measurement``, ``control``
+        The per-substructure streams (measurements for observers and the
+        recorder; commands for them and, from a controller in a process of its
+        own, for the plant): RELIABLE, VOLATILE, KEEP_LAST 1000. A late joiner
         (``ros2 topic echo``, Foxglove) gets the steps from the one it joined
         at, with no replay of old ones; the depth serves reliable repair to a
-        reader that falls behind. The plant publishes the first message of a
-        new measurement topic only once the readers it waits for
-        (``wait_for_readers``: the recorder, a test's collector) have matched
-        it, so the bag still holds every step.
+        reader that falls behind. Their writers hold a new topic's first
+        messages until the readers the run waits for (``wait_for_readers``:
+        the plant, the recorder, a test's collector) have matched
+        (:mod:`lss_ros.stream_writer`), so nothing is lost from the loop or
+        the bag.
     ``lockstep_reader``
-        Their readers in the loop (controllers, hosts, the manager's plant
-        step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1000. A
-        reader keeps what DDS delivered until its callback takes it, so a busy
-        process falls behind without losing a sample.
-    ``control_reader``
-        The plant's reader of a control topic: RELIABLE, TRANSIENT_LOCAL,
-        KEEP_ALL. A flood of foreign messages on the topic cannot push the
-        real controller's command out of the reader's history (KEEP_LAST
-        would drop the oldest).
+        The exchange's readers in the loop (controllers, hosts, the manager's
+        plant step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST
+        1000. A reader keeps what DDS delivered until its callback takes it,
+        so a busy process falls behind without losing a sample.
+    ``step_reader``
+        A controller's (and a host's) reader of the plant's step: RELIABLE,
+        TRANSIENT_LOCAL, KEEP_LAST 1. In the loop the plant publishes step
+        k + 1 only after the commands of step k, so a controller never has
+        two steps waiting; a controller that joins late (started for a new
+        substructure, respawned, swapped in) or is behind (the plant went on
+        without it) keeps the newest step only and answers that, instead of
+        computing the up to 1000 old steps the topic replays (each a stale
+        command the plant must reject).
+    ``control_reader``, ``batch_reader``
+        The plant's readers of the control topics (VOLATILE) and of the
+        command batches (TRANSIENT_LOCAL): RELIABLE, KEEP_ALL. A flood of
+        foreign messages on the topic cannot push the real controller's
+        command out of the reader's history (KEEP_LAST would drop the oldest).
     ``assembly_state``
         RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: latched, so a controller that
         starts late still learns the structure and its neighbours.
@@ -155,16 +183,18 @@ def qos_profiles():
         )
 
     latched_step = profile(LOCKSTEP_WRITER_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
-    keep_all = QoSProfile(
-        history=HistoryPolicy.KEEP_ALL,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    )
+
+    def keep_all(durability):
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+
     return {
-        "control_reader": keep_all,
+        "control_reader": keep_all(DurabilityPolicy.VOLATILE),
+        "batch_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "lockstep_reader": profile(LOCKSTEP_READER_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL),
+        "step_reader": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
         "measurement": profile(LOCKSTEP_WRITER_DEPTH),
-        "control": latched_step,
+        "control": profile(LOCKSTEP_WRITER_DEPTH),
+        "command_batch": latched_step,
         "step_ack": latched_step,
         "plant_step": latched_step,
         "assembly_state": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),

@@ -109,7 +109,7 @@ def run_list(args) -> int:
                 ros_graph.qos_profiles()["control"],
             )
 
-        def keep_newest(i, m):  # the topics are transient-local: older steps arrive first
+        def keep_newest(i, m):  # the newest command of each controller in the second we listen
             if i not in latest or m.step > latest[i].step:
                 latest[i] = m
 

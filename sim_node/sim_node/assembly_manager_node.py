@@ -271,7 +271,28 @@ class AssemblyManagerNode(Node):
         ]  # quoted: YAML would read a law named off as false
         if c.params:
             args += ["-p", f"law_params:='{law_params_text(c.params)}'"]
+        readers = self._control_readers(i)
+        if readers:
+            args += ["-p", f"wait_for_readers:='{readers}'"]
         return [sys.executable, "-m", "controller_nodes.controller_node", *args]
+
+    def _control_readers(self, i: int) -> str:
+        """The nodes controller i's first command waits for (its control topic is a volatile stream).
+
+        The plant when it reads the topic (a controller in a process of its own; a host's batch
+        carries the commands of the controllers it holds), the recorder when recording, and each
+        node of ``wait_for_readers`` that already subscribes to the topic (a test's collector does
+        from the start).
+        """
+        names = []
+        if self.p["deploy"] == "process":
+            names.append(ros_graph.node_fqn(ros_graph.PLANT_NODE))
+        if self.p["wait_for_recorder"]:
+            names.append(ros_graph.node_fqn(ros_graph.RECORDER_NODE))
+        topic = ros_graph.control_topic(i)
+        readers = {f"{r.node_namespace.rstrip('/')}/{r.node_name}" for r in self.get_subscriptions_info_by_topic(topic)}
+        names += [n for n in ros_graph.parse_node_names(self.p["wait_for_readers"]) if n in readers]
+        return ",".join(names)
 
     def _start_controller(self, i: int) -> None:
         if not self.plan.controller.enabled or self.p["deploy"] == "none":
@@ -427,6 +448,9 @@ class AssemblyManagerNode(Node):
         ]
         if c.params:
             params.append(Parameter("law_params", value=law_params_text(c.params)))
+        readers = self._control_readers(i)
+        if readers:
+            params.append(Parameter("wait_for_readers", value=readers))
         req = LoadController.Request(node_name=ros_graph.controller_node_name(i), node_namespace=ros_graph.NAMESPACE)
         req.parameters = [p.to_parameter_msg() for p in params]
         return message_auth.sign(self.signer, req)

@@ -38,6 +38,7 @@ from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_l
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
+from lss_ros.stream_writer import StreamWriter
 from sim_node.visualization_markers import truss_marker_array_cdr
 
 PARAMETERS = (
@@ -167,12 +168,10 @@ class PlantNode(Node):
         #: In the composed deployment, the controllers of this process (lss_ros.intra_process): the plant hands
         #: them its measurements and takes their commands directly, and reads no control topic over DDS.
         self.local = None
-        self.meas_pubs: list = []
-        #: Measurement writers (0-based) whose first message waits for the readers of ``wait_for_readers``;
-        #: while they wait (since ``held_since``, wall s) step k is not published and nothing advances.
+        #: One lss_ros.stream_writer.StreamWriter per measurement topic: its first messages wait until the
+        #: nodes of ``wait_for_readers`` read it (a volatile stream), one that nobody reads is not built.
+        self.meas_pubs: list[StreamWriter] = []
         self.wait_names = ros_graph.parse_node_names(self.p["wait_for_readers"])
-        self.unconfirmed: list[int] = []
-        self.held_since: float | None = None
         self.controller_seen: list[bool] = []  # a writer was seen on the control topic
         self.cmd_subs: list = []
         #: host node -> the substructures its latest command batch says it hosts: their control topics are not
@@ -182,7 +181,7 @@ class PlantNode(Node):
         self.batch_sub = None
         if local is None:
             self.batch_sub = self.create_subscription(
-                ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, self._on_batch, qos["control_reader"], raw=True
+                ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, self._on_batch, qos["batch_reader"], raw=True
             )
         else:
             self.use_local_controllers(local)
@@ -299,12 +298,10 @@ class PlantNode(Node):
         self.gate.add_substructure()
         self.controller_seen.append(False)
         i = self.n
-        self.meas_pubs.append(
-            self.create_publisher(SubstructureMeasurement, ros_graph.measurement_topic(i), self._qos["measurement"])
-        )
+        topic = ros_graph.measurement_topic(i)
+        pub = self.create_publisher(SubstructureMeasurement, topic, self._qos["measurement"])
+        self.meas_pubs.append(StreamWriter(self, pub, topic, self.wait_names, self.p["startup_timeout"]))
         self.cmd_subs.append(None if self.local is not None else self._command_subscription(i))
-        if self.wait_names:
-            self.unconfirmed.append(i - 1)
 
     def _command_subscription(self, i: int):
         # Raw CDR, decoded by hand: a flood of foreign messages costs a few microseconds each (lss_ros.wire).
@@ -346,12 +343,11 @@ class PlantNode(Node):
 
         Every lockstep message goes out already serialized (:mod:`lss_ros.wire`): no message object.
         """
-        if not self._readers_ready():
-            return  # the timer publishes it once they are
         k, n = self.k, self.n
         stamp_ns = round(k * self.h * 1e9)
         self.gate.open_step(k, time.monotonic())
-        self.clock_pub.publish(wire.encode_clock(stamp_ns))
+        if self.clock_pub.get_subscription_count():  # volatile streams: nobody reading, nothing to send
+            self.clock_pub.publish(wire.encode_clock(stamp_ns))
         out = self.sim.outputs()
         y, ydot, tip_z, tip_zdot = out.y.tolist(), out.ydot.tolist(), out.tip_z.tolist(), out.tip_zdot.tolist()
         u_applied = self.gate.u_last.tolist() if k else [0.0] * n
@@ -359,9 +355,16 @@ class PlantNode(Node):
         self.step_pub.publish(wire.encode_plant_step(message_auth.signed(self.signer, step)))
         signer, encode, pubs, local = self.signer, wire.encode_measurement, self.meas_pubs, self.local
         for i in range(n):
+            # A measurement topic is a volatile stream for observers and the recorder: one that nobody
+            # reads is not built (no late joiner would get it). Measured at N = 18 without a bag: the
+            # 18 signed measurements cost the plant about 1 ms of a 2.4 ms step.
+            read = pubs[i].read
+            if not read and local is None:
+                continue
             m = wire.Measurement(stamp_ns, n, i + 1, k, y[i], ydot[i], tip_z[i], tip_zdot[i], NO_MAC)
-            data = encode(message_auth.signed(signer, m))
-            pubs[i].publish(data)
+            data = encode(message_auth.signed(signer, m) if read else m)  # in-process only: no MAC needed
+            if read:
+                pubs[i].publish(data)
             if local is not None:
                 local.measurement(i + 1, data)
         if self.viz_every and k % self.viz_every == 0 and self.viz_pub.get_subscription_count():
@@ -371,39 +374,6 @@ class PlantNode(Node):
         if local is not None:
             local.drain()  # the controllers of this process answer; the last command may complete the step
         self._try_advance()
-
-    def _readers_ready(self) -> bool:
-        """Whether the readers of ``wait_for_readers`` have matched every new measurement writer.
-
-        A measurement topic is volatile (lss_ros.ros_graph): a reader that matches after a message
-        never gets it. So the first step on a new topic waits here (the timer asks again every 5 ms),
-        at most ``startup_timeout``.
-        """
-        if not self.unconfirmed:
-            return True
-        now = time.monotonic()
-        if self.held_since is None:
-            self.held_since = now
-        waiting = [
-            i + 1
-            for i in self.unconfirmed
-            if not ros_graph.readers_matched(
-                self, self.meas_pubs[i], ros_graph.measurement_topic(i + 1), self.wait_names
-            )
-        ]
-        waited = now - self.held_since
-        if waiting and waited < self.p["startup_timeout"]:
-            return False
-        if waiting:
-            self.get_logger().warning(
-                f"step {self.k}: {', '.join(self.wait_names)} do not read the measurements of {waiting} "
-                f"after {waited:.1f} s: their first messages may be missing"
-            )
-        else:
-            self.get_logger().debug(f"step {self.k}: new measurement topics matched after {waited:.3f} s")
-        self.unconfirmed.clear()
-        self.held_since = None
-        return True
 
     def _on_command(self, i: int, data: bytes, local: bool = False) -> None:
         """Controller i's serialized command: from its control topic, or (``local``) from this process."""
@@ -479,7 +449,7 @@ class PlantNode(Node):
             self._try_advance()
 
     def _try_advance(self) -> None:
-        if self.running and self.held_since is None and self.gate.ready:
+        if self.running and self.gate.ready:
             self._advance()
 
     def _end_reached(self) -> bool:
@@ -503,14 +473,14 @@ class PlantNode(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
+        for writer in self.meas_pubs:
+            if not writer.is_open:
+                writer.poll()  # a new measurement topic's first messages, once its readers match
         if now - self.last_status >= self.p["status_period"]:
             self.last_status = now
             level = DiagnosticStatus.WARN if self.gate.lost_substructures() else DiagnosticStatus.OK
             self._diagnose(level, "running" if self.running else ("finished" if self.finished else "waiting"))
         if not self.running or self.sim is None:
-            return
-        if self.held_since is not None:  # step k waits for the readers of its new measurement topics
-            self._publish_step()
             return
         if self.free_running:
             if self._end_reached():

@@ -37,13 +37,13 @@ class Collector:
             reliability=qos["measurement"].reliability,
             durability=qos["measurement"].durability,
         )
-        # Commands latch (the plant must get one its reader matched late); measurements are a
-        # volatile stream that the plant starts only once this collector reads it (wait_for_readers).
+        # The plant's step latches; measurements and commands are volatile streams whose writers start
+        # only once this collector reads them (the run's wait_for_readers names it).
         deep_latched = QoSProfile(
-            history=qos["control"].history,
+            history=qos["plant_step"].history,
             depth=100000,
-            reliability=qos["control"].reliability,
-            durability=qos["control"].durability,
+            reliability=qos["plant_step"].reliability,
+            durability=qos["plant_step"].durability,
         )
         from lss_core.auth import Signer
 
@@ -71,9 +71,7 @@ class Collector:
             self.node.create_subscription(
                 SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep, raw=True
             )
-            self.node.create_subscription(
-                ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep_latched, raw=True
-            )
+            self.node.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep, raw=True)
         self.node.create_subscription(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"]
         )

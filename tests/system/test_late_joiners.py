@@ -1,8 +1,8 @@
 """Late joiners: an observer that subscribes mid-run sees the run from where it joined, no replay.
 
 An observer adapts its QoS to what the publishers offer, as ``ros2 topic echo``
-does (transient-local only if every publisher offers it). On a measurement
-topic (a volatile stream) it gets the steps from the one it joined at on; on
+does (transient-local only if every publisher offers it). On a measurement or
+control topic (volatile streams) it gets the steps from the one it joined at on; on
 the lockstep exchange (``/lss/plant/step``, latched) a node that joins late
 still gets the current step at once, which is what a controller started
 mid-run needs.
@@ -89,7 +89,7 @@ class _Observer:
 def test_a_late_observer_sees_measurements_from_where_it_joined_and_the_current_plant_step(
     tmp_path, domain, isolated_db
 ):
-    from lss_msgs.msg import PlantStep, SubstructureMeasurement
+    from lss_msgs.msg import ControlCommand, PlantStep, SubstructureMeasurement
 
     plan = tmp_path / "plan.yaml"
     plan.write_text(PLAN)
@@ -115,14 +115,18 @@ def test_a_late_observer_sees_measurements_from_where_it_joined_and_the_current_
     try:
         watch.wait_for_step(300, 120)
         observer = _Observer(domain)
-        observer.wait_for_writers(["/lss/substructure_2/measurement", "/lss/plant/step"], 30)
+        observer.wait_for_writers(
+            ["/lss/substructure_2/measurement", "/lss/substructure_2/control", "/lss/plant/step"], 30
+        )
         joined = watch.latest_step()
         assert not observer.echo("/lss/substructure_2/measurement", SubstructureMeasurement)
+        assert not observer.echo("/lss/substructure_2/control", ControlCommand)
         assert observer.echo("/lss/plant/step", PlantStep)
         wait_for(
             observer.changed,
             lambda: (
                 len(observer.steps.get("/lss/substructure_2/measurement", [])) >= 20
+                and len(observer.steps.get("/lss/substructure_2/control", [])) >= 20
                 and "/lss/plant/step" in observer.steps
             ),
             60,
@@ -130,11 +134,13 @@ def test_a_late_observer_sees_measurements_from_where_it_joined_and_the_current_
         )
         with observer.lock:
             measured = list(observer.steps["/lss/substructure_2/measurement"])
+            commanded = list(observer.steps["/lss/substructure_2/control"])
             stepped = list(observer.steps["/lss/plant/step"])
         # No replay of old steps: the first measurement is one published after the observer joined, then
         # newer ones in order (a depth-10 reader slower than the run keeps the newest 10, as echo does).
         assert measured[0] >= joined, (joined, measured[:5])
-        assert all(b > a for a, b in zip(measured, measured[1:])), measured
+        assert measured == sorted(set(measured)), measured
+        assert commanded[0] >= joined and commanded == sorted(set(commanded)), (joined, commanded[:5])
         # The latched exchange hands a late node steps published before it joined (a controller started
         # mid-run gets the current step at once).
         assert min(stepped) <= joined, (joined, stepped[:3])

@@ -53,7 +53,8 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
         # 7,900-8,300 msg/s once the run stepped at full speed. A stronger attack, the same checks.
         for pid in processes_in_domain(domain):
             with contextlib.suppress(OSError):
-                os.setpriority(os.PRIO_PROCESS, pid, 10)
+                for tid in os.listdir(f"/proc/{pid}/task"):  # nice is per thread on Linux: DDS's threads too
+                    os.setpriority(os.PRIO_PROCESS, int(tid), 10)
         rogue = subprocess.run(
             [sys.executable, str(ROGUE), str(domain), "3.0", "10000", str(BURST)],
             env=rogue_env,
