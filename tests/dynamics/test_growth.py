@@ -53,8 +53,9 @@ def test_appending_mid_run_causes_no_jump_and_keeps_constraints(truss_bay13):
     assert after.y[0] == before.y[0] and after.tip_z[0] == before.tip_z[0]
     forces = np.zeros((2, 2))
     sim.prepare(forces)
-    # The new connection rows hold exactly; the old rows keep their round-off.
-    assert sim.constraint_residuals() == res_before
+    # The new connection rows hold exactly; the old rows keep their round-off. (The norm over more rows
+    # may round differently in its last bit with some BLAS kernels: seen on an AMD EPYC.)
+    assert np.allclose(sim.constraint_residuals(), res_before, rtol=1e-14, atol=0)
     # The step after the attachment changes y by a normal step's amount, not a jump.
     y_hist = [after.y[0]]
     for _ in range(5):

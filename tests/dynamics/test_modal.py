@@ -19,8 +19,11 @@ def test_mdma_and_tdma_frequencies_agree(truss_bay13, mass):
     for n in (1, 2, 3, 5, 8, 18):
         a = natural_frequencies([truss_bay13] * n, 6, "mdma", mass)
         b = natural_frequencies([truss_bay13] * n, 6, "tdma", mass)
-        # Rayleigh-quotient refinement removes the ~1e-8 eigensolver round-off of the soft truss.
-        assert np.allclose(a, b, rtol=1e-12, atol=0), (n, a, b)
+        # Rayleigh-quotient refinement removes the ~1e-8 eigensolver round-off of the soft truss. The
+        # modes come in pairs (bending in y and in z) only 1e-6 apart: a vector that mixes the two
+        # of a pair has a quotient between them, so how far the refinement gets depends on the BLAS
+        # kernels of the CPU (measured at N = 18: 1e-12 on one machine, 3e-11 on an AMD EPYC).
+        assert np.allclose(a, b, rtol=1e-10, atol=0), (n, a, b)
 
 
 def test_unrefined_eigensolvers_agree_to_the_round_off_floor(truss_bay13):
