@@ -235,10 +235,11 @@ class ControllerNode(Node):
             cmd = wire.Command(inputs.stamp, self.index, inputs.step, u, law.name, NO_MAC)
             if self.batch is not None:
                 self.batch(cmd)  # the host signs its batch
-            if self.local is None and not self.pub.read:
+            read = self.pub.read
+            if self.local is None and not read:
                 continue  # nobody reads the control topic (a hosted controller, no bag): nothing to build
             data = wire.encode_command(message_auth.signed(self.signer, cmd))
-            if self.pub.read:
+            if read:
                 self.pub.publish(data)
             if self.local is not None:
                 self.local.command(self.index, data)
