@@ -203,7 +203,9 @@ def test_a_link_cut_mid_run_is_substituted_and_the_loop_resumes_when_it_comes_ba
         env=env,
         log=tmp_path / "observer.log",
     )
-    out, run, hosts = _start_two_host_run(ns, tmp_path, domain, isolated_db, 40.0, "cut")
+    # Long enough for what the test does after step 300 (list, switch, cut, 3 s down, reconnect: 10-20 s of
+    # wall time) at any rate the loop reaches: 4000 steps at 511 steps/s ended the run before the link was up.
+    out, run, hosts = _start_two_host_run(ns, tmp_path, domain, isolated_db, 200.0, "cut")
 
     def reports():
         return [json.loads(line) for line in observed.read_text().splitlines() if line.strip()]
