@@ -80,6 +80,11 @@ def parse_node_names(text: str) -> list[str]:
     return [name for name in (x.strip() for x in text.split(",")) if name]
 
 
+def endpoint_node(info) -> str:
+    """The fully qualified name of the node of a graph endpoint (an rclpy TopicEndpointInfo)."""
+    return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+
+
 def readers_matched(node, publisher, topic: str, names) -> bool:
     """Whether each node of ``names`` (fully qualified) reads ``topic`` and ``publisher`` has matched them.
 
@@ -104,7 +109,7 @@ def readers_matched(node, publisher, topic: str, names) -> bool:
         if not (volatile and r.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
         and not (best_effort and r.qos_profile.reliability == ReliabilityPolicy.RELIABLE)
     ]
-    names_on_graph = {f"{r.node_namespace.rstrip('/')}/{r.node_name}" for r in readers}
+    names_on_graph = {endpoint_node(r) for r in readers}
     return set(names) <= names_on_graph and publisher.get_subscription_count() >= len(readers)
 
 

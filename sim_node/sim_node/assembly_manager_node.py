@@ -290,7 +290,7 @@ class AssemblyManagerNode(Node):
         if self.p["wait_for_recorder"]:
             names.append(ros_graph.node_fqn(ros_graph.RECORDER_NODE))
         topic = ros_graph.control_topic(i)
-        readers = {f"{r.node_namespace.rstrip('/')}/{r.node_name}" for r in self.get_subscriptions_info_by_topic(topic)}
+        readers = {ros_graph.endpoint_node(r) for r in self.get_subscriptions_info_by_topic(topic)}
         names += [n for n in ros_graph.parse_node_names(self.p["wait_for_readers"]) if n in readers]
         return ",".join(names)
 
@@ -602,7 +602,7 @@ class AssemblyManagerNode(Node):
         wanted = {}
         if self.p["wait_for_recorder"]:
             wanted[ros_graph.node_fqn(ros_graph.RECORDER_NODE)] = list(topics)
-        for name in filter(None, (x.strip() for x in self.p["wait_for_readers"].split(","))):
+        for name in ros_graph.parse_node_names(self.p["wait_for_readers"]):
             reads = self._subscribed_topics(name)
             if reads is None or ros_graph.ASSEMBLY_STATE_TOPIC not in reads:
                 return False
@@ -610,7 +610,7 @@ class AssemblyManagerNode(Node):
         for name, needed in wanted.items():
             for topic in needed:
                 readers = self.get_subscriptions_info_by_topic(topic)
-                if not any(f"{r.node_namespace.rstrip('/')}/{r.node_name}" == name for r in readers):
+                if not any(ros_graph.endpoint_node(r) == name for r in readers):
                     return False
         return True
 

@@ -8,13 +8,11 @@ still gets the current step at once, which is what a controller started
 mid-run needs.
 """
 
-import subprocess
-import sys
 import threading
 import time
 
 from collector import Collector
-from conftest import ros_env
+from test_faults import _lss_run
 from waiting import wait_for
 
 PLAN = """
@@ -91,25 +89,7 @@ def test_a_late_observer_sees_measurements_from_where_it_joined_and_the_current_
 ):
     from lss_msgs.msg import ControlCommand, PlantStep, SubstructureMeasurement
 
-    plan = tmp_path / "plan.yaml"
-    plan.write_text(PLAN)
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lss_cli.main",
-            "run",
-            "--plan",
-            str(plan),
-            "--out",
-            str(tmp_path / "run"),
-            "--no-record",
-        ],
-        env=ros_env(domain, LSS_DATABASE=isolated_db),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    proc, _out = _lss_run(tmp_path, domain, isolated_db, PLAN, "--no-record")
     watch = Collector(domain, 1)
     observer = None
     try:
