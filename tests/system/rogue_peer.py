@@ -13,14 +13,23 @@ them reaches the plant. The plant's ``rejected_unauthenticated_3`` (on
 (two reports in a row with the same count), and again after: it must rise by
 exactly BURST.
 
-It prints one JSON line: the messages sent, the rate reached, each service's
-answer, the steps seen when the flood and the burst ended, and the plant's
-count before and after the burst.
+The flood comes from FLOOD_WORKERS processes of their own (this script run
+as ``flood``), each a participant at RATE / FLOOD_WORKERS messages per second,
+released together once every one of them has matched the plant: one Python
+process publishing alone reached only 7,900-8,700 msg/s on two cores shared
+with the run, and an attacker is not limited to one process either.
+
+It prints one JSON line: the messages sent, the rate reached (all the
+workers' messages over the span from the first one's start to the last
+one's end), each service's answer, the steps seen when the flood and the
+burst ended, and the plant's count before and after the burst.
 
     python rogue_peer.py DOMAIN SECONDS RATE BURST
+    python rogue_peer.py flood DOMAIN SECONDS RATE    (a worker: "ready" on stdout, "go" on stdin)
 """
 
 import json
+import subprocess
 import sys
 import time
 
@@ -39,24 +48,73 @@ from lss_ros import ros_graph
 
 #: The step the run is at when the attack starts.
 FLOOD_FROM_STEP = 100
+#: Processes that send the flood together.
+FLOOD_WORKERS = 2
 
 
-def main() -> int:
-    domain, seconds, rate, burst = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node("rogue", context=ctx)
-    qos = ros_graph.qos_profiles()
-    commands = node.create_publisher(ControlCommand, ros_graph.control_topic(3), qos["control"])
-    states = node.create_publisher(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, qos["assembly_state"])
-    acks = node.create_publisher(StepAck, ros_graph.STEP_ACK_TOPIC, qos["step_ack"])
-    latest = [-1]
+def _latest_step(node, latest: list, qos) -> None:
+    """Keep latest[0] at the newest step of substructure 3's measurements."""
     node.create_subscription(
         SubstructureMeasurement,
         ros_graph.measurement_topic(3),
         lambda m: latest.__setitem__(0, max(latest[0], m.step)),
         qos["measurement"],
     )
+
+
+def flood(domain: int, seconds: float, rate: float) -> int:
+    """One flood worker: forged commands for substructure 3's current step, and a forged finishing ack per 100."""
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("rogue_flood", context=ctx)
+    qos = ros_graph.qos_profiles()
+    commands = node.create_publisher(ControlCommand, ros_graph.control_topic(3), qos["control"])
+    acks = node.create_publisher(StepAck, ros_graph.STEP_ACK_TOPIC, qos["step_ack"])
+    latest = [-1]
+    _latest_step(node, latest, qos)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    deadline = time.monotonic() + 60
+    while (latest[0] < 0 or commands.get_subscription_count() == 0) and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+    print("ready", flush=True)
+    sys.stdin.readline()  # "go"
+    sent, start = 0, time.monotonic()
+    forged_for = {}  # step -> the two forged commands, serialized once (publishing bytes is the fastest way)
+    while time.monotonic() - start < seconds:
+        ex.spin_once(timeout_sec=0)
+        step = max(latest[0], 0)
+        acks.publish(StepAck(step=step, finish=True))
+        if step not in forged_for:
+            forged_for[step] = [
+                serialize_message(ControlCommand(substructure=3, step=step, u=u, law="pd_consensus"))
+                for u in (1e300, 5.0)
+            ]
+        forged = forged_for[step]
+        for _ in range(100):
+            commands.publish(forged[sent % 2])
+            sent += 1
+        ahead = start + sent / rate - time.monotonic()
+        if ahead > 0:
+            time.sleep(ahead)  # pacing the attacker, not waiting on the system under test
+    end = time.monotonic()
+    print(json.dumps({"sent": sent, "start": start, "end": end, "step": latest[0]}), flush=True)
+    node.destroy_node()
+    ctx.try_shutdown()
+    return 0
+
+
+def main() -> int:
+    if sys.argv[1] == "flood":
+        return flood(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))
+    domain, seconds, rate, burst = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("rogue", context=ctx)
+    qos = ros_graph.qos_profiles()
+    states = node.create_publisher(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, qos["assembly_state"])
+    latest = [-1]
+    _latest_step(node, latest, qos)
     counts = []  # the plant's rejected_unauthenticated_3, one per status report
 
     def on_diagnostics(arr):
@@ -101,28 +159,27 @@ def main() -> int:
             SubstructureInfo(index=i, type_name="truss_bay13", neighbours=[j for j in (i - 1, i + 1) if 1 <= j <= 3])
         )
     states.publish(bogus)
-    sent, start = 0, time.monotonic()
-    forged_for = {}  # step -> the two forged commands, serialized once (publishing bytes is the fastest way)
-    while time.monotonic() - start < seconds:
-        ex.spin_once(timeout_sec=0)
-        step = max(latest[0], 0)
-        acks.publish(StepAck(step=step, finish=True))
-        if step not in forged_for:
-            forged_for[step] = [
-                serialize_message(ControlCommand(substructure=3, step=step, u=u, law="pd_consensus"))
-                for u in (1e300, 5.0)
-            ]
-        forged = forged_for[step]
-        for _ in range(100):
-            commands.publish(forged[sent % 2])
-            sent += 1
-        ahead = start + sent / rate - time.monotonic()
-        if ahead > 0:
-            time.sleep(ahead)  # pacing the attacker, not waiting on the system under test
-    elapsed = time.monotonic() - start
-    flood_end_step = latest[0]
-    node.destroy_publisher(commands)
-    node.destroy_publisher(acks)
+    workers = [
+        subprocess.Popen(
+            [sys.executable, __file__, "flood", str(domain), str(seconds), str(rate / FLOOD_WORKERS)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(FLOOD_WORKERS)
+    ]
+    for w in workers:
+        assert w.stdout.readline().strip() == "ready", "a flood worker did not start"
+    for w in workers:
+        w.stdin.write("go\n")
+        w.stdin.flush()
+    end = time.monotonic() + seconds + 30
+    while any(w.poll() is None for w in workers) and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)  # the plant's reports go on arriving while the workers flood
+    floods = [json.loads(w.communicate(timeout=30)[0]) for w in workers]
+    sent = sum(f["sent"] for f in floods)
+    elapsed = max(f["end"] for f in floods) - min(f["start"] for f in floods)
+    flood_end_step = max(f["step"] for f in floods)
 
     def spin_until(done, timeout):
         end = time.monotonic() + timeout
@@ -157,6 +214,7 @@ def main() -> int:
     report = {
         "sent": sent,
         "rate": sent / elapsed,
+        "worker_rates": [f["sent"] / (f["end"] - f["start"]) for f in floods],
         "answers": answers,
         "flood_end_step": flood_end_step,
         "burst": burst,

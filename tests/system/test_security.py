@@ -1,9 +1,9 @@
 """A peer on the domain without the run's key changes nothing of the run (issue 12 items 1-3).
 
-The rogue (rogue_peer.py, a process of its own) forges commands for
-substructure 3 at the current step (5 N and 1e300 N) at 10,000 messages per
-second, a finishing ack, an assembly state, and calls that stop the plant,
-append a substructure and switch a law. The run must still equal the
+The rogue (rogue_peer.py, with two flood processes of its own) forges
+commands for substructure 3 at the current step (5 N and 1e300 N) at more
+than 10,000 messages per second, a finishing ack, an assembly state, and
+calls that stop the plant, append a substructure and switch a law. The run must still equal the
 offline loop, every forged message that reached the plant must be counted
 as rejected_unauthenticated, and every service call must be refused.
 """
@@ -29,7 +29,7 @@ C5_FLOODED = """
 plan:
   name: c5short
   sequence: c5
-  t_end: 40.0
+  t_end: 80.0
   loads:
     - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
   controller: {enabled: true, law: pd_consensus}
@@ -49,14 +49,15 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
         rogue_env = ros_env(domain)
         rogue_env.pop(KEY_FILE_ENV, None)
         # The run's processes yield the CPU to the attacker (nice 10; controllers started later inherit
-        # it from the manager): on two cores shared with the run, the rogue otherwise reached only
-        # 7,900-8,300 msg/s once the run stepped at full speed. A stronger attack, the same checks.
+        # it from the manager), whose flood comes from two processes (rogue_peer.FLOOD_WORKERS): on two
+        # cores shared with the run, one process alone reached only 7,900-8,700 msg/s once the run
+        # stepped at full speed. A stronger attack, the same checks.
         for pid in processes_in_domain(domain):
             with contextlib.suppress(OSError):
                 for tid in os.listdir(f"/proc/{pid}/task"):  # nice is per thread on Linux: DDS's threads too
                     os.setpriority(os.PRIO_PROCESS, int(tid), 10)
         rogue = subprocess.run(
-            [sys.executable, str(ROGUE), str(domain), "3.0", "10000", str(BURST)],
+            [sys.executable, str(ROGUE), str(domain), "3.0", "12000", str(BURST)],
             env=rogue_env,
             capture_output=True,
             text=True,
@@ -69,7 +70,9 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
         collector.wait_for_run_end(tmp_path / "summary.json", final_status=True, flooded=(3,))
     finally:
         collector.close()
-    assert report["rate"] >= 9000, report  # the flood really was one (paced at 10,000 msg/s)
+    # The flood really was one: paced at 12,000 msg/s so that a worker's stall (up to 150 ms of the 3 s
+    # was seen on a loaded machine) still leaves at least the 10,000 msg/s the test is about.
+    assert report["rate"] >= 10_000, report
     assert {name: a["ok"] for name, a in report["answers"].items()} == {"stop": False, "append": False, "switch": False}
     assert all("not signed" in a["message"] for a in report["answers"].values())
     offline = simulate_plan(plan, db.load_model)
@@ -90,7 +93,7 @@ def test_a_rogue_peer_and_a_flood_of_forged_commands_leave_the_run_equal_to_the_
     last = [st for d in collector.diagnostics for st in d.status if st.name == "/lss/plant"][-1]
     status = {kv.key: kv.value for kv in last.values}
     assert int(status["timeouts"]) == 0 and status["lost_controllers"] == "-"
-    # The flood and the burst both came while the run went on (4001 steps).
+    # The flood and the burst both came while the run went on (8001 steps).
     assert report["flood_end_step"] < report["burst_end_step"] < steps - 1, report
     # Every forged message that reached the plant was counted: the burst's writer drops nothing
     # (KEEP_ALL, every sample acknowledged), and the plant's count rose by exactly the burst.
