@@ -56,6 +56,16 @@ def control_topic(index: int) -> str:
     return substructure_namespace(index) + "/control"
 
 
+def is_stream_topic(topic: str) -> bool:
+    """Whether ``topic`` is a per-substructure stream: ``/lss/substructure_<i>/measurement`` or ``/control``.
+
+    The streams are views of what ``/lss/plant/step`` (every measurement of a step) and the commands
+    carry. A run's recorder leaves them out unless asked (``record_streams``): each is one more
+    message per substructure and step to record.
+    """
+    return topic.startswith(NAMESPACE + "/substructure_")
+
+
 def controller_node_name(index: int) -> str:
     return f"controller_{index}"
 

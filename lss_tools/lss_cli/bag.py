@@ -59,7 +59,8 @@ def register(subparsers) -> None:
         help="record topics to a bag (the recorder node); Ctrl-C finalizes it",
         description="Record ROS 2 topics to a bag with the recorder node (/lss/recorder), as a child process. "
         "Ctrl-C (or SIGTERM) is forwarded to it once: it writes the last chunk and metadata.yaml and exits. "
-        "Without -a or TOPIC the recorder's default is recorded: /lss/** /clock /diagnostics. "
+        "Without -a or TOPIC the recorder's default is recorded: /lss/** /clock /diagnostics, the per-substructure "
+        "streams /lss/substructure_<i>/measurement and /control left out unless --streams (or named exactly). "
         "DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set); the domain is $ROS_DOMAIN_ID.",
     )
     rec.add_argument(
@@ -70,6 +71,12 @@ def register(subparsers) -> None:
         "a name without a leading / gets one",
     )
     rec.add_argument("-a", "--all", action="store_true", help="record every topic (hidden topics excepted)")
+    rec.add_argument(
+        "--streams",
+        action="store_true",
+        help="also record the per-substructure streams that /lss/** matches (/lss/plant/step holds every "
+        "measurement of a step; the streams are two more messages per substructure and step)",
+    )
     rec.add_argument(
         "-o",
         "--output",
@@ -165,6 +172,8 @@ def recorder_command(args) -> list[str]:
         params["all"] = "true"
     elif topics:
         params["topics"] = "[" + ",".join(_yaml_quoted(t) for t in topics) + "]"
+    if args.streams:
+        params["record_streams"] = "true"
     params["split_size"] = str(int(args.split_size))
     params["split_duration"] = repr(float(args.split_duration))
     params["compression"] = args.compression

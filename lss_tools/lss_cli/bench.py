@@ -370,6 +370,8 @@ def append_rows(sizes, repeats: int, db, tdma_max: int) -> list[dict]:
 #: The distributed rows: sizes, deployments (process at N = 100 is 100 processes: refused by lss run).
 DISTRIBUTED_SIZES = (6, 18, 100)
 DISTRIBUTED_DEPLOYS = ("process", "hosts:2", "composed")
+#: Sizes also run with a bag of the per-substructure streams (--record-streams).
+DISTRIBUTED_STREAM_SIZES = (18,)
 #: Targets of issue 10 at N = 18 (steps/s after start-up, start-up s), N = 100 hosts:2, recording overhead.
 TARGET_STEPS_PER_S = {"composed": 1000.0, "hosts:2": 600.0, "process": 200.0}
 TARGET_STARTUP_S = {"composed": 3.0, "hosts:2": 5.0, "process": 10.0}
@@ -388,8 +390,9 @@ def _bench_plan(path: Path, n: int, t_end: float) -> None:
     )
 
 
-def _bag_losses(bag: Path, n: int, steps: int) -> int | None:
-    """Messages missing from the bag: /clock, /lss/plant/step and every measurement topic hold steps + 1."""
+def _bag_losses(bag: Path, n: int, steps: int, streams: bool = False) -> int | None:
+    """Messages missing from the bag: /clock, /lss/plant/step (and, with ``streams``, every
+    measurement topic) hold steps + 1."""
     import yaml
 
     try:
@@ -397,7 +400,8 @@ def _bag_losses(bag: Path, n: int, steps: int) -> int | None:
     except (OSError, KeyError, TypeError, ValueError):
         return None
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
-    wanted = ["/clock", "/lss/plant/step"] + [f"/lss/substructure_{i}/measurement" for i in range(1, n + 1)]
+    wanted = ["/clock", "/lss/plant/step"]
+    wanted += [f"/lss/substructure_{i}/measurement" for i in range(1, n + 1)] if streams else []
     return sum(max(0, steps + 1 - counts.get(topic, 0)) for topic in wanted)
 
 
@@ -444,35 +448,44 @@ def _run_sampled(cmd: list[str], log: Path, row: dict, timeout: float = 600.0) -
 
 
 def distributed_rows(
-    sizes=DISTRIBUTED_SIZES, deploys=DISTRIBUTED_DEPLOYS, database: str | None = None, t_end: float = 10.0
+    sizes=DISTRIBUTED_SIZES,
+    deploys=DISTRIBUTED_DEPLOYS,
+    database: str | None = None,
+    t_end: float = 10.0,
+    stream_sizes=DISTRIBUTED_STREAM_SIZES,
 ) -> list[dict]:
     """``lss run`` of an N-substructure closed loop from t = 0, without and with a bag, per deployment.
 
-    Each row: the plant's steps/s after start-up, the start-up time from ``lss run`` to step 0 and the
-    wall time (all from the run's summary.json); with a bag, the messages it lacks; ``cpu``: the CPU
-    each kind of process spent per step from step 0 to the last (:mod:`lss_cli.process_cpu`).
+    At the sizes of ``stream_sizes`` also with a bag that holds the per-substructure streams
+    (``--record-streams``). Each row: the plant's steps/s after start-up, the start-up time from
+    ``lss run`` to step 0 and the wall time (all from the run's summary.json); with a bag, the
+    messages it lacks; ``cpu``: the CPU each kind of process spent per step from step 0 to the last
+    (:mod:`lss_cli.process_cpu`).
     """
     rows = []
     lss = [str(Path(sys.executable).with_name("lss"))]
     for n in sizes:
         for deploy in deploys:
-            for record in (False, True):
+            bags = ((False, False), (True, False)) + (((True, True),) if n in stream_sizes else ())
+            for record, streams in bags:
                 with tempfile.TemporaryDirectory(prefix="lss_bench_") as tmp:
                     plan = Path(tmp) / f"bench{n}.yaml"
                     _bench_plan(plan, n, t_end)
                     out = Path(tmp) / "run"
                     cmd = [*lss, "run", "--plan", str(plan), "--out", str(out), "--no-plots", "--deploy", deploy]
                     cmd += [] if record else ["--no-record"]
+                    cmd += ["--record-streams"] if streams else []
                     if database:
                         cmd += ["--database", database]
-                    row = {"n": n, "deploy": deploy, "record": record, "steps_per_s": None, "startup_s": None}
+                    row = {"n": n, "deploy": deploy, "record": record, "streams": streams}
+                    row.update(steps_per_s=None, startup_s=None)
                     t0 = time.perf_counter()
                     code, tail = _run_sampled(cmd, Path(tmp) / "lss_run.log", row)
                     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
                     row["steps_per_s"] = summary.get("steps_per_s")
                     row["startup_s"] = summary.get("startup_s")
                     if record and summary.get("steps") is not None:
-                        row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"])
+                        row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"], streams)
                     steady = _steady_state(out)
                     row["cpu"] = stepping_cpu_per_step(row.pop("_sampler"), *(steady or (None, None, None)))
                     row["mean_steps_per_s"] = steady[2] / (steady[1] - steady[0]) if steady else None
@@ -515,9 +528,11 @@ def check_targets(res: dict) -> list[dict]:
             add("  same without re-init", ratio, TARGET_APPEND_FLATNESS, ratio <= TARGET_APPEND_FLATNESS)
         tr = ap[1000].get("tdma_over_mdma")
         add("TDMA rebuild / append at N=1000", tr, TARGET_APPEND_VS_TDMA_N1000, tr and tr >= 100.0)
-    rows = {(r["n"], r["deploy"], r.get("record", False)): r for r in res.get("distributed", [])}
+    rows = {
+        (r["n"], r["deploy"], r.get("record", False), r.get("streams", False)): r for r in res.get("distributed", [])
+    }
     for deploy, limit in TARGET_STEPS_PER_S.items():
-        r = rows.get((18, deploy, False))
+        r = rows.get((18, deploy, False, False))
         if r is not None:
             v = r.get("steps_per_s")
             add(f"N=18 {deploy} steps/s", v, limit, v is not None and v >= limit)
@@ -528,7 +543,7 @@ def check_targets(res: dict) -> list[dict]:
                 TARGET_STARTUP_S[deploy],
                 v is not None and v <= TARGET_STARTUP_S[deploy],
             )
-        rec = rows.get((18, deploy, True))
+        rec = rows.get((18, deploy, True, False))
         if r is not None and rec is not None and r.get("steps_per_s") and rec.get("steps_per_s"):
             slow = 1.0 - rec["steps_per_s"] / r["steps_per_s"]
             add(
@@ -536,7 +551,7 @@ def check_targets(res: dict) -> list[dict]:
             )
             lost = rec.get("bag_lost_messages")
             add(f"N=18 {deploy} bag lost messages", lost, 0, lost == 0)
-    r = rows.get((100, "hosts:2", False))
+    r = rows.get((100, "hosts:2", False, False))
     if r is not None:
         v = r.get("steps_per_s")
         add(
@@ -546,6 +561,11 @@ def check_targets(res: dict) -> list[dict]:
             v is not None and v >= TARGET_STEPS_PER_S_N100_HOSTS2,
         )
     return out
+
+
+def _bag_kind(row: dict) -> str:
+    """no, yes (the default bag) or +streams (--record-streams) for a distributed row."""
+    return "+streams" if row.get("streams") else ("yes" if row.get("record") else "no")
 
 
 def _f(x, fmt="{:.3f}"):
@@ -601,7 +621,7 @@ def table_text(res: dict) -> str:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")
     else:
         lines.append(
-            f"{'N':>5} {'deploy':<9} {'bag':<4} {'steps/s':>8} {'mean':>6} {'start-up s':>11} {'wall s':>7} {'bag lost':>9} "
+            f"{'N':>5} {'deploy':<9} {'bag':<8} {'steps/s':>8} {'mean':>6} {'start-up s':>11} {'wall s':>7} {'bag lost':>9} "
             f"{'CPU ms/step':>12} {'cores busy':>11}  CPU ms/step by process"
         )
     for r in res["distributed"]:
@@ -609,7 +629,7 @@ def table_text(res: dict) -> str:
         cpu = r.get("cpu") or {}
         roles = ", ".join(f"{role} {ms:.2f}" for role, ms in (cpu.get("by_role") or {}).items() if ms >= 0.005)
         lines.append(
-            f"{r['n']:>5} {r['deploy']:<9} {'yes' if r.get('record') else 'no':<4} "
+            f"{r['n']:>5} {r['deploy']:<9} {_bag_kind(r):<8} "
             f"{_f(r['steps_per_s'], '{:.0f}'):>8} {_f(r.get('mean_steps_per_s'), '{:.0f}'):>6} "
             f"{_f(r.get('startup_s'), '{:.2f}'):>11} {r['wall_s']:>7.1f} "
             f"{'-' if lost is None else lost:>9} {_f(cpu.get('total_ms_per_step'), '{:.2f}'):>12} "
@@ -617,7 +637,9 @@ def table_text(res: dict) -> str:
         )
     if res["distributed"]:
         lines.append(
-            f"  steps/s: the plant's median after its first 10 % of steps (its log); mean: the same span's mean. "
+            f"  bag: yes is lss run's default bag (/lss/plant/step, /clock, acks, state, diagnostics, batches), "
+            f"+streams adds the per-substructure streams (--record-streams). "
+            f"steps/s: the plant's median after its first 10 % of steps (its log); mean: the same span's mean. "
             f"CPU: user + system time of every process of the run (threads included) over that span, per step "
             f"(sampled from /proc every 0.05 s); this machine has {os.cpu_count()} cores: a run whose cores busy "
             f"is near that is bound by CPU"

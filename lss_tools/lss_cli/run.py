@@ -48,6 +48,8 @@ LAUNCH_FILES = {
 MAX_DOMAIN_ID = 232
 #: Bytes the recorder writes per message (MCAP record, index and chunk overhead of the small lss messages).
 BYTES_PER_MESSAGE = 100
+#: Bytes of /lss/plant/step per substructure beyond that: y, ydot, tip_z and u_applied (8 B each), uncompressed.
+PLANT_STEP_BYTES_PER_SUBSTRUCTURE = 32
 #: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
 PLANT_BYTES_PER_STEP = 32
 #: Resident memory of one controller process (Python + rclpy + one node): RSS 60-71 MB measured in a c5 run.
@@ -142,6 +144,13 @@ def register(subparsers) -> None:
     )
     p.add_argument("--respawn", action="store_true", help="restart a controller process that dies")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument(
+        "--record-streams",
+        action="store_true",
+        help="also record the per-substructure streams /lss/substructure_<i>/measurement and /control "
+        "(the bag always has /lss/plant/step, every measurement and applied U of each step; the streams "
+        "add two messages per substructure and step, and cost most of the recording)",
+    )
     p.add_argument("--no-plots", action="store_true", help="do not write the figures into DIR/plots")
     p.add_argument(
         "--domain",
@@ -226,6 +235,8 @@ def check_options(args) -> int:
     _positive_finite("--t-end", args.t_end)
     if getattr(args, "host_wait", None) is not None and not (math.isfinite(args.host_wait) and args.host_wait >= 0):
         raise InputError("--host-wait", "host_wait", args.host_wait, "must be a finite number >= 0")
+    if getattr(args, "record_streams", False) and args.no_record:
+        raise InputError("--record-streams", "record_streams", True, "records into the bag: not with --no-record")
     return domain_id(args)
 
 
@@ -274,25 +285,32 @@ def _gb(n: float) -> str:
     return f"{n / 1e3:.3g} kB"
 
 
-def estimate(plan, record: bool, plots: bool) -> dict:
+def _records_streams(args) -> bool:
+    """Whether the run's recorder records the per-substructure streams (``--record-streams``)."""
+    return bool(getattr(args, "record_streams", False) and not args.no_record)
+
+
+def estimate(plan, record: bool, plots: bool, streams: bool = False) -> dict:
     """What a run of ``plan`` needs: steps, recorded messages, bag bytes, memory growing with the run.
 
-    Messages per step: /clock, /lss/plant/step, the manager's ack, one
-    measurement per substructure and (controllers on) one command per
-    substructure, counted at the largest assembly (every stage attached).
-    Memory: the plant keeps one wall time per step (32 B); ``lss plot``
-    loads t and 6 values per substructure per step (8 B each).
+    Messages per step: /clock, /lss/plant/step, the manager's ack and, with
+    ``streams``, one measurement per substructure and (controllers on) one
+    command per substructure, counted at the largest assembly (every stage
+    attached). (A hosts deployment adds one command batch per host and step.)
+    Bag bytes: :data:`BYTES_PER_MESSAGE` each, and the plant step's four
+    values per substructure. Memory: the plant keeps one wall time per step
+    (32 B); ``lss plot`` loads t and 6 values per substructure per step (8 B each).
     """
     n = max(1, len(plan.stages))
     steps = round(plan.t_end / plan.h)
-    per_step = 3 + n * (2 if plan.controller.enabled else 1)
+    per_step = 3 + (n * (2 if plan.controller.enabled else 1) if streams else 0)
     messages = steps * per_step if record else 0
     memory = steps * (PLANT_BYTES_PER_STEP + (8 * (1 + 6 * n) if record and plots else 0))
     return {
         "steps": steps,
         "substructures": n,
         "messages": messages,
-        "bag_bytes": messages * BYTES_PER_MESSAGE,
+        "bag_bytes": messages * BYTES_PER_MESSAGE + (steps * n * PLANT_STEP_BYTES_PER_SUBSTRUCTURE if record else 0),
         "memory_bytes": memory,
     }
 
@@ -304,7 +322,7 @@ def participant_limit(domain: int) -> int:
 
 def check_resources(plan, args, out: Path, domain: int) -> dict:
     """Refuse (InputError) a run that would not fit on the disk, in memory, or in the deployment."""
-    need = estimate(plan, not args.no_record, not args.no_plots)
+    need = estimate(plan, not args.no_record, not args.no_plots, _records_streams(args))
     where = plan.source or plan.name
     if need["bag_bytes"]:
         st = os.statvfs(_existing_ancestor(out))
@@ -315,7 +333,8 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
                 "plan.t_end",
                 plan.t_end,
                 f"the bag would take about {_gb(need['bag_bytes'])} ({need['steps']:,} steps, "
-                f"{need['messages']:,} messages of ~{BYTES_PER_MESSAGE} bytes) but {out} has {_gb(free)} free: "
+                f"{need['messages']:,} messages of ~{BYTES_PER_MESSAGE} bytes, {PLANT_STEP_BYTES_PER_SUBSTRUCTURE} "
+                f"more per substructure in each plant step) but {out} has {_gb(free)} free: "
                 "shorten the run (--t-end), use --no-record or another --out",
             )
     available = available_memory()
@@ -673,8 +692,8 @@ def run(args) -> int:
             args.timeout_policy,
             args.command_timeout,
             args.free_running if args.free_running is not None else 1.0,
-            # The measurement topics are volatile: the recorder reads each new one before its first message.
-            wait_for_readers="" if args.no_record else ros_graph.node_fqn(ros_graph.RECORDER_NODE),
+            # The measurement topics are volatile: a recorder of the streams reads each new one before its first message.
+            wait_for_readers=ros_graph.node_fqn(ros_graph.RECORDER_NODE) if _records_streams(args) else "",
         ),
         ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager_parameters(
             plan_ref,
@@ -684,6 +703,7 @@ def run(args) -> int:
             args.respawn or plan.controller.respawn,
             str(out / "controllers"),
             wait_for_recorder=not args.no_record,
+            record_streams=_records_streams(args),
             # lss run's own monitor reads /diagnostics (volatile) for the summary: from step 0 on.
             wait_for_readers=ros_graph.node_fqn(MONITOR_NODE),
         ),
@@ -723,6 +743,7 @@ def run(args) -> int:
         f"params_file:={params_file}",
         f"bag:={bag}",
         f"record:={'false' if args.no_record else 'true'}",
+        f"record_streams:={'true' if _records_streams(args) else 'false'}",
     ]
     received = []  # the signals that ended lss run
 

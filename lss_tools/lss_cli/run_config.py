@@ -29,7 +29,7 @@ def plant_parameters(
 
     ``wait_for_readers``: the nodes (comma-separated, fully qualified) that
     must read each new measurement topic before its first message (the
-    recorder when recording).
+    recorder when it records the per-substructure streams).
 
     The plant takes one disturbance; a plan with more than one load is
     refused with an error naming the plan file.
@@ -81,9 +81,11 @@ def manager_parameters(
     wait_for_recorder: bool = False,
     wait_for_readers: str = "",
     hosts: int = defaults.HOSTS,
+    record_streams: bool = False,
     host_wait: float = defaults.HOST_WAIT,
 ) -> dict:
-    """Parameters of ``/lss/assembly_manager`` (``hosts``: K of ``deploy: hosts``; ``host_wait``: of external)."""
+    """Parameters of ``/lss/assembly_manager`` (``hosts``: K of ``deploy: hosts``; ``host_wait``: of external;
+    ``record_streams``: the recorder records the per-substructure streams too)."""
     return {
         "plan": str(plan_ref),
         "database": str(database),
@@ -94,5 +96,6 @@ def manager_parameters(
         "respawn": bool(respawn),
         "controller_log_dir": str(controller_log_dir),
         "wait_for_recorder": bool(wait_for_recorder),
+        "record_streams": bool(record_streams),
         "wait_for_readers": str(wait_for_readers),
     }

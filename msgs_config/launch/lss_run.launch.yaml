@@ -16,6 +16,10 @@ launch:
     name: record
     default: "true"
     description: record /lss/**, /clock and /diagnostics into the bag
+- arg:
+    name: record_streams
+    default: "false"
+    description: also record the per-substructure measurement and control streams (/lss/plant/step holds every measurement)
 - node:
     pkg: sim_node
     exec: plant
@@ -40,3 +44,5 @@ launch:
     param:
     - name: output
       value: $(var bag)
+    - name: record_streams
+      value: $(var record_streams)

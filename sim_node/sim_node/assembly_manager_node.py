@@ -92,6 +92,12 @@ PARAMETERS = (
         "start only when the recorder reads the assembly state, and step only when it reads every topic of step 0",
     ),
     ParameterSpec(
+        "record_streams",
+        False,
+        "with wait_for_recorder: the recorder records the per-substructure measurement and control "
+        "streams too, so each new substructure's streams must be read before its first step",
+    ),
+    ParameterSpec(
         "wait_for_readers",
         "",
         "comma-separated fully qualified node names (e.g. /observer) that must read the assembly state, "
@@ -236,7 +242,7 @@ class AssemblyManagerNode(Node):
 
     def _new_topics(self) -> list[str]:
         """Measurement and control topics of the substructures attached since the readers were last checked."""
-        if not (self.p["wait_for_recorder"] or self.p["wait_for_readers"]):
+        if not (self._recorder_reads_streams() or self.p["wait_for_readers"]):
             return []
         topics = []
         for i in range(self.readers_have + 1, self.stage_seen + 1):
@@ -287,7 +293,7 @@ class AssemblyManagerNode(Node):
         names = []
         if self.p["deploy"] == "process":
             names.append(ros_graph.node_fqn(ros_graph.PLANT_NODE))
-        if self.p["wait_for_recorder"]:
+        if self._recorder_reads_streams():
             names.append(ros_graph.node_fqn(ros_graph.RECORDER_NODE))
         topic = ros_graph.control_topic(i)
         readers = {ros_graph.endpoint_node(r) for r in self.get_subscriptions_info_by_topic(topic)}
@@ -596,12 +602,14 @@ class AssemblyManagerNode(Node):
         """Whether the readers the run waits for subscribe to ``topics``.
 
         The recorder (``/lss/recorder``, when ``wait_for_recorder``) must read
-        all of them; each node of ``wait_for_readers`` the assembly state and
-        the measurement topics among them.
+        all of them (the per-substructure streams only with ``record_streams``);
+        each node of ``wait_for_readers`` the assembly state and the
+        measurement topics among them.
         """
         wanted = {}
         if self.p["wait_for_recorder"]:
-            wanted[ros_graph.node_fqn(ros_graph.RECORDER_NODE)] = list(topics)
+            recorded = [t for t in topics if self._recorder_reads_streams() or not ros_graph.is_stream_topic(t)]
+            wanted[ros_graph.node_fqn(ros_graph.RECORDER_NODE)] = recorded
         for name in ros_graph.parse_node_names(self.p["wait_for_readers"]):
             reads = self._subscribed_topics(name)
             if reads is None or ros_graph.ASSEMBLY_STATE_TOPIC not in reads:
@@ -613,6 +621,10 @@ class AssemblyManagerNode(Node):
                 if not any(ros_graph.endpoint_node(r) == name for r in readers):
                     return False
         return True
+
+    def _recorder_reads_streams(self) -> bool:
+        """Whether the recorder the run waits for records the per-substructure streams."""
+        return bool(self.p["wait_for_recorder"] and self.p["record_streams"])
 
     def _subscribed_topics(self, fqn: str) -> set[str] | None:
         """Topics node ``fqn`` subscribes to, as the graph shows them (None while it is not discovered)."""

@@ -6,7 +6,11 @@ The node is ``/lss/recorder``; ``-r __node:=NAME -r __ns:=/NS`` rename it.
 
 Every ``discovery_period`` seconds it lists the graph's topics and subscribes
 to each new topic that matches ``topics`` (or every visible topic with
-``all``) once the topic has a publisher. The subscription is raw (the CDR
+``all``) once the topic has a publisher. The per-substructure streams
+(``/lss/substructure_<i>/measurement`` and ``/control``, views of what
+``/lss/plant/step`` and the commands carry) match ``/lss/**`` but are
+recorded only with ``record_streams`` (or ``all``, or when ``topics`` names
+one exactly). The subscription is raw (the CDR
 bytes are written as received) with the QoS that matches all publishers, as
 rosbag2 adapts it: RELIABLE if every publisher is reliable, else BEST_EFFORT;
 TRANSIENT_LOCAL if every publisher is transient-local (so a latched message
@@ -142,6 +146,12 @@ class RecorderNode(Node):
             "topic names or patterns to record (** any characters, * any but /, ? one but /)",
         )
         record_all = self._parameter("all", False, "record every topic (hidden topics excepted); ignores topics")
+        record_streams = self._parameter(
+            "record_streams",
+            False,
+            "also record the per-substructure streams /lss/substructure_<i>/measurement and /control "
+            "(one message per substructure and step; /lss/plant/step holds every measurement of a step)",
+        )
         split_size = self._parameter("split_size", 0, "start a new .mcap file at this size in bytes (0: no split)")
         split_duration = self._parameter(
             "split_duration", 0.0, "start a new .mcap file after this many seconds of messages (0: no split)"
@@ -164,11 +174,14 @@ class RecorderNode(Node):
             raise RecorderConfigError(f"topics: must be a list of strings, not {topics!r}")
         if not isinstance(record_all, bool):
             raise RecorderConfigError(f"all: must be true or false, not {record_all!r}")
+        if not isinstance(record_streams, bool):
+            raise RecorderConfigError(f"record_streams: must be true or false, not {record_streams!r}")
         if not record_all and not topics:
             raise RecorderConfigError("topics: empty; give topic names or patterns, or all:=true")
         self._patterns = [topic_pattern(t.strip()) for t in topics]
         self._exact = {t.strip() for t in topics if not any(c in t for c in "*?")}
         self._record_all = record_all
+        self._record_streams = record_streams
         if isinstance(split_size, bool) or not isinstance(split_size, int) or split_size < 0:
             raise RecorderConfigError(f"split_size: must be an integer >= 0 (bytes), not {split_size!r}")
         if 0 < split_size < MIN_SPLIT_SIZE:
@@ -201,6 +214,7 @@ class RecorderNode(Node):
             self.get_logger().info(
                 f"recording to {self._writer.directory} "
                 + ("(all topics)" if record_all else "(topics: " + ", ".join(topics) + ")")
+                + ("" if record_all or record_streams else "; not the per-substructure streams")
             )
             self._timer = self.create_timer(period, self._discover)
             self._discover()
@@ -236,6 +250,8 @@ class RecorderNode(Node):
             return False
         if self._record_all:
             return True
+        if not self._record_streams and ros_graph.is_stream_topic(topic):
+            return False
         return any(p.fullmatch(topic) for p in self._patterns)
 
     def _warn_once(self, key: str, text: str) -> None:

@@ -53,6 +53,7 @@ def _refused(capsys, out, *argv):
         (["--t-end", "nan"], "--t-end"),
         (["--t-end", "-2"], "--t-end"),
         (["--t-end", "0.001"], "larger than t_end"),
+        (["--record-streams", "--no-record"], "not with --no-record"),
     ],
 )
 def test_bad_options_exit_2_before_anything_starts(tmp_path, isolated_db, capsys, argv, words):
@@ -119,6 +120,17 @@ def test_ten_thousand_controller_processes_are_refused_with_the_reason(tmp_path,
     assert "participants" in err or "memory" in err
     assert "--deploy hosts:K or composed" in err
     assert not (tmp_path / "run" / "launch.log").exists()
+
+
+def test_the_estimate_counts_the_streams_only_when_they_are_recorded(tmp_path):
+    from lss_core.plan import load_plan
+
+    plan_file = tmp_path / "many.yaml"
+    plan_file.write_text(_many(7))  # t_end 1 s at h = 0.01 s: 100 steps, controllers on
+    plan = load_plan(str(plan_file), sequences=lambda name: [])
+    assert lss_run.estimate(plan, record=True, plots=False)["messages"] == 100 * 3  # clock, plant step, ack
+    assert lss_run.estimate(plan, record=True, plots=False, streams=True)["messages"] == 100 * (3 + 2 * 7)
+    assert lss_run.estimate(plan, record=False, plots=False, streams=True)["messages"] == 0
 
 
 def test_the_limits_allow_a_thousand_substructures_composed(tmp_path):

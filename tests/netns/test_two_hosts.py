@@ -88,6 +88,7 @@ def _start_two_host_run(ns, tmp_path, domain, db, t_end, out_name, extra=()):
             "--out",
             out,
             "--no-plots",
+            "--record-streams",  # the bag is compared measurement by measurement, command by command
             "--host-wait",
             60,
             "--command-timeout",
@@ -163,7 +164,20 @@ def test_a_run_across_two_namespaces_equals_the_single_host_run(two_namespaces, 
     plan.write_text(PLAN.format(t_end=t_end))
     ref_out = tmp_path / "single"
     ref = subprocess.run(
-        lss("run", "--plan", plan, "--deploy", "hosts:2", "--out", ref_out, "--no-plots", "--domain", domain, *SWAP),
+        lss(
+            "run",
+            "--plan",
+            plan,
+            "--deploy",
+            "hosts:2",
+            "--out",
+            ref_out,
+            "--no-plots",
+            "--record-streams",
+            "--domain",
+            domain,
+            *SWAP,
+        ),
         env=ros_env(domain, LSS_DATABASE=isolated_db),
         capture_output=True,
         text=True,

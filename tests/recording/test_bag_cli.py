@@ -231,6 +231,11 @@ def test_record_command_line():
     assert params["all"] == "true" and "topics" not in params and params["compression"] == "zstd"
     params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-o", "o"]))[5:] if a != "-p")
     assert "topics" not in params and "all" not in params  # the recorder's default topics
+    assert "record_streams" not in params  # ... without the per-substructure streams
+    params = dict(
+        a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "--streams", "-o", "o"]))[5:] if a != "-p"
+    )
+    assert params["record_streams"] == "true"
     params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-o", "it's"]))[5:] if a != "-p")
     assert params["output"].endswith("it''s'")  # YAML single quotes
 

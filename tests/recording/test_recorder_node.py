@@ -27,7 +27,9 @@ from lss_bag import message_definitions as md  # noqa: E402
 from lss_bag import read_metadata  # noqa: E402
 from lss_ros.ros_graph import (  # noqa: E402
     ASSEMBLY_STATE_TOPIC,
+    PLANT_STEP_TOPIC,
     STEP_ACK_TOPIC,
+    control_topic,
     measurement_topic,
     qos_profiles,
 )
@@ -104,7 +106,9 @@ def test_recorder_records_latched_periodic_and_late_topics(node, tmp_path):
     measurement = node.create_publisher(lss_msgs.SubstructureMeasurement, measurement_topic(1), qos["measurement"])
     ignored = node.create_publisher(String, "/elsewhere/chatter", 10)  # matches no pattern
 
-    proc, log = start_recorder(tmp_path, "-p", f"output:={bag}", "-p", "discovery_period:=0.1")
+    proc, log = start_recorder(
+        tmp_path, "-p", f"output:={bag}", "-p", "discovery_period:=0.1", "-p", "record_streams:=true"
+    )
     try:
         wait_for(
             lambda: measurement.get_subscription_count() >= 1 and latched.get_subscription_count() >= 1,
@@ -171,6 +175,33 @@ def test_recorder_records_latched_periodic_and_late_topics(node, tmp_path):
     assert [item.ros_msg.step for item in via_mcap[measurement_topic(1)]] == list(range(n_measurements))
 
 
+def test_by_default_the_per_substructure_streams_are_left_out(node, tmp_path):
+    """/lss/plant/step is recorded, the measurement and control streams beside it are not."""
+    qos = qos_profiles()
+    bag = tmp_path / "compact"
+    step = node.create_publisher(lss_msgs.PlantStep, PLANT_STEP_TOPIC, qos["plant_step"])
+    streams = [
+        node.create_publisher(lss_msgs.SubstructureMeasurement, measurement_topic(1), qos["measurement"]),
+        node.create_publisher(lss_msgs.ControlCommand, control_topic(1), qos["control"]),
+    ]
+    proc, log = start_recorder(tmp_path, "-p", f"output:={bag}", "-p", "discovery_period:=0.1")
+    try:
+        wait_for(lambda: step.get_subscription_count() >= 1, 30.0, "the recorder's subscription")
+        for k in range(20):
+            step.publish(lss_msgs.PlantStep(step=k, stage=1, y=[1e-4 * k], ydot=[0.0], tip_z=[0.0], u_applied=[0.0]))
+            streams[0].publish(lss_msgs.SubstructureMeasurement(stage=1, substructure=1, step=k))
+            streams[1].publish(lss_msgs.ControlCommand(substructure=1, step=k, law="pd_consensus"))
+        wait_for(lambda: step.wait_for_all_acked(rclpy.duration.Duration(seconds=1)), 30.0, "the recorder's acks")
+        assert [p.get_subscription_count() for p in streams] == [0, 0]  # never subscribed to
+    finally:
+        returncode = stop(proc, signal.SIGINT)
+    assert returncode == 0, log.read_text()
+    assert "not the per-substructure streams" in log.read_text()
+    info = read_metadata(bag)
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    assert counts == {PLANT_STEP_TOPIC: 20}
+
+
 def test_sigterm_finalizes_and_names_can_be_remapped(node, tmp_path):
     bag = tmp_path / "idle"
     proc, log = start_recorder(
@@ -216,3 +247,31 @@ def test_refuses_a_non_empty_output_directory(tmp_path):
     assert proc.wait(timeout=30) == 2
     assert "compression" in log.read_text()
     assert not (tmp_path / "other").exists()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "recorded"),
+    [
+        ({}, {PLANT_STEP_TOPIC}),
+        ({"record_streams": True}, {PLANT_STEP_TOPIC, measurement_topic(2), control_topic(2)}),
+        ({"topics": ["/lss/**", measurement_topic(2)]}, {PLANT_STEP_TOPIC, measurement_topic(2)}),  # named exactly
+        ({"all": True}, {PLANT_STEP_TOPIC, measurement_topic(2), control_topic(2), "/elsewhere"}),
+    ],
+)
+def test_which_topics_are_selected(tmp_path, overrides, recorded):
+    from rclpy.parameter import Parameter
+
+    from sim_node.recorder_node import RecorderNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    params = [Parameter("output", value=str(tmp_path / "bag"))]
+    params += [Parameter(name, value=value) for name, value in overrides.items()]
+    recorder = RecorderNode(context=context, parameter_overrides=params)
+    try:
+        candidates = [PLANT_STEP_TOPIC, measurement_topic(2), control_topic(2), "/elsewhere"]
+        assert {t for t in candidates if recorder.selected(t)} == recorded
+    finally:
+        recorder.close()
+        recorder.destroy_node()
+        rclpy.try_shutdown(context=context)

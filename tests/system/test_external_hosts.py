@@ -95,7 +95,7 @@ def test_two_lss_hosts_serve_an_external_run_equal_to_the_offline_loop(tmp_path,
     ]
     try:
         out = tmp_path / "run"
-        code, output = _run_external(plan_file, key, out, env, 300)
+        code, output = _run_external(plan_file, key, out, env, 300, "--record-streams")
         assert code == 0, output
         assert [h.wait(30) for h in hosts] == [0, 0]  # each host exits with the run it served
     finally:

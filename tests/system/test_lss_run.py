@@ -116,7 +116,9 @@ def test_lss_run_c5_writes_a_summary_equal_to_the_offline_run(tmp_path, domain, 
 
 
 def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, domain, isolated_db, eq23_commands):
-    """Read from outside with rosbags: measurements equal the offline loop, commands are Eq. 23 of them."""
+    """Read from outside with rosbags: the default bag's /lss/plant/step holds every step, its
+    measurements equal to the offline loop and the U it applied Eq. 23 of them; the per-substructure
+    streams are not in it (``--record-streams`` adds them)."""
     import numpy as np
     from rosbags.highlevel import AnyReader
 
@@ -135,25 +137,26 @@ def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, dom
         timeout=180,
     )
     assert res.returncode == 0, res.stdout + res.stderr
-    meas, cmds = {}, {}
+    rows = {}
     with AnyReader([out / "bag"]) as reader:
-        for con, _, raw in reader.messages():
-            if con.topic.endswith("/measurement"):
-                m = reader.deserialize(raw, con.msgtype)
-                meas[(m.step, m.substructure)] = (m.y, m.ydot)
-            elif con.topic.endswith("/control"):
-                c = reader.deserialize(raw, con.msgtype)
-                cmds[(c.step, c.substructure)] = c.u
+        topics = {con.topic for con in reader.connections}
+        for con, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/lss/plant/step"]):
+            m = reader.deserialize(raw, con.msgtype)
+            assert m.step not in rows
+            rows[m.step] = (np.array(m.y), np.array(m.ydot), np.array(m.u_applied))
+    assert not any(t.startswith("/lss/substructure_") for t in topics), topics
+    assert {"/clock", "/lss/assembly_state", "/lss/assembly_manager/step_ack", "/diagnostics"} <= topics
     db = open_database(isolated_db)
     off = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)
     steps, n = off.y.shape
-    assert len(meas) == len(cmds) == steps * n
-    y = np.array([[meas[(k, i + 1)][0] for i in range(n)] for k in range(steps)])
-    yd = np.array([[meas[(k, i + 1)][1] for i in range(n)] for k in range(steps)])
-    u = np.array([[cmds[(k, i + 1)] for i in range(n)] for k in range(steps)])
+    assert sorted(rows) == list(range(steps))
+    y = np.array([rows[k][0] for k in range(steps)])
+    yd = np.array([rows[k][1] for k in range(steps)])
+    u = np.array([rows[k + 1][2] for k in range(steps - 1)])  # step k+1 carries the U applied after step k
+    assert y.shape == (steps, n)
     assert np.abs(y - off.y).max() <= 1e-9 * np.abs(off.y).max()
-    assert np.abs(u - off.u).max() <= 1e-9 * np.abs(off.u).max()
-    assert np.allclose(u, eq23_commands(y, yd), rtol=1e-12, atol=1e-15)
+    assert np.abs(u - off.u[:-1]).max() <= 1e-9 * np.abs(off.u).max()
+    assert np.allclose(u, eq23_commands(y, yd)[:-1], rtol=1e-12, atol=1e-15)
 
 
 def test_free_running_plant_is_paced_by_the_wall_clock(tmp_path, domain, isolated_db):

@@ -42,7 +42,7 @@ def _counts_mcap_ros2(bag):
     return counts
 
 
-def test_an_18_substructure_run_is_read_in_full_by_both_readers(tmp_path, domain, isolated_db):
+def test_an_18_substructure_run_with_its_streams_is_read_in_full_by_both_readers(tmp_path, domain, isolated_db):
     plan = tmp_path / "c18.yaml"
     plan.write_text(C18)
     out = tmp_path / "run"
@@ -59,6 +59,7 @@ def test_an_18_substructure_run_is_read_in_full_by_both_readers(tmp_path, domain
             "--deploy",
             "composed",
             "--no-plots",
+            "--record-streams",
         ],
         env=ros_env(domain, LSS_DATABASE=isolated_db),
         capture_output=True,
@@ -107,7 +108,7 @@ def test_a_recorder_killed_mid_run_leaves_a_bag_that_reads_after_reindex(tmp_pat
     first = []
     with AnyReader([bag]) as reader:
         for con, _, raw in reader.messages():
-            if con.topic == "/lss/substructure_1/measurement":
+            if con.topic == "/lss/plant/step":
                 first.append(reader.deserialize(raw, con.msgtype).step)
     assert len(first) > 100 and first[:10] == list(range(10))
     wait_for_processes_gone(lambda: processes_in_domain(domain), 10, "the end of every process of the run")
