@@ -6,11 +6,11 @@
 #   docker run --rm -it lss bash                                 # a shell with the workspace sourced
 FROM ros:jazzy-ros-base
 
-# Python dependencies of the nodes; the recorder's MCAP writer comes from PyPI.
+# Python dependencies of the packages (their package.xml); mcap and rosbags, which rosdep has no key for, come from PyPI.
 RUN apt-get update && apt-get install -y --no-install-recommends \
-        python3-numpy python3-scipy python3-yaml python3-pydantic python3-pip python3-zstandard python3-lz4 \
+        python3-numpy python3-scipy python3-yaml python3-pydantic python3-pip python3-zstandard python3-lz4 python3-matplotlib \
         ros-jazzy-rosbag2-storage-mcap ros-jazzy-ros2bag \
-    && pip3 install --break-system-packages mcap==1.6.0 \
+    && pip3 install --break-system-packages mcap==1.6.0 rosbags==0.11.9 \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /ws

@@ -11,6 +11,9 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-lz4</exec_depend>
+  <!-- mcap has no rosdep key: pip installs it (setup.py install_requires, docker/Dockerfile). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -10,7 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "pydantic", "mcap"],
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "pydantic", "mcap", "zstandard", "lz4"],
     zip_safe=True,
     maintainer="lss maintainers",
     maintainer_email="maintainers@users.noreply.lss.example",

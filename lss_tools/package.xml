@@ -12,7 +12,12 @@
   <exec_depend>lss_msgs</exec_depend>
   <exec_depend>sim_node</exec_depend>
   <exec_depend>controller_nodes</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- mcap and rosbags have no rosdep key: pip installs them (setup.py install_requires, docker/Dockerfile). -->
 
   <test_depend>python3-pytest</test_depend>
 
