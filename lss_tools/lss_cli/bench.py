@@ -575,47 +575,50 @@ def _f(x, fmt="{:.3f}"):
 def table_text(res: dict) -> str:
     lines = [f"lss bench ({'quick' if res['quick'] else 'full'}), h = {H} s, rho_inf = {RHO_INF}, {res['machine']}"]
     lines.append("")
-    lines.append("per step (ms, best of repeats)")
-    lines.append(f"{'N':>5} {'MDMA':>9} {'TDMA':>9} {'OpenSeesPy':>11} {'TDMA/MDMA':>10} {'OpenSees/MDMA':>14}")
-    for r in res["per_step"]:
-        ops = _f(r.get("opensees_ms"), "{:.3f}") if r.get("opensees_ms") is not None else "n/a"
-        lines.append(
-            f"{r['n']:>5} {r['mdma_ms']:>9.4f} {r['tdma_ms']:>9.4f} {ops:>11} {r['tdma_over_mdma']:>9.1f}x "
-            f"{_f(r.get('opensees_over_mdma'), '{:.1f}x'):>14}"
-        )
-        if r.get("opensees_note"):
-            lines.append(f"      OpenSeesPy: {r['opensees_note']}")
-        elif r.get("opensees_vs_mdma_rel_diff") is not None:
+    if res["per_step"]:  # --distributed-only measures none of the core tables
+        lines.append("per step (ms, best of repeats)")
+        lines.append(f"{'N':>5} {'MDMA':>9} {'TDMA':>9} {'OpenSeesPy':>11} {'TDMA/MDMA':>10} {'OpenSees/MDMA':>14}")
+        for r in res["per_step"]:
+            ops = _f(r.get("opensees_ms"), "{:.3f}") if r.get("opensees_ms") is not None else "n/a"
             lines.append(
-                f"      OpenSeesPy vs MDMA tip z (both from a = 0): {r['opensees_vs_mdma_rel_diff']:.1e} of peak"
+                f"{r['n']:>5} {r['mdma_ms']:>9.4f} {r['tdma_ms']:>9.4f} {ops:>11} {r['tdma_over_mdma']:>9.1f}x "
+                f"{_f(r.get('opensees_over_mdma'), '{:.1f}x'):>14}"
             )
-    lines.append("")
-    lines.append("MDMA against N (fresh process each)")
-    lines.append(
-        f"{'N':>5} {'DOF':>8} {'mult.':>6} {'km':>6} {'ms/step':>9} {'build+factor s':>15} {'peak RSS MiB':>13}"
-    )
-    for r in res["mdma_scaling"]:
-        if "error" in r:
-            lines.append(f"{r['n']:>5} failed: {r['error']}")
-            continue
+            if r.get("opensees_note"):
+                lines.append(f"      OpenSeesPy: {r['opensees_note']}")
+            elif r.get("opensees_vs_mdma_rel_diff") is not None:
+                lines.append(
+                    f"      OpenSeesPy vs MDMA tip z (both from a = 0): {r['opensees_vs_mdma_rel_diff']:.1e} of peak"
+                )
+        lines.append("")
+    if res["mdma_scaling"]:  # --distributed-only measures none of the core tables
+        lines.append("MDMA against N (fresh process each)")
         lines.append(
-            f"{r['n']:>5} {r['dof']:>8} {r['multipliers']:>6} {r['length_m'] / 1e3:>6.2f} {r['step_ms']:>9.3f} "
-            f"{r['build_and_factor_s']:>15.3f} {r['peak_rss_mib']:>13.0f}"
+            f"{'N':>5} {'DOF':>8} {'mult.':>6} {'km':>6} {'ms/step':>9} {'build+factor s':>15} {'peak RSS MiB':>13}"
         )
-    lines.append("")
-    fetch = res["append"][0]["fetch_ms"] if res["append"] else None
-    lines.append(f"append stage N (ms; database fetch {_f(fetch)} ms, not included)")
-    lines.append(
-        f"{'N':>5} {'block':>7} {'rows':>7} {'state':>7} {'factor':>7} {'re-init':>8} {'total':>8} "
-        f"{'TDMA rebuild':>13} {'TDMA/MDMA':>10}"
-    )
-    for r in res["append"]:
+        for r in res["mdma_scaling"]:
+            if "error" in r:
+                lines.append(f"{r['n']:>5} failed: {r['error']}")
+                continue
+            lines.append(
+                f"{r['n']:>5} {r['dof']:>8} {r['multipliers']:>6} {r['length_m'] / 1e3:>6.2f} {r['step_ms']:>9.3f} "
+                f"{r['build_and_factor_s']:>15.3f} {r['peak_rss_mib']:>13.0f}"
+            )
+        lines.append("")
+    if res["append"]:  # --distributed-only measures none of the core tables
+        fetch = res["append"][0]["fetch_ms"] if res["append"] else None
+        lines.append(f"append stage N (ms; database fetch {_f(fetch)} ms, not included)")
         lines.append(
-            f"{r['n']:>5} {r['mdma_block_ms']:>7.3f} {r['mdma_constraint_rows_ms']:>7.3f} {r['mdma_state_ms']:>7.3f} "
-            f"{r['mdma_factor_extension_ms']:>7.3f} {r['mdma_reinitialization_ms']:>8.3f} {r['mdma_total_ms']:>8.3f} "
-            f"{_f(r.get('tdma_rebuild_ms'), '{:.1f}'):>13} {_f(r.get('tdma_over_mdma'), '{:.0f}x'):>10}"
+            f"{'N':>5} {'block':>7} {'rows':>7} {'state':>7} {'factor':>7} {'re-init':>8} {'total':>8} "
+            f"{'TDMA rebuild':>13} {'TDMA/MDMA':>10}"
         )
-    lines.append("")
+        for r in res["append"]:
+            lines.append(
+                f"{r['n']:>5} {r['mdma_block_ms']:>7.3f} {r['mdma_constraint_rows_ms']:>7.3f} {r['mdma_state_ms']:>7.3f} "
+                f"{r['mdma_factor_extension_ms']:>7.3f} {r['mdma_reinitialization_ms']:>8.3f} {r['mdma_total_ms']:>8.3f} "
+                f"{_f(r.get('tdma_rebuild_ms'), '{:.1f}'):>13} {_f(r.get('tdma_over_mdma'), '{:.0f}x'):>10}"
+            )
+        lines.append("")
     lines.append("distributed lockstep (lss run, closed loop from t = 0, 10 s simulated)")
     if not res["distributed"]:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")

@@ -47,8 +47,9 @@ def test_the_bag_losses_count_what_a_bag_lacks_of_each_step(tmp_path):
     meta = {"rosbag2_bagfile_information": {"topics_with_message_count": [
         {"topic_metadata": {"name": k}, "message_count": v} for k, v in counts.items()]}}  # fmt: skip
     (tmp_path / "metadata.yaml").write_text(yaml.safe_dump(meta))
-    assert _bag_losses(tmp_path, 2, 100) == 1 + 3
-    assert _bag_losses(tmp_path, 3, 100) == 1 + 3 + 101  # substructure 3's topic is missing altogether
+    assert _bag_losses(tmp_path, 2, 100) == 1  # the default bag: /clock and /lss/plant/step only
+    assert _bag_losses(tmp_path, 2, 100, streams=True) == 1 + 3
+    assert _bag_losses(tmp_path, 3, 100, streams=True) == 1 + 3 + 101  # substructure 3's topic is missing altogether
     assert _bag_losses(tmp_path / "none", 2, 100) is None
 
 
