@@ -21,6 +21,7 @@ SUBCOMMAND_MODULES = (
     "lss_cli.modes",
     "lss_cli.simulate",
     "lss_cli.run",
+    "lss_cli.control",
     "lss_cli.host",
     "lss_cli.controller",
     "lss_cli.launch",

@@ -89,6 +89,58 @@ def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, doma
     _assert_equal_to_offline(simulate_plan(plan, db.load_model), collector)
 
 
+def _lss_control(domain, tmp_path, *args):
+    """``lss control ARGS`` against the run's domain with its key; returns (exit code, output)."""
+    import os
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-m", "lss_cli.main", "control", *args, "--key", str(tmp_path / "run.key")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"},
+    )
+    return out.returncode, out.stdout + out.stderr
+
+
+def test_lss_control_pauses_and_resumes_a_run_and_it_stays_equal_to_the_offline_loop(
+    tmp_path, domain, processes, isolated_db
+):
+    """What a user runs (``lss control pause``, ``lss control resume``), not the test's own service calls."""
+    plan, db, _key, collector, procs = _start(tmp_path, domain, processes, isolated_db, C5_LONG)
+    try:
+        collector.wait_for_step(60, timeout=60)
+        code, text = _lss_control(domain, tmp_path, "pause")
+        assert code == 0 and text.startswith("ok"), text
+        seen = len(collector.diagnostics)
+        collector.wait_for(
+            lambda: any(st.message == "waiting" for d in collector.diagnostics[seen:] for st in d.status),
+            10,
+            "the plant's 'waiting' status after lss control pause",
+        )
+        paused_at = collector.latest_step()
+        assert not threading.Event().wait(1.5)  # held paused past the command timeout on purpose
+        assert collector.latest_step() == paused_at
+        code, text = _lss_control(domain, tmp_path, "resume", "--node", "plant")
+        assert code == 0 and text.startswith("ok"), text
+        codes = wait_for_exit(procs, 120, "the run's exit", detail=lambda: _logs(tmp_path))
+        assert codes == [0, 0], _logs(tmp_path)
+        collector.wait_for_run_end(tmp_path / "summary.json")
+    finally:
+        collector.close()
+    assert not collector.duplicates
+    assert "no command from controller" not in _logs(tmp_path)
+    _assert_equal_to_offline(simulate_plan(plan, db.load_model), collector)
+
+
+def test_lss_control_without_a_run_says_so_and_exits_1(tmp_path, domain):
+    (tmp_path / "run.key").write_text("00" * 32)
+    code, text = _lss_control(domain, tmp_path, "pause", "--timeout", "0.5")
+    assert code == 1 and "nothing answers /lss/plant/control" in text, text
+
+
 def test_stop_is_final(tmp_path, domain, processes, isolated_db):
     _plan, _db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db, C5_LONG)
     try:
