@@ -50,9 +50,11 @@ from lss_core.lockstep.run_state import (
 from lss_core.plan import load_plan
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
-from lss_ros.node_runtime import run_node
+from lss_ros.node_runtime import FAILED_ACK_WAIT, run_node
 
 DEPLOYMENTS = (*defaults.DEPLOYMENTS, "none")
+#: Wall s a failed run gives its controller processes after SIGINT before SIGKILL.
+FAILED_RUN_GRACE = FAILED_ACK_WAIT + 0.2
 #: Wall s after which a load request that got no answer is sent again (a request sent just as the
 #: host's service matched can be lost; a host answers a repeated load with the node it already has).
 LOAD_RETRY = 0.5
@@ -515,7 +517,10 @@ class AssemblyManagerNode(Node):
                 self.load_queue.extend(i for i in lost if i not in self.load_queue)
 
     def on_shutdown(self) -> None:
-        self.stop_children()
+        # A failed run (the plant gone) does not wait for its controllers: each would wait ACK_WAIT
+        # for the dead plant to acknowledge its last command, and they have nothing left to save.
+        failed = self.done.done() and int(self.done.result() or 0) != 0
+        self.stop_children(grace=FAILED_RUN_GRACE if failed else 5.0)
 
     def stop_children(self, grace: float = 5.0) -> None:
         """SIGINT to every controller process; SIGKILL after ``grace`` wall s (more than a node's ACK_WAIT)."""

@@ -32,6 +32,10 @@ def _pid_of(pattern: str, domain: int) -> int:
     raise AssertionError(f"no process matches {pattern}")
 
 
+#: What the fault tests read from the bag: each controller's commands as it sent them (its control topic).
+STREAMS = "--record-streams"
+
+
 def _lss_run(tmp_path, domain, isolated_db, plan_text, *extra):
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(plan_text)
@@ -72,7 +76,7 @@ def _bag(out):
 
 
 def test_a_killed_controller_makes_the_plant_apply_its_policy_and_go_on(tmp_path, domain, isolated_db):
-    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="false"))
+    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="false"), STREAMS)
     _wait_for_steps(domain)
     os.kill(_pid_of(r"substructure:=3 ", domain), signal.SIGKILL)
     text, _ = proc.communicate(timeout=240)
@@ -93,7 +97,7 @@ def test_a_killed_controller_makes_the_plant_apply_its_policy_and_go_on(tmp_path
 
 
 def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, isolated_db):
-    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="true"))
+    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="true"), STREAMS)
     _wait_for_steps(domain)
     os.kill(_pid_of(r"substructure:=3 ", domain), signal.SIGKILL)
     text, _ = proc.communicate(timeout=240)
@@ -123,7 +127,9 @@ def test_a_killed_controller_is_respawned_and_answers_again(tmp_path, domain, is
 
 def test_a_killed_controller_host_loses_its_controllers_and_is_restarted(tmp_path, domain, isolated_db):
     """hosts:2 over c5 (1-3 and 4-5): SIGKILL of host 1 is a dead controller for 1, 2 and 3."""
-    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="true"), "--deploy", "hosts:2")
+    proc, out = _lss_run(
+        tmp_path, domain, isolated_db, PLAN.format(t_end=20.0, respawn="true"), STREAMS, "--deploy", "hosts:2"
+    )
     _wait_for_steps(domain)
     os.kill(_pid_of(r"__node:=controller_host_1 ", domain), signal.SIGKILL)
     text, _ = proc.communicate(timeout=240)
@@ -240,7 +246,7 @@ def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
     with AnyReader([out / "bag"]) as reader:
         for con, _, _raw in reader.messages():
             counts[con.topic] = counts.get(con.topic, 0) + 1
-    assert counts["/lss/substructure_1/measurement"] > 100
+    assert counts["/lss/plant/step"] > 100  # the default bag: every y and ydot of each step in one message
     assert processes_in_domain(domain) == []
 
 
