@@ -235,14 +235,10 @@ class ControllerNode(Node):
             cmd = wire.Command(inputs.stamp, self.index, inputs.step, u, law.name, NO_MAC)
             if self.batch is not None:
                 self.batch(cmd)  # the host signs its batch
-            read = self.pub.read
-            if self.local is None and not read:
-                continue  # nobody reads the control topic (a hosted controller, no bag): nothing to build
-            data = wire.encode_command(message_auth.signed(self.signer, cmd))
-            if read:
-                self.pub.publish(data)
+            if self.pub.read:  # nobody reads the control topic (a hosted controller, no bag): nothing to build
+                self.pub.publish(wire.encode_command(message_auth.signed(self.signer, cmd)))
             if self.local is not None:
-                self.local.command(self.index, data)
+                self.local.command(self.index, cmd)  # the plant in this process: the fields, no MAC needed
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).

@@ -341,13 +341,9 @@ class ControllerHost(Node):
         )
         self.batch_pub.publish(wire.encode_command_batch(message_auth.signed(self.signer, batch)))
 
-    def _dispatch_local(self, j: int, data: bytes) -> None:
-        """Topic j's measurement from the plant of this process (composed): no MAC check needed."""
+    def _dispatch_local(self, j: int, m: wire.Measurement) -> None:
+        """Topic j's measurement from the plant of this process (composed): its fields, no MAC check needed."""
         self.last_measurement_at = time.monotonic()
-        try:
-            m = wire.decode_measurement(data)
-        except wire.DecodeError:
-            return
         if m.substructure == j:
             self._deliver(j, m)
 

@@ -7,10 +7,14 @@ this process's one thread, 36 of them a step at N = 18. The composed
 deployment (plant, manager and every controller in one process) therefore
 hands the plant's measurements to the controller container and the
 controllers' commands to the plant directly, through a :class:`LocalDelivery`
-the composition owns. Every message is still published on its topic for
-every other reader (the recorder, ``ros2 topic echo``), byte for byte the
-same; only the readers in this process skip DDS, and they do not subscribe
-to those topics at all (so they do not get each message twice).
+the composition owns. What goes through it is the message's fields (a
+:mod:`lss_ros.wire` tuple), neither serialized nor signed: a reader in the
+process that made it needs neither (measured at N = 18: encoding, signing
+and decoding the 36 messages of a step took about 10 % of the composed
+process's step). Every message that has a reader outside the process is
+still published on its topic (the recorder, ``ros2 topic echo``), serialized
+and signed as in every deployment; the readers in this process do not
+subscribe to those topics at all (so they do not get each message twice).
 
 Deliveries are queued and run in order by :meth:`LocalDelivery.drain`, never
 inside the publishing call: a command that completes a step would otherwise
@@ -27,25 +31,26 @@ from collections.abc import Callable
 class LocalDelivery:
     """Readers in this process of the measurement and control topics, and a queue of messages for them.
 
-    ``measurement_reader(j, data)`` and ``command_reader(i, data)`` get the
-    serialized message (``bytes``, as a raw subscription would).
+    ``measurement_reader(j, m)`` and ``command_reader(i, c)`` get the
+    message's fields as the publisher made them (``wire.Measurement``,
+    ``wire.Command``; the MAC is not set).
     """
 
     def __init__(self) -> None:
-        self.measurement_reader: Callable[[int, bytes], None] | None = None
-        self.command_reader: Callable[[int, bytes], None] | None = None
+        self.measurement_reader: Callable[[int, object], None] | None = None
+        self.command_reader: Callable[[int, object], None] | None = None
         #: Called with i when controller i leaves this process (unloaded): its topic is then read over DDS.
         self.controller_unloaded: Callable[[int], None] | None = None
         self._queue: deque = deque()
         self._draining = False
         self.delivered = 0
 
-    def measurement(self, j: int, data: bytes) -> None:
+    def measurement(self, j: int, data) -> None:
         """Queue topic j's measurement for the readers here; the publisher drains after its last one."""
         if self.measurement_reader is not None:
             self._queue.append((self.measurement_reader, j, data))
 
-    def command(self, i: int, data: bytes) -> None:
+    def command(self, i: int, data) -> None:
         """Deliver controller i's command to the plant (queued behind what is being delivered)."""
         if self.command_reader is not None:
             self._queue.append((self.command_reader, i, data))

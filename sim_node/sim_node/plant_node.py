@@ -319,7 +319,7 @@ class PlantNode(Node):
         if self.batch_sub is not None:  # no controller host here: its controllers are in-process
             self.destroy_subscription(self.batch_sub)
             self.batch_sub = None
-        local.command_reader = lambda i, data: self._on_command(i, data, local=True)
+        local.command_reader = self._on_local_command
         local.controller_unloaded = self._controller_unloaded
 
     def _controller_unloaded(self, i: int) -> None:
@@ -362,11 +362,10 @@ class PlantNode(Node):
             if not read and local is None:
                 continue
             m = wire.Measurement(stamp_ns, n, i + 1, k, y[i], ydot[i], tip_z[i], tip_zdot[i], NO_MAC)
-            data = encode(message_auth.signed(signer, m) if read else m)  # in-process only: no MAC needed
             if read:
-                pubs[i].publish(data)
+                pubs[i].publish(encode(message_auth.signed(signer, m)))
             if local is not None:
-                local.measurement(i + 1, data)
+                local.measurement(i + 1, m)  # in-process: the fields themselves, no MAC needed
         if self.viz_every and k % self.viz_every == 0 and self.viz_pub.get_subscription_count():
             # Nobody reading the live view (no RViz, no recorder): the markers are not built at all.
             # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
@@ -375,15 +374,21 @@ class PlantNode(Node):
             local.drain()  # the controllers of this process answer; the last command may complete the step
         self._try_advance()
 
-    def _on_command(self, i: int, data: bytes, local: bool = False) -> None:
-        """Controller i's serialized command: from its control topic, or (``local``) from this process."""
+    def _on_command(self, i: int, data: bytes) -> None:
+        """Controller i's serialized command, from its control topic."""
         now = time.monotonic()
         try:
             cmd = wire.decode_command(data)
         except wire.DecodeError:
             self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
             return
-        authentic = local or message_auth.wire_authentic(self.signer, cmd)
+        self._take_command(i, cmd, message_auth.wire_authentic(self.signer, cmd), now)
+
+    def _on_local_command(self, i: int, cmd: wire.Command) -> None:
+        """Controller i's command from this process (lss_ros.intra_process): its fields, authentic."""
+        self._take_command(i, cmd, True, time.monotonic())
+
+    def _take_command(self, i: int, cmd: wire.Command, authentic: bool, now: float) -> None:
         if authentic and self._is_batched(i):
             return  # its host's batch carries it (this reader is left until the next poll): not a second copy
         if self._offer(i, cmd.substructure, cmd.step, cmd.u, authentic, now) is Verdict.ACCEPTED:
