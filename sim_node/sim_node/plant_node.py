@@ -339,15 +339,13 @@ class PlantNode(Node):
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def _publish_step(self) -> None:
-        """Publish /clock and the measurements of step k, then wait for its commands.
+        """Publish the plant step, the measurements and /clock of step k, then wait for its commands.
 
         Every lockstep message goes out already serialized (:mod:`lss_ros.wire`): no message object.
         """
         k, n = self.k, self.n
         stamp_ns = round(k * self.h * 1e9)
         self.gate.open_step(k, time.monotonic())
-        if self.clock_pub.get_subscription_count():  # volatile streams: nobody reading, nothing to send
-            self.clock_pub.publish(wire.encode_clock(stamp_ns))
         out = self.sim.outputs()
         y, ydot, tip_z, tip_zdot = out.y.tolist(), out.ydot.tolist(), out.tip_z.tolist(), out.tip_zdot.tolist()
         u_applied = self.gate.u_last.tolist() if k else [0.0] * n
@@ -366,6 +364,10 @@ class PlantNode(Node):
                 pubs[i].publish(encode(message_auth.signed(signer, m)))
             if local is not None:
                 local.measurement(i + 1, m)  # in-process: the fields themselves, no MAC needed
+        # /clock after the step the controllers compute from: a reader of /clock in another process (the
+        # recorder) costs this delivery, which is then off the lockstep's path (done while they compute).
+        if self.clock_pub.get_subscription_count():  # volatile streams: nobody reading, nothing to send
+            self.clock_pub.publish(wire.encode_clock(stamp_ns))
         if self.viz_every and k % self.viz_every == 0 and self.viz_pub.get_subscription_count():
             # Nobody reading the live view (no RViz, no recorder): the markers are not built at all.
             # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
