@@ -15,11 +15,13 @@ from collector import Collector
 from test_faults import _lss_run
 from waiting import wait_for
 
+# 10000 steps, which the test ends once it has seen what it needs: the observer joins after step 300,
+# and at 1000 steps/s a 1000-step run had ended before it matched (seen in CI).
 PLAN = """
 plan:
   name: c5late
   sequence: c5
-  t_end: 10.0
+  t_end: 100.0
   controller: {enabled: true, law: pd_consensus}
 """
 
