@@ -18,22 +18,11 @@ published before the recorder started is recorded), else VOLATILE; KEEP_LAST
 with depth 1000. The publishers' offered QoS profiles and the type hash go
 into the bag (channel metadata and metadata.yaml).
 
-Taking messages: the recorder is not woken for each message. Its
-subscriptions are taken from on a timer (``take_period``, 10 ms by default):
-everything that arrived since, from every topic, is written in the order it
-arrived. A callback per message woke this process about 5 + K times a step
-(K controller hosts), each time competing for the two cores with the
-lockstep chain it records; taking in batches cut the recording's slowdown of
-the hosts:2 loop (README "Deployments and speed"). Nothing is lost by
-waiting: each reader's history holds 1000 messages (KEEP_LAST), 10 ms hold
-at most about 10 steps. The subscriptions are rcl subscriptions of this
-node without a callback (``rclpy``'s ``_rclpy.Subscription``, which is what
-``Node.create_subscription`` makes before it hands the subscription to an
-executor); the executor spins only the node's timers.
-
-Log time: the middleware's ``received_timestamp`` of each message (the
-system clock, RCL_SYSTEM_TIME, when it arrived); publish time: its
-``source_timestamp`` (when the publisher wrote it), as rosbag2 records them.
+Log time: rclpy 7.1.6's EventsExecutor cannot call a subscription callback
+that takes the message info (``received_timestamp``): it raises SystemError.
+So each message is stamped with the system (wall) clock, ``time.time_ns()``
+(the clock of RCL_SYSTEM_TIME), when its callback starts; log time and publish
+time of the MCAP message are both that time.
 
 SIGINT and SIGTERM (rclpy's signal handlers) shut the context down and stop
 the executor; the bag is then finalized (last chunk, summary, metadata.yaml)
@@ -52,11 +41,9 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
-from rclpy.type_support import check_is_valid_msg_type
 
 from lss_bag import (
     DEFAULT_CHUNK_SIZE,
@@ -76,8 +63,6 @@ DEFAULT_TOPICS = list(ros_graph.RECORDED_TOPICS)
 SUBSCRIPTION_DEPTH = 1000
 COMPRESSIONS = ("zstd", "none")
 SPIN_TIMEOUT = 1.0  # s, one spin of the executor between two looks at rclpy.ok()
-TAKE_PERIOD = 0.01  # s between two takes of what arrived (see "Taking messages" above)
-MAX_TAKE_PERIOD = 0.5  # s: a reader's 1000 messages must not overflow between two takes
 
 
 class RecorderConfigError(ValueError):
@@ -175,9 +160,6 @@ class RecorderNode(Node):
         discovery_period = self._parameter(
             "discovery_period", 0.2, "seconds between two looks at the graph for new topics"
         )
-        take_period = self._parameter(
-            "take_period", TAKE_PERIOD, "seconds between two takes of what arrived on the recorded topics"
-        )
         chunk_size = self._parameter(
             "chunk_size",
             DEFAULT_CHUNK_SIZE,
@@ -208,9 +190,6 @@ class RecorderNode(Node):
         period = self._number("discovery_period", discovery_period, minimum=0.0)
         if period <= 0:
             raise RecorderConfigError(f"discovery_period: must be > 0 s, not {discovery_period!r}")
-        take = self._number("take_period", take_period, minimum=0.0)
-        if not 0 < take <= MAX_TAKE_PERIOD:
-            raise RecorderConfigError(f"take_period: must be > 0 and <= {MAX_TAKE_PERIOD} s, not {take_period!r}")
         if compression not in COMPRESSIONS:
             raise RecorderConfigError(f"compression: must be one of {', '.join(COMPRESSIONS)}, not {compression!r}")
         if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
@@ -228,8 +207,7 @@ class RecorderNode(Node):
         except (FileExistsError, NotADirectoryError, PermissionError) as err:
             raise RecorderConfigError(f"output: {err}") from None
 
-        #: topic -> (rcl subscription, message class) of every recorded topic
-        self._recorded: dict[str, tuple] = {}
+        self._recorded: dict[str, object] = {}
         self._ignored: set[str] = set()
         self._warned: set[str] = set()
         try:
@@ -239,7 +217,6 @@ class RecorderNode(Node):
                 + ("" if record_all or record_streams else "; not the per-substructure streams")
             )
             self._timer = self.create_timer(period, self._discover)
-            self._take_timer = self.create_timer(take, self.take)
             self._discover()
         except BaseException:
             self._writer.close()
@@ -313,36 +290,17 @@ class RecorderNode(Node):
                 type_hash = ""
         self._writer.add_topic(name, type_name, qos_profiles_yaml([offered_qos_dict(q) for q in offers]), type_hash)
         qos = request_qos(offers)
-        # rclpy has no public subscription without a callback: the rcl subscription is made as
-        # Node.create_subscription makes it (its type support imported first), and taken from in take().
-        check_is_valid_msg_type(message_class)
-        with self.handle:
-            handle = _rclpy.Subscription(self.handle, message_class, name, qos.get_c_qos_profile())
-        self._recorded[name] = (handle, message_class)
+        write = self._writer.write
+        now = time.time_ns
+
+        def on_message(data, _topic=name, _write=write, _now=now):
+            stamp = _now()
+            _write(_topic, data, stamp, stamp)
+
+        self._recorded[name] = self.create_subscription(message_class, name, on_message, qos, raw=True)
         self.get_logger().info(
             f"recording {name} [{type_name}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})"
         )
-
-    def take(self) -> int:
-        """Write what arrived on every recorded topic since the last take, in the order it arrived."""
-        writer = self._writer
-        if writer is None or writer.closed:
-            return 0
-        taken = []
-        for name, (handle, message_class) in self._recorded.items():
-            while True:
-                with handle:
-                    message = handle.take_message(message_class, True)
-                if message is None:
-                    break
-                data, info = message
-                received = info["received_timestamp"] or time.time_ns()
-                taken.append((received, info["source_timestamp"] or received, name, data))
-        taken.sort(key=lambda item: item[0])  # stable: one topic's messages keep their order
-        write = writer.write
-        for received, published, name, data in taken:
-            write(name, data, received, published)
-        return len(taken)
 
     # -- shutdown ----------------------------------------------------------
 
@@ -351,12 +309,9 @@ class RecorderNode(Node):
         writer = self._writer
         if writer is None or writer.closed:
             return None
-        with contextlib.suppress(Exception):
-            self.take()  # what arrived since the last take
-        for handle, _ in list(self._recorded.values()):
+        for subscription in list(self._recorded.values()):
             with contextlib.suppress(Exception):
-                handle.destroy_when_not_in_use()
-        self._recorded.clear()
+                self.destroy_subscription(subscription)
         path = writer.close()
         counts = writer.topics
         text = (
