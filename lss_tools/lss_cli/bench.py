@@ -606,7 +606,7 @@ def table_text(res: dict) -> str:
             )
         lines.append("")
     if res["append"]:  # --distributed-only measures none of the core tables
-        fetch = res["append"][0]["fetch_ms"] if res["append"] else None
+        fetch = res["append"][0]["fetch_ms"]
         lines.append(f"append stage N (ms; database fetch {_f(fetch)} ms, not included)")
         lines.append(
             f"{'N':>5} {'block':>7} {'rows':>7} {'state':>7} {'factor':>7} {'re-init':>8} {'total':>8} "

@@ -9,9 +9,9 @@ refused by an authenticated run.
 from __future__ import annotations
 
 import os
-import time
 
 from lss_cli.discovery import add_discovery_options, discovery_environment
+from lss_cli.service_call import cli_node, run_key, signed_call
 from lss_core.errors import InputError
 
 #: What each node's control service takes (README "Graph"); ``stop`` is final.
@@ -42,43 +42,24 @@ def register(subparsers) -> None:
 
 
 def run_control(args) -> int:
-    from lss_core.auth import KEY_FILE_ENV, RunKey, Signer
-
     if not args.timeout > 0 or args.timeout == float("inf"):
         raise InputError("--timeout", "timeout", args.timeout, "must be a positive number of seconds")
-    try:
-        key = RunKey.from_file(args.key) if args.key else RunKey.from_environment()
-    except ValueError as exc:
-        raise InputError("--key", "key", args.key or os.environ.get(KEY_FILE_ENV), str(exc)) from None
-    environment = discovery_environment(args)  # checks --peer before anything starts
+    key = run_key(args)
+    discovery_environment(args)  # checks --peer before anything starts
 
-    import rclpy
     from lss_msgs.srv import ManagerControl
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
-    from lss_ros import message_auth, ros_graph
+    from lss_ros import ros_graph
 
     service = ros_graph.PLANT_CONTROL_SERVICE if args.node == "plant" else ros_graph.MANAGER_CONTROL_SERVICE
-    os.environ.update(environment)  # before rclpy.init: how far this process discovers
-    ctx = Context()
-    domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node("lss_control_cli", namespace=ros_graph.NAMESPACE, context=ctx)
+    ctx, node = cli_node(args, "lss_control_cli", namespace=ros_graph.NAMESPACE)
     try:
-        client = node.create_client(ManagerControl, service)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        deadline = time.monotonic() + args.timeout
-        while not client.service_is_ready() and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.1)
-        if not client.service_is_ready():
+        request = ManagerControl.Request(command=args.action)
+        ready, res = signed_call(ctx, node, ManagerControl, service, request, key, args.timeout)
+        if not ready:
+            domain = args.domain if args.domain is not None else os.environ.get("ROS_DOMAIN_ID", "0")
             print(f"lss control: nothing answers {service} on domain {domain} within {args.timeout} s")
             return 1
-        request = message_auth.sign(Signer(key), ManagerControl.Request(command=args.action))
-        future = client.call_async(request)
-        ex.spin_until_future_complete(future, timeout_sec=max(0.1, deadline - time.monotonic()))
-        res = future.result()
         if res is None:
             print(f"lss control: {service} did not answer within {args.timeout} s")
             return 1

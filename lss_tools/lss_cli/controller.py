@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import os
 import time
 
-from lss_cli.discovery import add_discovery_options, discovery_environment
+from lss_cli.discovery import add_discovery_options
+from lss_cli.service_call import cli_node, run_key, signed_call
 from lss_core.errors import InputError
 
 
@@ -49,18 +49,6 @@ def register(subparsers) -> None:
     sw.set_defaults(func=run_switch)
 
 
-def _context(args):
-    import rclpy
-    from rclpy.context import Context
-
-    domain = args.domain
-    os.environ.update(discovery_environment(args))  # before rclpy.init: how far this process discovers
-    ctx = Context()
-    d = domain if domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    rclpy.init(context=ctx, domain_id=d)
-    return ctx, rclpy.create_node("lss_controller_cli", context=ctx)
-
-
 def run_list(args) -> int:
     from lss_core.control.registry import law_class, registered_laws
 
@@ -77,7 +65,7 @@ def run_list(args) -> int:
 
     from lss_ros import ros_graph
 
-    ctx, node = _context(args)
+    ctx, node = cli_node(args, "lss_controller_cli")
     try:
         latest = {}
         ex = SingleThreadedExecutor(context=ctx)
@@ -129,10 +117,8 @@ def run_list(args) -> int:
 
 def run_switch(args) -> int:
     from lss_msgs.srv import SwitchControlLaw
-    from rclpy.executors import SingleThreadedExecutor
 
-    from lss_core.auth import KEY_FILE_ENV, RunKey, Signer
-    from lss_ros import message_auth, ros_graph
+    from lss_ros import ros_graph
 
     params = {}
     for item in args.param:
@@ -143,23 +129,9 @@ def run_switch(args) -> int:
             raise InputError("--param", key, item, "must be name=number") from None
         if not sep:
             raise InputError("--param", key, item, "must be name=number")
+    key = run_key(args)
+    ctx, node = cli_node(args, "lss_controller_cli")
     try:
-        key = RunKey.from_file(args.key) if args.key else RunKey.from_environment()
-    except ValueError as exc:
-        raise InputError("--key", "key", args.key or os.environ.get(KEY_FILE_ENV), str(exc)) from None
-    ctx, node = _context(args)
-    try:
-        client = node.create_client(SwitchControlLaw, ros_graph.switch_law_service(args.substructure))
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        deadline = time.monotonic() + args.timeout
-        while not client.service_is_ready() and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.1)
-        if not client.service_is_ready():
-            print(
-                f"lss controller switch: no controller {args.substructure} answers {ros_graph.switch_law_service(args.substructure)}"
-            )
-            return 1
         req = SwitchControlLaw.Request(
             substructure=args.substructure,
             law=args.law,
@@ -168,10 +140,11 @@ def run_switch(args) -> int:
         )
         req.param_names, req.param_values = list(params), [params[k] for k in params]
         req.timeout.sec = int(args.timeout)
-        message_auth.sign(Signer(key), req)
-        future = client.call_async(req)
-        ex.spin_until_future_complete(future, timeout_sec=max(0.1, deadline - time.monotonic()))
-        res = future.result()
+        service = ros_graph.switch_law_service(args.substructure)
+        ready, res = signed_call(ctx, node, SwitchControlLaw, service, req, key, args.timeout)
+        if not ready:
+            print(f"lss controller switch: no controller {args.substructure} answers {service}")
+            return 1
         if res is None:
             print(f"lss controller switch: no answer within {args.timeout} s")
             return 1

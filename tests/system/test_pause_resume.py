@@ -55,6 +55,24 @@ def _start(tmp_path, domain, processes, isolated_db, plan_text=C5_SHORT):
     return run.plan, run.db, run.key, run.collector, run.procs
 
 
+def _assert_it_stays_paused(collector, after: str) -> None:
+    """Once a pause was accepted: the plant reports "waiting", then takes no step for longer than the
+    command timeout (1 s)."""
+    # The plant reports "waiting" once paused (its status, every second); what it published before
+    # has arrived by then, so the newest step seen is the step it is paused at.
+    seen = len(collector.diagnostics)
+    collector.wait_for(
+        lambda: any(st.message == "waiting" for d in collector.diagnostics[seen:] for st in d.status),
+        10,
+        f"the plant's 'waiting' status after {after}",
+    )
+    paused_at = collector.latest_step()
+    # Paused for longer than the command timeout (1 s): no step, and no timeout, meanwhile.
+    quiet = threading.Event()
+    assert not quiet.wait(1.5)  # the pause itself: the test holds the run paused this long on purpose
+    assert collector.latest_step() == paused_at
+
+
 @pytest.mark.parametrize("service", ["/lss/plant/control", "/lss/assembly_manager/control"])
 def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, domain, processes, isolated_db, service):
     plan, db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db, C5_LONG)
@@ -62,19 +80,7 @@ def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, doma
         collector.wait_for_step(60, timeout=60)
         pause = _signed("pause", key)
         assert _call(domain, service, "pause", key, pause)[0]
-        # The plant reports "waiting" once paused (its status, every second); what it published before
-        # has arrived by then, so the newest step seen is the step it is paused at.
-        seen = len(collector.diagnostics)
-        collector.wait_for(
-            lambda: any(st.message == "waiting" for d in collector.diagnostics[seen:] for st in d.status),
-            10,
-            "the plant's 'waiting' status after the pause",
-        )
-        paused_at = collector.latest_step()
-        # Paused for longer than the command timeout (1 s): no step, and no timeout, meanwhile.
-        quiet = threading.Event()
-        assert not quiet.wait(1.5)  # the pause itself: the test holds the run paused this long on purpose
-        assert collector.latest_step() == paused_at
+        _assert_it_stays_paused(collector, "the pause")
         assert _call(domain, service, "resume", key)[0]
         # The same signed pause, captured and sent again (a peer that recorded it): refused, the run goes on.
         ok, message = _call(domain, service, "pause", key, pause)
@@ -114,15 +120,7 @@ def test_lss_control_pauses_and_resumes_a_run_and_it_stays_equal_to_the_offline_
         collector.wait_for_step(60, timeout=60)
         code, text = _lss_control(domain, tmp_path, "pause")
         assert code == 0 and text.startswith("ok"), text
-        seen = len(collector.diagnostics)
-        collector.wait_for(
-            lambda: any(st.message == "waiting" for d in collector.diagnostics[seen:] for st in d.status),
-            10,
-            "the plant's 'waiting' status after lss control pause",
-        )
-        paused_at = collector.latest_step()
-        assert not threading.Event().wait(1.5)  # held paused past the command timeout on purpose
-        assert collector.latest_step() == paused_at
+        _assert_it_stays_paused(collector, "lss control pause")
         code, text = _lss_control(domain, tmp_path, "resume", "--node", "plant")
         assert code == 0 and text.startswith("ok"), text
         codes = wait_for_exit(procs, 120, "the run's exit", detail=lambda: _logs(tmp_path))
