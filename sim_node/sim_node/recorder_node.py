@@ -25,8 +25,9 @@ So each message is stamped with the system (wall) clock, ``time.time_ns()``
 time of the MCAP message are both that time.
 
 SIGINT and SIGTERM (rclpy's signal handlers) shut the context down and stop
-the executor; the bag is then finalized (last chunk, summary, metadata.yaml)
-and the process exits 0. The executor is spun with a timeout: in rclpy 7.1.6
+the executor; the recorder then takes what DDS delivered that no callback took
+yet (a reliable writer counts it as acknowledged already), finalizes the bag
+(last chunk, summary, metadata.yaml) and exits 0. The executor is spun with a timeout: in rclpy 7.1.6
 ``EventsExecutor.spin()`` busy-loops at 100 % CPU and never returns on a signal.
 """
 
@@ -304,11 +305,34 @@ class RecorderNode(Node):
 
     # -- shutdown ----------------------------------------------------------
 
+    def _drain(self, name: str, subscription) -> int:
+        """Write what DDS delivered to ``subscription`` but no callback took yet; returns how many.
+
+        A reliable writer counts a sample as acknowledged once the reader's
+        DDS history holds it, before the executor calls back, so a signal
+        right after a burst would otherwise lose the last ones. rcl can still
+        take from a subscription after a signal has shut the context down.
+        """
+        count = 0
+        write = self._writer.write
+        while True:
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+            except Exception:  # the subscription is no longer valid: nothing more to take
+                return count
+            if taken is None:
+                return count
+            stamp = time.time_ns()
+            write(name, taken[0], stamp, stamp)
+            count += 1
+
     def close(self) -> Path | None:
         """Finalize the bag (idempotent): last chunk, summaries, metadata.yaml."""
         writer = self._writer
         if writer is None or writer.closed:
             return None
+        drained = sum(self._drain(name, subscription) for name, subscription in self._recorded.items())
         for subscription in list(self._recorded.values()):
             with contextlib.suppress(Exception):
                 self.destroy_subscription(subscription)
@@ -316,7 +340,7 @@ class RecorderNode(Node):
         counts = writer.topics
         text = (
             f"bag {writer.directory}: {sum(counts.values())} messages on {len(counts)} topics "
-            f"in {len(writer.files)} file(s)"
+            f"in {len(writer.files)} file(s)" + (f" ({drained} taken after the stop)" if drained else "")
         )
         if self.context.ok():
             self.get_logger().info(text)

@@ -275,3 +275,34 @@ def test_which_topics_are_selected(tmp_path, overrides, recorded):
         recorder.close()
         recorder.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_what_was_delivered_but_not_yet_called_back_is_written_at_the_stop(node, tmp_path):
+    """A reliable writer sees its samples acknowledged before the recorder's callbacks ran; none is lost.
+
+    The recorder here is never spun, so no callback runs: everything it has
+    must come from the stop, after the context is shut down as a signal does.
+    """
+    from rclpy.parameter import Parameter
+
+    from sim_node.recorder_node import RecorderNode
+
+    qos = qos_profiles()
+    step = node.create_publisher(lss_msgs.PlantStep, PLANT_STEP_TOPIC, qos["plant_step"])
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    bag = tmp_path / "bag"
+    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(bag))])
+    try:
+        wait_for(lambda: (recorder._discover(), PLANT_STEP_TOPIC in recorder._recorded)[1], 30.0, "the topic")
+        wait_for(lambda: step.get_subscription_count() >= 1, 30.0, "the recorder's subscription")
+        for k in range(50):
+            step.publish(lss_msgs.PlantStep(step=k, stage=1, y=[1e-4 * k], ydot=[0.0], tip_z=[0.0], u_applied=[0.0]))
+        wait_for(lambda: step.wait_for_all_acked(rclpy.duration.Duration(seconds=1)), 30.0, "the recorder's acks")
+        rclpy.try_shutdown(context=context)
+    finally:
+        recorder.close()
+        recorder.destroy_node()
+        rclpy.try_shutdown(context=context)
+    steps = [m.ros_msg.step for m in read_ros2_messages(str(next(bag.glob("*.mcap"))))]
+    assert steps == list(range(50))
