@@ -67,6 +67,11 @@ def _batch_fields(host, hosted, substructure, step, u, law):
     )
 
 
+def _law_fields(laws, law_index):
+    """A plant step's law names (NUL-separated: a CDR string holds no NUL) and its law indices, packed."""
+    return (b"\0".join(name.encode("utf-8") for name in laws), struct.pack(f"<{len(law_index)}H", *law_index))
+
+
 #: message class -> (kind, fields of a message)
 FIELDS = {
     ControlCommand: ("command", lambda m: (int(m.substructure), int(m.step), float(m.u), m.law)),
@@ -85,7 +90,15 @@ FIELDS = {
     StepAck: ("step_ack", lambda m: (int(m.step), bool(m.finish))),
     PlantStep: (
         "plant_step",
-        lambda m: (int(m.step), int(m.stage), list(m.y), list(m.ydot), list(m.tip_z), list(m.u_applied)),
+        lambda m: (
+            int(m.step),
+            int(m.stage),
+            list(m.y),
+            list(m.ydot),
+            list(m.tip_z),
+            list(m.u_applied),
+            *_law_fields(m.laws, m.law_index),
+        ),
     ),
     AssemblyState: ("assembly_state", _state_fields),
     ControlCommandBatch: (
@@ -218,6 +231,8 @@ def plant_step_canonical(p: wire.PlantStep) -> bytes:
     for values in (p.y, p.ydot, p.tip_z, p.u_applied):
         n = len(values)
         out.append(struct.pack("<cI" + "cd" * n, b"l", n, *(x for v in values for x in (b"f", _f(float(v))))))
+    for field in _law_fields(p.laws, p.law_index):
+        out.append(struct.pack("<cI", b"y", len(field)) + field)
     return b"".join(out)
 
 

@@ -57,13 +57,14 @@ def control_topic(index: int) -> str:
 
 
 def is_stream_topic(topic: str) -> bool:
-    """Whether ``topic`` is a per-substructure stream: ``/lss/substructure_<i>/measurement`` or ``/control``.
+    """Whether ``topic`` is one of the loop's streams: a per-substructure ``/lss/substructure_<i>/measurement``
+    or ``/control``, the hosts' command batches or the manager's step acks.
 
-    The streams are views of what ``/lss/plant/step`` (every measurement of a step) and the commands
-    carry. A run's recorder leaves them out unless asked (``record_streams``): each is one more
-    message per substructure and step to record.
+    ``/lss/plant/step`` carries what they do (every measurement of a step, the U applied and the law
+    that computed it), one message a step. A run's recorder leaves the streams out unless asked
+    (``record_streams``): each is one more message per step (per substructure, or per host) to record.
     """
-    return topic.startswith(NAMESPACE + "/substructure_")
+    return topic.startswith(NAMESPACE + "/substructure_") or topic in (COMMAND_BATCH_TOPIC, STEP_ACK_TOPIC)
 
 
 def controller_node_name(index: int) -> str:

@@ -95,7 +95,7 @@ _MEASUREMENT = struct.Struct("<4s" + _HEADER + "3xIIQdddd16s")
 _COMMAND_HEAD = struct.Struct("<4s" + _HEADER + "3xI4xQdI")  # then the law's bytes + NUL, then the MAC
 _ACK = struct.Struct("<4s" + _HEADER + "3xQ?16s")
 _CLOCK = struct.Struct("<4siI")
-_STEP_HEAD = struct.Struct("<4s" + _HEADER + "3xQI")  # then y, ydot, tip_z, u_applied sequences, then the MAC
+_STEP_HEAD = struct.Struct("<4s" + _HEADER + "3xQI")  # then y, ydot, tip_z, u_applied, laws, law_index, the MAC
 _NUL = b"\x00"
 #: An empty header.frame_id at its place (offset 12 with the encapsulation header): length 1, then NUL.
 _EMPTY_FRAME_ID = b"\x01\x00\x00\x00\x00"
@@ -200,7 +200,10 @@ def decode_ack(data: bytes) -> Ack:
 
 # -- PlantStep ----------------------------------------------------------------------------------------
 class PlantStep(NamedTuple):
-    """The fields of an ``lss_msgs/PlantStep``; the arrays as tuples of floats (N each)."""
+    """The fields of an ``lss_msgs/PlantStep``; the arrays as tuples of floats (N each).
+
+    ``laws``: tuple of the law names ``law_index`` (tuple of N ints) points to.
+    """
 
     stamp_ns: int
     step: int
@@ -209,7 +212,21 @@ class PlantStep(NamedTuple):
     ydot: tuple
     tip_z: tuple
     u_applied: tuple
+    laws: tuple
+    law_index: tuple
     mac: bytes
+
+    def law_of(self, j: int) -> str:
+        """The name of what gave 1-based substructure j's ``u_applied``: a law, ``""`` or ``timeout:<policy>``."""
+        return self.laws[self.law_index[j - 1]]
+
+
+def law_table(names) -> tuple[tuple, tuple]:
+    """``(laws, law_index)`` of a plant step for the per-substructure law ``names``: each name once, in
+    order of first use, and per substructure its index (``laws[law_index[i]] == names[i]``)."""
+    laws = tuple(dict.fromkeys(names))
+    where = {name: i for i, name in enumerate(laws)}
+    return laws, tuple(where[name] for name in names)
 
 
 def encode_plant_step(p: PlantStep) -> bytes:
@@ -221,6 +238,14 @@ def encode_plant_step(p: PlantStep) -> bytes:
         if values:
             out += b"\x00" * (-(len(out) - 4) % 8)
             out += struct.pack(f"<{len(values)}d", *values)
+    out += b"\x00" * (-(len(out) - 4) % 4)
+    out += struct.pack("<I", len(p.laws))
+    for name in p.laws:
+        data = name.encode("utf-8") + _NUL
+        out += b"\x00" * (-(len(out) - 4) % 4)
+        out += struct.pack("<I", len(data)) + data
+    out += b"\x00" * (-(len(out) - 4) % 4)
+    out += struct.pack(f"<I{len(p.law_index)}H", len(p.law_index), *p.law_index)
     return bytes(out) + p.mac
 
 
@@ -230,7 +255,11 @@ def decode_plant_step(data: bytes) -> PlantStep:
     stamp = r.header()
     step, stage = r.take("<Q", 8), r.take("<I", 4)
     arrays = [r.sequence("d", 8) for _ in range(4)]
-    return PlantStep(stamp, step, stage, *arrays, r.raw(16))
+    n = r.take("<I", 4)
+    if n > len(r.data):
+        raise DecodeError("message ends early")
+    laws = tuple(r.string() for _ in range(n))
+    return PlantStep(stamp, step, stage, *arrays, laws, r.sequence("H", 2), r.raw(16))
 
 
 def measurement_in_step(p: PlantStep, j: int) -> Measurement:
@@ -243,8 +272,11 @@ def measurement_in_step(p: PlantStep, j: int) -> Measurement:
 
 
 def well_formed_step(p: PlantStep) -> bool:
-    """Whether every array of ``p`` has one value per attached substructure."""
-    return len(p.y) == len(p.ydot) == len(p.tip_z) == p.stage
+    """Whether every array of ``p`` has one value per attached substructure (``u_applied`` and
+    ``law_index`` too), and each law index points into ``laws``."""
+    if not len(p.y) == len(p.ydot) == len(p.tip_z) == len(p.u_applied) == len(p.law_index) == p.stage:
+        return False
+    return all(i < len(p.laws) for i in p.law_index)
 
 
 # -- ControlCommandBatch ------------------------------------------------------------------------------

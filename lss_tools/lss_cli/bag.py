@@ -59,8 +59,9 @@ def register(subparsers) -> None:
         help="record topics to a bag (the recorder node); Ctrl-C finalizes it",
         description="Record ROS 2 topics to a bag with the recorder node (/lss/recorder), as a child process. "
         "Ctrl-C (or SIGTERM) is forwarded to it once: it writes the last chunk and metadata.yaml and exits. "
-        "Without -a or TOPIC the recorder's default is recorded: /lss/** /clock /diagnostics, the per-substructure "
-        "streams /lss/substructure_<i>/measurement and /control left out unless --streams (or named exactly). "
+        "Without -a or TOPIC the recorder's default is recorded: /lss/** /clock /diagnostics, the loop's streams "
+        "(/lss/substructure_<i>/measurement and /control, /lss/controller_commands, the step acks) left out "
+        "unless --streams (or named exactly). "
         "DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set); the domain is $ROS_DOMAIN_ID.",
     )
     rec.add_argument(
@@ -74,8 +75,9 @@ def register(subparsers) -> None:
     rec.add_argument(
         "--streams",
         action="store_true",
-        help="also record the per-substructure streams that /lss/** matches (/lss/plant/step holds every "
-        "measurement of a step; the streams are two more messages per substructure and step)",
+        help="also record the loop's streams that /lss/** matches (/lss/plant/step holds every "
+        "measurement of a step, the U applied and its law; the streams are two more messages per substructure "
+        "and step)",
     )
     rec.add_argument(
         "-o",

@@ -48,8 +48,9 @@ LAUNCH_FILES = {
 MAX_DOMAIN_ID = 232
 #: Bytes the recorder writes per message (MCAP record, index and chunk overhead of the small lss messages).
 BYTES_PER_MESSAGE = 100
-#: Bytes of /lss/plant/step per substructure beyond that: y, ydot, tip_z and u_applied (8 B each), uncompressed.
-PLANT_STEP_BYTES_PER_SUBSTRUCTURE = 32
+#: Bytes of /lss/plant/step per substructure beyond that: y, ydot, tip_z and u_applied (8 B each) and the
+#: law index (2 B), uncompressed.
+PLANT_STEP_BYTES_PER_SUBSTRUCTURE = 34
 #: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
 PLANT_BYTES_PER_STEP = 32
 #: Resident memory of one controller process (Python + rclpy + one node): RSS 60-71 MB measured in a c5 run.
@@ -147,9 +148,10 @@ def register(subparsers) -> None:
     p.add_argument(
         "--record-streams",
         action="store_true",
-        help="also record the per-substructure streams /lss/substructure_<i>/measurement and /control "
-        "(the bag always has /lss/plant/step, every measurement and applied U of each step; the streams "
-        "add two messages per substructure and step, and cost most of the recording)",
+        help="also record the loop's streams: /lss/substructure_<i>/measurement and /control, the hosts' "
+        "command batches and the manager's step acks (the bag always has /lss/plant/step: every measurement, "
+        "applied U and the law that computed it, each step; the streams add two messages per substructure "
+        "and step, and cost most of the recording)",
     )
     p.add_argument("--no-plots", action="store_true", help="do not write the figures into DIR/plots")
     p.add_argument(
@@ -293,17 +295,17 @@ def _records_streams(args) -> bool:
 def estimate(plan, record: bool, plots: bool, streams: bool = False) -> dict:
     """What a run of ``plan`` needs: steps, recorded messages, bag bytes, memory growing with the run.
 
-    Messages per step: /clock, /lss/plant/step, the manager's ack and, with
-    ``streams``, one measurement per substructure and (controllers on) one
+    Messages per step: /clock and /lss/plant/step and, with ``streams``, the
+    manager's ack, one measurement per substructure and (controllers on) one
     command per substructure, counted at the largest assembly (every stage
-    attached). (A hosts deployment adds one command batch per host and step.)
-    Bag bytes: :data:`BYTES_PER_MESSAGE` each, and the plant step's four
-    values per substructure. Memory: the plant keeps one wall time per step
+    attached). (With streams a hosts deployment adds one command batch per
+    host and step.) Bag bytes: :data:`BYTES_PER_MESSAGE` each, and the plant
+    step's four values and law index per substructure. Memory: the plant keeps one wall time per step
     (32 B); ``lss plot`` loads t and 6 values per substructure per step (8 B each).
     """
     n = max(1, len(plan.stages))
     steps = round(plan.t_end / plan.h)
-    per_step = 3 + (n * (2 if plan.controller.enabled else 1) if streams else 0)
+    per_step = 2 + (1 + n * (2 if plan.controller.enabled else 1) if streams else 0)
     messages = steps * per_step if record else 0
     memory = steps * (PLANT_BYTES_PER_STEP + (8 * (1 + 6 * n) if record and plots else 0))
     return {

@@ -349,7 +349,10 @@ class PlantNode(Node):
         out = self.sim.outputs()
         y, ydot, tip_z, tip_zdot = out.y.tolist(), out.ydot.tolist(), out.tip_z.tolist(), out.tip_zdot.tolist()
         u_applied = self.gate.u_last.tolist() if k else [0.0] * n
-        step = wire.PlantStep(stamp_ns, k, n, tuple(y), tuple(ydot), tuple(tip_z), tuple(u_applied), NO_MAC)
+        laws, law_index = wire.law_table(self.gate.law_last if k else [""] * n)
+        step = wire.PlantStep(
+            stamp_ns, k, n, tuple(y), tuple(ydot), tuple(tip_z), tuple(u_applied), laws, law_index, NO_MAC
+        )
         self.step_pub.publish(wire.encode_plant_step(message_auth.signed(self.signer, step)))
         signer, encode, pubs, local = self.signer, wire.encode_measurement, self.meas_pubs, self.local
         for i in range(n):
@@ -393,11 +396,11 @@ class PlantNode(Node):
     def _take_command(self, i: int, cmd: wire.Command, authentic: bool, now: float) -> None:
         if authentic and self._is_batched(i):
             return  # its host's batch carries it (this reader is left until the next poll): not a second copy
-        if self._offer(i, cmd.substructure, cmd.step, cmd.u, authentic, now) is Verdict.ACCEPTED:
+        if self._offer(i, cmd.substructure, cmd.step, cmd.u, authentic, now, cmd.law) is Verdict.ACCEPTED:
             self._try_advance()
 
-    def _offer(self, i: int, substructure: int, step: int, u: float, authentic: bool, now: float) -> Verdict:
-        verdict, recovered = self.gate.offer_command(i, substructure, step, u, authentic, now)
+    def _offer(self, i: int, substructure: int, step: int, u: float, authentic: bool, now: float, law: str) -> Verdict:
+        verdict, recovered = self.gate.offer_command(i, substructure, step, u, authentic, now, law)
         if recovered:
             self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
             self.get_logger().info(f"controller {i} answers again at step {self.k}")
@@ -425,11 +428,11 @@ class PlantNode(Node):
         was_batched = {i for i in hosted if self._is_batched(i)}
         self.batched[batch.host] = hosted
         accepted = False
-        for i, step, u, _law in batch.commands():
+        for i, step, u, law in batch.commands():
             if i not in was_batched and 1 <= i <= len(self.cmd_subs) and self.cmd_subs[i - 1] is not None:
                 if step < self.gate.k or (step == self.gate.k and self.gate.have[i - 1]):
                     continue  # read from its topic already
-            accepted |= self._offer(i, i, step, u, True, now) is Verdict.ACCEPTED
+            accepted |= self._offer(i, i, step, u, True, now, law) is Verdict.ACCEPTED
         if accepted:
             self._try_advance()
 

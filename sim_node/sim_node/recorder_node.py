@@ -7,10 +7,11 @@ The node is ``/lss/recorder``; ``-r __node:=NAME -r __ns:=/NS`` rename it.
 Every ``discovery_period`` seconds it lists the graph's topics and subscribes
 to each new topic that matches ``topics`` (or every visible topic with
 ``all``) once the topic has a publisher. The per-substructure streams
-(``/lss/substructure_<i>/measurement`` and ``/control``, views of what
-``/lss/plant/step`` and the commands carry) match ``/lss/**`` but are
-recorded only with ``record_streams`` (or ``all``, or when ``topics`` names
-one exactly). The subscription is raw (the CDR
+(``/lss/substructure_<i>/measurement`` and ``/control``) and the rest of
+the loop's traffic (the hosts' command batches, the manager's step acks),
+whose values ``/lss/plant/step`` carries, match ``/lss/**`` but are recorded
+only with ``record_streams`` (or ``all``, or when ``topics`` names one
+exactly). The subscription is raw (the CDR
 bytes are written as received) with the QoS that matches all publishers, as
 rosbag2 adapts it: RELIABLE if every publisher is reliable, else BEST_EFFORT;
 TRANSIENT_LOCAL if every publisher is transient-local (so a latched message
@@ -150,8 +151,9 @@ class RecorderNode(Node):
         record_streams = self._parameter(
             "record_streams",
             False,
-            "also record the per-substructure streams /lss/substructure_<i>/measurement and /control "
-            "(one message per substructure and step; /lss/plant/step holds every measurement of a step)",
+            "also record the loop's streams: /lss/substructure_<i>/measurement and /control, the hosts' "
+            "command batches and the step acks (/lss/plant/step holds every measurement of a step, the U "
+            "applied and its law)",
         )
         split_size = self._parameter("split_size", 0, "start a new .mcap file at this size in bytes (0: no split)")
         split_duration = self._parameter(
@@ -215,7 +217,7 @@ class RecorderNode(Node):
             self.get_logger().info(
                 f"recording to {self._writer.directory} "
                 + ("(all topics)" if record_all else "(topics: " + ", ".join(topics) + ")")
-                + ("" if record_all or record_streams else "; not the per-substructure streams")
+                + ("" if record_all or record_streams else "; not the loop's streams")
             )
             self._timer = self.create_timer(period, self._discover)
             self._discover()

@@ -128,7 +128,8 @@ def test_the_estimate_counts_the_streams_only_when_they_are_recorded(tmp_path):
     plan_file = tmp_path / "many.yaml"
     plan_file.write_text(_many(7))  # t_end 1 s at h = 0.01 s: 100 steps, controllers on
     plan = load_plan(str(plan_file), sequences=lambda name: [])
-    assert lss_run.estimate(plan, record=True, plots=False)["messages"] == 100 * 3  # clock, plant step, ack
+    assert lss_run.estimate(plan, record=True, plots=False)["messages"] == 100 * 2  # clock, plant step
+    # + the ack, 7 measurements and 7 commands a step
     assert lss_run.estimate(plan, record=True, plots=False, streams=True)["messages"] == 100 * (3 + 2 * 7)
     assert lss_run.estimate(plan, record=False, plots=False, streams=True)["messages"] == 0
 

@@ -90,6 +90,38 @@ def test_hold_last_substitutes_the_previous_command_after_the_timeout_and_the_co
     assert g.lost_substructures() == []
 
 
+def test_the_law_of_each_applied_command_goes_with_it_and_a_substitute_says_the_policy():
+    g = gate(n=3, policy="hold_last", command_timeout=1.0, startup_timeout=5.0)
+    assert g.law_last == ["", "", ""]  # nothing applied yet
+    g.offer_command(1, 1, 0, 2.0, law="pd_consensus")
+    g.offer_command(2, 2, 0, 3.0, law="dvf")
+    g.offer_command(3, 3, 0, 1.0, law="λ")
+    assert g.offer_command(2, 2, 0, 9.0, law="off")[0] is Verdict.REJECTED_STALE  # a rejected one names nothing
+    g.offer_ack(0, False)
+    g.commit()
+    assert g.law_last == ["pd_consensus", "dvf", "λ"]
+    g.open_step(1, now=10.0)
+    g.offer_command(1, 1, 1, 4.0, law="off")  # swapped
+    g.offer_command(3, 3, 1, 4.0, law="λ")
+    g.offer_ack(1, False)
+    g.expire(11.0)
+    g.commit()
+    assert g.law_last == ["off", "timeout:hold_last", "λ"]
+    g.add_substructure()
+    assert g.law_last[-1] == "" and len(g.law) == 4
+
+
+def test_between_control_steps_the_held_command_keeps_its_law():
+    g = gate(n=1, control_every=2)
+    g.offer_command(1, 1, 0, 1.0, law="dvf")
+    g.offer_ack(0, False)
+    g.commit()
+    g.open_step(1, now=1.0)
+    g.offer_ack(1, False)
+    g.commit()
+    assert g.law_last == ["dvf"]
+
+
 def test_zero_policy_and_the_startup_timeout_of_a_controller_that_never_answered():
     g = gate(policy="zero", command_timeout=1.0, startup_timeout=5.0)
     assert g.expire(4.9) == []  # a new controller gets the start-up timeout

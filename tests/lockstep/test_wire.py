@@ -92,13 +92,27 @@ def test_a_plant_step_round_trips_through_rclpy(n):
 
     rng = np.random.default_rng(n)
     arrays = [tuple(float(x) for x in rng.normal(size=n)) for _ in range(4)]
-    p = wire.PlantStep(5_000_000_000, 500, n, *arrays, MAC)
+    names = [("off", "pd_consensus", "", "timeout:hold_last", "dvf")[k % 5] for k in range(n)]  # odd lengths
+    laws, law_index = wire.law_table(names)
+    p = wire.PlantStep(5_000_000_000, 500, n, *arrays, laws, law_index, MAC)
+    assert [p.law_of(j) for j in range(1, n + 1)] == names
     m = _roundtrip(wire.encode_plant_step(p), PlantStep)
-    got = (_stamp_ns(m), m.step, m.stage, tuple(m.y), tuple(m.ydot), tuple(m.tip_z), tuple(m.u_applied))
+    got = (_stamp_ns(m), m.step, m.stage, tuple(m.y), tuple(m.ydot), tuple(m.tip_z), tuple(m.u_applied),
+           tuple(m.laws), tuple(m.law_index))  # fmt: skip
     assert got == tuple(p)[:-1] and m.mac.tobytes() == MAC
+    assert [m.laws[i] for i in m.law_index] == names
     msg = _message(PlantStep, "xy", p.stamp_ns, step=500, stage=n, y=arrays[0], ydot=arrays[1], tip_z=arrays[2],
-                   u_applied=arrays[3])  # fmt: skip
+                   u_applied=arrays[3], laws=list(laws), law_index=list(law_index))  # fmt: skip
     assert wire.decode_plant_step(_serialize(msg)) == p
+    assert wire.well_formed_step(p)
+    assert not wire.well_formed_step(p._replace(law_index=(*law_index, 0)))
+    if n:
+        assert not wire.well_formed_step(p._replace(law_index=(len(laws), *law_index[1:])))  # points past laws
+
+
+def test_the_law_table_names_each_law_once_in_order_of_first_use():
+    assert wire.law_table(["b", "a", "b", "", "a"]) == (("b", "a", ""), (0, 1, 0, 2, 1))
+    assert wire.law_table([]) == ((), ())
 
 
 def test_the_clock_encodes_as_rclpy_reads_it():
@@ -122,8 +136,8 @@ def test_a_cut_message_is_a_decode_error():
         (wire.encode_measurement(MEASUREMENT), wire.decode_measurement),
         (wire.encode_command(COMMAND), wire.decode_command),
         (wire.encode_ack(wire.Ack(0, 1, True, MAC)), wire.decode_ack),
-        (wire.encode_plant_step(wire.PlantStep(0, 1, 2, (1.0, 2.0), (1.0, 2.0), (1.0, 2.0), (0.0, 0.0), MAC)),
-         wire.decode_plant_step),
+        (wire.encode_plant_step(wire.PlantStep(0, 1, 2, (1.0, 2.0), (1.0, 2.0), (1.0, 2.0), (0.0, 0.0),
+                                               ("pd_consensus",), (0, 0), MAC)), wire.decode_plant_step),
     ]:  # fmt: skip
         with pytest.raises(wire.DecodeError):
             decode(data[:-5])
@@ -134,6 +148,14 @@ def test_non_finite_values_decode_as_they_are():
 
 
 # -- MACs of the wire tuples --------------------------------------------------------------------------------
+def _plant_step_fields(f):
+    """What a plant step's MAC covers: the values, then the law names NUL-separated (a CDR string holds
+    no NUL) and the law indices as little-endian uint16, each length-prefixed as canonical() does bytes."""
+    laws = "\0".join(f.laws).encode("utf-8")
+    index = b"".join(i.to_bytes(2, "little") for i in f.law_index)
+    return (f.step, f.stage, list(f.y), list(f.ydot), list(f.tip_z), list(f.u_applied), laws, index)
+
+
 CASES = [
     (MEASUREMENT, "measurement", lambda f: (f.stage, f.substructure, f.step, f.y, f.ydot, f.tip_z, f.tip_zdot)),
     (MEASUREMENT._replace(y=math.nan, tip_zdot=-math.inf), "measurement",
@@ -142,10 +164,9 @@ CASES = [
     (COMMAND._replace(law="λ-law", u=-math.nan), "command", lambda f: (f.substructure, f.step, f.u, f.law)),
     (wire.Ack(0, 41, True, MAC), "step_ack", lambda f: (f.step, f.finish)),
     (wire.Ack(0, 41, False, MAC), "step_ack", lambda f: (f.step, f.finish)),
-    (wire.PlantStep(0, 9, 3, (0.1, 0.2, 0.3), (1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (0.0, -1.0, math.nan), MAC),
-     "plant_step", lambda f: (f.step, f.stage, list(f.y), list(f.ydot), list(f.tip_z), list(f.u_applied))),
-    (wire.PlantStep(0, 0, 0, (), (), (), (), MAC), "plant_step",
-     lambda f: (f.step, f.stage, list(f.y), list(f.ydot), list(f.tip_z), list(f.u_applied))),
+    (wire.PlantStep(0, 9, 3, (0.1, 0.2, 0.3), (1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (0.0, -1.0, math.nan),
+                    ("λ-law", "timeout:zero"), (1, 0, 0), MAC), "plant_step", _plant_step_fields),
+    (wire.PlantStep(0, 0, 0, (), (), (), (), (), (), MAC), "plant_step", _plant_step_fields),
 ]  # fmt: skip
 
 

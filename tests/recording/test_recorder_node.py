@@ -27,6 +27,7 @@ from lss_bag import message_definitions as md  # noqa: E402
 from lss_bag import read_metadata  # noqa: E402
 from lss_ros.ros_graph import (  # noqa: E402
     ASSEMBLY_STATE_TOPIC,
+    COMMAND_BATCH_TOPIC,
     PLANT_STEP_TOPIC,
     STEP_ACK_TOPIC,
     control_topic,
@@ -175,14 +176,16 @@ def test_recorder_records_latched_periodic_and_late_topics(node, tmp_path):
     assert [item.ros_msg.step for item in via_mcap[measurement_topic(1)]] == list(range(n_measurements))
 
 
-def test_by_default_the_per_substructure_streams_are_left_out(node, tmp_path):
-    """/lss/plant/step is recorded, the measurement and control streams beside it are not."""
+def test_by_default_the_loops_streams_are_left_out(node, tmp_path):
+    """/lss/plant/step is recorded; the measurement and control streams, batches and acks beside it are not."""
     qos = qos_profiles()
     bag = tmp_path / "compact"
     step = node.create_publisher(lss_msgs.PlantStep, PLANT_STEP_TOPIC, qos["plant_step"])
     streams = [
         node.create_publisher(lss_msgs.SubstructureMeasurement, measurement_topic(1), qos["measurement"]),
         node.create_publisher(lss_msgs.ControlCommand, control_topic(1), qos["control"]),
+        node.create_publisher(lss_msgs.ControlCommandBatch, COMMAND_BATCH_TOPIC, qos["command_batch"]),
+        node.create_publisher(lss_msgs.StepAck, STEP_ACK_TOPIC, qos["step_ack"]),
     ]
     proc, log = start_recorder(tmp_path, "-p", f"output:={bag}", "-p", "discovery_period:=0.1")
     try:
@@ -191,12 +194,15 @@ def test_by_default_the_per_substructure_streams_are_left_out(node, tmp_path):
             step.publish(lss_msgs.PlantStep(step=k, stage=1, y=[1e-4 * k], ydot=[0.0], tip_z=[0.0], u_applied=[0.0]))
             streams[0].publish(lss_msgs.SubstructureMeasurement(stage=1, substructure=1, step=k))
             streams[1].publish(lss_msgs.ControlCommand(substructure=1, step=k, law="pd_consensus"))
+            streams[2].publish(lss_msgs.ControlCommandBatch(host="/lss/h", substructure=[1], step=[k], u=[0.0]))
+            streams[3].publish(lss_msgs.StepAck(step=k))
         wait_for(lambda: step.wait_for_all_acked(rclpy.duration.Duration(seconds=1)), 30.0, "the recorder's acks")
-        assert [p.get_subscription_count() for p in streams] == [0, 0]  # never subscribed to
+        time.sleep(0.5)  # five more looks at the graph
+        assert [p.get_subscription_count() for p in streams] == [0, 0, 0, 0]  # never subscribed to
     finally:
         returncode = stop(proc, signal.SIGINT)
     assert returncode == 0, log.read_text()
-    assert "not the per-substructure streams" in log.read_text()
+    assert "not the loop's streams" in log.read_text()
     info = read_metadata(bag)
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
     assert counts == {PLANT_STEP_TOPIC: 20}
@@ -253,9 +259,22 @@ def test_refuses_a_non_empty_output_directory(tmp_path):
     ("overrides", "recorded"),
     [
         ({}, {PLANT_STEP_TOPIC}),
-        ({"record_streams": True}, {PLANT_STEP_TOPIC, measurement_topic(2), control_topic(2)}),
+        (
+            {"record_streams": True},
+            {PLANT_STEP_TOPIC, measurement_topic(2), control_topic(2), STEP_ACK_TOPIC, COMMAND_BATCH_TOPIC},
+        ),
         ({"topics": ["/lss/**", measurement_topic(2)]}, {PLANT_STEP_TOPIC, measurement_topic(2)}),  # named exactly
-        ({"all": True}, {PLANT_STEP_TOPIC, measurement_topic(2), control_topic(2), "/elsewhere"}),
+        (
+            {"all": True},
+            {
+                PLANT_STEP_TOPIC,
+                measurement_topic(2),
+                control_topic(2),
+                "/elsewhere",
+                STEP_ACK_TOPIC,
+                COMMAND_BATCH_TOPIC,
+            },
+        ),
     ],
 )
 def test_which_topics_are_selected(tmp_path, overrides, recorded):
@@ -270,6 +289,7 @@ def test_which_topics_are_selected(tmp_path, overrides, recorded):
     recorder = RecorderNode(context=context, parameter_overrides=params)
     try:
         candidates = [PLANT_STEP_TOPIC, measurement_topic(2), control_topic(2), "/elsewhere"]
+        candidates += [STEP_ACK_TOPIC, COMMAND_BATCH_TOPIC]
         assert {t for t in candidates if recorder.selected(t)} == recorded
     finally:
         recorder.close()

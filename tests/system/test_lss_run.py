@@ -117,8 +117,8 @@ def test_lss_run_c5_writes_a_summary_equal_to_the_offline_run(tmp_path, domain, 
 
 def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, domain, isolated_db, eq23_commands):
     """Read from outside with rosbags: the default bag's /lss/plant/step holds every step, its
-    measurements equal to the offline loop and the U it applied Eq. 23 of them; the per-substructure
-    streams are not in it (``--record-streams`` adds them)."""
+    measurements equal to the offline loop, the U it applied Eq. 23 of them and the law that computed
+    each; the loop's streams (per-substructure topics, acks) are not in it (``--record-streams`` adds them)."""
     import numpy as np
     from rosbags.highlevel import AnyReader
 
@@ -143,9 +143,11 @@ def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, dom
         for con, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/lss/plant/step"]):
             m = reader.deserialize(raw, con.msgtype)
             assert m.step not in rows
-            rows[m.step] = (np.array(m.y), np.array(m.ydot), np.array(m.u_applied))
+            laws = [m.laws[i] for i in m.law_index]
+            rows[m.step] = (np.array(m.y), np.array(m.ydot), np.array(m.u_applied), laws)
     assert not any(t.startswith("/lss/substructure_") for t in topics), topics
-    assert {"/clock", "/lss/assembly_state", "/lss/assembly_manager/step_ack", "/diagnostics"} <= topics
+    assert {"/clock", "/lss/assembly_state", "/diagnostics"} <= topics
+    assert "/lss/assembly_manager/step_ack" not in topics
     db = open_database(isolated_db)
     off = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)
     steps, n = off.y.shape
@@ -157,6 +159,9 @@ def test_bag_of_lss_run_holds_every_step_equal_to_the_offline_loop(tmp_path, dom
     assert np.abs(y - off.y).max() <= 1e-9 * np.abs(off.y).max()
     assert np.abs(u - off.u[:-1]).max() <= 1e-9 * np.abs(off.u).max()
     assert np.allclose(u, eq23_commands(y, yd)[:-1], rtol=1e-12, atol=1e-15)
+    assert rows[0][3] == [""] * len(rows[0][0])  # step 0: nothing applied yet
+    for k in range(1, steps):  # the plan's law computed every U applied (a new substructure: "" at first)
+        assert set(rows[k][3][: len(rows[k - 1][0])]) == {"pd_consensus"}, (k, rows[k][3])
 
 
 def test_free_running_plant_is_paced_by_the_wall_clock(tmp_path, domain, isolated_db):

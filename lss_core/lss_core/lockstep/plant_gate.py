@@ -136,6 +136,10 @@ class LockstepGate:
         self.u = np.zeros(0)
         #: U applied over the previous step, N, shape (n,).
         self.u_last = np.zeros(0)
+        #: Per substructure, what gave ``u`` / ``u_last``: the command's law name, ``""`` (no command
+        #: yet) or ``timeout:<policy>`` (the timeout policy stood in).
+        self.law: list[str] = []
+        self.law_last: list[str] = []
         self.have = np.zeros(0, dtype=bool)
         self.answered_once = np.zeros(0, dtype=bool)
         self.lost = np.zeros(0, dtype=bool)
@@ -157,6 +161,8 @@ class LockstepGate:
         """A substructure was attached (it takes part from the next step opened)."""
         self.u = np.append(self.u, 0.0)
         self.u_last = np.append(self.u_last, 0.0)
+        self.law.append("")
+        self.law_last.append("")
         self.have = np.append(self.have, False)
         self.answered_once = np.append(self.answered_once, False)
         self.lost = np.append(self.lost, False)
@@ -183,11 +189,20 @@ class LockstepGate:
             self.have[:] = True
             if not self.is_control_step(k):
                 self.u[:] = self.u_last
+                self.law[:] = self.law_last
 
     def offer_command(
-        self, topic_index: int, substructure: int, step: int, u: float, authentic: bool = True, now: float | None = None
+        self,
+        topic_index: int,
+        substructure: int,
+        step: int,
+        u: float,
+        authentic: bool = True,
+        now: float | None = None,
+        law: str = "",
     ) -> tuple[Verdict, bool]:
-        """A command from the control topic of 1-based ``topic_index`` claiming ``substructure``, ``step``, ``u`` (N).
+        """A command from the control topic of 1-based ``topic_index`` claiming ``substructure``, ``step``, ``u`` (N),
+        computed by the control law named ``law``.
 
         ``authentic``: its MAC is the run's; ``now``: wall s of its arrival
         (a rejection restarts the timeout clock). Returns the verdict and whether a
@@ -208,6 +223,7 @@ class LockstepGate:
             if step + 1 < self.k - self.control_every:
                 return self._count(Verdict.REJECTED_STALE, now, topic_index), False
             self.u[idx] = self.u_last[idx] = u
+            self.law[idx] = self.law_last[idx] = law
             self.answered_once[idx] = True
             return Verdict.ACCEPTED, False
         if step == self.k and not self.is_control_step(self.k):
@@ -221,6 +237,7 @@ class LockstepGate:
         if step > self.k:
             return self._count(Verdict.REJECTED_FUTURE, now, topic_index), False
         self.u[idx] = u
+        self.law[idx] = law
         self.have[idx] = True
         self.answered_once[idx] = True
         self.gone[idx] = False
@@ -279,12 +296,14 @@ class LockstepGate:
             self.lost[idx] = True
             self.rejoining[idx] = False
             self.u[idx] = self.u_last[idx] if self.policy == "hold_last" else 0.0
+            self.law[idx] = f"timeout:{self.policy}"
             self.have[idx] = True
         return out
 
     def commit(self) -> np.ndarray:
         """U_k (N, shape (n,)), to be held over the step k -> k+1; it becomes the previous step's U."""
         self.u_last[:] = self.u
+        self.law_last[:] = self.law
         self.counters["steps"] += 1
         return self.u.copy()
 
