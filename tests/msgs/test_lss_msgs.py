@@ -79,6 +79,8 @@ MESSAGES = {
         ("ydot", "float64[]"),
         ("tip_z", "float64[]"),
         ("u_applied", "float64[]"),
+        ("laws", "string[]"),
+        ("law_index", "uint16[]"),
         ("mac", "uint8[16]"),
     ],
 }
