@@ -14,9 +14,12 @@ Rows (h = 0.01 s, ρ∞ = 0.9, one BLAS thread, truss_bay13 chains):
   deployment (process, hosts:2, composed), without and with a bag: the
   plant's steps/s after start-up, the start-up time to step 0, and the
   messages the bag lacks (``--distributed-only`` runs these rows alone).
+  At N = 18 every run is made three times in interleaved rounds, and the
+  targets take the median over them: the rate moves by 20 % from one run to
+  the next, so one run says little.
 
-Times are the best of several repeats (the machine is shared: the minimum is
-the least disturbed sample); ratios come from the same run.
+Core times are the best of several repeats (the machine is shared: the
+minimum is the least disturbed sample); ratios come from the same run.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -377,6 +381,10 @@ TARGET_STEPS_PER_S = {"composed": 1000.0, "hosts:2": 600.0, "process": 200.0}
 TARGET_STARTUP_S = {"composed": 3.0, "hosts:2": 5.0, "process": 10.0}
 TARGET_STEPS_PER_S_N100_HOSTS2 = 100.0
 TARGET_RECORDING_SLOWDOWN = 0.15
+#: Rounds of the N = 18 rows (no bag, default bag, each deployment), interleaved so that each pair sees
+#: the same load of the machine; the targets take medians over them (the rate moves 20 % between runs).
+DISTRIBUTED_ROUNDS = 3
+PAIRED_SIZE = 18
 
 
 def _bench_plan(path: Path, n: int, t_end: float) -> None:
@@ -453,52 +461,83 @@ def distributed_rows(
     database: str | None = None,
     t_end: float = 10.0,
     stream_sizes=DISTRIBUTED_STREAM_SIZES,
+    rounds: int = DISTRIBUTED_ROUNDS,
 ) -> list[dict]:
     """``lss run`` of an N-substructure closed loop from t = 0, without and with a bag, per deployment.
 
-    At the sizes of ``stream_sizes`` also with a bag that holds the per-substructure streams
-    (``--record-streams``). Each row: the plant's steps/s after start-up, the start-up time from
-    ``lss run`` to step 0 and the wall time (all from the run's summary.json); with a bag, the
-    messages it lacks; ``cpu``: the CPU each kind of process spent per step from step 0 to the last
-    (:mod:`lss_cli.process_cpu`).
+    At the sizes of ``stream_sizes`` also with a bag that holds the loop's streams
+    (``--record-streams``). At N = :data:`PAIRED_SIZE` the whole set of runs is made ``rounds``
+    times, one round after the other (row ``round``: 0, 1, ...). Each row: the plant's steps/s after
+    start-up, the start-up time from ``lss run`` to step 0 and the wall time (all from the run's
+    summary.json); with a bag, the messages it lacks; ``cpu``: the CPU each kind of process spent per
+    step from step 0 to the last (:mod:`lss_cli.process_cpu`).
     """
     rows = []
     lss = [str(Path(sys.executable).with_name("lss"))]
+    runs = []
     for n in sizes:
-        for deploy in deploys:
-            bags = ((False, False), (True, False)) + (((True, True),) if n in stream_sizes else ())
-            for record, streams in bags:
-                with tempfile.TemporaryDirectory(prefix="lss_bench_") as tmp:
-                    plan = Path(tmp) / f"bench{n}.yaml"
-                    _bench_plan(plan, n, t_end)
-                    out = Path(tmp) / "run"
-                    cmd = [*lss, "run", "--plan", str(plan), "--out", str(out), "--no-plots", "--deploy", deploy]
-                    cmd += [] if record else ["--no-record"]
-                    cmd += ["--record-streams"] if streams else []
-                    if database:
-                        cmd += ["--database", database]
-                    row = {"n": n, "deploy": deploy, "record": record, "streams": streams}
-                    row.update(steps_per_s=None, startup_s=None)
-                    t0 = time.perf_counter()
-                    code, tail = _run_sampled(cmd, Path(tmp) / "lss_run.log", row)
-                    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
-                    row["steps_per_s"] = summary.get("steps_per_s")
-                    row["startup_s"] = summary.get("startup_s")
-                    if record and summary.get("steps") is not None:
-                        row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"], streams)
-                    steady = _steady_state(out)
-                    row["cpu"] = stepping_cpu_per_step(row.pop("_sampler"), *(steady or (None, None, None)))
-                    row["mean_steps_per_s"] = steady[2] / (steady[1] - steady[0]) if steady else None
-                    if code is None:
-                        row["error"] = "lss run timed out after 600 s"
-                    elif code != 0 or row["steps_per_s"] is None:
-                        row["error"] = f"lss run exit {code}: {tail}"
-                    row["wall_s"] = time.perf_counter() - t0
-                    rows.append(row)
+        for r in range(rounds if n == PAIRED_SIZE else 1):
+            for deploy in deploys:
+                bags = ((False, False), (True, False)) + (((True, True),) if n in stream_sizes else ())
+                runs += [(n, r, deploy, record, streams) for record, streams in bags]
+    for n, round_, deploy, record, streams in runs:
+        with tempfile.TemporaryDirectory(prefix="lss_bench_") as tmp:
+            plan = Path(tmp) / f"bench{n}.yaml"
+            _bench_plan(plan, n, t_end)
+            out = Path(tmp) / "run"
+            cmd = [*lss, "run", "--plan", str(plan), "--out", str(out), "--no-plots", "--deploy", deploy]
+            cmd += [] if record else ["--no-record"]
+            cmd += ["--record-streams"] if streams else []
+            if database:
+                cmd += ["--database", database]
+            row = {"n": n, "deploy": deploy, "record": record, "streams": streams, "round": round_}
+            row.update(steps_per_s=None, startup_s=None)
+            t0 = time.perf_counter()
+            code, tail = _run_sampled(cmd, Path(tmp) / "lss_run.log", row)
+            summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+            row["steps_per_s"] = summary.get("steps_per_s")
+            row["startup_s"] = summary.get("startup_s")
+            if record and summary.get("steps") is not None:
+                row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"], streams)
+            steady = _steady_state(out)
+            row["cpu"] = stepping_cpu_per_step(row.pop("_sampler"), *(steady or (None, None, None)))
+            row["mean_steps_per_s"] = steady[2] / (steady[1] - steady[0]) if steady else None
+            if code is None:
+                row["error"] = "lss run timed out after 600 s"
+            elif code != 0 or row["steps_per_s"] is None:
+                row["error"] = f"lss run exit {code}: {tail}"
+            row["wall_s"] = time.perf_counter() - t0
+            rows.append(row)
     return rows
 
 
 # -- targets, table, plot --------------------------------------------------------------------------
+def distributed_groups(rows) -> dict[tuple, list[dict]]:
+    """The distributed rows by (n, deploy, record, streams), each group in the order of its rounds."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        key = (r["n"], r["deploy"], r.get("record", False), r.get("streams", False))
+        groups.setdefault(key, []).append(r)
+    return groups
+
+
+def recording_slowdowns(plain, recorded) -> list[float]:
+    """Per round with both runs measured: 1 - steps/s with the bag / steps/s without it."""
+    without = {r.get("round", 0): r.get("steps_per_s") for r in plain}
+    out = []
+    for r in recorded:
+        base, rate = without.get(r.get("round", 0)), r.get("steps_per_s")
+        if base and rate:
+            out.append(1.0 - rate / base)
+    return out
+
+
+def _median(values):
+    """The median of the values that are not None; None if there are none."""
+    values = [v for v in values if v is not None]
+    return statistics.median(values) if values else None
+
+
 def check_targets(res: dict) -> list[dict]:
     out = []
 
@@ -528,32 +567,30 @@ def check_targets(res: dict) -> list[dict]:
             add("  same without re-init", ratio, TARGET_APPEND_FLATNESS, ratio <= TARGET_APPEND_FLATNESS)
         tr = ap[1000].get("tdma_over_mdma")
         add("TDMA rebuild / append at N=1000", tr, TARGET_APPEND_VS_TDMA_N1000, tr and tr >= 100.0)
-    rows = {
-        (r["n"], r["deploy"], r.get("record", False), r.get("streams", False)): r for r in res.get("distributed", [])
-    }
+    groups = distributed_groups(res.get("distributed", []))
     for deploy, limit in TARGET_STEPS_PER_S.items():
-        r = rows.get((18, deploy, False, False))
-        if r is not None:
-            v = r.get("steps_per_s")
+        runs = groups.get((18, deploy, False, False))
+        if runs:
+            v = _median([r.get("steps_per_s") for r in runs])
             add(f"N=18 {deploy} steps/s", v, limit, v is not None and v >= limit)
-            v = r.get("startup_s")
+            v = _median([r.get("startup_s") for r in runs])
             add(
                 f"N=18 {deploy} start-up (s)",
                 v,
                 TARGET_STARTUP_S[deploy],
                 v is not None and v <= TARGET_STARTUP_S[deploy],
             )
-        rec = rows.get((18, deploy, True, False))
-        if r is not None and rec is not None and r.get("steps_per_s") and rec.get("steps_per_s"):
-            slow = 1.0 - rec["steps_per_s"] / r["steps_per_s"]
-            add(
-                f"N=18 {deploy} slowdown with a bag", slow, TARGET_RECORDING_SLOWDOWN, slow <= TARGET_RECORDING_SLOWDOWN
-            )
-            lost = rec.get("bag_lost_messages")
+        recorded = groups.get((18, deploy, True, False))
+        slow = recording_slowdowns(runs or [], recorded or [])
+        if slow:
+            v = _median(slow)
+            add(f"N=18 {deploy} slowdown with a bag", v, TARGET_RECORDING_SLOWDOWN, v <= TARGET_RECORDING_SLOWDOWN)
+            lost = [r.get("bag_lost_messages") for r in recorded]
+            lost = None if None in lost else sum(lost)
             add(f"N=18 {deploy} bag lost messages", lost, 0, lost == 0)
-    r = rows.get((100, "hosts:2", False, False))
-    if r is not None:
-        v = r.get("steps_per_s")
+    runs = groups.get((100, "hosts:2", False, False))
+    if runs:
+        v = _median([r.get("steps_per_s") for r in runs])
         add(
             "N=100 hosts:2 steps/s",
             v,
@@ -624,24 +661,42 @@ def table_text(res: dict) -> str:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")
     else:
         lines.append(
-            f"{'N':>5} {'deploy':<9} {'bag':<8} {'steps/s':>8} {'mean':>6} {'start-up s':>11} {'wall s':>7} {'bag lost':>9} "
-            f"{'CPU ms/step':>12} {'cores busy':>11}  CPU ms/step by process"
+            f"{'N':>5} {'deploy':<9} {'bag':<8} {'rd':>2} {'steps/s':>8} {'mean':>6} {'start-up s':>11} {'wall s':>7} "
+            f"{'bag lost':>9} {'CPU ms/step':>12} {'cores busy':>11}  CPU ms/step by process"
         )
-    for r in res["distributed"]:
+    groups = distributed_groups(res["distributed"])
+    for r in (r for group in groups.values() for r in group):
         lost = r.get("bag_lost_messages")
         cpu = r.get("cpu") or {}
         roles = ", ".join(f"{role} {ms:.2f}" for role, ms in (cpu.get("by_role") or {}).items() if ms >= 0.005)
         lines.append(
-            f"{r['n']:>5} {r['deploy']:<9} {_bag_kind(r):<8} "
+            f"{r['n']:>5} {r['deploy']:<9} {_bag_kind(r):<8} {r.get('round', 0) + 1:>2} "
             f"{_f(r['steps_per_s'], '{:.0f}'):>8} {_f(r.get('mean_steps_per_s'), '{:.0f}'):>6} "
             f"{_f(r.get('startup_s'), '{:.2f}'):>11} {r['wall_s']:>7.1f} "
             f"{'-' if lost is None else lost:>9} {_f(cpu.get('total_ms_per_step'), '{:.2f}'):>12} "
             f"{_f(cpu.get('cores_busy'), '{:.2f}'):>11}  {roles}  {r.get('error', '')}".rstrip()
         )
+    for (n, deploy, record, streams), runs in groups.items():
+        if record or streams or len(runs) < 2:
+            continue
+        rates = [r.get("steps_per_s") for r in runs]
+        text = ", ".join(_f(v, "{:.0f}") for v in rates)
+        line = f"  N={n} {deploy}: steps/s no bag {text} (median {_f(_median(rates), '{:.0f}')})"
+        bagged = groups.get((n, deploy, True, False), [])
+        if bagged:
+            rates = [r.get("steps_per_s") for r in bagged]
+            text = ", ".join(_f(v, "{:.0f}") for v in rates)
+            line += f"; default bag {text} (median {_f(_median(rates), '{:.0f}')})"
+            slow = recording_slowdowns(runs, bagged)
+            if slow:
+                text = ", ".join(f"{100 * v:.0f} %" for v in slow)
+                line += f"; slowdown per round {text} (median {100 * _median(slow):.0f} %)"
+        lines.append(line)
     if res["distributed"]:
         lines.append(
-            f"  bag: yes is lss run's default bag (/lss/plant/step, /clock, acks, state, diagnostics, batches), "
-            f"+streams adds the per-substructure streams (--record-streams). "
+            f"  rd: the round (N = 18 runs three rounds, one after the other). "
+            f"bag: yes is lss run's default bag (/lss/plant/step, /clock, state, diagnostics, the live view), "
+            f"+streams adds the loop's streams (--record-streams). "
             f"steps/s: the plant's median after its first 10 % of steps (its log); mean: the same span's mean. "
             f"CPU: user + system time of every process of the run (threads included) over that span, per step "
             f"(sampled from /proc every 0.05 s); this machine has {os.cpu_count()} cores: a run whose cores busy "

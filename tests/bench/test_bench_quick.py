@@ -69,3 +69,23 @@ def test_the_distributed_targets_are_checked_from_the_rows():
     assert got["N=18 composed bag lost messages"]
     assert not got["N=18 process steps/s"] and not got["N=18 process start-up (s)"]
     assert got["N=100 hosts:2 steps/s"]
+
+
+def test_the_n18_targets_take_the_median_over_rounds_and_pair_each_bag_with_its_round():
+    from lss_cli.bench import check_targets, recording_slowdowns
+
+    def row(record, rnd, rate, lost=0):
+        r = {"n": 18, "deploy": "hosts:2", "record": record, "round": rnd, "steps_per_s": rate, "startup_s": 2.0}
+        return {**r, "bag_lost_messages": lost} if record else r
+
+    # A slow second round: 800 -> 400 without a bag, 720 -> 380 with it (10 % and 5 % slower in their round).
+    plain = [row(False, 0, 800.0), row(False, 1, 400.0), row(False, 2, 700.0)]
+    recorded = [row(True, 0, 720.0), row(True, 1, 380.0), row(True, 2, 560.0, lost=2)]
+    slow = recording_slowdowns(plain, recorded)
+    assert [round(v, 6) for v in slow] == [0.1, 0.05, 0.2]
+    res = {"per_step": [], "mdma_scaling": [], "append": [], "distributed": plain + recorded}
+    got = {t["target"]: t for t in check_targets(res)}
+    assert got["N=18 hosts:2 steps/s"]["value"] == 700.0 and got["N=18 hosts:2 steps/s"]["holds"]
+    assert round(got["N=18 hosts:2 slowdown with a bag"]["value"], 6) == 0.1  # the median of the pairs
+    # (a median of all rates, 700 against 560, would say 20 %)
+    assert got["N=18 hosts:2 bag lost messages"]["value"] == 2 and not got["N=18 hosts:2 bag lost messages"]["holds"]
