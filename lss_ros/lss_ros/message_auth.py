@@ -63,13 +63,18 @@ def _batch_fields(host, hosted, substructure, step, u, law):
         struct.pack(f"<{len(substructure)}I", *substructure),
         struct.pack(f"<{len(step)}Q", *step),
         struct.pack(f"<{len(u)}d", *u),
-        b"\0".join(name.encode("utf-8") for name in law),
+        _names(law),
     )
 
 
+def _names(names) -> bytes:
+    """Names NUL-separated (a CDR string holds no NUL, so the encoding is unambiguous)."""
+    return b"\0".join(name.encode("utf-8") for name in names)
+
+
 def _law_fields(laws, law_index):
-    """A plant step's law names (NUL-separated: a CDR string holds no NUL) and its law indices, packed."""
-    return (b"\0".join(name.encode("utf-8") for name in laws), struct.pack(f"<{len(law_index)}H", *law_index))
+    """A plant step's law names and its law indices, packed."""
+    return (_names(laws), struct.pack(f"<{len(law_index)}H", *law_index))
 
 
 #: message class -> (kind, fields of a message)

@@ -61,6 +61,13 @@ class _Reader:
         self.pos = end
         return text
 
+    def strings(self) -> tuple:
+        """A sequence of strings: its count, then each string."""
+        n = self.take("<I", 4)
+        if n > len(self.data):
+            raise DecodeError("message ends early")
+        return tuple(self.string() for _ in range(n))
+
     def header(self) -> int:
         """A std_msgs/Header: its stamp in ns (the frame_id, of any length, is read past)."""
         sec, nsec = self.take("<i", 4), self.take("<I", 4)
@@ -238,15 +245,10 @@ def encode_plant_step(p: PlantStep) -> bytes:
         if values:
             out += b"\x00" * (-(len(out) - 4) % 8)
             out += struct.pack(f"<{len(values)}d", *values)
-    out += b"\x00" * (-(len(out) - 4) % 4)
-    out += struct.pack("<I", len(p.laws))
-    for name in p.laws:
-        data = name.encode("utf-8") + _NUL
-        out += b"\x00" * (-(len(out) - 4) % 4)
-        out += struct.pack("<I", len(data)) + data
-    out += b"\x00" * (-(len(out) - 4) % 4)
-    out += struct.pack(f"<I{len(p.law_index)}H", len(p.law_index), *p.law_index)
-    return bytes(out) + p.mac
+    w = _Writer(out)
+    w.strings(p.laws)
+    w.sequence("H", 2, p.law_index)
+    return bytes(w.out) + p.mac
 
 
 def decode_plant_step(data: bytes) -> PlantStep:
@@ -255,10 +257,7 @@ def decode_plant_step(data: bytes) -> PlantStep:
     stamp = r.header()
     step, stage = r.take("<Q", 8), r.take("<I", 4)
     arrays = [r.sequence("d", 8) for _ in range(4)]
-    n = r.take("<I", 4)
-    if n > len(r.data):
-        raise DecodeError("message ends early")
-    laws = tuple(r.string() for _ in range(n))
+    laws = r.strings()
     return PlantStep(stamp, step, stage, *arrays, laws, r.sequence("H", 2), r.raw(16))
 
 
@@ -302,8 +301,8 @@ class _Writer:
 
     __slots__ = ("out",)
 
-    def __init__(self) -> None:
-        self.out = bytearray(ENCAPSULATION)
+    def __init__(self, out: bytearray | None = None) -> None:
+        self.out = bytearray(ENCAPSULATION) if out is None else out
 
     def _align(self, n: int) -> None:
         self.out += b"\x00" * (-(len(self.out) - 4) % n)
@@ -316,6 +315,12 @@ class _Writer:
         data = text.encode("utf-8") + _NUL
         self.put("<I", 4, len(data))
         self.out += data
+
+    def strings(self, texts) -> None:
+        """A sequence of strings: its count, then each string."""
+        self.put("<I", 4, len(texts))
+        for text in texts:
+            self.string(text)
 
     def sequence(self, fmt: str, size: int, values) -> None:
         self.put("<I", 4, len(values))
@@ -335,9 +340,7 @@ def encode_command_batch(b: CommandBatch) -> bytes:
     w.sequence("I", 4, b.substructure)
     w.sequence("Q", 8, b.step)
     w.sequence("d", 8, b.u)
-    w.put("<I", 4, len(b.law))
-    for law in b.law:
-        w.string(law)
+    w.strings(b.law)
     return bytes(w.out) + b.mac
 
 
@@ -348,10 +351,7 @@ def decode_command_batch(data: bytes) -> CommandBatch:
     stamp = r.header()
     host = r.string()
     arrays = [r.sequence(fmt, size) for fmt, size in (("I", 4), ("I", 4), ("Q", 8), ("d", 8))]
-    n = r.take("<I", 4)
-    if n > len(r.data):
-        raise DecodeError("message ends early")
-    laws = tuple(r.string() for _ in range(n))
+    laws = r.strings()
     hosted, subs, steps, us = arrays
     if not len(subs) == len(steps) == len(us) == len(laws):
         raise DecodeError("the per-command arrays differ in length")
