@@ -28,8 +28,9 @@ time of the MCAP message are both that time.
 SIGINT and SIGTERM (rclpy's signal handlers) shut the context down and stop
 the executor; the recorder then takes what DDS delivered that no callback took
 yet (a reliable writer counts it as acknowledged already), finalizes the bag
-(last chunk, summary, metadata.yaml) and exits 0. The executor is spun with a timeout: in rclpy 7.1.6
-``EventsExecutor.spin()`` busy-loops at 100 % CPU and never returns on a signal.
+(last chunk, summary, metadata.yaml) and exits 0. The executor is spun with a
+timeout: in rclpy 7.1.6 ``EventsExecutor.spin()`` busy-loops at 100 % CPU and
+never returns on a signal.
 """
 
 from __future__ import annotations
