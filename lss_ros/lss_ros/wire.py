@@ -13,12 +13,17 @@ length counting its terminating NUL, then the bytes; a sequence is a uint32
 count, then the items; ``uint8[16]`` is 16 bytes with no count. The
 encoders write an empty ``header.frame_id`` (the project's nodes always do);
 the decoders read any frame_id (a foreign publisher's), taking a fixed-size
-fast path when it is empty. ``tests/lockstep/test_wire.py`` checks every
-encoder and decoder against rclpy's own serialization.
+fast path when it is empty. Between processes Fast DDS pads a payload to a
+multiple of 4 bytes (a 77-byte command arrives as 80 bytes, the
+encapsulation options still ``00 00``): the decoders read past up to 3
+trailing bytes, on the fast path as on the general one.
+``tests/lockstep/test_wire.py`` checks every encoder and decoder against
+rclpy's own serialization.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from typing import NamedTuple
@@ -104,6 +109,15 @@ _ACK = struct.Struct("<4s" + _HEADER + "3xQ?16s")
 _CLOCK = struct.Struct("<4siI")
 _STEP_HEAD = struct.Struct("<4s" + _HEADER + "3xQI")  # then y, ydot, tip_z, u_applied, laws, law_index, the MAC
 _NUL = b"\x00"
+#: Bytes Fast DDS may append to a payload (to a multiple of 4) on its way to another process.
+_MAX_PADDING = 3
+
+
+def _fits(data: bytes, size: int) -> bool:
+    """Whether ``data`` is a message of ``size`` bytes, padded by at most :data:`_MAX_PADDING`."""
+    return size <= len(data) <= size + _MAX_PADDING
+
+
 #: An empty header.frame_id at its place (offset 12 with the encapsulation header): length 1, then NUL.
 _EMPTY_FRAME_ID = b"\x01\x00\x00\x00\x00"
 
@@ -136,8 +150,8 @@ def encode_measurement(m: Measurement) -> bytes:
 
 def decode_measurement(data: bytes) -> Measurement:
     """Decode a serialized ``lss_msgs/msg/SubstructureMeasurement``; DecodeError on anything else."""
-    if len(data) == _MEASUREMENT.size and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
-        _, sec, nsec, _, _, stage, sub, step, y, ydot, tz, tzd, mac = _MEASUREMENT.unpack(data)
+    if _fits(data, _MEASUREMENT.size) and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
+        _, sec, nsec, _, _, stage, sub, step, y, ydot, tz, tzd, mac = _MEASUREMENT.unpack_from(data)
         return Measurement(sec * 1_000_000_000 + nsec, stage, sub, step, y, ydot, tz, tzd, mac)
     r = _Reader(data)
     stamp = r.header()
@@ -168,9 +182,9 @@ def decode_command(data: bytes) -> Command:
     head = _COMMAND_HEAD.size
     if len(data) > head + 16 and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
         _, sec, nsec, _, _, sub, step, u, n = _COMMAND_HEAD.unpack_from(data)
-        if n >= 1 and len(data) == head + n + 16 and data[head + n - 1] == 0:
+        if n >= 1 and _fits(data, head + n + 16) and data[head + n - 1] == 0:
             law = data[head : head + n - 1].decode("utf-8", errors="replace")
-            return Command(sec * 1_000_000_000 + nsec, sub, step, u, law, data[head + n :])
+            return Command(sec * 1_000_000_000 + nsec, sub, step, u, law, data[head + n : head + n + 16])
     r = _Reader(data)
     stamp = r.header()
     sub, step, u = r.take("<I", 4), r.take("<Q", 8), r.take("<d", 8)
@@ -193,8 +207,8 @@ def encode_ack(a: Ack) -> bytes:
 
 def decode_ack(data: bytes) -> Ack:
     """Decode a serialized ``lss_msgs/msg/StepAck``; DecodeError on anything else."""
-    if len(data) == _ACK.size and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID and data[24 + 4] <= 1:
-        _, sec, nsec, _, _, step, finish, mac = _ACK.unpack(data)
+    if _fits(data, _ACK.size) and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID and data[24 + 4] <= 1:
+        _, sec, nsec, _, _, step, finish, mac = _ACK.unpack_from(data)
         return Ack(sec * 1_000_000_000 + nsec, step, finish, mac)
     r = _Reader(data)
     stamp = r.header()
@@ -251,9 +265,30 @@ def encode_plant_step(p: PlantStep) -> bytes:
     return bytes(w.out) + p.mac
 
 
+@functools.lru_cache(maxsize=64)
+def _step_arrays(n: int) -> struct.Struct:
+    """y, ydot, tip_z and u_applied of a plant step with n > 0 values each, from the end of its
+    empty-frame_id head (offset 32): each a count, then the doubles at an 8-aligned offset;
+    28 + 32 n bytes."""
+    return struct.Struct(f"<I{n}d" + f"I4x{n}d" * 3)
+
+
 def decode_plant_step(data: bytes) -> PlantStep:
     """Decode a serialized ``lss_msgs/msg/PlantStep``; DecodeError on anything else."""
     r = _Reader(data)
+    head = _STEP_HEAD.size
+    if data[12:17] == _EMPTY_FRAME_ID and len(data) >= head + 4:
+        # The fast path (this project's plant): one struct for the head, one for the four arrays.
+        (n,) = struct.unpack_from("<I", data, head)
+        if n > 0 and head + 28 + 32 * n <= len(data):
+            values = _step_arrays(n).unpack_from(data, head)
+            if values[:: n + 1] == (n, n, n, n):  # each array's count
+                _, sec, nsec, _, _, step, stage = _STEP_HEAD.unpack_from(data)
+                y, ydot, tip_z, u = (values[i * (n + 1) + 1 : (i + 1) * (n + 1)] for i in range(4))
+                r.pos = head + 24 + 32 * n  # the end of the arrays (r counts from the end of the encapsulation)
+                laws = r.strings()
+                stamp = sec * 1_000_000_000 + nsec
+                return PlantStep(stamp, step, stage, y, ydot, tip_z, u, laws, r.sequence("H", 2), r.raw(16))
     stamp = r.header()
     step, stage = r.take("<Q", 8), r.take("<I", 4)
     arrays = [r.sequence("d", 8) for _ in range(4)]

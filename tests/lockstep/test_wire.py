@@ -143,6 +143,39 @@ def test_a_cut_message_is_a_decode_error():
             decode(data[:-5])
 
 
+def _padded_to_4(data: bytes) -> bytes:
+    """``data`` as another process receives it from Fast DDS: zero-padded to a multiple of 4 bytes
+    (seen here: a 77-byte ControlCommand arrived as 80 bytes, its encapsulation options still 00 00)."""
+    return data + bytes(-len(data) % 4)
+
+
+@pytest.mark.parametrize("law", ["pd_consensus", "pd", "abc", "abcd"])
+def test_what_fast_dds_pads_on_its_way_between_processes_decodes_on_the_fast_path(law, monkeypatch):
+    step = wire.PlantStep(5_000_000_007, 9, 3, (1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (7.0, 8.0, 9.0),
+                          (0.5, 0.25, 0.125), (law, ""), (0, 1, 0), MAC)  # fmt: skip
+    cases = [
+        (wire.encode_command(COMMAND._replace(law=law)), wire.decode_command, COMMAND._replace(law=law)),
+        (wire.encode_ack(wire.Ack(3, 8, True, MAC)), wire.decode_ack, wire.Ack(3, 8, True, MAC)),
+        (wire.encode_measurement(MEASUREMENT), wire.decode_measurement, MEASUREMENT),
+        (wire.encode_plant_step(step), wire.decode_plant_step, step),
+    ]
+
+    def general_path(self):
+        raise AssertionError("the general path ran")
+
+    monkeypatch.setattr(wire._Reader, "header", general_path)  # the fast paths never read a header with it
+    for data, decode, fields in cases:
+        for padded in {data, _padded_to_4(data), data + bytes(3)}:
+            assert decode(padded) == fields
+
+
+def test_a_plant_step_whose_arrays_differ_in_length_decodes_on_the_general_path():
+    arrays = [(1.0, 2.0), (3.0, 4.0), (5.0,), (6.0, 7.0)]
+    p = wire.PlantStep(0, 1, 2, *arrays, ("pd_consensus",), (0, 0), MAC)
+    assert wire.decode_plant_step(wire.encode_plant_step(p)) == p
+    assert not wire.well_formed_step(p)
+
+
 def test_non_finite_values_decode_as_they_are():
     assert math.isnan(wire.decode_command(wire.encode_command(COMMAND._replace(u=math.nan))).u)
 
