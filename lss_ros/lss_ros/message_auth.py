@@ -7,6 +7,7 @@ left out (it is derived from the step).
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 import time
@@ -231,11 +232,25 @@ def ack_canonical(a: wire.Ack) -> bytes:
     return _ACK_KIND + _ACK_FIELDS.pack(b"i", a.step, b"b1" if a.finish else b"b0")
 
 
+@functools.lru_cache(maxsize=64)
+def _float_list(n: int) -> struct.Struct:
+    """canonical() of a list of n floats: ``l``, the count, then ``f`` and the double of each."""
+    return struct.Struct("<cI" + "cd" * n)
+
+
+def _float_list_canonical(values) -> bytes:
+    n = len(values)
+    items = [b"f"] * (2 * n)
+    # The values straight into every second place (a NaN, rare, first made canonical()'s one NaN):
+    # 4 us for a plant step's four arrays at N = 18, against 23 us with one generator over the pairs.
+    items[1::2] = [_f(float(v)) for v in values] if any(map(math.isnan, values)) else values
+    return _float_list(n).pack(b"l", n, *items)
+
+
 def plant_step_canonical(p: wire.PlantStep) -> bytes:
     out = [_STEP_KIND, struct.pack("<cqcq", b"i", p.step, b"i", p.stage)]
     for values in (p.y, p.ydot, p.tip_z, p.u_applied):
-        n = len(values)
-        out.append(struct.pack("<cI" + "cd" * n, b"l", n, *(x for v in values for x in (b"f", _f(float(v))))))
+        out.append(_float_list_canonical(values))
     for field in _law_fields(p.laws, p.law_index):
         out.append(struct.pack("<cI", b"y", len(field)) + field)
     return b"".join(out)

@@ -6,6 +6,7 @@ read what rclpy serializes (with any frame_id a foreign publisher may set).
 """
 
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -200,6 +201,10 @@ CASES = [
     (wire.PlantStep(0, 9, 3, (0.1, 0.2, 0.3), (1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (0.0, -1.0, math.nan),
                     ("λ-law", "timeout:zero"), (1, 0, 0), MAC), "plant_step", _plant_step_fields),
     (wire.PlantStep(0, 0, 0, (), (), (), (), (), (), MAC), "plant_step", _plant_step_fields),
+    # The plant's own arrays (numpy), a NaN with a payload, infinities.
+    (wire.PlantStep(0, 9, 3, np.array([0.1, -0.0, 1e300]), (1.0, 2.5, np.float64(3.0)),
+                    (struct.unpack("<d", bytes.fromhex("010000000000f87f"))[0], math.inf, -math.inf),
+                    np.zeros(3), ("pd_consensus",), (0, 0, 0), MAC), "plant_step", _plant_step_fields),
 ]  # fmt: skip
 
 
