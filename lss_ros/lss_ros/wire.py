@@ -310,7 +310,7 @@ def well_formed_step(p: PlantStep) -> bool:
     ``law_index`` too), and each law index points into ``laws``."""
     if not len(p.y) == len(p.ydot) == len(p.tip_z) == len(p.u_applied) == len(p.law_index) == p.stage:
         return False
-    return all(i < len(p.laws) for i in p.law_index)
+    return not p.law_index or max(p.law_index) < len(p.laws)  # indices are uint16: none is negative
 
 
 # -- ControlCommandBatch ------------------------------------------------------------------------------
