@@ -383,6 +383,9 @@ TARGET_STEPS_PER_S_N100_HOSTS2 = 100.0
 TARGET_RECORDING_SLOWDOWN = 0.15
 #: Rounds of the N = 18 rows (no bag, default bag, each deployment), interleaved so that each pair sees
 #: the same load of the machine; the targets take medians over them (the rate moves 20 % between runs).
+#: In each round the run without a bag is made before and again after the runs with one, and each bag is
+#: compared with the mean of the two: a drift of the machine's speed over the round cancels (seen here:
+#: the same deployment's no-bag rate went from 237 to 157 steps/s between two runs a minute apart).
 DISTRIBUTED_ROUNDS = 3
 PAIRED_SIZE = 18
 
@@ -467,7 +470,8 @@ def distributed_rows(
 
     At the sizes of ``stream_sizes`` also with a bag that holds the loop's streams
     (``--record-streams``). At N = :data:`PAIRED_SIZE` the whole set of runs is made ``rounds``
-    times, one round after the other (row ``round``: 0, 1, ...). Each row: the plant's steps/s after
+    times, one round after the other (row ``round``: 0, 1, ...), and in each round the run without a bag
+    once before and once after the runs with one. Each row: the plant's steps/s after
     start-up, the start-up time from ``lss run`` to step 0 and the wall time (all from the run's
     summary.json); with a bag, the messages it lacks; ``cpu``: the CPU each kind of process spent per
     step from step 0 to the last (:mod:`lss_cli.process_cpu`).
@@ -479,6 +483,7 @@ def distributed_rows(
         for r in range(rounds if n == PAIRED_SIZE else 1):
             for deploy in deploys:
                 bags = ((False, False), (True, False)) + (((True, True),) if n in stream_sizes else ())
+                bags += ((False, False),) if n == PAIRED_SIZE else ()  # no bag again, after the bags
                 runs += [(n, r, deploy, record, streams) for record, streams in bags]
     for n, round_, deploy, record, streams in runs:
         with tempfile.TemporaryDirectory(prefix="lss_bench_") as tmp:
@@ -522,13 +527,17 @@ def distributed_groups(rows) -> dict[tuple, list[dict]]:
 
 
 def recording_slowdowns(plain, recorded) -> list[float]:
-    """Per round with both runs measured: 1 - steps/s with the bag / steps/s without it."""
-    without = {r.get("round", 0): r.get("steps_per_s") for r in plain}
+    """Per round with both kinds of run measured: 1 - steps/s with the bag / the mean steps/s of the
+    round's runs without it (made before and after the bag, so that a drift over the round cancels)."""
+    without: dict[int, list[float]] = {}
+    for r in plain:
+        if r.get("steps_per_s"):
+            without.setdefault(r.get("round", 0), []).append(r["steps_per_s"])
     out = []
     for r in recorded:
         base, rate = without.get(r.get("round", 0)), r.get("steps_per_s")
         if base and rate:
-            out.append(1.0 - rate / base)
+            out.append(1.0 - rate / statistics.fmean(base))
     return out
 
 
@@ -694,7 +703,8 @@ def table_text(res: dict) -> str:
         lines.append(line)
     if res["distributed"]:
         lines.append(
-            f"  rd: the round (N = 18 runs three rounds, one after the other). "
+            f"  rd: the round (N = 18 runs three rounds, one after the other, each with its no-bag run before "
+            f"and after the bags; a round's slowdown compares its bag with the mean of the two). "
             f"bag: yes is lss run's default bag (/lss/plant/step, /clock, state, diagnostics, the live view), "
             f"+streams adds the loop's streams (--record-streams). "
             f"steps/s: the plant's median after its first 10 % of steps (its log); mean: the same span's mean. "

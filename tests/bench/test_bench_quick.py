@@ -1,6 +1,7 @@
 """``lss bench --quick`` runs end to end and writes valid JSON (not timed: the figures are not checked)."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -78,14 +79,41 @@ def test_the_n18_targets_take_the_median_over_rounds_and_pair_each_bag_with_its_
         r = {"n": 18, "deploy": "hosts:2", "record": record, "round": rnd, "steps_per_s": rate, "startup_s": 2.0}
         return {**r, "bag_lost_messages": lost} if record else r
 
-    # A slow second round: 800 -> 400 without a bag, 720 -> 380 with it (10 % and 5 % slower in their round).
-    plain = [row(False, 0, 800.0), row(False, 1, 400.0), row(False, 2, 700.0)]
-    recorded = [row(True, 0, 720.0), row(True, 1, 380.0), row(True, 2, 560.0, lost=2)]
+    # Each round's no-bag run is made before and after its bag. The first round's machine slows down
+    # (800, then 600: the bag's 630 is 10 % below their mean, 21 % below the first alone); the second
+    # round is slow throughout (400 -> 380, 5 %).
+    plain = [row(False, 0, 800.0), row(False, 0, 600.0), row(False, 1, 400.0), row(False, 1, 400.0)]
+    plain += [row(False, 2, 700.0), row(False, 2, 700.0)]
+    recorded = [row(True, 0, 630.0), row(True, 1, 380.0), row(True, 2, 560.0, lost=2)]
     slow = recording_slowdowns(plain, recorded)
     assert [round(v, 6) for v in slow] == [0.1, 0.05, 0.2]
     res = {"per_step": [], "mdma_scaling": [], "append": [], "distributed": plain + recorded}
     got = {t["target"]: t for t in check_targets(res)}
-    assert got["N=18 hosts:2 steps/s"]["value"] == 700.0 and got["N=18 hosts:2 steps/s"]["holds"]
+    assert got["N=18 hosts:2 steps/s"]["value"] == 650.0 and got["N=18 hosts:2 steps/s"]["holds"]
     assert round(got["N=18 hosts:2 slowdown with a bag"]["value"], 6) == 0.1  # the median of the pairs
     # (a median of all rates, 700 against 560, would say 20 %)
     assert got["N=18 hosts:2 bag lost messages"]["value"] == 2 and not got["N=18 hosts:2 bag lost messages"]["holds"]
+
+
+def test_each_n18_round_runs_without_a_bag_before_and_after_the_bags(monkeypatch):
+    from lss_cli import bench
+
+    made = []
+
+    def fake_run(cmd, log, row):
+        out = Path(cmd[cmd.index("--out") + 1])
+        out.mkdir(parents=True)
+        kind = "streams" if "--record-streams" in cmd else ("no" if "--no-record" in cmd else "bag")
+        made.append((row["n"], row["round"], cmd[cmd.index("--deploy") + 1], kind))
+        (out / "summary.json").write_text(json.dumps({"steps_per_s": 100.0, "startup_s": 1.0}))
+        row["_sampler"] = None
+        return 0, "clean run"
+
+    monkeypatch.setattr(bench, "_run_sampled", fake_run)
+    rows = bench.distributed_rows(sizes=(6, 18), deploys=("composed",), stream_sizes=(18,), rounds=2)
+    assert made == [
+        (6, 0, "composed", "no"), (6, 0, "composed", "bag"),
+        (18, 0, "composed", "no"), (18, 0, "composed", "bag"), (18, 0, "composed", "streams"), (18, 0, "composed", "no"),
+        (18, 1, "composed", "no"), (18, 1, "composed", "bag"), (18, 1, "composed", "streams"), (18, 1, "composed", "no"),
+    ]  # fmt: skip
+    assert [r["steps_per_s"] for r in rows] == [100.0] * len(made)
