@@ -388,6 +388,9 @@ TARGET_RECORDING_SLOWDOWN = 0.15
 #: the same deployment's no-bag rate went from 237 to 157 steps/s between two runs a minute apart).
 DISTRIBUTED_ROUNDS = 3
 PAIRED_SIZE = 18
+#: Simulated s of each deployment's runs: several wall seconds of stepping after start-up in each (at
+#: t_end = 10 s a composed run at N = 18 steps for about 1 s, in which the recorder's start still shows).
+DISTRIBUTED_T_END = {"process": 10.0, "hosts:2": 20.0, "composed": 40.0}
 
 
 def _bench_plan(path: Path, n: int, t_end: float) -> None:
@@ -462,7 +465,7 @@ def distributed_rows(
     sizes=DISTRIBUTED_SIZES,
     deploys=DISTRIBUTED_DEPLOYS,
     database: str | None = None,
-    t_end: float = 10.0,
+    t_end: dict | None = None,
     stream_sizes=DISTRIBUTED_STREAM_SIZES,
     rounds: int = DISTRIBUTED_ROUNDS,
 ) -> list[dict]:
@@ -474,7 +477,8 @@ def distributed_rows(
     once before and once after the runs with one. Each row: the plant's steps/s after
     start-up, the start-up time from ``lss run`` to step 0 and the wall time (all from the run's
     summary.json); with a bag, the messages it lacks; ``cpu``: the CPU each kind of process spent per
-    step from step 0 to the last (:mod:`lss_cli.process_cpu`).
+    step from step 0 to the last (:mod:`lss_cli.process_cpu`). ``t_end``: simulated s per deployment
+    (default :data:`DISTRIBUTED_T_END`).
     """
     rows = []
     lss = [str(Path(sys.executable).with_name("lss"))]
@@ -488,14 +492,15 @@ def distributed_rows(
     for n, round_, deploy, record, streams in runs:
         with tempfile.TemporaryDirectory(prefix="lss_bench_") as tmp:
             plan = Path(tmp) / f"bench{n}.yaml"
-            _bench_plan(plan, n, t_end)
+            simulated = (t_end or DISTRIBUTED_T_END).get(deploy, 10.0)
+            _bench_plan(plan, n, simulated)
             out = Path(tmp) / "run"
             cmd = [*lss, "run", "--plan", str(plan), "--out", str(out), "--no-plots", "--deploy", deploy]
             cmd += [] if record else ["--no-record"]
             cmd += ["--record-streams"] if streams else []
             if database:
                 cmd += ["--database", database]
-            row = {"n": n, "deploy": deploy, "record": record, "streams": streams, "round": round_}
+            row = {"n": n, "deploy": deploy, "record": record, "streams": streams, "round": round_, "t_end": simulated}
             row.update(steps_per_s=None, startup_s=None)
             t0 = time.perf_counter()
             code, tail = _run_sampled(cmd, Path(tmp) / "lss_run.log", row)
@@ -665,7 +670,8 @@ def table_text(res: dict) -> str:
                 f"{_f(r.get('tdma_rebuild_ms'), '{:.1f}'):>13} {_f(r.get('tdma_over_mdma'), '{:.0f}x'):>10}"
             )
         lines.append("")
-    lines.append("distributed lockstep (lss run, closed loop from t = 0, 10 s simulated)")
+    t_ends = ", ".join(f"{d} {t:g} s" for d, t in DISTRIBUTED_T_END.items())
+    lines.append(f"distributed lockstep (lss run, closed loop from t = 0, simulated: {t_ends})")
     if not res["distributed"]:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")
     else:

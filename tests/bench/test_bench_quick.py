@@ -105,6 +105,8 @@ def test_each_n18_round_runs_without_a_bag_before_and_after_the_bags(monkeypatch
         out.mkdir(parents=True)
         kind = "streams" if "--record-streams" in cmd else ("no" if "--no-record" in cmd else "bag")
         made.append((row["n"], row["round"], cmd[cmd.index("--deploy") + 1], kind))
+        plan = Path(cmd[cmd.index("--plan") + 1]).read_text()
+        assert f"t_end: {bench.DISTRIBUTED_T_END['composed']}" in plan and row["t_end"] == 40.0
         (out / "summary.json").write_text(json.dumps({"steps_per_s": 100.0, "startup_s": 1.0}))
         row["_sampler"] = None
         return 0, "clean run"
