@@ -670,7 +670,8 @@ def table_text(res: dict) -> str:
                 f"{_f(r.get('tdma_rebuild_ms'), '{:.1f}'):>13} {_f(r.get('tdma_over_mdma'), '{:.0f}x'):>10}"
             )
         lines.append("")
-    t_ends = ", ".join(f"{d} {t:g} s" for d, t in DISTRIBUTED_T_END.items())
+    simulated = {r["deploy"]: r["t_end"] for r in res["distributed"] if "t_end" in r} or DISTRIBUTED_T_END
+    t_ends = ", ".join(f"{d} {t:g} s" for d, t in simulated.items())
     lines.append(f"distributed lockstep (lss run, closed loop from t = 0, simulated: {t_ends})")
     if not res["distributed"]:
         lines.append(f"  skipped ({res.get('distributed_note', '--quick')})")

@@ -119,3 +119,14 @@ def test_each_n18_round_runs_without_a_bag_before_and_after_the_bags(monkeypatch
         (18, 1, "composed", "no"), (18, 1, "composed", "bag"), (18, 1, "composed", "streams"), (18, 1, "composed", "no"),
     ]  # fmt: skip
     assert [r["steps_per_s"] for r in rows] == [100.0] * len(made)
+
+
+def test_the_distributed_table_names_the_simulated_time_its_rows_ran():
+    from lss_cli import bench
+
+    rows = [{"n": 18, "deploy": "composed", "record": False, "round": 0, "t_end": 5.0, "steps_per_s": 900.0,
+             "wall_s": 3.0}]  # fmt: skip
+    res = {"quick": False, "machine": "test", "per_step": [], "mdma_scaling": [], "append": [], "distributed": rows}
+    res["targets"] = bench.check_targets(res)
+    text = bench.table_text(res)
+    assert "simulated: composed 5 s)" in text
