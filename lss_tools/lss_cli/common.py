@@ -1,24 +1,208 @@
-"""Helpers shared by the lss subcommands: database access, ranges, progress."""
+"""Helpers shared by the lss subcommands: the options every verb spells the same way, database
+access, ranges, progress.
+
+The one command-line grammar: a verb that takes a plan takes ``--plan NAME|FILE`` (a built-in
+plan or a plan YAML file, :func:`resolve_plan`); a verb that writes takes ``--out PATH`` with a
+default it documents (:func:`out_parent`, :func:`default_out`); a verb that joins a ROS graph
+takes ``--domain`` (:data:`DOMAIN_HELP`, :func:`domain_id`) and, where it discovers other
+machines, ``--discovery``/``--peer`` (:func:`graph_parent`); a verb that reads substructures takes
+``--database`` (:func:`database_parent`). Each comes from one parent parser, given to
+``add_parser(..., parents=[...])``. Old spellings keep working for a release and say so in one
+line on stderr (:class:`DeprecatedAlias`, :func:`plan_text`).
+"""
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from lss_core.errors import InputError
 
+# ----------------------------------------------------------------------------- the shared options
 
-def add_database_option(parser) -> None:
+#: ``--plan``'s metavar in every verb.
+PLAN_METAVAR = "NAME|FILE"
+#: Valid ROS domain ids with Fast DDS on Linux: the ports 7400 + 250 d + ... must fit in 16 bits.
+MAX_DOMAIN_ID = 232
+#: ``--domain``'s help, the same words in every verb (tests/cli/test_grammar.py compares them).
+DOMAIN_HELP = f"ROS domain of the run (ROS_DOMAIN_ID), 0-{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else 0)"
+#: ``--database``'s help in every verb.
+DATABASE_HELP = (
+    "substructure database (SQLite; default $LSS_DATABASE, else "
+    "${XDG_DATA_HOME:-~/.local/share}/lss/substructures.sqlite, created from the seed on first use)"
+)
+#: The stem of every default output path: runs/PLAN-YYYYmmdd-HHMMSS (as ``lss run``'s directory).
+DEFAULT_OUT_STEM = "runs/PLAN-YYYYmmdd-HHMMSS"
+
+
+def builtin_plan_names() -> list[str]:
+    """The built-in plans' names (the files of msgs_config/config/plans), sorted."""
+    from lss_core.config_paths import plans_dir
+
+    return sorted(p.stem for p in plans_dir().glob("*.yaml"))
+
+
+def plan_parent(default: str | None = None, note: str = "") -> argparse.ArgumentParser:
+    """A parent parser with ``--plan NAME|FILE`` (``args.plan``; ``default`` when not given; ``note``
+    ends the help, e.g. what the verb does without a plan)."""
+    parser = argparse.ArgumentParser(add_help=False)
+    names = ", ".join(builtin_plan_names())
     parser.add_argument(
-        "--database",
-        metavar="PATH",
-        default=None,
-        help="substructure database (SQLite); default $LSS_DATABASE or ~/.local/share/lss/substructures.sqlite, "
-        "created from msgs_config/config/substructures.yaml on first use",
+        "--plan",
+        metavar=PLAN_METAVAR,
+        default=default,
+        help=f"the assembly plan: a built-in name ({names}) or a plan YAML file (format: docs/formats.md)"
+        + (f"; default {default}" if default is not None else "")
+        + (f"; {note}" if note else ""),
     )
+    return parser
+
+
+def resolve_plan(text, sequences=None, option: str = "--plan"):
+    """The plan ``--plan TEXT`` names (:class:`lss_core.plan.Plan`), the one resolver of every verb.
+
+    A bare name (no directory, no suffix) is a built-in plan, anything else a file. An unknown
+    name or a missing file is an InputError naming ``option`` and ``text`` and listing the
+    built-in names; an error inside the file names the file, as :func:`lss_core.plan.load_plan`.
+    ``sequences``: name -> list of type names (the database's), for a plan's ``sequence:``.
+    """
+    from lss_core.plan import load_plan, parse_plan
+    from lss_core.yaml_io import read_yaml
+
+    text = str(text)
+    path = Path(text)
+    names = builtin_plan_names()
+    if not path.suffix and path.name == text:
+        if text not in names:
+            raise InputError(option, "plan", text, f"no such built-in plan (built-in: {', '.join(names)}; or a file)")
+        return load_plan(text, sequences=sequences)
+    if not path.is_file():
+        what = "is a directory, not a plan file" if path.is_dir() else "no such file"
+        raise InputError(option, "plan", text, f"{what} (or a built-in plan: {', '.join(names)})")
+    return parse_plan(read_yaml(path), str(path), sequences)
+
+
+def plan_text(args, command: str, legacy: str = "case") -> str | None:
+    """``args.plan``, or the deprecated positional ``legacy`` (``lss simulate CASE``) with one line on stderr.
+
+    Both given: an InputError naming the two.
+    """
+    old = getattr(args, legacy, None)
+    if old is None:
+        return args.plan
+    if args.plan is not None:
+        raise InputError("command line", "--plan", args.plan, f"and a positional plan {old!r}: give --plan only")
+    warn_deprecated(f"lss {command} {legacy.upper()} is deprecated: use lss {command} --plan {old}")
+    return old
+
+
+def warn_deprecated(text: str) -> None:
+    """One line on stderr about an old spelling that still works (for one more release)."""
+    print(text, file=sys.stderr, flush=True)
+
+
+class DeprecatedAlias(argparse.Action):
+    """An old spelling of an option (``-o`` for ``--out``): stores into the new option's ``dest`` and
+    says once per spelling, on stderr, what to write instead (``-o is deprecated: use --out``)."""
+
+    def __init__(self, option_strings, dest, replacement: str, **kwargs) -> None:
+        kwargs.setdefault("help", argparse.SUPPRESS)
+        kwargs.setdefault("default", argparse.SUPPRESS)  # the new option's default stands
+        super().__init__(option_strings, dest, **kwargs)
+        self.replacement = replacement
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        said = getattr(namespace, "_deprecated_said", set())
+        if option_string not in said:
+            warn_deprecated(f"{option_string} is deprecated: use {self.replacement}")
+            said.add(option_string)
+            namespace._deprecated_said = said
+        setattr(namespace, self.dest, values)
+
+
+def out_parent(
+    what: str, default: str, metavar: str = "PATH", more: str = "", deprecated=()
+) -> argparse.ArgumentParser:
+    """A parent parser with ``--out PATH`` (``args.out``, None when not given: the verb then takes
+    ``default``, which the help shows after ``what``, then ``more``) and its old spellings
+    ``deprecated`` (e.g. ``("-o", "--output")``)."""
+    parser = argparse.ArgumentParser(add_help=False)
+    help_text = f"{what} (default {default})" + (f"; {more}" if more else "")
+    parser.add_argument("--out", metavar=metavar, default=None, help=help_text)
+    if deprecated:
+        parser.add_argument(*deprecated, dest="out", metavar=metavar, action=DeprecatedAlias, replacement="--out")
+    return parser
+
+
+def default_out(name, suffix: str = "", base="runs", now: float | None = None) -> Path:
+    """The default output of a verb: ``runs/NAME-YYYYmmdd-HHMMSS`` + ``suffix`` (:data:`DEFAULT_OUT_STEM`).
+
+    ``name`` goes through :func:`safe_name`; ``now`` is the time (s since the epoch, default now).
+    A path that exists already gets ``-2``, ``-3``, ... before ``suffix``: a default never
+    overwrites an earlier output.
+    """
+    stem = Path(base) / f"{safe_name(name)}-{time.strftime('%Y%m%d-%H%M%S', time.localtime(now))}"
+    path, k = Path(f"{stem}{suffix}"), 1
+    while path.exists():
+        k += 1
+        path = Path(f"{stem}-{k}{suffix}")
+    return path
+
+
+def domain_parent() -> argparse.ArgumentParser:
+    """A parent parser with ``--domain N`` (``args.domain``, None when not given; :func:`domain_id`)."""
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--domain", type=int, default=None, metavar="N", help=DOMAIN_HELP)
+    return parser
+
+
+def graph_parent() -> argparse.ArgumentParser:
+    """A parent parser for a verb that joins a run's ROS graph: ``--domain``, ``--discovery``, ``--peer``."""
+    from lss_cli.discovery import add_discovery_options
+
+    parser = domain_parent()
+    add_discovery_options(parser)
+    return parser
+
+
+def domain_id(args) -> int:
+    """The run's ROS domain: ``--domain``, else ``$ROS_DOMAIN_ID``, else 0; InputError outside 0-232."""
+    if getattr(args, "domain", None) is not None:
+        source, value = "--domain", args.domain
+    else:
+        text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+        if not text:
+            return 0
+        source = "$ROS_DOMAIN_ID"
+        try:
+            value = int(text)
+        except ValueError:
+            raise InputError(source, "domain", text, f"must be an integer 0-{MAX_DOMAIN_ID}") from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise InputError(
+            source,
+            "domain",
+            value,
+            f"must be 0-{MAX_DOMAIN_ID} (Fast DDS on Linux: the ports 7400 + 250 * domain + ... must fit in 65535)",
+        )
+    return value
+
+
+def database_parent() -> argparse.ArgumentParser:
+    """A parent parser with ``--database PATH`` (``args.database``; :func:`open_db`)."""
+    parser = argparse.ArgumentParser(add_help=False)
+    add_database_option(parser)
+    return parser
+
+
+def add_database_option(parser, default=None) -> None:
+    """``--database PATH`` on ``parser`` (``default=argparse.SUPPRESS`` on a subcommand that repeats its parent's)."""
+    parser.add_argument("--database", metavar="PATH", default=default, help=DATABASE_HELP)
 
 
 def open_db(args):
@@ -86,8 +270,6 @@ def check_writable_file(path, option: str = "--out") -> None:
     Creates the parent directories, then creates and removes a temporary file next to
     ``path``; an existing ``path`` must be a writable file.
     """
-    from pathlib import Path
-
     path = Path(path)
     field = option.lstrip("-")
     if path.is_dir():
@@ -147,8 +329,6 @@ def with_cli_swaps(plan, swaps):
 
 def write_plan_with_swaps(plan, path):
     """Write ``plan``'s source file again with its swaps (all of them) to ``path``; returns path."""
-    from pathlib import Path
-
     import yaml
 
     from lss_core.yaml_io import read_yaml

@@ -1,4 +1,6 @@
-"""``--discovery`` and ``--peer`` of ``lss run`` and ``lss host``: how far DDS discovery reaches.
+"""``--discovery`` and ``--peer``: how far DDS discovery reaches, for every verb that joins a run's
+graph (``lss run``, ``lss host``, ``lss control``, ``lss controller``; with ``--domain`` in
+:func:`lss_cli.common.graph_parent`).
 
 They set ROS 2 Jazzy's own variables for every process the command starts:
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (``localhost``, the default: this machine

@@ -35,6 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lss",
         description="Modular dynamic modelling (MDMA) of on-orbit assembly of large space structures.",
+        epilog="Every verb spells its shared options the same way (lss_cli.common): --plan NAME|FILE (a built-in "
+        "plan or a plan YAML file), --out PATH (each verb's default in its --help), --domain N (the run's "
+        "ROS_DOMAIN_ID: --domain, else $ROS_DOMAIN_ID, else 0), --database PATH.",
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     subparsers.required = True
