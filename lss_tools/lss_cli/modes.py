@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from lss_cli.common import STAGES_SYNTAX, add_database_option, open_db, parse_stages
+from lss_cli.common import STAGES_SYNTAX, database_parent, open_db, parse_stages, plan_parent, resolve_plan
 from lss_core import defaults
 
 DEFAULT_STAGES = "1-18"
@@ -27,6 +27,12 @@ def register(subparsers) -> None:
         help="lowest natural frequencies of each stage",
         description="Lowest natural frequencies (Hz) of the structure after each stage. Stage N is the first N "
         "substructures of the assembly sequence, root of the first fixed.",
+        parents=[
+            plan_parent(
+                note="take the substructures from the plan: stage N is its first N stages (not with --sequence)"
+            ),
+            database_parent(),
+        ],
     )
     p.add_argument(
         "--stages",
@@ -50,15 +56,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--sequence", default=None, help="assembly sequence from the database (default v18: 18 x truss_bay13)"
     )
-    p.add_argument(
-        "--plan",
-        default=None,
-        metavar="PLAN",
-        help="take the substructures from a plan instead (a built-in name such as solar_wing6 or leissa_cfff, "
-        "or a plan file): stage N is the plan's first N stages",
-    )
     p.add_argument("--json", action="store_true", help='print {"stages": [{"stage": N, "frequencies_hz": [...]}, ...]}')
-    add_database_option(p)
     p.set_defaults(func=run)
 
 
@@ -72,10 +70,10 @@ def run(args) -> int:
     if args.plan is not None and args.sequence is not None:
         raise InputError("command line", "--plan/--sequence", args.plan, "give at most one of --plan and --sequence")
     db = open_db(args)
+    plan = None
     if args.plan is not None:
-        from lss_core.plan import load_plan
-
-        types = [stage.type_name for stage in load_plan(args.plan, sequences=db.sequence).stages]
+        plan = resolve_plan(args.plan, sequences=db.sequence)
+        types = [stage.type_name for stage in plan.stages]
         what = f"plan {args.plan!r}"
     else:
         types = db.sequence(args.sequence or DEFAULT_SEQUENCE)
@@ -99,8 +97,8 @@ def run(args) -> int:
     if args.json:
         print(json.dumps({"method": args.method, "mass": args.mass, "stages": result}))
         return 0
-    if args.plan is not None:
-        print(f"plan {args.plan}: {len(types)} stages ({', '.join(types)})")
+    if plan is not None:  # the plan's name: --plan NAME and --plan FILE print the same
+        print(f"plan {plan.name}: {len(types)} stages ({', '.join(types)})")
     print(f"natural frequencies (Hz), {args.method.upper()}, {args.mass} mass")
     print("stage  " + "  ".join(f"f{i + 1:<10d}" for i in range(args.count)))
     for row in result:

@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
 
 from lss_cli.common import (
+    DEFAULT_OUT_STEM,
     ProgressBar,
-    add_database_option,
     check_plan_types,
     check_writable_file,
+    database_parent,
+    default_out,
     open_db,
+    out_parent,
+    plan_parent,
+    plan_text,
+    resolve_plan,
     with_cli_swaps,
 )
 from lss_cli.modes import check_joints
@@ -24,6 +31,8 @@ MATRICES_PER_SUBSTRUCTURE = 1
 #: Arrays of (steps+1) x N float64 in the result (tip_z, y, ydot, u) and of (steps+1,) (t, two residuals).
 RESULT_COLUMN_ARRAYS = 4
 RESULT_VECTOR_ARRAYS = 3
+#: Where ``lss simulate`` writes without --out (:func:`lss_cli.common.default_out`), as ``lss run``'s directory.
+DEFAULT_OUT = DEFAULT_OUT_STEM + ".npz"
 
 
 def register(subparsers) -> None:
@@ -32,9 +41,20 @@ def register(subparsers) -> None:
         help="offline run of a reference case or an assembly plan",
         description="Integrate a case of docs/model.md section 7 (v6, v18 open loop; c5, c10 closed loop with the consensus "
         "PD of Eq. 23-25) or a user plan, and write the sampled outputs to an .npz file.",
+        parents=[
+            plan_parent(note="required"),
+            out_parent(
+                "output file",
+                DEFAULT_OUT,
+                metavar="FILE.npz",
+                more=".npz is appended unless it ends in .npz (the path written is printed). Arrays: t (steps+1), "
+                "tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)",
+            ),
+            database_parent(),
+        ],
     )
-    p.add_argument("case", nargs="?", help="built-in plan: v6, v18, c5, c10 (or any name in msgs_config/config/plans)")
-    p.add_argument("--plan", metavar="FILE.yaml", help="a plan file instead of a built-in case (format: README.md)")
+    # The old spelling `lss simulate CASE` (before --plan was every verb's): kept for a release, with a note.
+    p.add_argument("case", nargs="?", help=argparse.SUPPRESS)
     p.add_argument(
         "--method",
         choices=defaults.METHODS,
@@ -56,13 +76,6 @@ def register(subparsers) -> None:
         help=f"element mass matrix (default: the plan's, {defaults.MASS})",
     )
     p.add_argument(
-        "--out",
-        metavar="FILE.npz",
-        required=True,
-        help="output file; .npz is appended unless it ends in .npz (the path written is printed). "
-        "Arrays: t (steps+1), tip_z, y, ydot, u (steps+1 x N; m, m/s, N), constraint_residual (steps+1, m)",
-    )
-    p.add_argument(
         "--swap",
         action="append",
         default=[],
@@ -70,19 +83,18 @@ def register(subparsers) -> None:
         help="switch substructure SUB's control law to LAW (with parameters k=v) at the first step with t >= T s; "
         "repeatable; added to the plan's swaps",
     )
-    add_database_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from lss_core.errors import InputError
     from lss_core.offline import simulate_plan
-    from lss_core.plan import load_plan
 
-    if (args.case is None) == (args.plan is None):
-        raise InputError("command line", "CASE/--plan", args.case or args.plan, "give exactly one of CASE and --plan")
+    text = plan_text(args, "simulate")
+    if text is None:
+        raise InputError("--plan", "plan", None, "is required: a built-in plan name or a plan YAML file")
     db = open_db(args)
-    plan = load_plan(args.plan or args.case, sequences=db.sequence)
+    plan = resolve_plan(text, sequences=db.sequence)
     plan = plan.with_overrides(h=args.h, rho_inf=args.rho_inf, t_end=args.t_end, mass=args.mass)
     plan = with_cli_swaps(plan, args.swap)
     cache = {}
@@ -94,7 +106,7 @@ def run(args) -> int:
 
     check_plan_types(plan, db)
     check_joints([stage.type_name for stage in plan.stages], db, plan.source or plan.name)
-    out = output_path(args.out)
+    out = output_path(args.out if args.out is not None else default_out(plan.name, ".npz"))
     check_memory(plan, models)
     check_writable_file(out)
     t0 = time.perf_counter()

@@ -46,7 +46,7 @@ def test_a_plan_that_does_not_fit_in_memory_is_refused_with_the_estimate(
     tmp_path, database, capsys, no_simulation, argv
 ):
     out = tmp_path / "sub" / "v6.npz"
-    err = _refused(capsys, "v6", *argv, "--out", str(out), "--database", database)
+    err = _refused(capsys, "--plan", "v6", *argv, "--out", str(out), "--database", database)
     assert "iB of memory" in err and "is available" in err and "steps x 6 substructures" in err
     assert not out.parent.exists()  # refused before anything was made
 
@@ -66,25 +66,25 @@ def test_spine1000_fits_the_estimate():
 
 def test_estimate_against_the_available_memory(tmp_path, database, capsys, monkeypatch, no_simulation):
     monkeypatch.setattr(lss_simulate, "available_memory", lambda: 1000)
-    err = _refused(capsys, "v6", "--t-end", "1", "--out", str(tmp_path / "a.npz"), "--database", database)
+    err = _refused(capsys, "--plan", "v6", "--t-end", "1", "--out", str(tmp_path / "a.npz"), "--database", database)
     assert "but 1000 B is available" in err
 
 
 def test_read_only_output_is_refused_before_simulating(capsys, database, no_simulation):
-    err = _refused(capsys, "v6", "--t-end", "1", "--out", "/proc/lss_no_such/out.npz", "--database", database)
+    err = _refused(capsys, "--plan", "v6", "--t-end", "1", "--out", "/proc/lss_no_such/out.npz", "--database", database)
     assert "--out" in err and "cannot be written" in err
 
 
 def test_output_that_is_a_directory_is_refused(tmp_path, capsys, database, no_simulation):
     (tmp_path / "d.npz").mkdir()
-    err = _refused(capsys, "v6", "--t-end", "1", "--out", str(tmp_path / "d.npz"), "--database", database)
+    err = _refused(capsys, "--plan", "v6", "--t-end", "1", "--out", str(tmp_path / "d.npz"), "--database", database)
     assert "is a directory" in err
 
 
 def test_the_path_printed_is_the_path_written(tmp_path, capsys, database):
     out = tmp_path / "existing.txt"
     out.write_text("kept")
-    assert main(["simulate", "v6", "--t-end", "0.05", "--out", str(out), "--database", database]) == 0
+    assert main(["simulate", "--plan", "v6", "--t-end", "0.05", "--out", str(out), "--database", database]) == 0
     printed = capsys.readouterr().out.strip().rsplit("-> ", 1)[1]
     assert printed == str(tmp_path / "existing.txt.npz")
     assert (tmp_path / "existing.txt.npz").is_file()
@@ -114,6 +114,6 @@ def test_a_write_error_at_the_end_is_one_line_and_leaves_no_partial_file(tmp_pat
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(SimulationResult, "save", full_disk)
-    err = _refused(capsys, "v6", "--t-end", "0.05", "--out", str(tmp_path / "r.npz"), "--database", database)
+    err = _refused(capsys, "--plan", "v6", "--t-end", "0.05", "--out", str(tmp_path / "r.npz"), "--database", database)
     assert "No space left on device" in err
     assert list(tmp_path.iterdir()) == []
