@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lss_cli.common import STAGES_SYNTAX, add_database_option, open_db, parse_stages
+from lss_cli.common import STAGES_SYNTAX, database_parent, open_db, out_parent, parse_stages
 
 #: (file name, paper figure) in the order they are made.
 FIGURES = (
@@ -20,6 +20,8 @@ FIGURES = (
 DEFAULT_STAGES_NPZ = 18
 DEFAULT_SEQUENCE = "v18"
 SPARSITY_MAX_STAGE = 3  # stages 1..3 (3 blocks of 168 DOF) are shown in full
+#: Where the PNGs go without --out (:func:`default_out_dir`).
+DEFAULT_OUT = "RUN_DIR/plots for a run directory, as `lss run` writes them; NAME-plots beside FILE.npz or a bag"
 
 
 def register(subparsers) -> None:
@@ -30,11 +32,14 @@ def register(subparsers) -> None:
         "MDMA-TDMA error (Fig. 7-8, with --compare), controlled response and control force (Fig. 10-11), sparsity "
         "of M, K, Phi (Fig. 1, 4) and the assembly timeline. Figures the data cannot support are skipped and "
         "listed on stdout.",
+        parents=[
+            out_parent("directory for the PNGs, created if missing", DEFAULT_OUT, metavar="DIR"),
+            database_parent(),
+        ],
     )
     p.add_argument(
         "source", metavar="SOURCE", help="FILE.npz written by `lss simulate`, or RUN_DIR written by `lss run`"
     )
-    p.add_argument("--out", metavar="DIR", required=True, help="directory for the PNGs (created if missing)")
     p.add_argument(
         "--compare",
         metavar="FILE",
@@ -55,8 +60,20 @@ def register(subparsers) -> None:
         f"{DEFAULT_SEQUENCE} for an .npz)",
     )
     p.add_argument("--dpi", type=float, default=150.0, help="resolution of the PNGs in dots per inch (default 150)")
-    add_database_option(p)
     p.set_defaults(func=run)
+
+
+def default_out_dir(source) -> Path:
+    """The directory ``lss plot SOURCE`` writes without --out (:data:`DEFAULT_OUT`).
+
+    A run directory of ``lss run`` (it has bag/ or summary.json): its plots/. An .npz file or a
+    bare bag directory: NAME-plots beside it (NAME: the file's name without .npz, or the bag's).
+    """
+    source = Path(source)
+    if source.is_dir() and ((source / "bag").is_dir() or (source / "summary.json").is_file()):
+        return source / "plots"
+    name = source.name[: -len(".npz")] if source.name.endswith(".npz") else source.name
+    return source.with_name(f"{name}-plots")
 
 
 def _models(db, types):
@@ -88,7 +105,7 @@ def run(args) -> int:
         parse_stages(args.stages)  # the syntax, before anything is loaded
     data = load_source(args.source)
     compare = load_source(args.compare) if args.compare else None
-    out = Path(args.out)
+    out = Path(args.out) if args.out is not None else default_out_dir(args.source)
     out.mkdir(parents=True, exist_ok=True)
     written, skipped = [], []
 

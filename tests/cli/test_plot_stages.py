@@ -13,7 +13,7 @@ def setup(tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("plot")
     db = str(create_database(tmp / "s.sqlite"))
-    assert main(["simulate", "v6", "--t-end", "0.05", "--out", str(tmp / "v6.npz"), "--database", db]) == 0
+    assert main(["simulate", "--plan", "v6", "--t-end", "0.05", "--out", str(tmp / "v6.npz"), "--database", db]) == 0
     return tmp, db
 
 
@@ -33,3 +33,11 @@ def test_plot_refuses_bad_stages_in_one_line(setup, capsys, stages):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--stages" in err
+
+
+def test_plot_without_out_writes_beside_the_npz(setup, capsys):
+    tmp, db = setup
+    argv = ["plot", str(tmp / "v6.npz"), "--database", db, "--stages", "1", "--dpi", "40"]
+    assert main(argv) == 0, capsys.readouterr().err
+    assert f"figure(s) in {tmp / 'v6-plots'}" in capsys.readouterr().out
+    assert (tmp / "v6-plots" / "first_frequency_per_stage.png").is_file()
