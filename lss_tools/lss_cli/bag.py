@@ -2,7 +2,8 @@
 
 ::
 
-    lss bag record [-a | TOPIC ...] -o DIR [--split-size BYTES] [--split-duration S] [--compression zstd|none]
+    lss bag record [-a | TOPIC ...] [--out DIR] [--domain N] [--split-size BYTES] [--split-duration S]
+                   [--compression zstd|none]
     lss bag info DIR [--json]
     lss bag reindex DIR
 
@@ -33,6 +34,7 @@ from pathlib import Path
 # `lss db` included, starts without it. reindex and mcap are imported inside the functions that use them.
 from lss_bag.metadata import INT64_MAX
 from lss_bag.storage_mcap import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE
+from lss_cli.common import default_out, domain_id, domain_parent, out_parent
 from lss_core.errors import InputError
 
 #: The recorder node's ``compression`` choices (recorder_node.COMPRESSIONS; that module imports rclpy).
@@ -42,6 +44,8 @@ _TOPIC_RE = re.compile(r"^/?[A-Za-z0-9_~{}*?]+(/[A-Za-z0-9_~{}*?]+)*/?$")
 #: ``format_bag_meta_data``: the longest label ("Topic information: ") is 19 characters.
 INDENT = 19
 PR_SET_PDEATHSIG = 1
+#: The bag ``lss bag record`` writes without --out (:func:`lss_cli.common.default_out`).
+DEFAULT_OUT = "runs/bag-YYYYmmdd-HHMMSS"
 
 
 def register(subparsers) -> None:
@@ -62,7 +66,16 @@ def register(subparsers) -> None:
         "Without -a or TOPIC the recorder's default is recorded: /lss/** /clock /diagnostics, the loop's streams "
         "(/lss/substructure_<i>/measurement and /control, /lss/controller_commands, the step acks) left out "
         "unless --streams (or named exactly). "
-        "DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set); the domain is $ROS_DOMAIN_ID.",
+        "DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set).",
+        parents=[
+            out_parent(
+                "bag directory to create, refused if it exists and is not empty",
+                DEFAULT_OUT,
+                metavar="DIR",
+                deprecated=("-o", "--output"),
+            ),
+            domain_parent(),
+        ],
     )
     rec.add_argument(
         "topics",
@@ -78,13 +91,6 @@ def register(subparsers) -> None:
         help="also record the loop's streams that /lss/** matches (/lss/plant/step holds every "
         "measurement of a step, the U applied and its law; the streams are two more messages per substructure "
         "and step)",
-    )
-    rec.add_argument(
-        "-o",
-        "--output",
-        required=True,
-        metavar="DIR",
-        help="bag directory to create (refused if it exists and is not empty)",
     )
     rec.add_argument(
         "--split-size",
@@ -147,12 +153,13 @@ def register(subparsers) -> None:
 
 def recorder_command(args) -> list[str]:
     """The recorder's command line for parsed ``lss bag record`` arguments (checked here)."""
-    output = Path(args.output).expanduser()
+    given = str(args.out) if args.out is not None else str(default_out("bag"))
+    output = Path(given).expanduser()
     if output.exists():
         if not output.is_dir():
-            raise InputError(args.output, "-o", args.output, "exists and is not a directory")
+            raise InputError(given, "--out", given, "exists and is not a directory")
         if any(output.iterdir()):
-            raise InputError(args.output, "-o", args.output, "exists and is not empty: choose a new bag directory")
+            raise InputError(given, "--out", given, "exists and is not empty: choose a new bag directory")
     if args.all and args.topics:
         raise InputError("command line", "-a/TOPIC", " ".join(args.topics), "give either -a or topics, not both")
     topics = []
@@ -210,6 +217,7 @@ def _child_setup(parent: int):
 def run_record(args) -> int:
     cmd = recorder_command(args)
     env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id(args))  # --domain, else $ROS_DOMAIN_ID (checked), else 0: ROS's own default
     if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # DDS on loopback unless asked otherwise
     forwarded = []

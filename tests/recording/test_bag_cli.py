@@ -180,10 +180,10 @@ def test_errors_name_the_path_and_exit_2(tmp_path, capsys):
         (["bag", "info", str(broken)], str(broken / "metadata.yaml")),
         (["bag", "reindex", str(missing)], str(missing)),
         (["bag", "reindex", str(empty)], str(empty)),
-        (["bag", "record", "-o", str(taken), "/x"], str(taken)),
-        (["bag", "record", "-a", "/x", "-o", str(tmp_path / "b1")], "-a"),
-        (["bag", "record", "--split-size", "10", "-o", str(tmp_path / "b2")], "--split-size"),
-        (["bag", "record", "bad topic!", "-o", str(tmp_path / "b3")], "bad topic!"),
+        (["bag", "record", "--out", str(taken), "/x"], str(taken)),
+        (["bag", "record", "-a", "/x", "--out", str(tmp_path / "b1")], "-a"),
+        (["bag", "record", "--split-size", "10", "--out", str(tmp_path / "b2")], "--split-size"),
+        (["bag", "record", "bad topic!", "--out", str(tmp_path / "b3")], "bad topic!"),
     ]
     for argv, named in cases:
         code, _out, err = run_lss(capsys, *argv)
@@ -205,7 +205,7 @@ def test_record_command_line():
                 "/a",
                 "b/c",
                 "/lss/**",
-                "-o",
+                "--out",
                 "out",
                 "--split-size",
                 "4096",
@@ -226,17 +226,19 @@ def test_record_command_line():
         "compression": "none",
     }
     params = dict(
-        a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-a", "-o", "o"]))[5:] if a != "-p"
+        a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-a", "--out", "o"]))[5:] if a != "-p"
     )
     assert params["all"] == "true" and "topics" not in params and params["compression"] == "zstd"
-    params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-o", "o"]))[5:] if a != "-p")
+    params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "--out", "o"]))[5:] if a != "-p")
     assert "topics" not in params and "all" not in params  # the recorder's default topics
     assert "record_streams" not in params  # ... without the per-substructure streams
     params = dict(
-        a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "--streams", "-o", "o"]))[5:] if a != "-p"
+        a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "--streams", "--out", "o"]))[5:] if a != "-p"
     )
     assert params["record_streams"] == "true"
-    params = dict(a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "-o", "it's"]))[5:] if a != "-p")
+    params = dict(
+        a.split(":=", 1) for a in recorder_command(parse(["bag", "record", "--out", "it's"]))[5:] if a != "-p"
+    )
     assert params["output"].endswith("it''s'")  # YAML single quotes
 
 
@@ -267,7 +269,7 @@ def test_record_via_cli_until_sigint(tmp_path):
         ignored = node.create_publisher(String, other, QoSProfile(depth=100))
         with open(log, "w") as handle:
             proc = subprocess.Popen(
-                [*LSS, "bag", "record", topic, "-o", str(bag), "--compression", "none"],
+                [*LSS, "bag", "record", topic, "--out", str(bag), "--compression", "none"],
                 env=env,
                 stdout=handle,
                 stderr=subprocess.STDOUT,
