@@ -8,9 +8,8 @@ refused by an authenticated run.
 
 from __future__ import annotations
 
-import os
-
-from lss_cli.discovery import add_discovery_options, discovery_environment
+from lss_cli.common import domain_id, graph_parent
+from lss_cli.discovery import discovery_environment
 from lss_cli.service_call import cli_node, run_key, signed_call
 from lss_core.errors import InputError
 
@@ -26,6 +25,7 @@ def register(subparsers) -> None:
         description="Call /lss/plant/control or /lss/assembly_manager/control (lss_msgs/srv/ManagerControl), "
         "signed with the run's key. A paused run keeps its lockstep: on resume it goes on from the step it "
         "paused at, equal to the offline loop. stop is final.",
+        parents=[graph_parent()],
     )
     p.add_argument("action", choices=COMMANDS, metavar="ACTION", help="pause, resume or stop")
     p.add_argument("--node", choices=NODES, default="plant", help="whose control service to call (default plant)")
@@ -36,8 +36,6 @@ def register(subparsers) -> None:
         help="the run's key file (DIR/run.key of `lss run`; default $LSS_RUN_KEY_FILE)",
     )
     p.add_argument("--timeout", type=float, default=5.0, help="wall s to wait for the service (default 5)")
-    p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run (default $ROS_DOMAIN_ID)")
-    add_discovery_options(p)
     p.set_defaults(func=run_control)
 
 
@@ -45,6 +43,7 @@ def run_control(args) -> int:
     if not args.timeout > 0 or args.timeout == float("inf"):
         raise InputError("--timeout", "timeout", args.timeout, "must be a positive number of seconds")
     key = run_key(args)
+    domain = domain_id(args)
     discovery_environment(args)  # checks --peer before anything starts
 
     from lss_msgs.srv import ManagerControl
@@ -57,7 +56,6 @@ def run_control(args) -> int:
         request = ManagerControl.Request(command=args.action)
         ready, res = signed_call(ctx, node, ManagerControl, service, request, key, args.timeout)
         if not ready:
-            domain = args.domain if args.domain is not None else os.environ.get("ROS_DOMAIN_ID", "0")
             print(f"lss control: nothing answers {service} on domain {domain} within {args.timeout} s")
             return 1
         if res is None:

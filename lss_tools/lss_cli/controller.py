@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from lss_cli.discovery import add_discovery_options
+from lss_cli.common import graph_parent
 from lss_cli.service_call import cli_node, run_key, signed_call
 from lss_core.errors import InputError
 
@@ -13,19 +13,19 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("controller", help="control laws: list them, switch one substructure's law during a run")
     sub = p.add_subparsers(dest="controller_command", metavar="ACTION")
     sub.required = True
+    # A run whose controllers are on other machines: --peer each of them (graph_parent's options).
     lst = sub.add_parser(
-        "list", help="registered laws with their parameters; with a run going on, its controllers and their laws"
-    )
-    lst.add_argument(
-        "--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run to look at (default $ROS_DOMAIN_ID)"
+        "list",
+        help="registered laws with their parameters; with a run going on, its controllers and their laws",
+        parents=[graph_parent()],
     )
     lst.add_argument("--laws-only", action="store_true", help="only the registered laws (do not look at the ROS graph)")
-    add_discovery_options(lst)  # a run whose controllers are on other machines: --peer each of them
     lst.set_defaults(func=run_list)
     sw = sub.add_parser(
         "switch",
         help="switch substructure SUB's law at the next step boundary",
         description="Call /lss/controller_<SUB>/switch_law (lss_msgs/srv/SwitchControlLaw).",
+        parents=[graph_parent()],
     )
     sw.add_argument("substructure", type=int, metavar="SUB", help="1-based substructure")
     sw.add_argument("law", metavar="LAW", help="a registered law (lss controller list --laws-only)")
@@ -37,7 +37,6 @@ def register(subparsers) -> None:
         "--at-step", type=int, default=0, help="first step to compute with the new law (default: the next one)"
     )
     sw.add_argument("--timeout", type=float, default=5.0, help="wall s to wait for the controller (default 5)")
-    sw.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID of the run (default $ROS_DOMAIN_ID)")
     sw.add_argument(
         "--key",
         metavar="FILE",
@@ -45,7 +44,6 @@ def register(subparsers) -> None:
         help="the run's key file (DIR/run.key of `lss run`; default $LSS_RUN_KEY_FILE): the controller refuses "
         "an unsigned switch in an authenticated run",
     )
-    add_discovery_options(sw)
     sw.set_defaults(func=run_switch)
 
 

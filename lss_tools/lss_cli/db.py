@@ -21,6 +21,7 @@ import sys
 from itertools import groupby
 from pathlib import Path
 
+from lss_cli.common import add_database_option
 from lss_core.database import (
     create_database,
     default_database_path,
@@ -55,11 +56,12 @@ def register(subparsers) -> None:
         description="The substructure database (SQLite): substructure types with their stored matrices, "
         "and named assembly sequences.",
     )
-    parser.add_argument("--database", metavar="PATH", default=None, help=_database_help())
+    add_database_option(parser)
     sub = parser.add_subparsers(dest="db_command", metavar="DB_COMMAND")
     sub.required = True
+    # After the subcommand too (lss db list --database P); SUPPRESS keeps a value given before it.
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--database", metavar="PATH", default=argparse.SUPPRESS, help=_database_help())
+    add_database_option(common, default=argparse.SUPPRESS)
 
     p = sub.add_parser("init", parents=[common], help="create the database from the seed YAML")
     p.add_argument("--force", action="store_true", help="replace an existing database (atomically)")
@@ -84,10 +86,6 @@ def register(subparsers) -> None:
     p = sub.add_parser("check", parents=[common], help="verify integrity, hashes and rebuilt matrices")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=cmd_check)
-
-
-def _database_help() -> str:
-    return "database file (default $LSS_DATABASE or ${XDG_DATA_HOME:-~/.local/share}/lss/substructures.sqlite)"
 
 
 def _database_path(args) -> Path:

@@ -1,7 +1,7 @@
 """A signed service call from the command line (``lss control``, ``lss controller switch``).
 
 The run's key from ``--key`` or ``$LSS_RUN_KEY_FILE``, a node of its own in the
-run's domain (``--domain``, the discovery options), and one call that waits
+run's domain (``--domain``, else ``$ROS_DOMAIN_ID``, else 0; the discovery options), and one call that waits
 for the service to appear and for its answer within one timeout.
 """
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import time
 
+from lss_cli.common import domain_id
 from lss_cli.discovery import discovery_environment
 from lss_core.errors import InputError
 
@@ -25,13 +26,13 @@ def run_key(args):
 
 
 def cli_node(args, name: str, namespace: str | None = None):
-    """(context, node) in the domain of ``args.domain`` (default $ROS_DOMAIN_ID), discovering as ``args`` says."""
+    """(context, node) in the run's domain (:func:`lss_cli.common.domain_id`), discovering as ``args`` says."""
     import rclpy
     from rclpy.context import Context
 
+    domain = domain_id(args)  # checked before anything starts
     os.environ.update(discovery_environment(args))  # before rclpy.init: how far this process discovers
     ctx = Context()
-    domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
     rclpy.init(context=ctx, domain_id=domain)
     return ctx, rclpy.create_node(name, namespace=namespace, context=ctx)
 
