@@ -53,9 +53,13 @@ class ControlLaw:
     floats; unknown names and values that are not finite or outside
     ``BOUNDS`` (inclusive (low, high) per parameter name; default
     :data:`GAIN_BOUNDS`: 0 .. 1e6 in the parameter's unit) raise ValueError.
+    ``LINEAR`` declares U_i a static linear function of the own and the
+    neighbours' (y, ẏ) with no offset and no memory; only such laws can be
+    closed in a linear model (:mod:`lss_core.linear.feedback`).
     """
 
     name = "base"
+    LINEAR = False
     description = ""
     PARAMETERS: Mapping[str, tuple[float, str]] = {}
     ALIASES: Mapping[str, tuple[str, ...]] = {}

@@ -49,6 +49,7 @@ class ConsensusPD(ControlLaw):
     """
 
     name = "pd_consensus"
+    LINEAR = True
     description = "Eq. 23: PD on own y plus consensus terms with the neighbours (gains of Eq. 24)"
     PARAMETERS = positional({p: g.__dict__ for p, g in PAPER_GAINS.items()}, GAIN_UNITS, "Eq. 23")
     ALIASES = {g: tuple(f"{p}.{g}" for p in POSITIONS) for g in GAIN_UNITS}

@@ -18,6 +18,7 @@ from lss_core.control.consensus_pd import PAPER_GAINS
 
 class PDLocal(ControlLaw):
     name = "pd_local"
+    LINEAR = True
     description = "PD on own y only (Eq. 23 without the coordination terms), gains of Eq. 24"
     PARAMETERS = positional(
         {p: {"kp": g.kp, "kd": g.kd} for p, g in PAPER_GAINS.items()}, {"kp": "N/m", "kd": "N s/m"}, "local PD"
@@ -30,6 +31,7 @@ class PDLocal(ControlLaw):
 
 class Off(ControlLaw):
     name = "off"
+    LINEAR = True
     description = "no control force (U = 0)"
 
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
@@ -38,6 +40,7 @@ class Off(ControlLaw):
 
 class DirectVelocityFeedback(ControlLaw):
     name = "dvf"
+    LINEAR = True
     description = "direct velocity feedback U = gain * ydot (colocated: dissipative for gain >= 0)"
     PARAMETERS = {"gain": (50.0, "velocity gain, N s/m")}
 
