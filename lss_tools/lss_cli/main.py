@@ -19,6 +19,8 @@ from lss_core.errors import InputError  # importing sim_node pins BLAS to one th
 SUBCOMMAND_MODULES = (
     "lss_cli.db",
     "lss_cli.modes",
+    "lss_cli.linearize",
+    "lss_cli.stability",
     "lss_cli.simulate",
     "lss_cli.run",
     "lss_cli.control",
