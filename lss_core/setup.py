@@ -11,6 +11,8 @@ setup(
         ("share/" + package_name, ["package.xml"]),
     ],
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "pydantic", "mcap", "zstandard", "lz4"],
+    # python-control for lss_core.linear.export.to_control (a StateSpace with named signals).
+    extras_require={"control": ["control>=0.10"]},
     zip_safe=True,
     maintainer="lss maintainers",
     maintainer_email="maintainers@users.noreply.lss.example",
