@@ -47,6 +47,21 @@ bench: setup
 	$(VENV)/bin/pip install -q -r requirements-bench.txt
 	$(VENV)/bin/lss bench --json runs/bench/bench.json --plot runs/bench/bench.png
 
+# The user guide as a site (mkdocs.yml, docs/; requirements-docs.txt into .venv), built with --strict:
+# a broken link or anchor fails. The command reference is generated from the lss parsers at build time.
+DOCS_STAMP := $(VENV)/.docs-stamp
+.PHONY: docs docs-serve
+
+$(DOCS_STAMP): requirements-docs.txt $(STAMP)
+	$(VPY) -m pip install --disable-pip-version-check -q -r requirements-docs.txt
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -d runs/site
+
+docs-serve: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs serve
+
 # Build ros2_ws with colcon (pip toolchain, its own venv) and check the install.
 colcon:
 	bash tools/colcon_check.sh
