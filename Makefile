@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
-# The project's Python packages, lowest layer first (README "Architecture").
+# The project's Python packages, lowest layer first (docs/architecture.md).
 PY_PACKAGES := lss_core lss_ros controller_nodes sim_node lss_tools
 # Packages whose console scripts are node executables: they go to .venv/lib/<pkg>/, as ROS installs them.
 NODE_PACKAGES := sim_node controller_nodes
