@@ -61,6 +61,7 @@ from lss_core.config_paths import config_dir
 from lss_core.durable_files import fsync_directory
 from lss_core.dynamics.substructure import DOF_PER_NODE, SubstructureModel, model_hash
 from lss_core.dynamics.truss import rigid_body_mode_count
+from lss_core.elements.registry import element_kind, kind_of, seed_form
 from lss_core.errors import InputError
 from lss_core.resources import available_memory, format_bytes
 from lss_core.seed import (
@@ -368,21 +369,8 @@ def _type_dof(entry) -> tuple[int, str, object] | None:
     """(DOF, field path, value) a raw type entry would have, from its size field; None if not yet checkable."""
     if not isinstance(entry, dict) or not isinstance(entry.get("geometry"), dict):
         return None
-    geometry = entry["geometry"]
-    if entry.get("kind") == "bay_truss":
-        bays = geometry.get("bays")
-        if isinstance(bays, int) and not isinstance(bays, bool) and bays >= 1:
-            return 4 * (bays + 1) * DOF_PER_NODE, "geometry.bays", bays
-    elif entry.get("kind") == "truss":
-        nodes = geometry.get("nodes")
-        if isinstance(nodes, list):
-            return len(nodes) * DOF_PER_NODE, "geometry.nodes", f"{len(nodes)} nodes"
-    elif entry.get("kind") == "plate":
-        mesh = entry.get("mesh")
-        counts = [mesh.get(k) for k in ("nx", "ny")] if isinstance(mesh, dict) else []
-        if len(counts) == 2 and all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in counts):
-            return (counts[0] + 1) * (counts[1] + 1) * DOF_PER_NODE, "mesh", dict(mesh)
-    return None
+    form = seed_form(entry.get("kind"))
+    return None if form is None else form.estimate_dof(entry)
 
 
 def estimate_seed_memory(data) -> list:
@@ -415,9 +403,10 @@ def estimate_seed_memory(data) -> list:
 def check_seed_size(data, source: str, available: int | None = None) -> int:
     """Refuse (InputError) a seed/import document whose models would not fit in memory; returns the estimate.
 
-    Estimated from the raw document before anything is built: a ``bay_truss`` with B bays has
-    4(B+1) nodes and 12(B+1) DOF, a ``truss`` 3 DOF per node, and each type's
-    :data:`DENSE_MATRICES_PER_TYPE` dense matrices take 8 DOF² bytes each.
+    Estimated from the raw document before anything is built: each type's DOF come from its seed
+    form (:attr:`SeedForm.estimate_dof <lss_core.elements.base.SeedForm.estimate_dof>`; a
+    ``bay_truss`` with B bays has 4(B+1) nodes and 12(B+1) DOF, a ``truss`` 3 DOF per node), and
+    each type's :data:`DENSE_MATRICES_PER_TYPE` dense matrices take 8 DOF² bytes each.
     """
     items = estimate_seed_memory(data)
     total = sum(item[0] for item in items)
@@ -621,7 +610,7 @@ def _write_type(con, definition: TypeDefinition, source: str, created: str, repo
         "created": created,
     }
     columns = _type_columns(con)
-    if "elements" not in columns and model.kind != "truss":
+    if "elements" not in columns and element_kind(model.kind).database_version > 1:
         raise InputError(
             source,
             f"substructure_types.{definition.name}.kind",
@@ -807,8 +796,7 @@ class SubstructureDatabase:
         Loading a type again returns the same (read-only) object while its
         stored content hash is unchanged: substructures of one type share one
         model, so the integrator builds its operators once per type and steps
-        them as one group (18 loads of truss_bay13 made 18 groups, 0.58 ms per
-        step instead of 0.06 ms at N = 18).
+        them as one group (a model per load would make a group per substructure).
         """
         row = self._type_row(name)
         cached = self._models.get(name)
@@ -830,6 +818,12 @@ class SubstructureDatabase:
             parameters = json.loads(row["parameters_json"])
         except (ValueError, TypeError) as exc:
             raise self._error(where, name, f"malformed stored geometry: {exc}", DatabaseIntegrityError) from exc
+        try:
+            kind = kind_of(row["kind"])
+        except KeyError:
+            raise self._error(
+                f"{where}.kind", row["kind"], "no element kind of this name is registered", DatabaseIntegrityError
+            ) from None
         mats = self._load_matrices(name)
         for arr in (xyz, rods, elements):
             arr.setflags(write=False)
@@ -854,7 +848,7 @@ class SubstructureDatabase:
             damping=mats["damping"],
             parameters=parameters,
             content_hash=digest,
-            kind="plate" if row["kind"] == "plate" else "truss",
+            kind=kind.name,
             elements=elements,
         )
 

@@ -18,7 +18,9 @@ a ``visualization_msgs/MarkerArray`` (:class:`MarkerData`, one per marker):
   substructure's actuator frame, deformed the same way, coloured like its
   substructure.
 
-A panel node's DOF are (w, θx, θy): it is drawn displaced by (0, 0, w).
+What each substructure draws (lines, triangles) and how its node DOF become
+a drawn displacement is its element kind's (:mod:`lss_core.elements`): a
+panel node's DOF are (w, θx, θy), it is drawn displaced by (0, 0, w).
 All coordinates are in the frame :data:`FRAME_ID` (global x along the
 structure, m). :mod:`sim_node.visualization_markers` builds the message.
 """
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lss_core.dynamics.substructure import DOF_PER_NODE
+from lss_core.elements.registry import element_kind
 
 FRAME_ID = "lss"
 LINE_WIDTH = 0.05  # m, scale.x of the LINE_LIST markers
@@ -82,21 +85,6 @@ def panel_namespace(index: int) -> str:
     return f"panel_{index}"
 
 
-def drawn_lines(model) -> np.ndarray:
-    """Local node pairs drawn as lines, (n_lines, 2): a truss's rods, a plate's element edges (each once)."""
-    if model.kind != "plate":
-        return np.asarray(model.rods, dtype=np.int64)
-    el = np.asarray(model.elements, dtype=np.int64)
-    edges = np.concatenate([el[:, [0, 1]], el[:, [1, 2]], el[:, [2, 3]], el[:, [3, 0]]])
-    return np.unique(np.sort(edges, axis=1), axis=0)
-
-
-def drawn_triangles(model) -> np.ndarray:
-    """Local node triples of a plate's surface, two per element, (n_tri, 3); none for a truss."""
-    el = np.asarray(model.elements, dtype=np.int64).reshape(-1, 4)
-    return np.concatenate([el[:, [0, 1, 2]], el[:, [0, 2, 3]]]) if el.size else np.zeros((0, 3), dtype=np.int64)
-
-
 @dataclass(frozen=True)
 class MarkerData:
     """The content of one Marker: ``points`` (n, 3) m, in :data:`FRAME_ID`.
@@ -125,14 +113,15 @@ class TrussView:
         Per substructure, the global node indices of each rod.
     actuator_nodes : sequence of int arrays
         Per substructure, the global node indices of its actuator frame.
-    plate_nodes : int array, optional
-        Global indices of the nodes whose DOF are (w, θx, θy) (drawn at (0, 0, w)).
+    redrawn : sequence of (ElementKind, int array), optional
+        Per element kind whose node DOF are not the drawn (x, y, z) displacement
+        (a panel's (w, θx, θy), drawn at (0, 0, w)), the global indices of its nodes.
     triangles : sequence of (n_tri_s, 3) int arrays, optional
         Per substructure, the global node triples of its surface (empty for a truss).
     """
 
     def __init__(
-        self, node_xyz, rod_nodes: Sequence, actuator_nodes: Sequence, plate_nodes=(), triangles: Sequence = ()
+        self, node_xyz, rod_nodes: Sequence, actuator_nodes: Sequence, redrawn: Sequence = (), triangles: Sequence = ()
     ) -> None:
         self.node_xyz = np.ascontiguousarray(node_xyz, dtype=np.float64)
         if self.node_xyz.ndim != 2 or self.node_xyz.shape[1] != 3:
@@ -154,7 +143,7 @@ class TrussView:
         self._all_segments = np.concatenate(self.segments) if self.segments else np.zeros(0, dtype=np.int64)
         self._splits = np.cumsum([s.size for s in self.segments])[:-1]
         self.colors = np.array([substructure_color(i + 1) for i in range(self.n_substructures)]).reshape(-1, 4)
-        self.plate_nodes = np.asarray(plate_nodes, dtype=np.int64).reshape(-1)
+        self.redrawn = [(kind, np.asarray(nodes, dtype=np.int64).reshape(-1)) for kind, nodes in redrawn]
         self.triangles = [np.asarray(t, dtype=np.int64).reshape(-1) for t in triangles]
 
     @property
@@ -169,26 +158,24 @@ class TrussView:
     @classmethod
     def from_structure(cls, structure) -> TrussView:
         """From an :class:`~lss_core.dynamics.assembly.MDMAStructure` (q in block order, 3 per node)."""
-        rods, actuators, plates, triangles = [], [], [], []
+        rods, actuators, triangles, nodes = [], [], [], []
         for block in structure.blocks:
+            kind = element_kind(block.model.kind)
             first = block.dof_offset // DOF_PER_NODE
-            rods.append(first + drawn_lines(block.model))
+            rods.append(first + kind.drawn_lines(block.model))
             actuators.append(first + np.asarray(block.model.frames["actuator"], dtype=np.int64))
-            triangles.append(first + drawn_triangles(block.model))
-            if block.model.kind == "plate":
-                plates.append(first + np.arange(block.model.n_nodes))
-        plate_nodes = np.concatenate(plates) if plates else ()
-        return cls(structure.global_node_xyz(), rods, actuators, plate_nodes, triangles)
+            triangles.append(first + kind.drawn_triangles(block.model))
+            nodes.append((kind, first + np.arange(block.model.n_nodes)))
+        return cls(structure.global_node_xyz(), rods, actuators, _redrawn(nodes), triangles)
 
     @classmethod
     def from_tdma_model(cls, model) -> TrussView:
         """From a :class:`~lss_core.dynamics.tdma.TDMAModel` (merged nodes, ``node_map``)."""
-        pairs = list(zip(model.models, model.node_map))
-        rods = [nm[drawn_lines(m)] for m, nm in pairs]
-        actuators = [nm[list(m.frames["actuator"])] for m, nm in pairs]
-        triangles = [nm[drawn_triangles(m)] for m, nm in pairs]
-        plates = [nm for m, nm in pairs if m.kind == "plate"]
-        return cls(model.node_xyz, rods, actuators, np.concatenate(plates) if plates else (), triangles)
+        parts = [(m, nm, element_kind(m.kind)) for m, nm in zip(model.models, model.node_map)]
+        rods = [nm[kind.drawn_lines(m)] for m, nm, kind in parts]
+        actuators = [nm[list(m.frames["actuator"])] for m, nm, _ in parts]
+        triangles = [nm[kind.drawn_triangles(m)] for m, nm, kind in parts]
+        return cls(model.node_xyz, rods, actuators, _redrawn([(kind, nm) for _, nm, kind in parts]), triangles)
 
     @classmethod
     def from_simulator(cls, sim) -> TrussView:
@@ -204,11 +191,10 @@ class TrussView:
         if u.size != 3 * self.n_nodes:
             raise ValueError(f"displacement has {u.size} entries, expected 3 x {self.n_nodes} nodes")
         u = u.reshape(self.n_nodes, 3)
-        if self.plate_nodes.size:
+        if self.redrawn:
             u = u.copy()
-            w = u[self.plate_nodes, 0].copy()
-            u[self.plate_nodes] = 0.0
-            u[self.plate_nodes, 2] = w
+            for kind, nodes in self.redrawn:
+                u[nodes] = kind.drawn_displacement(u[nodes])
         return self.node_xyz + float(exaggeration) * u
 
     def markers(self, u, exaggeration: float = 1.0) -> list[MarkerData]:
@@ -243,6 +229,15 @@ class TrussView:
             )
         )
         return out
+
+
+def _redrawn(nodes) -> list:
+    """[(kind, global nodes)] of the kinds whose DOF are not the drawn displacement, their nodes joined."""
+    by_kind: dict = {}
+    for kind, idx in nodes:
+        if not kind.dof_is_displacement:
+            by_kind.setdefault(kind.name, (kind, []))[1].append(idx)
+    return [(kind, np.concatenate(parts)) for kind, parts in by_kind.values()]
 
 
 def node_displacements(sim) -> np.ndarray:

@@ -7,6 +7,9 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from lss_core import plan, schema_docs, seed, stage_rule
+from lss_core.elements import plate as plate_kind
+from lss_core.elements import schema as element_schema
+from lss_core.elements import truss as truss_kind
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "formats.md"
 
@@ -26,7 +29,7 @@ def test_the_check_mode_reports_a_stale_file(tmp_path):
 
 
 def _schema_models():
-    for module in (plan, seed, stage_rule):
+    for module in (plan, seed, stage_rule, element_schema, truss_kind, plate_kind):
         for value in vars(module).values():
             if isinstance(value, type) and issubclass(value, BaseModel) and value.__module__ == module.__name__:
                 yield value

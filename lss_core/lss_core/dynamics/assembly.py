@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from lss_core import defaults
-from lss_core.dynamics.joints import joint_matrix, joint_rows
+from lss_core.dynamics.joints import joint_matrix, joint_rows, joint_rule_of
 from lss_core.dynamics.substructure import SubstructureModel
 
 
@@ -65,9 +65,10 @@ class ConstraintBlock:
 
     Row r enforces ``sum_j coeffs[r, j] * q[dofs[r, j]] = 0`` and ends on
     root DOF r. The boundary block (Eq. 5, Eq. 4) has one term per row, a
-    truss connection block (Eq. 2) two: ``u(s, tip) - u(s+1, root) = 0``;
-    a panel joint (Eq. 1) up to three, a truss-to-panel joint 13
-    (:mod:`lss_core.dynamics.joints`; shorter rows padded with zero terms).
+    joint whose nodes merge (the truss joint, Eq. 2) two:
+    ``u(s, tip) - u(s+1, root) = 0``; a panel joint (Eq. 1) up to three, a
+    truss-to-panel joint 13 (:mod:`lss_core.dynamics.joints`; shorter rows
+    padded with zero terms).
 
     Attributes
     ----------
@@ -93,7 +94,8 @@ class ConstraintBlock:
 
 
 class ConstraintSet:
-    """Φ of Eq. 12 as a list of appended row blocks (sparse, ±1 entries)."""
+    """Φ of Eq. 12 as a list of appended row blocks (sparse: ±1 at the boundary and the truss
+    joints, a joint's J and -1 elsewhere)."""
 
     def __init__(self) -> None:
         self.blocks: list[ConstraintBlock] = []
@@ -227,7 +229,7 @@ class MDMAStructure:
         else:
             prev = self.blocks[-2]
             tip = prev.global_frame_dofs("tip").reshape(-1)
-            if prev.model.kind == block.model.kind == "truss":
+            if joint_rule_of(prev.model, block.model).merges_nodes:  # J = I: the rows q_tip - q_root = 0
                 dofs = np.column_stack([tip, root])
                 coeffs = np.tile([1.0, -1.0], (dofs.shape[0], 1))
             else:

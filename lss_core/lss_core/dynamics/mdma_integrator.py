@@ -28,8 +28,9 @@ from lss_core import defaults
 from lss_core.dynamics.assembly import MDMAStructure
 from lss_core.dynamics.block_factor import BlockLayout, BlockSaddleFactor
 from lss_core.dynamics.generalized_alpha import GeneralizedAlphaStepper
-from lss_core.dynamics.rigid_attach import plate_attachment_state, rigid_attachment_state
 from lss_core.dynamics.substructure import SubstructureModel
+from lss_core.elements.base import Attachment
+from lss_core.elements.registry import element_kind
 
 #: Frames that take external z forces, in the column order of ``forces``.
 INPUT_FRAMES = ("actuator", "tip")
@@ -81,24 +82,28 @@ def stiffness_proportional_beta(model: SubstructureModel):
 def attachment_state(rows, prev, block, q, v):
     """State (q, v), each (n_nodes, 3), of ``block`` attached now to ``prev`` (docs/model.md sections 5.8, 8).
 
-    A truss after a truss: :func:`rigid_attachment_state`. A panel: its root
-    DOF from the joint ``rows`` (``ConstraintBlock``; J q_tip(prev), exactly),
-    the rest by the plate's rigid motion fitted to them.
+    The new block's kind decides (:meth:`ElementKind.attachment_state
+    <lss_core.elements.base.ElementKind.attachment_state>`): a truss moves
+    rigidly with the previous tip frame; a panel takes its root DOF from the
+    joint ``rows`` (``ConstraintBlock``; J q_tip(prev), exactly) and the rest
+    from the plate's rigid motion fitted to them.
     """
     tip = prev.global_frame_dofs("tip")
-    if block.model.kind == "truss":
-        return rigid_attachment_state(
-            prev.global_node_xyz()[list(prev.model.frames["tip"])],
-            q[tip],
-            v[tip],
-            block.global_node_xyz(),
-            block.model.frames["root"],
-        )
-    # Row r: Σ c q[d] over the tip terms - q_root[r] = 0, so q_root[r] = Σ c q[d].
-    tip_terms, tip_coeffs = rows.dofs[:, :-1], rows.coeffs[:, :-1]
-    root_q = (q[tip_terms] * tip_coeffs).sum(axis=1)
-    root_v = (v[tip_terms] * tip_coeffs).sum(axis=1)
-    return plate_attachment_state(block.global_node_xyz(), block.model.frames["root"], root_q, root_v)
+
+    def root_values():
+        # Row r: Σ c q[d] over the tip terms - q_root[r] = 0, so q_root[r] = Σ c q[d].
+        tip_terms, tip_coeffs = rows.dofs[:, :-1], rows.coeffs[:, :-1]
+        return (q[tip_terms] * tip_coeffs).sum(axis=1), (v[tip_terms] * tip_coeffs).sum(axis=1)
+
+    attach = Attachment(
+        new_xyz=block.global_node_xyz(),
+        root_nodes=block.model.frames["root"],
+        tip_xyz=prev.global_node_xyz()[list(prev.model.frames["tip"])],
+        tip_q=q[tip],
+        tip_v=v[tip],
+        root_values=root_values,
+    )
+    return element_kind(block.model.kind).attachment_state(attach)
 
 
 class MDMAIntegrator(GeneralizedAlphaStepper):

@@ -24,6 +24,7 @@ from lss_core import defaults
 from lss_core.dynamics.assembly import build_structure
 from lss_core.dynamics.substructure import SubstructureModel
 from lss_core.dynamics.tdma import build_tdma
+from lss_core.elements.registry import element_kind
 
 #: Below this size the dense generalized eigensolver is used.
 DENSE_LIMIT = 600
@@ -82,7 +83,7 @@ def rod_strain_energy_x2(node_xyz, rods, axial_stiffness, u) -> np.ndarray:
 
 
 def _refined_mdma(models, st, vecs) -> np.ndarray:
-    """Rayleigh quotients 2U / (φᵀ M φ) of MDMA modes, U summed rod by rod.
+    """Rayleigh quotients 2U / (φᵀ M φ) of MDMA modes, U summed element by element (rod by rod).
 
     Blocks of one type are evaluated together: the modes' displacements of
     all of them as one (n_blocks, d, n_modes) array (no loop over blocks).
@@ -94,31 +95,30 @@ def _refined_mdma(models, st, vecs) -> np.ndarray:
         by_model.setdefault(id(blk.model), []).append(blk)
     for blocks in by_model.values():
         model = blocks[0].model
-        p = model.parameters
         idx = np.array([b.dof_offset for b in blocks])[:, None] + np.arange(model.n_dof)
         u = phi[idx]  # (n_blocks, d, n_modes)
         u = np.moveaxis(u, 0, 1).reshape(model.n_dof, -1)  # each block's modes side by side
-        per = rod_strain_energy_x2(model.node_xyz, np.asarray(model.rods), p["youngs_modulus"] * p["area"], u)
+        per = element_kind(model.kind).strain_energy_x2(model, model.node_xyz, None, u)
         twice_u += per.reshape(len(blocks), -1).sum(axis=0)
     return twice_u / np.einsum("im,im->m", phi, st.mass_matrix() @ phi)
 
 
 def _refined_tdma(model, vecs) -> np.ndarray:
-    """Rayleigh quotients of TDMA modes, U summed rod by rod over all substructures."""
+    """Rayleigh quotients of TDMA modes, U summed element by element over all substructures."""
     full = np.zeros((3 * model.node_xyz.shape[0], vecs.shape[1]))
     full[model.free_dofs] = vecs
     twice_u = np.zeros(vecs.shape[1])
     for sub, local in zip(model.models, model.node_map):
-        p = sub.parameters
-        twice_u += rod_strain_energy_x2(
-            model.node_xyz, local[np.asarray(sub.rods)], p["youngs_modulus"] * p["area"], full
-        )
+        twice_u += element_kind(sub.kind).strain_energy_x2(sub, model.node_xyz, local, full)
     return twice_u / np.einsum("im,im->m", vecs, model.mass @ vecs)
 
 
-def _is_rod_model(models) -> bool:
-    """Every substructure a rod truss: the Rayleigh refinement sums rod energies (plates are solved as they are)."""
-    return all(m.kind == "truss" and {"youngs_modulus", "area"} <= set(m.parameters) for m in models)
+def _energy_by_elements(models) -> bool:
+    """Every substructure's kind sums its strain energy element by element (trusses: rod by rod).
+
+    Only then is each ω² refined as a Rayleigh quotient; other stages (plates) are solved as they are.
+    """
+    return all(element_kind(m.kind).has_strain_energy(m) for m in models)
 
 
 def natural_frequencies(
@@ -152,14 +152,14 @@ def natural_frequencies(
         omega2, vecs = solve(k, m, count)
         vecs = basis @ vecs
         solver = omega2
-        if refine and _is_rod_model(models):
+        if refine and _energy_by_elements(models):
             omega2 = _refined_mdma(models, st, vecs)
     elif method == "tdma":
         model = build_tdma(models, mass)
         solve = _lowest_dense if model.n_dof <= DENSE_LIMIT else _lowest
         omega2, vecs = solve(model.stiffness, model.mass, count)
         solver = omega2
-        if refine and _is_rod_model(models):
+        if refine and _energy_by_elements(models):
             omega2 = _refined_tdma(model, vecs)
     else:
         raise ValueError(f"method {method!r} not one of ('mdma', 'tdma')")

@@ -1,10 +1,11 @@
 """The model of one substructure type, as stored in the substructure database.
 
 A :class:`SubstructureModel` is immutable once built: MDMA appends copies of
-its blocks and never changes them (docs/model.md section 1). Two kinds exist:
-``"truss"`` (pin-jointed rods, DOF (x, y, z) per node, section 2) and
-``"plate"`` (ACM plate elements, DOF (w, θx, θy) per node, section 8); both
-have 3 DOF per node.
+its blocks and never changes them (docs/model.md section 1). Its ``kind``
+names an element kind of :mod:`lss_core.elements`: ``"truss"`` (pin-jointed
+rods, DOF (x, y, z) per node, section 2) or ``"plate"`` (ACM plate
+elements, DOF (w, θx, θy) per node, section 8); every kind has 3 DOF per
+node.
 """
 
 from __future__ import annotations
@@ -16,16 +17,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from lss_core import defaults
+from lss_core.elements.registry import element_kind
 
 #: Frame names every substructure type must define (docs/model.md sections 2-4).
 REQUIRED_FRAMES = ("root", "tip", "sensor", "actuator")
 
 #: DOF per node: (x, y, z) translations of a truss node, (w, θx, θy) of a plate node.
 DOF_PER_NODE = 3
-
-#: Substructure kinds and, per kind, the node DOF that is the displacement along global z.
-KINDS = ("truss", "plate")
-Z_COMPONENT = {"truss": 2, "plate": 0}
 
 
 @dataclass(frozen=True)
@@ -58,8 +56,8 @@ class SubstructureModel:
     content_hash : str
         SHA-256 over geometry, elements, frames and matrices (hex), see
         :func:`model_hash`.
-    kind : {"truss", "plate"}
-        What the nodes' 3 DOF are (see the module docstring).
+    kind : str
+        The element kind (:func:`lss_core.elements.element_kind`): what the nodes' 3 DOF are.
     elements : ndarray of int, shape (n_elements, 4)
         A plate's four-node elements, corners counter-clockwise (none for a truss).
     """
@@ -80,7 +78,7 @@ class SubstructureModel:
     @property
     def z_component(self) -> int:
         """The node DOF (0, 1, 2) that is the displacement along global z: 2 for a truss, 0 (w) for a plate."""
-        return Z_COMPONENT[self.kind]
+        return element_kind(self.kind).z_component
 
     @property
     def n_nodes(self) -> int:
@@ -116,8 +114,8 @@ def _update_array(h, arr: np.ndarray) -> None:
 def model_hash(node_xyz, rods, frames, length, mass, stiffness, damping, elements=None) -> str:
     """SHA-256 (hex) of a model's content, independent of how it was stored.
 
-    ``elements`` (a plate's) enter the hash when there are any, so a truss's
-    hash is what it was before plates existed.
+    ``elements`` (a plate's) enter the hash only when there are any, so a
+    model without elements (a truss) hashes geometry, frames and matrices alone.
     """
     import hashlib
 

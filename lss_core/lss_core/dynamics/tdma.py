@@ -11,7 +11,9 @@ the root-edge DOF of panel s+1 are *eliminated*, expressed through panel s's
 tip-edge DOF by the joint's map (``q_root = J q_tip``, Eq. 1, or the
 truss-to-panel rigid fit), and the first root edge's DOF are removed (Eq. 4).
 With T the expansion from the kept DOF to all DOF, the model is
-``Tᵀ K T``, ``Tᵀ M T``, ``Tᵀ C T``, and no multiplier remains.
+``Tᵀ K T``, ``Tᵀ M T``, ``Tᵀ C T``, and no multiplier remains. Which joints
+merge and how each kind's elements are assembled come from
+:mod:`lss_core.elements`; :func:`build_tdma` is the one builder for every kind.
 """
 
 from __future__ import annotations
@@ -23,13 +25,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from lss_core import defaults
-from lss_core.dynamics.joints import joint_matrix
+from lss_core.dynamics.joints import joint_matrix, joint_rule_of
 from lss_core.dynamics.mdma_integrator import INPUT_FRAMES
-from lss_core.dynamics.plate import PlateSpec, plate_matrices
-from lss_core.dynamics.rigid_attach import plate_attachment_state, rigid_attachment_state
 from lss_core.dynamics.sparse_integrator import SparseIntegrator
 from lss_core.dynamics.substructure import DOF_PER_NODE, SubstructureModel
-from lss_core.dynamics.truss import rod_matrices
+from lss_core.elements.base import Attachment
+from lss_core.elements.registry import element_kind
 
 
 @dataclass
@@ -108,76 +109,28 @@ class TDMAModel:
 
 
 def build_tdma(models: Sequence[SubstructureModel], mass_kind: str = defaults.MASS) -> TDMAModel:
-    """Assemble the merged model of substructures ``models`` from scratch."""
-    if any(m.kind != "truss" for m in models):
-        return _build_tdma_with_panels(models, mass_kind)
-    node_map, xyz_parts = [], []
-    n_nodes = 0
-    x_offset = 0.0
-    for s, model in enumerate(models):
-        local = np.empty(model.n_nodes, dtype=np.int64)
-        own = np.ones(model.n_nodes, dtype=bool)
-        if s > 0:
-            prev_model, prev_map = models[s - 1], node_map[s - 1]
-            root = list(model.frames["root"])
-            local[root] = prev_map[list(prev_model.frames["tip"])]
-            own[root] = False
-        local[own] = n_nodes + np.arange(own.sum())
-        n_nodes += int(own.sum())
-        xyz = np.array(model.node_xyz, dtype=np.float64)
-        xyz[:, 0] += x_offset
-        xyz_parts.append(xyz[own])
-        node_map.append(local)
-        x_offset += model.length
-    node_xyz = np.vstack(xyz_parts)
-    n_full = DOF_PER_NODE * n_nodes
-    # Every rod of every substructure, from its element formula, in one assembly per
-    # distinct material (stage N costs O(N), not N sparse additions of growing matrices).
-    by_material: dict[tuple, list] = {}
-    for model, local in zip(models, node_map):
-        p = model.parameters
-        key = (p["youngs_modulus"], p["density"], p["area"], p["damping_beta"])
-        by_material.setdefault(key, []).append(local[np.asarray(model.rods)])
-    k_full = m_full = c_full = None
-    for (youngs, density, area, beta), rods in by_material.items():
-        k, m_cons, m_lump = rod_matrices(node_xyz, np.vstack(rods), youngs, density, area)
-        m = m_cons if mass_kind == "consistent" else m_lump
-        c = beta * k
-        k_full = k if k_full is None else k_full + k
-        m_full = m if m_full is None else m_full + m
-        c_full = c if c_full is None else c_full + c
-    fixed = DOF_PER_NODE * node_map[0][list(models[0].frames["root"])][:, None] + np.arange(DOF_PER_NODE)
-    keep = np.setdiff1d(np.arange(n_full), fixed.ravel())
-    sub = lambda a: a[keep][:, keep].tocsr()
-    return TDMAModel(tuple(models), node_map, node_xyz, keep, sub(m_full), sub(c_full), sub(k_full))
+    """Assemble the merged model of substructures ``models`` from scratch (any kinds).
 
-
-def _plate_spec(model: SubstructureModel) -> PlateSpec:
-    """A panel's spec from its stored parameters (geometry and material, not its matrices)."""
-    p = model.parameters
-    return PlateSpec(
-        p["size_x"],
-        p["size_y"],
-        int(p["elements_x"]),
-        int(p["elements_y"]),
-        p["thickness"],
-        p["youngs_modulus"],
-        p["poisson_ratio"],
-        p["density"],
-        p["damping_beta"],
-        p["gap"],
-        model.frames,
-    )
-
-
-def _build_tdma_with_panels(models: Sequence[SubstructureModel], mass_kind: str) -> TDMAModel:
-    """The coupled model of a chain with panels: trusses merged at their joints, panel roots eliminated."""
+    Each joint is its kinds' rule (:func:`lss_core.elements.joint_rule`): a
+    rule that merges nodes numbers the new root frame as the previous tip
+    frame; any other keeps the new nodes and eliminates the root DOF through
+    J. Each kind assembles its elements from geometry and material
+    (:meth:`ElementKind.element_matrices <lss_core.elements.base.ElementKind.element_matrices>`),
+    C = β K per substructure. When no joint eliminates DOF the chain is one
+    mesh: substructures of one kind and batch key (a truss's material) are
+    assembled by one call, so stage N costs O(N), and the model is the
+    submatrix of the kept DOF. Otherwise each substructure is assembled on its
+    own and the model is projected by T. (The order of these sums decides the
+    round-off of the entries at merged nodes: TDMA results stay bit-for-bit
+    reproducible only with it.)
+    """
+    rules = [joint_rule_of(models[s - 1], models[s]) for s in range(1, len(models))]
     node_map, xyz_parts = [], []
     n_nodes, x_offset = 0, 0.0
     for s, model in enumerate(models):
         local = np.empty(model.n_nodes, dtype=np.int64)
         own = np.ones(model.n_nodes, dtype=bool)
-        if s > 0 and models[s - 1].kind == model.kind == "truss":
+        if s > 0 and rules[s - 1].merges_nodes:
             root = list(model.frames["root"])
             local[root] = node_map[s - 1][list(models[s - 1].frames["tip"])]
             own[root] = False
@@ -190,41 +143,38 @@ def _build_tdma_with_panels(models: Sequence[SubstructureModel], mass_kind: str)
         x_offset += model.length
     node_xyz = np.vstack(xyz_parts)
     n_full = DOF_PER_NODE * n_nodes
+    one_mesh = all(rule.merges_nodes for rule in rules)
 
-    def node_dofs(nodes):
-        return (DOF_PER_NODE * np.asarray(nodes)[:, None] + np.arange(DOF_PER_NODE)).ravel()
+    # The element matrices from geometry and material, batch by batch (see the docstring).
+    batches: dict = {}
+    for s, model in enumerate(models):
+        kind = element_kind(model.kind)
+        key = kind.batch_key(model) if one_mesh else None
+        batches.setdefault((kind.name, key) if key is not None else s, (kind, []))[1].append(s)
+    k_full = m_full = c_full = None
+    for kind, members in batches.values():
+        k, m_cons, m_lump = kind.element_matrices(node_xyz, [(models[s], node_map[s]) for s in members])
+        m = m_cons if mass_kind == "consistent" else m_lump
+        c = models[members[0]].parameters["damping_beta"] * k
+        k_full = k if k_full is None else k_full + k
+        m_full = m if m_full is None else m_full + m
+        c_full = c if c_full is None else c_full + c
 
-    # Element matrices of every substructure from geometry and material, scattered to the full DOF.
-    k_full = sp.csr_matrix((n_full, n_full))
-    m_full, c_full = k_full.copy(), k_full.copy()
-    for model, local in zip(models, node_map):
-        p = model.parameters
-        if model.kind == "truss":
-            k, m_cons, m_lump = rod_matrices(
-                node_xyz, local[np.asarray(model.rods)], p["youngs_modulus"], p["density"], p["area"]
-            )
-        else:
-            k_loc, mc_loc, ml_loc = plate_matrices(_plate_spec(model))
-            scatter = sp.csr_matrix(
-                (np.ones(model.n_dof), (node_dofs(local), np.arange(model.n_dof))), shape=(n_full, model.n_dof)
-            )
-            k, m_cons, m_lump = (scatter @ a @ scatter.T for a in (k_loc, mc_loc, ml_loc))
-        k_full = k_full + k
-        m_full = m_full + (m_cons if mass_kind == "consistent" else m_lump)
-        c_full = c_full + p["damping_beta"] * k
-    # Eliminated DOF: the first root frame (fixed) and every root of a joint that is not a merge.
-    fixed = node_dofs(node_map[0][list(models[0].frames["root"])])
+    # Eliminated DOF: the first root frame (fixed) and every root of a joint that does not merge.
+    fixed = _node_dofs(node_map[0][list(models[0].frames["root"])])
     slaves, maps = [], []
     for s in range(1, len(models)):
-        prev, model = models[s - 1], models[s]
-        if prev.kind == model.kind == "truss":
+        if rules[s - 1].merges_nodes:
             continue
-        prev_xyz = node_xyz[node_map[s - 1]]
-        new_xyz = node_xyz[node_map[s]]
-        j = joint_matrix(prev, prev_xyz, model, new_xyz)
-        slaves.append(node_dofs(node_map[s][list(model.frames["root"])]))
-        maps.append((j, node_dofs(node_map[s - 1][list(prev.frames["tip"])])))
-    slave_dofs = np.concatenate(slaves) if slaves else np.zeros(0, dtype=np.int64)
+        prev, model = models[s - 1], models[s]
+        j = joint_matrix(prev, node_xyz[node_map[s - 1]], model, node_xyz[node_map[s]])
+        slaves.append(_node_dofs(node_map[s][list(model.frames["root"])]))
+        maps.append((j, _node_dofs(node_map[s - 1][list(prev.frames["tip"])])))
+    if not slaves:
+        keep = np.setdiff1d(np.arange(n_full), fixed)
+        sub = lambda a: a[keep][:, keep].tocsr()
+        return TDMAModel(tuple(models), node_map, node_xyz, keep, sub(m_full), sub(c_full), sub(k_full))
+    slave_dofs = np.concatenate(slaves)
     keep = np.setdiff1d(np.arange(n_full), np.concatenate([fixed, slave_dofs]))
     # T: full = T q. A slave row is J times the tip rows of T (tips are kept DOF or, never, slaves).
     t = sp.csr_matrix((np.ones(keep.size), (keep, np.arange(keep.size))), shape=(n_full, keep.size))
@@ -235,7 +185,6 @@ def _build_tdma_with_panels(models: Sequence[SubstructureModel], mass_kind: str)
     def project(a):
         return (t.T @ a @ t).tocsr()
 
-    slave_map = t[slave_dofs] if slave_dofs.size else None
     return TDMAModel(
         tuple(models),
         node_map,
@@ -245,8 +194,13 @@ def _build_tdma_with_panels(models: Sequence[SubstructureModel], mass_kind: str)
         project(c_full),
         project(k_full),
         slave_dofs,
-        slave_map,
+        t[slave_dofs],
     )
+
+
+def _node_dofs(nodes) -> np.ndarray:
+    """The DOF of ``nodes``, node-major, (3 n,)."""
+    return (DOF_PER_NODE * np.asarray(nodes)[:, None] + np.arange(DOF_PER_NODE)).ravel()
 
 
 def _slave_rows(t: sp.csr_matrix, rows: sp.csr_matrix, root_dofs: np.ndarray, n_full: int) -> sp.csr_matrix:
@@ -280,15 +234,20 @@ class TDMAIntegrator(SparseIntegrator):
         # Node numbering of the old substructures is kept by the rebuild (they come first, in order).
         q_full[: q_old.size], v_full[: v_old.size] = q_old, v_old
         new_xyz = new.node_xyz[new.node_map[-1]]
-        if model.kind == "truss":
-            q_new, v_new = rigid_attachment_state(
-                old.node_xyz[tip_nodes], q_full[tip_full], v_full[tip_full], new_xyz, model.frames["root"]
-            )
-        else:
+
+        def root_values():
             j = joint_matrix(prev_model, old.node_xyz[prev_map], model, new_xyz)
-            q_new, v_new = plate_attachment_state(
-                new_xyz, model.frames["root"], j @ q_full[tip_full], j @ v_full[tip_full]
-            )
+            return j @ q_full[tip_full], j @ v_full[tip_full]
+
+        attach = Attachment(
+            new_xyz=new_xyz,
+            root_nodes=model.frames["root"],
+            tip_xyz=old.node_xyz[tip_nodes],
+            tip_q=q_full[tip_full],
+            tip_v=v_full[tip_full],
+            root_values=root_values,
+        )
+        q_new, v_new = element_kind(model.kind).attachment_state(attach)
         new_full = (DOF_PER_NODE * new.node_map[-1][:, None] + np.arange(DOF_PER_NODE)).ravel()
         q_full[new_full] = q_new.ravel()
         v_full[new_full] = v_new.ravel()
