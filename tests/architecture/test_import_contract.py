@@ -49,7 +49,8 @@ ROS = {
 
 #: package -> (first-party packages it may import, third-party top-level modules it may import or None for any)
 ALLOWED = {
-    "lss_core": ({"lss_core"}, {"numpy", "scipy", "yaml", "pydantic"}),
+    # control: python-control, the optional extra, imported only by lss_core.linear.export.to_control.
+    "lss_core": ({"lss_core"}, {"numpy", "scipy", "yaml", "pydantic", "control"}),
     "lss_bag": ({"lss_core", "lss_bag"}, {"yaml", "mcap", "zstandard", "lz4", "numpy"}),
     "lss_launch": ({"lss_core", "lss_launch"}, {"yaml", "lark"}),
     "lss_ros": ({"lss_core", "lss_ros", "lss_msgs"}, ROS | {"numpy"}),

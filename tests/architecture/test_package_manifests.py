@@ -36,6 +36,9 @@ LIBRARIES = {
     "rosbags": ("rosbags", None),
 }
 BENCH_ONLY = {"openseespy": "openseespy", "pyinstrument": "pyinstrument"}
+#: Optional libraries (module -> pip name), imported only inside the function that needs them and
+#: declared in the package's setup.py extras_require.
+OPTIONAL = {"control": "control"}
 
 
 def _own_modules(package: str) -> set[str]:
@@ -83,7 +86,9 @@ def _project_package_of() -> dict[str, str]:
 def test_every_ros_package_a_module_imports_is_an_exec_depend(package):
     owner = _project_package_of()
     ros_imports = {
-        owner.get(name, name) for name in _imports(package) if name not in LIBRARIES and name not in BENCH_ONLY
+        owner.get(name, name)
+        for name in _imports(package)
+        if name not in LIBRARIES and name not in BENCH_ONLY and name not in OPTIONAL
     }
     ros_imports.discard(package)
     missing = sorted(ros_imports - _exec_depends(package))
@@ -98,6 +103,22 @@ def test_every_python_library_a_module_imports_is_declared(package):
     assert not not_required, f"{package}/setup.py install_requires lacks {not_required}"
     no_key = sorted(LIBRARIES[m][1] for m in used if LIBRARIES[m][1] and LIBRARIES[m][1] not in depends)
     assert not no_key, f"{package}/package.xml lacks <exec_depend> for {no_key}"
+
+
+def _extras_require(package: str) -> set[str]:
+    tree = ast.parse((REPO / package / "setup.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.keyword) and node.arg == "extras_require":
+            extras = ast.literal_eval(node.value)
+            return {re.split(r"[<>=!\[ ]", spec)[0].lower() for specs in extras.values() for spec in specs}
+    return set()
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_every_optional_library_a_module_imports_is_an_extra(package):
+    used = _imports(package) & set(OPTIONAL)
+    missing = sorted(OPTIONAL[m] for m in used if OPTIONAL[m] not in _extras_require(package))
+    assert not missing, f"{package}/setup.py extras_require lacks {missing}"
 
 
 def test_benchmark_only_libraries_are_in_the_bench_requirements():
