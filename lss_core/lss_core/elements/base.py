@@ -96,7 +96,9 @@ class SeedForm:
         The seed file's union of type schemas is made of these, in registration order.
     build : callable(name, validated schema, source, path) -> TypeDefinition
         The matrices of a validated type and the checks that need them (mechanisms);
-        raises :class:`~lss_core.errors.InputError` naming ``path``.
+        raises :class:`~lss_core.errors.InputError` naming ``path``. The definition's
+        ``spec`` validates against ``schema`` again (the database rebuilds from it) and
+        has ``geometry`` and ``frames`` entries (``lss db show`` prints them).
     estimate_dof : callable(raw entry) -> (n_dof, field, value) or None
         The DOF the raw (unvalidated) entry would have, the field that says so and its
         value, for the memory check before anything is built; None while not checkable.
