@@ -76,5 +76,8 @@ def run(args) -> int:
     )
     if model.frequencies_hz.size:
         f = model.frequencies_hz
-        print(f"  modes {f[0]:.6g} .. {f[-1]:.6g} Hz, largest relative residual {model.mode_residuals.max():.1e}")
+        print(
+            f"  modes {f[0]:.6g} .. {f[-1]:.6g} Hz, each eigenvalue steady to {model.mode_changes.max():.1e} "
+            "(relative) under inverse iteration"
+        )
     return 0

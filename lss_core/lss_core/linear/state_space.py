@@ -56,8 +56,14 @@ DENSE_MODES_LIMIT = 2500
 #: Rayleigh quotient of its mode that a retained mode may have.
 MODE_TOLERANCE = 1e-8
 
-#: Steps of subspace inverse iteration after the sparse eigensolver (see :func:`lowest_modes`).
-INVERSE_ITERATIONS = 2
+#: Most steps of subspace inverse iteration after the first solve, and the relative change of
+#: the Ritz values at which they stop (see :func:`lowest_modes`).
+#: 1e-9 is a decade below :data:`MODE_TOLERANCE` and above the rounding noise of the Ritz values of
+#: a nearly double pair (the lateral and vertical bending of a square truss, ~5e-10 at N = 1000).
+MAX_INVERSE_ITERATIONS = 12
+ITERATION_TOLERANCE = 1e-9
+#: Least number of guard vectors iterated beside the requested modes.
+GUARD_VECTORS = 8
 #: Margin on the rounding bound of a mode's residual (see :func:`lowest_modes`).
 FLOOR_MARGIN = 4.0
 
@@ -95,7 +101,9 @@ class StateSpaceModel:
     frequencies_hz : ndarray, shape (M,)
         Modal models: the undamped frequency of each retained mode, Hz.
     mode_residuals : ndarray, shape (M,)
-        Modal models: each retained mode's relative residual.
+        Modal models: each retained mode's relative residual ‖K ψ - ω² M ψ‖ / ‖K ψ‖.
+    mode_changes : ndarray, shape (M,)
+        Modal models: each retained eigenvalue's relative change in the last inverse iteration.
     gain : ndarray, shape (n_u, n_y), or None
         Closed loop: the output-feedback gain G (U = G y).
     """
@@ -116,6 +124,7 @@ class StateSpaceModel:
     mass: object = None
     frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
     mode_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    mode_changes: np.ndarray = field(default_factory=lambda: np.zeros(0))
     gain: np.ndarray | None = None
     disturbance_descriptions: tuple = ()
 
@@ -240,33 +249,48 @@ def _rayleigh_ritz(stiffness, mass, vecs, strain):
     return vals, vecs @ ritz
 
 
-def lowest_modes(stiffness, mass, count: int, strain=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The lowest ``count`` modes of (K_r, M_r): ω² (rad²/s², ascending), Ψ (n, count, Ψᵀ M Ψ = I), residuals.
+def lowest_modes(stiffness, mass, count: int, strain=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The lowest ``count`` modes of (K_r, M_r): ω² (rad²/s², ascending), Ψ (n, count, Ψᵀ M Ψ = I),
+    each mode's relative residual and the relative change of its eigenvalue in the last iteration.
 
-    Dense below :data:`DENSE_MODES_LIMIT` DOF, else shift-invert Lanczos at σ = 0. With ``strain``
-    (S T, K_r = (S T)ᵀ (S T), :func:`structure_square_root`) the modes are refined by a Rayleigh-Ritz step whose projected
-    stiffness ‖S T Ψ‖² carries no cancellation. Raises :class:`ModalConvergenceError` if a mode's
-    relative residual (above the rounding floor of K ψ) or the gap between its eigenvalue and its
-    Rayleigh quotient exceeds :data:`MODE_TOLERANCE`.
+    A first solve (dense below :data:`DENSE_MODES_LIMIT` DOF, else shift-invert Lanczos at σ = 0),
+    then subspace inverse iteration with a factor of K_r and a Rayleigh-Ritz step each time, until
+    the Ritz values change by at most :data:`ITERATION_TOLERANCE` (relative). With ``strain``
+    (S T, K_r = (S T)ᵀ (S T), :func:`structure_square_root`) the projected stiffness is ‖S T Ψ‖²,
+    free of the cancellation of Ψᵀ K Ψ: the first solve's eigenvalues of a long, soft structure
+    are off by up to 1e-8 (18 stages) or more (1000), its Rayleigh quotients after the iteration
+    are not. Raises :class:`ModalConvergenceError` if a mode's eigenvalue and its Rayleigh quotient
+    after one more step differ by more than :data:`MODE_TOLERANCE`, or its relative residual
+    exceeds both MODE_TOLERANCE and the rounding floor of K ψ.
     """
     n = stiffness.shape[0]
     if not 1 <= count <= n:
         raise ValueError(f"--modes {count}: the stage has {n} independent DOF (give 1 .. {n})")
+    # The iterated block has guard vectors beyond ``count``: mode i's error shrinks by
+    # λ_i / λ_(block+1) per step, so the requested modes converge even where λ_count ≈ λ_(count+1).
+    block = min(n, count + max(GUARD_VECTORS, count // 5))
     if n <= DENSE_MODES_LIMIT:
-        vals, vecs = la.eigh(stiffness.toarray(), mass.toarray(), subset_by_index=[0, count - 1])
+        k_dense = stiffness.toarray()
+        vals, vecs = la.eigh(k_dense, mass.toarray(), subset_by_index=[0, block - 1])
+        factor = la.cho_factor(k_dense)
+
+        def solve(rhs):
+            return la.cho_solve(factor, rhs)
+
     else:
-        v0 = np.linspace(1.0, 2.0, n)
-        vals, vecs = spla.eigsh(stiffness.tocsc(), k=count, M=mass.tocsc(), sigma=0.0, which="LM", v0=v0, tol=1e-14)
-        order = np.argsort(vals)
-        vals, vecs = vals[order], vecs[:, order]
-        # Lanczos' vectors are good to about its tolerance relative to the largest eigenvalue of the
-        # inverted operator; steps of subspace inverse iteration with the same factor of K_r shrink
-        # each mode's error by λ_i / λ_(count+1) per step.
         solve = spla.splu(stiffness.tocsc()).solve
-        for _ in range(INVERSE_ITERATIONS):
-            vecs = solve(np.asarray(mass @ vecs))
-            vals, vecs = _rayleigh_ritz(stiffness, mass, vecs, strain)
-    vals, vecs = _rayleigh_ritz(stiffness, mass, vecs, strain)
+        inverse = spla.LinearOperator((n, n), matvec=solve, dtype=float)
+        v0 = np.linspace(1.0, 2.0, n)
+        vals, vecs = spla.eigsh(
+            stiffness.tocsc(), k=min(block, n - 1), M=mass.tocsc(), sigma=0.0, OPinv=inverse, which="LM", v0=v0
+        )
+    for _ in range(MAX_INVERSE_ITERATIONS):
+        previous = vals[:count]
+        vals, vecs = _rayleigh_ritz(stiffness, mass, solve(np.asarray(mass @ vecs)), strain)
+        change = np.abs(vals[:count] - previous) / np.abs(vals[:count])
+        if change.max() <= ITERATION_TOLERANCE:
+            break
+    vals, vecs = vals[:count], vecs[:, :count]
     kv, mv = stiffness @ vecs, mass @ vecs
     k_norm = np.linalg.norm(kv, axis=0)
     residual = np.linalg.norm(kv - mv * vals, axis=0) / k_norm
@@ -277,18 +301,15 @@ def lowest_modes(stiffness, mass, count: int, strain=None) -> tuple[np.ndarray, 
     per_row = max(np.diff(stiffness.tocsr().indptr).max(), np.diff(mass.tocsr().indptr).max())
     bound = np.linalg.norm(abs(stiffness) @ np.abs(vecs) + (abs(mass) @ np.abs(vecs)) * np.abs(vals), axis=0)
     floor = FLOOR_MARGIN * per_row * np.finfo(float).eps * bound / k_norm
-    energy = np.einsum("im,im->m", vecs, kv) if strain is None else np.sum((strain @ vecs) ** 2, axis=0)
-    rayleigh = energy / np.einsum("im,im->m", vecs, mv)
-    gap = np.abs(rayleigh - vals) / np.abs(rayleigh)
-    bad = (residual > np.maximum(MODE_TOLERANCE, floor)) | (gap > MODE_TOLERANCE)
+    bad = (residual > np.maximum(MODE_TOLERANCE, floor)) | (change > MODE_TOLERANCE)
     if bad.any():
         worst = int(np.flatnonzero(bad)[0])
         raise ModalConvergenceError(
-            f"mode {worst + 1} of the lowest {count} is not converged: relative residual {residual[worst]:.2e} "
-            f"(rounding floor of K psi {floor[worst]:.1e}), eigenvalue vs Rayleigh quotient {gap[worst]:.2e} "
-            f"(tolerance {MODE_TOLERANCE:g}); its frequency cannot be trusted"
+            f"mode {worst + 1} of the lowest {count} is not converged: its eigenvalue changed by {change[worst]:.2e} "
+            f"(relative) in the last inverse iteration, relative residual {residual[worst]:.2e} (rounding floor of "
+            f"K psi {floor[worst]:.1e}; tolerance {MODE_TOLERANCE:g}); its frequency cannot be trusted"
         )
-    return vals, vecs, residual
+    return vals, vecs, residual, change
 
 
 def _names(n: int, n_x: int, n_w: int, modal: bool, n_coords: int) -> dict:
@@ -322,7 +343,7 @@ def linearize_structure(
     n_w = sm.loads.shape[1]
     extra: dict = {}
     if modes is not None:
-        omega2, psi, residual = lowest_modes(sm.stiffness, sm.mass, modes, sm.strain)
+        omega2, psi, residual, change = lowest_modes(sm.stiffness, sm.mass, modes, sm.strain)
         m = modes
         zeros, eye = np.zeros((m, m)), np.eye(m)
         a = np.block([[zeros, eye], [-np.diag(omega2), -(psi.T @ (sm.damping @ psi))]])
@@ -331,7 +352,11 @@ def linearize_structure(
         cy = sm.sensors @ psi
         c = np.block([[cy, np.zeros_like(cy)], [np.zeros_like(cy), cy]])
         mass = None
-        extra = {"frequencies_hz": np.sqrt(np.maximum(omega2, 0.0)) / (2 * np.pi), "mode_residuals": residual}
+        extra = {
+            "frequencies_hz": np.sqrt(np.maximum(omega2, 0.0)) / (2 * np.pi),
+            "mode_residuals": residual,
+            "mode_changes": change,
+        }
         coords, n_coords = "modal", m
     else:
         dense = n_dof <= DENSE_DOF_LIMIT if dense is None else dense
