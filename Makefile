@@ -21,8 +21,10 @@ setup: $(STAMP)
 
 $(STAMP): $(SETUP_INPUTS)
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	@echo "setup: installing requirements.txt into $(VENV) (ROS 2 Jazzy wheels, NumPy, SciPy, ...; a few minutes the first time)"
 	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
 	bash tools/build_msgs.sh $(VENV)
+	@echo "setup: installing the project's packages in editable mode"
 	$(VPY) -m pip install --disable-pip-version-check -q --no-deps $(foreach p,$(PY_PACKAGES),-e $(p))
 	$(VPY) tools/ros_executables.py $(VENV) $(NODE_PACKAGES)
 	touch $(STAMP)

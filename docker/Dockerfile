@@ -1,5 +1,5 @@
 # The same packages on the official ROS 2 Jazzy image, built with colcon and
-# run with the real `ros2 launch` (see README.md, "Docker").
+# run with the real `ros2 launch` (see docs/colcon-docker.md).
 #
 #   docker build -f docker/Dockerfile -t lss .
 #   docker run --rm -v $PWD/runs:/runs lss                      # c5 run, bag in ./runs/c5/bag

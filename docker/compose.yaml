@@ -1,5 +1,5 @@
 # The plant and a controller host in two containers on one bridge network: the two-machine run of
-# README "Controllers on other machines", the way tests/netns/test_two_hosts.py runs it in two
+# docs/external-hosts.md, the way tests/netns/test_two_hosts.py runs it in two
 # network namespaces. Build the image first (docker/Dockerfile), then:
 #
 #   docker build -f docker/Dockerfile -t lss .

@@ -38,7 +38,9 @@ fi
 
 start=$SECONDS
 rm -f "$stamp"
+echo "build_msgs: installing the rosidl build tools (msgs_config/build-requirements.txt)"
 "${pip[@]}" install -r "$src/build-requirements.txt"
+echo "build_msgs: building the interface package lss_msgs with CMake (about 40 s the first time)"
 # --no-build-isolation: build against the venv's own ROS wheels (fast, and the
 # built CMake exports then point at this venv, not at a deleted build env).
 "${pip[@]}" install --no-build-isolation \

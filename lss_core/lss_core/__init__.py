@@ -1,6 +1,6 @@
 """The ROS-free library of the simulator: physics, database, plans, control laws.
 
-Layers (README "Architecture"): this package imports NumPy, SciPy, PyYAML,
+Layers (docs/architecture.md): this package imports NumPy, SciPy, PyYAML,
 pydantic and the standard library only; nodes and tools build on it.
 
 - :mod:`lss_core.dynamics`: substructure models, MDMA assembly, the

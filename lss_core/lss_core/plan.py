@@ -1,7 +1,7 @@
 """Assembly plans: which substructures, when, under which loads and control.
 
-A plan is a YAML file with a root key ``plan`` (format in README.md,
-"Assembly plans"); the reference cases of docs/model.md section 7 are plans in
+A plan is a YAML file with a root key ``plan`` (format in docs/formats.md);
+the reference cases of docs/model.md section 7 are plans in
 ``msgs_config/config/plans/``. Every error names the file, field and value.
 """
 
@@ -228,7 +228,7 @@ class ControllerSchema(_PlanSchema):
     """``plan.controller``: the control law every substructure's controller runs."""
 
     enabled: Boolean = Field(False, description="run controllers (false: open loop), -")
-    law: str = Field(defaults.CONTROL_LAW, description="registered control-law name (lss laws lists them), -")
+    law: str = Field(defaults.CONTROL_LAW, description="registered control-law name (lss controller list --laws-only lists them), -")
     gains: GainsSchema | None = Field(None, description="Eq. 23 gains by position, see below")
     params: dict[str, Real] = Field(
         {},

@@ -13,7 +13,7 @@ from lss_cli.discovery import discovery_environment
 from lss_cli.service_call import cli_node, run_key, signed_call
 from lss_core.errors import InputError
 
-#: What each node's control service takes (README "Graph"); ``stop`` is final.
+#: What each node's control service takes (docs/topics.md); ``stop`` is final.
 COMMANDS = ("pause", "resume", "stop")
 NODES = ("plant", "manager")
 

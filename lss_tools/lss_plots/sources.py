@@ -5,7 +5,7 @@ Both give a :class:`RunData`: the sampled outputs ``t`` (steps+1,) and
 substructure is attached), the stage start times and settling times (s), the
 substructure types (when the source records them) and the plan name.
 
-- ``FILE.npz`` is what ``lss simulate`` writes (README "lss simulate").
+- ``FILE.npz`` is what ``lss simulate`` writes (docs/offline.md).
 - ``RUN_DIR`` is what ``lss run`` writes: ``RUN_DIR/bag/`` (rosbag2, MCAP)
   and ``RUN_DIR/summary.json``. The bag is read with rosbags' ``AnyReader``
   (the schemas come from the bag, no ROS install needed): y, ẏ and tip z
@@ -130,7 +130,7 @@ def _meta_of(npz) -> dict:
 
 
 def load_npz(path) -> RunData:
-    """Load the output of ``lss simulate`` (README "lss simulate")."""
+    """Load the output of ``lss simulate`` (docs/offline.md)."""
     path = Path(path)
     try:
         npz = np.load(path, allow_pickle=False)
