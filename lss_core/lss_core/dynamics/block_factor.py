@@ -8,33 +8,40 @@ and is solved by block elimination: ``z = A⁻¹ r``, ``G μ = Φ z``,
 ``x = z - A⁻¹ Φᵀ μ`` with the Schur complement ``G = Φ A⁻¹ Φᵀ``.
 
 Structure used (docs/model.md sections 3 and 8): constraint block j (the
-rows the j-th append added, one per DOF of substructure j's root frame: 12
-for the 4-node truss frames, 15 for a 5-node panel edge) touches
-substructure j-1's tip frame and substructure j's root frame only, so G is
-block tridiagonal::
+m_j rows the j-th append added, one per DOF of substructure j's root frame:
+3 per root node, so 12 for the 4-node truss frames and 15 for a 5-node
+panel edge) touches substructure j-1's tip frame and substructure j's root
+frame only, so G is block tridiagonal::
 
     G_jj     = C_t,j A_{j-1}⁻¹[tip, tip] C_t,jᵀ + D_r,j A_j⁻¹[root, root] D_r,j
     G_j,j-1  = C_t,j A_{j-1}⁻¹[tip, root] D_r,j-1
 
-(D_r the diagonal of the rows' root coefficients, C_t the rows'
-coefficients on the previous tip's DOF: ±1 on the diagonal for the truss
-joint of Eq. 2, with the -l_c entries of Eq. 1 for panels, dense for the
-truss-to-panel fit). Its Cholesky factor is block
-bidiagonal, and appending substructure N+1 adds exactly one block row::
+(D_r the diagonal of the rows' root coefficients, -1 for a joint and +1 for
+the boundary rows; C_t (m_j x m_t) the rows' coefficients on the previous
+tip's DOF: the identity for the truss joint of Eq. 2, with the -l_c entries
+of Eq. 1 for panels, dense for the truss-to-panel fit). Its Cholesky factor
+is block bidiagonal, and appending substructure N+1 adds exactly one block
+row::
 
     B_{N+1}     = G_{N+1,N} L_NN⁻ᵀ
     L_{N+1,N+1} = chol(G_{N+1,N+1} - B_{N+1} B_{N+1}ᵀ)
 
 computed from the new rows alone; no earlier row of L changes (G's earlier
 rows do not change either: A is block diagonal). L is kept twice: as the
-list of its immutable 12 x 12 blocks (what the growth tests check by
-identity) and packed in LAPACK lower band storage (bandwidth 2·12 - 1), where
-one ``dpbtrs`` call solves G μ = b for the whole structure.
+list of its immutable blocks, L_jj (m_j x m_j) and B_j (m_j x m_{j-1}), which
+the growth tests check by identity, and packed in LAPACK lower band storage
+of a bandwidth kd >= m_j + m_{j-1} - 1 for every j (2·12 - 1 = 23 for a chain
+of trusses; widened, by copying the stored blocks, when a larger interface
+appears), where one ``dpbtrs`` call solves G μ = b for the whole structure.
 
-What is stored once per substructure *type* (shared by every block of it):
-``A_s⁻¹`` (d x d), ``W_s = A_s⁻¹ [E_rootᵀ E_tipᵀ]`` (d x 24) and the 24 x 24
-interface block ``[E_root; E_tip] W_s``. What is stored per block is only
-index data: which 24 multipliers touch it and their signs.
+What is stored once per substructure *type* (shared by every block of it),
+with m_r and m_t the DOF of its root and tip frames (12 and 12 for a truss,
+15 and 15 for ``panel_2x1``): ``A_s⁻¹`` (d x d),
+``W_s = A_s⁻¹ [E_rootᵀ E_tipᵀ]`` (d x (m_r + m_t)) and the interface blocks
+of ``A_s⁻¹`` ([root, root], [tip, tip], [tip, root]). What is stored per
+block is only index data: which m_r + m_t multipliers touch it and their
+coefficients (more where one interface DOF is in several rows, see
+:class:`TypeGroup`).
 """
 
 from __future__ import annotations
@@ -541,12 +548,6 @@ class BlockSaddleFactor:
             raise RuntimeError(f"dpbtrs failed (info {info})")
         if not np.shares_memory(x, b):
             b[:] = x[:, 0]
-
-    def solve_schur(self, rhs: np.ndarray) -> np.ndarray:
-        """μ with G μ = rhs, (n_rows,): one banded Cholesky solve."""
-        mu = np.array(rhs, dtype=np.float64)
-        self._solve_in_place(mu)
-        return mu
 
     def constrain(self, z: np.ndarray, offset: np.ndarray | None = None):
         """Turn z = A⁻¹ r into the solution x of the saddle-point system, in place.

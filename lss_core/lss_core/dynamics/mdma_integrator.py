@@ -12,9 +12,10 @@ The saddle-point iteration matrix ``[[Ŝ, Φᵀ], [Φ, 0]]`` with block-diagonal
 A step is then one matrix product per type group for ``z = Ŝ⁻¹ r`` (the
 right-hand side r is folded into a precomputed d x d operator, or d x 3d
 acting on [a, v, q] side by side, on every block at once), one gather for
-Φ z, one banded Cholesky solve of size 12N and one batched product per group
-for the multiplier correction: no Python loop over DOF, elements or
-substructures, and no dense 12N x 12N object.
+Φ z, one banded Cholesky solve of the size of Φ's rows (Σ_j m_j, 3 per root
+node of each substructure: 12 N for a chain of trusses) and one batched
+product per group for the multiplier correction: no Python loop over DOF,
+elements or substructures, and no dense object of that size squared.
 """
 
 from __future__ import annotations
@@ -341,8 +342,8 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
     def append(self, model: SubstructureModel, timings: dict | None = None) -> None:
         """Attach a substructure at the tip now (rigidly moved, docs/model.md section 5).
 
-        Cost independent of N: one block and 12 constraint rows in the
-        structure, one block row in each factor (per-type operators are
+        Cost independent of N: one block and one constraint row per root-frame
+        DOF in the structure (12 for a truss), one block row in each factor (per-type operators are
         reused; a new type computes its own once). Call :meth:`initialize`
         with the new stage's forces afterwards: it makes the accelerations and
         multipliers consistent again (that one is a full solve, O(N)).

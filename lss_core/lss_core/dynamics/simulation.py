@@ -120,8 +120,8 @@ class StructureSimulator:
     def append(self, model: SubstructureModel) -> None:
         """Attach ``model`` at the tip now; the next :meth:`step` re-initialises.
 
-        MDMA: constant time (one block, 12 rows, one factor block row, one
-        row of output indices); the consistent re-initialisation at the next
+        MDMA: constant time (one block, one constraint row per root-frame DOF,
+        one factor block row, one row of output indices); the consistent re-initialisation at the next
         step is one O(N) solve. TDMA rebuilds its merged model (the baseline).
         """
         self.integrator.append(model)
