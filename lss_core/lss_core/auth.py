@@ -8,10 +8,11 @@ variable :data:`KEY_FILE_ENV`, outside DDS. Every message that can change
 what is integrated (measurements, commands, acks, plant steps, the assembly
 state) and every request that changes the run (append, start/pause/stop,
 law switches) carries a MAC: the first :data:`MAC_BYTES` bytes of
-HMAC-SHA256 under the run key over the message's kind and fields, encoded
-canonically (:func:`canonical`). A receiver recomputes it and rejects (and
-counts) what does not match; a peer without the key cannot make a valid
-message, and a replayed one is stale (the step is part of the MAC).
+HMAC-SHA256 under the run key over the message's type name and its CDR
+bytes but the MAC field (which bytes exactly: ``lss_ros.message_layouts``).
+A receiver recomputes it and rejects (and counts) what does not match; a
+peer without the key cannot make a valid message, and a replayed one is
+stale (the step is part of the MAC).
 
 A request has no step, so each carries a random ``nonce`` and the caller's
 wall clock ``issued_ns``, both under the MAC; a server keeps a
@@ -28,10 +29,8 @@ from __future__ import annotations
 
 import hashlib
 import hmac
-import math
 import os
 import secrets
-import struct
 from pathlib import Path
 
 #: Environment variable that holds the path of the run's key file.
@@ -48,51 +47,6 @@ NO_MAC = bytes(MAC_BYTES)
 REQUEST_WINDOW_S = 60.0
 #: Nonces a :class:`ReplayGuard` remembers at most (requests are rare: loads, swaps, appends, pauses).
 MAX_REMEMBERED_NONCES = 100_000
-
-
-def canonical(kind: str, fields) -> bytes:
-    """A byte string that identifies ``kind`` and ``fields`` (ints, floats, bools, strings, sequences).
-
-    Each value is tagged with its type and packed at fixed width (int64,
-    IEEE double, length-prefixed UTF-8), so two different tuples never
-    encode the same; floats compare bit for bit (NaN has one encoding).
-    """
-    out = [_str(kind)]
-    for value in fields:
-        out.append(_value(value))
-    return b"".join(out)
-
-
-def _str(text: str) -> bytes:
-    data = str(text).encode("utf-8")
-    return b"s" + struct.pack("<I", len(data)) + data
-
-
-def _value(value) -> bytes:
-    if isinstance(value, bool):
-        return b"b1" if value else b"b0"
-    if isinstance(value, int):
-        return b"i" + struct.pack("<q", value)
-    if isinstance(value, float):
-        return b"f" + struct.pack("<d", math.nan if math.isnan(value) else value)
-    if isinstance(value, str):
-        return _str(value)
-    if isinstance(value, (bytes, bytearray)):
-        return b"y" + struct.pack("<I", len(value)) + bytes(value)
-    try:
-        items = list(value)
-    except TypeError:
-        raise TypeError(f"cannot authenticate a value of type {type(value).__name__}") from None
-    return b"l" + struct.pack("<I", len(items)) + b"".join(_value(_plain(v)) for v in items)
-
-
-def _plain(v):
-    """NumPy scalars and message array items as Python numbers."""
-    if isinstance(v, (bool, int, float, str, bytes, bytearray)):
-        return v
-    if hasattr(v, "item"):
-        return v.item()
-    return v
 
 
 class RunKey:
@@ -138,24 +92,16 @@ class RunKey:
         os.chmod(path, 0o600)
         return path
 
-    def mac(self, kind: str, *fields) -> bytes:
-        """The MAC of a message of ``kind`` with ``fields`` (:data:`MAC_BYTES` bytes)."""
-        return self.mac_of(canonical(kind, fields))
-
     def mac_of(self, encoded: bytes) -> bytes:
-        """The MAC of an already :func:`canonical` encoding (the lockstep path packs it in one go)."""
+        """The MAC of the bytes ``encoded`` (:data:`MAC_BYTES` bytes)."""
         inner = self._inner.copy()
         inner.update(encoded)
         outer = self._outer.copy()
         outer.update(inner.digest())
         return outer.digest()[:MAC_BYTES]
 
-    def verify(self, mac, kind: str, *fields) -> bool:
-        """Whether ``mac`` (bytes or a sequence of ints) is the MAC of ``kind`` and ``fields``."""
-        return self.verify_of(mac, canonical(kind, fields))
-
     def verify_of(self, mac, encoded: bytes) -> bool:
-        """Whether ``mac`` is the MAC of the :func:`canonical` encoding ``encoded``."""
+        """Whether ``mac`` (bytes or a sequence of ints) is the MAC of the bytes ``encoded``."""
         try:
             given = bytes(mac)
         except (TypeError, ValueError):
@@ -172,12 +118,6 @@ class Signer:
     @property
     def enabled(self) -> bool:
         return self.key is not None
-
-    def mac(self, kind: str, *fields) -> bytes:
-        return self.key.mac(kind, *fields) if self.key is not None else NO_MAC
-
-    def verify(self, mac, kind: str, *fields) -> bool:
-        return True if self.key is None else self.key.verify(mac, kind, *fields)
 
     def mac_of(self, encoded: bytes) -> bytes:
         return self.key.mac_of(encoded) if self.key is not None else NO_MAC

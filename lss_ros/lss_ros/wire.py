@@ -6,37 +6,54 @@ takes an already-serialized message) and read raw subscriptions
 (``raw=True``). A message object costs about 25 µs per delivery here, the
 bytes about 8 µs (measured with 18 topics each way in one process).
 
-The layout is XCDR1 little-endian, as Fast DDS writes it: a 4-byte
-encapsulation header (``00 01 00 00``), then the fields, each primitive
-aligned to its size relative to the end of the header; a string is a uint32
-length counting its terminating NUL, then the bytes; a sequence is a uint32
-count, then the items; ``uint8[16]`` is 16 bytes with no count. The
-encoders write an empty ``header.frame_id`` (the project's nodes always do);
-the decoders read any frame_id (a foreign publisher's), taking a fixed-size
-fast path when it is empty. Between processes Fast DDS pads a payload to a
-multiple of 4 bytes (a 77-byte command arrives as 80 bytes, the
+Each message's tuple, encoder, decoders and signed bytes are derived from
+its field table in :mod:`lss_ros.message_layouts` (the CDR layout is
+described there). The encoders write an empty ``header.frame_id`` (the
+project's nodes always do); the decoders read any frame_id (a foreign
+publisher's) on a general path that reads field by field, and take a fast
+path when it is empty: the fixed-size fields in one ``struct`` each, and a
+plant step's four arrays in one. Between processes Fast DDS pads a payload
+to a multiple of 4 bytes (a 77-byte command arrives as 80 bytes, the
 encapsulation options still ``00 00``): the decoders read past up to 3
 trailing bytes, on the fast path as on the general one.
-``tests/lockstep/test_wire.py`` checks every encoder and decoder against
-rclpy's own serialization.
+:func:`signed_bytes` (a wire tuple) and :func:`signed_bytes_of` (an rclpy
+message object) give the bytes its MAC covers: the same for the same
+message. ``tests/lockstep/test_wire.py`` checks every encoder and decoder
+against rclpy's own serialization.
 """
 
 from __future__ import annotations
 
+import collections
 import functools
 import math
 import struct
-from typing import NamedTuple
+
+from lss_ros import message_layouts as layouts
+from lss_ros.message_layouts import HEADER, PRIMITIVES, Field, Layout, fixed_format, item_type, size_of
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 _CDR_LE = ENCAPSULATION[:2]
+_NS = 1_000_000_000
+_NUL = b"\x00"
+_U32 = struct.Struct("<I")
+#: Bytes Fast DDS may append to a payload (to a multiple of 4) on its way to another process.
+_MAX_PADDING = 3
+#: The header with an empty frame_id: stamp sec, nanosec, frame_id length 1, NUL (payload offsets 0-13).
+_HEADER = "iII1s"
+#: An empty header.frame_id at its place (offset 12 with the encapsulation header): length 1, then NUL.
+_EMPTY_FRAME_ID = b"\x01\x00\x00\x00\x00"
+_new = tuple.__new__
 
 
 class DecodeError(ValueError):
     """Bytes that are not a message of the expected type."""
 
 
+# -- the general path: field by field ---------------------------------------------------------------------
 class _Reader:
+    """A cursor over a serialized message's payload (offsets relative to the end of the encapsulation)."""
+
     __slots__ = ("data", "pos")
 
     def __init__(self, data: bytes) -> None:
@@ -57,40 +74,71 @@ class _Reader:
         self.pos = end
         return value
 
+    def boolean(self) -> bool:
+        value = self.take("<B", 1)
+        if value > 1:
+            raise DecodeError("bad bool")
+        return bool(value)
+
     def string(self) -> str:
         n = self.take("<I", 4)
         end = self.pos + n
         if n == 0 or end > len(self.data) or self.data[end - 1] != 0:
             raise DecodeError("bad string")
-        text = bytes(self.data[self.pos : end - 1]).decode("utf-8", errors="replace")
+        text = str(self.data[self.pos : end - 1], "utf-8", "replace")
         self.pos = end
         return text
 
     def strings(self) -> tuple:
-        """A sequence of strings: its count, then each string."""
+        """A sequence of strings: its count, then each string (length, UTF-8, NUL), 4-aligned."""
         n = self.take("<I", 4)
-        if n > len(self.data):
+        data, pos, size = self.data, self.pos, len(self.data)
+        if n > size:
             raise DecodeError("message ends early")
-        return tuple(self.string() for _ in range(n))
+        out = []
+        for _ in range(n):
+            pos += -pos % 4
+            if pos + 4 > size:
+                raise DecodeError("message ends early")
+            (length,) = _U32.unpack_from(data, pos)
+            end = pos + 4 + length
+            if length == 0 or end > size or data[end - 1] != 0:
+                raise DecodeError("bad string")
+            out.append(str(data[pos + 4 : end - 1], "utf-8", "replace"))
+            pos = end
+        self.pos = pos
+        return tuple(out)
 
     def header(self) -> int:
         """A std_msgs/Header: its stamp in ns (the frame_id, of any length, is read past)."""
         sec, nsec = self.take("<i", 4), self.take("<I", 4)
         self.string()
-        return sec * 1_000_000_000 + nsec
+        return sec * _NS + nsec
 
-    def sequence(self, fmt: str, size: int) -> tuple:
-        """A sequence of primitives (struct format ``fmt`` of ``size`` bytes): its count, then the items."""
-        n = self.take("<I", 4)
+    def items(self, code: str, size: int, n: int) -> tuple:
+        """n primitives (struct code ``code`` of ``size`` bytes), aligned; a bool is 0 or 1."""
         if not n:
             return ()
         self._align(size)
         end = self.pos + size * n
         if end > len(self.data):
             raise DecodeError("message ends early")
-        values = struct.unpack_from(f"<{n}{fmt}", self.data, self.pos)
+        if code == "?":
+            values = struct.unpack_from(f"<{n}B", self.data, self.pos)
+            if max(values) > 1:
+                raise DecodeError("bad bool")
+            values = tuple(v == 1 for v in values)
+        else:
+            values = struct.unpack_from(f"<{n}{code}", self.data, self.pos)
         self.pos = end
         return values
+
+    def sequence(self, code: str, size: int) -> tuple:
+        """A sequence of primitives: its count, then the items."""
+        n = self.take("<I", 4)
+        if n > len(self.data):
+            raise DecodeError("message ends early")
+        return self.items(code, size, n)
 
     def raw(self, n: int) -> bytes:
         end = self.pos + n
@@ -101,145 +149,558 @@ class _Reader:
         return out
 
 
-# header (stamp sec, nanosec, frame_id "" = length 1 + NUL) ends at offset 13 of the payload.
-_HEADER = "iII1s"
-_MEASUREMENT = struct.Struct("<4s" + _HEADER + "3xIIQdddd16s")
-_COMMAND_HEAD = struct.Struct("<4s" + _HEADER + "3xI4xQdI")  # then the law's bytes + NUL, then the MAC
-_ACK = struct.Struct("<4s" + _HEADER + "3xQ?16s")
-_CLOCK = struct.Struct("<4siI")
-_STEP_HEAD = struct.Struct("<4s" + _HEADER + "3xQI")  # then y, ydot, tip_z, u_applied, laws, law_index, the MAC
-_NUL = b"\x00"
-#: Bytes Fast DDS may append to a payload (to a multiple of 4) on its way to another process.
-_MAX_PADDING = 3
+class _Writer:
+    """XCDR1 little-endian, aligned relative to ``origin`` (the end of what precedes the payload:
+    the encapsulation header, or what a MAC covers first)."""
+
+    __slots__ = ("origin", "out")
+
+    def __init__(self, prefix: bytes = ENCAPSULATION) -> None:
+        self.out = bytearray(prefix)
+        self.origin = len(prefix)
+
+    def _align(self, n: int) -> None:
+        pad = -(len(self.out) - self.origin) % n
+        if pad:
+            self.out += _ZEROS[pad]
+
+    def put(self, fmt: str, size: int, value) -> None:
+        self._align(size)
+        self.out += struct.pack(fmt, value)
+
+    def string(self, text: str) -> None:
+        data = text.encode("utf-8") + _NUL
+        self.put("<I", 4, len(data))
+        self.out += data
+
+    def strings(self, texts) -> None:
+        """A sequence of strings: its count, then each string (length, UTF-8, NUL), 4-aligned."""
+        if len(texts) > 4:
+            self._many_strings(texts)
+            return
+        self.put("<I", 4, len(texts))
+        out, origin = self.out, self.origin
+        for text in texts:
+            data = text.encode("utf-8")
+            out += _ZEROS[-(len(out) - origin) % 4]
+            out += _U32.pack(len(data) + 1)
+            out += data
+            out += _NUL
+
+    def _many_strings(self, texts) -> None:
+        """:meth:`strings` in one struct, cached by the strings' lengths (a batch's laws repeat from
+        step to step): a third of the time of one string at a time for 9, and less for more."""
+        data = [text.encode("utf-8") for text in texts]
+        key = ((len(self.out) - self.origin) % 4, *map(len, data))
+        cached = _STRINGS.get(key)
+        if cached is None:
+            # Each string's length is 4-aligned: a string ends padded to 4 but the last.
+            fmt = [f"<{-key[0] % 4}xI"]
+            fmt += [f"I{n}s{1 + -(n + 1) % 4}x" for n in key[1:-1]]
+            fmt.append(f"I{key[-1]}sx")
+            if len(_STRINGS) > 64:
+                _STRINGS.clear()
+            cached = _STRINGS[key] = (struct.Struct("".join(fmt)), [n + 1 for n in key[1:]])
+        s, lengths = cached
+        args = [None] * (2 * len(data))
+        args[::2] = lengths
+        args[1::2] = data
+        self.out += s.pack(len(data), *args)
+
+    def items(self, code: str, size: int, values) -> None:
+        if len(values):
+            self._align(size)
+            self.out += struct.pack(f"<{len(values)}{code}", *values)
+
+    def sequence(self, code: str, size: int, values) -> None:
+        self.put("<I", 4, len(values))
+        self.items(code, size, values)
+
+    def message(self, layout: Layout, msg, skip_mac: bool = False) -> None:
+        """An rclpy message object's fields (``layout``'s); its ``mac`` field left out with ``skip_mac``."""
+        for (name, write), f in zip(_object_writers(layout), layout.fields):
+            if skip_mac and f == _MAC:
+                continue
+            write(self, getattr(msg, name))
 
 
-def _fits(data: bytes, size: int) -> bool:
-    """Whether ``data`` is a message of ``size`` bytes, padded by at most :data:`_MAX_PADDING`."""
-    return size <= len(data) <= size + _MAX_PADDING
+_ZEROS = tuple(bytes(n) for n in range(8))
+#: (offset mod 4, the strings' lengths) -> the struct of a sequence of such strings, their CDR lengths
+_STRINGS: dict = {}
+_MAC = Field(*layouts.MAC_FIELD)
 
 
-#: An empty header.frame_id at its place (offset 12 with the encapsulation header): length 1, then NUL.
-_EMPTY_FRAME_ID = b"\x01\x00\x00\x00\x00"
+class _Run:
+    """k consecutive sequences of one primitive type (a plant step's four arrays): read and written as
+    one struct when they have one count, else one by one."""
+
+    __slots__ = ("code", "k", "size", "structs")
+
+    def __init__(self, code: str, size: int, k: int) -> None:
+        self.code, self.size, self.k = code, size, k
+        self.structs: dict[int, tuple[struct.Struct, tuple]] = {}
+
+    def struct(self, n: int, residue: int) -> tuple[struct.Struct, tuple]:
+        """The struct of the k sequences of n > 0 items from a 4-aligned payload offset ``residue``
+        mod 8 (each a count, then the items aligned to their size), and the counts as its every
+        (n+1)-th value reads them."""
+        key = n << 3 | residue
+        cached = self.structs.get(key)
+        if cached is None:
+            fmt, pos = ["<"], residue
+            for _ in range(self.k):
+                pos += 4
+                pad = -pos % self.size
+                fmt.append(f"I{pad}x{n}{self.code}" if pad else f"I{n}{self.code}")
+                pos += pad + n * self.size
+            if len(self.structs) > 64:  # stages come and go: keep the latest few
+                self.structs.clear()
+            cached = self.structs[key] = (struct.Struct("".join(fmt)), (n,) * self.k)
+        return cached
+
+    def read(self, r: _Reader) -> list:
+        r.pos += -r.pos % 4
+        data, pos, k = r.data, r.pos, self.k
+        if k > 1 and pos + 4 <= len(data):
+            (n,) = _U32.unpack_from(data, pos)
+            if 0 < n <= len(data):
+                run, counts = self.struct(n, pos % 8)
+                end = pos + run.size
+                if end <= len(data):
+                    values = run.unpack_from(data, pos)
+                    if values[:: n + 1] == counts:
+                        r.pos = end
+                        m = n + 1
+                        return [values[i * m + 1 : (i + 1) * m] for i in range(k)]
+        code, size = self.code, self.size
+        return [r.sequence(code, size) for _ in range(k)]
+
+    def write(self, w: _Writer, seqs) -> None:
+        n = len(seqs[0])
+        if n and self.k > 1 and all(len(s) == n for s in seqs):
+            w._align(4)
+            run, _ = self.struct(n, (len(w.out) - w.origin) % 8)
+            args = []
+            for s in seqs:
+                args.append(n)
+                args.extend(s)  # not +=: with a numpy array that would add n to each value
+            w.out += run.pack(*args)
+        else:
+            for s in seqs:
+                w.sequence(self.code, self.size, s)
 
 
-def _stamp(ns: int) -> tuple[int, int]:
-    return ns // 1_000_000_000, ns % 1_000_000_000
+# -- how each type of field is read and written -------------------------------------------------------------
+def _reader(f: Field):
+    """How the general path reads field ``f``: a function of a :class:`_Reader`."""
+    if f.type == HEADER:
+        return _Reader.header
+    item, kind, n = item_type(f.type)
+    if item == "string":
+        if kind is None:
+            return _Reader.string
+        if kind == "seq":
+            return _Reader.strings
+        return lambda r: tuple(r.string() for _ in range(n))
+    if item not in PRIMITIVES:
+        raise ValueError(f"field {f.name!r}: the lockstep path reads no nested message ({f.type})")
+    code, size = PRIMITIVES[item], size_of(item)
+    fmt = "<" + code
+    if kind is None:
+        return _Reader.boolean if code == "?" else lambda r: r.take(fmt, size)
+    if kind == "seq":
+        return lambda r: r.sequence(code, size)
+    if item in ("uint8", "byte", "char"):
+        return lambda r: r.raw(n)
+    return lambda r: r.items(code, size, n)
+
+
+def _value_writer(type_: str):
+    """How a field of ``type_`` is written: a function of (:class:`_Writer`, value), the value as an
+    rclpy message holds it (or as a wire tuple does, for the types a lockstep message has but the header).
+
+    A header's frame_id is written empty, as the lockstep encoders write it (a wire tuple carries
+    none): it is not part of what a MAC covers.
+    """
+    if type_ == HEADER:
+
+        def header(w, h):
+            w.put("<i", 4, h.stamp.sec)
+            w.put("<I", 4, h.stamp.nanosec)
+            w.string("")
+
+        return header
+    item, kind, _ = item_type(type_)
+    if item == "string":
+        if kind is None:
+            return _Writer.string
+        return _Writer.strings if kind == "seq" else lambda w, v: [w.string(x) for x in v]
+    if item not in PRIMITIVES:
+        nested = layouts.layout_of(layouts.nested_class(item))
+        if kind is None:
+            return lambda w, v: w.message(nested, v)
+
+        def messages(w, values):
+            if kind == "seq":
+                w.put("<I", 4, len(values))
+            for v in values:
+                w.message(nested, v)
+
+        return messages
+    code, size = PRIMITIVES[item], size_of(item)
+    fmt = "<" + code
+    if item == "byte":  # rclpy holds an octet as bytes of length 1
+        plain = lambda v: v[0] if isinstance(v, bytes) else v
+        if kind is None:
+            return lambda w, v: w.put(fmt, 1, plain(v))
+        return lambda w, v: (w.sequence if kind == "seq" else w.items)(code, size, [plain(x) for x in v])
+    if kind is None:
+        return lambda w, v: w.put(fmt, size, v)
+    if kind == "seq":
+        return lambda w, v: w.sequence(code, size, v)
+    if item == "uint8":
+        return lambda w, v: w.out.extend(bytes(v))  # a fixed uint8 array: its bytes (numpy, bytes, ints)
+    return lambda w, v: w.items(code, size, v)
+
+
+@functools.cache
+def _object_writers(layout: Layout) -> tuple:
+    return tuple((f.name, _value_writer(f.type)) for f in layout.fields)
+
+
+def signed_bytes_of(msg) -> bytes:
+    """The bytes the MAC of an rclpy message object covers (see :mod:`lss_ros.message_layouts`): for a
+    lockstep message the same as :func:`signed_bytes` of its wire tuple."""
+    layout = layouts.layout_of(type(msg))
+    w = _Writer(layout.signed_kind)
+    w.message(layout, msg, skip_mac=True)
+    return bytes(w.out)
+
+
+def _groups(fields):
+    """``fields`` in runs: consecutive sequences of one primitive type together, every other field alone."""
+    out = []
+    for f in fields:
+        item, kind, _ = item_type(f.type)
+        if out and kind == "seq" and item in PRIMITIVES and out[-1][0].type == f.type:
+            out[-1].append(f)
+        else:
+            out.append([f])
+    return out
+
+
+def _bool_offsets(fields) -> list[int]:
+    """Where the bools among fixed-size ``fields`` (after an empty-frame_id header) are, as offsets
+    into the message (its encapsulation header included)."""
+    out, pos = [], layouts.HEADER_END
+    for f in fields:
+        start = pos + -pos % size_of(item_type(f.type)[0])
+        if f.type == "bool":
+            out.append(4 + start)
+        pos = fixed_format([f], pos)[1]
+    return out
+
+
+# -- a lockstep message's codec, from its field table --------------------------------------------------------
+class _Codec:
+    """Encoder, decoders and signed bytes of one lockstep message, all built from its field table.
+
+    ``general`` reads field by field (any frame_id); ``decode`` takes a fast path when the frame_id
+    is empty, by the table's shape: every field of fixed size (one struct for the message); one
+    string among fixed-size fields (a struct up to its length, then the rest); anything else (a
+    struct for the fixed-size head, then runs of same-typed sequences in one struct each, strings,
+    ...). ``encode`` writes the message, ``signed_bytes`` what its MAC covers.
+    """
+
+    def __init__(self, layout: Layout, cls) -> None:
+        self.layout, self.cls = layout, cls
+        fixed, rest = layout.lockstep_parts()
+        self.readers = tuple(_reader(f) for f in layout.fields[:-1])
+        kind = layout.signed_kind
+        prefix, end = fixed_format(fixed, layouts.HEADER_END)
+        k = len(fixed)  # the tuple: stamp_ns, the k fixed-size fields, the rest, mac
+        if not rest:
+            full = struct.Struct(f"<4s{_HEADER}{prefix}16s")
+            self.decode = _fixed_decoder(full, cls, self.general, _bool_offsets(fixed))
+            n = len(layout.fields)
+            self.encode = _fixed_encoder(full, ENCAPSULATION, n, True)
+            self.signed_bytes = _fixed_encoder(struct.Struct(f"<{len(kind)}s{_HEADER}{prefix}"), kind, n, False)
+        elif rest[0].type == "string" and all(layouts.is_fixed(f.type) for f in rest[1:]):
+            pad = -end % 4
+            head = f"{_HEADER}{prefix}{pad}xI" if pad else f"{_HEADER}{prefix}I"
+            # The fields after the string: where they are padded depends on where the string ends (mod 8).
+            tails = tuple(struct.Struct("<" + fixed_format(rest[1:], r)[0]) for r in range(8))
+            after_bools = any(f.type == "bool" for f in rest[1:])
+            self.decode = _string_decoder(struct.Struct(f"<4s{head}"), tails, cls, self.general, after_bools)
+            n = len(layout.fields)
+            self.encode = _string_encoder(struct.Struct(f"<4s{head}"), ENCAPSULATION, k, n, tails, True)
+            self.signed_bytes = _string_encoder(struct.Struct(f"<{len(kind)}s{head}"), kind, k, n, tails, False)
+        else:
+            steps = _steps(rest, k + 1)
+            self.decode = _sequence_decoder(struct.Struct(f"<4s{_HEADER}{prefix}"), self.readers[: k + 1], steps, cls)
+            self.encode = _sequence_encoder(struct.Struct(f"<{_HEADER}{prefix}"), ENCAPSULATION, k, steps, True)
+            self.signed_bytes = _sequence_encoder(struct.Struct(f"<{_HEADER}{prefix}"), kind, k, steps, False)
+
+    def general(self, data: bytes):
+        """Decode field by field (any frame_id, any trailing bytes); DecodeError on anything else."""
+        r = _Reader(data)
+        return _new(self.cls, (*[read(r) for read in self.readers], r.raw(16)))
+
+
+def _fixed_decoder(s: struct.Struct, cls, general, bools):
+    lo, hi = s.size, s.size + _MAX_PADDING
+    cdr, empty, ns = _CDR_LE, _EMPTY_FRAME_ID, _NS
+    # A bool's byte must be 0 or 1 (struct would read any other value as true): checked in place.
+    b = bools[0] if len(bools) == 1 else None
+
+    def decode(data):
+        if lo <= len(data) <= hi and data[:2] == cdr and data[12:17] == empty:
+            v = s.unpack_from(data)
+            return _new(cls, (v[1] * ns + v[2], *v[5:]))
+        return general(data)
+
+    def decode_with_a_bool(data):
+        if lo <= len(data) <= hi and data[:2] == cdr and data[12:17] == empty and data[b] <= 1:
+            v = s.unpack_from(data)
+            return _new(cls, (v[1] * ns + v[2], *v[5:]))
+        return general(data)
+
+    def decode_with_bools(data):
+        if lo <= len(data) <= hi and data[:2] == cdr and data[12:17] == empty and max(data[o] for o in bools) <= 1:
+            v = s.unpack_from(data)
+            return _new(cls, (v[1] * ns + v[2], *v[5:]))
+        return general(data)
+
+    return decode_with_a_bool if b is not None else decode_with_bools if bools else decode
+
+
+def _compiled(source: str, **env):
+    """The function ``f`` that ``source`` defines, with ``env`` as its globals.
+
+    The encoders name each item of the tuple they pack (``t[1], t[2], ...``), written out here from
+    the field table: a call that spreads them instead (``s.pack(..., *t[1:])``) costs about 0.25 µs
+    more per message on this machine, a third of an acknowledgement's encoding.
+    """
+    namespace = dict(env)
+    exec(source, namespace)
+    return namespace["f"]
+
+
+def _items(first: int, stop: int) -> list[str]:
+    return [f"t[{i}]" for i in range(first, stop)]
+
+
+def _stamp_items(prefix_arg: str | None) -> list[str]:
+    """The header's struct items from ``t[0]`` (the stamp in ns): sec, nanosec, frame_id length 1, NUL."""
+    lead = [prefix_arg] if prefix_arg else []
+    return [*lead, f"t[0] // {_NS}", f"t[0] % {_NS}", "1", "nul"]
+
+
+def _fixed_encoder(s: struct.Struct, prefix: bytes, n: int, with_mac: bool):
+    """Packs a tuple of ``n`` items (the last its MAC, left out without ``with_mac``) with ``prefix``."""
+    args = ", ".join([*_stamp_items("prefix"), *_items(1, n if with_mac else n - 1)])
+    return _compiled(f"def f(t):\n    return s.pack({args})\n", s=s, prefix=prefix, nul=_NUL)
+
+
+def _string_decoder(head: struct.Struct, tails, cls, general, after_bools: bool):
+    hsize, top = head.size, _MAX_PADDING + 16
+    cdr, empty, ns = _CDR_LE, _EMPTY_FRAME_ID, _NS
+    only_mac = len(tails[0].format) == 1
+
+    def decode(data):
+        if len(data) > hsize + 16 and data[:2] == cdr and data[12:17] == empty:
+            v = head.unpack_from(data)
+            end = hsize + v[-1]
+            if v[-1] and end + 16 <= len(data) and data[end - 1] == 0:
+                text = data[hsize : end - 1].decode("utf-8", errors="replace")
+                if only_mac:
+                    if len(data) <= end + top:
+                        return _new(cls, (v[1] * ns + v[2], *v[5:-1], text, data[end : end + 16]))
+                elif not after_bools:  # a bool after the string: the general path checks its byte
+                    tail = tails[(end - 4) % 8]
+                    stop = end + tail.size
+                    if stop + 16 <= len(data) <= stop + top:
+                        return _new(
+                            cls,
+                            (v[1] * ns + v[2], *v[5:-1], text, *tail.unpack_from(data, end), data[stop : stop + 16]),
+                        )
+        return general(data)
+
+    return decode
+
+
+def _string_encoder(head: struct.Struct, prefix: bytes, k: int, n: int, tails, with_mac: bool):
+    """Packs a tuple of ``n`` items: the stamp, k fixed-size fields, the string, the fields after it, the MAC."""
+    args = ", ".join([*_stamp_items("prefix"), *_items(1, k + 1), "len(text)"])
+    lines = [
+        "def f(t):",
+        f"    text = t[{k + 1}].encode('utf-8') + nul",
+        f"    out = head.pack({args}) + text",
+    ]
+    if len(tails[0].format) > 1:  # fields between the string and the MAC
+        lines.append(f"    out += tails[(len(out) - {len(prefix)}) % 8].pack({', '.join(_items(k + 2, n - 1))})")
+    lines.append(f"    return out + t[{n - 1}]" if with_mac else "    return out")
+    return _compiled("\n".join(lines) + "\n", head=head, prefix=prefix, nul=_NUL, tails=tails)
+
+
+def _steps(rest, first: int) -> list:
+    """``(read, write, i, j)`` of each run of ``rest`` (:func:`_groups`): it holds the tuple's items
+    ``i:j``; ``write`` takes them as a list for a run of sequences (:class:`_Run`), else the one item."""
+    steps, i = [], first
+    for group in _groups(rest):
+        f, j = group[0], i + len(group)
+        item, kind, _ = item_type(f.type)
+        if kind == "seq" and item in PRIMITIVES:
+            run = _Run(PRIMITIVES[item], size_of(item), len(group))
+            steps.append((run.read, run.write, i, j))
+        else:
+            steps.append((_reader(f), _value_writer(f.type), i, None))
+        i = j
+    return steps
+
+
+def _sequence_decoder(head: struct.Struct, head_readers, steps, cls):
+    hsize, empty, ns = head.size, _EMPTY_FRAME_ID, _NS
+    reads = tuple((read, j is not None) for read, _, _, j in steps)
+
+    def decode(data):
+        r = _Reader(data)
+        if len(data) >= hsize and data[12:17] == empty:
+            v = head.unpack_from(data)
+            out = [v[1] * ns + v[2], *v[5:]]
+            r.pos = hsize - 4
+        else:
+            out = [read(r) for read in head_readers]
+        for read, many in reads:
+            if many:
+                out += read(r)
+            else:
+                out.append(read(r))
+        out.append(r.raw(16))
+        return _new(cls, out)
+
+    return decode
+
+
+def _sequence_encoder(head: struct.Struct, prefix: bytes, k: int, steps, with_mac: bool):
+    head_pack = _compiled(
+        f"def f(t):\n    return head.pack({', '.join([*_stamp_items(None), *_items(1, k + 1)])})\n", head=head, nul=_NUL
+    )
+    writes = tuple((write, i, j) for _, write, i, j in steps)
+
+    def encode(t):
+        w = _Writer(prefix)
+        w.out += head_pack(t)
+        for write, i, j in writes:
+            write(w, t[i] if j is None else t[i:j])
+        if with_mac:
+            w.out += t[-1]
+        return bytes(w.out)
+
+    return encode
+
+
+def _tuple_class(layout: Layout, name: str):
+    """The wire tuple's base class: a namedtuple of ``layout``'s fields (header as ``stamp_ns``)."""
+    return collections.namedtuple(name, layout.names)
+
+
+def _public(fn, name: str, doc: str):
+    """A codec's function as this module's ``name`` (no wrapper: one call less on the lockstep path)."""
+    fn.__name__ = fn.__qualname__ = name
+    fn.__doc__ = doc
+    fn.__module__ = __name__
+    return fn
+
+
+#: wire tuple class -> what its MAC covers (:func:`signed_bytes`)
+SIGNED_BYTES: dict = {}
+
+
+def _codec(layout: Layout, cls) -> _Codec:
+    codec = _Codec(layout, cls)
+    SIGNED_BYTES[cls] = codec.signed_bytes
+    return codec
+
+
+def signed_bytes(fields) -> bytes:
+    """The bytes the MAC of a wire tuple covers (see :mod:`lss_ros.message_layouts`)."""
+    return SIGNED_BYTES[type(fields)](fields)
 
 
 # -- SubstructureMeasurement ------------------------------------------------------------------------
-class Measurement(NamedTuple):
+class Measurement(_tuple_class(layouts.MEASUREMENT, "Measurement")):
     """The fields of an ``lss_msgs/SubstructureMeasurement`` (stamp in ns, ``mac`` as 16 bytes)."""
 
-    stamp_ns: int
-    stage: int
-    substructure: int
-    step: int
-    y: float
-    ydot: float
-    tip_z: float
-    tip_zdot: float
-    mac: bytes
+    __slots__ = ()
 
 
-def encode_measurement(m: Measurement) -> bytes:
-    sec, nsec = _stamp(m.stamp_ns)
-    return _MEASUREMENT.pack(
-        ENCAPSULATION, sec, nsec, 1, _NUL, m.stage, m.substructure, m.step, m.y, m.ydot, m.tip_z, m.tip_zdot, m.mac
-    )
-
-
-def decode_measurement(data: bytes) -> Measurement:
-    """Decode a serialized ``lss_msgs/msg/SubstructureMeasurement``; DecodeError on anything else."""
-    if _fits(data, _MEASUREMENT.size) and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
-        _, sec, nsec, _, _, stage, sub, step, y, ydot, tz, tzd, mac = _MEASUREMENT.unpack_from(data)
-        return Measurement(sec * 1_000_000_000 + nsec, stage, sub, step, y, ydot, tz, tzd, mac)
-    r = _Reader(data)
-    stamp = r.header()
-    fields = [r.take("<I", 4), r.take("<I", 4), r.take("<Q", 8)] + [r.take("<d", 8) for _ in range(4)]
-    return Measurement(stamp, *fields, r.raw(16))
+_MEASUREMENT = _codec(layouts.MEASUREMENT, Measurement)
+encode_measurement = _public(
+    _MEASUREMENT.encode, "encode_measurement", "A :class:`Measurement` serialized (``bytes``, empty frame_id)."
+)
+decode_measurement = _public(
+    _MEASUREMENT.decode,
+    "decode_measurement",
+    "Decode a serialized ``lss_msgs/msg/SubstructureMeasurement``; DecodeError on anything else.",
+)
 
 
 # -- ControlCommand -----------------------------------------------------------------------------------
-class Command(NamedTuple):
+class Command(_tuple_class(layouts.COMMAND, "Command")):
     """The fields of an ``lss_msgs/ControlCommand`` (stamp in ns, ``mac`` as 16 bytes)."""
 
-    stamp_ns: int
-    substructure: int
-    step: int
-    u: float
-    law: str
-    mac: bytes
+    __slots__ = ()
 
 
-def encode_command(c: Command) -> bytes:
-    sec, nsec = _stamp(c.stamp_ns)
-    law = c.law.encode("utf-8") + _NUL
-    return _COMMAND_HEAD.pack(ENCAPSULATION, sec, nsec, 1, _NUL, c.substructure, c.step, c.u, len(law)) + law + c.mac
-
-
-def decode_command(data: bytes) -> Command:
-    """Decode a serialized ``lss_msgs/msg/ControlCommand``; DecodeError on anything else."""
-    head = _COMMAND_HEAD.size
-    if len(data) > head + 16 and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
-        _, sec, nsec, _, _, sub, step, u, n = _COMMAND_HEAD.unpack_from(data)
-        if n >= 1 and _fits(data, head + n + 16) and data[head + n - 1] == 0:
-            law = data[head : head + n - 1].decode("utf-8", errors="replace")
-            return Command(sec * 1_000_000_000 + nsec, sub, step, u, law, data[head + n : head + n + 16])
-    r = _Reader(data)
-    stamp = r.header()
-    sub, step, u = r.take("<I", 4), r.take("<Q", 8), r.take("<d", 8)
-    law = r.string()
-    return Command(stamp, sub, step, u, law, r.raw(16))
+_COMMAND = _codec(layouts.COMMAND, Command)
+encode_command = _public(
+    _COMMAND.encode, "encode_command", "A :class:`Command` serialized (``bytes``, empty frame_id)."
+)
+decode_command = _public(
+    _COMMAND.decode,
+    "decode_command",
+    "Decode a serialized ``lss_msgs/msg/ControlCommand``; DecodeError on anything else.",
+)
 
 
 # -- StepAck ------------------------------------------------------------------------------------------
-class Ack(NamedTuple):
-    stamp_ns: int
-    step: int
-    finish: bool
-    mac: bytes
+class Ack(_tuple_class(layouts.ACK, "Ack")):
+    """The fields of an ``lss_msgs/StepAck`` (stamp in ns, ``mac`` as 16 bytes)."""
+
+    __slots__ = ()
 
 
-def encode_ack(a: Ack) -> bytes:
-    sec, nsec = _stamp(a.stamp_ns)
-    return _ACK.pack(ENCAPSULATION, sec, nsec, 1, _NUL, a.step, a.finish, a.mac)
-
-
-def decode_ack(data: bytes) -> Ack:
-    """Decode a serialized ``lss_msgs/msg/StepAck``; DecodeError on anything else."""
-    if _fits(data, _ACK.size) and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID and data[24 + 4] <= 1:
-        _, sec, nsec, _, _, step, finish, mac = _ACK.unpack_from(data)
-        return Ack(sec * 1_000_000_000 + nsec, step, finish, mac)
-    r = _Reader(data)
-    stamp = r.header()
-    step = r.take("<Q", 8)
-    finish = r.take("<B", 1)
-    if finish > 1:
-        raise DecodeError("bad bool")
-    return Ack(stamp, step, bool(finish), r.raw(16))
+_ACK = _codec(layouts.ACK, Ack)
+encode_ack = _public(_ACK.encode, "encode_ack", "An :class:`Ack` serialized (``bytes``, empty frame_id).")
+decode_ack = _public(
+    _ACK.decode, "decode_ack", "Decode a serialized ``lss_msgs/msg/StepAck``; DecodeError on anything else."
+)
 
 
 # -- PlantStep ----------------------------------------------------------------------------------------
-class PlantStep(NamedTuple):
+class PlantStep(_tuple_class(layouts.PLANT_STEP, "PlantStep")):
     """The fields of an ``lss_msgs/PlantStep``; the arrays as tuples of floats (N each).
 
     ``laws``: tuple of the law names ``law_index`` (tuple of N ints) points to.
     """
 
-    stamp_ns: int
-    step: int
-    stage: int
-    y: tuple
-    ydot: tuple
-    tip_z: tuple
-    u_applied: tuple
-    laws: tuple
-    law_index: tuple
-    mac: bytes
+    __slots__ = ()
 
     def law_of(self, j: int) -> str:
         """The name of what gave 1-based substructure j's ``u_applied``: a law, ``""`` or ``timeout:<policy>``."""
         return self.laws[self.law_index[j - 1]]
+
+
+_PLANT_STEP = _codec(layouts.PLANT_STEP, PlantStep)
+encode_plant_step = _public(
+    _PLANT_STEP.encode, "encode_plant_step", "A :class:`PlantStep` serialized (``bytes``, empty frame_id)."
+)
+decode_plant_step = _public(
+    _PLANT_STEP.decode,
+    "decode_plant_step",
+    "Decode a serialized ``lss_msgs/msg/PlantStep``; DecodeError on anything else.",
+)
 
 
 def law_table(names) -> tuple[tuple, tuple]:
@@ -248,52 +709,6 @@ def law_table(names) -> tuple[tuple, tuple]:
     laws = tuple(dict.fromkeys(names))
     where = {name: i for i, name in enumerate(laws)}
     return laws, tuple(where[name] for name in names)
-
-
-def encode_plant_step(p: PlantStep) -> bytes:
-    sec, nsec = _stamp(p.stamp_ns)
-    out = bytearray(_STEP_HEAD.pack(ENCAPSULATION, sec, nsec, 1, _NUL, p.step, p.stage))
-    for values in (p.y, p.ydot, p.tip_z, p.u_applied):
-        out += b"\x00" * (-(len(out) - 4) % 4)
-        out += struct.pack("<I", len(values))
-        if values:
-            out += b"\x00" * (-(len(out) - 4) % 8)
-            out += struct.pack(f"<{len(values)}d", *values)
-    w = _Writer(out)
-    w.strings(p.laws)
-    w.sequence("H", 2, p.law_index)
-    return bytes(w.out) + p.mac
-
-
-@functools.lru_cache(maxsize=64)
-def _step_arrays(n: int) -> struct.Struct:
-    """y, ydot, tip_z and u_applied of a plant step with n > 0 values each, from the end of its
-    empty-frame_id head (offset 32): each a count, then the doubles at an 8-aligned offset;
-    28 + 32 n bytes."""
-    return struct.Struct(f"<I{n}d" + f"I4x{n}d" * 3)
-
-
-def decode_plant_step(data: bytes) -> PlantStep:
-    """Decode a serialized ``lss_msgs/msg/PlantStep``; DecodeError on anything else."""
-    r = _Reader(data)
-    head = _STEP_HEAD.size
-    if data[12:17] == _EMPTY_FRAME_ID and len(data) >= head + 4:
-        # The fast path (this project's plant): one struct for the head, one for the four arrays.
-        (n,) = struct.unpack_from("<I", data, head)
-        if n > 0 and head + 28 + 32 * n <= len(data):
-            values = _step_arrays(n).unpack_from(data, head)
-            if values[:: n + 1] == (n, n, n, n):  # each array's count
-                _, sec, nsec, _, _, step, stage = _STEP_HEAD.unpack_from(data)
-                y, ydot, tip_z, u = (values[i * (n + 1) + 1 : (i + 1) * (n + 1)] for i in range(4))
-                r.pos = head + 24 + 32 * n  # the end of the arrays (r counts from the end of the encapsulation)
-                laws = r.strings()
-                stamp = sec * 1_000_000_000 + nsec
-                return PlantStep(stamp, step, stage, y, ydot, tip_z, u, laws, r.sequence("H", 2), r.raw(16))
-    stamp = r.header()
-    step, stage = r.take("<Q", 8), r.take("<I", 4)
-    arrays = [r.sequence("d", 8) for _ in range(4)]
-    laws = r.strings()
-    return PlantStep(stamp, step, stage, *arrays, laws, r.sequence("H", 2), r.raw(16))
 
 
 def measurement_in_step(p: PlantStep, j: int) -> Measurement:
@@ -314,86 +729,38 @@ def well_formed_step(p: PlantStep) -> bool:
 
 
 # -- ControlCommandBatch ------------------------------------------------------------------------------
-class CommandBatch(NamedTuple):
+class CommandBatch(_tuple_class(layouts.COMMAND_BATCH, "CommandBatch")):
     """The fields of an ``lss_msgs/ControlCommandBatch``; the per-command arrays as tuples of equal length."""
 
-    stamp_ns: int
-    host: str
-    hosted: tuple
-    substructure: tuple
-    step: tuple
-    u: tuple
-    law: tuple
-    mac: bytes
+    __slots__ = ()
 
     def commands(self):
         """(substructure, step, u, law) of each command, in order."""
         return zip(self.substructure, self.step, self.u, self.law)
 
 
-class _Writer:
-    """XCDR1 little-endian, aligned relative to the end of the encapsulation header."""
-
-    __slots__ = ("out",)
-
-    def __init__(self, out: bytearray | None = None) -> None:
-        self.out = bytearray(ENCAPSULATION) if out is None else out
-
-    def _align(self, n: int) -> None:
-        self.out += b"\x00" * (-(len(self.out) - 4) % n)
-
-    def put(self, fmt: str, size: int, value) -> None:
-        self._align(size)
-        self.out += struct.pack(fmt, value)
-
-    def string(self, text: str) -> None:
-        data = text.encode("utf-8") + _NUL
-        self.put("<I", 4, len(data))
-        self.out += data
-
-    def strings(self, texts) -> None:
-        """A sequence of strings: its count, then each string."""
-        self.put("<I", 4, len(texts))
-        for text in texts:
-            self.string(text)
-
-    def sequence(self, fmt: str, size: int, values) -> None:
-        self.put("<I", 4, len(values))
-        if values:
-            self._align(size)
-            self.out += struct.pack(f"<{len(values)}{fmt}", *values)
-
-
-def encode_command_batch(b: CommandBatch) -> bytes:
-    sec, nsec = _stamp(b.stamp_ns)
-    w = _Writer()
-    w.put("<i", 4, sec)
-    w.put("<I", 4, nsec)
-    w.string("")
-    w.string(b.host)
-    w.sequence("I", 4, b.hosted)
-    w.sequence("I", 4, b.substructure)
-    w.sequence("Q", 8, b.step)
-    w.sequence("d", 8, b.u)
-    w.strings(b.law)
-    return bytes(w.out) + b.mac
+_COMMAND_BATCH = _codec(layouts.COMMAND_BATCH, CommandBatch)
+encode_command_batch = _public(
+    _COMMAND_BATCH.encode, "encode_command_batch", "A :class:`CommandBatch` serialized (``bytes``, empty frame_id)."
+)
 
 
 def decode_command_batch(data: bytes) -> CommandBatch:
     """Decode a serialized ``lss_msgs/msg/ControlCommandBatch``; DecodeError on anything else
     (the per-command arrays of different lengths too)."""
-    r = _Reader(data)
-    stamp = r.header()
-    host = r.string()
-    arrays = [r.sequence(fmt, size) for fmt, size in (("I", 4), ("I", 4), ("Q", 8), ("d", 8))]
-    laws = r.strings()
-    hosted, subs, steps, us = arrays
-    if not len(subs) == len(steps) == len(us) == len(laws):
+    b = _COMMAND_BATCH.decode(data)
+    if not len(b.substructure) == len(b.step) == len(b.u) == len(b.law):
         raise DecodeError("the per-command arrays differ in length")
-    return CommandBatch(stamp, host, hosted, subs, steps, us, laws, r.raw(16))
+    return b
+
+
+#: wire tuple class -> its codec (the tests reach the general path through it)
+CODECS = {c.cls: c for c in (_MEASUREMENT, _COMMAND, _ACK, _PLANT_STEP, _COMMAND_BATCH)}
 
 
 # -- rosgraph_msgs/Clock ------------------------------------------------------------------------------
+_CLOCK = struct.Struct("<4siI")
+
+
 def encode_clock(stamp_ns: int) -> bytes:
-    sec, nsec = _stamp(stamp_ns)
-    return _CLOCK.pack(ENCAPSULATION, sec, nsec)
+    return _CLOCK.pack(ENCAPSULATION, *divmod(stamp_ns, _NS))

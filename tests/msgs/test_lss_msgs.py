@@ -83,7 +83,26 @@ MESSAGES = {
         ("law_index", "uint16[]"),
         ("mac", "uint8[16]"),
     ],
+    "ControlCommandBatch": [
+        ("header", "std_msgs/Header"),
+        ("host", "string"),
+        ("hosted", "uint32[]"),
+        ("substructure", "uint32[]"),
+        ("step", "uint64[]"),
+        ("u", "float64[]"),
+        ("law", "string[]"),
+        ("mac", "uint8[16]"),
+    ],
+    "ControllerHostAnnouncement": [
+        ("node", "string"),
+        ("substructures", "string"),
+        ("served", "uint32[]"),
+        ("incarnation", "uint64"),
+        ("mac", "uint8[16]"),
+    ],
 }
+#: The messages the lockstep path sends as bytes: each has a field table in lss_ros.message_layouts.
+LOCKSTEP = ["ControlCommand", "ControlCommandBatch", "PlantStep", "StepAck", "SubstructureMeasurement"]
 
 SERVICES = {
     "AppendSubstructure": (
@@ -108,6 +127,25 @@ SERVICES = {
             ("mac", "uint8[16]"),
         ],
         [("ok", "bool"), ("message", "string"), ("effective_step", "uint64")],
+    ),
+    "LoadController": (
+        [
+            ("node_name", "string"),
+            ("node_namespace", "string"),
+            ("parameters", "rcl_interfaces/Parameter[]"),
+            ("nonce", "uint64"),
+            ("issued_ns", "int64"),
+            ("mac", "uint8[16]"),
+        ],
+        [("success", "bool"), ("error_message", "string"), ("full_node_name", "string"), ("unique_id", "uint64")],
+    ),
+    "UnloadController": (
+        [("unique_id", "uint64"), ("nonce", "uint64"), ("issued_ns", "int64"), ("mac", "uint8[16]")],
+        [("success", "bool"), ("error_message", "string")],
+    ),
+    "ListControllers": (
+        [],
+        [("full_node_names", "string[]"), ("unique_ids", "uint64[]"), ("substructures", "uint32[]")],
     ),
 }
 
@@ -191,6 +229,36 @@ def test_service_fields_match_the_spec(srv, name):
     for part, spec in ((service.Request, request), (service.Response, response)):
         expected = {field: _idl_type(t) for field, t in spec}
         assert list(part.get_fields_and_field_types().items()) == list(expected.items())
+
+
+@pytest.mark.parametrize("name", LOCKSTEP)
+def test_every_lockstep_field_table_is_its_message(msg, name):
+    """lss_ros.message_layouts' table of a lockstep message has the .msg's fields: the same names and
+    types in the same order. A field added to the .msg and not to the table (or the other way) fails
+    here, before any byte goes wrong."""
+    from lss_ros import message_layouts
+
+    table, cls = message_layouts.LOCKSTEP[name], getattr(msg, name)
+    assert sorted(message_layouts.LOCKSTEP) == sorted(LOCKSTEP)
+    assert table.type_name == f"lss_msgs/msg/{name}" == message_layouts.type_name_of(cls)
+    assert list(table.fields) == list(message_layouts.layout_of(cls).fields)
+    assert [tuple(f) for f in table.fields] == MESSAGES[name]
+
+
+def test_a_table_that_is_not_a_lockstep_message_is_refused():
+    from lss_ros import message_layouts
+
+    layout = message_layouts.Layout
+    with pytest.raises(ValueError, match="ends with uint8"):
+        layout("x/msg/A", [("header", "std_msgs/Header"), ("step", "uint64")]).lockstep_parts()
+    with pytest.raises(ValueError, match="nested message"):
+        layout(
+            "x/msg/B", [("header", "std_msgs/Header"), ("t", "builtin_interfaces/Time"), ("mac", "uint8[16]")]
+        ).lockstep_parts()
+    with pytest.raises(ValueError, match="repeats"):
+        layout("x/msg/C", [("a", "uint8"), ("a", "uint16")])
+    fixed, rest = message_layouts.PLANT_STEP.lockstep_parts()
+    assert [f.name for f in fixed] == ["step", "stage"] and rest[0].name == "y"
 
 
 def test_switch_control_law_has_the_strictness_constants(srv):
