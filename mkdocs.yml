@@ -63,6 +63,7 @@ nav:
       - Figures: figures.md
       - Live 3-D view: live-view.md
       - Control laws and swaps: control-laws.md
+      - Control design (linear models, poles): control-design.md
       - Faults: faults.md
       - Security and reliability: security.md
       - Controllers on other machines: external-hosts.md
