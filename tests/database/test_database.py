@@ -21,6 +21,7 @@ from lss_core.database import (
     default_database_path,
     default_seed_path,
     open_database,
+    writing,
 )
 from lss_core.dynamics import truss
 from lss_core.errors import InputError
@@ -158,7 +159,7 @@ def test_creation_is_atomic(tmp_path, monkeypatch):
     def crash(*args, **kwargs):
         raise RuntimeError("simulated crash while writing")
 
-    monkeypatch.setattr(database, "_write_content", crash)
+    monkeypatch.setattr(writing, "write_content", crash)
     with pytest.raises(RuntimeError, match="simulated crash"):
         open_database(path)
     assert not path.exists()
@@ -167,7 +168,7 @@ def test_creation_is_atomic(tmp_path, monkeypatch):
 
 def test_forced_recreation_failure_keeps_old_database(db_path, monkeypatch):
     before = sha256(db_path)
-    monkeypatch.setattr(database, "_write_content", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("crash")))
+    monkeypatch.setattr(writing, "write_content", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("crash")))
     with pytest.raises(RuntimeError):
         create_database(db_path, force=True)
     assert sha256(db_path) == before
@@ -410,7 +411,7 @@ def test_failing_import_is_rolled_back(tmp_path, db_path, monkeypatch):
     def fail(*args, **kwargs):
         raise RuntimeError("simulated failure after the types were written")
 
-    monkeypatch.setattr(database, "_write_sequence", fail)
+    monkeypatch.setattr(writing, "_write_sequence", fail)
     with open_database(readonly=False) as db:
         with pytest.raises(RuntimeError, match="simulated"):
             db.import_yaml(path)
