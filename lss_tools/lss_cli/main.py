@@ -21,6 +21,7 @@ SUBCOMMAND_MODULES = (
     "lss_cli.modes",
     "lss_cli.linearize",
     "lss_cli.stability",
+    "lss_cli.view_mode",
     "lss_cli.simulate",
     "lss_cli.run",
     "lss_cli.control",

@@ -4,11 +4,23 @@ from __future__ import annotations
 
 import json
 
-from lss_cli.common import STAGES_SYNTAX, database_parent, open_db, parse_stages, plan_parent, resolve_plan
+from lss_cli.common import (
+    STAGES_SYNTAX,
+    database_parent,
+    default_out,
+    open_db,
+    out_parent,
+    parse_stages,
+    plan_parent,
+    resolve_plan,
+)
 from lss_core import defaults
 
 DEFAULT_STAGES = "1-18"
 DEFAULT_SEQUENCE = "v18"
+#: Above this relative gap between the eigensolver's frequencies and their Rayleigh quotients a
+#: stage's modes are solved again by inverse iteration to convergence (lss_core.linear.state_space.lowest_modes).
+CONVERGENCE_GAP = 1e-8
 
 
 def check_joints(types, db, what: str) -> None:
@@ -32,10 +44,12 @@ def register(subparsers) -> None:
                 note="take the substructures from the plan: stage N is its first N stages (not with --sequence)"
             ),
             database_parent(),
+            out_parent("with --shapes: directory for the mode-shape figures", "runs/PLAN-modes-YYYYmmdd-HHMMSS", "DIR"),
         ],
     )
     p.add_argument(
         "--stages",
+        "--stage",
         default=None,
         help=f"stages to analyse: {STAGES_SYNTAX}; a range is cut at the sequence's length, a single stage past it "
         "is an error (default 1-18, i.e. every stage of a sequence of up to 18)",
@@ -57,7 +71,25 @@ def register(subparsers) -> None:
         "--sequence", default=None, help="assembly sequence from the database (default v18: 18 x truss_bay13)"
     )
     p.add_argument("--json", action="store_true", help='print {"stages": [{"stage": N, "frequencies_hz": [...]}, ...]}')
+    p.add_argument(
+        "--shapes",
+        action="store_true",
+        help="also draw the lowest --count mode shapes of each stage (deformed over undeformed, side and top view) "
+        "into --out DIR",
+    )
     p.set_defaults(func=run)
+
+
+def converged_frequencies(models, count: int, mass: str):
+    """(Hz, steady-to) of the stage's lowest modes by inverse iteration to convergence (refused if not)."""
+    import numpy as np
+
+    from lss_core.dynamics.assembly import build_structure
+    from lss_core.linear.state_space import lowest_modes, stage_matrices
+
+    sm = stage_matrices(build_structure(models, mass))
+    omega2, _, _, change = lowest_modes(sm.stiffness, sm.mass, count, sm.strain)
+    return np.sqrt(np.maximum(omega2, 0.0)) / (2 * np.pi), float(change.max())
 
 
 def run(args) -> int:
@@ -86,14 +118,24 @@ def run(args) -> int:
     for n in stages:
         check: dict = {}
         freqs = natural_frequencies(models[:n], args.count, args.method, args.mass, check=check)
-        result.append(
-            {
-                "stage": n,
-                "frequencies_hz": [float(f) for f in freqs],
-                # The eigensolver's own values against the reported Rayleigh quotients (docs: modal.py).
-                "eigensolver_rel_gap": check.get("max_rel_gap"),
-            }
-        )
+        row = {
+            "stage": n,
+            "frequencies_hz": [float(f) for f in freqs],
+            # The eigensolver's own values against the reported Rayleigh quotients (docs: modal.py).
+            "eigensolver_rel_gap": check.get("max_rel_gap"),
+        }
+        if args.method == "mdma" and (row["eigensolver_rel_gap"] or 0.0) > CONVERGENCE_GAP:
+            from lss_core.linear.state_space import ModalConvergenceError
+
+            try:
+                freqs, steady = converged_frequencies(models[:n], args.count, args.mass)
+            except ModalConvergenceError as exc:
+                raise InputError(what, "stage", n, f"its lowest modes do not converge: {exc}") from None
+            row["frequencies_hz"] = [float(f) for f in freqs]
+            row["inverse_iteration_steady_to"] = steady
+        result.append(row)
+    if args.shapes:
+        draw_shapes(args, plan.name if plan is not None else (args.sequence or DEFAULT_SEQUENCE), models, stages)
     if args.json:
         print(json.dumps({"method": args.method, "mass": args.mass, "stages": result}))
         return 0
@@ -103,11 +145,27 @@ def run(args) -> int:
     print("stage  " + "  ".join(f"f{i + 1:<10d}" for i in range(args.count)))
     for row in result:
         print(f"{row['stage']:5d}  " + "  ".join(f"{f:<11.6g}" for f in row["frequencies_hz"]))
-    worst = max(result, key=lambda r: r["eigensolver_rel_gap"] or 0.0)
-    if (worst["eigensolver_rel_gap"] or 0.0) > 1e-6:
-        print(
-            f"note: at stage {worst['stage']} the eigensolver's own frequencies differ from the Rayleigh "
-            f"quotients (strain energy summed rod by rod) by up to {worst['eigensolver_rel_gap']:.1e}; "
-            "the quotients are reported"
-        )
+    for row in result:
+        if "inverse_iteration_steady_to" in row:
+            print(
+                f"note: at stage {row['stage']} the eigensolver's own frequencies differ from their Rayleigh quotients "
+                f"by up to {row['eigensolver_rel_gap']:.1e}; the modes were iterated to convergence (inverse iteration, "
+                f"every eigenvalue steady to {row['inverse_iteration_steady_to']:.0e}) and those are reported"
+            )
     return 0
+
+
+def draw_shapes(args, name: str, models, stages) -> None:
+    """The mode-shape figures of every stage in ``stages`` into ``args.out``."""
+    import sys
+    from pathlib import Path
+
+    from lss_core.linear.mode_shapes import stage_mode_shapes
+    from lss_plots.mode_shape_figures import draw_mode_shapes
+
+    out = Path(args.out) if args.out else default_out(f"{name}-modes")
+    written = []
+    for n in stages:
+        shapes = stage_mode_shapes(models[:n], args.count, args.mass)
+        written += draw_mode_shapes(shapes, out, f"{name} stage {n}")
+    print(f"mode shapes: {len(written)} figures in {out}", file=sys.stderr if args.json else sys.stdout)
