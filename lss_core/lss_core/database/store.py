@@ -211,6 +211,7 @@ class SubstructureDatabase:
         return model
 
     def model_from_row(self, row: sqlite3.Row) -> SubstructureModel:
+        """The model of a ``substructure_types`` row, verified; DatabaseIntegrityError on any mismatch."""
         name = row["name"]
         where = f"substructure_types.{name}"
         try:
