@@ -6,8 +6,9 @@ Usage::
     .venv/bin/python tools/bench_wire.py [--against REV] [--number 30000] [--repeat 5] [--only WORD]
 
 Times each call (``lss_ros.wire``'s decoders and encoders, ``lss_ros.message_auth``'s
-``signed`` and ``wire_authentic``) as the best of ``--repeat`` rounds of ``--number``
-calls, in µs per call. With ``--against REV`` the same calls run on that revision's
+``signed`` and ``wire_authentic``, and ``authentic`` of an assembly state object) as the
+best of ``--repeat`` rounds of ``--number`` calls (fewer for the assembly state: the
+``calls`` column), in µs per call. With ``--against REV`` the same calls run on that revision's
 ``wire.py``, ``message_auth.py`` and ``auth.py`` too (read with ``git show``, loaded
 beside this tree's under other module names), the two alternating round by round so
 that a drift of the machine's speed reaches both; the table then has both columns and
@@ -103,7 +104,9 @@ def _padded(data: bytes) -> bytes:
 
 
 def cases(mods: dict[str, types.ModuleType]) -> dict[str, tuple]:
-    """name -> (function, args) of every timed call, built with ``mods``' own encoders and signer."""
+    """name -> (function, args[, slowness]) of every timed call, built with ``mods``' own encoders and
+    signer; a call with a slowness s runs ``--number`` / s times a round (an assembly state's MAC at
+    N = 1000 takes milliseconds)."""
     wire, auth, ma = mods["lss_ros.wire"], mods["lss_core.auth"], mods["lss_ros.message_auth"]
     signer = auth.Signer(auth.RunKey(KEY))
     mac = bytes(16)
@@ -144,10 +147,32 @@ def cases(mods: dict[str, types.ModuleType]) -> dict[str, tuple]:
         ("pd_consensus",) * 9,
         mac,
     )
+    for n in (18, 1000):
+        state = _assembly_state(n)
+        ma.sign(signer, state)
+        out[f"authentic assembly_state N={n}"] = (ma.authentic, (signer, state), n)
     out["decode_command_batch 9"] = (wire.decode_command_batch, (_padded(wire.encode_command_batch(batch)),))
     out["signed command_batch 9"] = (ma.signed, (signer, batch))
     out["wire_authentic command_batch 9"] = (ma.wire_authentic, (signer, ma.signed(signer, batch)))
     return out
+
+
+def _assembly_state(n: int):
+    """An assembly state message object at stage n (a chain of n substructures)."""
+    from lss_msgs.msg import AssemblyState, SubstructureInfo
+
+    state = AssemblyState(stage=n, stage_started_at=0.5 * n, plan="assembly10", finished=False)
+    state.substructures = [
+        SubstructureInfo(
+            index=i,
+            type_name="truss_bay13",
+            neighbours=[j for j in (i - 1, i + 1) if 1 <= j <= n],
+            x_offset=19.5 * (i - 1),
+            attached_at=0.5 * (i - 1),
+        )
+        for i in range(1, n + 1)
+    ]
+    return state
 
 
 def _timer(fn, args) -> timeit.Timer:
@@ -166,23 +191,24 @@ def main(argv=None) -> int:
     if a.against:
         versions = {"old": cases(load_revision(a.against)), **versions}
     names = [n for n in versions["new"] if not a.only or a.only in n]
-    timers = {(v, n): _timer(*versions[v][n]) for v in versions for n in names if n in versions[v]}
+    timers = {(v, n): _timer(*versions[v][n][:2]) for v in versions for n in names if n in versions[v]}
+    calls = {n: max(1, a.number // (versions["new"][n][2:] or (1,))[0]) for n in names}
     best = dict.fromkeys(timers, math.inf)
     for _ in range(a.repeat):
         for n in names:
             for v in versions:
                 if (v, n) in timers:
-                    best[v, n] = min(best[v, n], timers[v, n].timeit(a.number) / a.number * 1e6)
-    title = f"µs per call, best of {a.repeat} x {a.number}"
+                    best[v, n] = min(best[v, n], timers[v, n].timeit(calls[n]) / calls[n] * 1e6)
+    title = f"µs per call, best of {a.repeat} rounds of the calls shown"
     if "old" in versions:
-        print(f"{'call':34s} {'old':>9s} {'new':>9s} {'new/old':>8s}   ({title}; old = {a.against})")
+        print(f"{'call':34s} {'calls':>6s} {'old':>9s} {'new':>9s} {'new/old':>8s}   ({title}; old = {a.against})")
         for n in names:
             old, new = best.get(("old", n), math.nan), best["new", n]
-            print(f"{n:34s} {old:9.2f} {new:9.2f} {new / old:8.2f}")
+            print(f"{n:34s} {calls[n]:6d} {old:9.2f} {new:9.2f} {new / old:8.2f}")
     else:
-        print(f"{'call':34s} {'new':>9s}   ({title})")
+        print(f"{'call':34s} {'calls':>6s} {'new':>9s}   ({title})")
         for n in names:
-            print(f"{n:34s} {best['new', n]:9.2f}")
+            print(f"{n:34s} {calls[n]:6d} {best['new', n]:9.2f}")
     return 0
 
 

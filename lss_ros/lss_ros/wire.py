@@ -170,7 +170,8 @@ class _Writer:
 
     def string(self, text: str) -> None:
         data = text.encode("utf-8") + _NUL
-        self.put("<I", 4, len(data))
+        self._align(4)
+        self.out += _U32.pack(len(data))
         self.out += data
 
     def strings(self, texts) -> None:
@@ -178,7 +179,8 @@ class _Writer:
         if len(texts) > 4:
             self._many_strings(texts)
             return
-        self.put("<I", 4, len(texts))
+        self._align(4)
+        self.out += _U32.pack(len(texts))
         out, origin = self.out, self.origin
         for text in texts:
             data = text.encode("utf-8")
@@ -231,8 +233,8 @@ _MAC = Field(*layouts.MAC_FIELD)
 
 
 class _Run:
-    """k consecutive sequences of one primitive type (a plant step's four arrays): read and written as
-    one struct when they have one count, else one by one."""
+    """k >= 1 consecutive sequences of one primitive type (a plant step's four arrays): read and
+    written as one struct when they have one count, else one by one."""
 
     __slots__ = ("code", "k", "size", "structs")
 
@@ -243,7 +245,8 @@ class _Run:
     def struct(self, n: int, residue: int) -> tuple[struct.Struct, tuple]:
         """The struct of the k sequences of n > 0 items from a 4-aligned payload offset ``residue``
         mod 8 (each a count, then the items aligned to their size), and the counts as its every
-        (n+1)-th value reads them."""
+        (n+1)-th value reads them. For k = 1 the struct of the items alone, after the count (their
+        values then need no copy without it)."""
         key = n << 3 | residue
         cached = self.structs.get(key)
         if cached is None:
@@ -251,7 +254,9 @@ class _Run:
             for _ in range(self.k):
                 pos += 4
                 pad = -pos % self.size
-                fmt.append(f"I{pad}x{n}{self.code}" if pad else f"I{n}{self.code}")
+                fmt.append(f"{pad}x{n}{self.code}" if pad else f"{n}{self.code}")
+                if self.k > 1:
+                    fmt[-1] = "I" + fmt[-1]
                 pos += pad + n * self.size
             if len(self.structs) > 64:  # stages come and go: keep the latest few
                 self.structs.clear()
@@ -261,15 +266,19 @@ class _Run:
     def read(self, r: _Reader) -> list:
         r.pos += -r.pos % 4
         data, pos, k = r.data, r.pos, self.k
-        if k > 1 and pos + 4 <= len(data):
+        if pos + 4 <= len(data):
             (n,) = _U32.unpack_from(data, pos)
             if 0 < n <= len(data):
                 run, counts = self.struct(n, pos % 8)
-                end = pos + run.size
-                if end <= len(data):
+                if k == 1:
+                    end = pos + 4 + run.size
+                    if end <= len(data):
+                        r.pos = end
+                        return [run.unpack_from(data, pos + 4)]
+                elif pos + run.size <= len(data):
                     values = run.unpack_from(data, pos)
                     if values[:: n + 1] == counts:
-                        r.pos = end
+                        r.pos = pos + run.size
                         m = n + 1
                         return [values[i * m + 1 : (i + 1) * m] for i in range(k)]
         code, size = self.code, self.size
@@ -277,7 +286,12 @@ class _Run:
 
     def write(self, w: _Writer, seqs) -> None:
         n = len(seqs[0])
-        if n and self.k > 1 and all(len(s) == n for s in seqs):
+        if n and self.k == 1:
+            w._align(4)
+            run, _ = self.struct(n, (len(w.out) - w.origin) % 8)
+            w.out += _U32.pack(n)
+            w.out += run.pack(*seqs[0])
+        elif n and all(len(s) == n for s in seqs):
             w._align(4)
             run, _ = self.struct(n, (len(w.out) - w.origin) % 8)
             args = []
