@@ -13,8 +13,6 @@ step's stage.
 
 from __future__ import annotations
 
-import os
-
 from lss_msgs.msg import AssemblyState, ControlCommand, PlantStep
 from lss_msgs.srv import SwitchControlLaw
 from rclpy.node import Node
@@ -26,14 +24,11 @@ from lss_core.control.base import POSITIONS
 from lss_core.control.consensus_pd import PAPER_GAINS
 from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
 from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
+from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 from lss_ros.stream_writer import StreamWriter
-
-#: A process started with this variable set to a pid exits when that process is gone
-#: (the assembly manager sets it for the controllers it starts: no orphans, even after a SIGKILL).
-EXIT_WITH_PARENT_ENV = "LSS_EXIT_WITH_PARENT"
 
 
 def _law_params_problem(text: str):
@@ -163,7 +158,8 @@ class ControllerNode(Node):
             self.create_subscription(
                 PlantStep, ros_graph.PLANT_STEP_TOPIC, self.on_raw_plant_step, self.qos["step_reader"], raw=True
             )
-        self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
+        # The assembly manager's controller processes exit with it (no orphans, even after its SIGKILL).
+        self.parent = watched_parent()
         self.done = Future()  # completed when the node should exit
         if self.parent:
             self.create_timer(0.5, self._check_parent)
@@ -182,7 +178,7 @@ class ControllerNode(Node):
         return self.laws.law
 
     def _check_parent(self) -> None:
-        if os.getppid() != self.parent:
+        if parent_gone(self.parent):
             self.get_logger().warning(f"parent process {self.parent} is gone: exiting")
             if not self.done.done():
                 self.done.set_result(0)

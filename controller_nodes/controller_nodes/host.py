@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import os
 import secrets
 import time
 
@@ -55,9 +54,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV, ControllerNode
+from controller_nodes.controller_node import ControllerNode
 from lss_core.auth import NO_MAC
 from lss_core.lockstep.host_ranges import parse_substructures
+from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
@@ -123,7 +123,7 @@ class ControllerHost(Node):
         self.create_service(LoadController, "~/load_controller", self._on_load)
         self.create_service(UnloadController, "~/unload_controller", self._on_unload)
         self.create_service(ListControllers, "~/list_controllers", self._on_list)
-        self.parent = int(os.environ.get(EXIT_WITH_PARENT_ENV, "0") or 0)
+        self.parent = watched_parent()  # the assembly manager of --deploy hosts:K: exit with it
         if self.parent:
             self.create_timer(0.5, self._check_parent)
         self.run_over_at: float | None = None  # when the run's finished state came (exit_when_run_ends)
@@ -168,7 +168,7 @@ class ControllerHost(Node):
             self.done.set_result(0)
 
     def _check_parent(self) -> None:
-        if os.getppid() != self.parent and not self.done.done():
+        if parent_gone(self.parent) and not self.done.done():
             self.get_logger().warning(f"parent process {self.parent} is gone: exiting")
             self.done.set_result(0)
 

@@ -126,11 +126,11 @@ def run(args) -> int:
         f"(discovery {args.discovery}{', peers ' + ', '.join(args.peer) if args.peer else ''})",
         file=sys.stderr,
     )
-    from lss_cli.run import _launcher_setup
+    from lss_core.processes.parent import die_with_parent
 
     # Its own session (a Ctrl-C reaches lss host only, which forwards one SIGINT), tied to lss host:
     # if lss host dies, even by SIGKILL, the launcher gets SIGTERM and shuts the host down in order.
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=_launcher_setup(os.getpid()))
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=die_with_parent(signal.SIGTERM))
 
     def forward(signum, _frame) -> None:
         with contextlib.suppress(ProcessLookupError):

@@ -13,7 +13,6 @@ or was degraded, 2 for bad input, 128 + N when signal N ended it.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import json
 import math
 import os
@@ -30,6 +29,7 @@ from lss_cli.discovery import add_discovery_options, discovery_environment
 from lss_core import defaults
 from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.errors import InputError
+from lss_core.processes.parent import die_with_parent
 from lss_core.resources import available_memory
 from lss_ros import ros_graph
 
@@ -59,8 +59,6 @@ CONTROLLER_PROCESS_BYTES = 70 * 2**20
 MAX_HOST_PARTICIPANTS = 100
 #: Signals that end ``lss run``; each ends the graph in order, as Ctrl-C does.
 ENDING_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-PR_SET_PDEATHSIG = 1
 
 
 def register(subparsers) -> None:
@@ -613,21 +611,6 @@ def _free_bytes(path: Path) -> int | None:
 # ----------------------------------------------------------------------------- the run
 
 
-def _launcher_setup(parent: int):
-    """Between fork and exec of the launcher: SIGTERM when lss run dies (even by SIGKILL), so the graph
-    shuts down in order; exit at once if lss run is already gone."""
-
-    def setup() -> None:
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-        except (OSError, AttributeError):  # pragma: no cover - not Linux
-            pass
-        if os.getppid() != parent:
-            os._exit(1)
-
-    return setup
-
-
 def _write_run_plan(plan, path: Path) -> Path:
     """The plan as the manager reads it (with --swap and --t-end applied), written to ``path``."""
     import yaml
@@ -773,7 +756,8 @@ def run(args) -> int:
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,
-                preexec_fn=_launcher_setup(os.getpid()),
+                # SIGTERM when lss run dies (even by SIGKILL), so the graph still shuts down in order.
+                preexec_fn=die_with_parent(signal.SIGTERM),
             )
             if received:  # a signal came before the launcher existed
                 on_signal(received[-1], None)

@@ -6,8 +6,8 @@
 * Environment: the launcher's, plus the process's own ``env`` entries, plus
   ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and ``PYTHONUNBUFFERED=1`` unless already set,
   and ``RCUTILS_COLORIZED_OUTPUT`` = 1 if the launcher's stdout is a terminal, else 0.
-* Children get ``PR_SET_PDEATHSIG`` = SIGKILL, so they die with the launcher even if it
-  is killed with SIGKILL.
+* Children get ``PR_SET_PDEATHSIG`` = SIGKILL (:func:`lss_core.processes.parent.die_with_parent`),
+  so they die with the launcher even if it is killed with SIGKILL.
 * Shutdown (on SIGINT, SIGTERM or SIGHUP to the launcher, or when a process with
   ``on_exit_shutdown`` exits): SIGINT to every running process group in reverse start
   order; a process still running ``sigterm_timeout`` s later gets SIGTERM, and
@@ -18,7 +18,10 @@
   during shutdown, on our SIGINT; 1 otherwise (a non-zero status, a process that had to
   be escalated to SIGTERM/SIGKILL, a process that could not be started).
 
-Everything runs in the calling (main) thread: one ``select`` loop over the pipes and a
+Each child's state, its restarts and the escalation of its stop are a
+:class:`lss_core.processes.supervision.ChildProcess` (the assembly manager supervises its
+controller processes with the same class); this module adds the launch file's processes,
+their output and the launcher's signals. Everything runs in the calling (main) thread: one ``select`` loop over the pipes and a
 signal wake-up fd. That matters for ``PR_SET_PDEATHSIG``, which fires when the *thread*
 that forked the child ends.
 """
@@ -26,7 +29,6 @@ that forked the child ends.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import os
 import selectors
 import shlex
@@ -37,17 +39,13 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-PR_SET_PDEATHSIG = 1
+from lss_core.processes.parent import die_with_parent
+from lss_core.processes.supervision import ChildProcess, RestartPolicy, StopPolicy
+
 DEFAULT_SIGTERM_TIMEOUT = 5.0
 DEFAULT_SIGKILL_TIMEOUT = 5.0
 _MAX_LINE = 65536
 _POLL_INTERVAL = 0.5  # safety net; exits and output normally wake the loop at once
-
-try:
-    _LIBC = ctypes.CDLL(None, use_errno=True)
-    _LIBC.prctl  # noqa: B018 (Linux only)
-except (OSError, AttributeError):  # pragma: no cover (not Linux)
-    _LIBC = None
 
 
 @dataclass
@@ -82,21 +80,20 @@ class ProcessDescription:
         return line
 
 
-class _Proc:
+class _Proc(ChildProcess):
+    """A launch process: its description, its ``[label-N]`` name and the supervision state of one child."""
+
     def __init__(self, desc: ProcessDescription, number: int):
+        super().__init__(
+            desc.cmd,
+            own_group=True,
+            # Its own process group, and SIGKILL when the launcher dies (even by SIGKILL).
+            preexec=die_with_parent(signal.SIGKILL, new_group=True),
+            restart=RestartPolicy(desc.respawn, desc.respawn_delay, desc.respawn_max_retries),
+            stop=StopPolicy(desc.sigterm_timeout, desc.sigkill_timeout),
+        )
         self.desc = desc
         self.name = f"{desc.label}-{number}"
-        self.popen: subprocess.Popen | None = None
-        self.pid: int | None = None
-        self.running = False
-        self.respawn_at: float | None = None
-        self.retries = 0
-        self.sigint_sent = False
-        self.term_at: float | None = None
-        self.kill_at: float | None = None
-        self.escalated = False
-        self.done = False  # exited for good (no respawn pending)
-        self.pgids = []  # one per start (the child's pid)
 
 
 class Supervisor:
@@ -123,7 +120,6 @@ class Supervisor:
         self._pipes = {}  # fd -> [proc, stream, buffer]
         self._dead_streams = set()
         self._lost = {}  # id(stream) -> [lines not written, last error]
-        self._my_pid = os.getpid()
         self._my_sid = os.getsid(0)
 
     # ------------------------------------------------------------------ output
@@ -172,27 +168,16 @@ class Supervisor:
         self._write(self.out, f"[{level}] [{who}]: {message}\n")
 
     # ------------------------------------------------------------------ children
-    def _preexec(self) -> None:  # runs in the child between fork and exec
-        os.setpgid(0, 0)
-        if _LIBC is not None:
-            _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        if os.getppid() != self._my_pid:  # the launcher died before prctl
-            os._exit(1)
-
     def _start(self, p: _Proc) -> None:
         env = dict(self.base_env)
         env.update(p.desc.env)
-        p.sigint_sent = p.escalated = False
-        p.term_at = p.kill_at = p.respawn_at = None
         try:
-            p.popen = subprocess.Popen(
-                p.desc.cmd,
+            p.start(
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
                 env=env,
                 cwd=p.desc.cwd,
-                preexec_fn=self._preexec,
                 close_fds=True,
             )
         except OSError as exc:
@@ -202,18 +187,12 @@ class Supervisor:
             if p.desc.on_exit_shutdown:
                 self._shutdown(f"process[{p.name}] could not be started and has on_exit: shutdown")
             return
-        p.pid, p.running = p.popen.pid, True
-        p.pgids.append(p.pid)
         self.log("INFO", p.name, f"process started with pid [{p.pid}]")
         for fileobj, stream in ((p.popen.stdout, self.out), (p.popen.stderr, self.err)):
             fd = fileobj.fileno()
             os.set_blocking(fd, False)
             self._pipes[fd] = [p, stream, bytearray(), fileobj]
             self._sel.register(fd, selectors.EVENT_READ)
-
-    def _signal(self, p: _Proc, sig: int) -> None:
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(p.pid, sig)
 
     def _read(self, fd: int) -> bool:
         """Read once from a child's pipe; print complete lines. False when nothing more is there now."""
@@ -262,11 +241,8 @@ class Supervisor:
 
     # ------------------------------------------------------------------ events
     def _on_exit(self, p: _Proc, rc: int) -> None:
-        p.running = False
         now = time.monotonic()
-        on_our_sigint = (
-            self.shutting_down and p.sigint_sent and not p.escalated and rc in (-signal.SIGINT, 128 + signal.SIGINT)
-        )
+        on_our_sigint = self.shutting_down and p.exit_was_our_stop(rc)
         if rc == 0:
             self.log("INFO", p.name, f"process has finished cleanly [pid {p.pid}]")
         elif on_our_sigint:
@@ -286,18 +262,14 @@ class Supervisor:
             p.done = True
             self._shutdown(f"process[{p.name}] exited and has on_exit: shutdown")
             return
-        max_retries = p.desc.respawn_max_retries
-        if p.desc.respawn and (max_retries < 0 or p.retries < max_retries):
-            p.retries += 1
-            p.respawn_at = now + max(0.0, p.desc.respawn_delay)
+        if p.schedule_restart(now):
+            max_retries = p.restart.max_retries
             self.log(
                 "INFO",
                 p.name,
                 f"respawning in {p.desc.respawn_delay:g} s (respawn {p.retries}"
                 + (f" of {max_retries})" if max_retries >= 0 else ")"),
             )
-            return
-        p.done = True
 
     def _shutdown(self, reason: str) -> None:
         if self.shutting_down:
@@ -306,14 +278,9 @@ class Supervisor:
         self.log("INFO", "launch", f"shutting down: {reason}")
         now = time.monotonic()
         for p in reversed(self.procs):
-            if p.respawn_at is not None and not p.running:
-                p.respawn_at = None
-                p.done = True
             if p.running:
                 self.log("INFO", p.name, f"sending signal 'SIGINT' to process[{p.name}]")
-                self._signal(p, signal.SIGINT)
-                p.sigint_sent = True
-                p.term_at = now + p.desc.sigterm_timeout
+            p.stop(now)  # SIGINT, or the end of a pending respawn
 
     def _escalate_all_now(self) -> None:
         now = time.monotonic()
@@ -323,31 +290,28 @@ class Supervisor:
 
     def _send_term(self, p: _Proc, now: float, message: str) -> None:
         self.log("ERROR", p.name, message)
-        self._signal(p, signal.SIGTERM)
-        p.escalated = True
-        p.term_at = None
-        p.kill_at = now + p.desc.sigkill_timeout
+        p.terminate(now)
 
     def _timers(self) -> None:
         now = time.monotonic()
         for p in self.procs:
-            if p.running and p.kill_at is not None and now >= p.kill_at:
+            action = p.due(now)
+            if action == "sigkill":
                 self.log(
                     "ERROR",
                     p.name,
                     f"process[{p.name}] failed to terminate '{p.desc.sigkill_timeout:g}' seconds "
                     "after receiving 'SIGTERM', escalating to 'SIGKILL'",
                 )
-                self._signal(p, signal.SIGKILL)
-                p.kill_at = None
-            elif p.running and p.term_at is not None and now >= p.term_at:
+                p.kill()
+            elif action == "sigterm":
                 self._send_term(
                     p,
                     now,
                     f"process[{p.name}] failed to terminate '{p.desc.sigterm_timeout:g}' seconds "
                     "after receiving 'SIGINT', escalating to 'SIGTERM'",
                 )
-            elif not p.running and p.respawn_at is not None and now >= p.respawn_at and not self.shutting_down:
+            elif action == "respawn" and not self.shutting_down:
                 p.respawn_at = None
                 self._start(p)
 
@@ -355,18 +319,17 @@ class Supervisor:
         now = time.monotonic()
         t = now + _POLL_INTERVAL
         for p in self.procs:
-            for d in (p.term_at, p.kill_at, p.respawn_at):
-                if d is not None:
-                    t = min(t, d)
+            d = p.deadline()
+            if d is not None:
+                t = min(t, d)
         return max(0.0, t - now)
 
     def _reap(self) -> None:
         for p in self.procs:
-            if p.running:
-                rc = p.popen.poll()
-                if rc is not None:
-                    self._drain_pipes_of(p)
-                    self._on_exit(p, rc)
+            rc = p.poll()
+            if rc is not None:
+                self._drain_pipes_of(p)
+                self._on_exit(p, rc)
 
     def _handle_signals(self) -> None:
         while self._signals:
@@ -461,7 +424,7 @@ class Supervisor:
         """No orphans: kill what still runs (only after an exception) and leftover group members."""
         for p in self.procs:
             if p.running and p.popen is not None:
-                self._signal(p, signal.SIGKILL)
+                p.send(signal.SIGKILL)
                 try:
                     p.popen.wait(timeout=5)
                 except subprocess.TimeoutExpired:  # pragma: no cover

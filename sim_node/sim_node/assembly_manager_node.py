@@ -15,7 +15,6 @@ last stage it ends the run and writes a summary.
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -28,7 +27,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from controller_nodes.controller_node import EXIT_WITH_PARENT_ENV
 from lss_core import defaults
 from lss_core.auth import NO_MAC
 from lss_core.control.registry import law_params_text
@@ -48,6 +46,8 @@ from lss_core.lockstep.run_state import (
     StartPlant,
 )
 from lss_core.plan import load_plan
+from lss_core.processes.parent import exit_with_parent_environment
+from lss_core.processes.supervision import ChildProcess, RestartPolicy, StopPolicy, stop_children
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import FAILED_ACK_WAIT, run_node
@@ -149,7 +149,7 @@ class AssemblyManagerNode(Node):
         self.swap_queue: list[tuple] = []  # (swap, step) waiting for the controller's service
         self.swaps_in_flight = 0
         self.swap_results: list[dict] = []
-        self.children: dict[int, subprocess.Popen] = {}
+        self.children: dict[int, ChildProcess] = {}
         self._setup_hosts()
         self.create_subscription(
             PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["lockstep_reader"], raw=True
@@ -314,8 +314,13 @@ class AssemblyManagerNode(Node):
         self.children[i] = self._spawn(self._controller_command(i), f"controller_{i}.log")
         self.get_logger().info(f"started controller {i} (pid {self.children[i].pid})")
 
-    def _spawn(self, command: list[str], log_name: str) -> subprocess.Popen:
+    def _spawn(self, command: list[str], log_name: str) -> ChildProcess:
         """A child process that exits with this node (even after a SIGKILL of it), DDS on loopback by default."""
+        child = ChildProcess(command, restart=RestartPolicy(respawn=bool(self.p["respawn"])))
+        self._start_child(child, log_name)
+        return child
+
+    def _start_child(self, child: ChildProcess, log_name: str) -> None:
         out = None
         if self.p["controller_log_dir"]:
             Path(self.p["controller_log_dir"]).mkdir(parents=True, exist_ok=True)
@@ -323,12 +328,13 @@ class AssemblyManagerNode(Node):
         env = {
             **os.environ,
             "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
-            EXIT_WITH_PARENT_ENV: str(os.getpid()),
+            **exit_with_parent_environment(),
         }
-        proc = subprocess.Popen(command, env=env, stdout=out, stderr=subprocess.STDOUT if out else None)
-        if out is not None:
-            out.close()  # the child has its own copy
-        return proc
+        try:
+            child.start(env=env, stdout=out, stderr=subprocess.STDOUT if out else None)
+        finally:
+            if out is not None:
+                out.close()  # the child has its own copy
 
     # -- controller hosts (deploy hosts and composed) ----------------------------------------
     def _setup_hosts(self) -> None:
@@ -337,7 +343,7 @@ class AssemblyManagerNode(Node):
         self.host_of: dict[int, int] = {}  # substructure -> host number (1-based; 0: the composed container)
         self.host_names: dict[int, str] = {}
         self.host_ranges: dict[int, str] = {}
-        self.host_procs: dict[int, subprocess.Popen] = {}
+        self.host_procs: dict[int, ChildProcess] = {}
         self.load_clients: dict[int, object] = {}
         self.load_queue: list[int] = []  # substructures whose controller is to be loaded
         self.loads_in_flight: dict[int, float] = {}  # substructure -> wall time the request was sent
@@ -493,16 +499,19 @@ class AssemblyManagerNode(Node):
             self.get_logger().error(f"controller {i} could not be loaded: {why}")
 
     def _check_children(self) -> None:
-        for i, proc in list(self.children.items()):
-            code = proc.poll()
+        for i, child in list(self.children.items()):
+            code = child.poll()
             if code is None:
                 continue
             self.get_logger().warning(f"controller {i} exited with code {code}")
-            del self.children[i]
-            if self.p["respawn"] and not self.finished:
-                self._start_controller(i)
-        for h, proc in list(self.host_procs.items()):
-            code = proc.poll()
+            if not self.finished and child.schedule_restart(time.monotonic()):
+                child.respawn_at = None  # at once: the plant is waiting for its command
+                self._start_child(child, f"controller_{i}.log")
+                self.get_logger().info(f"started controller {i} (pid {child.pid})")
+            else:
+                del self.children[i]
+        for h, child in list(self.host_procs.items()):
+            code = child.poll()
             if code is None:
                 continue
             lost = sorted(i for i in self.loaded if self.host_of[i] == h)
@@ -524,17 +533,10 @@ class AssemblyManagerNode(Node):
 
     def stop_children(self, grace: float = 5.0) -> None:
         """SIGINT to every controller process; SIGKILL after ``grace`` wall s (more than a node's ACK_WAIT)."""
-        procs = [*self.children.values(), *self.host_procs.values()]
-        for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        end = time.monotonic() + grace
-        for proc in procs:
-            try:
-                proc.wait(max(0.0, end - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        children = [*self.children.values(), *self.host_procs.values()]
+        for child in children:
+            child.stop_policy = StopPolicy(sigterm_timeout=None, sigkill_timeout=grace)
+        stop_children(children)
         self.children.clear()
         self.host_procs.clear()
 
