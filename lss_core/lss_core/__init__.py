@@ -1,10 +1,15 @@
 """The ROS-free library of the simulator: physics, database, plans, control laws.
 
 Layers (docs/architecture.md): this package imports NumPy, SciPy, PyYAML,
-pydantic and the standard library only; nodes and tools build on it.
+pydantic and the standard library only (python-control, the optional extra,
+inside :func:`lss_core.linear.export.to_control`); nodes and tools build on it.
 
 - :mod:`lss_core.dynamics`: substructure models, MDMA assembly, the
   generalized-α integrators, TDMA, modal analysis;
+- :mod:`lss_core.elements`: the element kinds (truss, plate) and the joint
+  rules between them, one module per kind;
+- :mod:`lss_core.linear`: a stage's state-space model, its poles and mode
+  shapes, for control design;
 - :mod:`lss_core.database`, :mod:`lss_core.seed`: the substructure database
   and its seed file;
 - :mod:`lss_core.plan`, :mod:`lss_core.assembly_schedule`,
