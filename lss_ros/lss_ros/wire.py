@@ -252,11 +252,12 @@ class _Run:
         if cached is None:
             fmt, pos = ["<"], residue
             for _ in range(self.k):
-                pos += 4
+                count_pad = -pos % 4  # after items of 1 or 2 bytes
+                pos += count_pad + 4
                 pad = -pos % self.size
-                fmt.append(f"{pad}x{n}{self.code}" if pad else f"{n}{self.code}")
                 if self.k > 1:
-                    fmt[-1] = "I" + fmt[-1]
+                    fmt.append(f"{count_pad}xI" if count_pad else "I")
+                fmt.append(f"{pad}x{n}{self.code}" if pad else f"{n}{self.code}")
                 pos += pad + n * self.size
             if len(self.structs) > 64:  # stages come and go: keep the latest few
                 self.structs.clear()
@@ -396,7 +397,7 @@ def _groups(fields):
     out = []
     for f in fields:
         item, kind, _ = item_type(f.type)
-        if out and kind == "seq" and item in PRIMITIVES and out[-1][0].type == f.type:
+        if out and kind == "seq" and item in PRIMITIVES and item != "bool" and out[-1][0].type == f.type:
             out[-1].append(f)
         else:
             out.append([f])
@@ -440,6 +441,7 @@ class _Codec:
             self.encode = _fixed_encoder(full, ENCAPSULATION, n, True)
             self.signed_bytes = _fixed_encoder(struct.Struct(f"<{len(kind)}s{_HEADER}{prefix}"), kind, n, False)
         elif rest[0].type == "string" and all(layouts.is_fixed(f.type) for f in rest[1:]):
+            # One string, then fixed-size fields (a command: its law, then the MAC).
             pad = -end % 4
             head = f"{_HEADER}{prefix}{pad}xI" if pad else f"{_HEADER}{prefix}I"
             # The fields after the string: where they are padded depends on where the string ends (mod 8).
@@ -454,6 +456,9 @@ class _Codec:
             self.decode = _sequence_decoder(struct.Struct(f"<4s{_HEADER}{prefix}"), self.readers[: k + 1], steps, cls)
             self.encode = _sequence_encoder(struct.Struct(f"<{_HEADER}{prefix}"), ENCAPSULATION, k, steps, True)
             self.signed_bytes = _sequence_encoder(struct.Struct(f"<{_HEADER}{prefix}"), kind, k, steps, False)
+        bools = _bool_offsets(fixed)
+        if rest and bools:  # (no lockstep message has one yet) a bool's byte is checked before a struct reads it
+            self.decode = _checking_bools(self.decode, self.general, bools)
 
     def general(self, data: bytes):
         """Decode field by field (any frame_id, any trailing bytes); DecodeError on anything else."""
@@ -486,6 +491,18 @@ def _fixed_decoder(s: struct.Struct, cls, general, bools):
         return general(data)
 
     return decode_with_a_bool if b is not None else decode_with_bools if bools else decode
+
+
+def _checking_bools(decode, general, offsets):
+    """``decode``, but a message whose bool bytes (at ``offsets``, empty frame_id) are not 0 or 1 goes to
+    the general path, which refuses it."""
+
+    def checked(data):
+        if data[12:17] == _EMPTY_FRAME_ID and len(data) > offsets[-1] and max(data[o] for o in offsets) > 1:
+            return general(data)
+        return decode(data)
+
+    return checked
 
 
 def _compiled(source: str, **env):
@@ -564,7 +581,7 @@ def _steps(rest, first: int) -> list:
     for group in _groups(rest):
         f, j = group[0], i + len(group)
         item, kind, _ = item_type(f.type)
-        if kind == "seq" and item in PRIMITIVES:
+        if kind == "seq" and item in PRIMITIVES and item != "bool":  # a bool's byte is checked: field by field
             run = _Run(PRIMITIVES[item], size_of(item), len(group))
             steps.append((run.read, run.write, i, j))
         else:

@@ -527,3 +527,80 @@ def test_a_signed_message_object_checks_and_a_change_of_any_field_does_not(msg):
         msg.header.frame_id = "another frame"  # not signed
         assert message_auth.authentic(signer, msg)
     assert bytes(message_auth.sign(Signer(None), msg).mac) == NO_MAC
+
+
+# -- tables of the other shapes (a field added where none of today's messages has one) ---------------------
+SHAPES = {
+    "fixed, bools": [("header", "std_msgs/Header"), ("a", "bool"), ("b", "uint16"), ("c", "bool"), ("d", "float64")],
+    "a bool, a string, fields after it": [
+        ("header", "std_msgs/Header"),
+        ("flag", "bool"),
+        ("name", "string"),
+        ("count", "uint32"),
+        ("x", "float64"),
+        ("small", "int8"),
+    ],
+    "a string, a bool after it": [("header", "std_msgs/Header"), ("name", "string"), ("ok", "bool")],
+    "sequences": [
+        ("header", "std_msgs/Header"),
+        ("flag", "bool"),
+        ("a", "float64[]"),
+        ("b", "float64[]"),
+        ("tag", "string"),
+        ("c", "int16[]"),
+        ("d", "int16[]"),
+        ("e", "float32[3]"),
+        ("f", "bool[]"),
+        ("g", "uint64"),
+        ("names", "string[]"),
+    ],
+}
+
+
+def _shape_values(fields, rng, n):
+    """Values for a table's fields (n items per sequence; a string of n characters)."""
+    out = []
+    for _, type_ in fields:
+        item, kind, size = message_layouts.item_type(type_)
+        if type_ == message_layouts.HEADER:
+            out.append(int(rng.integers(0, 2**40)))
+            continue
+        one = {
+            "bool": lambda: bool(rng.integers(0, 2)),
+            "uint16": lambda: int(rng.integers(0, 2**16)),
+            "uint32": lambda: int(rng.integers(0, 2**32)),
+            "uint64": lambda: int(rng.integers(0, 2**63)),
+            "int8": lambda: int(rng.integers(-128, 128)),
+            "int16": lambda: int(rng.integers(-(2**15), 2**15)),
+            "float64": lambda: float(rng.normal()),
+            "float32": lambda: float(np.float32(rng.normal())),
+            "string": lambda: "λ" * (n % 2) + "x" * n,
+        }[item]
+        out.append(one() if kind is None else tuple(one() for _ in range(size if kind == "array" else n)))
+    return out
+
+
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+def test_a_table_of_another_shape_encodes_and_decodes_on_both_paths(shape, monkeypatch):
+    import collections
+
+    fields = [*SHAPES[shape], message_layouts.MAC_FIELD]
+    layout = message_layouts.Layout(f"test_msgs/msg/{shape.replace(' ', '_')}", fields)
+    cls = collections.namedtuple("T", layout.names)
+    codec = wire._Codec(layout, cls)
+    rng = np.random.default_rng(7)
+    for n in range(9):  # strings of every length mod 8: the fields after one fall at every alignment
+        t = cls(*_shape_values(SHAPES[shape], rng, n), MAC)
+        data = codec.encode(t)
+        assert codec.signed_bytes(t) == layout.signed_kind + data[4:-16] and data[-16:] == MAC
+        for d in (data, data + bytes(-len(data) % 4)):
+            assert _same(codec.general(d), t) and _same(codec.decode(d), t)
+        with pytest.raises(wire.DecodeError):
+            codec.decode(data[:-5])
+        for i, (name, type_) in enumerate(SHAPES[shape]):
+            if type_ == "bool":  # a bool's byte other than 0 or 1 is refused, on the fast path too
+                at = next(k for k in range(len(data)) if codec.encode(t._replace(**{name: not t[i]}))[k] != data[k])
+                bad = bytearray(data)
+                bad[at] = 2
+                with pytest.raises(wire.DecodeError):
+                    codec.decode(bytes(bad))
