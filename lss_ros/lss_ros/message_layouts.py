@@ -63,7 +63,6 @@ PRIMITIVES = {
 HEADER = "std_msgs/Header"
 #: The name and type of every lockstep message's last field.
 MAC_FIELD = ("mac", "uint8[16]")
-MAC_BYTES = 16
 #: A wire tuple carries ``header`` as its stamp, in ns.
 STAMP_NS = "stamp_ns"
 #: The payload offset where a header with an empty frame_id ends: stamp sec, nanosec, frame_id length 1, NUL.
