@@ -1,0 +1,91 @@
+"""Per-case metrics of a finished run: one row of the campaign's results table.
+
+All from the sampled outputs of :class:`~lss_core.dynamics.simulation.SimulationResult`
+(NaN columns, substructures not yet attached, left out):
+
+- ``peak_tip_m``: max |tip_z| over steps and substructures, m;
+- ``peak_u_N``, ``rms_u_N``: max |U| and the RMS of U over every present (step, substructure), N;
+- ``settling_s``: per stage (list, one per substructure), the time from the stage's start to the
+  moment from which every present |y_i| stays below the threshold to the stage's end, s; NaN when it
+  never does. With a ``settled`` stage-end rule these are the rule's own settling times (its threshold);
+  otherwise the campaign's ``metrics.settle_threshold`` on the stage's window (from its start step to
+  the next distinct start step, or to the end of the run);
+- ``settling_worst_s``: the largest of them (NaN if any stage did not settle), ``unsettled_stages``;
+- ``saturated_commands``, ``substituted_commands``: clipped to u_max / replaced by the timeout policy;
+- ``max_constraint_residual_m``: max |Φ q|, m; ``stages_assembled``, ``t_end_s`` (simulated end, s).
+
+The final mechanical energy is not among them: the result keeps the sampled outputs, not the
+state (q, q̇) it would need.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: The metric columns, in table order, and their units.
+METRICS = {
+    "peak_tip_m": "m",
+    "peak_u_N": "N",
+    "rms_u_N": "N",
+    "settling_worst_s": "s",
+    "unsettled_stages": "-",
+    "saturated_commands": "-",
+    "substituted_commands": "-",
+    "max_constraint_residual_m": "m",
+    "stages_assembled": "-",
+    "t_end_s": "s",
+}
+#: Metrics where smaller is better (the report ranks by one of them).
+SMALLER_IS_BETTER = ("peak_tip_m", "peak_u_N", "rms_u_N", "settling_worst_s", "saturated_commands")
+
+
+def _nanmax_abs(a: np.ndarray) -> float:
+    finite = a[~np.isnan(a)]
+    return float(np.max(np.abs(finite))) if finite.size else 0.0
+
+
+def stage_settling_times(result, threshold: float) -> list[float]:
+    """Settling time (s) of each stage from the outputs (see the module docstring), NaN if unsettled."""
+    t, y = result.t, result.y
+    starts = np.asarray(result.stage_start_step, dtype=np.int64)
+    n_rows = t.size
+    assembled = int(result.meta.get("stages_assembled", starts.size))
+    distinct = sorted({int(s) for s in starts[:assembled] if s < n_rows})
+    window_value = {}
+    for k, s in enumerate(distinct):
+        end = distinct[k + 1] if k + 1 < len(distinct) else n_rows
+        block = np.abs(y[s:end])
+        with np.errstate(invalid="ignore"):
+            loud = np.any(np.nan_to_num(block, nan=0.0) >= threshold, axis=1)
+        if not loud.any():
+            window_value[s] = 0.0
+            continue
+        last = int(np.flatnonzero(loud)[-1])
+        window_value[s] = math.nan if s + last >= end - 1 else float(t[s + last + 1] - t[s])
+    return [window_value.get(int(s), math.nan) if i < assembled else math.nan for i, s in enumerate(starts)]
+
+
+def case_metrics(plan, result, settle_threshold: float) -> dict:
+    """The metric columns of one run (:data:`METRICS`) and ``settling_s`` (list, per stage)."""
+    rule = plan.stage_end
+    if rule is not None and rule.rule == "settled" and result.settling_time.size:
+        settling = [float(x) for x in result.settling_time]
+    else:
+        settling = stage_settling_times(result, settle_threshold)
+    present = result.u[~np.isnan(result.u)]
+    unsettled = sum(1 for s in settling if math.isnan(s))
+    return {
+        "peak_tip_m": _nanmax_abs(result.tip_z),
+        "peak_u_N": _nanmax_abs(result.u),
+        "rms_u_N": float(np.sqrt(np.mean(present**2))) if present.size else 0.0,
+        "settling_s": settling,
+        "settling_worst_s": math.nan if unsettled or not settling else float(max(settling)),
+        "unsettled_stages": unsettled,
+        "saturated_commands": int(result.meta.get("saturated_commands", 0)),
+        "substituted_commands": int(result.meta.get("substituted_commands", 0)),
+        "max_constraint_residual_m": float(np.max(result.constraint_residual)) if result.t.size else 0.0,
+        "stages_assembled": int(result.meta.get("stages_assembled", 0)),
+        "t_end_s": float(result.t[-1]) if result.t.size else 0.0,
+    }
