@@ -85,10 +85,88 @@ def read_yaml(path) -> object:
     return parse_yaml_text(text, src)
 
 
-def parse_yaml_text(text: str, source: str) -> object:
-    """Parse YAML text (see :func:`read_yaml`); ``source`` names it in errors."""
+#: Most nodes a document may hold once its aliases are expanded (a seed or plan holds thousands):
+#: an alias "bomb" (each level a list of the one before) stays small as a node graph but
+#: explodes when validated, hashed or printed.
+MAX_EXPANDED_NODES = 1_000_000
+#: Deepest nesting of collections a document may have.
+MAX_DEPTH = 64
+
+
+def _line(text: str, mark) -> str:
+    lines = text.splitlines()
+    return lines[mark.line].strip()[:80] if mark.line < len(lines) else ""
+
+
+def _expanded_size(root, source: str, text: str = "") -> int:
+    """Nodes of the document rooted at ``root`` with every alias expanded; InputError past the limits.
+
+    Memoised per node, so it costs the node graph's size, not the expansion's. Iterative (an
+    explicit stack), so a deep document cannot exhaust Python's recursion limit here.
+    """
+    size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    stack = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        if key in size:
+            continue
+        children = []
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        if not done:
+            stack.append((node, True))
+            stack.extend((c, False) for c in children if id(c) not in size)
+            continue
+        size[key] = 1 + sum(size[id(c)] for c in children)
+        depth[key] = 1 + max((depth[id(c)] for c in children), default=0)
+        if size[key] > MAX_EXPANDED_NODES:
+            raise InputError(
+                source,
+                f"line {node.start_mark.line + 1}",
+                _line(text, node.start_mark),
+                f"expands to more than {MAX_EXPANDED_NODES:,} values (aliases of aliases?): refused",
+            )
+        if depth[key] > MAX_DEPTH:
+            raise InputError(
+                source,
+                f"line {node.start_mark.line + 1}",
+                _line(text, node.start_mark),
+                f"nests deeper than {MAX_DEPTH} levels: refused",
+            )
+    return size[id(root)]
+
+
+def _load(text: str, source: str) -> object:
+    loader = StrictLoader(text)
     try:
-        return yaml.load(text, Loader=StrictLoader)
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _expanded_size(node, source, text)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def parse_yaml_text(text: str, source: str) -> object:
+    """Parse YAML text (see :func:`read_yaml`); ``source`` names it in errors.
+
+    Refused with an InputError too: a document that expands beyond :data:`MAX_EXPANDED_NODES`
+    values or nests deeper than :data:`MAX_DEPTH`, and a scalar Python cannot hold (an integer
+    beyond its 4300-digit limit).
+    """
+    try:
+        return _load(text, source)
+    except RecursionError:
+        raise InputError(source, "(yaml)", "(the document)", f"nests deeper than {MAX_DEPTH} levels: refused") from None
+    except ValueError as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(source, "(yaml)", "(a scalar)", f"a value cannot be read: {exc}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         problem = getattr(exc, "problem", None) or str(exc)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -120,7 +121,39 @@ def run(args) -> int:
     wall = time.perf_counter() - t0
     save_result(result, out)
     print(summary_text(plan, args.method, result, wall, out))
+    bad = non_finite(result)
+    if bad:
+        print(f"lss simulate: error: the result is not finite ({bad}); {out} holds it as it is", file=sys.stderr)
+        return 3
     return 0
+
+
+def non_finite(result) -> str:
+    """What in ``result`` is not finite (empty if everything is): NaN or inf where a value must be.
+
+    The columns of a substructure hold NaN before it is attached (by design); from its
+    attachment on, and in the constraint residuals everywhere, a NaN or inf means the run
+    diverged or its input was not physical.
+    """
+    import numpy as np
+
+    problems = []
+    for name in ("constraint_residual", "constraint_velocity_residual"):
+        values = getattr(result, name)
+        if not np.isfinite(values).all():
+            problems.append(f"{name} from t = {result.t[np.flatnonzero(~np.isfinite(values))[0]]:g} s")
+    steps = np.arange(result.t.size)[:, None]
+    present = int(result.meta.get("stages_assembled", result.y.shape[1]))
+    starts = np.full(result.y.shape[1], result.t.size)  # never attached: NaN throughout
+    starts[:present] = np.asarray(result.stage_start_step)[:present]
+    attached = steps >= starts[None, :]
+    for name in ("tip_z", "y", "ydot", "u"):
+        values = getattr(result, name)
+        wrong = attached & ~np.isfinite(values)
+        if wrong.any():
+            k, s = np.argwhere(wrong)[0]
+            problems.append(f"{name} of substructure {s + 1} at t = {result.t[k]:g} s")
+    return "; ".join(problems)
 
 
 def save_result(result, out: Path) -> None:

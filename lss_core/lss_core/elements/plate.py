@@ -33,7 +33,15 @@ from lss_core.dynamics.plate import (
 from lss_core.dynamics.rigid_attach import plate_attachment_state
 from lss_core.dynamics.substructure import DOF_PER_NODE
 from lss_core.elements.base import INTERFACE_TOL, ElementKind, JointRule, SeedForm, TypeDefinition
-from lss_core.elements.schema import FRAMES_TEXT, DampingSchema, FrameName, SeedSchema, check_root_tip, required_frames
+from lss_core.elements.schema import (
+    FRAMES_TEXT,
+    DampingSchema,
+    FrameName,
+    SeedSchema,
+    bounded,
+    check_root_tip,
+    required_frames,
+)
 from lss_core.errors import InputError
 from lss_core.schema import Integer, Real, field_error
 
@@ -48,20 +56,18 @@ PLATE_MAX_ASPECT = 10.0
 class PlateMaterialSchema(SeedSchema):
     """``material`` of ``kind: plate``: an isotropic plate."""
 
-    youngs_modulus: Real = Field(gt=0, description="Young's modulus E, Pa")
-    density: Real = Field(gt=0, description="density rho, kg/m^3")
+    youngs_modulus: Real = bounded("youngs_modulus", "Young's modulus E, Pa")
+    density: Real = bounded("density", "density rho, kg/m^3")
     poisson_ratio: Real = Field(gt=0.0, lt=0.5, description="Poisson's ratio nu, 0 < nu < 0.5, -")
 
 
 class PlateGeometrySchema(SeedSchema):
     """``geometry`` of ``kind: plate``: a rectangular panel in the x-y plane (docs/model.md section 8)."""
 
-    size_x: Real = Field(gt=0, description="side a along x (the assembly direction), m")
-    size_y: Real = Field(gt=0, description="side b along y, m")
-    thickness: Real = Field(gt=0, description="plate thickness h, m")
-    gap: Real = Field(
-        0.0, ge=0, description="rigid link l_c from the tip edge to the next panel's root edge (Eq. 1), m"
-    )
+    size_x: Real = bounded("length", "side a along x (the assembly direction), m")
+    size_y: Real = bounded("length", "side b along y, m")
+    thickness: Real = bounded("thickness", "plate thickness h, m")
+    gap: Real = bounded("gap", "rigid link l_c from the tip edge to the next panel's root edge (Eq. 1), m", 0.0)
 
 
 class PlateMeshSchema(SeedSchema):

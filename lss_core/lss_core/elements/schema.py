@@ -32,6 +32,26 @@ def check_name(what: str):
 
 FrameName = Annotated[str, Strict(), check_name("frame")]
 
+#: The range every physical quantity of a substructure type must lie in (inclusive, SI units):
+#: wide enough for any material and size a space structure is built from, narrow enough that
+#: a typo (a plate 1e-300 m thick, a modulus in the wrong unit by 1e9) is refused before it
+#: makes matrices whose solves overflow.
+PHYSICAL_BOUNDS = {
+    "youngs_modulus": (1e6, 1e13),  # Pa: from soft polymers to beyond diamond (1.2e12)
+    "density": (1.0, 1e5),  # kg/m^3: from foams to beyond osmium (22,590)
+    "area": (1e-10, 1.0),  # m^2: a rod's cross-section
+    "thickness": (1e-5, 1.0),  # m: a plate's thickness
+    "length": (1e-3, 1e4),  # m: a bay, a side, a width, a substructure's length
+    "gap": (0.0, 10.0),  # m: a panel joint's rigid link
+    "damping_beta": (0.0, 1.0),  # s: stiffness-proportional damping
+}
+
+
+def bounded(quantity: str, description: str, default=...):
+    """A pydantic Field for a physical ``quantity`` of :data:`PHYSICAL_BOUNDS`; the bounds end its description."""
+    low, high = PHYSICAL_BOUNDS[quantity]
+    return Field(default, ge=low, le=high, description=f"{description} ({low:g} .. {high:g})")
+
 
 class SeedSchema(Schema):
     """Base of the seed file's models: an unknown key's error lists the allowed ones."""
@@ -42,7 +62,7 @@ class SeedSchema(Schema):
 class DampingSchema(SeedSchema):
     """``damping``: stiffness-proportional damping C = beta K."""
 
-    stiffness_proportional: Real = Field(ge=0, description="beta, s")
+    stiffness_proportional: Real = bounded("damping_beta", "beta, s")
 
 
 def required_frames(frames: dict) -> dict:

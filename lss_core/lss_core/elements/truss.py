@@ -38,6 +38,7 @@ from lss_core.elements.schema import (
     DampingSchema,
     FrameName,
     SeedSchema,
+    bounded,
     check_root_tip,
     node_index_text,
     required_frames,
@@ -56,23 +57,23 @@ RIGID_BODY_MODES = 6
 class MaterialSchema(SeedSchema):
     """``material``: the rods' material."""
 
-    youngs_modulus: Real = Field(gt=0, description="Young's modulus E, Pa")
-    density: Real = Field(gt=0, description="density rho, kg/m^3")
+    youngs_modulus: Real = bounded("youngs_modulus", "Young's modulus E, Pa")
+    density: Real = bounded("density", "density rho, kg/m^3")
     poisson_ratio: Real = Field(0.0, gt=-1.0, lt=0.5, description="Poisson's ratio nu (stored, not used by rods), -")
 
 
 class SectionSchema(SeedSchema):
     """``section``: the rods' cross-section."""
 
-    area: Real = Field(gt=0, description="cross-section area A, m^2")
+    area: Real = bounded("area", "cross-section area A, m^2")
 
 
 class BayGeometrySchema(SeedSchema):
     """``geometry`` of ``kind: bay_truss``: the square-section truss of docs/model.md section 2."""
 
     bays: Integer = Field(ge=1, description="number of bays, -")
-    bay_length: Real = Field(gt=0, description="length of one bay along x, m")
-    width: Real = Field(gt=0, description="side of the square cross-section, m")
+    bay_length: Real = bounded("length", "length of one bay along x, m")
+    width: Real = bounded("length", "side of the square cross-section, m")
 
 
 class TrussGeometrySchema(SeedSchema):
@@ -80,7 +81,7 @@ class TrussGeometrySchema(SeedSchema):
 
     nodes: list[tuple[Real, Real, Real]] = Field(min_length=2, description="node coordinates [x, y, z], m")
     rods: list[tuple[Integer, Integer]] = Field(min_length=1, description="rods as pairs [a, b] of node indices, -")
-    length: Real = Field(gt=0, description="x offset to the next substructure, m")
+    length: Real = bounded("length", "x offset to the next substructure, m")
 
     @model_validator(mode="after")
     def _rods(self) -> TrussGeometrySchema:
