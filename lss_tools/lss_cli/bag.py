@@ -160,6 +160,8 @@ def recorder_command(args) -> list[str]:
             raise InputError(given, "--out", given, "exists and is not a directory")
         if any(output.iterdir()):
             raise InputError(given, "--out", given, "exists and is not empty: choose a new bag directory")
+    else:
+        check_can_make_directory(output, given)
     if args.all and args.topics:
         raise InputError("command line", "-a/TOPIC", " ".join(args.topics), "give either -a or topics, not both")
     topics = []
@@ -190,6 +192,22 @@ def recorder_command(args) -> list[str]:
     for name, value in params.items():
         cmd += ["-p", f"{name}:={value}"]
     return cmd
+
+
+def check_can_make_directory(path: Path, given: str) -> None:
+    """InputError unless a directory can be made at ``path``: its nearest existing ancestor is a
+    directory in which one can be made (probed with a temporary directory, removed at once)."""
+    import tempfile
+
+    ancestor = path.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise InputError(given, "--out", given, f"cannot be made: {ancestor} is not a directory")
+    try:
+        Path(tempfile.mkdtemp(prefix=".lss-probe-", dir=ancestor)).rmdir()
+    except OSError as exc:
+        raise InputError(given, "--out", given, f"cannot be made in {ancestor}: {exc.strerror or exc}") from None
 
 
 def _yaml_quoted(text: str) -> str:

@@ -12,6 +12,7 @@ one else).
 
 from __future__ import annotations
 
+import ipaddress
 import re
 
 from lss_core.errors import InputError
@@ -20,6 +21,8 @@ from lss_core.errors import InputError
 RANGES = {"localhost": "LOCALHOST", "subnet": "SUBNET"}
 #: A peer: an IPv4 address or a host name (no ';', which separates the list, no spaces).
 _PEER = re.compile(r"^[A-Za-z0-9]([A-Za-z0-9.\-]*[A-Za-z0-9])?$")
+#: Digits and dots only: meant as an IPv4 address, so it must be one (999.1.1.1 is not).
+_NUMERIC = re.compile(r"^[0-9.]+$")
 
 
 def add_discovery_options(parser) -> None:
@@ -46,6 +49,11 @@ def discovery_environment(args) -> dict[str, str]:
             raise InputError(
                 "--peer", "peer", peer, "must be an IPv4 address or a host name (letters, digits, '.', '-')"
             )
+        if _NUMERIC.match(peer):
+            try:
+                ipaddress.IPv4Address(peer)
+            except ValueError:
+                raise InputError("--peer", "peer", peer, "is not an IPv4 address (four numbers 0-255)") from None
     return {
         "ROS_AUTOMATIC_DISCOVERY_RANGE": RANGES[args.discovery],
         "ROS_STATIC_PEERS": ";".join(args.peer),

@@ -80,6 +80,19 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def check_count(count: int, models, stage: int) -> None:
+    """InputError if ``count`` frequencies exceed what stage ``stage`` (``models``) has: its independent DOF."""
+    from lss_core.dynamics.assembly import build_structure
+    from lss_core.errors import InputError
+
+    structure = build_structure(models)
+    free = structure.n_dof - structure.n_multipliers
+    if count > free - 1:
+        raise InputError(
+            "--count", "count", count, f"stage {stage} has {free} independent DOF: give at most {free - 1} frequencies"
+        )
+
+
 def converged_frequencies(models, count: int, mass: str):
     """(Hz, steady-to) of the stage's lowest modes by inverse iteration to convergence (refused if not)."""
     import numpy as np
@@ -114,6 +127,7 @@ def run(args) -> int:
     stages = parse_stages(args.stages or DEFAULT_STAGES, limit=len(types), what=what)
     cache = {}
     models = [cache.setdefault(t, db.load_model(t)) if t not in cache else cache[t] for t in types]
+    check_count(args.count, models[: min(stages)], min(stages))
     result = []
     for n in stages:
         check: dict = {}

@@ -68,6 +68,8 @@ def create_database(path=None, seed=None, force: bool = False) -> Path:
     """
     path = Path(path) if path is not None else default_database_path()
     seed = Path(seed) if seed is not None else default_seed_path()
+    if path.is_dir():
+        raise DatabaseError(path, "(file)", str(path), "is a directory: give the path of the database file")
     if path.exists() and not force:
         raise DatabaseError(path, "(file)", str(path), "the database already exists; use --force to re-create it")
     if not build_database_file(path, seed, replace=force):
