@@ -10,5 +10,5 @@ uint32[] substructure       # per command: its substructure, 1-based
 uint64[] step               # per command: the step of the measurements it answers
 float64[] u                 # per command: N, U of Eq. 23 (the plant applies the force -U)
 string[] law                # per command: the name of the control law that computed it
-uint8[16] mac               # HMAC-SHA256 (first 16 bytes) under the run key over every field above but the
-                            # header (lss_core.auth); zeros: unauthenticated run
+uint8[16] mac               # HMAC-SHA256 (first 16 bytes) under the run key over every field above, the
+                            # header's stamp too, not its frame_id (lss_core.auth); zeros: unauthenticated run
