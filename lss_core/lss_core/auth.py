@@ -31,13 +31,18 @@ import hashlib
 import hmac
 import os
 import secrets
+import stat
 from pathlib import Path
+
+from lss_core.errors import InputError
 
 #: Environment variable that holds the path of the run's key file.
 KEY_FILE_ENV = "LSS_RUN_KEY_FILE"
 #: Bytes of the HMAC-SHA256 kept in a message (128 bits).
 MAC_BYTES = 16
 KEY_BYTES = 32
+#: Largest key file read: a key is 64 hex digits and a newline.
+MAX_KEY_FILE_BYTES = 1024
 #: SHA-256's block size, bytes (the HMAC key pads).
 _SHA256_BLOCK = 64
 #: The MAC field of an unsigned message.
@@ -68,13 +73,33 @@ class RunKey:
 
     @classmethod
     def from_file(cls, path) -> RunKey:
-        """Read a key file written by :meth:`write` (hex text, one line)."""
+        """Read a key file written by :meth:`write` (hex text, one line).
+
+        Refused (InputError naming the file): a path that is not a regular file (a FIFO would
+        block, ``/dev/zero`` never ends), a file larger than :data:`MAX_KEY_FILE_BYTES`, one that
+        group or others may read or write (the key is the run's only secret), and any content
+        that is not one key in hex.
+        """
         path = Path(path)
         try:
-            text = path.read_text(encoding="ascii").strip()
-            key = bytes.fromhex(text)
+            info = path.stat()
+        except OSError as exc:
+            raise InputError(path, "(file)", str(path), f"cannot be read: {exc.strerror or exc}") from None
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(path, "(file)", str(path), "is not a regular file: a run key is one line of hex text")
+        if info.st_size > MAX_KEY_FILE_BYTES:
+            raise InputError(path, "(file)", str(path), f"has {info.st_size} bytes: not a run key file")
+        if info.st_mode & 0o077:
+            raise InputError(
+                path,
+                "(file)",
+                str(path),
+                f"may be read or written by others (mode {stat.S_IMODE(info.st_mode):03o}): chmod 600 it",
+            )
+        try:
+            key = bytes.fromhex(path.read_text(encoding="ascii").strip())
         except (OSError, UnicodeDecodeError, ValueError) as exc:
-            raise ValueError(f"{path}: not a readable run key file ({exc})") from None
+            raise InputError(path, "(file)", str(path), f"not a readable run key file ({exc})") from None
         return cls(key)
 
     @classmethod
@@ -84,9 +109,18 @@ class RunKey:
         return cls.from_file(path) if path else None
 
     def write(self, path) -> Path:
-        """Write the key as hex to ``path``, readable and writable by the owner only (mode 0600)."""
+        """Write the key as hex to ``path``, readable and writable by the owner only (mode 0600).
+
+        A symbolic link at ``path`` is refused, not followed (its target would be overwritten
+        with the key); so is anything else that cannot be written (InputError naming the file).
+        """
         path = Path(path)
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        try:
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o600)
+        except OSError as exc:
+            if path.is_symlink():
+                raise InputError(path, "(file)", str(path), "is a symbolic link: refused, not followed") from None
+            raise InputError(path, "(file)", str(path), f"cannot be written: {exc.strerror or exc}") from None
         with os.fdopen(fd, "w", encoding="ascii") as out:
             out.write(self._key.hex() + "\n")
         os.chmod(path, 0o600)

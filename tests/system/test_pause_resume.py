@@ -135,6 +135,7 @@ def test_lss_control_pauses_and_resumes_a_run_and_it_stays_equal_to_the_offline_
 
 def test_lss_control_without_a_run_says_so_and_exits_1(tmp_path, domain):
     (tmp_path / "run.key").write_text("00" * 32)
+    (tmp_path / "run.key").chmod(0o600)  # a key others may read is refused
     code, text = _lss_control(domain, tmp_path, "pause", "--timeout", "0.5")
     assert code == 1 and "nothing answers /lss/plant/control" in text, text
 
