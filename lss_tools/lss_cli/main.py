@@ -23,6 +23,7 @@ SUBCOMMAND_MODULES = (
     "lss_cli.stability",
     "lss_cli.view_mode",
     "lss_cli.simulate",
+    "lss_cli.campaign",
     "lss_cli.run",
     "lss_cli.control",
     "lss_cli.host",

@@ -34,6 +34,9 @@ LIBRARIES = {
     "lz4": ("lz4", "python3-lz4"),
     "mcap": ("mcap", None),
     "rosbags": ("rosbags", None),
+    "dask": ("dask", None),
+    "distributed": ("distributed", None),
+    "pyarrow": ("pyarrow", None),
 }
 BENCH_ONLY = {"openseespy": "openseespy", "pyinstrument": "pyinstrument"}
 #: Optional libraries (module -> pip name), imported only inside the function that needs them and

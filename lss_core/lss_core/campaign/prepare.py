@@ -20,7 +20,7 @@ class PreparedCampaign:
     directory: CampaignDirectory
     cases: list[Case]
     paths: list[str]
-    database: Path | None
+    database: Path | None  # the database copy with the derived types (for lss simulate), if any
     done: set
     tasks: list[dict]
 
@@ -35,12 +35,15 @@ def prepare_campaign(
     db,
     keep_histories: bool = False,
     retry_failed: bool = False,
+    task_database=None,
 ) -> PreparedCampaign:
     """Generate ``campaign``'s cases against the open database ``db`` and write them into ``out``.
 
     Cases whose result.json exists are done and get no task (unless ``retry_failed`` and the
     result is ``failed``). With derived types, ``out/substructures.sqlite`` (a copy of ``db`` with
-    them) is made and is the database the tasks name; otherwise they name ``db``'s path.
+    them, for ``lss simulate`` of a case) is made. The tasks name ``task_database`` (default
+    ``db``'s path; ``""``: each worker's own default database, for workers on other machines): the
+    workers load the stored types from it and build the derived ones from their definitions.
     """
     import json
 
@@ -53,9 +56,13 @@ def prepare_campaign(
     for case in cases:
         directory.write_case(case, campaign)
     derived = directory.write_derived_types(cases)
-    database = Path(db.path)
+    database = None
     if derived is not None:
         database = campaign_database(Path(db.path), directory.database_copy, derived)
+    if task_database is None:
+        task_database = db.path
+    elif task_database == "":
+        task_database = None
     done = directory.finished(c.id for c in cases)
     if retry_failed:
         for case_id in list(done):
@@ -63,7 +70,7 @@ def prepare_campaign(
             if row.get("status") != "ok":
                 done.discard(case_id)
     tasks = [
-        case_task(c, paths, campaign.method, database, campaign.settle_threshold, keep_histories)
+        case_task(c, paths, campaign.method, task_database, campaign.settle_threshold, keep_histories)
         for c in cases
         if c.id not in done
     ]
