@@ -77,6 +77,32 @@ def register(subparsers) -> None:
 
     register_report(sub)
 
+    from lss_cli.campaign_bench import CASES
+
+    p = sub.add_parser(
+        "bench",
+        help="campaign throughput: c10 cases serially and on the local cluster",
+        description="Run the same c10 cases serially in this process and on the default local cluster; print both "
+        "wall times, the throughput ratio and the overhead per case (lss_cli.campaign_bench).",
+    )
+    p.add_argument("--cases", type=int, default=CASES, metavar="N", help="cases (default %(default)s)")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="local workers (default: one per core)")
+    p.add_argument("--t-end", type=float, default=None, metavar="S", help="simulated time per case (default c10's)")
+    add_database_option(p)
+    p.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args) -> int:
+    from lss_cli.campaign_bench import benchmark_text, campaign_benchmark
+    from lss_core.errors import InputError
+
+    if args.cases < 2:
+        raise InputError("--cases", "cases", args.cases, "must be at least 2 (the base plan and one grid value)")
+    if args.t_end is not None and not args.t_end > 0:
+        raise InputError("--t-end", "t_end", args.t_end, "must be > 0")
+    print(benchmark_text(campaign_benchmark(args.cases, args.workers, args.t_end, args.database)))
+    return 0
+
 
 def cmd_run(args) -> int:
     from lss_cli.campaign_engine import Progress, dashboard_text, dask_client, run_on_dask, run_serially

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import socket
+import threading
 import time
 import traceback
 
@@ -23,7 +24,8 @@ from lss_core.campaign.metrics import case_metrics
 from lss_core.campaign.paths import parse_path
 from lss_core.campaign.readback import applied_value, mismatches
 
-#: Open databases of this process, by path ("" the default one).
+#: Open databases of this process, by (thread, path): an SQLite connection serves the thread that made it,
+#: and an executor may run tasks on several threads.
 _DATABASES: dict = {}
 
 
@@ -55,7 +57,7 @@ def case_task(case: Case, paths: list[str], method: str, database, settle_thresh
 def _database(path):
     from lss_core.database import open_database
 
-    key = "" if path is None else str(path)
+    key = (threading.get_ident(), "" if path is None else str(path))
     db = _DATABASES.get(key)
     if db is None:
         db = open_database(path, create=True, readonly=True)
