@@ -337,6 +337,9 @@ class PlanBodySchema(PlanNumericsSchema):
                 raise field_error(
                     ("swaps", i, "substructure"), sw.substructure, f"must be a substructure number 1..{n}"
                 )
+            reason = swap_after_end(sw.t, self.h, self.t_end)
+            if reason:
+                raise field_error(("swaps", i, "t"), sw.t, reason)
         if self.stage_end is not None and any(st.start != 0.0 for st in stages):
             raise field_error(
                 ("stage_end",),
@@ -378,9 +381,20 @@ class PlanFileSchema(_PlanSchema):
     plan: PlanBodySchema = Field(description="the assembly plan")
 
 
+def swap_after_end(t: float, h: float, t_end: float) -> str | None:
+    """Why a swap at ``t`` (s) never happens in a run to ``t_end`` with steps of ``h``, or None."""
+    if step_of_time(t, h) > round(t_end / h):
+        return f"after t_end = {t_end:g} s: the swap would never happen"
+    return None
+
+
 def _check_numbers(plan: Plan, src: str) -> None:
     fields = {"t_end": plan.t_end, "h": plan.h, "rho_inf": plan.rho_inf, "mass": plan.mass}
     validate(PlanNumericsSchema, fields, src, "plan")
+    for i, sw in enumerate(plan.swaps):
+        reason = swap_after_end(sw.t, plan.h, plan.t_end)
+        if reason:
+            raise InputError(src, f"plan.swaps[{i}].t", sw.t, reason)
 
 
 def parse_plan(data, source: str, sequences=None) -> Plan:

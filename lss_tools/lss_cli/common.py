@@ -320,11 +320,18 @@ def with_cli_swaps(plan, swaps):
     """The plan with ``--swap T:SUB:LAW[:k=v,...]`` options added to its swaps."""
     from dataclasses import replace
 
-    from lss_core.plan import parse_swap
+    from lss_core.plan import parse_swap, swap_after_end
 
     if not swaps:
         return plan
-    return replace(plan, swaps=tuple(plan.swaps) + tuple(parse_swap(text, len(plan.stages)) for text in swaps))
+    added = []
+    for text in swaps:
+        swap = parse_swap(text, len(plan.stages))
+        reason = swap_after_end(swap.t, plan.h, plan.t_end)
+        if reason:
+            raise InputError("--swap", "swap", text, reason)
+        added.append(swap)
+    return replace(plan, swaps=tuple(plan.swaps) + tuple(added))
 
 
 def write_plan_with_swaps(plan, path):

@@ -31,3 +31,24 @@ def test_bag_record_into_a_place_no_directory_can_be_made_is_refused(tmp_path, c
 def test_a_peer_that_is_not_an_address_is_refused_before_rclpy_starts(capsys, peer):
     assert main(["controller", "list", "--peer", peer]) == 2
     assert f"--peer: peer = '{peer}': is not an IPv4 address" in capsys.readouterr().err
+
+
+def test_a_swap_after_t_end_is_refused_in_a_plan_on_the_command_line_and_after_an_override(
+    tmp_path, isolated_db, capsys
+):
+    plan = tmp_path / "late_swap.yaml"
+    plan.write_text(
+        "plan:\n  sequence: c5\n  t_end: 5.0\n  controller: {enabled: true}\n"
+        "  swaps:\n    - {t: 6.0, substructure: 2, law: pd_local}\n"
+    )
+    out = str(tmp_path / "x.npz")
+    assert main(["simulate", "--plan", str(plan), "--out", out]) == 2
+    assert "plan.swaps[0].t = 6.0: after t_end = 5 s" in capsys.readouterr().err
+    assert main(["simulate", "--plan", "c5", "--t-end", "1", "--swap", "2:3:pd_local", "--out", out]) == 2
+    assert "--swap: swap = '2:3:pd_local': after t_end = 1 s" in capsys.readouterr().err
+    plan.write_text(
+        "plan:\n  sequence: c5\n  t_end: 5.0\n  controller: {enabled: true}\n"
+        "  swaps:\n    - {t: 3.0, substructure: 2, law: pd_local}\n"
+    )
+    assert main(["simulate", "--plan", str(plan), "--t-end", "2", "--out", out]) == 2
+    assert "plan.swaps[0].t = 3.0: after t_end = 2 s" in capsys.readouterr().err
