@@ -55,6 +55,7 @@ nav:
   - Getting started: getting-started.md
   - Use it:
       - Offline runs and plans: offline.md
+      - Campaigns (sweeps, dispersions): campaigns.md
       - The distributed system: distributed.md
       - Topics and services: topics.md
       - Node parameters: parameters.md

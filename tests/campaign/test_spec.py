@@ -150,3 +150,16 @@ def test_paths_parse_get_and_set():
         get_value(data, ("swaps", 0))
     with pytest.raises(ValueError):
         parse_path("loads[0]..force")
+
+
+def test_docs_campaigns_md_has_the_current_field_tables():
+    """docs/campaigns.md's field reference is the schema's (lss_core.schema_docs.model_tables)."""
+    from pathlib import Path
+
+    from lss_core.campaign.spec import CampaignFileSchema
+    from lss_core.schema_docs import model_tables
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "campaigns.md").read_text()
+    start = text.index("<!-- campaign-schema:")
+    body = text[text.index("\n", start) + 1 : text.index("<!-- end campaign-schema -->")]
+    assert body.strip() == model_tables(CampaignFileSchema, 4).strip()
