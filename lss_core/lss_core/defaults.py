@@ -39,10 +39,8 @@ COMMAND_TIMEOUT = 1.0
 CONTROLLER_STARTUP_TIMEOUT = 30.0
 #: Wall s the manager waits for the plant and the first controllers.
 MANAGER_STARTUP_TIMEOUT = 60.0
-#: How the controllers are deployed: one process each, all in the run's one process, or hosted by K
-#: controller-host processes (``hosts:K``, contiguous substructure ranges), or by controller hosts that
-#: others started, on this machine or another (``external``: ``lss host``, found through discovery).
-DEPLOYMENTS = ("process", "composed", "hosts", "external")
+#: Where the controllers run unless ``--deploy`` says otherwise: one process each. The deployments
+#: themselves are registered strategies (lss_core.deployments).
 DEPLOYMENT = "process"
 #: Controller hosts of ``--deploy hosts`` when no K is given.
 HOSTS = 2

@@ -16,19 +16,25 @@ import os
 import time
 from dataclasses import dataclass, field
 
-#: (substring of the command line, role), first match wins.
-ROLES = (
-    ("sim_node/plant", "plant"),
-    ("sim_node/assembly_manager", "manager"),
-    ("sim_node/recorder", "recorder"),
-    ("sim_node/container", "composed"),
-    ("controller_nodes.host", "hosts"),
-    ("controller_nodes/controller_host", "hosts"),
-    ("controller_nodes.controller", "controllers"),
-    ("controller_nodes/controller", "controllers"),
-    ("lss_cli.main launch", "launcher"),
-    ("lss run", "lss run"),
-)
+
+def _roles() -> tuple[tuple[str, str], ...]:
+    """(substring of the command line, role), first match wins: the processes every run has, those each
+    deployment adds (lss_core.deployments; the longer substring first, so controller_nodes/controller_host
+    is a host, not a controller), then the tools."""
+    from lss_core.deployments.registry import deployment_class, registered_deployments
+
+    added = {role for name in registered_deployments() for role in deployment_class(name).process_roles}
+    return (
+        ("sim_node/plant", "plant"),
+        ("sim_node/assembly_manager", "manager"),
+        ("sim_node/recorder", "recorder"),
+        *sorted(added, key=lambda role: (-len(role[0]), role)),
+        ("lss_cli.main launch", "launcher"),
+        ("lss run", "lss run"),
+    )
+
+
+ROLES = _roles()
 
 
 def role_of(cmdline: str) -> str:

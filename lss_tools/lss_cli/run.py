@@ -28,6 +28,8 @@ from lss_cli.common import add_database_option, check_plan_types, safe_name, wit
 from lss_cli.discovery import add_discovery_options, discovery_environment
 from lss_core import defaults
 from lss_core.auth import KEY_FILE_ENV, RunKey
+from lss_core.deployments.base import Deployment
+from lss_core.deployments.registry import offered_deployments, parse_deployment
 from lss_core.errors import InputError
 from lss_core.processes.parent import die_with_parent
 from lss_core.resources import available_memory
@@ -35,14 +37,6 @@ from lss_ros import ros_graph
 
 #: The node lss run watches the run with (its live line and the summary's counters).
 MONITOR_NODE = "lss_run_monitor"
-
-#: Launch file per deployment: in ``hosts`` the manager starts the host processes, as it starts controllers.
-LAUNCH_FILES = {
-    "process": "lss_run.launch.yaml",
-    "hosts": "lss_run.launch.yaml",
-    "composed": "lss_run_composed.launch.yaml",
-    "external": "lss_run.launch.yaml",
-}
 
 #: Valid ROS domain ids with Fast DDS on Linux: the ports 7400 + 250 d + ... must fit in 16 bits.
 MAX_DOMAIN_ID = 232
@@ -77,14 +71,13 @@ def register(subparsers) -> None:
         default=None,
         help="output directory (default runs/PLAN-YYYYmmdd-HHMMSS): bag/, summary.json, params.yaml, launch.log",
     )
+    offered = offered_deployments()
     p.add_argument(
         "--deploy",
         type=parse_deploy,
-        default=("process", 0),
-        metavar="{process,composed,hosts:K,external}",
-        help="process: one process per controller (default); composed: the whole run in one process; hosts:K: "
-        f"the controllers in K controller-host processes, contiguous ranges (hosts = hosts:{defaults.HOSTS}); "
-        "external: in controller hosts started with `lss host`, on this machine or others, found through discovery",
+        default=parse_deploy(defaults.DEPLOYMENT),
+        metavar="{" + ",".join(cls.syntax for cls in offered) + "}",
+        help="; ".join(f"{cls.syntax}: {cls.description}" for cls in offered),
     )
     p.add_argument(
         "--host-wait",
@@ -163,34 +156,28 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def parse_deploy(text: str) -> tuple[str, int]:
-    """``process``, ``composed``, ``hosts`` or ``hosts:K`` -> (deployment, hosts); argparse's type."""
+def parse_deploy(text: str) -> Deployment:
+    """``process``, ``composed``, ``hosts``, ``hosts:K``, ``external`` -> the Deployment; argparse's type."""
     import argparse
 
-    kind, _, count = str(text).partition(":")
-    if kind in ("process", "composed", "external") and not count:
-        return kind, 0
-    if kind == "hosts":
-        try:
-            k = int(count) if count else defaults.HOSTS
-        except ValueError:
-            k = 0
-        if k >= 1:
-            return kind, k
-        raise argparse.ArgumentTypeError(f"{text!r}: hosts:K needs a whole number of hosts K >= 1")
-    raise argparse.ArgumentTypeError(f"{text!r}: choose process, composed, hosts:K or external")
+    offered = [cls.syntax for cls in offered_deployments()]
+    if str(text).partition(":")[0] not in {s.partition(":")[0] for s in offered}:
+        raise argparse.ArgumentTypeError(f"{text!r}: choose {', '.join(offered[:-1])} or {offered[-1]}")
+    try:
+        return parse_deployment(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
 
 
 def deploy_text(args) -> str:
     """The deployment as the user writes it: process, composed, hosts:K or external."""
-    kind, k = args.deploy
-    return f"{kind}:{k}" if kind == "hosts" else kind
+    return args.deploy.text()
 
 
-def _launch_file(deploy: str) -> Path:
+def _launch_file(deploy: Deployment) -> Path:
     from lss_core.config_paths import config_dir
 
-    return config_dir().parent / "launch" / LAUNCH_FILES[deploy]
+    return config_dir().parent / "launch" / deploy.launch_file
 
 
 # ----------------------------------------------------------------------------- checks before the start
@@ -339,8 +326,7 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
             )
     available = available_memory()
     n = need["substructures"]
-    kind, hosts = args.deploy
-    processes = (n if kind == "process" else min(hosts, n) if kind == "hosts" else 0) if plan.controller.enabled else 0
+    processes = args.deploy.controller_processes(n) if plan.controller.enabled else 0
     memory = need["memory_bytes"] + processes * CONTROLLER_PROCESS_BYTES
     if available is not None and memory > available:
         raise InputError(
@@ -683,7 +669,7 @@ def run(args) -> int:
         ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager_parameters(
             plan_ref,
             str(db_path),
-            args.deploy[0],
+            args.deploy.name,
             str(summary_path),
             args.respawn or plan.controller.respawn,
             str(out / "controllers"),
@@ -693,8 +679,8 @@ def run(args) -> int:
             wait_for_readers=ros_graph.node_fqn(MONITOR_NODE),
         ),
     }
-    if args.deploy[0] == "hosts":
-        params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["hosts"] = args.deploy[1]  # the K of hosts:K
+    if args.deploy.takes_hosts:
+        params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["hosts"] = args.deploy.hosts  # the K of hosts:K
     params[ros_graph.node_fqn(ros_graph.MANAGER_NODE)]["host_wait"] = float(args.host_wait)
     params_file = out / "params.yaml"
     params_file.write_text(
@@ -707,12 +693,9 @@ def run(args) -> int:
 
     # Before this process's monitor calls rclpy.init: the profile, and how far discovery reaches.
     os.environ.update({**dds_profile_environment(), **discovery}, ROS_DOMAIN_ID=str(domain))
-    if args.deploy[0] == "external":
-        _say(
-            f"waiting up to {args.host_wait:g} s for controller hosts to serve substructures "
-            f"1-{len(plan.stages)}: on each machine, `lss host --substructures RANGES --key {key_file}` "
-            f"(the key copied there), domain {domain}, discovery {args.discovery}"
-        )
+    notice = args.deploy.startup_notice(len(plan.stages), str(key_file), domain, args.discovery, args.host_wait)
+    if notice:
+        _say(notice)
     env = {
         **os.environ,
         "ROS_DOMAIN_ID": str(domain),
@@ -724,7 +707,7 @@ def run(args) -> int:
         "-m",
         "lss_cli.main",
         "launch",
-        str(_launch_file(args.deploy[0])),
+        str(_launch_file(args.deploy)),
         f"params_file:={params_file}",
         f"bag:={bag}",
         f"record:={'false' if args.no_record else 'true'}",

@@ -81,7 +81,7 @@ def test_discovery_options_set_jazzys_variables():
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "ROS_STATIC_PEERS": "",
     }
-    assert parse_deploy("external") == ("external", 0)
+    assert parse_deploy("external").text() == "external"
 
 
 def test_the_compose_file_runs_the_commands_the_tests_run():
@@ -99,7 +99,7 @@ def test_the_compose_file_runs_the_commands_the_tests_run():
         assert words[:3] == ["ros2", "run", "lss_tools"] and words[3] == "lss", words
         parsed[name] = parser.parse_args(words[4:])
     run, host = parsed["plant"], parsed["controllers"]
-    assert run.command == "run" and run.deploy == ("external", 0) and host.command == "host"
+    assert run.command == "run" and run.deploy.text() == "external" and host.command == "host"
     assert run.key == host.key  # the key in the shared volume
     assert run.peer == [addr["controllers"]] and host.peer == [addr["plant"]]
     assert services["plant"]["environment"] == services["controllers"]["environment"]  # one domain

@@ -140,19 +140,22 @@ def test_the_limits_allow_a_thousand_substructures_composed(tmp_path):
     plan_file = tmp_path / "many.yaml"
     plan_file.write_text(_many(1000))
     plan = load_plan(str(plan_file), sequences=lambda name: [])
-    args = argparse.Namespace(deploy=("composed", 0), no_record=False, no_plots=False)
+    args = argparse.Namespace(deploy=lss_run.parse_deploy("composed"), no_record=False, no_plots=False)
     need = lss_run.check_resources(plan, args, tmp_path, 0)
     assert need["substructures"] == 1000
     assert need["steps"] == 100
 
 
 @pytest.mark.parametrize("text, parsed", [("process", ("process", 0)), ("composed", ("composed", 0)),
-                                          ("hosts", ("hosts", 2)), ("hosts:5", ("hosts", 5))])  # fmt: skip
+                                          ("hosts", ("hosts", 2)), ("hosts:5", ("hosts", 5)),
+                                          ("external", ("external", 0))])  # fmt: skip
 def test_the_deployments_parse(text, parsed):
-    assert lss_run.parse_deploy(text) == parsed
+    deploy = lss_run.parse_deploy(text)
+    assert (deploy.name, deploy.hosts) == parsed
+    assert lss_run.parse_deploy(deploy.text()) == deploy  # the summary's text parses back
 
 
-@pytest.mark.parametrize("text", ["hosts:0", "hosts:x", "host", "process:2", ""])
+@pytest.mark.parametrize("text", ["hosts:0", "hosts:x", "host", "process:2", "", "none"])
 def test_a_bad_deployment_is_refused_before_anything_starts(text, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["run", "--plan", "c5", "--out", str(tmp_path / "run"), "--deploy", text])
@@ -166,7 +169,7 @@ def test_a_thousand_substructures_over_two_hosts_are_two_participants(tmp_path):
     plan_file = tmp_path / "many.yaml"
     plan_file.write_text(_many(1000))
     plan = load_plan(str(plan_file), sequences=lambda name: [])
-    args = argparse.Namespace(deploy=("hosts", 2), no_record=True, no_plots=True)
+    args = argparse.Namespace(deploy=lss_run.parse_deploy("hosts:2"), no_record=True, no_plots=True)
     assert lss_run.check_resources(plan, args, tmp_path, 0)["substructures"] == 1000
 
 

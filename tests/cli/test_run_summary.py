@@ -160,7 +160,9 @@ class FakeMonitor:
 def _args(**kw):
     import argparse
 
-    base = {"deploy": ("process", 0), "no_record": True, "no_plots": True, "free_running": None}
+    from lss_cli.run import parse_deploy
+
+    base = {"deploy": parse_deploy("process"), "no_record": True, "no_plots": True, "free_running": None}
     base.update(kw)
     return argparse.Namespace(**base)
 

@@ -1,0 +1,218 @@
+"""``host`` placement: each controller loaded into a controller host, through the host's ``load_controller``.
+
+The hosts are those the deployment names before the run (the run's
+container; host processes this node starts, one after the other) or, when it
+discovers them, those that announce themselves, signed, on
+``/lss/controller_hosts`` (``lss host``, on any machine; the run waits up
+to ``host_wait`` wall s until every substructure has one). A load that gets
+no answer within :data:`LOAD_RETRY` is sent again; a host that exits or
+restarts has its controllers loaded again.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from lss_msgs.msg import ControllerHostAnnouncement
+from lss_msgs.srv import LoadController
+
+from lss_core.lockstep.host_ranges import format_ranges
+from lss_core.lockstep.host_registry import HostRegistry
+from lss_ros import message_auth, ros_graph
+from sim_node.controller_placement.base import Placement
+
+#: Wall s after which a load request that got no answer is sent again (a request sent just as the
+#: host's service matched can be lost; a host answers a repeated load with the node it already has).
+LOAD_RETRY = 0.5
+
+
+class ControllerHosts(Placement):
+    """Loads each substructure's controller into the host that serves it (``processes``: the started hosts)."""
+
+    def __init__(self, manager, deployment) -> None:
+        super().__init__(manager, deployment)
+        m = manager
+        self.host_of: dict[int, int] = {}  # substructure -> host number (1-based; 0: the composed container)
+        self.host_names: dict[int, str] = {}
+        self.host_ranges: dict[int, str] = {}  # of the hosts this node starts or that announced themselves
+        self.load_clients: dict[int, object] = {}
+        self.load_queue: list[int] = []  # substructures whose controller is to be loaded
+        self.loads_in_flight: dict[int, float] = {}  # substructure -> wall time the request was sent
+        self.loaded: dict[int, int] = {}  # substructure -> unique id in its host
+        n = len(m.plan.stages)
+        for host in deployment.controller_hosts(n):
+            if host.kind == "container":
+                self.host_names[host.number] = ros_graph.CONTROLLER_CONTAINER_NODE
+            else:
+                self.host_names[host.number] = ros_graph.controller_host_node_name(host.number)
+                self.host_ranges[host.number] = format_ranges(host.substructures)
+            self.host_of.update(dict.fromkeys(host.substructures, host.number))
+        if deployment.discovers_hosts:
+            self.registry = HostRegistry(n)
+            self.announcements: list = []  # authentic announcements not yet acted on (by tick)
+            self.requested: set[int] = set()  # substructures whose controller was asked for
+            m.create_subscription(
+                ControllerHostAnnouncement,
+                ros_graph.CONTROLLER_HOSTS_TOPIC,
+                self._on_announcement,
+                m.qos["controller_hosts"],
+            )
+        for h, name in self.host_names.items():
+            self.load_clients[h] = m.create_client(LoadController, ros_graph.load_controller_service(name))
+        self.hosts_to_start = sorted(self.host_ranges) if m.plan.controller.enabled else []
+        self._start_next_host()
+
+    def start(self, i: int) -> None:
+        if not self.manager.plan.controller.enabled:
+            return
+        if self.deployment.discovers_hosts:
+            self.requested.add(i)
+        self.load_queue.append(i)  # sent by _send_ready_loads once the host's service is up
+        self._send_ready_loads()
+
+    def tick(self) -> None:
+        if self.deployment.discovers_hosts:
+            self._take_announcements()
+        self._check_hosts()
+        self._start_next_host()
+        self._send_ready_loads()
+
+    def summary(self) -> dict:
+        suffix = f":{len(self.host_ranges)}" if self.host_ranges else ""
+        return {
+            "deploy": self.deployment.name + suffix,
+            "controller_hosts": {self.host_names[h]: r for h, r in sorted(self.host_ranges.items())},
+        }
+
+    # -- hosts that announce themselves (lss host, on this machine or another) -------------------
+    def _on_announcement(self, msg) -> None:
+        m = self.manager
+        if not message_auth.authentic(m.signer, msg):
+            m.rejected_unauthenticated += 1
+            m.get_logger().warning(f"refused an unauthenticated controller-host announcement from {msg.node!r}")
+            return
+        self.announcements.append(msg)
+
+    def _take_announcements(self) -> None:
+        """Clients for newly announced hosts (made here, in the timer, not in a subscription callback)."""
+        log = self.manager.get_logger()
+        while self.announcements:
+            msg = self.announcements.pop(0)
+            event = self.registry.announce(msg.node, msg.served, msg.incarnation)
+            if event.repeated:
+                continue
+            h = next((k for k, name in self.host_names.items() if name == msg.node), None)
+            if h is None:
+                h = len(self.host_names) + 1
+                self.host_names[h] = msg.node  # a fully qualified name: load_controller_service keeps it
+                self.load_clients[h] = self.manager.create_client(LoadController, f"{msg.node}/load_controller")
+            for i in event.assigned:
+                self.host_of[i] = h
+            self.host_ranges[h] = format_ranges(self.registry.hosts()[msg.node]) or "-"
+            verb = "restarted, serves" if event.restarted else "serves"
+            log.info(f"controller host {msg.node} {verb} {self.host_ranges[h]}")
+            for i, owner in event.taken:
+                log.warning(f"{msg.node} also announces substructure {i}, which {owner} serves")
+            if event.restarted:
+                again = [i for i in event.assigned if i in self.requested]
+                for i in again:
+                    self.loaded.pop(i, None)
+                    self.loads_in_flight.pop(i, None)
+                    if i not in self.load_queue:
+                        self.load_queue.append(i)
+                if again:
+                    log.warning(f"loading controllers {format_ranges(again)} into {msg.node} again")
+
+    def ready(self) -> bool:
+        """Whether every substructure has a host; False while waiting, and the run ends after ``host_wait``."""
+        m = self.manager
+        if not self.deployment.discovers_hosts or not m.plan.controller.enabled:
+            return True
+        unserved = self.registry.unserved()
+        if not unserved:
+            return True
+        waited = time.monotonic() - m.t0_wall
+        if waited > m.p["host_wait"]:
+            seen = ", ".join(f"{h} serves {format_ranges(s) or 'nothing'}" for h, s in self.registry.hosts().items())
+            m.startup_failed(
+                f"no controller host serves substructure {format_ranges(unserved)} after {waited:.1f} s "
+                f"(host_wait {m.p['host_wait']:g} s; hosts seen: {seen or 'none'})"
+            )
+        return False
+
+    # -- host processes this node starts --------------------------------------------------------
+    def _start_next_host(self) -> None:
+        """Start the hosts one after the other, each once the previous one serves: processes that start at
+        the same instant were seen to miss one another's discovery for seconds (a test's reader then got no
+        message from some writers of a short run)."""
+        if self.hosts_to_start and all(self.load_clients[h].service_is_ready() for h in self.processes):
+            self._start_host(self.hosts_to_start.pop(0))
+
+    def _start_host(self, h: int) -> None:
+        args = ["--ros-args", "-r", f"__node:={self.host_names[h]}", "-r", f"__ns:={ros_graph.NAMESPACE}"]
+        command = [
+            sys.executable,
+            "-m",
+            "controller_nodes.host",
+            *args,
+            "-p",
+            f"substructures:='{self.host_ranges[h]}'",
+        ]
+        child = self.spawn(h, command, f"{self.host_names[h]}.log")
+        self.manager.get_logger().info(
+            f"started controller host {h} for substructures {self.host_ranges[h]} (pid {child.pid})"
+        )
+
+    def _check_hosts(self) -> None:
+        """A host process that exited loses its controllers; with ``respawn`` it is started again and reloaded."""
+        for h, child in list(self.processes.items()):
+            code = child.poll()
+            if code is None:
+                continue
+            lost = sorted(i for i in self.loaded if self.host_of[i] == h)
+            self.manager.get_logger().warning(
+                f"controller host {h} exited with code {code}: controllers {format_ranges(lost) or 'none'} lost"
+            )
+            del self.processes[h]
+            for i in lost:
+                del self.loaded[i]
+            if self.manager.p["respawn"] and not self.manager.finished:
+                self._start_host(h)
+                self.load_queue.extend(i for i in lost if i not in self.load_queue)
+
+    # -- loads --------------------------------------------------------------------------------
+    def _load_request(self, i: int):
+        req = LoadController.Request(node_name=ros_graph.controller_node_name(i), node_namespace=ros_graph.NAMESPACE)
+        req.parameters = [p.to_parameter_msg() for p in self.controller_parameters(i)]
+        return message_auth.sign(self.manager.signer, req)
+
+    def _send_ready_loads(self) -> None:
+        now = time.monotonic()
+        log = self.manager.get_logger()
+        for i, sent in list(self.loads_in_flight.items()):
+            if now - sent > LOAD_RETRY and i not in self.load_queue:
+                log.warning(f"no answer to the load of controller {i} after {LOAD_RETRY} s: sent again")
+                del self.loads_in_flight[i]
+                self.load_queue.append(i)
+        for i in list(self.load_queue):
+            if i not in self.host_of:
+                continue  # discovered hosts: none announced it yet
+            client = self.load_clients[self.host_of[i]]
+            if not client.service_is_ready():
+                continue  # a host still starting: the next tick tries again
+            self.load_queue.remove(i)
+            self.loads_in_flight[i] = now
+            client.call_async(self._load_request(i)).add_done_callback(lambda fut, i=i: self._loaded(i, fut))
+
+    def _loaded(self, i: int, future) -> None:
+        if i in self.loaded:
+            return  # the answer to a repeated request
+        self.loads_in_flight.pop(i, None)
+        res = future.result()
+        if res is not None and res.success:
+            self.loaded[i] = int(res.unique_id)
+            self.manager.get_logger().info(f"controller {i} loaded into {self.host_names[self.host_of[i]]}")
+        else:
+            why = res.error_message if res is not None else "no response"
+            self.manager.get_logger().error(f"controller {i} could not be loaded: {why}")
