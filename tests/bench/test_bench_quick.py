@@ -41,7 +41,7 @@ def test_quick_bench_writes_every_row_group(quick_result):
 def test_the_bag_losses_count_what_a_bag_lacks_of_each_step(tmp_path):
     import yaml
 
-    from lss_cli.bench import _bag_losses
+    from lss_cli.bench_distributed import _bag_losses
 
     counts = {"/clock": 101, "/lss/plant/step": 100, "/lss/substructure_1/measurement": 101,
               "/lss/substructure_2/measurement": 98, "/lss/substructure_1/control": 7}  # fmt: skip
@@ -55,7 +55,7 @@ def test_the_bag_losses_count_what_a_bag_lacks_of_each_step(tmp_path):
 
 
 def test_the_distributed_targets_are_checked_from_the_rows():
-    from lss_cli.bench import check_targets
+    from lss_cli.bench_report import check_targets
 
     rows = [
         {"n": 18, "deploy": "composed", "record": False, "steps_per_s": 1200.0, "startup_s": 1.0},
@@ -73,7 +73,8 @@ def test_the_distributed_targets_are_checked_from_the_rows():
 
 
 def test_the_n18_targets_take_the_median_over_rounds_and_pair_each_bag_with_its_round():
-    from lss_cli.bench import check_targets, recording_slowdowns
+    from lss_cli.bench_distributed import recording_slowdowns
+    from lss_cli.bench_report import check_targets
 
     def row(record, rnd, rate, lost=0):
         r = {"n": 18, "deploy": "hosts:2", "record": record, "round": rnd, "steps_per_s": rate, "startup_s": 2.0}
@@ -96,7 +97,7 @@ def test_the_n18_targets_take_the_median_over_rounds_and_pair_each_bag_with_its_
 
 
 def test_each_n18_round_runs_without_a_bag_before_and_after_the_bags(monkeypatch):
-    from lss_cli import bench
+    from lss_cli import bench_distributed as bench
 
     made = []
 
@@ -122,7 +123,7 @@ def test_each_n18_round_runs_without_a_bag_before_and_after_the_bags(monkeypatch
 
 
 def test_the_distributed_table_names_the_simulated_time_its_rows_ran():
-    from lss_cli import bench
+    from lss_cli import bench_report as bench
 
     rows = [{"n": 18, "deploy": "composed", "record": False, "round": 0, "t_end": 5.0, "steps_per_s": 900.0,
              "wall_s": 3.0}]  # fmt: skip
