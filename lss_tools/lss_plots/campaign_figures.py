@@ -50,7 +50,7 @@ def metric_vs_parameter_figure(
         fig = Figure(figsize=(5.6, 3.7), layout="constrained")
         ax = fig.add_subplot()
         ok = [r for r in _ok(rows) if not r.get("base")]
-        groups = sorted({r.get(f"param:{group}") for r in ok}, key=str) if group else [None]
+        groups = sorted({r.get(f"param:{group}") for r in ok}, key=_order) if group else [None]
         cmap = mpl.colormaps["viridis"]
         for k, g in enumerate(groups):
             pts = sorted(
@@ -68,8 +68,12 @@ def metric_vs_parameter_figure(
         if base is not None and _finite(base.get(f"param:{param}")) and _finite(base.get(metric)):
             ax.plot(base[f"param:{param}"], base[metric], "*", color=BASE_COLOR, markersize=11, label="base plan")
         values = [r[f"param:{param}"] for r in ok if _finite(r.get(f"param:{param}")) and r[f"param:{param}"] > 0]
-        if values and max(values) / min(values) > 20:
+        if values and max(values) / min(values) >= 10:
             ax.set_xscale("log")
+            ticks = sorted(set(values))
+            if len(ticks) <= 12:  # the grid's own values as ticks, not 10^k in mathtext
+                ax.set_xticks(ticks, [_tick(v) for v in ticks])
+                ax.xaxis.set_minor_formatter(mpl.ticker.NullFormatter())
         ax.set_xlabel(param)
         ax.set_ylabel(metric_label(metric))
         ax.set_title(title or f"{metric_label(metric)} against {param}")
@@ -89,8 +93,8 @@ def heat_map_figure(rows: Sequence[dict], px: str, py: str, metric: str, base: d
     """
     with mpl.rc_context(PAPER_STYLE):
         ok = [r for r in _ok(rows) if not r.get("base")]
-        xs = sorted({r[f"param:{px}"] for r in ok}, key=lambda v: (str(type(v)), v))
-        ys = sorted({r[f"param:{py}"] for r in ok}, key=lambda v: (str(type(v)), v))
+        xs = sorted({r[f"param:{px}"] for r in ok}, key=_order)
+        ys = sorted({r[f"param:{py}"] for r in ok}, key=_order)
         z = np.full((len(ys), len(xs)), np.nan)
         for r in ok:
             v = r.get(metric)
@@ -116,15 +120,31 @@ def heat_map_figure(rows: Sequence[dict], px: str, py: str, metric: str, base: d
         ax.set_yticks(range(len(ys)), [_tick(v) for v in ys])
         ax.set_xlabel(px)
         ax.set_ylabel(py)
-        if base is not None and base.get(f"param:{px}") in xs and base.get(f"param:{py}") in ys:
-            j, i = xs.index(base[f"param:{px}"]), ys.index(base[f"param:{py}"])
+        j, i = (
+            (None, None) if base is None else (_near(xs, base.get(f"param:{px}")), _near(ys, base.get(f"param:{py}")))
+        )
+        if i is not None and j is not None:
             ax.plot(j, i, "o", markersize=22, markerfacecolor="none", markeredgecolor=BASE_COLOR, markeredgewidth=1.6)
             ax.plot([], [], "o", markerfacecolor="none", markeredgecolor=BASE_COLOR, label="base plan")
             ax.legend(loc="upper left", bbox_to_anchor=(0, 1.12), ncol=1)
         elif base is not None and _finite(base.get(metric)):
             ax.set_xlabel(f"{px}    (base plan: {metric_label(metric)} = {base[metric]:.3g})")
-        ax.set_title(title or f"{metric_label(metric)} over {_short(px)} and {_short(py)}")
+        title = title or f"{metric_label(metric)} over {_short(px)} and {_short(py)}"
+        ax.set_title(title + (" (n/a: no value, e.g. a stage never settled)" if np.isnan(z).any() else ""))
         return fig
+
+
+def _order(v):
+    """Sort key of parameter values: numbers by value, then anything else by its text."""
+    return (0, float(v), "") if _finite(v) else (1, 0.0, str(v))
+
+
+def _near(values: list, v):
+    """The index of ``v`` among ``values`` (numbers within 1e-9 relative), or None."""
+    for k, w in enumerate(values):
+        if w == v or (_finite(w) and _finite(v) and math.isclose(w, v, rel_tol=1e-9, abs_tol=0.0)):
+            return k
+    return None
 
 
 def _tick(v) -> str:

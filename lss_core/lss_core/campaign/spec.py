@@ -32,6 +32,8 @@ DISTRIBUTIONS = {
     "lognormal": ("mu", "sigma"),
     "truncnormal": ("mean", "std", "low", "high"),
 }
+#: Significant digits a range's values are rounded to.
+RANGE_DIGITS = 12
 #: |y| below which a substructure counts as settled (m), for plans without a ``settled`` stage-end rule.
 SETTLE_THRESHOLD = 5e-4
 
@@ -56,7 +58,9 @@ class GridSchema(_CampaignSchema):
     start: Real | None = Field(None, description="range: first value (unit of the field)")
     stop: Real | None = Field(None, description="range: last value, included (unit of the field)")
     num: Integer | None = Field(None, ge=1, description="range: number of values, -")
-    spacing: Literal["linear", "log"] = Field("linear", description="range: linear or logarithmic spacing, -")
+    spacing: Literal["linear", "log"] = Field(
+        "linear", description=f"range: linear or logarithmic spacing (values rounded to {RANGE_DIGITS} digits), -"
+    )
 
     @model_validator(mode="after")
     def _one_form(self) -> GridSchema:
@@ -72,12 +76,15 @@ class GridSchema(_CampaignSchema):
         return self
 
     def points(self) -> list:
-        """The grid's values, in order (a range's as Python floats)."""
+        """The grid's values, in order; a range's as Python floats rounded to :data:`RANGE_DIGITS`
+        significant digits (so that a log range from 25 has 50, not 50.00000000000002)."""
         if self.values is not None:
             return list(self.values)
         if self.spacing == "log":
-            return [float(v) for v in np.geomspace(self.start, self.stop, self.num)]
-        return [float(v) for v in np.linspace(self.start, self.stop, self.num)]
+            raw = np.geomspace(self.start, self.stop, self.num)
+        else:
+            raw = np.linspace(self.start, self.stop, self.num)
+        return [float(f"{v:.{RANGE_DIGITS}g}") for v in raw]
 
 
 class DistributionSchema(_CampaignSchema):
