@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 
 from lss_cli.bench_core import RHO_INF, H
-from lss_cli.bench_distributed import DISTRIBUTED_T_END, median_of, distributed_groups, recording_slowdowns
+from lss_cli.bench_distributed import DISTRIBUTED_T_END, distributed_groups, median_of, recording_slowdowns
 
 #: Targets of issue 9 (ms, x, GiB), checked at the end of a run.
 TARGET_STEP_MS_N18 = 0.1

@@ -75,7 +75,7 @@ def check_name(name: str) -> str:
 
 
 def run(args) -> int:
-    from lss_cli.run import domain_id
+    from lss_cli.run_options import domain_id
     from lss_core.auth import KEY_FILE_ENV, RunKey
     from lss_core.config_paths import config_dir, dds_profile_environment
     from lss_core.lockstep.host_ranges import parse_substructures

@@ -99,3 +99,44 @@ def manager_parameters(
         "record_streams": bool(record_streams),
         "wait_for_readers": str(wait_for_readers),
     }
+
+
+def run_parameters(plan: Plan, args, database: str, plan_ref: str, out, summary_path, monitor_node: str) -> dict:
+    """The parameters file of ``lss run`` (node -> parameters) for ``plan`` and the parsed options ``args``.
+
+    ``plan_ref``: the plan as the manager reads it (a built-in name or a file); ``out``: the run's
+    directory (the controllers' logs go to ``out/controllers``); ``monitor_node``: the node lss run
+    watches the run with, which must read /diagnostics (volatile) from step 0 on.
+    """
+    from lss_cli.run_options import records_streams
+    from lss_ros import ros_graph
+
+    streams = records_streams(args)
+    manager = manager_parameters(
+        plan_ref,
+        database,
+        args.deploy.name,
+        str(summary_path),
+        args.respawn or plan.controller.respawn,
+        str(out / "controllers"),
+        wait_for_recorder=not args.no_record,
+        record_streams=streams,
+        wait_for_readers=ros_graph.node_fqn(monitor_node),
+    )
+    if args.deploy.takes_hosts:
+        manager["hosts"] = args.deploy.hosts  # the K of hosts:K
+    manager["host_wait"] = float(args.host_wait)
+    return {
+        ros_graph.node_fqn(ros_graph.PLANT_NODE): plant_parameters(
+            plan,
+            database,
+            args.method,
+            "free_running" if args.free_running is not None else "lockstep",
+            args.timeout_policy,
+            args.command_timeout,
+            args.free_running if args.free_running is not None else 1.0,
+            # The measurement topics are volatile: a recorder of the streams reads each new one before its first message.
+            wait_for_readers=ros_graph.node_fqn(ros_graph.RECORDER_NODE) if streams else "",
+        ),
+        ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager,
+    }

@@ -11,7 +11,7 @@ import yaml
 from lss_cli import discovery
 from lss_cli.host import check_name, default_name
 from lss_cli.main import build_parser, main
-from lss_cli.run import parse_deploy
+from lss_cli.run_options import parse_deploy
 from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.errors import InputError
 

@@ -11,6 +11,7 @@ import time
 import pytest
 
 from lss_cli import run as lss_run
+from lss_cli import run_options, run_preflight
 from lss_cli.main import main
 from lss_core.errors import InputError
 
@@ -69,13 +70,13 @@ def test_a_bad_ros_domain_id_in_the_environment_is_refused(tmp_path, isolated_db
 
 
 def test_domain_limits():
-    assert lss_run.domain_id(argparse.Namespace(domain=0)) == 0
-    assert lss_run.domain_id(argparse.Namespace(domain=232)) == 232
+    assert run_options.domain_id(argparse.Namespace(domain=0)) == 0
+    assert run_options.domain_id(argparse.Namespace(domain=232)) == 232
     with pytest.raises(InputError):
-        lss_run.domain_id(argparse.Namespace(domain=233))
+        run_options.domain_id(argparse.Namespace(domain=233))
     # participants that fit: domain 232 leaves room for 63 (ports up to 65535), low domains for 100
-    assert lss_run.participant_limit(0) == 100
-    assert lss_run.participant_limit(232) == 63
+    assert run_preflight.participant_limit(0) == 100
+    assert run_preflight.participant_limit(232) == 63
 
 
 def test_out_on_an_existing_file_is_refused(tmp_path, isolated_db, capsys):
@@ -128,10 +129,10 @@ def test_the_estimate_counts_the_streams_only_when_they_are_recorded(tmp_path):
     plan_file = tmp_path / "many.yaml"
     plan_file.write_text(_many(7))  # t_end 1 s at h = 0.01 s: 100 steps, controllers on
     plan = load_plan(str(plan_file), sequences=lambda name: [])
-    assert lss_run.estimate(plan, record=True, plots=False)["messages"] == 100 * 2  # clock, plant step
+    assert run_preflight.estimate(plan, record=True, plots=False)["messages"] == 100 * 2  # clock, plant step
     # + the ack, 7 measurements and 7 commands a step
-    assert lss_run.estimate(plan, record=True, plots=False, streams=True)["messages"] == 100 * (3 + 2 * 7)
-    assert lss_run.estimate(plan, record=False, plots=False, streams=True)["messages"] == 0
+    assert run_preflight.estimate(plan, record=True, plots=False, streams=True)["messages"] == 100 * (3 + 2 * 7)
+    assert run_preflight.estimate(plan, record=False, plots=False, streams=True)["messages"] == 0
 
 
 def test_the_limits_allow_a_thousand_substructures_composed(tmp_path):
@@ -140,8 +141,8 @@ def test_the_limits_allow_a_thousand_substructures_composed(tmp_path):
     plan_file = tmp_path / "many.yaml"
     plan_file.write_text(_many(1000))
     plan = load_plan(str(plan_file), sequences=lambda name: [])
-    args = argparse.Namespace(deploy=lss_run.parse_deploy("composed"), no_record=False, no_plots=False)
-    need = lss_run.check_resources(plan, args, tmp_path, 0)
+    args = argparse.Namespace(deploy=run_options.parse_deploy("composed"), no_record=False, no_plots=False)
+    need = run_preflight.check_resources(plan, args, tmp_path, 0)
     assert need["substructures"] == 1000
     assert need["steps"] == 100
 
@@ -150,9 +151,9 @@ def test_the_limits_allow_a_thousand_substructures_composed(tmp_path):
                                           ("hosts", ("hosts", 2)), ("hosts:5", ("hosts", 5)),
                                           ("external", ("external", 0))])  # fmt: skip
 def test_the_deployments_parse(text, parsed):
-    deploy = lss_run.parse_deploy(text)
+    deploy = run_options.parse_deploy(text)
     assert (deploy.name, deploy.hosts) == parsed
-    assert lss_run.parse_deploy(deploy.text()) == deploy  # the summary's text parses back
+    assert run_options.parse_deploy(deploy.text()) == deploy  # the summary's text parses back
 
 
 @pytest.mark.parametrize("text", ["hosts:0", "hosts:x", "host", "process:2", "", "none"])
@@ -169,8 +170,8 @@ def test_a_thousand_substructures_over_two_hosts_are_two_participants(tmp_path):
     plan_file = tmp_path / "many.yaml"
     plan_file.write_text(_many(1000))
     plan = load_plan(str(plan_file), sequences=lambda name: [])
-    args = argparse.Namespace(deploy=lss_run.parse_deploy("hosts:2"), no_record=True, no_plots=True)
-    assert lss_run.check_resources(plan, args, tmp_path, 0)["substructures"] == 1000
+    args = argparse.Namespace(deploy=run_options.parse_deploy("hosts:2"), no_record=True, no_plots=True)
+    assert run_preflight.check_resources(plan, args, tmp_path, 0)["substructures"] == 1000
 
 
 def test_t_end_overrides_the_plan_in_the_file_the_manager_reads(tmp_path, isolated_db):

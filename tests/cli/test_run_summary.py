@@ -160,7 +160,7 @@ class FakeMonitor:
 def _args(**kw):
     import argparse
 
-    from lss_cli.run import parse_deploy
+    from lss_cli.run_options import parse_deploy
 
     base = {"deploy": parse_deploy("process"), "no_record": True, "no_plots": True, "free_running": None}
     base.update(kw)
@@ -196,7 +196,7 @@ def _manager_summary(path: Path, last_step: int = 200):
 
 
 def test_rejections_and_timeouts_per_substructure_are_in_the_summary(tmp_path, capsys):
-    from lss_cli.run import _report
+    from lss_cli.run_report import report as _report
 
     out = tmp_path
     _manager_summary(out / "summary.json")
@@ -215,12 +215,12 @@ def test_rejections_and_timeouts_per_substructure_are_in_the_summary(tmp_path, c
 
 
 def test_a_full_disk_is_named_when_the_summary_was_not_written(tmp_path, capsys, monkeypatch):
-    from lss_cli import run as lss_run
+    from lss_cli import run_report
 
     (tmp_path / "summary.json.tmp").write_bytes(b"")  # what the manager leaves on a full disk
     (tmp_path / "launch.log").write_text("[plant-1] OSError: [Errno 28] No space left on device\n")
-    monkeypatch.setattr(lss_run, "_free_bytes", lambda path: 0)
-    code = lss_run._report(
+    monkeypatch.setattr(run_report, "_free_bytes", lambda path: 0)
+    code = run_report.report(
         _args(), _plan(tmp_path), tmp_path, tmp_path / "bag", tmp_path / "summary.json", 0, [], FakeMonitor(), 1.0, ""
     )
     text = capsys.readouterr().out
@@ -230,7 +230,7 @@ def test_a_full_disk_is_named_when_the_summary_was_not_written(tmp_path, capsys,
 
 def test_the_plant_counters_come_from_the_managers_summary_when_the_monitor_heard_nothing(tmp_path, capsys):
     """A short run can end before lss run's monitor matched the plant's volatile /diagnostics."""
-    from lss_cli.run import _report
+    from lss_cli.run_report import report as _report
 
     out = tmp_path
     _manager_summary(out / "summary.json")

@@ -1,0 +1,164 @@
+"""What a run needs (disk, memory, DDS participants) and whether this machine has it: checked before the start.
+
+Also the output directory (made writable, without an earlier bag) and the run's key file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from pathlib import Path
+
+from lss_cli.run_options import deploy_text, records_streams
+from lss_core.auth import RunKey
+from lss_core.errors import InputError
+from lss_core.resources import available_memory
+
+#: Bytes the recorder writes per message (MCAP record, index and chunk overhead of the small lss messages).
+BYTES_PER_MESSAGE = 100
+#: Bytes of /lss/plant/step per substructure beyond that: y, ydot, tip_z and u_applied (8 B each) and the
+#: law index (2 B), uncompressed.
+PLANT_STEP_BYTES_PER_SUBSTRUCTURE = 34
+#: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
+PLANT_BYTES_PER_STEP = 32
+#: Resident memory of one controller process (Python + rclpy + one node): RSS 60-71 MB measured in a c5 run.
+CONTROLLER_PROCESS_BYTES = 70 * 2**20
+#: DDS participants (processes) on one host that Fast DDS discovery serves reliably (eProsima/Fast-DDS#6359).
+MAX_HOST_PARTICIPANTS = 100
+
+
+def check_out_directory(out: Path) -> list:
+    """Make ``out`` a writable directory without a bag in it (InputError if it cannot be).
+
+    Returns the directories it made (the caller removes them if the run is refused later).
+    """
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", "out", str(out), "exists and is not a directory")
+    bag = out / "bag"
+    if bag.exists() and (not bag.is_dir() or any(bag.iterdir())):
+        raise InputError("--out", "out", str(out), "holds a bag already: choose another directory")
+    base = _existing_ancestor(out)
+    if not base.is_dir():
+        raise InputError("--out", "out", str(out), f"cannot be made: {base} is not a directory")
+    made = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".lss-run-write-test-{os.getpid()}"
+        probe.write_bytes(b"x")
+        probe.unlink()
+    except OSError as exc:
+        remove_made(made)
+        raise InputError("--out", "out", str(out), f"cannot be written: {exc.strerror or exc}") from None
+    return made
+
+
+def remove_made(made) -> None:
+    """Remove the (empty) directories :func:`check_out_directory` made, innermost first."""
+    for p in made:
+        with contextlib.suppress(OSError):
+            p.rmdir()
+
+
+def _existing_ancestor(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _gb(n: float) -> str:
+    for unit, size in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n / 1e3:.3g} kB"
+
+
+def estimate(plan, record: bool, plots: bool, streams: bool = False) -> dict:
+    """What a run of ``plan`` needs: steps, recorded messages, bag bytes, memory growing with the run.
+
+    Messages per step: /clock and /lss/plant/step and, with ``streams``, the
+    manager's ack, one measurement per substructure and (controllers on) one
+    command per substructure, counted at the largest assembly (every stage
+    attached). (With streams a hosts deployment adds one command batch per
+    host and step.) Bag bytes: :data:`BYTES_PER_MESSAGE` each, and the plant
+    step's four values and law index per substructure. Memory: the plant keeps one wall time per step
+    (32 B); ``lss plot`` loads t and 6 values per substructure per step (8 B each).
+    """
+    n = max(1, len(plan.stages))
+    steps = round(plan.t_end / plan.h)
+    per_step = 2 + (1 + n * (2 if plan.controller.enabled else 1) if streams else 0)
+    messages = steps * per_step if record else 0
+    memory = steps * (PLANT_BYTES_PER_STEP + (8 * (1 + 6 * n) if record and plots else 0))
+    return {
+        "steps": steps,
+        "substructures": n,
+        "messages": messages,
+        "bag_bytes": messages * BYTES_PER_MESSAGE + (steps * n * PLANT_STEP_BYTES_PER_SUBSTRUCTURE if record else 0),
+        "memory_bytes": memory,
+    }
+
+
+def participant_limit(domain: int) -> int:
+    """DDS participants one domain on this host serves: port room (7400 + 250 d + 11 + 2 p <= 65535), at most 100."""
+    return max(0, min(MAX_HOST_PARTICIPANTS, (65535 - 7411 - 250 * domain) // 2 + 1))
+
+
+def check_resources(plan, args, out: Path, domain: int) -> dict:
+    """Refuse (InputError) a run that would not fit on the disk, in memory, or in the deployment."""
+    need = estimate(plan, not args.no_record, not args.no_plots, records_streams(args))
+    where = plan.source or plan.name
+    if need["bag_bytes"]:
+        st = os.statvfs(_existing_ancestor(out))
+        free = st.f_bavail * st.f_frsize
+        if need["bag_bytes"] > free:
+            raise InputError(
+                where,
+                "plan.t_end",
+                plan.t_end,
+                f"the bag would take about {_gb(need['bag_bytes'])} ({need['steps']:,} steps, "
+                f"{need['messages']:,} messages of ~{BYTES_PER_MESSAGE} bytes, {PLANT_STEP_BYTES_PER_SUBSTRUCTURE} "
+                f"more per substructure in each plant step) but {out} has {_gb(free)} free: "
+                "shorten the run (--t-end), use --no-record or another --out",
+            )
+    available = available_memory()
+    n = need["substructures"]
+    processes = args.deploy.controller_processes(n) if plan.controller.enabled else 0
+    memory = need["memory_bytes"] + processes * CONTROLLER_PROCESS_BYTES
+    if available is not None and memory > available:
+        raise InputError(
+            where,
+            "plan.t_end" if need["memory_bytes"] > processes * CONTROLLER_PROCESS_BYTES else "plan.stages",
+            plan.t_end if need["memory_bytes"] > processes * CONTROLLER_PROCESS_BYTES else n,
+            f"the run would need about {_gb(memory)} of memory ({need['steps']:,} steps x "
+            f"{memory / max(need['steps'], 1):.0f} B"
+            + (f", {processes} controller processes x ~{CONTROLLER_PROCESS_BYTES >> 20} MB" if processes else "")
+            + f") but {_gb(available)} is available"
+            + (": use --deploy hosts:K or composed" if processes else ": shorten the run (--t-end) or use --no-plots"),
+        )
+    if processes:
+        participants = processes + 3 + (0 if args.no_record else 1)  # controllers, plant, manager, lss run (+ recorder)
+        limit = participant_limit(domain)
+        if participants > limit:
+            raise InputError(
+                where,
+                "plan.stages",
+                n,
+                f"--deploy {deploy_text(args)} runs one DDS participant per controller process: {participants} "
+                "participants, but "
+                f"domain {domain} on one host serves at most {limit} (Fast DDS: ports, and discovery beyond "
+                f"{MAX_HOST_PARTICIPANTS} processes): use --deploy hosts:K or composed",
+            )
+    return need
+
+
+def run_key_file(given: str | None, out: Path) -> Path:
+    """The run's key file: ``given`` if it exists (checked), created there if not; else a new DIR/run.key."""
+    if given is None:
+        return RunKey.generate().write(out / "run.key")
+    path = Path(given).resolve()
+    if not path.exists():
+        return RunKey.generate().write(path)
+    try:
+        RunKey.from_file(path)
+    except ValueError as exc:
+        raise InputError("--key", "key", str(path), f"is not a readable run key: {exc}") from None
+    return path

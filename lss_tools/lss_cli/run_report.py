@@ -1,0 +1,239 @@
+"""The end of ``lss run``: the summary (the manager's, completed with what lss run saw), its lines on the
+terminal, every degradation named, the bag's state and the exit status."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import sys
+from pathlib import Path
+
+from lss_cli.run_monitor import counters_of
+from lss_cli.run_options import deploy_text
+
+
+def bag_state(bag: Path) -> str | None:
+    """None if the bag is complete, else what is wrong with it."""
+    try:
+        return _bag_problem(bag)
+    except Exception as exc:  # the summary must come whatever the bag holds
+        return f"could not be checked ({type(exc).__name__}: {exc})"
+
+
+def _finalized(path: Path) -> bool:
+    """Whether an .mcap file has its summary and footer (a recorder that closed it)."""
+    from mcap.reader import SeekingReader
+
+    try:
+        with open(path, "rb") as handle:
+            summary = SeekingReader(handle).get_summary()
+            return summary is not None and summary.statistics is not None
+    except Exception:
+        return False
+
+
+def _bag_problem(bag: Path) -> str | None:
+    if not bag.is_dir():
+        return "no bag was written"
+    mcaps = sorted(bag.glob("*.mcap"))
+    if not mcaps:
+        return "the bag has no .mcap file"
+    broken = [p.name for p in mcaps if not _finalized(p)]
+    if broken:
+        return f"{', '.join(broken)} not finalized (the recorder did not close the bag)"
+    if not (bag / "metadata.yaml").is_file():
+        return "no metadata.yaml (the recorder did not close the bag)"
+    return None
+
+
+def degradations(
+    summary: dict, monitor_counters: dict, lost_events: dict, ever_lost, bag_problem, bag, free_running: bool = False
+) -> list:
+    """Every way the run was not clean, one line each (also stored in the summary).
+
+    A free-running plant does not wait for its controllers, so commands that
+    arrive after their step (``rejected_stale``) are its normal course there.
+    """
+    out = []
+    timeouts = monitor_counters.get("timeouts", 0)
+    if timeouts:
+        per = ", ".join(f"{i}: lost {n}x" for i, n in sorted(lost_events.items()))
+        out.append(
+            f"{timeouts} command timeouts replaced by the timeout policy" + (f" (controllers {per})" if per else "")
+        )
+    if ever_lost:
+        out.append(f"lost controllers (substituted by the timeout policy): {', '.join(map(str, sorted(ever_lost)))}")
+    rejected = {
+        k: v
+        for k, v in monitor_counters.items()
+        if k.startswith("rejected_") and v and not (free_running and k == "rejected_stale")
+    }
+    if rejected:
+        out.append(
+            f"{sum(rejected.values())} commands rejected ("
+            + ", ".join(f"{k.removeprefix('rejected_')} {v}" for k, v in rejected.items())
+            + ")"
+        )
+    saturated = monitor_counters.get("saturated", 0)
+    if saturated:
+        out.append(f"{saturated} commands clipped to the plan's u_max")
+    if bag_problem:
+        out.append(f"the bag is incomplete: {bag_problem}; run `lss bag reindex {bag}`")
+    return out
+
+
+def say(text: str, stream=None) -> None:
+    """Print, whatever became of the terminal (SIGHUP: it may be gone)."""
+    with contextlib.suppress(OSError, ValueError):
+        print(text, file=stream or sys.stdout, flush=True)
+
+
+def _tail(path: Path, lines: int = 5) -> list:
+    try:
+        return path.read_bytes()[-4000:].decode("utf-8", "replace").splitlines()[-lines:]
+    except OSError:
+        return []
+
+
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted, or "-" when it is missing."""
+    if value is None:
+        return "-"
+    try:
+        return format(value, spec)
+    except (TypeError, ValueError):
+        return str(value)
+
+
+def _free_bytes(path: Path) -> int | None:
+    try:
+        st = os.statvfs(path)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db_path) -> int:
+    """Print and write the summary; the exit status (0 only for a clean run)."""
+    interrupted = signal.Signals(received[0]).name if received else None
+    counters = monitor.counters() if monitor is not None else {}
+    lost_events = dict(monitor.lost_events) if monitor is not None else {}
+    ever_lost = set(monitor.ever_lost) if monitor is not None else set()
+    finished = summary_path.is_file()
+    problems = []
+    if finished:
+        try:
+            summary = json.loads(summary_path.read_text())
+        except (OSError, ValueError) as exc:
+            summary, finished = {}, False
+            problems.append(f"summary.json unreadable: {exc}")
+    else:
+        summary = {}
+    if not counters and finished:
+        # lss run's monitor heard nothing (a short run that ended before it matched the plant's
+        # volatile /diagnostics): the manager's last copy of the plant's status is in its summary.
+        counters = counters_of(summary.get("plant_status") or {})
+    if not finished:
+        # A partial summary: what the monitor saw of the graph.
+        t = monitor.t if monitor is not None else None
+        summary = {
+            "plan": plan.name,
+            "stages": monitor.stage if monitor is not None else None,
+            "t_end_s": t,
+            "h_s": plan.h,
+            "partial": True,
+        }
+    h = summary.get("h_s") or plan.h
+    t_end = summary.get("t_end_s")
+    # steps = integration steps taken = t_end / h (t = 0 .. t_end has steps + 1 samples), as `lss simulate`.
+    summary["steps"] = None if t_end is None else round(t_end / h)
+    step0 = summary.get("step0_wall_time")
+    started = getattr(args, "started_at", None)
+    summary["startup_s"] = step0 - started if step0 and started else None
+    rate = monitor.plant.get("steps_per_s") if monitor is not None else None
+    rate = rate or (summary.get("plant_status") or {}).get("steps_per_s")  # the plant's final status
+    summary["steps_per_s"] = float(rate) if rate not in (None, "") and float(rate) > 0 else None
+    summary["wall_time_s"] = wall
+    summary["real_time_factor"] = (t_end or 0.0) / wall if wall > 0 else None
+    bag_problem = None if args.no_record else bag_state(bag)
+    summary["bag"] = None if args.no_record else str(bag)
+    summary["bag_complete"] = None if args.no_record else bag_problem is None
+    summary["timeouts"] = counters.get("timeouts")
+    summary["rejected"] = {k: v for k, v in counters.items() if k.startswith("rejected_")}
+    summary["lost_controllers"] = sorted(ever_lost)
+    summary["lost_per_substructure"] = {str(k): v for k, v in sorted(lost_events.items())}
+    per = monitor.per_substructure() if monitor is not None else {}
+    summary["counters_per_substructure"] = {str(k): v for k, v in per.items()}
+    degraded = degradations(
+        summary,
+        counters,
+        lost_events,
+        ever_lost,
+        bag_problem,
+        bag,
+        free_running=args.free_running is not None,
+    )
+    if monitor is not None and not counters:
+        degraded.append("no diagnostics from the plant were received: timeouts and rejections unknown")
+    failures = list(problems)
+    if interrupted:
+        failures.append(f"interrupted by {interrupted}: the run was stopped at t = {t_end or 0:g} s")
+    elif not finished:
+        failures.append(f"the run did not finish (the launcher exited with {code})")
+    elif code != 0:
+        if summary.get("end_code") and summary.get("end_reason"):
+            failures.append(f"the assembly manager ended the run: {summary['end_reason']}")
+        failures.append(f"a process failed (the launcher exited with {code}; see {out / 'launch.log'})")
+    if not finished and not interrupted:
+        free = _free_bytes(out)
+        if summary_path.with_name(summary_path.name + ".tmp").is_file() or (free is not None and free < 2**20):
+            failures.append(
+                f"the file system of {out} is full or failing ({free} bytes free): the summary was not written"
+            )
+    exit_code = 128 + received[0] if received else (0 if not failures and not degraded else 1)
+    summary["clean"] = exit_code == 0
+    summary["exit_code"] = exit_code
+    summary["interrupted"] = interrupted
+    summary["failures"] = failures
+    summary["degradations"] = degraded
+    try:
+        summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    except OSError as exc:
+        failures.append(f"could not write {summary_path}: {exc.strerror or exc}")
+    if summary.get("partial"):
+        say(
+            f"{plan.name} ({deploy_text(args)}), partial: {summary['stages'] or 0}/{len(plan.stages)} substructures, "
+            f"t = 0 .. {t_end or 0:g} s, {summary['steps'] or 0} steps"
+        )
+    else:
+        settle = ", ".join(_fmt(s, ".2f") for s in summary.get("settling_times_s") or [])
+        say(
+            f"{summary.get('plan')} ({deploy_text(args)}): {summary.get('stages')} substructures, "
+            f"t = 0 .. {_fmt(t_end, 'g')} s, {_fmt(summary['steps'], 'd')} steps"
+        )
+        say(f"  stage start times (s): {', '.join(_fmt(t, 'g') for t in summary.get('stage_start_times_s') or [])}")
+        say(f"  settling times (s):    {settle}")
+        say(
+            f"  peak control force {_fmt(summary.get('peak_control_force_n'), '.6g')} N, "
+            f"peak |y| {_fmt(summary.get('peak_y_m'), '.6g')} m"
+        )
+    say(
+        f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor'] or 0:.1f}, start-up to step 0 "
+        f"{_fmt(summary['startup_s'], '.2f')} s, {_fmt(summary['steps_per_s'], '.0f')} steps/s after start-up "
+        f"-> {out}"
+    )
+    for line in failures:
+        say(f"  FAILED: {line}")
+    if failures and not interrupted:
+        for line in _tail(out / "launch.log"):
+            say(f"    | {line}")
+    for line in degraded:
+        say(f"  DEGRADED: {line}")
+    say("  clean run" if exit_code == 0 else f"  not a clean run: exit code {exit_code}")
+    if exit_code == 0 and not args.no_record and not args.no_plots:
+        from lss_cli.main import main as lss_main
+
+        lss_main(["plot", str(out), "--out", str(out / "plots"), "--database", str(db_path)])
+    return exit_code
