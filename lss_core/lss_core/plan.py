@@ -228,7 +228,9 @@ class ControllerSchema(_PlanSchema):
     """``plan.controller``: the control law every substructure's controller runs."""
 
     enabled: Boolean = Field(False, description="run controllers (false: open loop), -")
-    law: str = Field(defaults.CONTROL_LAW, description="registered control-law name (lss controller list --laws-only lists them), -")
+    law: str = Field(
+        defaults.CONTROL_LAW, description="registered control-law name (lss controller list --laws-only lists them), -"
+    )
     gains: GainsSchema | None = Field(None, description="Eq. 23 gains by position, see below")
     params: dict[str, Real] = Field(
         {},
