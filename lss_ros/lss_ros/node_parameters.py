@@ -18,7 +18,9 @@ class ParameterSpec:
     """One parameter: name, default (its type fixes the parameter type), description, checks.
 
     ``choices`` restricts a string; ``low``/``high`` bound a number
-    (inclusive); ``check`` returns an error text or None. Parameters are
+    (inclusive); ``check`` returns an error text or None. ``dynamic``: the
+    parameter takes a value of any type (``-p d:=5`` for a float, a string
+    for a list), which ``check`` then judges. Parameters are
     read-only by default: a node reads them once, so ``ros2 param set``
     must refuse a change rather than report a success that has no effect
     (laws change through ``switch_law``, the run through its plan).
@@ -32,6 +34,7 @@ class ParameterSpec:
     high: float | None = None
     read_only: bool = True
     check: Callable[[Any], str | None] | None = None
+    dynamic: bool = False
 
     def problem(self, value) -> str | None:
         if self.choices is not None and value not in self.choices:
@@ -53,7 +56,7 @@ def declare_parameters(node, specs: Sequence[ParameterSpec]) -> dict:
 
     by_name = {s.name: s for s in specs}
     for s in specs:
-        desc = ParameterDescriptor(description=s.description, read_only=s.read_only)
+        desc = ParameterDescriptor(description=s.description, read_only=s.read_only, dynamic_typing=s.dynamic)
         if s.choices is not None:
             desc.additional_constraints = "one of: " + ", ".join(s.choices)
         if isinstance(s.default, float) and (s.low is not None or s.high is not None):

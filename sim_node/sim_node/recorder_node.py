@@ -42,7 +42,6 @@ import time
 from pathlib import Path
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -57,6 +56,7 @@ from lss_bag import (
     qos_profiles_yaml,
 )
 from lss_ros import ros_graph
+from lss_ros.node_parameters import ParameterSpec, declare_parameters
 
 __all__ = ["DEFAULT_TOPICS", "RecorderConfigError", "RecorderNode", "main", "offered_qos_dict", "topic_pattern"]
 
@@ -134,70 +134,141 @@ def request_qos(offers) -> QoSProfile:
     )
 
 
+def _topic_list(value) -> list:
+    """``topics`` as a list: a list of strings, or one string of names separated by commas."""
+    if isinstance(value, str):
+        return [t for t in value.split(",") if t.strip()]
+    return list(value)
+
+
+def _topics_problem(value) -> str | None:
+    items = value.split(",") if isinstance(value, str) else value
+    if not isinstance(items, (list, tuple)) or not all(isinstance(t, str) for t in items):
+        return f"topics: must be a list of strings, not {value!r}"
+    return None
+
+
+def _bool_problem(name: str):
+    return lambda v: None if isinstance(v, bool) else f"{name}: must be true or false, not {v!r}"
+
+
+def _integer_problem(name: str, minimum: int, unit: str, also=None):
+    def problem(v):
+        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+            return f"{name}: must be an integer >= {minimum} ({unit}), not {v!r}"
+        return also(v) if also else None
+
+    return problem
+
+
+def _seconds_problem(name: str, strictly_positive: bool = False):
+    def problem(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return f"{name}: must be a number (s), not {v!r}"
+        if v < 0 or v != v or v == float("inf"):
+            return f"{name}: must be a finite number >= 0.0, not {v!r}"
+        if strictly_positive and v <= 0:
+            return f"{name}: must be > 0 s, not {v!r}"
+        return None
+
+    return problem
+
+
+def _split_size_problem(v: int) -> str | None:
+    if 0 < v < MIN_SPLIT_SIZE:
+        return f"split_size: must be 0 or >= {MIN_SPLIT_SIZE} bytes, not {v}"
+    return None
+
+
+#: The recorder's parameters. Each takes any type (``dynamic``: ``-p split_duration:=5`` is a number too,
+#: ``-p topics:=/a,/b`` a list) and is checked by its own rule.
+PARAMETERS = (
+    ParameterSpec(
+        "output",
+        "",
+        "bag directory to create (required); an existing non-empty directory is refused",
+        dynamic=True,
+        check=lambda v: (
+            None
+            if isinstance(v, str) and v.strip()
+            else "output: required, the bag directory (--ros-args -p output:=DIR)"
+        ),
+    ),
+    ParameterSpec(
+        "topics",
+        list(DEFAULT_TOPICS),
+        "topic names or patterns to record (** any characters, * any but /, ? one but /)",
+        dynamic=True,
+        check=_topics_problem,
+    ),
+    ParameterSpec(
+        "all",
+        False,
+        "record every topic (hidden topics excepted); ignores topics",
+        dynamic=True,
+        check=_bool_problem("all"),
+    ),
+    ParameterSpec(
+        "record_streams",
+        False,
+        "also record the loop's streams: /lss/substructure_<i>/measurement and /control, the hosts' "
+        "command batches and the step acks (/lss/plant/step holds every measurement of a step, the U "
+        "applied and its law)",
+        dynamic=True,
+        check=_bool_problem("record_streams"),
+    ),
+    ParameterSpec(
+        "split_size",
+        0,
+        "start a new .mcap file at this size in bytes (0: no split)",
+        dynamic=True,
+        check=_integer_problem("split_size", 0, "bytes", _split_size_problem),
+    ),
+    ParameterSpec(
+        "split_duration",
+        0.0,
+        "start a new .mcap file after this many seconds of messages (0: no split)",
+        dynamic=True,
+        check=_seconds_problem("split_duration"),
+    ),
+    ParameterSpec("compression", "zstd", "MCAP chunk compression: zstd or none", choices=COMPRESSIONS, dynamic=True),
+    ParameterSpec(
+        "discovery_period",
+        0.2,
+        "seconds between two looks at the graph for new topics",
+        dynamic=True,
+        check=_seconds_problem("discovery_period", strictly_positive=True),
+    ),
+    ParameterSpec(
+        "chunk_size",
+        DEFAULT_CHUNK_SIZE,
+        "uncompressed bytes per MCAP chunk; a full chunk goes to disk at once (bounds loss on a crash)",
+        dynamic=True,
+        check=_integer_problem("chunk_size", 1, "bytes"),
+    ),
+)
+
+
 class RecorderNode(Node):
     """Records matching topics to a rosbag2 MCAP bag; see the module docstring."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, namespace=NODE_NAMESPACE, **kwargs)
         self._writer = None
-        output = self._parameter(
-            "output", "", "bag directory to create (required); an existing non-empty directory is refused"
-        )
-        topics = self._parameter(
-            "topics",
-            list(DEFAULT_TOPICS),
-            "topic names or patterns to record (** any characters, * any but /, ? one but /)",
-        )
-        record_all = self._parameter("all", False, "record every topic (hidden topics excepted); ignores topics")
-        record_streams = self._parameter(
-            "record_streams",
-            False,
-            "also record the loop's streams: /lss/substructure_<i>/measurement and /control, the hosts' "
-            "command batches and the step acks (/lss/plant/step holds every measurement of a step, the U "
-            "applied and its law)",
-        )
-        split_size = self._parameter("split_size", 0, "start a new .mcap file at this size in bytes (0: no split)")
-        split_duration = self._parameter(
-            "split_duration", 0.0, "start a new .mcap file after this many seconds of messages (0: no split)"
-        )
-        compression = self._parameter("compression", "zstd", "MCAP chunk compression: zstd or none")
-        discovery_period = self._parameter(
-            "discovery_period", 0.2, "seconds between two looks at the graph for new topics"
-        )
-        chunk_size = self._parameter(
-            "chunk_size",
-            DEFAULT_CHUNK_SIZE,
-            "uncompressed bytes per MCAP chunk; a full chunk goes to disk at once (bounds loss on a crash)",
-        )
-
-        if not isinstance(output, str) or not output.strip():
-            raise RecorderConfigError("output: required, the bag directory (--ros-args -p output:=DIR)")
-        if isinstance(topics, str):
-            topics = [t for t in topics.split(",") if t.strip()]
-        if not isinstance(topics, (list, tuple)) or not all(isinstance(t, str) for t in topics):
-            raise RecorderConfigError(f"topics: must be a list of strings, not {topics!r}")
-        if not isinstance(record_all, bool):
-            raise RecorderConfigError(f"all: must be true or false, not {record_all!r}")
-        if not isinstance(record_streams, bool):
-            raise RecorderConfigError(f"record_streams: must be true or false, not {record_streams!r}")
+        try:
+            p = declare_parameters(self, PARAMETERS)
+        except ValueError as err:
+            raise RecorderConfigError(str(err)) from None
+        output, record_all, record_streams = p["output"], p["all"], p["record_streams"]
+        topics = _topic_list(p["topics"])
         if not record_all and not topics:
             raise RecorderConfigError("topics: empty; give topic names or patterns, or all:=true")
         self._patterns = [topic_pattern(t.strip()) for t in topics]
         self._exact = {t.strip() for t in topics if not any(c in t for c in "*?")}
         self._record_all = record_all
         self._record_streams = record_streams
-        if isinstance(split_size, bool) or not isinstance(split_size, int) or split_size < 0:
-            raise RecorderConfigError(f"split_size: must be an integer >= 0 (bytes), not {split_size!r}")
-        if 0 < split_size < MIN_SPLIT_SIZE:
-            raise RecorderConfigError(f"split_size: must be 0 or >= {MIN_SPLIT_SIZE} bytes, not {split_size}")
-        split_duration = self._number("split_duration", split_duration, minimum=0.0)
-        period = self._number("discovery_period", discovery_period, minimum=0.0)
-        if period <= 0:
-            raise RecorderConfigError(f"discovery_period: must be > 0 s, not {discovery_period!r}")
-        if compression not in COMPRESSIONS:
-            raise RecorderConfigError(f"compression: must be one of {', '.join(COMPRESSIONS)}, not {compression!r}")
-        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
-            raise RecorderConfigError(f"chunk_size: must be an integer >= 1 (bytes), not {chunk_size!r}")
+        split_size, split_duration = p["split_size"], float(p["split_duration"])
+        period, compression, chunk_size = float(p["discovery_period"]), p["compression"], p["chunk_size"]
 
         directory = Path(output).expanduser()
         try:
@@ -225,20 +296,6 @@ class RecorderNode(Node):
         except BaseException:
             self._writer.close()
             raise
-
-    # -- parameters ------------------------------------------------------
-
-    def _parameter(self, name: str, default, description: str):
-        descriptor = ParameterDescriptor(description=description, read_only=True, dynamic_typing=True)
-        return self.declare_parameter(name, default, descriptor).value
-
-    @staticmethod
-    def _number(name: str, value, *, minimum: float) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise RecorderConfigError(f"{name}: must be a number (s), not {value!r}")
-        if value < minimum or value != value or value == float("inf"):
-            raise RecorderConfigError(f"{name}: must be a finite number >= {minimum}, not {value!r}")
-        return float(value)
 
     # -- discovery -------------------------------------------------------
 

@@ -326,3 +326,61 @@ def test_what_was_delivered_but_not_yet_called_back_is_written_at_the_stop(node,
         rclpy.try_shutdown(context=context)
     steps = [m.ros_msg.step for m in read_ros2_messages(str(next(bag.glob("*.mcap"))))]
     assert steps == list(range(50))
+
+
+def _recorder_with(tmp_path, **overrides):
+    """A RecorderNode in this process with ``overrides`` (output defaults to a new bag directory)."""
+    from rclpy.parameter import Parameter
+
+    from sim_node.recorder_node import RecorderNode
+
+    overrides.setdefault("output", str(tmp_path / "bag"))
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        params = [Parameter(name, value=value) for name, value in overrides.items()]
+        recorder = RecorderNode(context=context, parameter_overrides=params)
+    except BaseException:
+        rclpy.try_shutdown(context=context)
+        raise
+    return recorder, context
+
+
+@pytest.mark.parametrize(
+    "overrides, named",
+    [
+        ({"output": ""}, "output: required"),
+        ({"split_size": -1}, "split_size: must be an integer >= 0"),
+        ({"split_size": 5}, "split_size: must be 0 or >= "),
+        ({"split_size": 2.5}, "split_size: must be an integer"),
+        ({"split_duration": "soon"}, "split_duration: must be a number"),
+        ({"split_duration": -1.0}, "split_duration"),
+        ({"discovery_period": 0.0}, "discovery_period: must be > 0"),
+        ({"chunk_size": 0}, "chunk_size: must be an integer >= 1"),
+        ({"compression": "bz2"}, "compression = 'bz2': must be one of ['zstd', 'none']"),
+        ({"all": "yes"}, "all: must be true or false"),
+        ({"record_streams": 1}, "record_streams: must be true or false"),
+        ({"topics": [1, 2]}, "topics"),
+        ({"topics": ""}, "topics: empty"),
+        ({"topics": ["relative/name"]}, "not an absolute topic name"),
+    ],
+)
+def test_a_bad_parameter_is_refused_naming_it_and_its_value(tmp_path, overrides, named):
+    from sim_node.recorder_node import RecorderConfigError
+
+    with pytest.raises(RecorderConfigError) as exc:
+        _recorder_with(tmp_path, **overrides)
+    assert named in str(exc.value)
+    assert not (tmp_path / "bag").exists()  # refused before the bag is made
+
+
+def test_the_parameters_take_the_types_a_command_line_gives_and_are_described(tmp_path):
+    recorder, context = _recorder_with(tmp_path, split_duration=5, discovery_period=1, topics="/a/**, /b")
+    try:
+        assert recorder.selected("/a/x/y") and recorder.selected("/b") and not recorder.selected("/c")
+        assert "MCAP chunk compression" in recorder.describe_parameter("compression").description
+        assert recorder.describe_parameter("output").read_only
+    finally:
+        recorder.close()
+        recorder.destroy_node()
+        rclpy.try_shutdown(context=context)
