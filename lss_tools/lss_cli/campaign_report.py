@@ -76,7 +76,9 @@ def report_text(rows: list[dict], record: dict, metric: str, top: int) -> str:
         f"campaign {record['name']}: {len(rows)}/{len(record['cases'])} cases finished, {len(ok)} ok, "
         f"{len(failed)} failed (base plan {record['plan']}, {record['method']})"
     ]
-    shown = grid + (dispersed[:3] if len(dispersed) > 3 else dispersed)
+    # The dispersed plan-level values first (a stage time), then the first instances of a material path.
+    dispersed = sorted(dispersed, key=lambda p: p.startswith("stages["))
+    shown = grid + dispersed[:3]
     base = next((r for r in rows if r.get("base")), None)
     if base is not None:
         lines.append(

@@ -169,6 +169,7 @@ def dispersion_figure(rows: Sequence[dict], metric: str, base: dict | None, titl
         unsettled = sum(1 for r in _ok(rows) if not r.get("base") and not _finite(r.get(metric)))
         ax_h.set_xlabel(metric_label(metric))
         ax_h.set_ylabel("cases")
+        ax_h.yaxis.set_major_locator(mpl.ticker.MaxNLocator(integer=True))
         ax_c.set_xlabel(metric_label(metric))
         ax_c.set_ylabel("fraction of cases ≤ x")
         ax_c.set_ylim(0, 1.02)
