@@ -81,31 +81,45 @@ def _diagnostics(message: dict) -> dict | None:
     return {**message, "status": kept}
 
 
-def read_bag(bag: Path, ignored=IGNORED_FIELDS) -> dict[str, tuple[str, list]]:
-    """{topic: (type, [decoded message, ...])} of every .mcap file of ``bag``, in file and log order."""
+def _files(bag: Path) -> list[Path]:
+    files = sorted(bag.glob("*.mcap"), key=lambda p: int(p.stem.rpartition("_")[2] or 0))
+    if not files:
+        raise FileNotFoundError(f"{bag}: no .mcap file")
+    return files
+
+
+def bag_topics(bag: Path) -> dict[str, str]:
+    """{topic: type} of every .mcap file of ``bag``."""
+    from mcap.reader import make_reader
+
+    topics = {}
+    for path in _files(bag):
+        with open(path, "rb") as handle:
+            summary = make_reader(handle).get_summary()
+            for channel in summary.channels.values():
+                topics[channel.topic] = summary.schemas[channel.schema_id].name
+    return topics
+
+
+def topic_messages(bag: Path, topic: str, ignored=IGNORED_FIELDS):
+    """The decoded messages of ``topic`` in ``bag``, one at a time, in file and log order."""
     from mcap.reader import make_reader
     from rclpy.serialization import deserialize_message
 
     from lss_bag.message_definitions import import_message_class
 
-    topics: dict[str, tuple[str, list]] = {}
-    classes: dict[str, type] = {}
-    files = sorted(bag.glob("*.mcap"), key=lambda p: int(p.stem.rpartition("_")[2] or 0))
-    if not files:
-        raise FileNotFoundError(f"{bag}: no .mcap file")
-    for path in files:
+    cls = None
+    for path in _files(bag):
         with open(path, "rb") as handle:
-            for schema, channel, message in make_reader(handle).iter_messages(log_time_order=False):
-                type_name = schema.name
-                if type_name not in classes:
-                    classes[type_name] = import_message_class(type_name)
-                decoded = _plain(deserialize_message(message.data, classes[type_name]), ignored)
-                if channel.topic == "/diagnostics":
+            for schema, _channel, message in make_reader(handle).iter_messages(topics=[topic]):
+                if cls is None:
+                    cls = import_message_class(schema.name)
+                decoded = _plain(deserialize_message(message.data, cls), ignored)
+                if topic == "/diagnostics":
                     decoded = _diagnostics(decoded)
                     if decoded is None:
                         continue
-                topics.setdefault(channel.topic, (type_name, []))[1].append(decoded)
-    return topics
+                yield decoded
 
 
 def first_difference(a, b, path: str = "") -> str | None:
@@ -130,27 +144,31 @@ def first_difference(a, b, path: str = "") -> str | None:
 
 
 def compare_bags(a: Path, b: Path) -> list[str]:
-    """One line per topic: equal, or the first difference."""
-    bag_a, bag_b = read_bag(a), read_bag(b)
+    """One line per topic: equal, or the first difference (the messages are read one pair at a time)."""
+    import itertools
+
+    topics_a, topics_b = bag_topics(a), bag_topics(b)
     lines = []
-    for topic in sorted(set(bag_a) | set(bag_b)):
-        if topic not in bag_a or topic not in bag_b:
-            lines.append(f"DIFF bag {topic}: only in {'B' if topic not in bag_a else 'A'}")
+    missing = object()
+    for topic in sorted(set(topics_a) | set(topics_b)):
+        if topic not in topics_a or topic not in topics_b:
+            lines.append(f"DIFF bag {topic}: only in {'B' if topic not in topics_a else 'A'}")
             continue
-        (type_a, msgs_a), (type_b, msgs_b) = bag_a[topic], bag_b[topic]
-        if type_a != type_b:
-            lines.append(f"DIFF bag {topic}: type {type_a} against {type_b}")
+        if topics_a[topic] != topics_b[topic]:
+            lines.append(f"DIFF bag {topic}: type {topics_a[topic]} against {topics_b[topic]}")
             continue
-        if len(msgs_a) != len(msgs_b):
-            lines.append(f"DIFF bag {topic}: {len(msgs_a)} messages against {len(msgs_b)}")
-            continue
-        for i, (x, y) in enumerate(zip(msgs_a, msgs_b)):
+        count, found = 0, None
+        pairs = itertools.zip_longest(topic_messages(a, topic), topic_messages(b, topic), fillvalue=missing)
+        for i, (x, y) in enumerate(pairs):
+            if x is missing or y is missing:
+                found = f": {'A' if x is missing else 'B'} ends at message {i}"
+                break
             found = first_difference(x, y)
             if found:
-                lines.append(f"DIFF bag {topic}: message {i}{found}")
+                found = f": message {i}{found}"
                 break
-        else:
-            lines.append(f"same bag {topic}: {len(msgs_a)} messages")
+            count += 1
+        lines.append(f"DIFF bag {topic}{found}" if found else f"same bag {topic}: {count} messages")
     return lines
 
 
