@@ -26,6 +26,7 @@ from lss_core.control.registry import create_law, law_class, parse_law_params, r
 from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
 from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
+from lss_ros.command_paths import ControlTopicSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 from lss_ros.stream_writer import StreamWriter
@@ -130,10 +131,6 @@ class ControllerNode(Node):
         #: Messages refused because their MAC is not the run's (a peer on the domain, not the run's plant/manager).
         self.rejected_unauthenticated = 0
         self.sync = StepSynchroniser(self.index, int(self.p["last_substructure"]))
-        #: Set by a composed container (lss_ros.intra_process): each command also goes straight to the plant.
-        self.local = None
-        #: Set by a controller host: each command (a lss_ros.wire.Command) also goes into the host's batch.
-        self.batch = None
         self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
@@ -145,6 +142,9 @@ class ControllerNode(Node):
             ros_graph.parse_node_names(self.p["wait_for_readers"]),
             self.p["startup_timeout"],
         )
+        #: Where each command goes (lss_ros.command_paths), in order: a host puts its batch first, the run's
+        #: container its in-process delivery last.
+        self.sinks = [ControlTopicSink(self.pub, self.signer)]
         # Until the readers match, a queued command may be what the plant waits for: look every 5 ms.
         self._gate_timer = None if self.pub.is_open else self.create_timer(0.005, self._open_stream)
         self.create_subscription(
@@ -229,12 +229,8 @@ class ControllerNode(Node):
                 self.get_logger().info(f"law {law.name} in effect from step {inputs.step}")
             u = float(law.compute(inputs.own, list(inputs.neighbours), inputs.position))
             cmd = wire.Command(inputs.stamp, self.index, inputs.step, u, law.name, NO_MAC)
-            if self.batch is not None:
-                self.batch(cmd)  # the host signs its batch
-            if self.pub.read:  # nobody reads the control topic (a hosted controller, no bag): nothing to build
-                self.pub.publish(wire.encode_command(message_auth.signed(self.signer, cmd)))
-            if self.local is not None:
-                self.local.command(self.index, cmd)  # the plant in this process: the fields, no MAC needed
+            for sink in self.sinks:
+                sink.send(cmd)
 
     def _on_switch(self, request, response):
         """Switch the law at a step boundary (in the manner of ros2_control's switch_controller).

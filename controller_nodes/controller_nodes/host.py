@@ -25,8 +25,8 @@ controllers computed from that message in one signed
 reads instead of their control topics; each controller still publishes its
 command on its own ``/lss/substructure_<i>/control`` for every other reader
 (the recorder, ``ros2 topic echo``). Per-message middleware cost is what
-bounds the lockstep rate on two cores (``lss bench``): this took ``--deploy
-hosts:2`` at N = 18 from about 420 to about 650 steps/s. A controller loaded
+bounds the lockstep rate on two cores (``lss bench``), so a host's traffic
+does not grow with the controllers it holds. A controller loaded
 while the run goes on gets the newest measurements at once, as it would from
 a latched topic. In the composed deployment (``use_local_plant``) the
 messages are handed over in-process instead, and neither topic is used.
@@ -55,10 +55,10 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from controller_nodes.controller_node import ControllerNode
-from lss_core.auth import NO_MAC
 from lss_core.lockstep.host_ranges import parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
+from lss_ros.command_paths import CommandBatcher, LocalSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 
@@ -102,14 +102,14 @@ class ControllerHost(Node):
         #: handed to a controller loaded later.
         self.latest_step: wire.PlantStep | None = None
         self.latest: dict[int, wire.Measurement] = {}
-        #: The commands of the plant step being dispatched, published as one batch after it (None: not dispatching).
-        self._collecting: list | None = None
         self.rejected_unauthenticated = 0
         #: In the composed deployment, the plant of this process (lss_ros.intra_process): measurements come from
         #: it directly and commands go to it directly; the topics are not read over DDS here.
         self.local = None
         self.done = Future()
         self.step_sub = self.batch_pub = None
+        #: The hosted controllers' commands of one plant step, published in one batch (None: composed).
+        self.batcher: CommandBatcher | None = None
         if local is None:
             qos = ros_graph.qos_profiles()
             self.step_sub = self.create_subscription(
@@ -117,6 +117,9 @@ class ControllerHost(Node):
             )
             self.batch_pub = self.create_publisher(
                 ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, qos["command_batch"]
+            )
+            self.batcher = CommandBatcher(
+                self.batch_pub, self.get_fully_qualified_name(), lambda: self.hosted, self.signer
             )
         else:
             self.use_local_plant(local)
@@ -232,9 +235,10 @@ class ControllerHost(Node):
                 self.get_logger().error(f"controller {index} could not be created: {exc}")
                 continue
             self.hosted[index] = (uid, node)
-            node.local = self.local
-            if self.local is None:
-                node.batch = self._batch
+            if self.local is not None:
+                node.sinks.append(LocalSink(self.local, index))  # the plant of this process
+            else:
+                node.sinks.insert(0, self.batcher)  # the host signs its batch
             if self.executor_ref is not None:
                 self.executor_ref.add_node(node)
             with self._one_batch():
@@ -275,7 +279,7 @@ class ControllerHost(Node):
         if self.step_sub is not None:
             self.destroy_subscription(self.step_sub)
             self.destroy_publisher(self.batch_pub)
-            self.step_sub = self.batch_pub = None
+            self.step_sub = self.batch_pub = self.batcher = None
 
     def _unload(self, index: int) -> None:
         uid, node = self.hosted.pop(index)
@@ -286,8 +290,8 @@ class ControllerHost(Node):
         name = node.get_fully_qualified_name()
         node.destroy_node()
         self.get_logger().info(f"unloaded {name} (id {uid})")
-        if self.batch_pub is not None:
-            self._publish_batch([])  # the plant learns at once that it must read this control topic again
+        if self.batcher is not None:
+            self.batcher.publish([])  # the plant learns at once that it must read this control topic again
 
     # -- the lockstep path ------------------------------------------------------------------
     def _on_plant_step(self, data: bytes) -> None:
@@ -310,36 +314,9 @@ class ControllerHost(Node):
             for j in sorted(wanted):
                 self._deliver(j, wire.measurement_in_step(p, j))
 
-    @contextlib.contextmanager
     def _one_batch(self):
         """The hosted controllers' commands computed inside go out together, in one batch (none in composed)."""
-        self._collecting = []
-        try:
-            yield
-        finally:
-            commands, self._collecting = self._collecting, None
-        if commands and self.batch_pub is not None:
-            self._publish_batch(commands)
-
-    def _batch(self, cmd: wire.Command) -> None:
-        """A hosted controller's command: into the batch of the step being dispatched, or sent on its own."""
-        if self._collecting is not None:
-            self._collecting.append(cmd)
-        else:  # computed outside a plant step (an assembly state, a load catching up)
-            self._publish_batch([cmd])
-
-    def _publish_batch(self, commands: list) -> None:
-        batch = wire.CommandBatch(
-            commands[0].stamp_ns if commands else 0,
-            self.get_fully_qualified_name(),
-            tuple(sorted(self.hosted)),
-            tuple(c.substructure for c in commands),
-            tuple(c.step for c in commands),
-            tuple(c.u for c in commands),
-            tuple(c.law for c in commands),
-            NO_MAC,
-        )
-        self.batch_pub.publish(wire.encode_command_batch(message_auth.signed(self.signer, batch)))
+        return self.batcher.one_batch() if self.batcher is not None else contextlib.nullcontext()
 
     def _dispatch_local(self, j: int, m: wire.Measurement) -> None:
         """Topic j's measurement from the plant of this process (composed): its fields, no MAC check needed."""

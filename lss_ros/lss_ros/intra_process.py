@@ -2,16 +2,15 @@
 
 rclcpp delivers a message between publisher and subscription of one process
 without the middleware ("intra-process communication"); rclpy has no such
-path, and a delivery through Fast DDS and the executor costs about 8 µs of
-this process's one thread, 36 of them a step at N = 18. The composed
+path, and each delivery through Fast DDS and the executor costs this
+process's one thread, two per substructure and step. The composed
 deployment (plant, manager and every controller in one process) therefore
 hands the plant's measurements to the controller container and the
 controllers' commands to the plant directly, through a :class:`LocalDelivery`
 the composition owns. What goes through it is the message's fields (a
 :mod:`lss_ros.wire` tuple), neither serialized nor signed: a reader in the
-process that made it needs neither (measured at N = 18: encoding, signing
-and decoding the 36 messages of a step took about 10 % of the composed
-process's step). Every message that has a reader outside the process is
+process that made it needs neither (encoding, signing and decoding them
+would be a tenth of the composed process's step). Every message that has a reader outside the process is
 still published on its topic (the recorder, ``ros2 topic echo``), serialized
 and signed as in every deployment; the readers in this process do not
 subscribe to those topics at all (so they do not get each message twice).

@@ -5,16 +5,15 @@
 
   It changes timing only. Discovery: a participant announces itself every 0.5 s (Fast DDS: 3 s) and
   ten times at 0.1 s when it starts (Fast DDS: five). A participant that missed the burst of another
-  that started at the same instant otherwise found it only at the next 3 s announcement: measured
-  with lss run (hosts:2, N = 18, recording), start-up to step 0 was 4.4-4.8 s without this file and
-  1.6-1.9 s with it. The lease (20 s) is Fast DDS's default. Transports and the discovery range are
+  that started at the same instant otherwise finds it only at the next 3 s announcement, which
+  adds seconds to a run's start-up (docs/benchmarks.md). The lease (20 s) is Fast DDS's default. Transports and the discovery range are
   left to rmw_fastrtps (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST still applies).
 
   Reliable repair: a writer with samples not yet acknowledged sends a heartbeat every 0.1 s (Fast
   DDS: 3 s), so a sample that a reader's transport dropped (its shared-memory port or socket full,
   as under a flood of 10,000 foreign messages a second) is asked for and sent again within about
-  0.1 s, not after up to 3 s. Measured in tests/system/test_security.py: with the 3 s default two
-  controllers' commands for one step arrived 1.9 s late under the flood (the plant timed them out).
+  0.1 s, not after up to 3 s, which would outlast the plant's command timeout
+  (tests/system/test_security.py floods a run).
   A writer whose samples are all acknowledged sends no periodic heartbeat, so an idle topic costs nothing.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

@@ -1,7 +1,8 @@
 """The plant node: the MDMA integrator on the ROS 2 graph.
 
-Publishes ``/clock`` and, per substructure i, ``/lss/substructure_<i>/measurement``;
-takes ``/lss/substructure_<i>/control``. In lockstep mode (the default) step
+Publishes ``/clock``, ``/lss/plant/step`` and, per substructure i, ``/lss/substructure_<i>/measurement``;
+takes each controller's command from its control topic, its host's batch or this process, whichever
+path the deployment uses (:mod:`lss_ros.command_paths`). In lockstep mode (the default) step
 k is published, then the plant waits for the step-k command of every active
 controller and the assembly manager's step-k ack before it advances with
 those commands held over the step (docs/model.md section 6): a run is
@@ -23,7 +24,7 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from lss_msgs.msg import ControlCommand, ControlCommandBatch, PlantStep, StepAck, SubstructureMeasurement
+from lss_msgs.msg import PlantStep, StepAck, SubstructureMeasurement
 from lss_msgs.srv import AppendSubstructure, ManagerControl
 from rclpy.node import Node
 from rclpy.task import Future
@@ -36,6 +37,7 @@ from lss_core.dynamics.simulation import StructureSimulator
 from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
 from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS, LoadSpec, frame_forces_of_loads
 from lss_ros import message_auth, ros_graph, wire
+from lss_ros.command_paths import CommandSources
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
 from lss_ros.stream_writer import StreamWriter
@@ -121,7 +123,8 @@ class PlantNode(Node):
     """Owns a :class:`StructureSimulator` and a :class:`LockstepGate`; moves numbers between them and the graph."""
 
     def __init__(self, local=None, **kwargs) -> None:
-        """``local``: the composed deployment's in-process delivery (:meth:`use_local_controllers`)."""
+        """``local``: the composed deployment's in-process delivery (lss_ros.intra_process): the controllers of
+        this process get the measurements and give their commands through it."""
         super().__init__(ros_graph.PLANT_NODE, namespace=ros_graph.NAMESPACE, **kwargs)
         self.p = declare_parameters(self, PARAMETERS)
         self.h = self.p["h"]
@@ -167,24 +170,14 @@ class PlantNode(Node):
         )
         #: In the composed deployment, the controllers of this process (lss_ros.intra_process): the plant hands
         #: them its measurements and takes their commands directly, and reads no control topic over DDS.
-        self.local = None
+        self.local = local
         #: One lss_ros.stream_writer.StreamWriter per measurement topic: its first messages wait until the
         #: nodes of ``wait_for_readers`` read it (a volatile stream), one that nobody reads is not built.
         self.meas_pubs: list[StreamWriter] = []
         self.wait_names = ros_graph.parse_node_names(self.p["wait_for_readers"])
-        self.controller_seen: list[bool] = []  # a writer was seen on the control topic
-        self.cmd_subs: list = []
-        #: host node -> the substructures its latest command batch says it hosts: their control topics are not
-        #: read (the batch carries their commands); a timeout of one of them drops the claim (poll reads it again).
-        self.batched: dict[str, set[int]] = {}
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["lockstep_reader"], raw=True)
-        self.batch_sub = None
-        if local is None:
-            self.batch_sub = self.create_subscription(
-                ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, self._on_batch, qos["batch_reader"], raw=True
-            )
-        else:
-            self.use_local_controllers(local)
+        #: Where each controller's command comes from: its control topic, its host's batch, or this process.
+        self.commands = CommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
         self.last_status = time.monotonic()
@@ -296,36 +289,11 @@ class PlantNode(Node):
         else:
             self.sim.append(model)
         self.gate.add_substructure()
-        self.controller_seen.append(False)
         i = self.n
         topic = ros_graph.measurement_topic(i)
         pub = self.create_publisher(SubstructureMeasurement, topic, self._qos["measurement"])
         self.meas_pubs.append(StreamWriter(self, pub, topic, self.wait_names, self.p["startup_timeout"]))
-        self.cmd_subs.append(None if self.local is not None else self._command_subscription(i))
-
-    def _command_subscription(self, i: int):
-        # Raw CDR, decoded by hand: a flood of foreign messages costs a few microseconds each (lss_ros.wire).
-        return self.create_subscription(
-            ControlCommand,
-            ros_graph.control_topic(i),
-            lambda data, i=i: self._on_command(i, data),
-            self._qos["control_reader"],
-            raw=True,
-        )
-
-    def use_local_controllers(self, local) -> None:
-        """Take the commands of the controllers in this process from ``local`` (lss_ros.intra_process)."""
-        self.local = local
-        if self.batch_sub is not None:  # no controller host here: its controllers are in-process
-            self.destroy_subscription(self.batch_sub)
-            self.batch_sub = None
-        local.command_reader = self._on_local_command
-        local.controller_unloaded = self._controller_unloaded
-
-    def _controller_unloaded(self, i: int) -> None:
-        """Controller i left this process: from now on its commands come over DDS (another node may answer)."""
-        if not self.finished and 1 <= i <= len(self.cmd_subs) and self.cmd_subs[i - 1] is None:
-            self.cmd_subs[i - 1] = self._command_subscription(i)
+        self.commands.add_substructure(i)
 
     def _forces(self, u: np.ndarray) -> np.ndarray:
         """Frame forces (n, 2) of step k: the disturbance, and -U on the actuator frames."""
@@ -357,8 +325,8 @@ class PlantNode(Node):
         signer, encode, pubs, local = self.signer, wire.encode_measurement, self.meas_pubs, self.local
         for i in range(n):
             # A measurement topic is a volatile stream for observers and the recorder: one that nobody
-            # reads is not built (no late joiner would get it). Measured at N = 18 without a bag: the
-            # 18 signed measurements cost the plant about 1 ms of a 2.4 ms step.
+            # reads is not built (no late joiner would get it): signing and sending a step's
+            # measurements is a large part of the plant's step.
             read = pubs[i].read
             if not read and local is None:
                 continue
@@ -373,31 +341,11 @@ class PlantNode(Node):
             self.clock_pub.publish(wire.encode_clock(stamp_ns))
         if self.viz_every and k % self.viz_every == 0 and self.viz_pub.get_subscription_count():
             # Nobody reading the live view (no RViz, no recorder): the markers are not built at all.
-            # Published already serialized: 0.5 ms at N = 18 instead of 5.6 ms for the message object.
+            # Published already serialized: the message object would cost ten times as much.
             self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], self._stamp()))
         if local is not None:
             local.drain()  # the controllers of this process answer; the last command may complete the step
         self._try_advance()
-
-    def _on_command(self, i: int, data: bytes) -> None:
-        """Controller i's serialized command, from its control topic."""
-        now = time.monotonic()
-        try:
-            cmd = wire.decode_command(data)
-        except wire.DecodeError:
-            self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
-            return
-        self._take_command(i, cmd, message_auth.wire_authentic(self.signer, cmd), now)
-
-    def _on_local_command(self, i: int, cmd: wire.Command) -> None:
-        """Controller i's command from this process (lss_ros.intra_process): its fields, authentic."""
-        self._take_command(i, cmd, True, time.monotonic())
-
-    def _take_command(self, i: int, cmd: wire.Command, authentic: bool, now: float) -> None:
-        if authentic and self._is_batched(i):
-            return  # its host's batch carries it (this reader is left until the next poll): not a second copy
-        if self._offer(i, cmd.substructure, cmd.step, cmd.u, authentic, now, cmd.law) is Verdict.ACCEPTED:
-            self._try_advance()
 
     def _offer(self, i: int, substructure: int, step: int, u: float, authentic: bool, now: float, law: str) -> Verdict:
         verdict, recovered = self.gate.offer_command(i, substructure, step, u, authentic, now, law)
@@ -406,47 +354,10 @@ class PlantNode(Node):
             self.get_logger().info(f"controller {i} answers again at step {self.k}")
         return verdict
 
-    def _is_batched(self, i: int) -> bool:
-        return any(i in hosted for hosted in self.batched.values())
-
-    def _on_batch(self, data: bytes) -> None:
-        """A controller host's commands (lss_msgs/ControlCommandBatch), each offered as if from its topic.
-
-        What fails to decode or authenticate is counted as ``rejected_unauthenticated_0`` (0: this topic).
-        A command of a substructure whose topic was read until now may already be in: not a second copy.
-        """
-        now = time.monotonic()
-        try:
-            batch = wire.decode_command_batch(data)
-            authentic = message_auth.wire_authentic(self.signer, batch)
-        except wire.DecodeError:
-            authentic = False
-        if not authentic:
-            self.gate.offer_command(0, 0, 0, 0.0, authentic=False, now=now)
-            return
-        hosted = {int(i) for i in batch.hosted}
-        was_batched = {i for i in hosted if self._is_batched(i)}
-        self.batched[batch.host] = hosted
-        accepted = False
-        for i, step, u, law in batch.commands():
-            if i not in was_batched and 1 <= i <= len(self.cmd_subs) and self.cmd_subs[i - 1] is not None:
-                if step < self.gate.k or (step == self.gate.k and self.gate.have[i - 1]):
-                    continue  # read from its topic already
-            accepted |= self._offer(i, i, step, u, True, now, law) is Verdict.ACCEPTED
-        if accepted:
-            self._try_advance()
-
     def poll(self) -> None:
-        """Between spins: read the control topics no host's batch carries, and no others (never in a callback)."""
-        if self.local is not None or self.finished:
-            return
-        for idx, sub in enumerate(self.cmd_subs):
-            batched = self._is_batched(idx + 1)
-            if sub is None and not batched:
-                self.cmd_subs[idx] = self._command_subscription(idx + 1)
-            elif sub is not None and batched:
-                self.destroy_subscription(sub)
-                self.cmd_subs[idx] = None
+        """Between spins: the control topics to read change with the hosts' batches (never in a callback)."""
+        if not self.finished:
+            self.commands.poll()
 
     def _on_ack(self, data: bytes) -> None:
         try:
@@ -510,19 +421,12 @@ class PlantNode(Node):
 
     def _notice_departed_controllers(self) -> None:
         """A controller that was on its topic and left before its first answer gets the command timeout."""
-        for idx, sub in enumerate(self.cmd_subs):
-            if sub is None or self.gate.answered_once[idx] or self.gate.gone[idx]:
-                continue
-            writers = sub.get_publisher_count()
-            if writers:
-                self.controller_seen[idx] = True
-            elif self.controller_seen[idx]:
-                self.gate.controller_gone(idx + 1)
-                self.get_logger().warning(f"controller {idx + 1} left before its first command")
+        for i in self.commands.departed():
+            self.gate.controller_gone(i)
+            self.get_logger().warning(f"controller {i} left before its first command")
 
     def _on_timeout(self, event: Timeout) -> None:
-        for hosted in self.batched.values():
-            hosted.discard(event.substructure)  # its host may be gone: its control topic is read again (poll)
+        self.commands.drop_claim(event.substructure)  # its host may be gone: its control topic is read again
         text = (
             f"no command from controller {event.substructure} for step {event.step} "
             f"after {event.waited:.3f} s: {event.policy}"

@@ -8,9 +8,8 @@ mesh and triangle lists of their surface (:mod:`lss_core.visualization`).
 come from :mod:`lss_core.visualization`). :func:`truss_marker_array_cdr`
 returns the same message already serialized (CDR; it deserializes to what
 ``rclpy.serialization.serialize_message`` of the message gives), built with
-NumPy. ``Publisher.publish`` takes the bytes as they are. At N = 18 (6264
-points) that is 0.45 ms against 2.4 ms to build the message plus 3.4-4.6 ms
-for ``publish`` to convert it (measured, 2 shared cores).
+NumPy. ``Publisher.publish`` takes the bytes as they are, which costs a small part of
+building the message object and having ``publish`` convert it.
 
 Each marker: frame ``lss`` (:data:`~lss_core.visualization.FRAME_ID`),
 action ADD, identity pose, lifetime 0 (until replaced), the given stamp.

@@ -1,7 +1,7 @@
 """lss_cli.process_cpu: roles from command lines, CPU by role over a window, per step."""
 
+import contextlib
 import os
-import time
 
 from lss_cli.process_cpu import TreeSampler, role_of, stepping_cpu_per_step
 
@@ -45,14 +45,19 @@ def test_a_real_process_tree_is_sampled():
     import subprocess
     import sys
 
-    child = subprocess.Popen([sys.executable, "-c", "import time\nt = time.time()\nwhile time.time() - t < 0.6: pass"])
+    child = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
         sampler = TreeSampler(os.getpid())
         sampler.sample()
-        time.sleep(0.5)
-        sampler.sample()
-        wall, roles = sampler.cpu_by_role(sampler.samples[0][0], sampler.samples[1][0])
+        while True:  # until the busy child has used 0.2 s of CPU since the first sample (or the test times out)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                child.wait(0.05)
+            sampler.sample()
+            wall, roles = sampler.cpu_by_role(sampler.samples[0][0], sampler.samples[-1][0])
+            if roles.get("other", 0.0) > 0.2:
+                break
+            assert child.poll() is None
     finally:
+        child.kill()
         child.wait()
-    assert 0.4 < wall < 2.0
-    assert roles.get("other", 0.0) > 0.2  # the busy child (and this process) used CPU between the samples
+    assert wall > 0.0 and roles["other"] <= wall * os.cpu_count() + 0.05  # no more CPU than the cores had

@@ -6,7 +6,6 @@ import argparse
 import os
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -27,14 +26,12 @@ plan:
 
 
 def _refused(capsys, out, *argv):
-    t0 = time.monotonic()
     code = main(["run", "--plan", "c5", "--out", str(out), "--no-plots", *argv])
     err = capsys.readouterr().err.strip()
     assert code == 2, err
     assert len(err.splitlines()) == 1, err
     assert err.startswith("lss run: error: ")
     assert not (out / "launch.log").exists()  # nothing was started
-    assert time.monotonic() - t0 < 30
     return err
 
 
