@@ -20,7 +20,6 @@ from rclpy.task import Future
 
 from lss_core import defaults
 from lss_core.auth import NO_MAC
-from lss_core.control.base import POSITIONS
 from lss_core.control.consensus_pd import PAPER_GAINS
 from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
 from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
@@ -97,9 +96,8 @@ def controller_parameters() -> tuple:
             check=_law_params_problem,
         )
     )
-    units = {"kp": "N/m", "kd": "N s/m", "kc": "N/m", "kcd": "N s/m"}
-    for pos in POSITIONS:
-        for name, unit in units.items():
+    for pos in defaults.POSITIONS:
+        for name, unit in defaults.GAIN_UNITS.items():
             specs.append(
                 ParameterSpec(
                     f"gains.{pos}.{name}",

@@ -25,6 +25,10 @@ METHOD = "mdma"
 # -- control --------------------------------------------------------------------
 #: The law a plan's controllers run unless it names another (Eq. 23).
 CONTROL_LAW = "pd_consensus"
+#: Where a substructure sits in the chain, which selects its gains (Eq. 24): the root, inside, the tip.
+POSITIONS = ("first", "middle", "last")
+#: The units of the consensus-PD gains of Eq. 23: position, velocity, coordination position and velocity.
+GAIN_UNITS = {"kp": "N/m", "kd": "N s/m", "kc": "N/m", "kcd": "N s/m"}
 #: Saturation of the control force |U|, N: generous (Eq. 24 on the reference cases stays below 3 N);
 #: a law that asks for more is clipped, and the clip is counted and reported.
 U_MAX = 1000.0

@@ -1,6 +1,6 @@
 """``lss bench``: where the whole system stands, measured side by side in one run.
 
-Rows (h = 0.01 s, ρ∞ = 0.9, one BLAS thread, truss_bay13 chains):
+Rows (the default h = 0.01 s and ρ∞ = 0.9, one BLAS thread, truss_bay13 chains):
 
 * ``per_step``: wall time of one generalized-α step of MDMA (block, banded),
   TDMA (merged model, SuperLU) and OpenSeesPy (the same merged truss, its

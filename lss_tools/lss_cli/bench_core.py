@@ -23,9 +23,11 @@ import sys
 import time
 from pathlib import Path
 
-#: The benchmark's step (s) and spectral radius, in every row.
-H = 0.01
-RHO_INF = 0.9
+from lss_core import defaults
+
+#: The benchmark's step (s) and spectral radius, in every row: the defaults of every run.
+H = defaults.H
+RHO_INF = defaults.RHO_INF
 
 
 def _model():

@@ -235,7 +235,7 @@ def write_plot(res: dict, path: str) -> None:
     ax.set_yscale("log")
     ax.set_xlabel("substructures N")
     ax.set_ylabel("wall time (ms)")
-    ax.set_title("cost against N (h = 0.01 s, one BLAS thread)")
+    ax.set_title(f"cost against N (h = {H} s, one BLAS thread)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
