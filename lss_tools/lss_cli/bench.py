@@ -37,7 +37,7 @@ from lss_cli.bench_core import RHO_INF, H, append_rows, mdma_scaling_rows, per_s
 from lss_cli.bench_distributed import distributed_rows
 from lss_cli.bench_opensees import opensees_available
 from lss_cli.bench_report import check_targets, table_text, write_plot
-from lss_cli.common import add_database_option
+from lss_cli.common import database_parent
 
 
 def register(subparsers) -> None:
@@ -46,6 +46,7 @@ def register(subparsers) -> None:
         help="benchmark: step cost of MDMA, TDMA and OpenSeesPy, scaling to N = 1000, appends, distributed run",
         description="Measure the cost per step against N, the cost of an append, and the distributed lockstep rate, "
         "side by side in one run; print a table, optionally write JSON and a log-log plot.",
+        parents=[database_parent()],
     )
     p.add_argument(
         "--quick",
@@ -61,7 +62,6 @@ def register(subparsers) -> None:
         action="store_true",
         help="only the lss run rows: N = 6, 18, 100 in every deployment, without and with a bag",
     )
-    add_database_option(p)
     p.set_defaults(func=run)
 
 

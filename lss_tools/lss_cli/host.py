@@ -19,7 +19,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lss_cli.discovery import add_discovery_options, discovery_environment
+from lss_cli.common import domain_id, graph_parent
+from lss_cli.discovery import discovery_environment
 from lss_core.errors import InputError
 
 _EPILOG = """\
@@ -41,6 +42,7 @@ def register(subparsers) -> None:
         "controllers when the run's assembly manager asks (lss run --deploy external, on this machine or another).",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
+        parents=[graph_parent()],  # --domain, --discovery, --peer as every verb spells them
     )
     p.add_argument(
         "--substructures",
@@ -56,8 +58,6 @@ def register(subparsers) -> None:
         default=None,
         help="the host's node name, unique on the domain (default controller_host_<this machine's name>)",
     )
-    p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
-    add_discovery_options(p)
     p.add_argument("--print", dest="print_only", action="store_true", help="print the command, do not run it")
     p.set_defaults(func=run)
 
@@ -75,7 +75,6 @@ def check_name(name: str) -> str:
 
 
 def run(args) -> int:
-    from lss_cli.run_options import domain_id
     from lss_core.auth import KEY_FILE_ENV, RunKey
     from lss_core.config_paths import config_dir, dds_profile_environment
     from lss_core.lockstep.host_ranges import parse_substructures

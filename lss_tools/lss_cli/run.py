@@ -21,11 +21,11 @@ import sys
 import time
 from pathlib import Path
 
-from lss_cli.common import check_plan_types, safe_name, with_cli_swaps, write_plan_with_swaps
+from lss_cli.common import check_plan_types, default_out, resolve_plan, with_cli_swaps, write_plan_with_swaps
 from lss_cli.discovery import discovery_environment
 from lss_cli.run_launcher import run_launcher
 from lss_cli.run_monitor import MONITOR_NODE, GraphMonitor
-from lss_cli.run_options import add_run_options, check_options, records_streams
+from lss_cli.run_options import add_run_options, check_options, records_streams, shared_option_parsers
 from lss_cli.run_preflight import check_out_directory, check_resources, remove_made, run_key_file
 from lss_cli.run_report import report, say
 from lss_core.auth import KEY_FILE_ENV
@@ -41,6 +41,7 @@ def register(subparsers) -> None:
         "record it to DIR/bag (rosbag2 layout, MCAP). DDS stays on loopback. Exit status: 0 clean run, "
         "1 a failed or degraded run (timeouts, lost controllers, rejected commands, incomplete bag), "
         "2 bad input, 128+N ended by signal N (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).",
+        parents=shared_option_parsers(),
     )
     add_run_options(p)
     p.set_defaults(func=run)
@@ -68,19 +69,18 @@ def run(args) -> int:
 
     from lss_cli.run_config import run_parameters
     from lss_core.database import default_database_path, open_database
-    from lss_core.plan import load_plan
 
     args.started_at = time.time()  # the start-up time reported is from here to the plant's step 0
     domain = check_options(args)
     discovery = discovery_environment(args)
     db_path = Path(args.database) if args.database else default_database_path()
     db = open_database(db_path, create=True, readonly=True)
-    plan = load_plan(args.plan, sequences=db.sequence)
+    plan = resolve_plan(args.plan, sequences=db.sequence)
     if args.t_end is not None:
         plan = plan.with_overrides(t_end=args.t_end)
     plan = with_cli_swaps(plan, args.swap)
     check_plan_types(plan, db)
-    out = Path(args.out or f"runs/{safe_name(plan.name)}-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
+    out = (Path(args.out) if args.out else default_out(plan.name)).resolve()
     made = check_out_directory(out)
     try:
         check_resources(plan, args, out, domain)

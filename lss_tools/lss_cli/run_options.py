@@ -3,28 +3,37 @@
 from __future__ import annotations
 
 import math
-import os
 
-from lss_cli.common import add_database_option
-from lss_cli.discovery import add_discovery_options
+from lss_cli.common import (
+    DEFAULT_OUT_STEM,
+    database_parent,
+    domain_id,
+    graph_parent,
+    out_parent,
+    plan_parent,
+)
 from lss_core import defaults
 from lss_core.deployments.base import Deployment
 from lss_core.deployments.registry import offered_deployments, parse_deployment
 from lss_core.errors import InputError
 
-#: Valid ROS domain ids with Fast DDS on Linux: the ports 7400 + 250 d + ... must fit in 16 bits.
-MAX_DOMAIN_ID = 232
+#: The default plan of ``lss run``.
+DEFAULT_PLAN = "assembly10"
+
+
+def shared_option_parsers() -> list:
+    """The options ``lss run`` spells as every verb does (lss_cli.common): --plan, --out, --domain,
+    --discovery, --peer and --database; ``add_parser(..., parents=...)`` takes them."""
+    return [
+        plan_parent(default=DEFAULT_PLAN),
+        out_parent("output directory: bag/, summary.json, params.yaml, launch.log", DEFAULT_OUT_STEM, metavar="DIR"),
+        graph_parent(),
+        database_parent(),
+    ]
 
 
 def add_run_options(p) -> None:
-    """Every option of ``lss run`` on parser ``p``."""
-    p.add_argument("--plan", default="assembly10", help="c5, c10, assembly10 (default) or a plan YAML file")
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        default=None,
-        help="output directory (default runs/PLAN-YYYYmmdd-HHMMSS): bag/, summary.json, params.yaml, launch.log",
-    )
+    """The options of ``lss run`` of its own on parser ``p`` (the shared ones: :func:`shared_option_parsers`)."""
     offered = offered_deployments()
     p.add_argument(
         "--deploy",
@@ -99,14 +108,6 @@ def add_run_options(p) -> None:
         "and step, and cost most of the recording)",
     )
     p.add_argument("--no-plots", action="store_true", help="do not write the figures into DIR/plots")
-    p.add_argument(
-        "--domain",
-        type=int,
-        default=None,
-        help=f"ROS_DOMAIN_ID, 0-{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else 0)",
-    )
-    add_discovery_options(p)
-    add_database_option(p)
 
 
 def parse_deploy(text: str) -> Deployment:
@@ -132,29 +133,6 @@ def _positive_finite(option: str, value, why_zero: str = "") -> None:
         return
     if not math.isfinite(value) or value <= 0:
         raise InputError(option, option.lstrip("-").replace("-", "_"), value, "must be a finite number > 0" + why_zero)
-
-
-def domain_id(args) -> int:
-    """The run's ROS domain: ``--domain``, else ``$ROS_DOMAIN_ID``, else 0; InputError outside 0-232."""
-    if args.domain is not None:
-        source, value = "--domain", args.domain
-    else:
-        text = os.environ.get("ROS_DOMAIN_ID", "").strip()
-        if not text:
-            return 0
-        source = "$ROS_DOMAIN_ID"
-        try:
-            value = int(text)
-        except ValueError:
-            raise InputError(source, "domain", text, f"must be an integer 0-{MAX_DOMAIN_ID}") from None
-    if not 0 <= value <= MAX_DOMAIN_ID:
-        raise InputError(
-            source,
-            "domain",
-            value,
-            f"must be 0-{MAX_DOMAIN_ID} (Fast DDS on Linux: the ports 7400 + 250 * domain + ... must fit in 65535)",
-        )
-    return value
 
 
 def check_options(args) -> int:
