@@ -1,5 +1,7 @@
-# A distributed run: plant, assembly manager (which starts one controller
-# process per substructure) and the bag recorder, all in namespace /lss.
+# A distributed run: plant, assembly manager (which places the controllers as
+# its `deploy` parameter says: a process per substructure, controller-host
+# processes it starts, or hosts that announce themselves; lss_core.deployments)
+# and the bag recorder, all in namespace /lss.
 # `lss run` writes the parameters file from an assembly plan and runs this
 # file with `lss launch`; on a ROS 2 Jazzy install the same file runs with
 #   ros2 launch lss_msgs lss_run.launch.yaml params_file:=PARAMS.yaml bag:=DIR/bag

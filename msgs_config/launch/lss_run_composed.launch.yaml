@@ -1,6 +1,7 @@
 # The whole run in one process (plant, assembly manager, every controller),
 # the fastest deployment, plus the bag recorder. Parameters as in
-# lss_run.launch.yaml; the manager's `deploy` parameter must be `composed`.
+# lss_run.launch.yaml; the manager's `deploy` parameter must be `composed` (the
+# deployment whose launch file this is: lss_core/lss_core/deployments/composed.py).
 launch:
 - arg:
     name: params_file

@@ -108,3 +108,30 @@ def test_a_deployment_subclass_defines_what_a_new_one_must():
     assert Quad().text() == "quad" and len(Quad().controller_hosts(8)) == 4
     with pytest.raises(ValueError):
         Quad.from_text("2")
+
+
+def test_a_deployment_of_another_package_registers_through_its_entry_point(monkeypatch):
+    from lss_core.deployments import registry
+
+    class Pairs(Deployment):
+        name = "pairs"
+        syntax = "pairs"
+        description = "two substructures per started host"
+        placement = "host"
+        batches_commands = True
+
+        def controller_hosts(self, n):
+            return parse_deployment(f"hosts:{(n + 1) // 2}").controller_hosts(n)
+
+    class EntryPoint:
+        name = "pairs"
+
+        def load(self):
+            return Pairs
+
+    monkeypatch.setattr(registry, "entry_points", lambda group: [EntryPoint()] if group == "lss.deployments" else [])
+    assert "pairs" in registry.registered_deployments()
+    assert "pairs" in [cls.name for cls in offered_deployments()]
+    d = parse_deployment("pairs")
+    assert d.text() == "pairs" and [h.substructures for h in d.controller_hosts(5)] == [(1, 2), (3, 4), (5,)]
+    assert deployment("pairs", 7) == d  # it takes no K: the manager's hosts parameter is ignored
