@@ -92,6 +92,7 @@ MAX_REPEAT_LENGTH = 1_000_000
 class _Eval:
     def __init__(self, expression: str):
         self.expression = expression
+        self._weights: dict[int, tuple[object, int]] = {}
 
     def fail(self, node) -> SubstitutionError:
         what = type(node).__name__
@@ -201,10 +202,40 @@ class _Eval:
                 raise SubstitutionError(f"$(eval {self.expression!r}): power too large (over {MAX_POWER_BITS} bits)")
         if isinstance(op, ast.Mult):
             for seq, n in ((left, right), (right, left)):
-                if isinstance(seq, (str, list, tuple)) and isinstance(n, int) and len(seq) * n > MAX_REPEAT_LENGTH:
+                if (
+                    isinstance(seq, (str, list, tuple))
+                    and isinstance(n, int)
+                    and self._weight(seq) * n > MAX_REPEAT_LENGTH
+                ):
                     raise SubstitutionError(
-                        f"$(eval {self.expression!r}): repetition too long (over {MAX_REPEAT_LENGTH} items)"
+                        f"$(eval {self.expression!r}): repetition too long (over {MAX_REPEAT_LENGTH} items "
+                        "once nested lists are expanded, as str() prints them)"
                     )
+        if isinstance(op, ast.Add) and isinstance(left, (str, list, tuple)) and isinstance(right, (str, list, tuple)):
+            if self._weight(left) + self._weight(right) > MAX_REPEAT_LENGTH:
+                raise SubstitutionError(
+                    f"$(eval {self.expression!r}): concatenation too long (over {MAX_REPEAT_LENGTH} items)"
+                )
+
+    def _weight(self, value) -> int:
+        """Items (characters of a string, leaves of a nested list) that ``str(value)`` would print.
+
+        ``[x] * n`` repeats one reference, so a nested repetition costs nothing to build but
+        ``str()`` expands it: the weight counts each reference, with a memo per list so that a
+        list referenced a thousand times is walked once.
+        """
+        memo = self._weights
+        key = id(value)
+        if key in memo:
+            return memo[key][1]
+        if isinstance(value, str):
+            weight = max(1, len(value))
+        elif isinstance(value, (list, tuple)):
+            weight = 1 + sum(self._weight(item) for item in value)
+        else:
+            return 1
+        memo[key] = (value, weight)  # the value is kept so that its id is not reused while memoized
+        return weight
 
     def _apply(self, func, *args):
         try:

@@ -33,6 +33,10 @@ def test_unreached_parts_are_checked_too(expression):
         ("'a'*10**9", "repetition too long"),
         ("10**9*[0]", "repetition too long"),
         ("(1,)*10**7", "repetition too long"),
+        # Nested repetition shares references, so it is cheap to build, but str() prints every item:
+        ("[[[1]*1000]*1000]*1000", "repetition too long"),
+        ("[['a'*1000]*1000]*2", "repetition too long"),
+        ("[[0]*999999] + [[0]*999999]", "too long"),
     ],
 )
 def test_huge_results_are_refused_at_once(expression, reason):
@@ -47,4 +51,6 @@ def test_the_subset_still_evaluates():
     assert safe_eval("False and 1/0") is False  # still short-circuits at run time
     assert safe_eval("9**999 > 0") is True
     assert safe_eval("'ab'*3") == "ababab"
+    assert safe_eval("[[0]*3]*2") == [[0, 0, 0], [0, 0, 0]]
+    assert safe_eval("[[0]*900]*900") == [[0] * 900] * 900  # 810,000 items: under the bound
     assert safe_eval("sqrt(16) + math.floor(2.5)") == 6.0
