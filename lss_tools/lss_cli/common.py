@@ -193,6 +193,72 @@ def domain_id(args) -> int:
     return value
 
 
+# ----------------------------------------------------------------------------- the run's key
+
+#: ``--key``'s help in every verb that talks to a running run.
+KEY_HELP = (
+    "the run's key: its file, or the run's directory DIR (DIR/run.key, which `lss run` writes); "
+    "default $LSS_RUN_KEY_FILE. An authenticated run refuses an unsigned request"
+)
+
+
+class RunKeySource:
+    """The run key a command signs with (``key``, a :class:`lss_core.auth.RunKey` or None), the file it
+    came from (``path``) and how it was found (``source``: ``--key`` or ``$LSS_RUN_KEY_FILE``)."""
+
+    def __init__(self, key, path: Path | None, source: str | None) -> None:
+        self.key, self.path, self.source = key, path, source
+
+    def describe(self) -> str:
+        """One line saying which key file is used, or that none is and where the run's key is."""
+        from lss_core.auth import KEY_FILE_ENV
+
+        if self.path is None:
+            return (
+                f"no run key (neither --key nor ${KEY_FILE_ENV}): the request goes unsigned; an authenticated "
+                f"run refuses it: give --key DIR/run.key (DIR: lss run's output directory) or set {KEY_FILE_ENV}"
+            )
+        return f"signing with the run key {self.path} (from {self.source})"
+
+
+def key_parent() -> argparse.ArgumentParser:
+    """A parent parser with ``--key FILE|DIR`` (``args.key``; :func:`resolve_run_key`)."""
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--key", metavar="FILE|DIR", default=None, help=KEY_HELP)
+    return parser
+
+
+def resolve_run_key(args, environ=None) -> RunKeySource:
+    """The run's key, found one way by every command that talks to a run.
+
+    ``--key PATH`` (``args.key``): a key file, or a run directory whose ``run.key`` is read; else the
+    file ``$LSS_RUN_KEY_FILE`` names; else no key (``key`` None: the request goes unsigned). A named
+    file or directory that is not a readable key is an InputError naming the option and the path.
+    """
+    from lss_core.auth import KEY_FILE_ENV, RunKey
+
+    given = getattr(args, "key", None)
+    env = os.environ if environ is None else environ
+    if given:
+        option, text = "--key", str(given)
+    elif env.get(KEY_FILE_ENV, ""):
+        option, text = f"${KEY_FILE_ENV}", env[KEY_FILE_ENV]
+    else:
+        return RunKeySource(None, None, None)
+    path = Path(text).expanduser()
+    if path.is_dir():
+        if not (path / "run.key").exists():
+            raise InputError(
+                option, "key", text, "is a directory without run.key (lss run writes DIR/run.key): name the key file"
+            )
+        path = path / "run.key"
+    try:
+        key = RunKey.from_file(path)
+    except ValueError as exc:
+        raise InputError(option, "key", text, str(exc)) from None
+    return RunKeySource(key, path.resolve(), option)
+
+
 def database_parent() -> argparse.ArgumentParser:
     """A parent parser with ``--database PATH`` (``args.database``; :func:`open_db`)."""
     parser = argparse.ArgumentParser(add_help=False)

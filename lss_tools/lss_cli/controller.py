@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import time
 
-from lss_cli.common import graph_parent
-from lss_cli.service_call import cli_node, run_key, signed_call
+from lss_cli.common import domain_id, graph_parent, key_parent
+from lss_cli.discovery import discovery_environment
+from lss_cli.service_call import answer_line, cli_node, run_key, signed_call
 from lss_core.errors import InputError
 
 
@@ -25,7 +26,7 @@ def register(subparsers) -> None:
         "switch",
         help="switch substructure SUB's law at the next step boundary",
         description="Call /lss/controller_<SUB>/switch_law (lss_msgs/srv/SwitchControlLaw).",
-        parents=[graph_parent()],
+        parents=[graph_parent(), key_parent()],
     )
     sw.add_argument("substructure", type=int, metavar="SUB", help="1-based substructure")
     sw.add_argument("law", metavar="LAW", help="a registered law (lss controller list --laws-only)")
@@ -37,13 +38,6 @@ def register(subparsers) -> None:
         "--at-step", type=int, default=0, help="first step to compute with the new law (default: the next one)"
     )
     sw.add_argument("--timeout", type=float, default=5.0, help="wall s to wait for the controller (default 5)")
-    sw.add_argument(
-        "--key",
-        metavar="FILE",
-        default=None,
-        help="the run's key file (DIR/run.key of `lss run`; default $LSS_RUN_KEY_FILE): the controller refuses "
-        "an unsigned switch in an authenticated run",
-    )
     sw.set_defaults(func=run_switch)
 
 
@@ -127,7 +121,9 @@ def run_switch(args) -> int:
             raise InputError("--param", key, item, "must be name=number") from None
         if not sep:
             raise InputError("--param", key, item, "must be name=number")
-    key = run_key(args)
+    domain_id(args)  # checked (and --peer) before the key line: an error is one line
+    discovery_environment(args)
+    found = run_key(args, "controller switch")
     ctx, node = cli_node(args, "lss_controller_cli")
     try:
         req = SwitchControlLaw.Request(
@@ -139,18 +135,19 @@ def run_switch(args) -> int:
         req.param_names, req.param_values = list(params), [params[k] for k in params]
         req.timeout.sec = int(args.timeout)
         service = ros_graph.switch_law_service(args.substructure)
-        ready, res = signed_call(ctx, node, SwitchControlLaw, service, req, key, args.timeout)
+        ready, res = signed_call(ctx, node, SwitchControlLaw, service, req, found.key, args.timeout)
         if not ready:
             print(f"lss controller switch: no controller {args.substructure} answers {service}")
             return 1
         if res is None:
             print(f"lss controller switch: no answer within {args.timeout} s")
             return 1
-        print(
-            f"{'ok' if res.ok else 'refused'}: {res.message}"
-            + (f" (effective step {res.effective_step})" if res.ok else "")
-        )
+        print(answer_line(res.ok, res.message, found) + (f" (effective step {res.effective_step})" if res.ok else ""))
         return 0 if res.ok else 1
     finally:
         node.destroy_node()
-        ctx.try_shutdown()
+        _shutdown(ctx)
+
+
+def _shutdown(ctx) -> None:
+    ctx.try_shutdown()

@@ -35,8 +35,19 @@ SUBCOMMAND_MODULES = (
 )
 
 
+class LssArgumentParser(argparse.ArgumentParser):
+    """argparse's parser whose errors are one line: ``lss VERB: error: WHAT (see lss VERB --help)``.
+
+    Every subcommand's parser is one (``add_subparsers`` makes its parsers of the parent's class).
+    """
+
+    def error(self, message: str):
+        first = " ".join(str(message).split())
+        self.exit(2, f"{self.prog}: error: {first} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = LssArgumentParser(
         prog="lss",
         description="Modular dynamic modelling (MDMA) of on-orbit assembly of large space structures.",
         epilog="Every verb spells its shared options the same way (lss_cli.common): --plan NAME|FILE (a built-in "

@@ -76,6 +76,19 @@ def default_out_dir(source) -> Path:
     return source.with_name(f"{name}-plots")
 
 
+def check_out_directory(out: Path, option: str = "--out") -> None:
+    """InputError unless ``out`` is a directory or can be made one (before anything is loaded)."""
+    from lss_core.errors import InputError
+
+    if out.exists() and not out.is_dir():
+        raise InputError(option, "out", str(out), "exists and is not a directory: --out takes a directory for the PNGs")
+    ancestor = out
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise InputError(option, "out", str(out), f"cannot be made: {ancestor} is not a directory")
+
+
 def _models(db, types):
     cache = {}
     for name in types:
@@ -103,10 +116,14 @@ def run(args) -> int:
         raise InputError("--dpi", "dpi", args.dpi, "must be in (0, 1200]")
     if args.stages is not None:
         parse_stages(args.stages)  # the syntax, before anything is loaded
+    out = Path(args.out) if args.out is not None else default_out_dir(args.source)
+    check_out_directory(out, "--out" if args.out is not None else "the default --out")
     data = load_source(args.source)
     compare = load_source(args.compare) if args.compare else None
-    out = Path(args.out) if args.out is not None else default_out_dir(args.source)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("--out", "out", str(out), f"cannot be made: {exc.strerror or exc}") from None
     written, skipped = [], []
 
     def save(fig, name):

@@ -129,7 +129,7 @@ def run(args) -> int:
     ]
     t0 = time.monotonic()
     code, received, monitor = run_launcher(
-        cmd, env, out / "launch.log", on_started=lambda: GraphMonitor(domain, len(plan.stages))
+        cmd, env, out / "launch.log", on_started=lambda: GraphMonitor(domain, len(plan.stages), t_end=plan.t_end)
     )
     wall = time.monotonic() - t0
     return report(args, plan, out, bag, summary_path, code, received, monitor, wall, db_path)

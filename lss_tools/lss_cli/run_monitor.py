@@ -19,31 +19,54 @@ MONITOR_NODE = "lss_run_monitor"
 
 
 class GraphMonitor:
-    """Follows the run from /lss/assembly_state and /diagnostics (its own rclpy context).
+    """Follows the run from /lss/assembly_state, /diagnostics and /rosout (its own rclpy context).
 
     Keeps the plant's last diagnostics (its counters and lost controllers),
-    every controller that was ever lost and how often each was lost. Shows a
-    live line on a terminal. The simulated time comes from the plant's status
-    (every ``status_period``, 1 s of wall time), not from /clock: a reader of
-    /clock gets every step, and its CPU would come off a graph that is bound by
-    CPU.
+    every controller that was ever lost and how often each was lost, what
+    changed the run while it went (:attr:`switches`: a controller's log of a
+    law it installed; :attr:`pauses`: the plant's status) and the plant's
+    last word (:attr:`plant_end`: "end of run at step k", "stopped by request
+    at step k", ...). Shows a live line on a terminal (:meth:`status_line`).
+    The simulated time comes from the plant's status (every
+    ``status_period``, 1 s of wall time), not from /clock: a reader of /clock
+    gets every step, and its CPU would come off a graph that is bound by CPU.
+
+    ``t_end``: the run's simulated end, s (the live line's "t / t_end" and
+    time left).
     """
 
     _LOST = re.compile(r"no command from controller (\d+) for step (\d+)")
+    #: The plant's status messages that end its run (sim_node.plant_node._finish: "<why> at step k").
+    _END = re.compile(r"^(end of run|stopped by request|aborted: .*) at step (\d+)$")
+    #: What a controller logs when it installs a law (controller_nodes.controller_node._on_switch).
+    _SWITCH = re.compile(r"^controller (\d+): (\S+) from step (\d+)$")
+    _CONTROLLER_LOGGER = re.compile(r"(?:^|\.)controller_(\d+)$")
+    _PAUSED = re.compile(r"^paused(?: at step (\d+))?$")
+    _RESUMED = re.compile(r"^resumed at step (\d+)$")
 
-    def __init__(self, domain: int, n_total: int, stream=sys.stderr, start: bool = True):
+    def __init__(self, domain: int, n_total: int, stream=sys.stderr, start: bool = True, t_end: float | None = None):
         self.stream = stream
         try:
             self.show = stream.isatty()
         except (AttributeError, ValueError):
             self.show = False
         self.n_total = n_total
+        self.t_end = t_end
         self.t = None
         self.stage = 0
         self.plant = {}  # the plant's last diagnostics values (str -> str)
         self.plant_message = ""
         self.lost_events = {}  # substructure -> times it was lost (timeouts that started a loss)
         self.ever_lost = set()
+        #: Laws installed live, as the controllers logged them: {"substructure", "law", "step"} (the
+        #: plan's scripted swaps among them; the report tells them apart with the manager's summary).
+        self.switches: list[dict] = []
+        #: Pauses of the plant: {"step", "resumed_at_step" (None: not resumed), "wall_s"}.
+        self.pauses: list[dict] = []
+        #: The plant's status message that ended its run, None before.
+        self.plant_end: str | None = None
+        self._plant_state = None  # "running", "paused" or None (not started / over)
+        self._paused_at = None  # monotonic wall s of the pause going on
         self.lock = threading.Lock()
         self.t0 = time.monotonic()
         self.stop = threading.Event()
@@ -69,6 +92,69 @@ class GraphMonitor:
                     i = int(m.group(1))
                     self.lost_events[i] = self.lost_events.get(i, 0) + 1
                     self.ever_lost.add(i)
+                self._note_plant_state(st.message.strip())
+
+    def _step(self) -> int | None:
+        try:
+            return int(self.plant["step"])
+        except (KeyError, ValueError):
+            return None
+
+    def _note_plant_state(self, message: str) -> None:
+        """Pauses and the end from the plant's status messages (called with the lock held).
+
+        The plant says "running" every second while it steps and "waiting" while it does not:
+        "waiting" after "running" is a pause (as "paused [at step k]" is, which says it at once).
+        """
+        now = time.monotonic()
+        paused = self._PAUSED.match(message)
+        if self._END.match(message):
+            self.plant_end = message
+            self._resume(None, now)
+            self._plant_state = None
+        elif paused or (message == "waiting" and self._plant_state == "running"):
+            if self._plant_state != "paused":
+                step = int(paused.group(1)) if paused and paused.group(1) else self._step()
+                self.pauses.append({"step": step, "resumed_at_step": None, "wall_s": None})
+                self._paused_at = now
+            self._plant_state = "paused"
+        elif message == "running" or self._RESUMED.match(message):
+            resumed = self._RESUMED.match(message)
+            if self._plant_state == "paused":
+                # A paused plant goes on from the step it paused at (its 1 s status is later than that).
+                self._resume(int(resumed.group(1)) if resumed else self.pauses[-1]["step"], now)
+            self._plant_state = "running"
+
+    def _resume(self, step, now: float) -> None:
+        if self._plant_state == "paused" and self.pauses:
+            pause = self.pauses[-1]
+            pause["resumed_at_step"] = step
+            pause["wall_s"] = round(now - self._paused_at, 3) if self._paused_at is not None else None
+        self._paused_at = None
+
+    def on_rosout(self, msg) -> None:
+        """A /rosout record (rcl_interfaces/Log): a controller's log of a law it installed is a switch."""
+        who = self._CONTROLLER_LOGGER.search(str(msg.name))
+        m = self._SWITCH.match(str(msg.msg).strip())
+        if who is None or m is None or int(m.group(1)) != int(who.group(1)):
+            return
+        switch = {"substructure": int(m.group(1)), "law": m.group(2), "step": int(m.group(3))}
+        with self.lock:
+            if switch not in self.switches:
+                self.switches.append(switch)
+
+    def status_line(self, now: float | None = None) -> str:
+        """The live line: stage, t / t_end, the real-time factor and, once the run moves, the wall time left."""
+        now = time.monotonic() if now is None else now
+        t = self.t or 0.0
+        wall = max(now - self.t0, 1e-9)
+        rtf = t / wall
+        end = f" / {self.t_end:g}" if self.t_end else ""
+        line = f"stage {self.stage}/{self.n_total}  t = {t:8.2f}{end} s  real-time factor {rtf:6.1f}"
+        if self.t_end and t > 0:
+            left = max(self.t_end - t, 0.0)
+            line += f"  {left:g} s to go, about {_clock(left / rtf)} left"
+        return line + "  "
 
     def _run(self, domain: int) -> None:
         try:
@@ -91,6 +177,13 @@ class GraphMonitor:
             ros_graph.qos_profiles()["assembly_state"],
         )
         node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 50)
+        with contextlib.suppress(Exception):  # a live switch is seen in the controller's log (rcl's /rosout)
+            from rcl_interfaces.msg import Log
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+            node.create_subscription(
+                Log, "/rosout", self.on_rosout, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            )
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         last = 0.0
@@ -100,12 +193,8 @@ class GraphMonitor:
                 now = time.monotonic()
                 if self.show and now - last > 0.2:
                     last = now
-                    t = self.t or 0.0
-                    rtf = t / max(now - self.t0, 1e-9)
                     with contextlib.suppress(OSError, ValueError):
-                        self.stream.write(
-                            f"\rstage {self.stage}/{self.n_total}  t = {t:8.2f} s  real-time factor {rtf:6.1f}  "
-                        )
+                        self.stream.write("\r" + self.status_line(now))
                         self.stream.flush()
         finally:
             node.destroy_node()
@@ -147,6 +236,15 @@ class GraphMonitor:
                 if name in COUNTERS and index.isdigit() and value.isdigit():
                     out.setdefault(int(index), {})[name] = int(value)
         return dict(sorted(out.items()))
+
+
+def _clock(seconds: float) -> str:
+    """Wall seconds as ``S s`` under a minute, else ``M:SS`` or ``H:MM:SS``."""
+    s = round(seconds)
+    if s < 60:
+        return f"{s} s"
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
 
 
 def counters_of(values: dict) -> dict:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import signal
 import sys
 from pathlib import Path
@@ -84,6 +85,41 @@ def degradations(
     return out
 
 
+#: The plant's end message of a stop requested from it (sim_node.plant_node: "stopped by request at step k").
+_STOPPED = re.compile(r"^stopped by request at step (\d+)$")
+
+
+def deploy_label(args, summary: dict) -> str:
+    """The deployment that ran (the manager's ``deploy``: ``hosts:5`` when ``hosts:9`` had 5 substructures to
+    place), with what was asked when that differs."""
+    asked = deploy_text(args)
+    ran = summary.get("deploy") or asked
+    return ran if ran == asked else f"{ran}, asked for {asked}"
+
+
+def live_switches(switches, swaps) -> list:
+    """The laws installed during the run that the plan's swaps (the manager's ``swaps``) did not ask for."""
+    scripted = {(s.get("substructure"), s.get("law"), s.get("step")) for s in swaps or [] if s.get("ok")}
+    return [s for s in switches if (s["substructure"], s["law"], s["step"]) not in scripted]
+
+
+def stopped_step(summary: dict, plant_end: str | None) -> int | None:
+    """The step a requested stop ended the run at (the plant's or the manager's stop), None if none did."""
+    m = _STOPPED.match(plant_end or "")
+    if m:
+        return int(m.group(1))
+    if summary.get("end_reason") == "stopped by request":
+        return summary.get("steps")
+    return None
+
+
+def _int_or_none(value):
+    try:
+        return int(value)
+    except (TypeError, ValueError):
+        return None
+
+
 def say(text: str, stream=None) -> None:
     """Print, whatever became of the terminal (SIGHUP: it may be gone)."""
     with contextlib.suppress(OSError, ValueError):
@@ -105,6 +141,54 @@ def _fmt(value, spec: str) -> str:
         return format(value, spec)
     except (TypeError, ValueError):
         return str(value)
+
+
+def _planned_steps(plan) -> int:
+    return round(plan.t_end / plan.h)
+
+
+def _changes(summary: dict, plan, free_running: bool) -> list:
+    """One line per thing that changed the run while it went: the mode, live switches, pauses, a stop."""
+    out = []
+    if free_running:
+        stale, steps = summary.get("stale_command_steps"), summary.get("steps")
+        out.append(
+            "free-running (not lockstep, not deterministic): "
+            + (
+                f"{stale} of {_fmt(steps, 'd')} steps used a command older than the step"
+                if stale is not None
+                else "how many steps used a command older than the step is unknown (the plant does not count it)"
+            )
+        )
+    for s in summary.get("live_switches") or []:
+        out.append(f"live switch (not in the plan): controller {s['substructure']} to {s['law']} from step {s['step']}")
+    for p in summary.get("pauses") or []:
+        resumed = p.get("resumed_at_step")
+        out.append(
+            f"paused at step {_fmt(p.get('step'), 'd')}"
+            + (
+                f", resumed at step {resumed}" + (f" after {p['wall_s']:.1f} s" if p.get("wall_s") is not None else "")
+                if resumed is not None
+                else ", not resumed"
+            )
+        )
+    if summary.get("stopped_at_step") is not None:
+        out.append(f"stopped at step {summary['stopped_at_step']} of {_planned_steps(plan)} by request")
+    return out
+
+
+def _verdict(summary: dict, plan, exit_code: int, free_running: bool) -> str:
+    """The summary's last line."""
+    if exit_code != 0:
+        return f"not a clean run: exit code {exit_code}"
+    if summary["clean"]:
+        return "clean run" + (f" (paused {len(summary['pauses'])}x, lockstep kept)" if summary["pauses"] else "")
+    if summary.get("stopped_at_step") is not None:
+        return f"stopped at step {summary['stopped_at_step']} of {_planned_steps(plan)}: no failure, not a whole run"
+    if free_running:
+        return "free-running run without failures (not a clean lockstep run: not equal to the offline loop)"
+    n = len(summary.get("live_switches") or [])
+    return f"run without failures, changed live ({n} law switch{'es' if n != 1 else ''}): not the plan's offline loop"
 
 
 def _free_bytes(path: Path) -> int | None:
@@ -166,6 +250,19 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     summary["lost_per_substructure"] = {str(k): v for k, v in sorted(lost_events.items())}
     per = monitor.per_substructure() if monitor is not None else {}
     summary["counters_per_substructure"] = {str(k): v for k, v in per.items()}
+    summary["deploy_asked"] = deploy_text(args)
+    summary["deploy"] = summary.get("deploy") or deploy_text(args)
+    free_running = args.free_running is not None
+    summary["mode"] = "free_running" if free_running else "lockstep"
+    plant_values = (monitor.plant if monitor is not None else None) or summary.get("plant_status") or {}
+    # Free-running: the steps that applied a command older than the step (the plant's count), None unknown.
+    summary["stale_command_steps"] = _int_or_none(plant_values.get("stale_command_steps")) if free_running else 0
+    switches = list(getattr(monitor, "switches", []) or [])
+    summary["live_switches"] = live_switches(switches, summary.get("swaps"))
+    summary["pauses"] = list(getattr(monitor, "pauses", []) or [])
+    plant_end = getattr(monitor, "plant_end", None)
+    stopped = stopped_step(summary, plant_end) if finished else None
+    summary["stopped_at_step"] = stopped
     degraded = degradations(
         summary,
         counters,
@@ -182,7 +279,8 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
         failures.append(f"interrupted by {interrupted}: the run was stopped at t = {t_end or 0:g} s")
     elif not finished:
         failures.append(f"the run did not finish (the launcher exited with {code})")
-    elif code != 0:
+    elif code != 0 and not (stopped is not None and summary.get("end_reason") in ("the plant is gone", None)):
+        # (A plant stopped by request falls silent: the manager takes it for gone, which it is not.)
         if summary.get("end_code") and summary.get("end_reason"):
             failures.append(f"the assembly manager ended the run: {summary['end_reason']}")
         failures.append(f"a process failed (the launcher exited with {code}; see {out / 'launch.log'})")
@@ -193,7 +291,10 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
                 f"the file system of {out} is full or failing ({free} bytes free): the summary was not written"
             )
     exit_code = 128 + received[0] if received else (0 if not failures and not degraded else 1)
-    summary["clean"] = exit_code == 0
+    # Clean: the plan's lockstep run, whole and unchanged (equal to the offline loop). A free-running
+    # run, a live law switch or a stop can exit 0 (nothing failed) but is not that.
+    as_planned = not free_running and not summary["live_switches"] and stopped is None
+    summary["clean"] = exit_code == 0 and as_planned
     summary["exit_code"] = exit_code
     summary["interrupted"] = interrupted
     summary["failures"] = failures
@@ -204,13 +305,13 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
         failures.append(f"could not write {summary_path}: {exc.strerror or exc}")
     if summary.get("partial"):
         say(
-            f"{plan.name} ({deploy_text(args)}), partial: {summary['stages'] or 0}/{len(plan.stages)} substructures, "
+            f"{plan.name} ({deploy_label(args, summary)}), partial: {summary['stages'] or 0}/{len(plan.stages)} substructures, "
             f"t = 0 .. {t_end or 0:g} s, {summary['steps'] or 0} steps"
         )
     else:
         settle = ", ".join(_fmt(s, ".2f") for s in summary.get("settling_times_s") or [])
         say(
-            f"{summary.get('plan')} ({deploy_text(args)}): {summary.get('stages')} substructures, "
+            f"{summary.get('plan')} ({deploy_label(args, summary)}): {summary.get('stages')} substructures, "
             f"t = 0 .. {_fmt(t_end, 'g')} s, {_fmt(summary['steps'], 'd')} steps"
         )
         say(f"  stage start times (s): {', '.join(_fmt(t, 'g') for t in summary.get('stage_start_times_s') or [])}")
@@ -224,6 +325,8 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
         f"{_fmt(summary['startup_s'], '.2f')} s, {_fmt(summary['steps_per_s'], '.0f')} steps/s after start-up "
         f"-> {out}"
     )
+    for line in _changes(summary, plan, free_running):
+        say(f"  {line}")
     for line in failures:
         say(f"  FAILED: {line}")
     if failures and not interrupted:
@@ -231,9 +334,14 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
             say(f"    | {line}")
     for line in degraded:
         say(f"  DEGRADED: {line}")
-    say("  clean run" if exit_code == 0 else f"  not a clean run: exit code {exit_code}")
+    say("  " + _verdict(summary, plan, exit_code, free_running))
     if exit_code == 0 and not args.no_record and not args.no_plots:
-        from lss_cli.main import main as lss_main
+        from lss_cli import main as lss_main
 
-        lss_main(["plot", str(out), "--out", str(out / "plots"), "--database", str(db_path)])
+        plotted = lss_main.main(["plot", str(out), "--out", str(out / "plots"), "--database", str(db_path)])
+        if plotted == 128 + signal.SIGINT:  # Ctrl-C while plotting: the user ended lss run
+            say(f"  interrupted while plotting: {out / 'plots'} is incomplete (`lss plot {out}` draws them again)")
+            return plotted
+        if plotted:
+            say(f"  the figures failed (lss plot exited with {plotted}): the run itself is as said above")
     return exit_code

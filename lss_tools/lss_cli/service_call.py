@@ -1,6 +1,6 @@
 """A signed service call from the command line (``lss control``, ``lss controller switch``).
 
-The run's key from ``--key`` or ``$LSS_RUN_KEY_FILE``, a node of its own in the
+The run's key (:func:`lss_cli.common.resolve_run_key`: ``--key FILE|DIR`` or ``$LSS_RUN_KEY_FILE``), a node of its own in the
 run's domain (``--domain``, else ``$ROS_DOMAIN_ID``, else 0; the discovery options), and one call that waits
 for the service to appear and for its answer within one timeout.
 """
@@ -8,21 +8,37 @@ for the service to appear and for its answer within one timeout.
 from __future__ import annotations
 
 import os
+import sys
 import time
 
-from lss_cli.common import domain_id
+from lss_cli.common import domain_id, resolve_run_key
 from lss_cli.discovery import discovery_environment
-from lss_core.errors import InputError
 
 
-def run_key(args):
-    """The run's key (``lss_core.auth.RunKey``) from ``args.key`` or the environment; None: unauthenticated."""
-    from lss_core.auth import KEY_FILE_ENV, RunKey
+def run_key(args, command: str):
+    """The run's key (``lss_core.auth.RunKey``, None: unsigned), found by :func:`lss_cli.common.resolve_run_key`;
+    says on stderr which key file ``lss COMMAND`` signs with."""
+    found = resolve_run_key(args)
+    print(f"lss {command}: {found.describe()}", file=sys.stderr, flush=True)
+    return found
 
-    try:
-        return RunKey.from_file(args.key) if args.key else RunKey.from_environment()
-    except ValueError as exc:
-        raise InputError("--key", "key", args.key or os.environ.get(KEY_FILE_ENV), str(exc)) from None
+
+def answer_line(ok: bool, message: str, found=None) -> str:
+    """A server's answer as one line with one verdict (``ok: ...`` or ``refused: ...``): a message that
+    starts with its verdict already keeps it. A request refused as unsigned says where the run's key is."""
+    verdict = "ok" if ok else "refused"
+    text = message.strip()
+    for prefix in (f"{verdict}:", verdict):
+        if text.startswith(prefix):
+            text = text[len(prefix) :].lstrip(" :")
+            break
+    line = f"{verdict}: {text}"
+    if not ok and "not signed" in text:
+        if found is None or found.path is None:
+            line += f" ({found.describe() if found is not None else 'no run key was given'})"
+        else:
+            line += f" (signed with {found.path}: is it this run's key?)"
+    return line
 
 
 def cli_node(args, name: str, namespace: str | None = None):
