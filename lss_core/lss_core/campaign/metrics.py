@@ -12,10 +12,9 @@ All from the sampled outputs of :class:`~lss_core.dynamics.simulation.Simulation
   the next distinct start step, or to the end of the run);
 - ``settling_worst_s``: the largest of them (NaN if any stage did not settle), ``unsettled_stages``;
 - ``saturated_commands``, ``substituted_commands``: clipped to u_max / replaced by the timeout policy;
-- ``max_constraint_residual_m``: max |Φ q|, m; ``stages_assembled``, ``t_end_s`` (simulated end, s).
-
-The final mechanical energy is not among them: the result keeps the sampled outputs, not the
-state (q, q̇) it would need.
+- ``max_constraint_residual_m``: max |Φ q|, m; ``stages_assembled``, ``t_end_s`` (simulated end, s);
+- ``final_kinetic_J``, ``final_strain_J``, ``final_energy_J``: the structure's mechanical energy
+  in its state at the end of the run (:func:`mechanical_energy`), J.
 """
 
 from __future__ import annotations
@@ -36,9 +35,33 @@ METRICS = {
     "max_constraint_residual_m": "m",
     "stages_assembled": "-",
     "t_end_s": "s",
+    "final_kinetic_J": "J",
+    "final_strain_J": "J",
+    "final_energy_J": "J",
 }
 #: Metrics where smaller is better (the report ranks by one of them).
 SMALLER_IS_BETTER = ("peak_tip_m", "peak_u_N", "rms_u_N", "settling_worst_s", "saturated_commands")
+
+
+def mechanical_energy(sim) -> tuple[float, float]:
+    """(kinetic, strain) energy of a :class:`~lss_core.dynamics.simulation.StructureSimulator` now, J.
+
+    ``½ q̇ᵀ M q̇`` and ``½ qᵀ K q`` of the present structure: with MDMA the sum over the
+    substructure blocks (each block's own M of the run's mass kind and K̄, on its slice of q
+    and q̇; the joints' Lagrange multipliers do no work once Φ q = 0), with TDMA the merged
+    model's M and K on its reduced q and q̇.
+    """
+    integ = sim.integrator
+    q, v = integ.q, integ.v
+    if sim.method == "mdma":
+        kind = integ.structure.mass_kind
+        kinetic = strain = 0.0
+        for block in integ.structure.blocks:
+            s = block.dofs
+            kinetic += 0.5 * float(v[s] @ (block.model.mass_matrix(kind) @ v[s]))
+            strain += 0.5 * float(q[s] @ (block.model.stiffness @ q[s]))
+        return kinetic, strain
+    return 0.5 * float(v @ (integ.mass @ v)), 0.5 * float(q @ (integ.stiffness @ q))
 
 
 def _nanmax_abs(a: np.ndarray) -> float:
@@ -67,8 +90,11 @@ def stage_settling_times(result, threshold: float) -> list[float]:
     return [window_value.get(int(s), math.nan) if i < assembled else math.nan for i, s in enumerate(starts)]
 
 
-def case_metrics(plan, result, settle_threshold: float) -> dict:
-    """The metric columns of one run (:data:`METRICS`) and ``settling_s`` (list, per stage)."""
+def case_metrics(plan, result, settle_threshold: float, energy: tuple[float, float] | None = None) -> dict:
+    """The metric columns of one run (:data:`METRICS`) and ``settling_s`` (list, per stage).
+
+    ``energy``: (kinetic, strain) J at the end (:func:`mechanical_energy`); None gives NaN columns.
+    """
     rule = plan.stage_end
     if rule is not None and rule.rule == "settled" and result.settling_time.size:
         settling = [float(x) for x in result.settling_time]
@@ -88,4 +114,7 @@ def case_metrics(plan, result, settle_threshold: float) -> dict:
         "max_constraint_residual_m": float(np.max(result.constraint_residual)) if result.t.size else 0.0,
         "stages_assembled": int(result.meta.get("stages_assembled", 0)),
         "t_end_s": float(result.t[-1]) if result.t.size else 0.0,
+        "final_kinetic_J": math.nan if energy is None else float(energy[0]),
+        "final_strain_J": math.nan if energy is None else float(energy[1]),
+        "final_energy_J": math.nan if energy is None else float(energy[0] + energy[1]),
     }

@@ -20,7 +20,7 @@ import time
 import traceback
 
 from lss_core.campaign.cases import Case
-from lss_core.campaign.metrics import case_metrics
+from lss_core.campaign.metrics import case_metrics, mechanical_energy
 from lss_core.campaign.paths import parse_path
 from lss_core.campaign.readback import applied_value, mismatches
 
@@ -105,8 +105,9 @@ def run_case(task: dict) -> dict:
         bad = mismatches(task["requested"], applied)
         if bad:
             raise AppliedValueMismatch("requested values not applied: " + "; ".join(bad))
-        result = simulate_plan(plan, models, task["method"])
-        row.update(case_metrics(plan, result, task["settle_threshold"]))
+        energy: list = []
+        result = simulate_plan(plan, models, task["method"], at_end=lambda sim: energy.append(mechanical_energy(sim)))
+        row.update(case_metrics(plan, result, task["settle_threshold"], energy[0]))
     except Exception as exc:  # a failing case is a row, never a stopped campaign
         row["status"] = "failed"
         row["error"] = f"{type(exc).__name__}: {exc}"
