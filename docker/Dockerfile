@@ -6,11 +6,17 @@
 #   docker run --rm -it lss bash                                 # a shell with the workspace sourced
 FROM ros:jazzy-ros-base
 
-# Python dependencies of the packages (their package.xml); mcap and rosbags, which rosdep has no key for, come from PyPI.
+# Python dependencies of the packages (their setup.py): from Ubuntu where its version is the one the code
+# needs, else from PyPI pinned as requirements.txt pins them (docker/requirements-image.txt; pydantic 2, as
+# Ubuntu's python3-pydantic is 1.10). NumPy stays Ubuntu's (1.26): ROS 2 Jazzy's message packages are built
+# against it, and the constraint keeps pip from replacing it.
+# tests/architecture/test_docker_requirements.py checks this against the project's requirements.
+COPY docker/requirements-image.txt /tmp/requirements-image.txt
 RUN apt-get update && apt-get install -y --no-install-recommends \
-        python3-numpy python3-scipy python3-yaml python3-pydantic python3-pip python3-zstandard python3-lz4 python3-matplotlib \
+        python3-numpy python3-scipy python3-yaml python3-pip python3-lz4 python3-matplotlib \
         ros-jazzy-rosbag2-storage-mcap ros-jazzy-ros2bag \
-    && pip3 install --break-system-packages mcap==1.6.0 rosbags==0.11.9 \
+    && python3 -c "import numpy; print('numpy==' + numpy.__version__)" > /tmp/keep-numpy.txt \
+    && pip3 install --break-system-packages --no-cache-dir -c /tmp/keep-numpy.txt -r /tmp/requirements-image.txt \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /ws
