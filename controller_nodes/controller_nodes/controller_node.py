@@ -9,6 +9,14 @@ carries every substructure's), computes U_k with its control law and publishes i
 newer stage than the assembly state it knows is held until that state
 arrives, so neighbour lists and gain positions are always those of the
 step's stage.
+
+Its law and the law's parameters are the plan's: the run's resolved plan
+file (parameters ``plan_file`` and ``plan_hash``, :mod:`lss_ros.plan_source`),
+shown as read-only parameters named by the law (``law``, and e.g.
+``pd_consensus.last.kd``: :func:`law_parameters`). A law changes while the
+run goes on through ``~/switch_law``. An assembly state whose plan hash is
+not this node's makes it refuse to run (an error naming both hashes and the
+file).
 """
 
 from __future__ import annotations
@@ -20,91 +28,53 @@ from rclpy.task import Future
 
 from lss_core import defaults
 from lss_core.auth import NO_MAC
-from lss_core.control.consensus_pd import PAPER_GAINS
-from lss_core.control.registry import create_law, law_class, parse_law_params, registered_laws
+from lss_core.control.base import ControlLaw
+from lss_core.control.registry import create_law
 from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
 from lss_core.processes.parent import parent_gone, watched_parent
+from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.command_paths import ControlTopicSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
+from lss_ros.plan_source import PLAN_PARAMETERS, PlanCheck, node_plan
 from lss_ros.stream_writer import StreamWriter
 
 
-def _law_params_problem(text: str):
-    try:
-        parse_law_params(text)
-    except ValueError as exc:
-        return str(exc)
-    return None
-
-
-def initial_law_parameters(law: str, values: dict) -> dict[str, float]:
-    """The law's parameters from the node's ``gains.*`` (those the law takes) and ``law_params``."""
-    accepted = set(law_class(law).PARAMETERS)
-    params = {
-        name[len("gains.") :]: v
-        for name, v in values.items()
-        if name.startswith("gains.") and name[len("gains.") :] in accepted
-    }
-    params.update(parse_law_params(values.get("law_params", "")))
-    return params
-
-
 def controller_parameters() -> tuple:
-    """The controller's parameter table (gains default to Eq. 24)."""
-    specs = [
+    """The controller node's own parameters (its law's come from the plan: :func:`law_parameters`)."""
+    return (
+        *PLAN_PARAMETERS,
         ParameterSpec("substructure", 0, "1-based index of the substructure this node controls", low=1),
-        ParameterSpec(
-            "last_substructure",
-            0,
-            "number of substructures of the plan (0 = unknown): no measurement topic past it is subscribed",
-            low=0,
-        ),
-        ParameterSpec(
-            "law",
-            defaults.CONTROL_LAW,
-            "control law, a name registered in the lss.control_laws entry-point group",
-            check=lambda v: (
-                None
-                if v in registered_laws()
-                else f"law = {v!r}: not registered ({', '.join(sorted(registered_laws()))})"
-            ),
-        ),
-    ]
-    specs.append(
         ParameterSpec(
             "wait_for_readers",
             "",
             "comma-separated fully qualified node names (e.g. /lss/plant,/lss/recorder) that must read the control "
             "topic (a volatile stream) before its first command goes out; given up on after startup_timeout",
-        )
-    )
-    specs.append(
+        ),
         ParameterSpec(
             "startup_timeout",
             defaults.CONTROLLER_STARTUP_TIMEOUT,
             "wall s to wait for the readers of wait_for_readers before the first command goes out anyway",
             low=1e-3,
-        )
+        ),
     )
-    specs.append(
-        ParameterSpec(
-            "law_params",
-            "",
-            "law parameters as name=value pairs separated by commas, e.g. 'last.kd=20,kp=80' (override gains.*)",
-            check=_law_params_problem,
-        )
-    )
-    for pos in defaults.POSITIONS:
-        for name, unit in defaults.GAIN_UNITS.items():
-            specs.append(
-                ParameterSpec(
-                    f"gains.{pos}.{name}",
-                    float(getattr(PAPER_GAINS[pos], name)),
-                    f"{name} of Eq. 23 when this substructure is the {pos} one, {unit}",
-                )
+
+
+def law_parameters(law: ControlLaw) -> tuple:
+    """Read-only parameters that show the plan's law: ``law`` (its name) and ``<law>.<parameter>`` for every
+    parameter the law declares (``PARAMETERS``: description with unit, ``BOUNDS``), valued as ``law`` has them."""
+    cls = type(law)
+    specs = [
+        ParameterSpec("law", law.name, f"the plan's control law ({cls.description or cls.name}); switch_law changes it")
+    ]
+    for name, (_, description) in cls.PARAMETERS.items():
+        low, high = cls.bounds(name)
+        specs.append(
+            ParameterSpec(
+                f"{law.name}.{name}", float(law.parameters[name]), f"{description} (the plan's)", low=low, high=high
             )
+        )
     return tuple(specs)
 
 
@@ -128,8 +98,14 @@ class ControllerNode(Node):
         self.signer = message_auth.node_signer(self.get_logger())
         #: Messages refused because their MAC is not the run's (a peer on the domain, not the run's plant/manager).
         self.rejected_unauthenticated = 0
-        self.sync = StepSynchroniser(self.index, int(self.p["last_substructure"]))
-        self.laws = LawSchedule(create_law(self.p["law"], initial_law_parameters(self.p["law"], self.p)))
+        #: The run's resolved plan: the law and its parameters, the number of substructures.
+        self.resolved = node_plan(self, self.p)
+        plan = self.resolved.plan
+        self.plan_check = PlanCheck(self.get_fully_qualified_name(), self.resolved)
+        self.sync = StepSynchroniser(self.index, len(plan.stages))
+        first = create_law(plan.controller.law, plan.controller.params)
+        self._declare_law(first)
+        self.laws = LawSchedule(first)
         self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
         self.qos = ros_graph.qos_profiles()
         topic = ros_graph.control_topic(self.index)
@@ -162,7 +138,23 @@ class ControllerNode(Node):
         if self.parent:
             self.create_timer(0.5, self._check_parent)
         waits = f"; its first command waits for {', '.join(self.pub.wait_for)}" if self.pub.wait_for else ""
-        self.get_logger().info(f"controller for substructure {self.index}: law {self.laws.law.name}{waits}")
+        self.get_logger().info(
+            f"controller for substructure {self.index}: law {self.laws.law.name}, plan {plan.name} "
+            f"(sha256 {short(self.resolved.sha256)}){waits}"
+        )
+
+    def _declare_law(self, law: ControlLaw) -> None:
+        """Declare the plan's law as read-only parameters; an override of one (``-p last.kd:=...``) is an error:
+        a law's parameters are the plan's."""
+        specs = law_parameters(law)
+        values = declare_parameters(self, specs)
+        for spec in specs:
+            if values[spec.name] != spec.default:
+                raise ValueError(
+                    f"node {self.get_fully_qualified_name()}: parameter {spec.name} = {values[spec.name]!r}: "
+                    f"the law and its parameters are the plan's ({self.resolved.path}: {spec.default!r}); "
+                    "change the plan, or switch_law while the run goes on"
+                )
 
     def _open_stream(self) -> None:
         if self.pub.poll() and self._gate_timer is not None:
@@ -203,6 +195,13 @@ class ControllerNode(Node):
         if not message_auth.authentic(self.signer, msg):
             self._refuse("assembly state")
             return
+        problem = self.plan_check.problem(msg.plan_hash)
+        if problem:
+            self.get_logger().error(problem)
+            if not self.done.done():
+                self.done.set_result(2)  # a process of its own exits; a hosted controller stops answering
+        if self.plan_check.refused:
+            return
         substructures = {int(s.index): [int(j) for j in s.neighbours] for s in msg.substructures}
         problem = self.sync.state_problem(int(msg.stage), substructures)
         if problem is not None:
@@ -221,6 +220,8 @@ class ControllerNode(Node):
         self._answer(self.sync.on_measurement(j, m.step, m.y, m.ydot, m.stage, m.stamp_ns))
 
     def _answer(self, ready) -> None:
+        if self.plan_check.refused:
+            return  # another plan than the manager's: no command of this node enters the run
         for inputs in ready:
             law, switched = self.laws.law_for(inputs.step)
             if switched:

@@ -1,7 +1,8 @@
 # The whole run in one process (plant, assembly manager, every controller),
-# the fastest deployment, plus the bag recorder. Parameters as in
+# the fastest deployment, plus the bag recorder. Parameters and arguments as in
 # lss_run.launch.yaml; the manager's `deploy` parameter must be `composed` (the
 # deployment whose launch file this is: lss_core/lss_core/deployments/composed.py).
+# The inline parameters reach every node of the process; each takes those it declares.
 launch:
 - arg:
     name: params_file
@@ -13,11 +14,15 @@ launch:
 - arg:
     name: record
     default: "true"
-    description: record /lss/**, /clock and /diagnostics into the bag
+    description: record /lss/**, /clock and /diagnostics into the bag (the run waits for the recorder)
 - arg:
     name: record_streams
     default: "false"
     description: also record the per-substructure measurement and control streams (/lss/plant/step holds every measurement)
+- arg:
+    name: watchers
+    default: ""
+    description: fully qualified nodes (comma-separated) that must read the assembly state and /diagnostics before the run steps (lss run names its monitor)
 - node:
     pkg: sim_node
     exec: container
@@ -25,6 +30,12 @@ launch:
     on_exit: shutdown
     param:
     - from: $(var params_file)
+    - name: wait_for_recorder
+      value: $(var record)
+    - name: record_streams
+      value: $(var record_streams)
+    - name: watchers
+      value: $(var watchers)
 - node:
     pkg: sim_node
     exec: recorder

@@ -10,7 +10,10 @@ the offline loop), asks the plant to append the next substructure at the
 step boundary when a stage ends, and acknowledges the step on
 ``/lss/assembly_manager/step_ack``; the plant does not advance before the
 ack, and not past an append before the new controller answers. After the
-last stage it ends the run and writes a summary. The readers the run waits
+last stage it ends the run and writes a summary. Its plan is the run's
+resolved plan file (``plan_file``, ``plan_hash``: :mod:`lss_ros.plan_source`),
+whose hash every assembly state carries so that the other nodes can check
+they run the same plan. The readers the run waits
 for (the recorder, ``wait_for_readers``) are :mod:`sim_node.run_readers`'.
 """
 
@@ -41,10 +44,11 @@ from lss_core.lockstep.run_state import (
     StartControllers,
     StartPlant,
 )
-from lss_core.plan import load_plan
+from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import FAILED_ACK_WAIT, run_node
+from lss_ros.plan_source import PLAN_PARAMETERS, node_plan
 from sim_node.controller_placement import make_placement
 from sim_node.run_readers import RunReaders
 
@@ -57,7 +61,7 @@ PLANT_SILENCE = 2.0
 TICK_PERIOD = 0.01
 
 PARAMETERS = (
-    ParameterSpec("plan", "c5", "assembly plan: a built-in name (c5, c10, assembly10, ...) or a plan YAML file"),
+    *PLAN_PARAMETERS,
     ParameterSpec("database", "", "substructure database path ('' = $LSS_DATABASE or the default path)"),
     ParameterSpec(
         "deploy",
@@ -94,6 +98,12 @@ PARAMETERS = (
         "then every topic of step 0 they subscribe to (and /diagnostics), before the run steps",
     ),
     ParameterSpec(
+        "watchers",
+        "",
+        "more nodes as wait_for_readers, from the launch file's argument watchers (lss run names its monitor, "
+        "/lss/lss_run_monitor; a parameters file does not)",
+    ),
+    ParameterSpec(
         "startup_timeout",
         defaults.MANAGER_STARTUP_TIMEOUT,
         "wall s to wait for the plant and the first controllers",
@@ -111,7 +121,9 @@ class AssemblyManagerNode(Node):
         from lss_core.database import open_database
 
         self.db = open_database(self.p["database"] or None, create=True, readonly=True)
-        self.plan = load_plan(self.p["plan"], sequences=self.db.sequence)
+        #: The run's resolved plan (path, sha256, plan): its hash goes out in every assembly state.
+        self.resolved = node_plan(self, self.p)
+        self.plan = self.resolved.plan
         self.lengths = {s.type_name: self.db.load_model(s.type_name).length for s in self.plan.stages}
         self.run = RunStateMachine(self.plan)
         self.signer = message_auth.node_signer(self.get_logger())
@@ -151,7 +163,8 @@ class AssemblyManagerNode(Node):
         self.last_tick = time.monotonic()
         self.timer = self.create_timer(TICK_PERIOD, self._tick)
         self.get_logger().info(
-            f"plan {self.plan.name}: {len(self.plan.stages)} substructures, controllers "
+            f"plan {self.plan.name} (sha256 {short(self.resolved.sha256)}, {self.resolved.path}): "
+            f"{len(self.plan.stages)} substructures, controllers "
             f"{'on (' + self.p['deploy'] + ')' if self.plan.controller.enabled else 'off'}"
         )
 
@@ -218,6 +231,7 @@ class AssemblyManagerNode(Node):
         ns = round(t * 1e9)
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
         msg.stage, msg.plan, msg.finished, msg.stage_started_at = n, self.plan.name, finished, t
+        msg.plan_hash = self.resolved.sha256
         x = 0.0
         for i, name in enumerate(types, start=1):
             info = SubstructureInfo(index=i, type_name=name, x_offset=x, attached_at=attached_at[i - 1])
@@ -268,6 +282,13 @@ class AssemblyManagerNode(Node):
             if st.name == ros_graph.node_fqn(ros_graph.PLANT_NODE):
                 self.plant_heard = time.monotonic()
                 self.plant_status = {kv.key: kv.value for kv in st.values}
+                if st.message.startswith("refused:"):
+                    # The plant will not run this plan (another plan file than this node's): the run cannot start.
+                    self._do(self.run.startup_failed(f"the plant {st.message}"))
+                if st.message.startswith("stopped by request") and self.run.state is RunState.RUNNING:
+                    # The plant itself was told to stop (lss run's operator, ros2 service call): the run
+                    # ends as stopped, not as a plant gone silent.
+                    self._do(self.run.stop_requested())
 
     def _on_step(self, data: bytes) -> None:
         """The plant's step k (raw CDR, :mod:`lss_ros.wire`): the schedule decides, then the ack goes out."""
@@ -352,6 +373,8 @@ class AssemblyManagerNode(Node):
             "plant_status": self.plant_status,
             "end_code": self.exit_code,
             "end_reason": getattr(self, "end_reason", None),
+            "plan_file": str(self.resolved.path),
+            "plan_sha256": self.resolved.sha256,
         }
 
     def _end(self, action: EndRun) -> None:

@@ -12,19 +12,23 @@ zero, or abort), reported on ``/diagnostics``. In free-running mode the
 plant steps on a wall-clock timer at a real-time factor with the latest
 commands.
 
+Its physics (h, rho_inf, mass, the loads, u_max, whether controllers answer) is the run's resolved plan
+(parameters ``plan_file`` and ``plan_hash``, :mod:`lss_ros.plan_source`); it reads ``/lss/assembly_state``
+to check that the manager runs the same plan, and ends the run with an error naming both hashes and the
+file when it does not.
+
 Services: ``/lss/plant/append_substructure`` (lss_msgs/srv/AppendSubstructure),
 ``/lss/plant/control`` (lss_msgs/srv/ManagerControl: start, pause, resume, stop).
 """
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from lss_msgs.msg import PlantStep, StepAck, SubstructureMeasurement
+from lss_msgs.msg import AssemblyState, PlantStep, StepAck, SubstructureMeasurement
 from lss_msgs.srv import AppendSubstructure, ManagerControl
 from rclpy.node import Node
 from rclpy.task import Future
@@ -34,11 +38,13 @@ from visualization_msgs.msg import MarkerArray
 from lss_core.auth import NO_MAC
 from lss_core.dynamics.simulation import StructureSimulator
 from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
-from lss_core.plan import LoadSpec, frame_forces_of_loads
+from lss_core.plan import frame_forces_of_loads
+from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.command_paths import CommandSources
 from lss_ros.node_parameters import declare_parameters
 from lss_ros.node_runtime import run_node
+from lss_ros.plan_source import PlanCheck, node_plan
 from lss_ros.stream_writer import StreamWriter
 from sim_node.plant_parameters import PARAMETERS
 from sim_node.visualization_markers import truss_marker_array_cdr
@@ -52,7 +58,9 @@ class PlantNode(Node):
         this process get the measurements and give their commands through it."""
         super().__init__(ros_graph.PLANT_NODE, namespace=ros_graph.NAMESPACE, **kwargs)
         self.p = declare_parameters(self, PARAMETERS)
-        self.h = self.p["h"]
+        self.resolved = node_plan(self, self.p)
+        self.plan = self.resolved.plan
+        self.h = self.plan.h
         period = self.p["control_period"] or self.h
         control_every = round(period / self.h)
         if control_every < 1 or abs(control_every * self.h - period) > 1e-9 * period:
@@ -66,13 +74,15 @@ class PlantNode(Node):
             self.p["command_timeout"],
             self.p["startup_timeout"],
             control_every,
-            self.p["expect_controllers"],
+            self.plan.controller.enabled,  # every attached substructure's controller answers
             self.p["gate_on_manager"],
             self.free_running,
-            self.p["u_max"],
+            self.plan.controller.u_max,
         )
         self.signer = message_auth.node_signer(self.get_logger())
-        self.loads = self._disturbance()
+        self.loads = self.plan.loads
+        #: The manager's plan hash (AssemblyState.plan_hash) against this node's: another plan ends the run.
+        self.plan_check = PlanCheck(self.get_fully_qualified_name(), self.resolved)
         self._db = None
         self.sim: StructureSimulator | None = None
         self.pending: list = []  # models appended while running: attached at the next step boundary
@@ -100,7 +110,11 @@ class PlantNode(Node):
         #: nodes of ``wait_for_readers`` read it (a volatile stream), one that nobody reads is not built.
         self.meas_pubs: list[StreamWriter] = []
         self.wait_names = ros_graph.parse_node_names(self.p["wait_for_readers"])
+        recorder = ros_graph.node_fqn(ros_graph.RECORDER_NODE)
+        if self.p["wait_for_recorder"] and self.p["record_streams"] and recorder not in self.wait_names:
+            self.wait_names.append(recorder)  # the measurement topics are volatile: the bag needs every message
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["lockstep_reader"], raw=True)
+        self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"])
         #: Where each controller's command comes from: its control topic, its host's batch, or this process.
         self.commands = CommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
@@ -110,27 +124,23 @@ class PlantNode(Node):
             self.h / self.p["real_time_factor"] if self.free_running else 0.005, self._on_timer
         )
         self.get_logger().info(
-            f"plant ready: {self.p['mode']}, h = {self.h} s, rho_inf = {self.p['rho_inf']}, {self.p['method']}, "
+            f"plant ready: plan {self.plan.name} (sha256 {short(self.resolved.sha256)}), {self.p['mode']}, "
+            f"h = {self.h} s, rho_inf = {self.plan.rho_inf}, {self.p['method']}, "
             f"timeout {self.p['command_timeout']} s -> {self.p['timeout_policy']}"
         )
 
     # -- configuration ----------------------------------------------------------
-    def _disturbance(self) -> list[LoadSpec]:
-        force = self.p["disturbance.force"]
-        if force == 0.0:
-            return []
-        target = self.p["disturbance.target"]
-        end = self.p["disturbance.end"]
-        return [
-            LoadSpec(
-                int(target) if target.isdigit() else target,
-                self.p["disturbance.frame"],
-                force,
-                self.p["disturbance.start"],
-                math.inf if end < 0 else end,
-                self.p["disturbance.each_stage"],
+    def _on_state(self, msg: AssemblyState) -> None:
+        """The manager's assembly state: its plan must be this node's (the same resolved plan's hash)."""
+        if self.finished or not message_auth.authentic(self.signer, msg):
+            return
+        problem = self.plan_check.problem(msg.plan_hash)
+        if problem:
+            self.get_logger().error(problem)
+            self.exit_code = 2
+            self._finish(
+                f"refused: another plan ({short(msg.plan_hash)}) than this node's ({short(self.resolved.sha256)})"
             )
-        ]
 
     def _models(self, name: str):
         if self._db is None:
@@ -192,12 +202,18 @@ class PlantNode(Node):
         elif cmd == "pause":
             self.running = False
             response.message = f"paused at step {self.k}"
+            # Said at once on /diagnostics and /rosout: lss run's summary reports a pause.
+            self._diagnose(DiagnosticStatus.OK, response.message)
+            self.get_logger().info(response.message)
         elif cmd == "resume":
             if not self.running and self.sim is not None:
                 # Step k is already out and its commands keep arriving while paused (the gate
                 # takes them): go on without publishing it again, and restart the timeout clock.
                 self.running = True
                 self.gate.opened_at = time.monotonic()
+                if self.step_walls or self.k:
+                    self._diagnose(DiagnosticStatus.OK, f"resumed at step {self.k}")
+                    self.get_logger().info(f"resumed at step {self.k}")
                 self._try_advance()
             response.message = f"running from step {self.k}"
         elif cmd == "stop":
@@ -210,7 +226,7 @@ class PlantNode(Node):
     # -- structure ----------------------------------------------------------------
     def _attach(self, model) -> None:
         if self.sim is None:
-            self.sim = StructureSimulator(model, self.h, self.p["rho_inf"], self.p["mass"], self.p["method"])
+            self.sim = StructureSimulator(model, self.h, self.plan.rho_inf, self.plan.mass, self.p["method"])
         else:
             self.sim.append(model)
         self.gate.add_substructure()
@@ -325,7 +341,13 @@ class PlantNode(Node):
         if now - self.last_status >= self.p["status_period"]:
             self.last_status = now
             level = DiagnosticStatus.WARN if self.gate.lost_substructures() else DiagnosticStatus.OK
-            self._diagnose(level, "running" if self.running else ("finished" if self.finished else "waiting"))
+            if self.running:
+                state = "running"
+            elif self.finished:
+                state = "finished"
+            else:
+                state = "paused" if self.step_walls else "waiting"
+            self._diagnose(level, state)
         if not self.running or self.sim is None:
             return
         if self.free_running:

@@ -1,22 +1,22 @@
 """The plant node's parameters (``/lss/plant``): one :class:`~lss_ros.node_parameters.ParameterSpec` table.
 
-``lss run`` writes their values from the plan (:func:`lss_cli.run_config.plant_parameters`); defaults
-and choices come from :mod:`lss_core.defaults`.
+The physics comes from the run's resolved plan (``plan_file``, ``plan_hash``: :mod:`lss_ros.plan_source`):
+h, rho_inf, mass, the loads, u_max and whether controllers answer are the plan's, not parameters. The
+rest says how this run is carried out (``lss run`` writes them: :func:`lss_cli.run_config.plant_parameters`);
+defaults and choices come from :mod:`lss_core.defaults`.
 """
 
 from __future__ import annotations
 
 from lss_core import defaults
-from lss_core.plan import LOAD_FRAMES, LOAD_TARGETS
 from lss_ros.node_parameters import ParameterSpec
+from lss_ros.plan_source import PLAN_PARAMETERS
 
 PARAMETERS = (
+    *PLAN_PARAMETERS,
     ParameterSpec("database", "", "substructure database path ('' = $LSS_DATABASE or the default path)"),
-    ParameterSpec("h", defaults.H, "time step, s", low=1e-6, high=1.0),
-    ParameterSpec("rho_inf", defaults.RHO_INF, "generalized-alpha spectral radius at infinity", low=0.0, high=1.0),
-    ParameterSpec("control_period", 0.0, "controller sample period, s; a multiple of h (0 = h)", low=0.0),
+    ParameterSpec("control_period", 0.0, "controller sample period, s; a multiple of the plan's h (0 = h)", low=0.0),
     ParameterSpec("t_end", 0.0, "end of the run, s (0 = until the assembly manager finishes it)", low=0.0),
-    ParameterSpec("mass", defaults.MASS, "element mass matrix", choices=defaults.MASS_KINDS),
     ParameterSpec(
         "method",
         defaults.METHOD,
@@ -30,8 +30,6 @@ PARAMETERS = (
         choices=defaults.PLANT_MODES,
     ),
     ParameterSpec("real_time_factor", 1.0, "free-running pace: simulated s per wall s", low=1e-3, high=1e4),
-    ParameterSpec("u_max", defaults.U_MAX, "saturation of the control force |U|, N (clips are counted)", low=1e-9),
-    ParameterSpec("expect_controllers", True, "wait for a controller command from every attached substructure"),
     ParameterSpec("gate_on_manager", True, "wait for the assembly manager's step ack before each step"),
     ParameterSpec(
         "command_timeout",
@@ -48,21 +46,6 @@ PARAMETERS = (
     ParameterSpec(
         "timeout_policy", defaults.TIMEOUT_POLICY, "what a missing command becomes", choices=defaults.TIMEOUT_POLICIES
     ),
-    ParameterSpec(
-        "disturbance.target",
-        "newest",
-        "substructure(s) the disturbance acts on: every, newest, or a number",
-        check=lambda v: (
-            None
-            if v in LOAD_TARGETS or v.isdigit()
-            else f"disturbance.target = {v!r}: every, newest or a 1-based number"
-        ),
-    ),
-    ParameterSpec("disturbance.frame", "tip", "frame the disturbance acts on", choices=LOAD_FRAMES),
-    ParameterSpec("disturbance.force", 0.0, "disturbance z force, N (Eq. 25: 2.0)"),
-    ParameterSpec("disturbance.start", 0.0, "disturbance window start, s", low=0.0),
-    ParameterSpec("disturbance.end", -1.0, "disturbance window end, s, inclusive (-1 = never ends)", low=-1.0),
-    ParameterSpec("disturbance.each_stage", False, "window measured from each stage's start (the assembly impact)"),
     ParameterSpec(
         "status_period",
         1.0,
@@ -82,5 +65,12 @@ PARAMETERS = (
         "comma-separated fully qualified node names (e.g. /lss/recorder) that must read a new measurement topic "
         "(a volatile stream) before its first message goes out; given up on after startup_timeout",
     ),
+    ParameterSpec(
+        "wait_for_recorder",
+        False,
+        "the run's recorder (/lss/recorder) records it (the launch file's argument record): with record_streams, "
+        "each new measurement topic waits for it as for wait_for_readers",
+    ),
+    ParameterSpec("record_streams", False, "the recorder records the per-substructure streams (launch argument)"),
     ParameterSpec("visualization_exaggeration", 100.0, "displacement scale factor of the live 3-D view", low=0.0),
 )

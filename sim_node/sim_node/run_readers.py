@@ -1,4 +1,4 @@
-"""The readers a run waits for (the recorder, ``wait_for_readers``) and the step acks held for them.
+"""The readers a run waits for (the recorder, ``wait_for_readers``, ``watchers``) and the step acks held for them.
 
 A reader that matches a volatile topic late gets none of its earlier
 messages, and the bag must hold every step. So the assembly manager starts
@@ -82,7 +82,7 @@ class RunReaders:
 
     def _new_topics(self) -> list[str]:
         """Measurement and control topics of the substructures attached since the readers were last checked."""
-        if not (self.record_streams() or self.p["wait_for_readers"]):
+        if not (self.record_streams() or self.waited_for()):
             return []
         topics = []
         places = self.plan.controller.enabled and self.deployment.placement != "none"
@@ -107,7 +107,7 @@ class RunReaders:
             names.append(ros_graph.node_fqn(ros_graph.RECORDER_NODE))
         topic = ros_graph.control_topic(i)
         readers = {ros_graph.endpoint_node(r) for r in self.node.get_subscriptions_info_by_topic(topic)}
-        names += [n for n in ros_graph.parse_node_names(self.p["wait_for_readers"]) if n in readers]
+        names += [n for n in self.waited_for() if n in readers]
         return ",".join(names)
 
     def step0_topics(self, n: int) -> list[str]:
@@ -131,7 +131,7 @@ class RunReaders:
         if self.p["wait_for_recorder"]:
             recorded = [t for t in topics if self.record_streams() or not ros_graph.is_stream_topic(t)]
             wanted[ros_graph.node_fqn(ros_graph.RECORDER_NODE)] = recorded
-        for name in ros_graph.parse_node_names(self.p["wait_for_readers"]):
+        for name in self.waited_for():
             reads = self._subscribed_topics(name)
             if reads is None or ros_graph.ASSEMBLY_STATE_TOPIC not in reads:
                 return False
@@ -142,6 +142,11 @@ class RunReaders:
                 if not any(ros_graph.endpoint_node(r) == name for r in readers):
                     return False
         return True
+
+    def waited_for(self) -> list[str]:
+        """The nodes of ``wait_for_readers`` and ``watchers`` (the launch file's: lss run's monitor), in order."""
+        names = ros_graph.parse_node_names(self.p["wait_for_readers"])
+        return names + [n for n in ros_graph.parse_node_names(self.p["watchers"]) if n not in names]
 
     def record_streams(self) -> bool:
         """Whether the recorder the run waits for records the per-substructure streams."""

@@ -63,6 +63,7 @@ MESSAGES = {
         ("stage_started_at", "float64"),
         ("plan", "string"),
         ("finished", "bool"),
+        ("plan_hash", "string"),
         ("mac", "uint8[16]"),
     ],
     "StepAck": [

@@ -24,6 +24,7 @@ EXPECTED_ASSEMBLY_STATE = "\n".join(
         "float64 stage_started_at    # s, simulation time at which this stage started",
         "string plan                 # name of the assembly plan (sequence) being run",
         "bool finished               # true once the plan is complete",
+        "string plan_hash            # sha256 (hex) of the run's resolved plan file (DIR/plan.resolved.yaml, lss_core.resolved_plan)",
         "uint8[16] mac               # HMAC-SHA256 (first 16 bytes) under the run key (lss_core.auth); zeros: unauthenticated run",
         "",
         "================================================================================",

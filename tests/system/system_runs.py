@@ -9,6 +9,7 @@ from conftest import node_cmd, ros_env, write_params
 from lss_cli.run_config import manager_parameters, plant_parameters
 from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.plan import load_plan
+from lss_core.resolved_plan import write_resolved_plan
 
 
 @dataclass
@@ -18,6 +19,7 @@ class StartedRun:
     key: RunKey
     collector: Collector
     procs: list
+    resolved: object  # the run's lss_core.resolved_plan.ResolvedPlan (the file every node reads)
 
 
 def start_run(tmp_path: Path, domain: int, processes, db_path, plan_text: str, deploy: str = "process") -> StartedRun:
@@ -32,12 +34,13 @@ def start_run(tmp_path: Path, domain: int, processes, db_path, plan_text: str, d
     plan_file.write_text(plan_text)
     db = open_database(db_path, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
+    resolved = write_resolved_plan(plan, tmp_path)
     params = write_params(
         tmp_path / "params.yaml",
         {
-            "/lss/plant": plant_parameters(plan, database=str(db_path), wait_for_readers="/test_collector"),
+            "/lss/plant": plant_parameters(resolved, database=str(db_path), wait_for_readers="/test_collector"),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file),
+                resolved,
                 database=str(db_path),
                 deploy=deploy,
                 summary=str(tmp_path / "summary.json"),
@@ -61,7 +64,7 @@ def start_run(tmp_path: Path, domain: int, processes, db_path, plan_text: str, d
                 node_cmd("sim_node.assembly_manager_node", "--params-file", str(params)), env, tmp_path / "manager.log"
             ),
         ]
-    return StartedRun(plan, db, key, collector, procs)
+    return StartedRun(plan, db, key, collector, procs, resolved)
 
 
 def logs(tmp_path: Path) -> str:

@@ -12,6 +12,7 @@ from waiting import wait_for_exit
 from lss_cli.run_config import manager_parameters, plant_parameters
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
+from lss_core.resolved_plan import write_resolved_plan
 
 C5_SHORT = """
 plan:
@@ -111,8 +112,13 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
 
     db = open_database(isolated_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
+    resolved = write_resolved_plan(plan, tmp_path)
     plant = plant_parameters(
-        plan, database=str(isolated_db), timeout_policy="zero", command_timeout=0.2, wait_for_readers="/test_collector"
+        resolved,
+        database=str(isolated_db),
+        timeout_policy="zero",
+        command_timeout=0.2,
+        wait_for_readers="/test_collector",
     )
     plant["startup_timeout"] = 0.5
     params = write_params(
@@ -120,7 +126,7 @@ def test_a_controller_that_never_answers_triggers_the_timeout_policy(tmp_path, d
         {
             "/lss/plant": plant,
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file),
+                resolved,
                 database=str(isolated_db),
                 deploy="none",
                 summary=str(tmp_path / "summary.json"),

@@ -155,18 +155,20 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
     from lss_core.database import open_database
     from lss_core.offline import simulate_plan
     from lss_core.plan import load_plan
+    from lss_core.resolved_plan import write_resolved_plan
     from lss_ros import ros_graph
 
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(PLAN.format(t_end=3.0, respawn="false"))
     db = open_database(isolated_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
+    resolved = write_resolved_plan(plan, tmp_path)
     params = write_params(
         tmp_path / "params.yaml",
         {
-            "/lss/plant": plant_parameters(plan, database=str(isolated_db), wait_for_readers="/test_collector"),
+            "/lss/plant": plant_parameters(resolved, database=str(isolated_db), wait_for_readers="/test_collector"),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file),
+                resolved,
                 database=str(isolated_db),
                 summary=str(tmp_path / "s.json"),
                 wait_for_readers="/test_collector",  # the collector sees the run (and its statuses) from step 0

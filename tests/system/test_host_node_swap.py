@@ -72,7 +72,8 @@ def test_a_controller_unloaded_from_its_host_is_replaced_by_another_node_without
         env = ros_env(domain, LSS_DATABASE=isolated_db, **{KEY_FILE_ENV: str(tmp_path / "run.key")})
         replacement = processes.start(
             node_cmd("controller_nodes.controller_node", "-r", "__node:=controller_3_swap", "-r", "__ns:=/lss",
-                     "-p", "substructure:=3", "-p", "last_substructure:=5", "-p", "law:='pd_consensus'"),
+                     "-p", "substructure:=3", "-p", f"plan_file:={run.resolved.path}",
+                     "-p", f"plan_hash:={run.resolved.sha256}"),
             env,
             tmp_path / "replacement.log",
         )  # fmt: skip

@@ -12,6 +12,7 @@ from lss_cli.run_config import manager_parameters, plant_parameters
 from lss_core.database import open_database
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
+from lss_core.resolved_plan import write_resolved_plan
 
 PLAN = """
 plan:
@@ -31,12 +32,13 @@ def _start(tmp_path, domain, processes, isolated_db, t_end, swaps, deploy="proce
     plan_file.write_text(PLAN.format(t_end=t_end, swaps=swaps or "    []"))
     db = open_database(isolated_db, create=True)
     plan = load_plan(str(plan_file), sequences=db.sequence)
+    resolved = write_resolved_plan(plan, tmp_path)
     params = write_params(
         tmp_path / "params.yaml",
         {
-            "/lss/plant": plant_parameters(plan, database=str(isolated_db), wait_for_readers="/test_collector"),
+            "/lss/plant": plant_parameters(resolved, database=str(isolated_db), wait_for_readers="/test_collector"),
             "/lss/assembly_manager": manager_parameters(
-                str(plan_file),
+                resolved,
                 database=str(isolated_db),
                 deploy=deploy,
                 summary=str(tmp_path / "summary.json"),

@@ -9,7 +9,6 @@ from pathlib import Path
 
 from rclpy.parameter import Parameter
 
-from lss_core.control.registry import law_params_text
 from lss_core.processes.parent import exit_with_parent_environment
 from lss_core.processes.supervision import ChildProcess, RestartPolicy, StopPolicy, stop_children
 from lss_ros import ros_graph
@@ -53,15 +52,14 @@ class Placement:
 
     # -- shared by the placements ----------------------------------------------------------
     def controller_parameters(self, i: int) -> list[Parameter]:
-        """Controller i's node parameters: its substructure, the plan's size, its law and whom it waits for."""
-        c = self.manager.plan.controller
+        """Controller i's node parameters: its substructure, the run's resolved plan (file and sha256: the law
+        and its parameters are the plan's) and whom its first command waits for."""
+        resolved = self.manager.resolved
         params = [
             Parameter("substructure", value=i),
-            Parameter("last_substructure", value=len(self.manager.plan.stages)),
-            Parameter("law", value=c.law),
+            Parameter("plan_file", value=str(resolved.path)),
+            Parameter("plan_hash", value=resolved.sha256),
         ]
-        if c.params:
-            params.append(Parameter("law_params", value=law_params_text(c.params)))
         readers = self.manager.control_readers(i)
         if readers:
             params.append(Parameter("wait_for_readers", value=readers))
