@@ -9,7 +9,7 @@ PY_PACKAGES := lss_core lss_ros controller_nodes sim_node lss_tools
 # Packages whose console scripts are node executables: they go to .venv/lib/<pkg>/, as ROS installs them.
 NODE_PACKAGES := sim_node controller_nodes
 SETUP_INPUTS := requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) tools/build_msgs.sh tools/ros_executables.py \
-	$(wildcard msgs_config/msg/*.msg msgs_config/srv/*.srv) msgs_config/CMakeLists.txt \
+	$(wildcard msgs_config/msg/*.msg msgs_config/srv/*.srv msgs_config/launch/*.yaml) msgs_config/CMakeLists.txt \
 	msgs_config/package.xml msgs_config/pyproject.toml msgs_config/build-requirements.txt
 
 # DDS stays on loopback for every process make starts.

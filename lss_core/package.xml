@@ -10,7 +10,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-pydantic</exec_depend>
+  <!-- pydantic 2 comes from PyPI (setup.py install_requires): rosdep's python3-pydantic is pydantic 1.10 on Ubuntu noble. -->
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
   <!-- mcap has no rosdep key: pip installs it (setup.py install_requires, docker/Dockerfile). -->

@@ -28,7 +28,8 @@ LIBRARIES = {
     "numpy": ("numpy", "python3-numpy"),
     "scipy": ("scipy", "python3-scipy"),
     "yaml": ("pyyaml", "python3-yaml"),
-    "pydantic": ("pydantic", "python3-pydantic"),
+    # rosdep's python3-pydantic is Ubuntu noble's pydantic 1.10; the code needs pydantic 2, which pip installs.
+    "pydantic": ("pydantic", None),
     "matplotlib": ("matplotlib", "python3-matplotlib"),
     "zstandard": ("zstandard", "python3-zstandard"),
     "lz4": ("lz4", "python3-lz4"),

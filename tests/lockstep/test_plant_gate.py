@@ -164,6 +164,46 @@ def test_free_running_applies_the_newest_command_and_refuses_old_ones():
     assert not g.ready and g.expire(1e9) == []
 
 
+def test_free_running_counts_the_steps_that_applied_an_older_command():
+    g = gate(free_running=True, control_every=1)
+    g.open_step(5, now=0.0)
+    g.offer_command(1, 1, 3, 1.0)  # substructure 1: computed for step 3, applied at step 5
+    g.offer_command(2, 2, 5, 1.0)
+    g.commit()
+    assert g.counters["stale_command_steps"] == 1
+    assert g.per_substructure[1]["stale_command_steps"] == 1 and 2 not in g.per_substructure
+    g.open_step(6, now=0.0)
+    g.offer_command(1, 1, 6, 1.0)
+    g.offer_command(2, 2, 6, 1.0)
+    g.commit()
+    assert g.counters["stale_command_steps"] == 1  # both current at step 6
+    g.open_step(7, now=0.0)
+    g.commit()  # nothing new came: both commands are for step 6
+    assert g.counters["stale_command_steps"] == 2
+
+
+def test_free_running_with_a_control_period_counts_against_the_newest_control_step():
+    g = gate(n=1, free_running=True, control_every=2)
+    g.open_step(4, now=0.0)
+    g.offer_command(1, 1, 4, 1.0)
+    g.commit()
+    g.open_step(5, now=0.0)  # step 5 is between control steps: the command of step 4 is the newest due
+    g.commit()
+    assert g.counters["stale_command_steps"] == 0
+    g.open_step(6, now=0.0)
+    g.commit()
+    assert g.counters["stale_command_steps"] == 1
+
+
+def test_lockstep_counts_no_stale_command_steps():
+    g = gate()
+    g.offer_command(1, 1, 0, 1.0)
+    g.offer_command(2, 2, 0, 1.0)
+    g.offer_ack(0, False)
+    g.commit()
+    assert g.counters["stale_command_steps"] == 0
+
+
 def test_commands_that_arrive_while_the_plant_is_paused_still_count_for_the_step():
     """Pause/resume: step k is published once; what arrives meanwhile is kept, not asked for again."""
     g = gate()

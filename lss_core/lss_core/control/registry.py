@@ -4,10 +4,6 @@ Laws register under the Python entry-point group ``lss.control_laws``
 (name -> ControlLaw subclass); the built-ins of :data:`BUILTIN_LAWS` are
 known without it. Only registered names can be created: no code is imported
 from a name given in a request.
-
-A law's parameters travel as text (a node parameter, a process argument):
-:func:`law_params_text` writes ``'a=1.0,b.c=2.5'`` and
-:func:`parse_law_params` reads it back.
 """
 
 from __future__ import annotations
@@ -47,19 +43,3 @@ def law_class(name: str) -> type:
 def create_law(name: str, parameters: Mapping[str, float] | None = None) -> ControlLaw:
     """An instance of the law registered as ``name`` with flat ``parameters``."""
     return law_class(name)(**dict(parameters or {}))
-
-
-def law_params_text(params: Mapping[str, float] | None) -> str:
-    """{name: value} -> ``'a=1.0,b=2.0'`` (sorted by name); repr keeps every digit."""
-    return ",".join(f"{k}={float(v)!r}" for k, v in sorted((params or {}).items()))
-
-
-def parse_law_params(text: str) -> dict[str, float]:
-    """``'a=1,b.c=2.5'`` -> ``{'a': 1.0, 'b.c': 2.5}``; ValueError on a malformed item."""
-    out: dict[str, float] = {}
-    for item in filter(None, (x.strip() for x in text.split(","))):
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"law_params item {item!r} must be name=number")
-        out[key.strip()] = float(value)
-    return out

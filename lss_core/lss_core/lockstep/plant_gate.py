@@ -25,7 +25,9 @@ integrated.
 
 Between control steps (``control_every`` > 1) the last command is held and
 nobody is waited for. In free-running mode nothing is waited for: the newest
-command of each substructure is applied.
+command of each substructure is applied, and ``stale_command_steps`` counts
+the steps that applied a command computed for an earlier control step (or
+none yet) for at least one substructure.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ COUNTERS = (
     "rejected_future",
     "timeouts",
     "steps",
+    "stale_command_steps",
 )
 
 
@@ -145,6 +148,8 @@ class LockstepGate:
         self.lost = np.zeros(0, dtype=bool)
         self.gone = np.zeros(0, dtype=bool)  # its controller was seen and has left before its first answer
         self.rejoining = np.zeros(0, dtype=bool)  # lost, but it answered a step late: wait for it again
+        #: Free-running: the step each substructure's applied command was computed for (-1: none yet).
+        self.command_step = np.zeros(0, dtype=np.int64)
         self.ack_step = -1
         self.finish_requested = False
         self.last_rejected = -math.inf  # wall s of the newest rejected message
@@ -168,6 +173,7 @@ class LockstepGate:
         self.lost = np.append(self.lost, False)
         self.gone = np.append(self.gone, False)
         self.rejoining = np.append(self.rejoining, False)
+        self.command_step = np.append(self.command_step, -1)
 
     def controller_gone(self, substructure: int) -> None:
         """The controller of 1-based ``substructure`` left before it ever answered (its process exited).
@@ -225,6 +231,7 @@ class LockstepGate:
             self.u[idx] = self.u_last[idx] = u
             self.law[idx] = self.law_last[idx] = law
             self.answered_once[idx] = True
+            self.command_step[idx] = max(int(self.command_step[idx]), int(step))
             return Verdict.ACCEPTED, False
         if step == self.k and not self.is_control_step(self.k):
             return Verdict.IGNORED, False  # between control steps the last command is held
@@ -305,6 +312,13 @@ class LockstepGate:
         self.u_last[:] = self.u
         self.law_last[:] = self.law
         self.counters["steps"] += 1
+        if self.free_running and self.expect_controllers and self.n:
+            newest_control_step = self.k - self.k % self.control_every
+            behind = np.flatnonzero(self.command_step < newest_control_step)
+            if behind.size:
+                self.counters["stale_command_steps"] += 1
+                for idx in behind:
+                    self._note(int(idx) + 1, "stale_command_steps", count=False)
         return self.u.copy()
 
     def lost_substructures(self) -> list[int]:
