@@ -5,7 +5,10 @@ into separate directories. Reported: each run's wall time (cluster start exclude
 warmed up first: imports, the database opened, truss_bay13 loaded), the throughput ratio
 serial / cluster, and the overhead per case: ``(workers x cluster wall - sum of the cases' own wall
 times on the workers) / cases``, the worker time not spent inside a case (scheduling, transfer,
-writing results, idle workers at the end). ``lss campaign bench`` prints it.
+writing results, idle workers at the end). Where the rest goes: each case's CPU time on its
+thread against its wall time (the difference is time it waited for a core), this process's CPU
+time during the cluster run (the scheduler, the client, writing the results: it shares the cores
+with the workers) and the load average before and after. ``lss campaign bench`` prints it.
 """
 
 from __future__ import annotations
@@ -59,7 +62,10 @@ def campaign_benchmark(
     """Measure the serial and the local-cluster throughput of ``cases`` c10 cases; returns the numbers.
 
     Keys: cases, workers, t_end (s), serial_s, cluster_s, cluster_start_s (wall s), ratio,
-    overhead_ms (per case), serial_case_ms and cluster_case_ms (mean wall of one case), failed.
+    overhead_ms (per case), serial_case_ms and cluster_case_ms (mean wall of one case),
+    serial_cpu_ms and cluster_cpu_ms (mean CPU time of one case on its thread), main_cpu_s (this
+    process's CPU s during the cluster run), load (1-minute load average before the serial run,
+    before and after the cluster run), failed.
     """
     from lss_cli.campaign_engine import Progress, dask_client, run_on_dask, run_serially
     from lss_core.campaign.prepare import prepare_campaign
@@ -77,6 +83,7 @@ def campaign_benchmark(
         quiet = io.StringIO()
 
         serial = prepare_campaign(campaign, tmp / "serial", db)
+        load = [os.getloadavg()[0]]
         t0 = time.perf_counter()
         run_serially(serial, Progress(campaign.name, len(serial.cases), stream=quiet))
         serial_s = time.perf_counter() - t0
@@ -90,9 +97,12 @@ def campaign_benchmark(
             client.gather([client.submit(_warm, str(db.path), workers=[w], pure=False) for w in names])
             start_s = time.perf_counter() - t0
             cluster = prepare_campaign(campaign, tmp / "cluster", db)
-            t0 = time.perf_counter()
+            load.append(os.getloadavg()[0])
+            t0, c0 = time.perf_counter(), time.process_time()
             run_on_dask(cluster, client, Progress(campaign.name, len(cluster.cases), stream=quiet))
             cluster_s = time.perf_counter() - t0
+            main_cpu_s = time.process_time() - c0
+            load.append(os.getloadavg()[0])
         cluster_rows = cluster.directory.rows()
         db.close()
     busy = sum(r["wall_s"] or 0.0 for r in cluster_rows)
@@ -109,6 +119,10 @@ def campaign_benchmark(
         "overhead_ms": 1e3 * (workers * cluster_s - busy) / n,
         "serial_case_ms": 1e3 * sum(r["wall_s"] for r in serial_rows) / len(serial_rows),
         "cluster_case_ms": 1e3 * busy / n,
+        "serial_cpu_ms": 1e3 * sum(r.get("cpu_s") or 0.0 for r in serial_rows) / len(serial_rows),
+        "cluster_cpu_ms": 1e3 * sum(r.get("cpu_s") or 0.0 for r in cluster_rows) / n,
+        "main_cpu_s": main_cpu_s,
+        "load": load,
         "failed": sum(r["status"] != "ok" for r in serial_rows + cluster_rows),
     }
 
@@ -119,10 +133,13 @@ def benchmark_text(r: dict) -> str:
         [
             f"campaign benchmark: {r['cases']} c10 cases (t_end {r['t_end']:g} s), {r['workers']} local workers, "
             f"{os.cpu_count()} cores",
-            f"  serial   {r['serial_s']:7.2f} s  ({r['serial_case_ms']:.0f} ms per case)",
-            f"  cluster  {r['cluster_s']:7.2f} s  ({r['cluster_case_ms']:.0f} ms per case on its worker; "
-            f"start and warm-up {r['cluster_start_s']:.1f} s, not counted)",
+            f"  serial   {r['serial_s']:7.2f} s  ({r['serial_case_ms']:.0f} ms per case, CPU {r['serial_cpu_ms']:.0f} ms)",
+            f"  cluster  {r['cluster_s']:7.2f} s  ({r['cluster_case_ms']:.0f} ms per case on its worker, CPU "
+            f"{r['cluster_cpu_ms']:.0f} ms; start and warm-up {r['cluster_start_s']:.1f} s, not counted)",
             f"  throughput ratio {r['ratio']:.2f}x, overhead {r['overhead_ms']:.1f} ms per case"
             + (f", {r['failed']} failed cases" if r["failed"] else ""),
+            f"  this process's CPU during the cluster run {r['main_cpu_s']:.2f} s; load average "
+            + ", ".join(f"{x:.2f}" for x in r["load"])
+            + " (before serial, before and after cluster)",
         ]
     )

@@ -34,6 +34,9 @@ DASHBOARD = "127.0.0.1:8787"
 TABLE_EVERY = 10.0
 #: Wall s between progress lines when stderr is not a terminal.
 LOG_EVERY = 10.0
+#: Dask settings of the local cluster's workers: no statistical profiler (a thread that takes the
+#: GIL every 10 ms to sample the task's stack: a case is one long, single-threaded, GIL-bound call).
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 def one_blas_thread() -> None:
@@ -47,7 +50,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, dashbo
     """A ``distributed.Client``: on ``scheduler`` (an existing cluster) or on a new local cluster.
 
     The local cluster: ``workers`` processes (default one per core), one thread each, on
-    127.0.0.1, the dashboard on ``dashboard`` (None: none). Closed on exit.
+    127.0.0.1, the dashboard on ``dashboard`` (None: none), the workers without Dask's
+    statistical profiler (:data:`LOCAL_WORKER_CONFIG`). Closed on exit.
     """
     from distributed import Client, LocalCluster
 
@@ -58,15 +62,18 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, dashbo
         finally:
             client.close()
         return
+    import dask
+
     one_blas_thread()
-    cluster = LocalCluster(
-        n_workers=workers or os.cpu_count() or 1,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=dashboard,
-        silence_logs=logging.ERROR,
-    )
+    with dask.config.set(LOCAL_WORKER_CONFIG):  # the nannies pass the config to their worker processes
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=dashboard,
+            silence_logs=logging.ERROR,
+        )
     try:
         client = Client(cluster)
         try:
@@ -173,6 +180,7 @@ def _failed_task_row(task: dict, exc: BaseException) -> dict:
             "worker": "",
             "applied": {},
             "wall_s": None,
+            "cpu_s": None,
         },
         "result": None,
     }

@@ -1,8 +1,8 @@
 """A campaign's results table, ``DIR/results.parquet``: one row per finished case, rebuilt from the case files.
 
 Columns, in order: ``id``, ``index``, ``base`` (the base plan), ``sample``, ``seed``, ``status``
-(``ok``/``failed``), ``error``, ``wall_s`` (wall s of the case on its worker), ``worker``
-(host:pid); per varied path (``stages[*]`` per instance) ``param:<path>`` (the value read back
+(``ok``/``failed``), ``error``, ``wall_s`` (wall s of the case on its worker), ``cpu_s`` (CPU s of the thread
+that ran it), ``worker`` (host:pid); per varied path (``stages[*]`` per instance) ``param:<path>`` (the value read back
 from the case's plan and models) and ``requested:<path>`` (the value set; null for the base
 case); then the metrics of :mod:`lss_core.campaign.metrics` and ``settling_s`` (a list, one per
 stage). A value that is not a number, a string or a boolean (a list of swaps) is JSON text.
@@ -20,7 +20,7 @@ from lss_core.campaign.metrics import METRICS
 from lss_core.campaign.store import CampaignDirectory
 
 TABLE = "results.parquet"
-LEADING = ("id", "index", "base", "sample", "seed", "status", "error", "wall_s", "worker")
+LEADING = ("id", "index", "base", "sample", "seed", "status", "error", "wall_s", "cpu_s", "worker")
 
 
 def _kind(value) -> str:

@@ -40,6 +40,8 @@ def test_run_writes_one_row_per_case_and_a_rerun_runs_nothing(write_spec, campai
     ok = [r for r in table if r["status"] == "ok"]
     for r in ok:
         assert r["peak_tip_m"] > 0 and r["wall_s"] > 0 and len(r["settling_s"]) == 5
+        assert 0 < r["cpu_s"] <= r["wall_s"] + 0.01  # the thread's CPU time cannot exceed its wall time
+        assert r["final_energy_J"] == pytest.approx(r["final_kinetic_J"] + r["final_strain_J"], rel=1e-15)
         assert r["param:controller.gains.last.kp"] in (50.0, 100.0, 200.0)
     assert {c for c in pq.read_schema(out / "results.parquet").names if c.startswith("param:")} == {
         "param:controller.gains.last.kp",

@@ -43,7 +43,7 @@ campaign:
       grid: {values: [10.0, 20.0, 40.0, 80.0]}
 """
 #: Columns that differ between runs of the same case (where and how long it ran).
-RUN_COLUMNS = ("wall_s", "worker")
+RUN_COLUMNS = ("wall_s", "cpu_s", "worker")
 ARRAYS = ("t", "tip_z", "y", "ydot", "u", "constraint_residual", "constraint_velocity_residual", "stage_start_step")
 
 

@@ -72,7 +72,8 @@ def _worker_name() -> str:
 def run_case(task: dict) -> dict:
     """Run one case; returns ``{"row": {...}, "result": SimulationResult or None}``.
 
-    The row: id, status (``ok``/``failed``), error, wall_s (this call, wall s), worker
+    The row: id, status (``ok``/``failed``), error, wall_s (this call, wall s), cpu_s (the CPU
+    time of the thread that ran it, s: wall_s - cpu_s is time spent waiting for a core), worker
     (host:pid), applied (path -> value read back), the metrics of
     :func:`~lss_core.campaign.metrics.case_metrics`. ``result`` only with ``keep_histories``.
     """
@@ -80,7 +81,7 @@ def run_case(task: dict) -> dict:
     from lss_core.offline import simulate_plan
     from lss_core.plan import parse_plan
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     row = {"id": task["id"], "status": "ok", "error": "", "worker": _worker_name(), "applied": {}}
     result = None
     try:
@@ -114,4 +115,5 @@ def run_case(task: dict) -> dict:
         row["traceback"] = traceback.format_exc(limit=8)
         result = None
     row["wall_s"] = time.perf_counter() - t0
+    row["cpu_s"] = time.thread_time() - c0
     return {"row": row, "result": result if task["keep_histories"] else None}
