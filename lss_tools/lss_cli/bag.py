@@ -32,10 +32,12 @@ from pathlib import Path
 
 # Constants only: neither module imports mcap (only reading or writing a file does), so every `lss` command,
 # `lss db` included, starts without it. reindex and mcap are imported inside the functions that use them.
+from lss_bag.gaps import MISSING_KEY, parse_report
 from lss_bag.metadata import INT64_MAX
 from lss_bag.storage_mcap import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE
 from lss_cli.common import default_out, domain_id, domain_parent, out_parent
 from lss_core.errors import InputError
+from lss_core.processes.parent import die_with_parent
 
 #: The recorder node's ``compression`` choices (recorder_node.COMPRESSIONS; that module imports rclpy).
 COMPRESSIONS = ("zstd", "none")
@@ -43,7 +45,9 @@ COMPRESSIONS = ("zstd", "none")
 _TOPIC_RE = re.compile(r"^/?[A-Za-z0-9_~{}*?]+(/[A-Za-z0-9_~{}*?]+)*/?$")
 #: ``format_bag_meta_data``: the longest label ("Topic information: ") is 19 characters.
 INDENT = 19
-PR_SET_PDEATHSIG = 1
+#: metadata.yaml ``custom_data`` key of the QoS each topic was read with (sim_node.recorder_node.RECORDED_QOS_KEY;
+#: that module imports rclpy).
+RECORDED_QOS_KEY = "lss.recorded_qos"
 #: The bag ``lss bag record`` writes without --out (:func:`lss_cli.common.default_out`).
 DEFAULT_OUT = "runs/bag-YYYYmmdd-HHMMSS"
 
@@ -214,24 +218,6 @@ def _yaml_quoted(text: str) -> str:
     return "'" + text.replace("'", "''") + "'"
 
 
-def _child_setup(parent: int):
-    """The recorder's own process group (the terminal's Ctrl-C reaches lss only, which forwards one
-    SIGINT), and SIGTERM if lss dies, so the bag is finalized even then."""
-
-    def setup() -> None:  # between fork and exec
-        os.setpgid(0, 0)
-        try:
-            import ctypes
-
-            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-        except (OSError, AttributeError):  # pragma: no cover - not Linux
-            pass
-        if os.getppid() != parent:  # lss died before prctl
-            os._exit(1)
-
-    return setup
-
-
 def run_record(args) -> int:
     cmd = recorder_command(args)
     env = dict(os.environ)
@@ -239,7 +225,11 @@ def run_record(args) -> int:
     if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # DDS on loopback unless asked otherwise
     forwarded = []
-    proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, preexec_fn=_child_setup(os.getpid()))
+    # Its own process group (the terminal's Ctrl-C reaches lss only, which forwards one SIGINT), and
+    # SIGTERM if lss dies, even by SIGKILL: the bag is finalized then too.
+    proc = subprocess.Popen(
+        cmd, env=env, stdin=subprocess.DEVNULL, preexec_fn=die_with_parent(signal.SIGTERM, new_group=True)
+    )
 
     def forward(signum, frame) -> None:
         if not forwarded:
@@ -363,6 +353,11 @@ def bag_summary(path_text: str, *, check: bool = True) -> dict:
                 "offered_qos_profiles": _qos_list(tm),
             }
         )
+    custom = info.get("custom_data") if isinstance(info.get("custom_data"), dict) else {}
+    recorded_qos = _yaml_map(custom.get(RECORDED_QOS_KEY))
+    for t in topics:
+        q = recorded_qos.get(t["name"])
+        t["recorded_qos"] = q if isinstance(q, dict) else None
     topics.sort(key=lambda t: t["name"])  # ros2 bag info's default --sort name
     readable = check_files(directory, files) if check else {"checked": False, "reason": "--no-check", "files": []}
     message_count = int(info.get("message_count", 0) or 0)
@@ -384,7 +379,21 @@ def bag_summary(path_text: str, *, check: bool = True) -> dict:
         "compression_mode": str(info.get("compression_mode") or ""),
         "topics": topics,
         "readable": readable,
+        # Messages the recorder knows it missed (lss_bag.gaps): one row per topic; [] for none.
+        "missing": parse_report(custom.get(MISSING_KEY)),
     }
+
+
+def _yaml_map(text) -> dict:
+    import yaml
+
+    if not text:
+        return {}
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return {}
+    return value if isinstance(value, dict) else {}
 
 
 def check_files(directory: Path, files: list[str]) -> dict:
@@ -456,21 +465,18 @@ def format_time_point(ns: int | None) -> str:
     return f"{time.strftime('%b %e %Y', local)} {time.strftime('%H:%M:%S', local)}.{ns % 1_000_000_000:09d} ({_seconds(ns)})"
 
 
+def _qos_text(q: dict) -> str:
+    return f"{q.get('reliability', '?')}, {q.get('durability', '?')}, " + (
+        f"depth {q.get('depth', '?')}" if q.get("history", "keep_last") == "keep_last" else f"history {q['history']}"
+    )
+
+
 def format_qos(profiles: list) -> str:
     """``QoS: reliability, durability, depth N`` per profile (``history NAME`` instead of the depth unless
     keep_last: the depth means nothing for the others), profiles separated by ``; ``."""
     if not profiles:
         return "QoS: (none recorded)"
-    parts = [
-        f"{q.get('reliability', '?')}, {q.get('durability', '?')}, "
-        + (
-            f"depth {q.get('depth', '?')}"
-            if q.get("history", "keep_last") == "keep_last"
-            else f"history {q['history']}"
-        )
-        for q in profiles
-    ]
-    return "QoS: " + "; ".join(parts)
+    return "QoS: " + "; ".join(_qos_text(q) for q in profiles)
 
 
 def format_summary(s: dict) -> str:
@@ -494,14 +500,34 @@ def format_summary(s: dict) -> str:
             f"Serialization Format: {t['serialization_format']}"
         )
         out.append(("Topic information: " if first else pad) + line)
-        out.append(pad + "  " + format_qos(t["offered_qos_profiles"]))
+        recorded = t.get("recorded_qos")
+        out.append(
+            pad
+            + "  "
+            + format_qos(t["offered_qos_profiles"])
+            + (f"; recorded with {_qos_text(recorded)}" if recorded else "")
+        )
         first = False
     if first:
         out.append("Topic information: ")
     out.append("Service:           0")
     out.append("Service information: ")
     out += format_readable(s)
+    out += format_missing(s)
     return "\n".join(out)
+
+
+def format_missing(s: dict) -> list[str]:
+    """The ``Missing:`` lines: the messages the recorder knows it missed (not in ``ros2 bag info``)."""
+    rows = s.get("missing") or []
+    if not rows:
+        return []
+    total = sum(int(r.get("missing", 0) or 0) for r in rows)
+    out = [
+        "Missing:           " + f"{total} messages the recorder knows it missed (step numbers), on {len(rows)} topic(s)"
+    ]
+    out += [" " * INDENT + str(r.get("text") or r.get("topic")) for r in rows]
+    return out
 
 
 def format_readable(s: dict) -> list[str]:
@@ -526,12 +552,13 @@ def format_readable(s: dict) -> list[str]:
 
 
 def run_info(args) -> int:
+    """Exit status 0, or 1 for a bag whose recorder knows it missed messages."""
     summary = bag_summary(args.bag, check=not getattr(args, "no_check", False))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(format_summary(summary))
-    return 0
+    return 1 if summary["missing"] else 0
 
 
 # ----------------------------------------------------------------- reindex

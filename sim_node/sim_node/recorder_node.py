@@ -12,12 +12,28 @@ the loop's traffic (the hosts' command batches, the manager's step acks),
 whose values ``/lss/plant/step`` carries, match ``/lss/**`` but are recorded
 only with ``record_streams`` (or ``all``, or when ``topics`` names one
 exactly). The subscription is raw (the CDR
-bytes are written as received) with the QoS that matches all publishers, as
-rosbag2 adapts it: RELIABLE if every publisher is reliable, else BEST_EFFORT;
-TRANSIENT_LOCAL if every publisher is transient-local (so a latched message
-published before the recorder started is recorded), else VOLATILE; KEEP_LAST
-with depth 1000. The publishers' offered QoS profiles and the type hash go
-into the bag (channel metadata and metadata.yaml).
+bytes are written as received). A topic of the run (:func:`run_profile`) is
+read with the reliability and durability the run's own writers use, whatever
+another writer on the topic offers (a foreign transient-local writer that
+came first must not make the reader refuse the run's volatile one). Any other
+topic is read with the QoS that matches all publishers, as rosbag2 adapts it:
+RELIABLE if every publisher is reliable, else BEST_EFFORT; TRANSIENT_LOCAL if
+every publisher is transient-local (so a latched message published before the
+recorder started is recorded), else VOLATILE; a publisher that appears later
+and the reader cannot match makes it subscribe again with what matches all.
+Always KEEP_LAST with depth 1000. The publishers' offered QoS profiles (with
+the history and depth of the run's writers where DDS discovery does not tell
+them: it never does) and the type hash go into the bag (channel metadata and
+metadata.yaml), and the QoS each topic was read with into metadata.yaml's
+``custom_data`` (:data:`RECORDED_QOS_KEY`).
+
+What it missed: the run's streams carry their step (the plant's step, each
+measurement, command and ack); the recorder keeps a ledger of the steps it
+recorded (:class:`lss_bag.gaps.StepLedger`) and, at the end, writes the
+messages it knows it missed (steps skipped inside a topic's range, and steps
+before a topic's first message since the run's first recorded plant step or
+the substructure's attachment) into ``custom_data``
+(:data:`lss_bag.gaps.MISSING_KEY`), says them on stderr, and exits 1.
 
 Log time: rclpy 7.1.6's EventsExecutor cannot call a subscription callback
 that takes the message info (``received_timestamp``): it raises SystemError.
@@ -28,7 +44,7 @@ time of the MCAP message are both that time.
 SIGINT and SIGTERM (rclpy's signal handlers) shut the context down and stop
 the executor; the recorder then takes what DDS delivered that no callback took
 yet (a reliable writer counts it as acknowledged already), finalizes the bag
-(last chunk, summary, metadata.yaml) and exits 0. The executor is spun with a
+(last chunk, summary, metadata.yaml) and exits 0 (1 if it missed messages). The executor is spun with a
 timeout: in rclpy 7.1.6 ``EventsExecutor.spin()`` busy-loops at 100 % CPU and
 never returns on a signal.
 """
@@ -55,7 +71,8 @@ from lss_bag import (
     qos_profile_dict,
     qos_profiles_yaml,
 )
-from lss_ros import ros_graph
+from lss_bag.gaps import MISSING_KEY, StepLedger, report_yaml
+from lss_ros import ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 
 __all__ = ["DEFAULT_TOPICS", "RecorderConfigError", "RecorderNode", "main", "offered_qos_dict", "topic_pattern"]
@@ -66,6 +83,42 @@ DEFAULT_TOPICS = list(ros_graph.RECORDED_TOPICS)
 SUBSCRIPTION_DEPTH = 1000
 COMPRESSIONS = ("zstd", "none")
 SPIN_TIMEOUT = 1.0  # s, one spin of the executor between two looks at rclpy.ok()
+#: metadata.yaml ``custom_data`` key: the QoS each topic was read with (YAML: topic -> profile).
+RECORDED_QOS_KEY = "lss.recorded_qos"
+_STREAM_TOPIC = re.compile(r"^" + re.escape(ros_graph.NAMESPACE) + r"/substructure_\d+/(measurement|control)$")
+
+
+def run_profile(topic: str) -> str | None:
+    """The name of the profile (:func:`lss_ros.ros_graph.qos_profiles`) the run's writers of ``topic`` use,
+    or None for a topic that is not the run's."""
+    fixed = {
+        ros_graph.PLANT_STEP_TOPIC: "plant_step",
+        ros_graph.STEP_ACK_TOPIC: "step_ack",
+        ros_graph.COMMAND_BATCH_TOPIC: "command_batch",
+        ros_graph.ASSEMBLY_STATE_TOPIC: "assembly_state",
+        ros_graph.CONTROLLER_HOSTS_TOPIC: "controller_hosts",
+        ros_graph.CLOCK_TOPIC: "clock",
+        ros_graph.DIAGNOSTICS_TOPIC: "diagnostics",
+        ros_graph.VISUALIZATION_TOPIC: "visualization",
+    }
+    if topic in fixed:
+        return fixed[topic]
+    m = _STREAM_TOPIC.match(topic)
+    return m.group(1) if m else None
+
+
+def _step_of(topic: str):
+    """For a topic whose messages carry their step: ``decode(data) -> (step, stage or None)``; else None."""
+    if topic == ros_graph.PLANT_STEP_TOPIC:
+        return lambda data: (lambda p: (p.step, p.stage))(wire.decode_plant_step(data))
+    if topic == ros_graph.STEP_ACK_TOPIC:
+        return lambda data: (wire.decode_ack(data).step, None)
+    m = _STREAM_TOPIC.match(topic)
+    if m and m.group(1) == "measurement":
+        return lambda data: (wire.decode_measurement(data).step, None)
+    if m:
+        return lambda data: (wire.decode_command(data).step, None)
+    return None
 
 
 class RecorderConfigError(ValueError):
@@ -107,11 +160,18 @@ def _duration_ns(duration) -> int:
     return int(duration.nanoseconds)
 
 
-def offered_qos_dict(qos) -> dict:
-    """An rclpy QoSProfile (a publisher's offer) in rosbag2's metadata form."""
+def offered_qos_dict(qos, declared=None) -> dict:
+    """An rclpy QoSProfile (a publisher's offer) in rosbag2's metadata form.
+
+    DDS discovery does not carry a writer's history: the graph reports it UNKNOWN with depth 0. With
+    ``declared`` (the profile the run's writers of the topic use) its history and depth are written instead.
+    """
+    history, depth = int(qos.history), int(qos.depth)
+    if declared is not None and qos.history not in (HistoryPolicy.KEEP_LAST, HistoryPolicy.KEEP_ALL):
+        history, depth = int(declared.history), int(declared.depth)
     return qos_profile_dict(
-        history=int(qos.history),
-        depth=int(qos.depth),
+        history=history,
+        depth=depth,
         reliability=int(qos.reliability),
         durability=int(qos.durability),
         deadline_ns=_duration_ns(qos.deadline),
@@ -122,8 +182,16 @@ def offered_qos_dict(qos) -> dict:
     )
 
 
-def request_qos(offers) -> QoSProfile:
-    """The subscription QoS compatible with every offer (rosbag2's adapt_request_to_offers)."""
+def request_qos(offers, declared=None) -> QoSProfile:
+    """The subscription QoS: the reliability and durability of ``declared`` (the run's writers' profile of
+    the topic), else compatible with every offer (rosbag2's adapt_request_to_offers); KEEP_LAST 1000."""
+    if declared is not None:
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=SUBSCRIPTION_DEPTH,
+            reliability=declared.reliability,
+            durability=declared.durability,
+        )
     reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offers)
     latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
     return QoSProfile(
@@ -249,6 +317,33 @@ PARAMETERS = (
 )
 
 
+def _note_step(ledger: StepLedger, topic: str, step_of, data) -> None:
+    try:
+        step, stage = step_of(data)
+    except (wire.DecodeError, ValueError, IndexError):
+        return  # not the run's message (a foreign writer's): nothing to count
+    if stage is not None:
+        ledger.observe_plant_step(step, stage)
+    ledger.observe(topic, step)
+
+
+def _recorded_qos_yaml(profiles: dict) -> str:
+    import yaml
+
+    return yaml.safe_dump(
+        {
+            topic: {
+                "reliability": q.reliability.name.lower(),
+                "durability": q.durability.name.lower(),
+                "history": q.history.name.lower(),
+                "depth": int(q.depth),
+            }
+            for topic, q in sorted(profiles.items())
+        },
+        sort_keys=False,
+    )
+
+
 class RecorderNode(Node):
     """Records matching topics to a rosbag2 MCAP bag; see the module docstring."""
 
@@ -283,8 +378,13 @@ class RecorderNode(Node):
             raise RecorderConfigError(f"output: {err}") from None
 
         self._recorded: dict[str, object] = {}
+        self._recorded_qos: dict[str, QoSProfile] = {}
+        self._types: dict[str, str] = {}
         self._ignored: set[str] = set()
         self._warned: set[str] = set()
+        self._declared = ros_graph.qos_profiles()
+        self._ledger = StepLedger()
+        self._gaps = []
         try:
             self.get_logger().info(
                 f"recording to {self._writer.directory} "
@@ -324,7 +424,10 @@ class RecorderNode(Node):
         if self._writer is None or self._writer.closed:
             return
         for name, types in self.get_topic_names_and_types():
-            if name in self._recorded or name in self._ignored or not self.selected(name):
+            if name in self._recorded:
+                self._match_new_offers(name)
+                continue
+            if name in self._ignored or not self.selected(name):
                 continue
             if len(types) != 1:
                 self._warn_once(name, f"not recording {name}: it has several types ({', '.join(types)})")
@@ -334,7 +437,11 @@ class RecorderNode(Node):
                 continue  # the subscription QoS follows the offers: wait for a publisher
             self._subscribe(name, types[0], publishers)
 
-    def _subscribe(self, name: str, type_name: str, publishers) -> None:
+    def _declared_profile(self, name: str):
+        key = run_profile(name)
+        return self._declared.get(key) if key else None
+
+    def _subscribe(self, name: str, type_name: str, publishers, qos: QoSProfile | None = None) -> None:
         # Only a message type the ament index lists is imported: the type name comes from a peer.
         try:
             message_class = message_definitions.import_message_class(type_name)
@@ -343,25 +450,65 @@ class RecorderNode(Node):
             self._warn_once(name, f"not recording {name}: {type_name} cannot be used ({err})")
             return
         offers = [p.qos_profile for p in publishers]
-        try:
-            type_hash = message_definitions.type_description_hash(type_name)
-        except message_definitions.MessageDefinitionNotFound:
-            type_hash = str(publishers[0].topic_type_hash)
-            if not type_hash.startswith("RIHS"):
-                type_hash = ""
-        self._writer.add_topic(name, type_name, qos_profiles_yaml([offered_qos_dict(q) for q in offers]), type_hash)
-        qos = request_qos(offers)
+        declared = self._declared_profile(name)
+        if name not in self._types:
+            try:
+                type_hash = message_definitions.type_description_hash(type_name)
+            except message_definitions.MessageDefinitionNotFound:
+                type_hash = str(publishers[0].topic_type_hash)
+                if not type_hash.startswith("RIHS"):
+                    type_hash = ""
+            offered = [offered_qos_dict(q, declared) for q in offers]
+            self._writer.add_topic(name, type_name, qos_profiles_yaml(offered), type_hash)
+            self._types[name] = type_name
+        qos = qos or request_qos(offers, declared)
         write = self._writer.write
         now = time.time_ns
+        step_of = _step_of(name)
+        ledger = self._ledger
+        if step_of is None:
 
-        def on_message(data, _topic=name, _write=write, _now=now):
-            stamp = _now()
-            _write(_topic, data, stamp, stamp)
+            def on_message(data, _topic=name, _write=write, _now=now):
+                stamp = _now()
+                _write(_topic, data, stamp, stamp)
+
+        else:
+
+            def on_message(data, _topic=name, _write=write, _now=now, _step_of=step_of, _ledger=ledger):
+                stamp = _now()
+                _write(_topic, data, stamp, stamp)
+                _note_step(_ledger, _topic, _step_of, data)
 
         self._recorded[name] = self.create_subscription(message_class, name, on_message, qos, raw=True)
+        self._recorded_qos[name] = qos
         self.get_logger().info(
             f"recording {name} [{type_name}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})"
         )
+
+    def _match_new_offers(self, name: str) -> None:
+        """A topic not the run's whose new publisher the reader cannot match: subscribe again to match all."""
+        if self._declared_profile(name) is not None:
+            return  # the run's topic: read as the run's writers offer, whatever another writer does
+        qos = self._recorded_qos[name]
+        publishers = self.get_publishers_info_by_topic(name)
+        offers = [p.qos_profile for p in publishers]
+        unmatched = [
+            q
+            for q in offers
+            if (qos.durability == DurabilityPolicy.TRANSIENT_LOCAL and q.durability != DurabilityPolicy.TRANSIENT_LOCAL)
+            or (qos.reliability == ReliabilityPolicy.RELIABLE and q.reliability != ReliabilityPolicy.RELIABLE)
+        ]
+        if not unmatched:
+            return
+        wanted = request_qos(offers)
+        self.get_logger().warning(
+            f"{name}: a writer offers what the reader cannot match: reading it again "
+            f"({wanted.reliability.name.lower()}, {wanted.durability.name.lower()})"
+        )
+        old = self._recorded.pop(name)
+        self._drain(name, old)
+        self.destroy_subscription(old)
+        self._subscribe(name, self._types[name], publishers, wanted)
 
     # -- shutdown ----------------------------------------------------------
 
@@ -385,6 +532,9 @@ class RecorderNode(Node):
                 return count
             stamp = time.time_ns()
             write(name, taken[0], stamp, stamp)
+            step_of = _step_of(name)
+            if step_of is not None:
+                _note_step(self._ledger, name, step_of, taken[0])
             count += 1
 
     def close(self) -> Path | None:
@@ -396,17 +546,29 @@ class RecorderNode(Node):
         for subscription in list(self._recorded.values()):
             with contextlib.suppress(Exception):
                 self.destroy_subscription(subscription)
+        self._gaps = self._ledger.report()
+        writer.custom_data[RECORDED_QOS_KEY] = _recorded_qos_yaml(self._recorded_qos)
+        if self._gaps:
+            writer.custom_data[MISSING_KEY] = report_yaml(self._gaps)
         path = writer.close()
         counts = writer.topics
         text = (
             f"bag {writer.directory}: {sum(counts.values())} messages on {len(counts)} topics "
             f"in {len(writer.files)} file(s)" + (f" ({drained} taken after the stop)" if drained else "")
         )
-        if self.context.ok():
-            self.get_logger().info(text)
-        else:  # after a signal the context is gone and /rosout with it
-            print(f"[recorder] {text}", file=sys.stderr, flush=True)
+        lines = [text] + [
+            f"MISSING {gap.describe()}" for gap in self._gaps
+        ]  # stderr too: the context (and /rosout) may be gone
+        for line in lines:
+            if self.context.ok() and not line.startswith("MISSING"):
+                self.get_logger().info(line)
+            else:  # after a signal the context is gone and /rosout with it
+                print(f"[recorder] {line}", file=sys.stderr, flush=True)
         return path
+
+    def missing_messages(self) -> int:
+        """Messages of the run's streams the recorder knows it missed (after :meth:`close`)."""
+        return sum(g.missing for g in self._gaps)
 
 
 def main(args=None) -> None:
@@ -447,6 +609,8 @@ def main(args=None) -> None:
     finally:
         if node is not None:
             node.close()
+            if node.missing_messages() and not status:
+                status = 1  # the bag is finalized, but it misses messages the recorder knows of
             node.destroy_node()
         rclpy.try_shutdown()
     if status:
