@@ -3,13 +3,22 @@
 A law computes U_i (N) of Eq. 23 for one substructure i from the sampled
 measurements of step k: its own (y_i, ẏ_i) and those of its neighbours.
 The plant applies the force -U_i on the actuator frame (docs/model.md section 4).
+
+:meth:`ControlLaw.compute_batch` computes U for n substructures that share one
+law instance (its parameters) in one call: own measurements as arrays (n,),
+neighbours' as a :class:`NeighbourBatch` (padded (n, m) arrays and a count per
+row). A law whose batch method is marked :func:`vectorizes` of its ``compute``
+evaluates them with NumPy, bit for bit equal to ``compute`` row by row; any
+other law gets the generic loop over ``compute``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 #: Positions of a substructure in the chain; gains may differ by position.
 POSITIONS = ("first", "middle", "last")
@@ -28,6 +37,141 @@ class Measurement:
 
     y: float
     ydot: float
+
+
+@dataclass(frozen=True)
+class NeighbourBatch:
+    """The neighbours' measurements of n substructures, padded to the largest count m.
+
+    Row i holds the ``count[i]`` neighbours of substructure i in columns
+    ``0 .. count[i]-1``, in the order :meth:`ControlLaw.compute` would get them
+    (the order their sums run in); columns from ``count[i]`` on are padding and
+    never read (any value, NaN too).
+
+    Attributes:
+        y: (n, m) float64, the neighbours' y, m.
+        ydot: (n, m) float64, the neighbours' ẏ, m/s.
+        count: (n,) int64, neighbours per row, each in 0..m.
+    """
+
+    y: np.ndarray
+    ydot: np.ndarray
+    count: np.ndarray
+
+    def __post_init__(self) -> None:
+        y = np.asarray(self.y, dtype=np.float64)
+        ydot = np.asarray(self.ydot, dtype=np.float64)
+        count = np.asarray(self.count)
+        if count.ndim != 1:
+            raise ValueError(f"NeighbourBatch.count must have shape (n,), got {count.shape}")
+        n = count.shape[0]
+        if y.ndim != 2 or y.shape[0] != n:
+            raise ValueError(f"NeighbourBatch.y must have shape (n, m) with n = {n}, got {y.shape}")
+        if ydot.shape != y.shape:
+            raise ValueError(f"NeighbourBatch.ydot must have the shape of y {y.shape}, got {ydot.shape}")
+        if n and count.dtype.kind not in "iu":
+            raise ValueError(f"NeighbourBatch.count must hold integers, got dtype {count.dtype}")
+        count = count.astype(np.int64)
+        bad = np.flatnonzero((count < 0) | (count > y.shape[1]))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"NeighbourBatch.count[{i}] = {int(count[i])} is not in 0..{y.shape[1]} (the columns)")
+        object.__setattr__(self, "y", y)
+        object.__setattr__(self, "ydot", ydot)
+        object.__setattr__(self, "count", count)
+
+    @property
+    def n(self) -> int:
+        return int(self.count.shape[0])
+
+    @classmethod
+    def of(cls, neighbours: Sequence[Sequence[Measurement]]) -> NeighbourBatch:
+        """From one sequence of :class:`Measurement` per substructure (padding: NaN)."""
+        count = np.array([len(nbs) for nbs in neighbours], dtype=np.int64)
+        m = int(count.max()) if count.size else 0
+        y = np.full((len(neighbours), m), np.nan)
+        ydot = np.full((len(neighbours), m), np.nan)
+        for i, nbs in enumerate(neighbours):
+            for c, nb in enumerate(nbs):
+                y[i, c], ydot[i, c] = nb.y, nb.ydot
+        return cls(y, ydot, count)
+
+    @classmethod
+    def gather(cls, y_all, ydot_all, index) -> NeighbourBatch:
+        """From measurements of every substructure (``y_all``, ``ydot_all``: (N,), m and m/s) and
+        ``index`` (n, m) of 0-based rows into them, -1 where a row has no more neighbours
+        (every -1 after the row's neighbours)."""
+        y_all = np.asarray(y_all, dtype=np.float64)
+        ydot_all = np.asarray(ydot_all, dtype=np.float64)
+        index = np.asarray(index, dtype=np.int64)
+        if index.ndim != 2:
+            raise ValueError(f"NeighbourBatch.gather: index must have shape (n, m), got {index.shape}")
+        present = index >= 0
+        count = present.sum(axis=1)
+        gap = ~present[:, :-1] & present[:, 1:]  # a -1 before a neighbour
+        if gap.any():
+            i = int(np.flatnonzero(gap.any(axis=1))[0])
+            raise ValueError(f"NeighbourBatch.gather: index row {i} = {index[i].tolist()} has a -1 before a neighbour")
+        if index.size and int(index.max()) >= y_all.shape[0]:
+            raise ValueError(
+                f"NeighbourBatch.gather: index {int(index.max())} is beyond the {y_all.shape[0]} measurements"
+            )
+        safe = np.where(present, index, 0)
+        return cls(y_all[safe], ydot_all[safe], count)
+
+    def take(self, rows) -> NeighbourBatch:
+        """The rows ``rows`` (0-based indices or a boolean mask of length n)."""
+        return NeighbourBatch(self.y[rows], self.ydot[rows], self.count[rows])
+
+
+def vectorizes(compute: Callable) -> Callable[[Callable], Callable]:
+    """Mark a ``compute_batch`` as the vectorized form of ``compute`` (equal bit for bit, row by row).
+
+    A subclass that overrides ``compute`` but not ``compute_batch`` is then
+    served by the generic loop, never by a kernel written for another ``compute``.
+    """
+
+    def mark(batch: Callable) -> Callable:
+        batch.vectorizes = compute
+        return batch
+
+    return mark
+
+
+def position_codes(positions, n: int) -> np.ndarray:
+    """``positions`` as (n,) int64 indices into :data:`POSITIONS`.
+
+    ``positions``: a sequence of n names ("first", "middle", "last"), an
+    integer array of n codes, or one name for every row.
+    """
+    if isinstance(positions, str):
+        positions = [positions] * n
+    arr = np.asarray(positions)
+    if arr.shape != (n,):
+        raise ValueError(f"positions must have shape ({n},), got {arr.shape}")
+    if arr.dtype.kind in "iu":
+        if n and (arr.min() < 0 or arr.max() >= len(POSITIONS)):
+            bad = np.flatnonzero((arr < 0) | (arr >= len(POSITIONS)))
+            raise ValueError(f"positions[{int(bad[0])}] = {int(arr[bad[0]])} is no code of {POSITIONS}")
+        return arr.astype(np.int64, copy=False)
+    lookup = {p: c for c, p in enumerate(POSITIONS)}
+    codes = np.empty(n, dtype=np.int64)
+    for i, p in enumerate(arr.tolist()):
+        if p not in lookup:
+            raise ValueError(f"positions[{i}] = {p!r} is not one of {', '.join(POSITIONS)}")
+        codes[i] = lookup[p]
+    return codes
+
+
+def batch_arrays(y, ydot, neighbours: NeighbourBatch) -> tuple[np.ndarray, np.ndarray]:
+    """``y``, ``ydot`` as float64 (n,) arrays, checked against ``neighbours``' n."""
+    y = np.asarray(y, dtype=np.float64)
+    ydot = np.asarray(ydot, dtype=np.float64)
+    if y.ndim != 1 or ydot.shape != y.shape:
+        raise ValueError(f"y and ydot must have one shape (n,), got {y.shape} and {ydot.shape}")
+    if neighbours.n != y.shape[0]:
+        raise ValueError(f"neighbours has {neighbours.n} rows, y has {y.shape[0]}")
+    return y, ydot
 
 
 def position_of(index: int, n_substructures: int) -> str:
@@ -101,6 +245,35 @@ class ControlLaw:
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
         """U_i in newtons for this step."""
         raise NotImplementedError
+
+    @classmethod
+    def vectorized(cls) -> bool:
+        """Whether ``compute_batch`` is a NumPy kernel of this class's ``compute`` (see :func:`vectorizes`)."""
+        return getattr(cls.compute_batch, "vectorizes", None) is cls.compute
+
+    def compute_batch(self, y, ydot, neighbours: NeighbourBatch, positions) -> np.ndarray:
+        """U (N, shape (n,)) of n substructures that share this law and its parameters.
+
+        ``y``, ``ydot``: (n,) own measurements, m and m/s; ``neighbours``: their
+        neighbours' measurements (:class:`NeighbourBatch`, rows in the order of
+        ``y``); ``positions``: (n,) names or codes (:func:`position_codes`).
+        Row i equals ``compute(Measurement(y[i], ydot[i]), <row i's neighbours>,
+        positions[i])`` bit for bit. This generic form calls ``compute`` of this
+        one instance once per row, in row order: a law with memory must be
+        computed per substructure instead (:func:`lss_core.control.batch.batch_commands`
+        does that for laws without a kernel).
+        """
+        y, ydot = batch_arrays(y, ydot, neighbours)
+        codes = position_codes(positions, y.shape[0])
+        ny, nyd, count = neighbours.y.tolist(), neighbours.ydot.tolist(), neighbours.count.tolist()
+        out = np.empty(y.shape[0], dtype=np.float64)
+        for i, (yi, ydi, c, code) in enumerate(zip(y.tolist(), ydot.tolist(), count, codes.tolist())):
+            nbs = [Measurement(ny[i][k], nyd[i][k]) for k in range(c)]
+            out[i] = float(self.compute(Measurement(yi, ydi), nbs, POSITIONS[code]))
+        return out
+
+    def _generic_batch(self, y, ydot, neighbours: NeighbourBatch, positions) -> np.ndarray:
+        return ControlLaw.compute_batch(self, y, ydot, neighbours, positions)
 
     def same_as(self, other: ControlLaw) -> bool:
         """Same law with the same parameters (a switch to it changes nothing)."""

@@ -10,7 +10,18 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from lss_core.control.base import POSITIONS, ControlLaw, Measurement, positional
+import numpy as np
+
+from lss_core.control.base import (
+    POSITIONS,
+    ControlLaw,
+    Measurement,
+    NeighbourBatch,
+    batch_arrays,
+    position_codes,
+    positional,
+    vectorizes,
+)
 
 
 @dataclass(frozen=True)
@@ -58,5 +69,29 @@ class ConsensusPD(ControlLaw):
         super().__init__(**parameters)
         self.gains = {p: PDGains(**{g: self.parameters[f"{p}.{g}"] for g in GAIN_UNITS}) for p in POSITIONS}
 
+        #: (3, 4) float64: row = position code (the order of POSITIONS), columns kp, kd, kc, kcd.
+        self._gain_table = np.array([[getattr(self.gains[p], g) for g in GAIN_UNITS] for p in POSITIONS])
+
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
         return consensus_pd(self.gains[position], own, neighbours)
+
+    @vectorizes(compute)
+    def compute_batch(self, y, ydot, neighbours: NeighbourBatch, positions) -> np.ndarray:
+        """Eq. 23 for n substructures (see :meth:`ControlLaw.compute_batch`), N, shape (n,).
+
+        The operations of :func:`consensus_pd` in its order, on whole columns:
+        kp y + kd ẏ, then for neighbour column c, where a row has it, u + (kc (y - y_c) + kcd (ẏ - ẏ_c));
+        rows without that neighbour keep u untouched (no + 0.0, which would turn -0.0 into 0.0).
+        """
+        if type(self).compute is not ConsensusPD.compute:
+            return self._generic_batch(y, ydot, neighbours, positions)
+        y, ydot = batch_arrays(y, ydot, neighbours)
+        codes = position_codes(positions, y.shape[0])
+        kp, kd, kc, kcd = self._gain_table[codes].T  # columns in the order of GAIN_UNITS
+        with np.errstate(all="ignore"):  # inf and NaN propagate as in Python floats, without warnings
+            u = kp * y + kd * ydot
+            for c in range(neighbours.y.shape[1]):
+                term = kc * (y - neighbours.y[:, c]) + kcd * (ydot - neighbours.ydot[:, c])
+                has = neighbours.count > c
+                u = u + term if has.all() else np.where(has, u + term, u)
+        return u

@@ -12,7 +12,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from lss_core.control.base import POSITIONS, ControlLaw, Measurement, positional
+import numpy as np
+
+from lss_core.control.base import (
+    POSITIONS,
+    ControlLaw,
+    Measurement,
+    NeighbourBatch,
+    batch_arrays,
+    position_codes,
+    positional,
+    vectorizes,
+)
 from lss_core.control.consensus_pd import PAPER_GAINS
 
 
@@ -28,6 +39,18 @@ class PDLocal(ControlLaw):
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
         return self.parameters[f"{position}.kp"] * own.y + self.parameters[f"{position}.kd"] * own.ydot
 
+    @vectorizes(compute)
+    def compute_batch(self, y, ydot, neighbours: NeighbourBatch, positions) -> np.ndarray:
+        """kp y + kd ẏ for n substructures (gains by position), N, shape (n,); neighbours unread."""
+        if type(self).compute is not PDLocal.compute:
+            return self._generic_batch(y, ydot, neighbours, positions)
+        y, ydot = batch_arrays(y, ydot, neighbours)
+        codes = position_codes(positions, y.shape[0])
+        kp = np.array([self.parameters[f"{p}.kp"] for p in POSITIONS])[codes]
+        kd = np.array([self.parameters[f"{p}.kd"] for p in POSITIONS])[codes]
+        with np.errstate(all="ignore"):
+            return kp * y + kd * ydot
+
 
 class Off(ControlLaw):
     name = "off"
@@ -36,6 +59,15 @@ class Off(ControlLaw):
 
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
         return 0.0
+
+    @vectorizes(compute)
+    def compute_batch(self, y, ydot, neighbours: NeighbourBatch, positions) -> np.ndarray:
+        """0.0 N for each of n substructures, shape (n,)."""
+        if type(self).compute is not Off.compute:
+            return self._generic_batch(y, ydot, neighbours, positions)
+        y, _ = batch_arrays(y, ydot, neighbours)
+        position_codes(positions, y.shape[0])  # the same refusal of an unknown position as the other laws
+        return np.zeros(y.shape[0])
 
 
 class DirectVelocityFeedback(ControlLaw):
@@ -46,3 +78,13 @@ class DirectVelocityFeedback(ControlLaw):
 
     def compute(self, own: Measurement, neighbours: Sequence[Measurement], position: str) -> float:
         return self.parameters["gain"] * own.ydot
+
+    @vectorizes(compute)
+    def compute_batch(self, y, ydot, neighbours: NeighbourBatch, positions) -> np.ndarray:
+        """gain ẏ for n substructures, N, shape (n,)."""
+        if type(self).compute is not DirectVelocityFeedback.compute:
+            return self._generic_batch(y, ydot, neighbours, positions)
+        _, ydot = batch_arrays(y, ydot, neighbours)
+        position_codes(positions, ydot.shape[0])
+        with np.errstate(all="ignore"):
+            return self.parameters["gain"] * ydot
