@@ -37,7 +37,7 @@ from lss_ros import message_auth, ros_graph, wire
 from lss_ros.command_paths import ControlTopicSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
-from lss_ros.plan_source import PLAN_PARAMETERS, PlanCheck, node_plan
+from lss_ros.plan_source import PLAN_PARAMETERS, PLAN_TEXT, PlanCheck, node_plan
 from lss_ros.stream_writer import StreamWriter
 
 
@@ -45,6 +45,7 @@ def controller_parameters() -> tuple:
     """The controller node's own parameters (its law's come from the plan: :func:`law_parameters`)."""
     return (
         *PLAN_PARAMETERS,
+        PLAN_TEXT,
         ParameterSpec("substructure", 0, "1-based index of the substructure this node controls", low=1),
         ParameterSpec(
             "wait_for_readers",

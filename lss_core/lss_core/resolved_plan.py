@@ -44,11 +44,12 @@ SHORT_HASH = 12
 
 @dataclass(frozen=True)
 class ResolvedPlan:
-    """A resolved plan file: its ``path``, the sha256 (hex) of its bytes, and the plan it holds."""
+    """A resolved plan file: its ``path``, the sha256 (hex) of its bytes, the plan it holds and the bytes."""
 
     path: Path
     sha256: str
     plan: Plan
+    data: bytes = b""
 
 
 def _law_parameters(law: str, params) -> dict[str, float]:
@@ -146,25 +147,27 @@ def write_resolved_plan(plan: Plan, directory) -> ResolvedPlan:
         os.fsync(out.fileno())
     tmp.replace(path)
     fsync_directory(directory)
-    return ResolvedPlan(path, plan_hash(data), _parse(data, path))
+    return ResolvedPlan(path, plan_hash(data), _parse(data, path), data)
 
 
 def _parse(data: bytes, path: Path) -> Plan:
     return parse_plan(parse_yaml_text(data.decode("utf-8"), str(path)), str(path))
 
 
-def read_resolved_plan(path, expected_hash: str = "") -> ResolvedPlan:
+def read_resolved_plan(path, expected_hash: str = "", data: bytes | None = None) -> ResolvedPlan:
     """Read a resolved plan file, checking that its bytes have ``expected_hash`` ('' = any).
 
-    The hash is computed from the bytes that are then parsed (no second read). InputError naming
-    the file when it cannot be read, when its hash is another (both hashes named) or when it is no
-    valid plan.
+    ``data``: the file's bytes as another machine's run sent them (then ``path`` only names the
+    file). The hash is computed from the bytes that are then parsed (no second read). InputError
+    naming the file when it cannot be read, when its hash is another (both hashes named) or when it
+    is no valid plan.
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(str(path), "plan_file", str(path), f"cannot read the resolved plan: {exc}") from None
+    if data is None:
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise InputError(str(path), "plan_file", str(path), f"cannot read the resolved plan: {exc}") from None
     digest = plan_hash(data)
     if expected_hash and digest != expected_hash.strip().lower():
         raise InputError(
@@ -173,7 +176,7 @@ def read_resolved_plan(path, expected_hash: str = "") -> ResolvedPlan:
             expected_hash,
             f"the file's sha256 is {digest}: it is not the plan of this run (changed since lss run wrote it?)",
         )
-    return ResolvedPlan(path, digest, _parse(data, path))
+    return ResolvedPlan(path, digest, _parse(data, path), data)
 
 
 def hash_mismatch(node: str, own: ResolvedPlan, manager_hash: str) -> str | None:

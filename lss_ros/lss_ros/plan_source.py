@@ -36,13 +36,24 @@ PLAN_PARAMETERS = (
 )
 
 
+#: A controller's: the plan file's text itself, for a controller host on a machine without the run directory.
+PLAN_TEXT = ParameterSpec(
+    "plan_text",
+    "",
+    "the resolved plan file's text, sent by the manager of a run whose hosts announce themselves (they may be on "
+    "another machine); checked against plan_hash as the file would be ('' = read plan_file)",
+)
+
+
 def node_plan(node, values: dict) -> ResolvedPlan:
-    """The plan of ``node`` from its declared ``plan_file`` and ``plan_hash`` (``values``).
+    """The plan of ``node`` from its declared ``plan_file`` and ``plan_hash`` (``values``; ``plan_text``, when
+    declared and set, is the file's text).
 
     ValueError naming the node, the file and (for another file) both hashes.
     """
+    text = values.get("plan_text") or None
     try:
-        return read_resolved_plan(values["plan_file"], values["plan_hash"])
+        return read_resolved_plan(values["plan_file"], values["plan_hash"], None if text is None else text.encode())
     except InputError as exc:
         raise ValueError(f"node {node.get_fully_qualified_name()}: {exc}") from None
 

@@ -31,8 +31,8 @@ launch:
     description: also record the per-substructure measurement and control streams (/lss/plant/step holds every measurement)
 - arg:
     name: watchers
-    default: ""
-    description: fully qualified nodes (comma-separated) that must read the assembly state and /diagnostics before the run steps (lss run names its monitor)
+    default: none
+    description: fully qualified nodes (comma-separated; none = nobody) that must read the assembly state and /diagnostics before the run steps (lss run names its monitor)
 - node:
     pkg: sim_node
     exec: plant

@@ -101,7 +101,7 @@ PARAMETERS = (
         "watchers",
         "",
         "more nodes as wait_for_readers, from the launch file's argument watchers (lss run names its monitor, "
-        "/lss/lss_run_monitor; a parameters file does not)",
+        "/lss/lss_run_monitor; a parameters file does not; none = nobody)",
     ),
     ParameterSpec(
         "startup_timeout",
@@ -124,6 +124,8 @@ class AssemblyManagerNode(Node):
         #: The run's resolved plan (path, sha256, plan): its hash goes out in every assembly state.
         self.resolved = node_plan(self, self.p)
         self.plan = self.resolved.plan
+        #: The file's text, which the controllers of hosts that announce themselves get in their load request.
+        self.plan_text = self.resolved.data.decode("utf-8")
         self.lengths = {s.type_name: self.db.load_model(s.type_name).length for s in self.plan.stages}
         self.run = RunStateMachine(self.plan)
         self.signer = message_auth.node_signer(self.get_logger())

@@ -21,6 +21,8 @@ from lss_ros import ros_graph
 #: Wall s a new topic's writer and the run's readers must have been on the graph before the first step
 #: of a stage is acknowledged: the time a reader needs to match a writer it has just discovered.
 READER_SETTLE = 0.1
+#: The launch files' ``watchers`` when nobody watches the run (lss launch refuses an empty parameter value).
+NO_WATCHER = "none"
 
 
 class RunReaders:
@@ -146,7 +148,8 @@ class RunReaders:
     def waited_for(self) -> list[str]:
         """The nodes of ``wait_for_readers`` and ``watchers`` (the launch file's: lss run's monitor), in order."""
         names = ros_graph.parse_node_names(self.p["wait_for_readers"])
-        return names + [n for n in ros_graph.parse_node_names(self.p["watchers"]) if n not in names]
+        watchers = [n for n in ros_graph.parse_node_names(self.p["watchers"]) if n != NO_WATCHER]
+        return names + [n for n in watchers if n not in names]
 
     def record_streams(self) -> bool:
         """Whether the recorder the run waits for records the per-substructure streams."""

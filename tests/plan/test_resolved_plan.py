@@ -113,3 +113,13 @@ def test_a_plan_with_gains_by_position_resolves_to_the_laws_flat_parameters(tmp_
     assert params["last.kd"] == 7.0 and params["first.kp"] == params["middle.kp"] == params["last.kp"] == 3.0
     assert params["first.kd"] == create_law("pd_consensus").parameters["first.kd"]  # a default, written out
     assert resolved.plan.swaps[0].params == {"gain": 4.0}
+
+
+def test_the_files_bytes_sent_to_another_machine_read_as_the_file_and_are_checked_the_same_way(db, tmp_path):
+    resolved = write_resolved_plan(load_plan("c5", sequences=db.sequence), tmp_path)
+    elsewhere = tmp_path / "not_on_this_machine" / RESOLVED_PLAN_FILE
+    got = read_resolved_plan(elsewhere, resolved.sha256, resolved.data)
+    assert got.sha256 == resolved.sha256 and got.path == elsewhere
+    _assert_same_plan(got.plan, resolved.plan)
+    with pytest.raises(InputError, match="it is not the plan of this run"):
+        read_resolved_plan(elsewhere, resolved.sha256, resolved.data.replace(b"h: 0.01", b"h: 0.02"))

@@ -60,6 +60,10 @@ class Placement:
             Parameter("plan_file", value=str(resolved.path)),
             Parameter("plan_hash", value=resolved.sha256),
         ]
+        if self.deployment.discovers_hosts:
+            # A host that announced itself may be on another machine, without the run directory: the plan goes
+            # along (the signed load request carries it; the controller checks it against plan_hash).
+            params.append(Parameter("plan_text", value=self.manager.plan_text))
         readers = self.manager.control_readers(i)
         if readers:
             params.append(Parameter("wait_for_readers", value=readers))
