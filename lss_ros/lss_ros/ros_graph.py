@@ -29,8 +29,6 @@ CONTROLLER_CONTAINER_NODE = "controller_container"
 
 #: History of the lockstep topics' writers: the samples a reader that matches late still gets.
 LOCKSTEP_WRITER_DEPTH = 1000
-#: History of the lockstep topics' readers (messages a reader may fall behind by without a loss).
-LOCKSTEP_READER_DEPTH = 1000
 
 #: What a run's recorder records by default: the namespace, the clock and the diagnostics.
 RECORDED_TOPICS = (NAMESPACE + "/**", CLOCK_TOPIC, DIAGNOSTICS_TOPIC)
@@ -96,6 +94,38 @@ def endpoint_node(info) -> str:
     return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
 
 
+def _can_match(offered, requested) -> bool:
+    """Whether a reader that requests ``requested`` can match a writer that offers ``offered`` (rclpy QoS).
+
+    The writers here are reliable: a reader is incompatible only if it asks for a history that a
+    volatile writer does not keep, or for reliability from a best-effort one. (rclpy's
+    qos_check_compatible is no help with the graph's profiles: it reads their "infinite" deadline and
+    lease as requested ones.)
+    """
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    if offered.durability == DurabilityPolicy.VOLATILE and requested.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+        return False
+    return not (
+        offered.reliability == ReliabilityPolicy.BEST_EFFORT and requested.reliability == ReliabilityPolicy.RELIABLE
+    )
+
+
+def unmatchable_readers(node, publisher, topic: str, names) -> list[str]:
+    """The nodes of ``names`` that read ``topic`` only through readers ``publisher`` can never match.
+
+    Such a node is on the graph, but waiting for it gains nothing: e.g. a recorder that chose a
+    transient-local reader because the first writer it saw on a volatile topic was a peer's
+    transient-local one (issue 21 item 3). ``node``: an rclpy node; ``publisher``: its publisher of ``topic``.
+    """
+    offered = publisher.qos_profile
+    by_node: dict[str, bool] = {}
+    for r in node.get_subscriptions_info_by_topic(topic):
+        name = endpoint_node(r)
+        by_node[name] = by_node.get(name, False) or _can_match(offered, r.qos_profile)
+    return [name for name in names if name in by_node and not by_node[name]]
+
+
 def readers_matched(node, publisher, topic: str, names) -> bool:
     """Whether each node of ``names`` (fully qualified) reads ``topic`` and ``publisher`` has matched them.
 
@@ -103,25 +133,18 @@ def readers_matched(node, publisher, topic: str, names) -> bool:
     says that it has matched them too (the graph and the writer learn of a
     reader at about the same moment, not at once). The count covers every
     reader, so it must reach the number of readers on the graph whose QoS can
-    match at all (a reader that requests more than is offered never does).
+    match at all (a reader that requests more than is offered never does). A
+    node of ``names`` whose every reader of the topic is one of those is not
+    waited for (:func:`unmatchable_readers`): it would never be matched.
     ``node``: an rclpy node; ``publisher``: its rclpy publisher of ``topic``.
     """
-    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-
-    # The writers here are reliable: a reader is incompatible only if it asks for a history that a
-    # volatile writer does not keep. (rclpy's qos_check_compatible is no help with the graph's profiles:
-    # it reads their "infinite" deadline and lease as requested ones.)
     offered = publisher.qos_profile
-    volatile = offered.durability == DurabilityPolicy.VOLATILE
-    best_effort = offered.reliability == ReliabilityPolicy.BEST_EFFORT
-    readers = [
-        r
-        for r in node.get_subscriptions_info_by_topic(topic)
-        if not (volatile and r.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
-        and not (best_effort and r.qos_profile.reliability == ReliabilityPolicy.RELIABLE)
-    ]
+    on_graph = node.get_subscriptions_info_by_topic(topic)
+    readers = [r for r in on_graph if _can_match(offered, r.qos_profile)]
     names_on_graph = {endpoint_node(r) for r in readers}
-    return set(names) <= names_on_graph and publisher.get_subscription_count() >= len(readers)
+    never = {endpoint_node(r) for r in on_graph} - names_on_graph
+    wanted = set(names) - never
+    return wanted <= names_on_graph and publisher.get_subscription_count() >= len(readers)
 
 
 def qos_profiles():
@@ -151,32 +174,47 @@ def qos_profiles():
         (:mod:`lss_ros.stream_writer`), so nothing is lost from the loop or
         the bag.
     ``lockstep_reader``
-        The exchange's readers in the loop (controllers, hosts, the manager's
-        plant step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST
-        1000. A reader keeps what DDS delivered until its callback takes it,
-        so a busy process falls behind without losing a sample.
+        The exchange's readers that take every message (the manager's plant
+        step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_ALL. A reader
+        keeps what DDS delivered until its callback takes it, so a busy process
+        falls behind without losing a sample, and a flood of forged messages
+        (a peer without the run's key) cannot push a real one out of the
+        history (KEEP_LAST 1000 could, once 1000 forged ones came first).
+    ``plant_step_reader``
+        A controller's (and a host's) reader of the plant's step, through
+        :class:`lss_ros.authentic_reader.AuthenticReader`: RELIABLE,
+        TRANSIENT_LOCAL, KEEP_ALL. The reader takes every waiting sample at
+        once, drops the forged ones and answers the newest authentic step only:
+        a controller that joins late (started for a new substructure,
+        respawned, swapped in) or is behind (the plant went on without it)
+        answers the newest step, not the up to 1000 old steps the topic replays.
+        (Depth 1 did that too, but a forged step that landed after the real
+        one and before it was taken replaced it: the controller missed the step.)
     ``step_reader``
-        A controller's (and a host's) reader of the plant's step: RELIABLE,
-        TRANSIENT_LOCAL, KEEP_LAST 1. In the loop the plant publishes step
-        k + 1 only after the commands of step k, so a controller never has
-        two steps waiting; a controller that joins late (started for a new
-        substructure, respawned, swapped in) or is behind (the plant went on
-        without it) keeps the newest step only and answers that, instead of
-        computing the up to 1000 old steps the topic replays (each a stale
-        command the plant must reject).
+        The former depth-1 reader of the plant's step (RELIABLE,
+        TRANSIENT_LOCAL, KEEP_LAST 1), kept for readers outside the run's
+        loop that want the newest step only and check nothing.
     ``control_reader``, ``batch_reader``
         The plant's readers of the control topics (VOLATILE) and of the
         command batches (TRANSIENT_LOCAL): RELIABLE, KEEP_ALL. A flood of
         foreign messages on the topic cannot push the real controller's
         command out of the reader's history (KEEP_LAST would drop the oldest).
     ``assembly_state``
-        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: latched, so a controller that
-        starts late still learns the structure and its neighbours.
+        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1 (the manager's writer): latched,
+        so a controller that starts late still learns the structure and its
+        neighbours.
+    ``assembly_state_reader``
+        The run's readers of the assembly state (controllers, hosts): RELIABLE,
+        TRANSIENT_LOCAL, KEEP_ALL, through an ``AuthenticReader``: a forged
+        state cannot take the latched real one's place in the reader.
     ``controller_hosts``
-        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 100: each host publishes one
-        announcement, latched, so a manager that starts after the hosts still
-        learns what each serves; the reader's depth must hold one sample per
-        host (a keyless topic's depth-1 reader keeps only one of them).
+        RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 100 (a host's writer): each host
+        publishes one announcement, latched, so a manager that starts after
+        the hosts still learns what each serves.
+    ``controller_hosts_reader``
+        The manager's reader of the announcements: RELIABLE, TRANSIENT_LOCAL,
+        KEEP_ALL: one sample per host, and no flood of forged announcements
+        can push a real one out (a depth-100 reader lost them at 2000 msg/s).
     ``clock``
         RELIABLE, VOLATILE, KEEP_LAST 10 (readable by the BEST_EFFORT clock
         subscriptions of ``use_sim_time`` nodes).
@@ -206,7 +244,8 @@ def qos_profiles():
     return {
         "control_reader": keep_all(DurabilityPolicy.VOLATILE),
         "batch_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
-        "lockstep_reader": profile(LOCKSTEP_READER_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL),
+        "lockstep_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
+        "plant_step_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "step_reader": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
         "measurement": profile(LOCKSTEP_WRITER_DEPTH),
         "control": profile(LOCKSTEP_WRITER_DEPTH),
@@ -214,7 +253,9 @@ def qos_profiles():
         "step_ack": latched_step,
         "plant_step": latched_step,
         "assembly_state": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
+        "assembly_state_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "controller_hosts": profile(100, DurabilityPolicy.TRANSIENT_LOCAL),
+        "controller_hosts_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "clock": profile(10),
         "diagnostics": profile(10),
         "visualization": profile(10),

@@ -9,7 +9,10 @@ and this class does both:
   message, or it never gets that message. So the first messages wait in a queue
   until every node named in ``wait_for`` reads the topic and this writer has
   matched them (:func:`lss_ros.ros_graph.readers_matched`), or ``timeout``
-  wall seconds have passed (then they go out with a warning). The owner calls
+  wall seconds have passed (then they go out with a warning). A named node
+  that reads the topic only with a QoS this writer can never match is not
+  waited for (a warning names it): waiting would only hold the run's
+  commands back for the whole timeout (issue 21 item 3). The owner calls
   :meth:`poll` from a timer while :attr:`is_open` is False, since the run may
   wait on a queued message and send nothing else meanwhile.
 - A message nobody reads reaches nobody: it is not sent (:attr:`read`
@@ -39,6 +42,7 @@ class StreamWriter:
         self.pending: list[bytes] = []
         self.is_open = not self.wait_for
         self._since: float | None = None
+        self._said_unmatchable: set[str] = set()
 
     @property
     def read(self) -> bool:
@@ -61,6 +65,14 @@ class StreamWriter:
         if self._since is None:
             self._since = now
         matched = ros_graph.readers_matched(self.node, self.publisher, self.topic, self.wait_for)
+        never = set(ros_graph.unmatchable_readers(self.node, self.publisher, self.topic, self.wait_for))
+        if never - self._said_unmatchable:
+            self._said_unmatchable |= never
+            self.node.get_logger().warning(
+                f"{self.topic}: {', '.join(sorted(never))} read it only with a QoS this writer can never match "
+                f"(e.g. transient-local, chosen after a peer's transient-local writer): not waited for, "
+                f"they miss its messages"
+            )
         waited = now - self._since
         if not matched and waited < self.timeout:
             return False

@@ -96,3 +96,23 @@ def test_an_open_stream_that_nobody_reads_sends_nothing():
     assert w.read
     w.publish(b"1")
     assert g.sent == [b"1"]
+
+
+def test_a_named_reader_whose_only_reader_can_never_match_is_not_waited_for():
+    """Issue 21 item 3: a rogue's transient-local writer made the recorder read controller 3's (volatile) control
+    topic transient-local; the recorder was named in wait_for, so the controller's first command waited the
+    whole startup timeout (30 s) for a match that never comes, and the plant lost controller 3."""
+    g, clock = _Graph(), [0.0]
+    w = _writer(g, clock, wait_for=("/lss/plant", "/lss/recorder"), timeout=30.0)
+    g.readers, g.incompatible, g.matched = [("/lss", "plant"), ("/lss", "recorder")], ["recorder"], 1
+    w.publish(b"0")
+    assert w.is_open and g.sent == [b"0"]
+    assert len(g.warnings) == 1 and "/lss/recorder" in g.warnings[0] and "never match" in g.warnings[0]
+
+
+def test_a_named_reader_not_yet_on_the_graph_is_still_waited_for():
+    g, clock = _Graph(), [0.0]
+    w = _writer(g, clock, wait_for=("/lss/plant", "/lss/recorder"), timeout=30.0)
+    g.readers, g.matched = [("/lss", "plant")], 1
+    w.publish(b"0")
+    assert not w.is_open and g.sent == []

@@ -1,0 +1,193 @@
+"""A reader of a run channel that takes every waiting sample, checks it, and drops the forged ones.
+
+A peer on the domain without the run's key can publish on any topic. A
+KEEP_LAST reader shared by every writer keeps the newest samples whoever sent
+them, so a forged sample that lands after the real one and before it is taken
+used to push it out (``/lss/plant/step`` and ``/lss/assembly_state`` had depth 1,
+``/lss/controller_hosts`` depth 100): the real step, state or announcement was
+lost before its MAC could be checked. An :class:`AuthenticReader` therefore
+
+- reads through a KEEP_ALL history (``ros_graph.qos_profiles()``'s
+  ``*_reader`` profiles): nothing that DDS delivered is dropped before it is
+  taken, and a reliable writer's samples wait in the writer when the reader's
+  history is full (the DDS resource limits), so the real writer's samples are
+  delayed by a flood, never replaced;
+- takes every sample waiting when one arrives (one callback drains the
+  reader), checks each (``check``: decode and authenticate; None means refused),
+  counts and drops the refused ones, and hands the authentic ones to
+  ``deliver`` in the order they came, or only the newest of them
+  (``newest``: the key that orders them, e.g. the step): a controller that
+  joins late, or fell behind, answers the newest step instead of every step the
+  latched topic replays, as the depth-1 reader did;
+- logs the first refusal and then at most one line per :data:`LOG_PERIOD`
+  with the count since, so a flood cannot flood the log too.
+
+rclpy's message info carries no writer identity (no publisher GID in rclpy
+7.1.6), so a forged sample cannot be traced to its writer and that writer
+ignored from then on: each sample is checked on its own (a MAC is about 1 µs).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+#: Wall s between two log lines about refused samples on one channel (the first is logged at once).
+LOG_PERIOD = 10.0
+#: Samples one callback takes at most before it hands over what it has (the rest come with the next one).
+MAX_TAKE = 1000
+
+
+class RejectionLog:
+    """Counts refused samples of one channel and logs the first, then at most one line per ``period`` s.
+
+    ``logger``: an rclpy logger; ``what``: the channel in words (e.g. "plant step on /lss/plant/step").
+    """
+
+    def __init__(self, logger, what: str, period: float = LOG_PERIOD, clock=time.monotonic) -> None:
+        self.logger = logger
+        self.what = what
+        self.period = float(period)
+        self.clock = clock
+        #: Samples refused in all.
+        self.count = 0
+        self._logged_count = 0
+        self._logged_at: float | None = None
+
+    def refused(self, n: int = 1) -> None:
+        """``n`` more samples refused."""
+        self.count += n
+        now = self.clock()
+        if self._logged_at is None:
+            self.logger.warning(
+                f"refused an unauthenticated {self.what} (a peer without the run's key: counted from now on)"
+            )
+        elif now - self._logged_at >= self.period:
+            self.logger.warning(
+                f"refused {self.count - self._logged_count} more unauthenticated {self.what} "
+                f"in {now - self._logged_at:.0f} s ({self.count} in all)"
+            )
+        else:
+            return
+        self._logged_at, self._logged_count = now, self.count
+
+
+class AuthenticReader:
+    """``node``'s reader of ``topic`` (``msg_type``, raw CDR) through ``qos``, which hands on authentic samples only.
+
+    ``check(data: bytes)`` returns the sample decoded and authenticated, or None (refused);
+    ``deliver(value)`` is called for each authentic sample, in arrival order, or with
+    ``newest(value)`` (a sortable key) for the newest of those taken together only;
+    ``on_refused(n)``: called with the count of samples refused by one callback (a node's counters);
+    ``what``: the channel in words for the log.
+    """
+
+    def __init__(
+        self,
+        node,
+        msg_type,
+        topic: str,
+        qos,
+        check: Callable[[bytes], object | None],
+        deliver: Callable[[object], None],
+        what: str,
+        newest: Callable[[object], object] | None = None,
+        on_refused: Callable[[int], None] | None = None,
+    ) -> None:
+        self.node = node
+        self.msg_type = msg_type
+        self.check = check
+        self.deliver = deliver
+        self.newest = newest
+        self.on_refused = on_refused
+        self.log = RejectionLog(node.get_logger(), f"{what} on {topic}")
+        self.subscription = node.create_subscription(msg_type, topic, self._on_sample, qos, raw=True)
+
+    @property
+    def rejected(self) -> int:
+        """Samples refused so far."""
+        return self.log.count
+
+    def _take_waiting(self, first: bytes) -> list[bytes]:
+        """``first`` and every sample waiting in the reader's history (up to :data:`MAX_TAKE`), oldest first."""
+        taken = [first]
+        sub = self.subscription
+        try:
+            with sub.handle:
+                while len(taken) < MAX_TAKE:
+                    got = sub.handle.take_message(self.msg_type, True)
+                    if got is None:
+                        break
+                    taken.append(got[0])
+        except Exception:  # the subscription was destroyed meanwhile (rclpy's InvalidHandle): what we have
+            pass
+        return taken
+
+    def _on_sample(self, data: bytes) -> None:
+        good = []
+        refused = 0
+        for sample in self._take_waiting(data):
+            try:
+                value = self.check(sample)
+            except Exception:  # a forged sample that fails to decode in a way the codec did not foresee
+                value = None
+            if value is None:
+                refused += 1
+            else:
+                good.append(value)
+        if refused:
+            self.log.refused(refused)
+            if self.on_refused is not None:
+                self.on_refused(refused)
+        if not good:
+            return
+        if self.newest is not None:
+            good = [max(good, key=self.newest)]
+        for value in good:
+            self.deliver(value)
+
+
+# -- checks of the run's channels -----------------------------------------------------------------------
+
+
+def plant_step_check(signer):
+    """``check`` for ``/lss/plant/step``: the decoded :class:`lss_ros.wire.PlantStep` if well formed and the run's."""
+    from lss_ros import message_auth, wire
+
+    decode, well_formed, authentic = wire.decode_plant_step, wire.well_formed_step, message_auth.wire_authentic
+
+    def check(data: bytes):
+        try:
+            p = decode(data)
+        except wire.DecodeError:
+            return None
+        return p if well_formed(p) and authentic(signer, p) else None
+
+    return check
+
+
+def wire_check(signer, decode):
+    """``check`` for a lockstep message decoded by ``decode`` (an :mod:`lss_ros.wire` decoder): it if the run's."""
+    from lss_ros import message_auth, wire
+
+    def check(data: bytes):
+        try:
+            m = decode(data)
+        except wire.DecodeError:
+            return None
+        return m if message_auth.wire_authentic(signer, m) else None
+
+    return check
+
+
+def message_check(signer, msg_type):
+    """``check`` for a message read as an object (``msg_type``): the deserialized message if its MAC is the run's."""
+    from rclpy.serialization import deserialize_message
+
+    from lss_ros import message_auth
+
+    def check(data: bytes):
+        msg = deserialize_message(data, msg_type)
+        return msg if message_auth.authentic(signer, msg) else None
+
+    return check

@@ -1,0 +1,180 @@
+"""Forged samples on the run's channels never displace the real ones (issue 21 items 1, 2).
+
+A peer without the run's key (forger.py) publishes PlantSteps (the newest
+step number, y = 1 m) or AssemblyStates, each with a random MAC, at 20 and
+200 messages per second and as a flood (two processes paced at 6,000 msg/s
+each), from before the run or from step 100. 10,000 msg/s is not reached on
+these 2 cores: every forged sample goes to each of the run's readers of the
+topic (5 controllers, the manager, the collector), and the flood reached
+2,750 plant steps/s and 5,680 states/s in all (measured, run at nice 10). Every
+forged sample is refused; none may take the place of the real step or state
+in a reader's history: the run equals the offline loop, no controller times
+out and none is lost.
+"""
+
+import contextlib
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ros_env
+from system_runs import logs, start_run
+from waiting import wait_for_exit
+
+from lss_core.auth import KEY_FILE_ENV
+from lss_core.offline import simulate_plan
+
+FORGER = Path(__file__).with_name("forger.py")
+
+C5 = """
+plan:
+  name: c5forged
+  sequence: c5
+  t_end: 30.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 2.0}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+#: A plan that grows one substructure every 0.5 s: every new stage is a new assembly state.
+GROW5 = """
+plan:
+  name: grow5forged
+  sequence: c5
+  stage_end: {rule: duration, duration: 0.5}
+  t_end: 4.0
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 0.2, each_stage: true}
+  controller: {enabled: true, law: pd_consensus}
+"""
+
+#: The flood: as fast as two forger processes go (each paced at 6,000 msg/s).
+FLOOD = "flood"
+#: Forger processes per attack.
+WORKERS = {20: 1, 25: 1, 200: 1, FLOOD: 2}
+#: Each worker's pace, msg/s.
+PACE = {20: 20, 25: 25, 200: 200, FLOOD: 6_000}
+#: The flood's rate must reach this in all, msg/s (measured: 2,750 plant steps/s, 5,680 states/s).
+FLOOD_AT_LEAST = 2_000
+
+
+def _forgers(kind: str, domain: int, rate: int, seconds: float, from_step: int) -> list:
+    env = ros_env(domain)
+    env.pop(KEY_FILE_ENV, None)
+    procs = [
+        subprocess.Popen(
+            [sys.executable, str(FORGER), kind, str(domain), str(PACE[rate]), str(seconds), str(from_step)],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(WORKERS[rate])
+    ]
+    return procs
+
+
+def _yield_to_the_attacker(procs) -> None:
+    """The run's processes at nice 10 (every thread: DDS's too; controllers started later inherit it).
+
+    On two cores shared with the run, the forgers go faster if the run yields them the CPU (as in
+    test_security.py): a stronger attack, the same checks.
+    """
+    for p in procs:
+        with contextlib.suppress(OSError):
+            for tid in os.listdir(f"/proc/{p.pid}/task"):
+                os.setpriority(os.PRIO_PROCESS, int(tid), 10)
+
+
+def _reports(forgers) -> list:
+    out = []
+    for f in forgers:
+        stdout, stderr = f.communicate(timeout=180)
+        assert f.returncode == 0, stderr
+        out.append(json.loads(stdout.strip().splitlines()[-1]))
+    return out
+
+
+def _attacked_run(tmp_path, domain, processes, db, plan_text, kind, rate, from_step, deploy="process", seconds=5.0):
+    """The run under attack; returns (plan, offline, collector, forgers' reports, plant's last status)."""
+    forgers = []
+    if from_step < 0:  # the attack is on the domain before the run's first process
+        forgers = _forgers(kind, domain, rate, seconds + 20.0, from_step)
+        for f in forgers:
+            assert f.stdout.readline().strip() == "started"
+        time.sleep(1.0)
+    run = start_run(tmp_path, domain, processes, db, plan_text, deploy)
+    if rate == FLOOD:
+        _yield_to_the_attacker(run.procs)
+    try:
+        if from_step >= 0:
+            forgers = _forgers(kind, domain, rate, seconds, from_step)
+        codes = wait_for_exit(run.procs, 240, "the attacked run's exit", detail=lambda: logs(tmp_path))
+        reports = _reports(forgers)
+        assert codes == [0] * len(run.procs), logs(tmp_path)
+        run.collector.wait_for_run_end(tmp_path / "summary.json", commands=False, final_status=True)
+    finally:
+        for f in forgers:
+            if f.poll() is None:
+                f.kill()
+        run.collector.close()
+    offline = simulate_plan(run.plan, run.db.load_model)
+    statuses = [st for d in run.collector.diagnostics for st in d.status if st.name == "/lss/plant"]
+    status = {kv.key: kv.value for kv in statuses[-1].values}
+    return run.plan, offline, run.collector, reports, status
+
+
+def _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path):
+    assert not collector.errors
+    assert int(status["timeouts"]) == 0 and status["lost_controllers"] == "-", (status, logs(tmp_path)[-3000:])
+    steps, n = offline.y.shape
+    scale_y, scale_u = np.nanmax(np.abs(offline.y)), np.nanmax(np.abs(offline.u))
+    for k in range(steps):
+        for i in range(n):
+            if np.isnan(offline.y[k, i]):
+                continue
+            assert abs(collector.measurements[(k, i + 1)][1] - offline.y[k, i]) <= 1e-9 * scale_y, (k, i)
+            if k and not np.isnan(offline.u[k - 1, i]):
+                assert abs(collector.applied[k][i] - offline.u[k - 1, i]) <= 1e-9 * scale_u, (k, i)
+
+
+def _assert_attack(reports, rate, from_step):
+    reached = sum(r["rate"] for r in reports)
+    assert reached >= (FLOOD_AT_LEAST if rate == FLOOD else 0.9 * rate), reports
+    if from_step >= 0:
+        assert min(r["start_step"] for r in reports) >= from_step  # it came while the run went on
+
+
+@pytest.mark.parametrize(
+    ("rate", "from_step", "deploy"),
+    [(20, 100, "process"), (200, 100, "process"), (FLOOD, 100, "process"), (200, -1, "process"), (200, 100, "hosts")],
+)
+def test_forged_plant_steps_do_not_take_the_real_steps_place(
+    tmp_path, domain, processes, isolated_db, rate, from_step, deploy
+):
+    _plan, offline, collector, reports, status = _attacked_run(
+        tmp_path, domain, processes, isolated_db, C5, "step", rate, from_step, deploy
+    )
+    _assert_attack(reports, rate, from_step)
+    _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("rate", "from_step", "deploy"),
+    [(25, -1, "process"), (25, 100, "process"), (200, 100, "process"), (200, -1, "composed"), (FLOOD, 100, "process")],
+)
+def test_forged_assembly_states_do_not_hide_the_real_one(
+    tmp_path, domain, processes, isolated_db, rate, from_step, deploy
+):
+    _plan, offline, collector, reports, status = _attacked_run(
+        tmp_path, domain, processes, isolated_db, GROW5, "state", rate, from_step, deploy, seconds=4.0
+    )
+    _assert_attack(reports, rate, from_step)
+    _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["stages"] == 5
