@@ -274,3 +274,18 @@ def test_malformed_batches_are_refused_with_the_field_and_value():
         law.compute_batch(np.zeros(2), np.zeros(2), nb, "last")
     with pytest.raises(ValueError, match=r"2 laws for 3 rows"):
         batch_commands([law, law], y, y, nb, "last")
+
+
+def test_builtin_law_names_need_no_entry_point_scan(monkeypatch):
+    """law_class answers a built-in name without entry_points (every controller node and plan check asks)."""
+    from lss_core.control import registry
+
+    def no_scan(group):
+        raise AssertionError(f"entry points of {group} scanned for a built-in law")
+
+    monkeypatch.setattr(registry, "entry_points", no_scan)
+    for name, cls in BUILTIN_LAWS.items():
+        assert registry.law_class(name) is cls
+        assert type(create_law(name)) is cls
+    with pytest.raises(AssertionError, match="scanned"):
+        registry.law_class("someone_elses_law")

@@ -29,6 +29,14 @@ def registered_laws() -> dict[str, object]:
 
 
 def law_class(name: str) -> type:
+    """The law class registered as ``name``; ValueError naming the known ones when there is none.
+
+    A built-in name is the built-in law whatever the entry points say (:func:`registered_laws` lets
+    the built-ins win), so it is answered without scanning the installed distributions' entry
+    points (~20 ms a call in this venv, paid by every plan check and every controller node).
+    """
+    if name in BUILTIN_LAWS:
+        return BUILTIN_LAWS[name]
     laws = registered_laws()
     if name not in laws:
         raise ValueError(f"control law {name!r} is not registered (known: {', '.join(sorted(laws))})")
