@@ -31,6 +31,7 @@ import numpy as np
 
 from lss_core.campaign.canonical import sha256_of
 from lss_core.campaign.paths import PathError, PlanPath, get_value, set_value
+from lss_core.campaign.readback import run_option_error, run_options
 from lss_core.campaign.spec import Campaign
 from lss_core.campaign.types import derived_type_name
 from lss_core.errors import InputError
@@ -67,6 +68,10 @@ class Case:
         Derived type name -> its seed-form definition (material paths), else empty.
     error : str
         Why the case's plan is not valid ("" when it is): the case is recorded as failed.
+    run : dict
+        Options of the run set by ``run.<option>`` paths (``timeout_policy``), else empty: not
+        part of the plan, given to the run (``lss simulate --timeout-policy``) and hashed with it
+        when not the default (the default is the base plan's run).
     """
 
     id: str
@@ -80,6 +85,7 @@ class Case:
     plan: dict
     types: dict = field(default_factory=dict)
     error: str = ""
+    run: dict = field(default_factory=dict)
 
     def record(self, campaign: str) -> dict:
         """case.json: what the case is (without its plan, which is plan.yaml)."""
@@ -95,12 +101,17 @@ class Case:
             "requested": self.requested,
             "types": sorted(self.types),
             "error": self.error,
+            "run": self.run,
         }
 
 
-def plan_hash(data) -> str:
-    """SHA-256 (hex) of the canonical JSON of a resolved plan mapping (:func:`~lss_core.campaign.canonical.canonical_json`)."""
-    return sha256_of(data)
+def plan_hash(data, run: dict | None = None) -> str:
+    """SHA-256 (hex) of the canonical JSON of a resolved plan mapping (:func:`~lss_core.campaign.canonical.canonical_json`).
+
+    With run options (``run``, not empty) the hash is of the plan mapping with them under the key
+    ``run``: the same plan run with another timeout policy is another case; without, the plan's alone.
+    """
+    return sha256_of({**data, "run": run} if run else data)
 
 
 def sample_seeds(seed: int, samples: int) -> list[int]:
@@ -172,6 +183,8 @@ class CaseBuilder:
     def base_value(self, path: PlanPath, field_name: str):
         """The base plan's (or, for a material path, its type's) value at ``path``, for relative values."""
         src = self.campaign.source
+        if path.tokens[0] == "run":
+            raise InputError(src, f"{field_name}.relative", True, "a run option is not a number to scale")
         try:
             if path.is_material:
                 stage = get_value(self.expanded_base, path.tokens[:2])
@@ -224,9 +237,10 @@ class CaseBuilder:
         source = f"{self.campaign.source} (case {index})"
         error = ""
         types: dict = {}
+        run = {p.tokens[1]: v for p, v in pairs if p.tokens[0] == "run"}
         try:
             for p, v in pairs:
-                if not p.is_stage:
+                if not p.is_stage and p.tokens[0] != "run":
                     set_value(plan, p.tokens, v)
             expand_sequence(plan, self.sequences)
             material: dict[int, list] = {}
@@ -249,9 +263,12 @@ class CaseBuilder:
             resolved, _ = resolved_plan(plan, source)
         except InputError as exc:
             resolved, error = {"plan": plan}, str(exc)
-        digest = plan_hash(resolved)
+        for option, v in run.items():
+            error = error or run_option_error(option, v) or ""
+        defaults_ = run_options(None)
+        digest = plan_hash(resolved, {k: v for k, v in run.items() if v != defaults_[k]})  # a default is no change
         return Case(
-            digest[:ID_DIGITS], digest, index, grid_point, sample, seed, base, requested, resolved, types, error
+            digest[:ID_DIGITS], digest, index, grid_point, sample, seed, base, requested, resolved, types, error, run
         )
 
     def cases(self) -> list[Case]:
@@ -272,6 +289,7 @@ class CaseBuilder:
                     first = by_id[case.id]
                     if first.base:  # the base plan is this grid point: keep its values as requested ones
                         first.requested, first.grid_point, first.sample = case.requested, case.grid_point, case.sample
+                        first.run = case.run
                     continue
                 by_id[case.id] = case
                 out.append(case)

@@ -24,6 +24,8 @@ from lss_core.stage_rule import StageEndRule
 PLAN_SCALARS = ("t_end", "h", "rho_inf", "mass", "stage_interval")
 CONTROLLER_FIELDS = ("enabled", "law", "respawn", "u_max")
 POSITIONS = ("first", "middle", "last")
+#: Options of the run, not of the plan (``run.<option>``): what ``lss simulate`` takes on its command line.
+RUN_OPTIONS = ("timeout_policy",)
 #: A material path inside a type definition -> the model's ``parameters`` key it becomes.
 MODEL_PARAMETER = {
     ("material", "youngs_modulus"): "youngs_modulus",
@@ -57,6 +59,10 @@ def path_problem(path: PlanPath) -> str | None:
         if t[1] == "params" and len(t) >= 3 and all(isinstance(x, str) for x in t[2:]):
             return None
         return f"controller takes {', '.join(CONTROLLER_FIELDS)}, gains.<first|middle|last>.<gain> or params.<name>"
+    if head == "run":
+        if len(t) == 2 and t[1] in RUN_OPTIONS:
+            return None
+        return f"run takes {', '.join(RUN_OPTIONS)} (an option of the run, not of the plan)"
     if head == "stages" and len(t) >= 3 and (isinstance(t[1], int) or t[1] == EVERY):
         if t[2] in STAGE_KEYS and len(t) == 3:
             return None
@@ -66,7 +72,7 @@ def path_problem(path: PlanPath) -> str | None:
     return (
         "not a path the campaign can read back: use t_end, h, rho_inf, mass, stage_interval, stage_end[.field], "
         "loads[i][.field], swaps[i][.field], controller.<field>, controller.gains.<position>.<gain>, "
-        "controller.params.<name> or stages[i|*].<type|start|material path>"
+        "controller.params.<name>, stages[i|*].<type|start|material path> or run.timeout_policy"
     )
 
 
@@ -94,14 +100,17 @@ def _swap_dict(sw) -> dict:
     return {"t": sw.t, "substructure": sw.substructure, "law": sw.law, "params": dict(sw.params or {})}
 
 
-def applied_value(plan: Plan, path: PlanPath, models=None, definitions=None):
+def applied_value(plan: Plan, path: PlanPath, models=None, definitions=None, run=None):
     """What the parsed ``plan`` (and, for a material path, the models) holds at ``path``.
 
     ``models``: type name -> SubstructureModel (the run's); ``definitions``: type name -> the
-    validated spec of a derived type (for a material path the model's parameters do not name).
+    validated spec of a derived type (for a material path the model's parameters do not name);
+    ``run``: the options the run is given (``run.<option>`` paths, :func:`run_options`).
     """
     t = path.tokens
     head = t[0]
+    if head == "run":
+        return run_options(run)[t[1]]
     if head == "stage_interval":
         starts = [s.start for s in plan.stages]
         step = starts[1] - starts[0] if len(starts) > 1 else 0.0
@@ -154,6 +163,27 @@ def applied_value(plan: Plan, path: PlanPath, models=None, definitions=None):
             return get_value(definitions[stage.type_name], t[2:], None)
         return None
     raise ValueError(f"no read-back for {path}")
+
+
+def run_options(run) -> dict:
+    """The run's options: ``run`` (a case's ``run.<option>`` values) over the defaults of ``lss simulate``.
+
+    ``timeout_policy``: what a non-finite U becomes (:data:`lss_core.defaults.TIMEOUT_POLICIES`).
+    """
+    from lss_core import defaults
+
+    out = {"timeout_policy": defaults.TIMEOUT_POLICY}
+    out.update(run or {})
+    return out
+
+
+def run_option_error(option: str, value) -> str | None:
+    """Why ``value`` is no valid value of run option ``option``, or None."""
+    from lss_core import defaults
+
+    if option == "timeout_policy" and value not in defaults.TIMEOUT_POLICIES:
+        return f"run.timeout_policy = {value!r}: must be one of {', '.join(defaults.TIMEOUT_POLICIES)}"
+    return None
 
 
 def same_value(requested, applied) -> bool:

@@ -22,7 +22,7 @@ import traceback
 from lss_core.campaign.cases import Case
 from lss_core.campaign.metrics import case_metrics, mechanical_energy
 from lss_core.campaign.paths import parse_path
-from lss_core.campaign.readback import applied_value, mismatches
+from lss_core.campaign.readback import applied_value, mismatches, run_options
 
 #: Open databases of this process, by (thread, path): an SQLite connection serves the thread that made it,
 #: and an executor may run tasks on several threads.
@@ -47,6 +47,7 @@ def case_task(case: Case, paths: list[str], method: str, database, settle_thresh
         "requested": case.requested,
         "paths": list(paths),
         "error": case.error,
+        "run": dict(case.run),
         "method": method,
         "database": None if database is None else str(database),
         "settle_threshold": float(settle_threshold),
@@ -101,13 +102,20 @@ def run_case(task: dict) -> dict:
         for stage in plan.stages:
             models(stage.type_name)  # an unknown or corrupt type fails here, before the run
         specs = {name: d.spec for name, d in definitions.items()}
-        applied = {p: applied_value(plan, parse_path(p), models, specs) for p in task["paths"]}
+        run = run_options(task.get("run"))
+        applied = {p: applied_value(plan, parse_path(p), models, specs, run) for p in task["paths"]}
         row["applied"] = applied
         bad = mismatches(task["requested"], applied)
         if bad:
             raise AppliedValueMismatch("requested values not applied: " + "; ".join(bad))
         energy: list = []
-        result = simulate_plan(plan, models, task["method"], at_end=lambda sim: energy.append(mechanical_energy(sim)))
+        result = simulate_plan(
+            plan,
+            models,
+            task["method"],
+            timeout_policy=run["timeout_policy"],
+            at_end=lambda sim: energy.append(mechanical_energy(sim)),
+        )
         row.update(case_metrics(plan, result, task["settle_threshold"], energy[0]))
     except Exception as exc:  # a failing case is a row, never a stopped campaign
         row["status"] = "failed"

@@ -137,6 +137,8 @@ class CampaignDirectory:
         reproduce = f"lss simulate --plan {self.plan_file(case.id)}"
         if case.types:
             reproduce += f" --database {self.database_copy}"
+        for option, value in case.run.items():
+            reproduce += f" --{option.replace('_', '-')} {value}"
         header = (
             f"# Campaign {campaign.name}, case {case.id} (sha256 {case.sha256}), seed {case.seed}"
             + (f", sample {case.sample}" if case.sample is not None else "")
