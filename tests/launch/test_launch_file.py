@@ -170,6 +170,23 @@ def test_substituted_param_values_are_read_as_yaml(world):
     ]
 
 
+def test_a_substitution_that_gives_nothing_is_the_empty_string(world):
+    # launch_ros (ros2/launch_ros#300) passes '' for an empty result instead of failing on YAML's None.
+    out, _ = cmds(
+        world,
+        """\
+        launch:
+        - arg: {name: empty, default: ''}
+        - node:
+            pkg: fakepkg
+            exec: fake_node
+            param:
+            - {name: watchers, value: $(var empty)}
+        """,
+    )
+    assert out[0][1:] == ["--ros-args", "-p", "watchers:=''"]
+
+
 def test_pushed_namespaces_and_groups(world):
     out, res = cmds(
         world,

@@ -147,6 +147,8 @@ def _value(p: ParamValue, context, scope):
         if not isinstance(v, SubstText):
             return v
         text = context.evaluate(v, scope)
+        if text == "":
+            return ""  # as launch_ros reads it (ros2/launch_ros#300): an empty result is the empty string, not None
         try:
             out = yaml.safe_load(text)
         except yaml.YAMLError:
