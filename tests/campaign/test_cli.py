@@ -47,6 +47,17 @@ def test_run_writes_one_row_per_case_and_a_rerun_runs_nothing(write_spec, campai
         "param:controller.gains.last.kp",
         "param:controller.gains.last.kd",
     }
+    # Every column is documented (docs/campaigns.md's table is RESULT_COLUMNS), in the documented order.
+    from lss_core.campaign.metrics import RESULT_COLUMNS
+
+    documented = []
+    for name, _, _ in RESULT_COLUMNS:
+        if name.endswith(":<path>"):
+            prefix = name.removesuffix("<path>")
+            documented += [prefix + p for p in ("controller.gains.last.kp", "controller.gains.last.kd")]
+        else:
+            documented.append(name)
+    assert pq.read_schema(out / "results.parquet").names == documented
     assert main(["campaign", "run", str(spec), "--out", str(out), "--serial", "--database", str(campaign_db)]) == 0
     assert "7 cases (7 done before, 0 to run)" in capsys.readouterr().out
 

@@ -163,3 +163,15 @@ def test_docs_campaigns_md_has_the_current_field_tables():
     start = text.index("<!-- campaign-schema:")
     body = text[text.index("\n", start) + 1 : text.index("<!-- end campaign-schema -->")]
     assert body.strip() == model_tables(CampaignFileSchema, 4).strip()
+
+
+def test_docs_campaigns_md_has_the_current_results_columns():
+    """docs/campaigns.md's table of results.parquet is lss_core.campaign.metrics.RESULT_COLUMNS."""
+    from pathlib import Path
+
+    from lss_core.campaign.metrics import results_table_markdown
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "campaigns.md").read_text()
+    start = text.index("<!-- campaign-results:")
+    body = text[text.index("\n", start) + 1 : text.index("<!-- end campaign-results -->")]
+    assert body.strip() == results_table_markdown().strip()

@@ -39,6 +39,54 @@ METRICS = {
     "final_strain_J": "J",
     "final_energy_J": "J",
 }
+#: What each metric column holds (the unit is :data:`METRICS`').
+DESCRIPTIONS = {
+    "peak_tip_m": "max \\|tip z\\| over the steps and the present substructures",
+    "peak_u_N": "max \\|U\\| over every present step and substructure",
+    "rms_u_N": "RMS of U over every present step and substructure",
+    "settling_worst_s": "the largest of settling_s (NaN if a stage never settled)",
+    "unsettled_stages": "stages that never settled",
+    "saturated_commands": "U clipped to the plan's u_max",
+    "substituted_commands": "non-finite U replaced by the timeout policy",
+    "max_constraint_residual_m": "max ‖Φq‖ over the steps",
+    "stages_assembled": "substructures assembled by the end",
+    "t_end_s": "simulated end",
+    "final_kinetic_J": "½ q̇ᵀMq̇ of the structure at the end",
+    "final_strain_J": "½ qᵀKq of the structure at the end",
+    "final_energy_J": "their sum: the mechanical energy at the end",
+}
+
+#: Every column of ``DIR/results.parquet`` in order: (name, unit, what). ``<path>``: one column per
+#: varied path (``stages[*]`` expanded per instance).
+RESULT_COLUMNS = (
+    ("id", "-", "the case: the first 16 hex digits of the SHA-256 of its resolved plan (with its run options)"),
+    ("index", "-", "position in the campaign's order (the base plan's case is 0)"),
+    ("base", "-", "the base plan's case (bool)"),
+    ("sample", "-", "the draw, 0 .. samples - 1, with distributions (else null)"),
+    ("seed", "-", "the seed of the case's draws"),
+    ("status", "-", "ok or failed"),
+    ("error", "-", "why the case failed (empty when ok)"),
+    ("wall_s", "s", "wall time of the case on its worker"),
+    ("cpu_s", "s", "CPU time of the thread that ran it (wall_s - cpu_s: time it waited for a core)"),
+    ("worker", "-", "host:pid of the worker that ran it"),
+    ("param:<path>", "the field's", "the value read back from the case's plan and models"),
+    ("requested:<path>", "the field's", "the value set (null for the base plan's case)"),
+    *((name, unit, DESCRIPTIONS[name]) for name, unit in METRICS.items()),
+    (
+        "settling_s",
+        "s",
+        "per stage (a list): from its start until every \\|y_i\\| stays below the threshold "
+        "to the stage's end (NaN: never)",
+    ),
+)
+
+
+def results_table_markdown() -> str:
+    """The columns of ``results.parquet`` as a Markdown table (column, unit, what)."""
+    rows = [f"| `{name}` | {unit} | {what} |" for name, unit, what in RESULT_COLUMNS]
+    return "\n".join(["| column | unit | what |", "|---|---|---|", *rows]) + "\n"
+
+
 #: Metrics where smaller is better (the report ranks by one of them).
 SMALLER_IS_BETTER = ("peak_tip_m", "peak_u_N", "rms_u_N", "settling_worst_s", "saturated_commands")
 
