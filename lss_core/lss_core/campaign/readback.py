@@ -78,10 +78,11 @@ def path_problem(path: PlanPath) -> str | None:
 
 def _law_value(law: str, params, key: str):
     """The value the law object made of ``params`` holds for ``key`` (an alias: its first target)."""
-    from lss_core.control.registry import create_law, law_class
+    from lss_core.control.registry import law_class
 
-    obj = create_law(law, params)
-    targets = law_class(law).ALIASES.get(key, (key,))
+    cls = law_class(law)  # one look-up: each scans the installed packages' entry points
+    obj = cls(**dict(params or {}))
+    targets = cls.ALIASES.get(key, (key,))
     return obj.parameters.get(targets[0])
 
 
