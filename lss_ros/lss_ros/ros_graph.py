@@ -94,6 +94,20 @@ def endpoint_node(info) -> str:
     return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
 
 
+#: The run's channels that have one writer of the run's own: the plant's step, the manager's state and acks.
+SINGLE_WRITER_TOPICS = (PLANT_STEP_TOPIC, ASSEMBLY_STATE_TOPIC, STEP_ACK_TOPIC)
+
+
+def foreign_writers(node) -> list[str]:
+    """The channels of :data:`SINGLE_WRITER_TOPICS` that have more than one writer on the graph.
+
+    Only the plant writes its step and only the manager the state and the acks: a second writer is a
+    peer on the domain (a forger, or the nodes of another run). ``node``: an rclpy node. A graph
+    query per topic (a few µs each): call it every 0.1 s or so, not per message.
+    """
+    return [t for t in SINGLE_WRITER_TOPICS if node.count_publishers(t) > 1]
+
+
 def _can_match(offered, requested) -> bool:
     """Whether a reader that requests ``requested`` can match a writer that offers ``offered`` (rclpy QoS).
 

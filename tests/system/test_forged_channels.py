@@ -5,16 +5,13 @@ step number, y = 1 m) or AssemblyStates, each with a random MAC, at 20 and
 200 messages per second and as a flood (two processes paced at 6,000 msg/s
 each), from before the run or from step 100. 10,000 msg/s is not reached on
 these 2 cores: every forged sample goes to each of the run's readers of the
-topic (5 controllers, the manager, the collector), and the flood reached
-2,750 plant steps/s and 5,680 states/s in all (measured, run at nice 10). Every
+topic (5 controllers, the manager, the collector); see FLOOD_AT_LEAST. Every
 forged sample is refused; none may take the place of the real step or state
 in a reader's history: the run equals the offline loop, no controller times
 out and none is lost.
 """
 
-import contextlib
 import json
-import os
 import subprocess
 import sys
 import time
@@ -79,18 +76,6 @@ def _forgers(kind: str, domain: int, rate: int, seconds: float, from_step: int) 
     return procs
 
 
-def _yield_to_the_attacker(procs) -> None:
-    """The run's processes at nice 10 (every thread: DDS's too; controllers started later inherit it).
-
-    On two cores shared with the run, the forgers go faster if the run yields them the CPU (as in
-    test_security.py): a stronger attack, the same checks.
-    """
-    for p in procs:
-        with contextlib.suppress(OSError):
-            for tid in os.listdir(f"/proc/{p.pid}/task"):
-                os.setpriority(os.PRIO_PROCESS, int(tid), 10)
-
-
 def _reports(forgers) -> list:
     out = []
     for f in forgers:
@@ -109,8 +94,6 @@ def _attacked_run(tmp_path, domain, processes, db, plan_text, kind, rate, from_s
             assert f.stdout.readline().strip() == "started"
         time.sleep(1.0)
     run = start_run(tmp_path, domain, processes, db, plan_text, deploy)
-    if rate == FLOOD:
-        _yield_to_the_attacker(run.procs)
     try:
         if from_step >= 0:
             forgers = _forgers(kind, domain, rate, seconds, from_step)
@@ -145,6 +128,7 @@ def _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path):
 
 def _assert_attack(reports, rate, from_step):
     reached = sum(r["rate"] for r in reports)
+    print(f"attack: {reached:.0f} msg/s in all, {reports}")  # shown with pytest -s: the rate the report quotes
     assert reached >= (FLOOD_AT_LEAST if rate == FLOOD else 0.9 * rate), reports
     if from_step >= 0:
         assert min(r["start_step"] for r in reports) >= from_step  # it came while the run went on

@@ -16,8 +16,11 @@ not wait for it (its substitute is applied at once) until it answers a step
 again (*recovered*).
 
 A flood of rejected messages (a peer on the domain, a broken node) can
-hold a real command up in the plant's queue. A timeout therefore counts
-*quiet* time only: the wait restarts after every rejected message, so
+hold a real command up in the plant's queue, and a flood of forged plant
+steps or states (refused by the controllers) a controller's answer. A timeout
+therefore counts *quiet* time only: the wait restarts after every rejected
+message and while a foreign writer is on a run channel
+(:meth:`LockstepGate.note_foreign_writer`), so
 substitutes are applied only once the plant has had ``command_timeout`` of
 quiet without the command, or after :data:`FLOOD_WAIT_FACTOR` times the
 timeout in all. A flood can slow a run down; it cannot change what is
@@ -252,6 +255,17 @@ class LockstepGate:
         recovered = bool(self.lost[idx])
         self.lost[idx] = False
         return Verdict.ACCEPTED, recovered
+
+    def note_foreign_writer(self, now: float) -> None:
+        """A writer that is not the run's is on one of the run's channels at wall time ``now`` (s).
+
+        A peer flooding the plant step or the assembly state is refused by the controllers, not
+        here, yet it can hold their answers up as a flood of commands holds the plant up. So it
+        counts as a rejected message: the timeouts wait for quiet time, up to
+        :data:`FLOOD_WAIT_FACTOR` timeouts in all (the plant calls this while such a writer is on
+        the graph: :func:`lss_ros.ros_graph.foreign_writers`).
+        """
+        self.last_rejected = max(self.last_rejected, now)
 
     def offer_ack(self, step: int, finish: bool, authentic: bool = True, now: float | None = None) -> bool:
         """The manager's ack of ``step`` (``finish``: end the run after it); True when it is the current step's."""
