@@ -16,10 +16,19 @@ Rows (the default h = 0.01 s and ρ∞ = 0.9, one BLAS thread, truss_bay13 chain
   messages the bag lacks (``--distributed-only`` runs these rows alone).
   At N = 18 every run is made three times in interleaved rounds, and the
   targets take the median over them: the rate moves from one run to the
-  next, so one run says little.
+  next, so one run says little;
+* ``simulate_loop``: ``lss simulate``'s loop per step against the integrator's
+  steps alone (v18 open loop, c10 closed loop): what the loop around the
+  physics costs;
+* ``campaign``: ``lss campaign bench`` (64 c10 cases serially and on the
+  default local cluster): the throughput ratio beside the serial time;
+* ``linear``: ``lss stability --plan c10`` and ``lss linearize --plan
+  spine1000 --stage 1000 --modes 50``, wall time and peak memory of each
+  process (``--no-workflows`` skips these three).
 
-The rows are made by :mod:`lss_cli.bench_core` (with :mod:`lss_cli.bench_opensees`) and
-:mod:`lss_cli.bench_distributed`, the targets, table and plot by :mod:`lss_cli.bench_report`.
+The rows are made by :mod:`lss_cli.bench_core` (with :mod:`lss_cli.bench_opensees`),
+:mod:`lss_cli.bench_distributed` and :mod:`lss_cli.bench_workflows`, the targets, table
+and plot by :mod:`lss_cli.bench_report`.
 Core times are the best of several repeats (the machine is shared: the
 minimum is the least disturbed sample); ratios come from the same run.
 """
@@ -37,6 +46,7 @@ from lss_cli.bench_core import RHO_INF, H, append_rows, mdma_scaling_rows, per_s
 from lss_cli.bench_distributed import distributed_rows
 from lss_cli.bench_opensees import opensees_available
 from lss_cli.bench_report import check_targets, table_text, write_plot
+from lss_cli.bench_workflows import campaign_rows, linear_rows, simulate_loop_rows
 from lss_cli.common import database_parent
 
 
@@ -57,6 +67,11 @@ def register(subparsers) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="write cost against N (log-log) as a PNG")
     p.add_argument("--repeats", type=int, default=None, help="repeats per timing (default 5, --quick 2)")
     p.add_argument("--no-distributed", action="store_true", help="skip the lss run rows")
+    p.add_argument(
+        "--no-workflows",
+        action="store_true",
+        help="skip the simulate-loop, campaign and control-design rows",
+    )
     p.add_argument(
         "--distributed-only",
         action="store_true",
@@ -93,6 +108,12 @@ def run(args) -> int:
         res["per_step"] = per_step_rows((6, 18), 200 if quick else 1000, repeats, note)
         res["mdma_scaling"] = mdma_scaling_rows((18, 100) if quick else (18, 100, 300, 1000), repeats)
         res["append"] = append_rows((2, 10, 18, 100) if quick else (2, 10, 18, 100, 1000), repeats, db, 1000)
+    res["simulate_loop"], res["campaign"], res["linear"] = [], [], []
+    if not (args.distributed_only or args.no_workflows):
+        if db is not None:
+            res["simulate_loop"] = simulate_loop_rows(db, repeats, 5.0 if quick else None)
+        res["campaign"] = campaign_rows(quick, args.database)
+        res["linear"] = linear_rows(quick, args.database)
     if args.distributed_only:
         res["per_step"], res["mdma_scaling"], res["append"] = [], [], []
         res["distributed"] = distributed_rows(database=args.database)

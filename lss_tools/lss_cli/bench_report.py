@@ -23,6 +23,12 @@ TARGET_STARTUP_S = {"composed": 3.0, "hosts:2": 5.0, "process": 10.0}
 TARGET_STEPS_PER_S_N100_HOSTS2 = 100.0
 TARGET_RECORDING_SLOWDOWN = 0.15
 
+#: Issue 22 item 11: the loop around the integrator costs at most the physics (loop / physics).
+TARGET_LOOP_OVER_PHYSICS = 1.0
+#: Issue 24: 64 c10 cases on the local cluster of 2 cores, throughput against serial (x), overhead per case (ms).
+TARGET_CAMPAIGN_RATIO = 1.8
+TARGET_CAMPAIGN_OVERHEAD_MS = 50.0
+
 
 def check_targets(res: dict) -> list[dict]:
     out = []
@@ -53,6 +59,14 @@ def check_targets(res: dict) -> list[dict]:
             add("  same without re-init", ratio, TARGET_APPEND_FLATNESS, ratio <= TARGET_APPEND_FLATNESS)
         tr = ap[1000].get("tdma_over_mdma")
         add("TDMA rebuild / append at N=1000", tr, TARGET_APPEND_VS_TDMA_N1000, tr and tr >= 100.0)
+    for r in res.get("simulate_loop", []):
+        v = r["loop_over_physics"]
+        add(f"{r['plan']} simulate loop / physics", v, TARGET_LOOP_OVER_PHYSICS, v <= TARGET_LOOP_OVER_PHYSICS)
+    for r in res.get("campaign", []):
+        if r["cases"] >= 64:  # the target's size; --quick runs 8 short cases, a smoke test
+            add("campaign throughput ratio (x)", r["ratio"], TARGET_CAMPAIGN_RATIO, r["ratio"] >= TARGET_CAMPAIGN_RATIO)
+        v = r["overhead_ms"]
+        add("campaign overhead per case (ms)", v, TARGET_CAMPAIGN_OVERHEAD_MS, v < TARGET_CAMPAIGN_OVERHEAD_MS)
     groups = distributed_groups(res.get("distributed", []))
     for deploy, limit in TARGET_STEPS_PER_S.items():
         runs = groups.get((18, deploy, False, False))
@@ -142,6 +156,7 @@ def table_text(res: dict) -> str:
                 f"{_f(r.get('tdma_rebuild_ms'), '{:.1f}'):>13} {_f(r.get('tdma_over_mdma'), '{:.0f}x'):>10}"
             )
         lines.append("")
+    lines += _workflow_lines(res)
     simulated = {r["deploy"]: r["t_end"] for r in res["distributed"] if "t_end" in r} or DISTRIBUTED_T_END
     t_ends = ", ".join(f"{d} {t:g} s" for d, t in simulated.items())
     lines.append(f"distributed lockstep (lss run, closed loop from t = 0, simulated: {t_ends})")
@@ -197,6 +212,45 @@ def table_text(res: dict) -> str:
         state = "n/a" if t["holds"] is None else ("holds" if t["holds"] else "MISSED")
         lines.append(f"  {t['target']:<38} {_f(t['value'], '{:.3f}'):>10}  (limit {t['limit']:g})  {state}")
     return "\n".join(lines)
+
+
+def _workflow_lines(res: dict) -> list[str]:
+    """The simulate-loop, campaign and control-design tables (none when they were not run)."""
+    lines = []
+    if res.get("simulate_loop"):
+        lines.append("simulate loop (ms per step, best of repeats; physics: the integrator's steps alone)")
+        lines.append(
+            f"{'plan':>6} {'N':>4} {'loop':<7} {'simulate':>9} {'physics':>8} {'loop':>8} {'loop/physics':>13}"
+        )
+        for r in res["simulate_loop"]:
+            kind = "closed" if r["closed_loop"] else "open"
+            lines.append(
+                f"{r['plan']:>6} {r['n']:>4} {kind:<7} {r['simulate_ms']:>9.4f} {r['physics_ms']:>8.4f} "
+                f"{r['loop_ms']:>8.4f} {r['loop_over_physics']:>12.2f}x"
+            )
+        lines.append("")
+    for r in res.get("campaign", []):
+        lines.append(
+            f"campaign ({r['command']}: {r['cases']} c10 cases, t_end {r['t_end']:g} s, {r['workers']} local workers)"
+        )
+        lines.append(
+            f"  serial {r['serial_s']:.2f} s ({r['serial_case_ms']:.0f} ms per case) | local cluster "
+            f"{r['cluster_s']:.2f} s ({r['cluster_case_ms']:.0f} ms per case on its worker) | throughput ratio "
+            f"{r['ratio']:.2f}x | overhead {r['overhead_ms']:.1f} ms per case"
+        )
+        lines.append(
+            f"  CPU per case: serial {r['serial_cpu_ms']:.0f} ms, workers {r['cluster_cpu_ms']:.0f} ms; this "
+            f"process {r['main_cpu_s']:.2f} s during the cluster run; load average "
+            + ", ".join(f"{x:.2f}" for x in r["load"])
+        )
+        lines.append("")
+    if res.get("linear"):
+        lines.append("control design (a fresh process each)")
+        for r in res["linear"]:
+            state = f"  failed: {r['error']}" if r.get("error") else ""
+            lines.append(f"  {r['command']:<60} {r['wall_s']:>7.2f} s {_f(r['peak_rss_mib'], '{:.0f}'):>8} MiB{state}")
+        lines.append("")
+    return lines
 
 
 def write_plot(res: dict, path: str) -> None:

@@ -1,7 +1,8 @@
-"""The campaign benchmark: ``n`` c10-sized cases run serially in this process, then on the default local cluster.
+"""The campaign benchmark: ``n`` c10-sized cases run serially in this process and on the default local cluster.
 
 Both runs execute the same cases (a grid of the last substructure's kp on c10, plus the base plan)
-into separate directories. Reported: each run's wall time (cluster start excluded, the workers
+into separate directories, the serial one in two halves, before and after the cluster's.
+Reported: each run's wall time (cluster start excluded, the workers
 warmed up first: imports, the database opened, truss_bay13 loaded), the throughput ratio
 serial / cluster, and the overhead per case: ``(workers x cluster wall - sum of the cases' own wall
 times on the workers) / cases``, the worker time not spent inside a case (scheduling, transfer,
@@ -17,6 +18,7 @@ import io
 import os
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 #: Cases of the benchmark (the base plan and a kp grid of cases - 1 values).
@@ -56,6 +58,15 @@ def _warm(database: str) -> int:
     return runner._database(database).load_model("truss_bay13").n_dof
 
 
+def _serial_part(prepared, stream) -> float:
+    """Run ``prepared``'s tasks in this process; wall s."""
+    from lss_cli.campaign_engine import Progress, run_serially
+
+    t0 = time.perf_counter()
+    run_serially(prepared, Progress(prepared.campaign.name, len(prepared.cases), stream=stream))
+    return time.perf_counter() - t0
+
+
 def campaign_benchmark(
     cases: int = CASES, workers: int | None = None, t_end: float | None = None, database=None
 ) -> dict:
@@ -64,10 +75,13 @@ def campaign_benchmark(
     Keys: cases, workers, t_end (s), serial_s, cluster_s, cluster_start_s (wall s), ratio,
     overhead_ms (per case), serial_case_ms and cluster_case_ms (mean wall of one case),
     serial_cpu_ms and cluster_cpu_ms (mean CPU time of one case on its thread), main_cpu_s (this
-    process's CPU s during the cluster run), load (1-minute load average before the serial run,
-    before and after the cluster run), failed.
+    process's CPU s during the cluster run), load (1-minute load average before the first serial
+    half, before and after the cluster run, after the second serial half), failed.
+
+    The serial run is made in two halves, one before the cluster run and one after it, so that a
+    drift of the machine's load over the benchmark (it is shared) weighs on both sides alike.
     """
-    from lss_cli.campaign_engine import Progress, dask_client, run_on_dask, run_serially
+    from lss_cli.campaign_engine import Progress, dask_client, run_on_dask
     from lss_core.campaign.prepare import prepare_campaign
     from lss_core.campaign.spec import parse_campaign
     from lss_core.database import open_database
@@ -83,11 +97,9 @@ def campaign_benchmark(
         quiet = io.StringIO()
 
         serial = prepare_campaign(campaign, tmp / "serial", db)
+        half = len(serial.tasks) // 2
         load = [os.getloadavg()[0]]
-        t0 = time.perf_counter()
-        run_serially(serial, Progress(campaign.name, len(serial.cases), stream=quiet))
-        serial_s = time.perf_counter() - t0
-        serial_rows = serial.directory.rows()
+        serial_s = _serial_part(replace(serial, tasks=serial.tasks[:half]), quiet)
 
         t0 = time.perf_counter()
         with dask_client(workers, None, None) as client:
@@ -104,6 +116,9 @@ def campaign_benchmark(
             main_cpu_s = time.process_time() - c0
             load.append(os.getloadavg()[0])
         cluster_rows = cluster.directory.rows()
+        load.append(os.getloadavg()[0])
+        serial_s += _serial_part(replace(serial, tasks=serial.tasks[half:]), quiet)
+        serial_rows = serial.directory.rows()
         db.close()
     busy = sum(r["wall_s"] or 0.0 for r in cluster_rows)
     n = len(cluster_rows)
@@ -140,6 +155,6 @@ def benchmark_text(r: dict) -> str:
             + (f", {r['failed']} failed cases" if r["failed"] else ""),
             f"  this process's CPU during the cluster run {r['main_cpu_s']:.2f} s; load average "
             + ", ".join(f"{x:.2f}" for x in r["load"])
-            + " (before serial, before and after cluster)",
+            + " (before the first serial half, before and after the cluster, after the second half)",
         ]
     )

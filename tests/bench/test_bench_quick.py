@@ -1,5 +1,11 @@
-"""``lss bench --quick`` runs end to end and writes valid JSON (not timed: the figures are not checked)."""
+"""``lss bench --quick`` runs end to end and writes valid JSON (not timed: the figures are not checked).
 
+It starts processes (a fresh one per MDMA size and control-design command, a local Dask cluster):
+run it under the shared lock, ``flock /tmp/lss-heavy.lock .venv/bin/python -m pytest -q tests/bench``.
+"""
+
+import contextlib
+import io
 import json
 from pathlib import Path
 
@@ -11,8 +17,12 @@ from lss_cli.main import main
 @pytest.fixture(scope="module")
 def quick_result(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
-    assert main(["bench", "--quick", "--json", str(out / "b.json"), "--plot", str(out / "b.png")]) == 0
-    return json.loads((out / "b.json").read_text()), out
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["bench", "--quick", "--json", str(out / "b.json"), "--plot", str(out / "b.png")]) == 0
+    res = json.loads((out / "b.json").read_text())
+    res["table"] = printed.getvalue()
+    return res, out
 
 
 def test_quick_bench_writes_every_row_group(quick_result):
@@ -34,6 +44,21 @@ def test_quick_bench_writes_every_row_group(quick_result):
         assert r["mdma_total_ms"] == pytest.approx(sum(r[f"mdma_{p}_ms"] for p in parts))
         assert r["tdma_rebuild_ms"] > 0
     assert res["distributed"] == [] and res["distributed_note"] == "--quick"
+    loops = {r["plan"]: r for r in res["simulate_loop"]}
+    assert set(loops) == {"v18", "c10"} and loops["v18"]["n"] == 18 and loops["c10"]["closed_loop"]
+    for r in loops.values():
+        assert r["steps"] == 500 and r["simulate_ms"] > r["physics_ms"] > 0  # the loop does the steps and more
+        assert r["loop_ms"] == pytest.approx(r["simulate_ms"] - r["physics_ms"])
+    (camp,) = res["campaign"]
+    assert camp["cases"] == 8 and camp["failed"] == 0 and camp["t_end"] == 5.0
+    assert camp["ratio"] == pytest.approx(camp["serial_s"] / camp["cluster_s"])
+    assert 0 < camp["cluster_cpu_ms"] <= camp["cluster_case_ms"] * 1.01
+    assert [r["command"] for r in res["linear"]] == [
+        "lss stability --plan c5 --no-plots",
+        "lss linearize --plan c10 --stage 10 --modes 10",
+    ]
+    assert all(r["exit"] == 0 and r["wall_s"] > 0 and r["peak_rss_mib"] > 50 for r in res["linear"])
+    assert "simulate loop" in res["table"] and "throughput ratio" in res["table"]
     assert {t["target"] for t in res["targets"]} >= {"MDMA step at N=18 (ms)"}
     assert (out / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
