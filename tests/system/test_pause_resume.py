@@ -56,15 +56,16 @@ def _start(tmp_path, domain, processes, isolated_db, plan_text=C5_SHORT):
 
 
 def _assert_it_stays_paused(collector, after: str) -> None:
-    """Once a pause was accepted: the plant reports "waiting", then takes no step for longer than the
+    """Once a pause was accepted: the plant reports "paused", then takes no step for longer than the
     command timeout (1 s)."""
-    # The plant reports "waiting" once paused (its status, every second); what it published before
-    # has arrived by then, so the newest step seen is the step it is paused at.
+    # The plant reports "paused" while paused (its status, every second, after the "paused at step k"
+    # it sends at once); what it published before has arrived by then, so the newest step seen is the
+    # step it is paused at.
     seen = len(collector.diagnostics)
     collector.wait_for(
-        lambda: any(st.message == "waiting" for d in collector.diagnostics[seen:] for st in d.status),
+        lambda: any(st.message == "paused" for d in collector.diagnostics[seen:] for st in d.status),
         10,
-        f"the plant's 'waiting' status after {after}",
+        f"the plant's 'paused' status after {after}",
     )
     paused_at = collector.latest_step()
     # Paused for longer than the command timeout (1 s): no step, and no timeout, meanwhile.
