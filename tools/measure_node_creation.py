@@ -5,6 +5,8 @@ Usage::
 
     .venv/bin/python tools/measure_node_creation.py [--k 100 300] [--modes bare,noparam,controller]
         [--plan-n N] [--domain 156] [--json FILE]
+    .venv/bin/python tools/measure_node_creation.py --states [--n 100 300 1000]
+    .venv/bin/python tools/measure_node_creation.py --run-dir DIR [DIR ...]
 
 For each k and mode, in a fresh process (so one mode's nodes do not slow the next), it creates
 k nodes one after the other in one rclpy context, as a controller host does, and reports:
@@ -31,11 +33,24 @@ plan (node_plan), create_law, services, publishers, subscriptions, timers and th
 It also times ``read_resolved_plan`` of plans of 50, 100, 300 and 1000 substructures (what
 every controller node does once). DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
 in domain ``--domain``.
+
+``--states`` (no DDS): what the assembly states cost at N substructures: the manager's start-up
+publishes one per initial append (N states of 1..N substructures, each built and signed), and
+every controller node verifies the MAC of each state it gets (the work per host: N/2 controllers
+times one verification and neighbour table).
+
+``--run-dir DIR``: the start-up of an ``lss run`` from DIR/launch.log, DIR/controllers/*.log and
+DIR/summary.json, in seconds from lss run's own start (``summary.json``: step0_wall_time -
+startup_s): the first node's log line, the plant ready, the plant's step 0 (what the summary calls
+start-up), each host serving, its first and last controller node created (and ms per node over the
+first and the last tenth), the load requests sent again, and the step-0 acknowledgement (the
+manager's "the run's readers read ..." line: the loop runs from there).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import subprocess
@@ -242,6 +257,97 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
     return out
 
 
+def state_costs(ns=(100, 300, 1000)) -> list[dict]:
+    """Seconds of the assembly states at each n: the manager's n states of 1..n (built, signed) and one
+    controller's verification + neighbour table + StepSynchroniser.on_state of the state of n."""
+    from lss_msgs.msg import AssemblyState, SubstructureInfo
+
+    from lss_core.auth import KEY_FILE_ENV, RunKey
+    from lss_core.lockstep.controller_sync import StepSynchroniser
+
+    tmp = tempfile.TemporaryDirectory()
+    os.environ[KEY_FILE_ENV] = str(RunKey.generate().write(Path(tmp.name) / "run.key"))
+    from lss_ros import message_auth
+
+    signer = message_auth.node_signer()
+
+    def state(n):  # as AssemblyManagerNode._state_msg builds it
+        msg = AssemblyState(stage=n, plan=f"km{n}", plan_hash="0" * 64)
+        for i in range(1, n + 1):
+            info = SubstructureInfo(index=i, type_name="truss_bay13", x_offset=19.5 * (i - 1), attached_at=0.0)
+            info.neighbours = [j for j in (i - 1, i + 1) if 1 <= j <= n]
+            msg.substructures.append(info)
+        return msg
+
+    rows = []
+    for n in ns:
+        t0 = time.perf_counter()
+        for i in range(1, n + 1):
+            message_auth.sign(signer, state(i))
+        manager = time.perf_counter() - t0
+        msg = message_auth.sign(signer, state(n))
+        t0 = time.perf_counter()
+        assert message_auth.authentic(signer, msg)
+        subs = {int(x.index): [int(j) for j in x.neighbours] for x in msg.substructures}
+        StepSynchroniser(max(1, n // 2), n).on_state(n, subs)
+        one = time.perf_counter() - t0
+        rows.append({"n": n, "manager_states_s": manager, "controller_state_s": one, "host_state_s": one * (n // 2)})
+    tmp.cleanup()
+    return rows
+
+
+def run_dir_phases(d: Path) -> dict:
+    """The start-up phases of the lss run in ``d`` (see the module docstring), s from lss run's start."""
+    import re
+
+    ts = re.compile(r"\[(\d{10}\.\d+)\]")
+
+    def stamps(lines, pattern):
+        rx = re.compile(pattern)
+        out = []
+        for ln in lines:
+            m, t = rx.search(ln), ts.search(ln)
+            if m and t:
+                out.append((float(t.group(1)), m))
+        return out
+
+    log = (d / "launch.log").read_text(errors="replace").splitlines()
+    s = json.loads((d / "summary.json").read_text())
+    t0 = s["step0_wall_time"] - s["startup_s"]
+    r: dict = {"dir": str(d), "N": None}
+    plan = stamps(log, r"plan \S+ \(sha256 .*\): (\d+) substructures")
+    if plan:
+        r["N"] = int(plan[0][1].group(1))
+    r["first_node_log_s"] = min(float(ts.search(ln).group(1)) for ln in log if ts.search(ln)) - t0
+    ready = stamps(log, r"plant ready")
+    r["plant_ready_s"] = ready[0][0] - t0 if ready else None
+    r["plant_step0_s"] = s["startup_s"]
+    retries = stamps(log, r"no answer to the load of controller (\d+)")
+    r["loads_sent_again"] = len(retries)
+    ack = stamps(log, r"step 0: the run's readers read .*\(acknowledged after ([0-9.]+) s\)")
+    r["step0_acknowledged_s"] = ack[0][0] - t0 if ack else None
+    r["step0_ack_held_s"] = float(ack[0][1].group(1)) if ack else None
+    end = stamps(log, r"end of run at step \d+.*; ([0-9.]+) steps/s after start-up")
+    r["steps_per_s"] = float(end[0][1].group(1)) if end else None
+    r["hosts"] = {}
+    for f in sorted((d / "controllers").glob("controller_host_*.log")):
+        hl = f.read_text(errors="replace").splitlines()
+        serves = stamps(hl, r"\]: controller host \S+ serves")
+        made = [t for t, _ in stamps(hl, r"\]: loaded /\S+ \(id \d+\)")]
+        gaps = [b - a for a, b in itertools.pairwise(made)]
+        tenth = max(1, len(gaps) // 10)
+        r["hosts"][f.stem] = {
+            "serves_s": serves[0][0] - t0 if serves else None,
+            "nodes": len(made),
+            "first_node_s": made[0] - t0 if made else None,
+            "last_node_s": made[-1] - t0 if made else None,
+            "ms_per_node": 1e3 * (made[-1] - made[0]) / (len(made) - 1) if len(made) > 1 else None,
+            "first_tenth_ms": 1e3 * sum(gaps[:tenth]) / tenth if gaps else None,
+            "last_tenth_ms": 1e3 * sum(gaps[-tenth:]) / tenth if gaps else None,
+        }
+    return r
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--k", type=int, nargs="+", default=[100, 300], help="nodes per process")
@@ -249,10 +355,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--plan-n", type=int, default=0, help="controller mode: substructures of the plan (0 = k)")
     parser.add_argument("--domain", type=int, default=156, help="ROS_DOMAIN_ID of the measurement")
     parser.add_argument("--json", help="also write the results to this file")
+    parser.add_argument("--states", action="store_true", help="time the assembly states instead (no DDS)")
+    parser.add_argument("--n", type=int, nargs="+", default=[100, 300, 1000], help="--states: substructures")
+    parser.add_argument("--run-dir", nargs="+", type=Path, help="print the start-up phases of these lss run dirs")
     parser.add_argument("--one", nargs=3, metavar=("K", "MODE", "PLAN_N"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ["ROS_DOMAIN_ID"] = str(args.domain)
+    if args.run_dir:
+        for d in args.run_dir:
+            print(json.dumps(run_dir_phases(d), indent=1))
+        return 0
+    if args.states:
+        for r in state_costs(tuple(args.n)):
+            print(
+                f"N = {r['n']:>5}: manager's {r['n']} states of 1..N built and signed {r['manager_states_s']:6.2f} s; "
+                f"one controller's state of N (MAC, neighbours, on_state) {1e3 * r['controller_state_s']:6.2f} ms, "
+                f"x N/2 controllers of a host {r['host_state_s']:6.2f} s"
+            )
+        return 0
     if args.one:
         k, mode, plan_n = int(args.one[0]), args.one[1], int(args.one[2])
         print(json.dumps(measure(k, mode, plan_n)))
