@@ -34,9 +34,19 @@ DASHBOARD = "127.0.0.1:8787"
 TABLE_EVERY = 10.0
 #: Wall s between progress lines when stderr is not a terminal.
 LOG_EVERY = 10.0
-#: Dask settings of the local cluster's workers: no statistical profiler (a thread that takes the
-#: GIL every 10 ms to sample the task's stack: a case is one long, single-threaded, GIL-bound call).
-LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Dask settings of the local cluster (its scheduler and nannies in this process, its workers):
+#: no statistical profiler in the workers (a thread that takes the GIL every 10 ms to sample the
+#: task's stack: a case is one long, single-threaded, GIL-bound call), and the periodic checks
+#: of each process less often (the event-loop tick, 20 ms by default; the memory monitor, 100 ms;
+#: the system monitor, 500 ms). Idle, a local cluster of 2 workers then takes about 16 ms of CPU
+#: a second instead of 60-80 ms (this process 9 instead of 30-44, each worker 4 instead of 16-19):
+#: CPU the cases get on a machine whose every core runs a worker.
+LOCAL_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
 
 
 def one_blas_thread() -> None:
@@ -51,7 +61,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, dashbo
 
     The local cluster: ``workers`` processes (default one per core), one thread each, on
     127.0.0.1, the dashboard on ``dashboard`` (None: none), the workers without Dask's
-    statistical profiler (:data:`LOCAL_WORKER_CONFIG`). Closed on exit.
+    statistical profiler and every part's periodic checks less often (:data:`LOCAL_WORKER_CONFIG`).
+    Closed on exit.
     """
     from distributed import Client, LocalCluster
 
@@ -65,7 +76,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, dashbo
     import dask
 
     one_blas_thread()
-    with dask.config.set(LOCAL_WORKER_CONFIG):  # the nannies pass the config to their worker processes
+    with dask.config.set(LOCAL_WORKER_CONFIG):  # read as each part starts; the nannies pass it to the workers
         cluster = LocalCluster(
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,
@@ -75,7 +86,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, dashbo
             silence_logs=logging.ERROR,
         )
     try:
-        client = Client(cluster)
+        with dask.config.set(LOCAL_WORKER_CONFIG):
+            client = Client(cluster)
         try:
             yield client
         finally:
@@ -132,10 +144,13 @@ class Progress:
             f"{self.left_text()}"
         )
 
+    def due(self) -> bool:
+        """Whether :meth:`show` would write a line now (it writes every 0.2 s on a terminal, else every LOG_EVERY)."""
+        return time.perf_counter() - self._last >= (0.2 if self.tty else LOG_EVERY)
+
     def show(self, force: bool = False) -> None:
         now = time.perf_counter()
-        every = 0.2 if self.tty else LOG_EVERY
-        if not force and now - self._last < every:
+        if not force and not self.due():
             return
         self._last = now
         if self.tty:
@@ -219,8 +234,9 @@ def run_on_dask(prepared, client, progress: Progress | None = None) -> Progress:
                     out = _failed_task_row(task, exc)
                 _record(prepared, out, progress)
                 fut.release()
-            progress.running = _running(client) if pending else 0
-            progress.show()
+            if progress.due():  # the count asks the scheduler twice: only for a line that is shown
+                progress.running = _running(client) if pending else 0
+                progress.show()
             if time.perf_counter() - last_table > TABLE_EVERY:
                 write_table(prepared.directory.root)
                 last_table = time.perf_counter()
