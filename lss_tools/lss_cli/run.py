@@ -21,11 +21,11 @@ import sys
 import time
 from pathlib import Path
 
-from lss_cli.common import check_plan_types, default_out, resolve_plan, with_cli_swaps, write_plan_with_swaps
+from lss_cli.common import check_plan_types, default_out, resolve_plan, with_cli_swaps
 from lss_cli.discovery import discovery_environment
 from lss_cli.run_launcher import run_launcher
 from lss_cli.run_monitor import MONITOR_NODE, GraphMonitor
-from lss_cli.run_options import add_run_options, check_options, records_streams, shared_option_parsers
+from lss_cli.run_options import add_run_options, check_options, shared_option_parsers
 from lss_cli.run_preflight import check_out_directory, check_resources, remove_made, run_key_file
 from lss_cli.run_report import report, say
 from lss_core.auth import KEY_FILE_ENV
@@ -53,21 +53,10 @@ def _launch_file(deploy: Deployment) -> Path:
     return config_dir().parent / "launch" / deploy.launch_file
 
 
-def _write_run_plan(plan, path: Path) -> Path:
-    """The plan as the manager reads it (with --swap and --t-end applied), written to ``path``."""
-    import yaml
-
-    write_plan_with_swaps(plan, path)
-    data = yaml.safe_load(path.read_text())
-    data["plan"]["t_end"] = float(plan.t_end)
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
-
-
 def run(args) -> int:
     import yaml
 
-    from lss_cli.run_config import run_parameters
+    from lss_cli.run_config import launch_arguments, run_parameters
     from lss_core.database import default_database_path, open_database
 
     args.started_at = time.time()  # the start-up time reported is from here to the plant's step 0
@@ -91,11 +80,8 @@ def run(args) -> int:
     summary_path = out / "summary.json"
     for stale in (summary_path, summary_path.with_name(summary_path.name + ".tmp")):
         stale.unlink(missing_ok=True)  # a summary of an earlier run in DIR must not pass for this one's
-    plan_ref = str(Path(plan.source).resolve()) if plan.source else args.plan
-    if args.swap or args.t_end is not None:
-        # The manager reads the plan from a file: write the plan as run next to the run.
-        plan_ref = str(_write_run_plan(plan, out / "plan.yaml"))
-    params = run_parameters(plan, args, str(db_path), plan_ref, out, summary_path, MONITOR_NODE)
+    # Writes DIR/plan.resolved.yaml (the nodes' one source of the plan, with its sha256) and the nodes' parameters.
+    params = run_parameters(plan, args, str(db_path), None, out, summary_path)
     params_file = out / "params.yaml"
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)
@@ -122,10 +108,7 @@ def run(args) -> int:
         "lss_cli.main",
         "launch",
         str(_launch_file(args.deploy)),
-        f"params_file:={params_file}",
-        f"bag:={bag}",
-        f"record:={'false' if args.no_record else 'true'}",
-        f"record_streams:={'true' if records_streams(args) else 'false'}",
+        *launch_arguments(args, params_file, bag, MONITOR_NODE),
     ]
     t0 = time.monotonic()
     code, received, monitor = run_launcher(

@@ -167,7 +167,8 @@ def _changes(summary: dict, plan, free_running: bool) -> list:
         out.append(
             f"paused at step {_fmt(p.get('step'), 'd')}"
             + (
-                f", resumed at step {resumed}" + (f" after {p['wall_s']:.1f} s" if p.get("wall_s") is not None else "")
+                f", resumed at step {resumed}"
+                + (f" after about {p['wall_s']:.0f} s" if p.get("wall_s") is not None else "")
                 if resumed is not None
                 else ", not resumed"
             )

@@ -35,7 +35,9 @@ def answer_line(ok: bool, message: str, found=None) -> str:
     line = f"{verdict}: {text}"
     if not ok and "not signed" in text:
         if found is None or found.path is None:
-            line += f" ({found.describe() if found is not None else 'no run key was given'})"
+            from lss_core.auth import KEY_FILE_ENV
+
+            line += f" (no key was used: give --key DIR/run.key, DIR being lss run's output directory, or set {KEY_FILE_ENV})"
         else:
             line += f" (signed with {found.path}: is it this run's key?)"
     return line
@@ -46,8 +48,12 @@ def cli_node(args, name: str, namespace: str | None = None):
     import rclpy
     from rclpy.context import Context
 
+    from lss_core.config_paths import dds_profile_environment
+
     domain = domain_id(args)  # checked before anything starts
-    os.environ.update(discovery_environment(args))  # before rclpy.init: how far this process discovers
+    # Before rclpy.init: how far this process discovers, and the run's Fast DDS profile (a participant
+    # announced every 0.5 s, not 3 s: the run's services are found within the call's timeout).
+    os.environ.update({**dds_profile_environment(), **discovery_environment(args)})
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     return ctx, rclpy.create_node(name, namespace=namespace, context=ctx)
