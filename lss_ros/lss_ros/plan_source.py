@@ -62,7 +62,7 @@ class PlanCheck:
     """Compares the plan hash the manager announces with the node's own (``plan``), once per new hash.
 
     :meth:`problem` returns the error to end the node with (the first time a different hash comes),
-    else None.
+    else None. ``confirmed``: the manager's hash was seen and is this node's.
     """
 
     def __init__(self, node_name: str, plan: ResolvedPlan) -> None:
@@ -70,6 +70,7 @@ class PlanCheck:
         self.plan = plan
         self.seen: str | None = None  # the last hash judged
         self.refused = False
+        self.confirmed = False
 
     def problem(self, manager_hash: str) -> str | None:
         if manager_hash == self.seen:
@@ -78,4 +79,6 @@ class PlanCheck:
         reason = hash_mismatch(self.node_name, self.plan, manager_hash)
         if reason:
             self.refused = True
+        else:
+            self.confirmed = True
         return reason

@@ -114,7 +114,11 @@ class PlantNode(Node):
         if self.p["wait_for_recorder"] and self.p["record_streams"] and recorder not in self.wait_names:
             self.wait_names.append(recorder)  # the measurement topics are volatile: the bag needs every message
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["lockstep_reader"], raw=True)
-        self.create_subscription(AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"])
+        #: Read until the manager's plan hash is confirmed (then dropped by poll(): a flood of forged states costs
+        #: the plant nothing after that).
+        self.state_sub = self.create_subscription(
+            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"]
+        )
         #: Where each controller's command comes from: its control topic, its host's batch, or this process.
         self.commands = CommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
@@ -299,6 +303,9 @@ class PlantNode(Node):
         """Between spins: the control topics to read change with the hosts' batches (never in a callback)."""
         if not self.finished:
             self.commands.poll()
+        if self.state_sub is not None and self.plan_check.confirmed:
+            self.destroy_subscription(self.state_sub)
+            self.state_sub = None
 
     def _on_ack(self, data: bytes) -> None:
         try:
