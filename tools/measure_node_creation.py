@@ -25,7 +25,10 @@ Modes: ``bare`` (``rclpy.node.Node``, the default parameter services), ``noparam
 (``Node(..., start_parameter_services=False)``), ``controller`` (the real
 ``controller_nodes.controller_node.ControllerNode``, created as ``controller_nodes.host``
 creates it: a resolved plan of ``--plan-n`` truss_bay13 all attached at t = 0, controllers on,
-pd_consensus; parameters substructure, plan_file, plan_hash; a run key). In the controller mode
+pd_consensus; parameters substructure, plan_file, plan_hash; a run key); ``controller+cache``:
+the same with the plan read once per process (what a host that parses it once for all its
+controllers would pay), ``controller+noparam`` without parameter services, and
+``controller+cache+noparam`` both. In the controller modes
 the time inside the node's constructor is split, by wrapping the functions it calls from the
 outside (no node file is changed), into: rclpy's Node.__init__, declare_parameters, reading the
 plan (node_plan), create_law, services, publishers, subscriptions, timers and the rest.
@@ -162,7 +165,7 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
         def make(i):
             return Node(f"probe_{i}", namespace=ns, start_parameter_services=False)
 
-    elif mode == "controller":
+    elif mode.startswith("controller"):
         import rclpy.node as rn
         from rclpy.parameter import Parameter
 
@@ -180,6 +183,21 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
             ("create_timer", "timers"),
         ):
             phases.wrap(rn.Node, attr, phase)
+        variants = set(mode.split("+")[1:])
+        if variants - {"cache", "noparam"}:
+            raise SystemExit(f"--modes: unknown variant in {mode!r} (controller+cache, controller+noparam)")
+        if "cache" in variants:  # what a host that reads the plan once would pay: node_plan memoized
+            memo: dict = {}
+            plain = cn.node_plan
+
+            def cached(node, values):
+                key = (values["plan_file"], values["plan_hash"], values.get("plan_text"))
+                if key not in memo:
+                    memo[key] = plain(node, values)
+                return memo[key]
+
+            cn.node_plan = cached
+        extra = {"start_parameter_services": False} if "noparam" in variants else {}
         phases.wrap(cn, "declare_parameters", "declare_parameters")
         phases.wrap(cn, "node_plan", "read the plan (node_plan)")
         phases.wrap(cn, "create_law", "create_law")
@@ -196,10 +214,11 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
                 namespace=ns,
                 parameter_overrides=params,
                 use_global_arguments=False,
+                **extra,
             )
 
     else:
-        raise SystemExit(f"--modes: unknown mode {mode!r} (bare, noparam, controller)")
+        raise SystemExit(f"--modes: unknown mode {mode!r} (bare, noparam, controller[+cache][+noparam])")
     per = []
     nodes = []
     t_all = time.perf_counter()
@@ -213,13 +232,13 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
     out = {
         "k": k,
         "mode": mode,
-        "plan_n": plan_n if mode == "controller" else None,
+        "plan_n": plan_n if mode.startswith("controller") else None,
         "create_s": total,
         "per_node_ms": 1e3 * total / k,
         "first_tenth_ms": 1e3 * sum(per[:tenth]) / tenth,
         "last_tenth_ms": 1e3 * sum(per[-tenth:]) / tenth,
     }
-    if mode == "controller":
+    if mode.startswith("controller"):
         out["phases_ms_per_node"] = {p: 1e3 * t / k for p, t in sorted(phases.t.items(), key=lambda x: -x[1])}
         out["phases_ms_per_node"]["rest of the constructor"] = 1e3 * (inside - sum(phases.t.values())) / k
     # Let the graph cache settle (own entities arrive through the participant's discovery info).
@@ -240,7 +259,7 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
     last = nodes[-1]
     ep_last = _endpoints(probe, last.get_name(), ns)
     out["endpoints_last_node"] = {key: v for key, v in ep_last.items() if not key.endswith("_names")}
-    topic = "/lss/substructure_1/control" if mode == "controller" else "/rosout"
+    topic = "/lss/substructure_1/control" if mode.startswith("controller") else "/rosout"
     out["graph_query_us"] = {
         "count_publishers": 1e6 * _time_call(lambda: probe.count_publishers(topic)),
         "get_subscriptions_info_by_topic": 1e6 * _time_call(lambda: probe.get_subscriptions_info_by_topic(topic)),
