@@ -63,6 +63,8 @@ class GraphMonitor:
         self.switches: list[dict] = []
         #: Pauses of the plant: {"step", "resumed_at_step" (None: not resumed), "wall_s"}.
         self.pauses: list[dict] = []
+        #: The run channels the plant saw a writer on that is not the run's (its ``foreign_writers``), ever.
+        self.foreign_writers: set[str] = set()
         #: The plant's status message that ended its run, None before.
         self.plant_end: str | None = None
         self._plant_state = None  # "running", "paused" or None (not started / over)
@@ -84,6 +86,9 @@ class GraphMonitor:
                 self.plant_message = st.message
                 with contextlib.suppress(KeyError, ValueError):
                     self.t = float(self.plant["t"])
+                foreign = self.plant.get("foreign_writers", "-")
+                if foreign and foreign != "-":
+                    self.foreign_writers.update(x.strip() for x in foreign.split(",") if x.strip())
                 lost = self.plant.get("lost_controllers", "-")
                 if lost and lost != "-":
                     self.ever_lost.update(int(x) for x in lost.split(",") if x.strip().isdigit())

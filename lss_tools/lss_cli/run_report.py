@@ -23,6 +23,19 @@ def bag_state(bag: Path) -> str | None:
         return f"could not be checked ({type(exc).__name__}: {exc})"
 
 
+def bag_missing(bag: Path) -> list:
+    """The messages the run's recorder knows it missed (metadata.yaml's custom_data, :mod:`lss_bag.gaps`)."""
+    import yaml
+
+    from lss_bag.gaps import MISSING_KEY, parse_report
+
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return parse_report((info.get("custom_data") or {}).get(MISSING_KEY))
+    except Exception:  # no bag, or one without the report: nothing known to be missing
+        return []
+
+
 def _finalized(path: Path) -> bool:
     """Whether an .mcap file has its summary and footer (a recorder that closed it)."""
     from mcap.reader import SeekingReader
@@ -49,27 +62,71 @@ def _bag_problem(bag: Path) -> str | None:
     return None
 
 
+def attack_of(counters: dict, plant_values: dict, foreign_writers) -> dict | None:
+    """What a peer without the run's key did (None: nothing seen): the forged messages the plant refused,
+    per channel (``rejected_unauthenticated_<i>``: control topic i, 0 the hosts' batches), and the run
+    channels the plant saw a foreign writer on."""
+    total = counters.get("rejected_unauthenticated", 0) or 0
+    per = {}
+    for key, value in sorted(plant_values.items(), key=lambda kv: kv[0]):
+        index = key.removeprefix("rejected_unauthenticated_")
+        if key != index and index.isdigit() and str(value).isdigit() and int(value):
+            per["host batches" if index == "0" else f"control topic {index}"] = int(value)
+    foreign = sorted(foreign_writers or ())
+    if not total and not foreign:
+        return None
+    return {"rejected_unauthenticated": total, "rejected_per_channel": per, "foreign_writers": foreign}
+
+
+def attack_line(attack: dict) -> str:
+    parts = []
+    if attack["rejected_unauthenticated"]:
+        per = ", ".join(f"{k}: {v}" for k, v in attack["rejected_per_channel"].items())
+        parts.append(f"{attack['rejected_unauthenticated']} forged messages refused" + (f" ({per})" if per else ""))
+    if attack["foreign_writers"]:
+        parts.append(f"foreign writers on {', '.join(attack['foreign_writers'])}")
+    return "under attack by a peer without the run's key: " + "; ".join(parts)
+
+
 def degradations(
-    summary: dict, monitor_counters: dict, lost_events: dict, ever_lost, bag_problem, bag, free_running: bool = False
+    summary: dict,
+    monitor_counters: dict,
+    lost_events: dict,
+    ever_lost,
+    bag_problem,
+    bag,
+    free_running: bool = False,
+    attack: dict | None = None,
 ) -> list:
     """Every way the run was not clean, one line each (also stored in the summary).
 
     A free-running plant does not wait for its controllers, so commands that
     arrive after their step (``rejected_stale``) are its normal course there.
+    During an attack (``attack``: :func:`attack_of`) the forged messages are its own line, and the
+    timeouts and lost controllers are said to have come during it.
     """
     out = []
+    during = " during an attack" if attack else ""
+    if attack:
+        out.append(attack_line(attack))
     timeouts = monitor_counters.get("timeouts", 0)
     if timeouts:
         per = ", ".join(f"{i}: lost {n}x" for i, n in sorted(lost_events.items()))
         out.append(
-            f"{timeouts} command timeouts replaced by the timeout policy" + (f" (controllers {per})" if per else "")
+            f"{timeouts} command timeouts{during} replaced by the timeout policy"
+            + (f" (controllers {per})" if per else "")
         )
     if ever_lost:
-        out.append(f"lost controllers (substituted by the timeout policy): {', '.join(map(str, sorted(ever_lost)))}")
+        out.append(
+            f"lost controllers{during} (substituted by the timeout policy): {', '.join(map(str, sorted(ever_lost)))}"
+        )
     rejected = {
         k: v
         for k, v in monitor_counters.items()
-        if k.startswith("rejected_") and v and not (free_running and k == "rejected_stale")
+        if k.startswith("rejected_")
+        and v
+        and not (free_running and k == "rejected_stale")
+        and not (attack and k == "rejected_unauthenticated")
     }
     if rejected:
         out.append(
@@ -245,6 +302,8 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     bag_problem = None if args.no_record else bag_state(bag)
     summary["bag"] = None if args.no_record else str(bag)
     summary["bag_complete"] = None if args.no_record else bag_problem is None
+    missing = [] if args.no_record else bag_missing(bag)
+    summary["bag_missing_messages"] = None if args.no_record else sum(int(r.get("missing", 0) or 0) for r in missing)
     summary["timeouts"] = counters.get("timeouts")
     summary["rejected"] = {k: v for k, v in counters.items() if k.startswith("rejected_")}
     summary["lost_controllers"] = sorted(ever_lost)
@@ -264,6 +323,7 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     plant_end = getattr(monitor, "plant_end", None)
     stopped = stopped_step(summary, plant_end) if finished else None
     summary["stopped_at_step"] = stopped
+    summary["attack"] = attack_of(counters, plant_values, getattr(monitor, "foreign_writers", None))
     degraded = degradations(
         summary,
         counters,
@@ -271,8 +331,15 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
         ever_lost,
         bag_problem,
         bag,
-        free_running=args.free_running is not None,
+        free_running=free_running,
+        attack=summary["attack"],
     )
+    if missing:
+        n = summary["bag_missing_messages"]
+        degraded.append(
+            f"the bag misses {n} message{'s' if n != 1 else ''} the recorder knows of, on "
+            f"{', '.join(r.get('topic', '?') for r in missing)} (`lss bag info {bag}`)"
+        )
     if monitor is not None and not counters:
         degraded.append("no diagnostics from the plant were received: timeouts and rejections unknown")
     failures = list(problems)

@@ -253,3 +253,62 @@ def test_the_live_line_without_progress_shows_no_time_left(t):
     m = _monitor()
     m.t = t
     assert "left" not in m.status_line(now=m.t0 + 1.0)
+
+
+# ------------------------------------------------------------------ issue 21: rejected traffic is an attack
+
+
+def test_forged_messages_are_reported_as_an_attack_with_the_timeouts_that_came_with_it(tmp_path, capsys):
+    counters = {**COUNTERS, "timeouts": 3, "rejected_unauthenticated": 120}
+    plant = {"rejected_unauthenticated_3": "100", "rejected_unauthenticated_0": "20", "foreign_writers": "-"}
+    monitor = FakeMonitor(counters, plant=plant)
+    monitor.lost_events, monitor.ever_lost = {3: 1}, {3}
+    monitor.foreign_writers = {"/lss/plant/step"}
+    code, text, summary = _report(tmp_path, capsys, monitor)
+    assert code == 1
+    assert summary["attack"] == {
+        "rejected_unauthenticated": 120,
+        "rejected_per_channel": {"control topic 3": 100, "host batches": 20},
+        "foreign_writers": ["/lss/plant/step"],
+    }
+    attack = [line for line in text.splitlines() if "under attack" in line]
+    assert len(attack) == 1 and "120 forged messages refused" in attack[0] and "/lss/plant/step" in attack[0]
+    assert "3 command timeouts during an attack" in text
+    assert "lost controllers during an attack" in text
+
+
+def test_a_run_without_forged_messages_has_no_attack(tmp_path, capsys):
+    code, text, summary = _report(tmp_path, capsys, FakeMonitor(COUNTERS))
+    assert code == 0 and summary["attack"] is None and "attack" not in text
+
+
+def test_the_monitor_keeps_every_foreign_writer_it_was_told_of():
+    m = _monitor()
+    m.on_diagnostics(_status("running", {"step": 1, "t": 0.01, "foreign_writers": "/lss/plant/step"}))
+    m.on_diagnostics(_status("running", {"step": 2, "t": 0.02, "foreign_writers": "-"}))
+    m.on_diagnostics(_status("running", {"step": 3, "t": 0.03, "foreign_writers": "/lss/assembly_state"}))
+    assert m.foreign_writers == {"/lss/plant/step", "/lss/assembly_state"}
+
+
+# ------------------------------------------------------------------ item 5: what the run's recorder missed
+
+
+def test_messages_the_runs_recorder_missed_are_a_degradation(tmp_path, capsys, monkeypatch):
+    import yaml
+
+    from lss_bag.gaps import MISSING_KEY, StepLedger, report_yaml
+    from lss_cli import run_report
+
+    ledger = StepLedger()
+    for k in range(100):
+        ledger.observe_plant_step(k, 5)
+        if k != 50:
+            ledger.observe("/lss/plant/step", k)
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    meta = {"rosbag2_bagfile_information": {"custom_data": {MISSING_KEY: report_yaml(ledger.report())}}}
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    monkeypatch.setattr(run_report, "bag_state", lambda bag: None)
+    code, text, summary = _report(tmp_path, capsys, FakeMonitor(COUNTERS), args=_args(no_record=False))
+    assert code == 1 and summary["bag_missing_messages"] == 1
+    assert "the bag misses 1 message" in text and "lss bag info" in text
