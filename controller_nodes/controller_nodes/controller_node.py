@@ -34,6 +34,7 @@ from lss_core.lockstep.controller_sync import LawSchedule, StepSynchroniser
 from lss_core.processes.parent import parent_gone, watched_parent
 from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, wire
+from lss_ros.authentic_reader import AuthenticReader, message_check, plant_step_check
 from lss_ros.command_paths import ControlTopicSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
@@ -122,16 +123,33 @@ class ControllerNode(Node):
         self.sinks = [ControlTopicSink(self.pub, self.signer)]
         # Until the readers match, a queued command may be what the plant waits for: look every 5 ms.
         self._gate_timer = None if self.pub.is_open else self.create_timer(0.005, self._open_stream)
-        self.create_subscription(
-            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, self.qos["assembly_state"]
+        # Every run channel is read through an AuthenticReader: a forged sample is dropped, never kept in
+        # the real one's place (lss_ros.authentic_reader).
+        self.state_reader = AuthenticReader(
+            self,
+            AssemblyState,
+            ros_graph.ASSEMBLY_STATE_TOPIC,
+            self.qos["assembly_state_reader"],
+            message_check(self.signer, AssemblyState),
+            self._on_state,
+            "assembly state",
+            on_refused=self._count_refused,
         )
         # A chain's neighbours are i-1 and i+1; all three measurements come in the plant's one step
         # message (the lockstep exchange, latched: a controller that starts late gets the current step).
         # Entities are never created inside callbacks (the EventsExecutor can deadlock on that).
         self.reads = self.sync.reads
         if subscribe_measurements:
-            self.create_subscription(
-                PlantStep, ros_graph.PLANT_STEP_TOPIC, self.on_raw_plant_step, self.qos["step_reader"], raw=True
+            self.step_reader = AuthenticReader(
+                self,
+                PlantStep,
+                ros_graph.PLANT_STEP_TOPIC,
+                self.qos["plant_step_reader"],
+                plant_step_check(self.signer),
+                self.on_plant_step,
+                "plant step",
+                newest=lambda p: p.step,
+                on_refused=self._count_refused,
             )
         # The assembly manager's controller processes exit with it (no orphans, even after its SIGKILL).
         self.parent = watched_parent()
@@ -174,18 +192,15 @@ class ControllerNode(Node):
             if not self.done.done():
                 self.done.set_result(0)
 
-    def on_raw_plant_step(self, data: bytes) -> None:
-        """The plant's serialized step k: authenticated once, then this node's own and neighbours' measurements."""
-        try:
-            p = wire.decode_plant_step(data)
-        except wire.DecodeError:
-            p = None
-        if p is None or not wire.well_formed_step(p) or not message_auth.wire_authentic(self.signer, p):
-            self._refuse("plant step")
-            return
+    def on_plant_step(self, p: wire.PlantStep) -> None:
+        """The plant's (authentic, well-formed) step k: this node's own and neighbours' measurements."""
         for j in self.reads:
             if j <= p.stage:
                 self.on_measurement(j, wire.measurement_in_step(p, j), checked=True)
+
+    def _count_refused(self, n: int) -> None:
+        """``n`` samples refused by a reader (it logs them)."""
+        self.rejected_unauthenticated += n
 
     def _refuse(self, what: str) -> None:
         self.rejected_unauthenticated += 1
@@ -193,9 +208,7 @@ class ControllerNode(Node):
             self.get_logger().warning(f"refused an unauthenticated {what} (counted from now on)")
 
     def _on_state(self, msg: AssemblyState) -> None:
-        if not message_auth.authentic(self.signer, msg):
-            self._refuse("assembly state")
-            return
+        """An authentic assembly state (the reader checked its MAC): first its plan hash, then the structure."""
         problem = self.plan_check.problem(msg.plan_hash)
         if problem:
             self.get_logger().error(problem)

@@ -58,6 +58,7 @@ from controller_nodes.controller_node import ControllerNode
 from lss_core.lockstep.host_ranges import parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
+from lss_ros.authentic_reader import AuthenticReader, message_check, plant_step_check
 from lss_ros.command_paths import CommandBatcher, LocalSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
@@ -112,9 +113,18 @@ class ControllerHost(Node):
         self.batcher: CommandBatcher | None = None
         if local is None:
             qos = ros_graph.qos_profiles()
-            self.step_sub = self.create_subscription(
-                PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_plant_step, qos["step_reader"], raw=True
+            self.step_reader = AuthenticReader(
+                self,
+                PlantStep,
+                ros_graph.PLANT_STEP_TOPIC,
+                qos["plant_step_reader"],
+                plant_step_check(self.signer),
+                self._on_plant_step,
+                "plant step",
+                newest=lambda p: p.step,
+                on_refused=self._count_refused,
             )
+            self.step_sub = self.step_reader.subscription
             self.batch_pub = self.create_publisher(
                 ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, qos["command_batch"]
             )
@@ -137,11 +147,15 @@ class ControllerHost(Node):
         )
         self.announcement_pub.publish(self.announcement())
         if self.p["exit_when_run_ends"]:
-            self.create_subscription(
+            AuthenticReader(
+                self,
                 AssemblyState,
                 ros_graph.ASSEMBLY_STATE_TOPIC,
+                ros_graph.qos_profiles()["assembly_state_reader"],
+                message_check(self.signer, AssemblyState),
                 self._on_state,
-                ros_graph.qos_profiles()["assembly_state"],
+                "assembly state",
+                on_refused=self._count_refused,
             )
         served = self.p["substructures"] or "any substructure"
         self.get_logger().info(f"controller host {self.get_fully_qualified_name()} serves {served}")
@@ -156,8 +170,13 @@ class ControllerHost(Node):
         )
         return message_auth.sign(self.signer, msg)
 
+    def _count_refused(self, n: int) -> None:
+        """``n`` samples refused by a reader (it logs them)."""
+        self.rejected_unauthenticated += n
+
     def _on_state(self, msg) -> None:
-        if msg.finished and message_auth.authentic(self.signer, msg) and self.run_over_at is None:
+        """An authentic assembly state (the reader checked its MAC)."""
+        if msg.finished and self.run_over_at is None:
             # The plant still publishes the run's last step after the manager's finished state: the
             # controllers answer it, and the host exits once no measurement came for RUN_END_QUIET s.
             self.run_over_at = time.monotonic()
@@ -294,19 +313,10 @@ class ControllerHost(Node):
             self.batcher.publish([])  # the plant learns at once that it must read this control topic again
 
     # -- the lockstep path ------------------------------------------------------------------
-    def _on_plant_step(self, data: bytes) -> None:
-        """The plant's step: each hosted controller's measurements, then their commands in one batch."""
+    def _on_plant_step(self, p: wire.PlantStep) -> None:
+        """The plant's (authentic, well-formed) step: each hosted controller's measurements, then their commands
+        in one batch."""
         self.last_measurement_at = time.monotonic()
-        try:
-            p = wire.decode_plant_step(data)
-            authentic = message_auth.wire_authentic(self.signer, p)
-        except wire.DecodeError:
-            authentic = False
-        if not authentic or not wire.well_formed_step(p):
-            self.rejected_unauthenticated += 1
-            for _, node in self.hosted.values():
-                node._refuse("plant step")
-            return
         if self.latest_step is None or p.step >= self.latest_step.step:
             self.latest_step = p
         wanted = {j for i in self.hosted for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}

@@ -204,10 +204,6 @@ def qos_profiles():
         answers the newest step, not the up to 1000 old steps the topic replays.
         (Depth 1 did that too, but a forged step that landed after the real
         one and before it was taken replaced it: the controller missed the step.)
-    ``step_reader``
-        The former depth-1 reader of the plant's step (RELIABLE,
-        TRANSIENT_LOCAL, KEEP_LAST 1), kept for readers outside the run's
-        loop that want the newest step only and check nothing.
     ``control_reader``, ``batch_reader``
         The plant's readers of the control topics (VOLATILE) and of the
         command batches (TRANSIENT_LOCAL): RELIABLE, KEEP_ALL. A flood of
@@ -260,7 +256,6 @@ def qos_profiles():
         "batch_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "lockstep_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "plant_step_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
-        "step_reader": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
         "measurement": profile(LOCKSTEP_WRITER_DEPTH),
         "control": profile(LOCKSTEP_WRITER_DEPTH),
         "command_batch": latched_step,

@@ -23,6 +23,7 @@ Services: ``/lss/plant/append_substructure`` (lss_msgs/srv/AppendSubstructure),
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -41,6 +42,7 @@ from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
 from lss_core.plan import frame_forces_of_loads
 from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, wire
+from lss_ros.authentic_reader import AuthenticReader, message_check
 from lss_ros.command_paths import CommandSources
 from lss_ros.node_parameters import declare_parameters
 from lss_ros.node_runtime import run_node
@@ -48,6 +50,9 @@ from lss_ros.plan_source import PlanCheck, node_plan
 from lss_ros.stream_writer import StreamWriter
 from sim_node.plant_parameters import PARAMETERS
 from sim_node.visualization_markers import truss_marker_array_cdr
+
+#: Wall s between two looks at the graph for writers that are not the run's on its channels.
+FOREIGN_CHECK_PERIOD = 0.1
 
 
 class PlantNode(Node):
@@ -116,14 +121,24 @@ class PlantNode(Node):
         self.create_subscription(StepAck, ros_graph.STEP_ACK_TOPIC, self._on_ack, qos["lockstep_reader"], raw=True)
         #: Read until the manager's plan hash is confirmed (then dropped by poll(): a flood of forged states costs
         #: the plant nothing after that).
-        self.state_sub = self.create_subscription(
-            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"]
-        )
+        self.state_sub = AuthenticReader(
+            self,
+            AssemblyState,
+            ros_graph.ASSEMBLY_STATE_TOPIC,
+            qos["assembly_state_reader"],
+            message_check(self.signer, AssemblyState),
+            self._on_state,
+            "assembly state",
+        ).subscription
         #: Where each controller's command comes from: its control topic, its host's batch, or this process.
         self.commands = CommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
         self.last_status = time.monotonic()
+        #: Run channels with a writer that is not the run's (lss_ros.ros_graph.foreign_writers), looked at every
+        #: FOREIGN_CHECK_PERIOD: while there is one, the timeouts wait for quiet time (a flood is going on).
+        self.foreign: list[str] = []
+        self._foreign_checked = -math.inf
         self._timer = self.create_timer(
             self.h / self.p["real_time_factor"] if self.free_running else 0.005, self._on_timer
         )
@@ -136,7 +151,7 @@ class PlantNode(Node):
     # -- configuration ----------------------------------------------------------
     def _on_state(self, msg: AssemblyState) -> None:
         """The manager's assembly state: its plan must be this node's (the same resolved plan's hash)."""
-        if self.finished or not message_auth.authentic(self.signer, msg):
+        if self.finished:  # (the reader checked its MAC)
             return
         problem = self.plan_check.problem(msg.plan_hash)
         if problem:
@@ -367,6 +382,11 @@ class PlantNode(Node):
             self._publish_step()
             return
         self._notice_departed_controllers()
+        if now - self._foreign_checked >= FOREIGN_CHECK_PERIOD:
+            self._foreign_checked = now
+            self.foreign = ros_graph.foreign_writers(self)
+        if self.foreign:
+            self.gate.note_foreign_writer(now)
         for event in self.gate.expire(now):
             self._on_timeout(event)
             if self.finished:
@@ -441,6 +461,7 @@ class PlantNode(Node):
         values = {"step": self.k, "t": self.k * self.h, "substructures": self.n, **self.gate.counters}
         for i, per in sorted(self.gate.per_substructure.items()):
             values.update({f"{name}_{i}": count for name, count in sorted(per.items())})
+        values["foreign_writers"] = ",".join(self.foreign) or "-"
         values["lost_controllers"] = ",".join(str(i) for i in self.gate.lost_substructures()) or "-"
         values["steps_per_s"] = f"{self.steps_per_second():.1f}"  # so far (a ms at 10^5 steps, once a second)
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]

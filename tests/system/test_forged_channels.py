@@ -37,18 +37,6 @@ def _uses(module: str, name: str) -> bool:
     return name in inspect.getsource(importlib.import_module(module))
 
 
-#: Until the nodes read through lss_ros.authentic_reader and the plant looks for foreign writers
-#: (/work/coord/requests-H1.md), these runs fail as issue 21 reports; then the marker goes.
-pytestmark = pytest.mark.xfail(
-    not (
-        _uses("controller_nodes.controller_node", "AuthenticReader")
-        and _uses("controller_nodes.host", "AuthenticReader")
-        and _uses("sim_node.plant_node", "foreign_writers")
-    ),
-    reason="the node edits of issue 21 items 1-2 are not in yet",
-    strict=True,
-)
-
 C5 = """
 plan:
   name: c5forged

@@ -27,8 +27,8 @@ from lss_core.plan import load_plan
 
 FORGER = Path(__file__).with_name("forger.py")
 REFUSED = "unauthenticated controller-host announcement"
-#: Until the manager reads the announcements through lss_ros.authentic_reader (requests-H1.md), the run fails
-#: as issue 21 reports; then the marker goes.
+#: Until the manager reads the announcements through lss_ros.authentic_reader (/work/coord/h3-hosts.patch), the
+#: run fails as issue 21 reports; then the marker goes.
 pytestmark = pytest.mark.xfail(
     not _uses("sim_node.controller_placement.hosts", "AuthenticReader"),
     reason="the manager's announcement reader of issue 21 item 4 is not in yet",
@@ -44,7 +44,7 @@ def test_forged_host_announcements_do_not_hide_the_real_host(tmp_path, domain, i
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     rogue_env = dict(env)
     rogue_env.pop(KEY_FILE_ENV, None)
-    seconds = 40.0
+    seconds = 120.0  # longer than the run: the forgers are stopped after it
     forgers = [
         subprocess.Popen(
             [sys.executable, str(FORGER), "hosts", str(domain), str(rate), str(seconds), "-1"],

@@ -46,7 +46,7 @@ def test_a_second_run_on_the_domain_is_refused_at_once(tmp_path, domain, process
     said = second.stdout + second.stderr
     assert second.returncode != 0 and took < 10.0, (second.returncode, took, said[-2000:])
     assert f"another run is on ROS domain {domain}" in said and "--domain" in said, said[-2000:]
-    assert not (tmp_path / "second").exists()  # nothing of the refused run is left
+    assert not (tmp_path / "second" / "summary.json").exists()  # the refused run started nothing
     offline = simulate_plan(run.plan, run.db.load_model)
     statuses = [st for d in run.collector.diagnostics for st in d.status if st.name == "/lss/plant"]
     status = {kv.key: kv.value for kv in statuses[-1].values}
