@@ -9,7 +9,6 @@ import sys
 
 import pytest
 
-from lss_cli import run as lss_run
 from lss_cli import run_options, run_preflight
 from lss_cli.main import main
 from lss_core.errors import InputError
@@ -171,18 +170,34 @@ def test_a_thousand_substructures_over_two_hosts_are_two_participants(tmp_path):
     assert run_preflight.check_resources(plan, args, tmp_path, 0)["substructures"] == 1000
 
 
-def test_t_end_overrides_the_plan_in_the_file_the_manager_reads(tmp_path, isolated_db):
+def test_t_end_and_swaps_of_the_command_line_are_in_the_resolved_plan_every_node_reads(tmp_path, isolated_db):
+    """lss run's parameters name DIR/plan.resolved.yaml and its hash; the file holds --t-end and --swap."""
+    from lss_cli.common import with_cli_swaps
+    from lss_cli.main import build_parser
+    from lss_cli.run_config import run_parameters
     from lss_core.database import open_database
     from lss_core.plan import load_plan
+    from lss_core.resolved_plan import RESOLVED_PLAN_FILE, read_resolved_plan
 
     src = tmp_path / "c5short.yaml"
     src.write_text(C5_SHORT)
+    out = tmp_path / "run"
+    args = build_parser().parse_args(
+        ["run", "--plan", str(src), "--out", str(out), "--t-end", "0.5", "--swap", "0.2:3:pd_local:kp=50"]
+    )
     db = open_database(isolated_db, create=True, readonly=True)
-    plan = load_plan(str(src), sequences=db.sequence).with_overrides(t_end=0.5)
-    written = lss_run._write_run_plan(plan, tmp_path / "out.yaml")
-    again = load_plan(str(written), sequences=db.sequence)
-    assert again.t_end == 0.5 and again.name == "c5short"
-    assert len(again.stages) == 5
+    plan = with_cli_swaps(load_plan(str(src), sequences=db.sequence).with_overrides(t_end=args.t_end), args.swap)
+    params = run_parameters(plan, args, str(isolated_db), None, out, out / "summary.json")
+    resolved = read_resolved_plan(out / RESOLVED_PLAN_FILE)
+    for node in ("/lss/plant", "/lss/assembly_manager"):
+        assert params[node]["plan_file"] == str(resolved.path) and params[node]["plan_hash"] == resolved.sha256
+    again = resolved.plan
+    assert again.t_end == 0.5 and again.name == "c5short" and len(again.stages) == 5
+    assert [(sw.t, sw.substructure, sw.law, sw.params["last.kp"]) for sw in again.swaps] == [(0.2, 3, "pd_local", 50.0)]
+    # No physics and no reader of lss run's own in the parameters: the plan file has the one, the launch file the other.
+    for p in params.values():
+        assert not {"h", "rho_inf", "mass", "u_max", "plan", "watchers", "wait_for_recorder"} & set(p)
+        assert p["wait_for_readers"] == ""
 
 
 def test_help_lists_t_end_and_the_exit_codes():
