@@ -40,12 +40,16 @@ LOG_EVERY = 10.0
 #: of each process less often (the event-loop tick, 20 ms by default; the memory monitor, 100 ms;
 #: the system monitor, 500 ms). Idle, a local cluster of 2 workers then takes about 16 ms of CPU
 #: a second instead of 60-80 ms (this process 9 instead of 30-44, each worker 4 instead of 16-19):
-#: CPU the cases get on a machine whose every core runs a worker.
+#: CPU the cases get on a machine whose every core runs a worker. The workers' environment is
+#: Dask's without its MALLOC_TRIM_THRESHOLD_=65536 (glibc returning freed memory to the system at
+#: 64 KiB): with it a c10 case's NumPy temporaries page-fault about 4150 times on a worker's task
+#: thread, without it 1 to 750 times (BLAS stays at one thread).
 LOCAL_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
+    "distributed.nanny.pre-spawn-environ": {var: 1 for var in BLAS_VARIABLES},
 }
 
 
