@@ -26,7 +26,11 @@ def shared_option_parsers() -> list:
     --discovery, --peer and --database; ``add_parser(..., parents=...)`` takes them."""
     return [
         plan_parent(default=DEFAULT_PLAN),
-        out_parent("output directory: bag/, summary.json, params.yaml, launch.log", DEFAULT_OUT_STEM, metavar="DIR"),
+        out_parent(
+            "output directory: bag/, summary.json, plan.resolved.yaml, params.yaml, launch.log",
+            DEFAULT_OUT_STEM,
+            metavar="DIR",
+        ),
         graph_parent(),
         database_parent(),
     ]
