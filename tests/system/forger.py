@@ -10,7 +10,10 @@ run's key can do no better):
 - ``state``: AssemblyStates on /lss/assembly_state, stage 3 of a 3-substructure
   chain, not finished;
 - ``hosts``: ControllerHostAnnouncements on /lss/controller_hosts from
-  ``/lss/rogue_host`` serving 1-5.
+  ``/lss/rogue_host`` serving 1-5;
+- ``command``: ControlCommands on /lss/substructure_3/control for the newest
+  step, u = 5 N, from a transient-local writer (the control topic is volatile:
+  a recorder that sees this writer first may choose transient-local).
 
 Its writer has the QoS of the real one (reliable, transient local: what it
 sent before a reader matched is delivered on the match, as the real writer's
@@ -30,7 +33,7 @@ import sys
 import time
 
 import rclpy
-from lss_msgs.msg import AssemblyState, ControllerHostAnnouncement, PlantStep, SubstructureInfo
+from lss_msgs.msg import AssemblyState, ControlCommand, ControllerHostAnnouncement, PlantStep, SubstructureInfo
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -92,6 +95,7 @@ def main() -> int:
         "step": (ros_graph.PLANT_STEP_TOPIC, PlantStep, qos["plant_step"]),
         "state": (ros_graph.ASSEMBLY_STATE_TOPIC, AssemblyState, qos["assembly_state"]),
         "hosts": (ros_graph.CONTROLLER_HOSTS_TOPIC, ControllerHostAnnouncement, qos["controller_hosts"]),
+        "command": (ros_graph.control_topic(3), ControlCommand, qos["plant_step"]),  # reliable, transient local
     }[kind]
     pub = node.create_publisher(msg_type, topic, profile)
     ex = SingleThreadedExecutor(context=ctx)
@@ -116,6 +120,15 @@ def main() -> int:
                 cached.clear()
                 cached[key] = [
                     wire.encode_plant_step(p._replace(y=(1.0,) * n, mac=os.urandom(16))) for _ in range(burst)
+                ]
+            batch = cached[key]
+        elif kind == "command":
+            key = newest[0]
+            if key not in cached:
+                cached.clear()
+                cached[key] = [
+                    wire.encode_command(wire.Command(0, 3, max(key, 0), 5.0, "pd_consensus", os.urandom(16)))
+                    for _ in range(burst)
                 ]
             batch = cached[key]
         else:  # a few forged messages, serialized once (building one costs more than sending it)
