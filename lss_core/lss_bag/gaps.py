@@ -25,6 +25,9 @@ from dataclasses import dataclass, field
 _SUBSTRUCTURE_TOPIC = re.compile(r"/substructure_(\d+)/(measurement|control)$")
 #: The ``custom_data`` key of metadata.yaml under which a recorder stores its report (YAML text).
 MISSING_KEY = "lss.missing_messages"
+#: The ``custom_data`` key of the QoS each topic was read with (YAML: topic -> reliability, durability,
+#: history, depth), beside the offered profiles rosbag2 keeps.
+RECORDED_QOS_KEY = "lss.recorded_qos"
 
 
 @dataclass
@@ -167,6 +170,14 @@ def report_yaml(gaps: list[TopicGap]) -> str:
         ],
         sort_keys=False,
     )
+
+
+def recorded_qos_yaml(profiles: dict) -> str:
+    """The text stored under :data:`RECORDED_QOS_KEY`: ``profiles`` is topic -> {reliability, durability,
+    history, depth} (policy names in lower case, depth in messages)."""
+    import yaml
+
+    return yaml.safe_dump({topic: dict(q) for topic, q in sorted(profiles.items())}, sort_keys=False)
 
 
 def parse_report(text: str | None) -> list[dict]:

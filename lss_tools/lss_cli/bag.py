@@ -32,7 +32,7 @@ from pathlib import Path
 
 # Constants only: neither module imports mcap (only reading or writing a file does), so every `lss` command,
 # `lss db` included, starts without it. reindex and mcap are imported inside the functions that use them.
-from lss_bag.gaps import MISSING_KEY, parse_report
+from lss_bag.gaps import MISSING_KEY, RECORDED_QOS_KEY, parse_report
 from lss_bag.metadata import INT64_MAX
 from lss_bag.storage_mcap import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE
 from lss_cli.common import default_out, domain_id, domain_parent, out_parent
@@ -45,9 +45,6 @@ COMPRESSIONS = ("zstd", "none")
 _TOPIC_RE = re.compile(r"^/?[A-Za-z0-9_~{}*?]+(/[A-Za-z0-9_~{}*?]+)*/?$")
 #: ``format_bag_meta_data``: the longest label ("Topic information: ") is 19 characters.
 INDENT = 19
-#: metadata.yaml ``custom_data`` key of the QoS each topic was read with (sim_node.recorder_node.RECORDED_QOS_KEY;
-#: that module imports rclpy).
-RECORDED_QOS_KEY = "lss.recorded_qos"
 #: The bag ``lss bag record`` writes without --out (:func:`lss_cli.common.default_out`).
 DEFAULT_OUT = "runs/bag-YYYYmmdd-HHMMSS"
 

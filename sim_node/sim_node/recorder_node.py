@@ -71,7 +71,7 @@ from lss_bag import (
     qos_profile_dict,
     qos_profiles_yaml,
 )
-from lss_bag.gaps import MISSING_KEY, StepLedger, report_yaml
+from lss_bag.gaps import MISSING_KEY, RECORDED_QOS_KEY, StepLedger, recorded_qos_yaml, report_yaml
 from lss_ros import ros_graph, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 
@@ -83,8 +83,6 @@ DEFAULT_TOPICS = list(ros_graph.RECORDED_TOPICS)
 SUBSCRIPTION_DEPTH = 1000
 COMPRESSIONS = ("zstd", "none")
 SPIN_TIMEOUT = 1.0  # s, one spin of the executor between two looks at rclpy.ok()
-#: metadata.yaml ``custom_data`` key: the QoS each topic was read with (YAML: topic -> profile).
-RECORDED_QOS_KEY = "lss.recorded_qos"
 _STREAM_TOPIC = re.compile(r"^" + re.escape(ros_graph.NAMESPACE) + r"/substructure_\d+/(measurement|control)$")
 
 
@@ -328,9 +326,7 @@ def _note_step(ledger: StepLedger, topic: str, step_of, data) -> None:
 
 
 def _recorded_qos_yaml(profiles: dict) -> str:
-    import yaml
-
-    return yaml.safe_dump(
+    return recorded_qos_yaml(
         {
             topic: {
                 "reliability": q.reliability.name.lower(),
@@ -338,9 +334,8 @@ def _recorded_qos_yaml(profiles: dict) -> str:
                 "history": q.history.name.lower(),
                 "depth": int(q.depth),
             }
-            for topic, q in sorted(profiles.items())
-        },
-        sort_keys=False,
+            for topic, q in profiles.items()
+        }
     )
 
 
