@@ -18,7 +18,6 @@ import pytest
 from conftest import ros_env
 from test_distributed_run import C5_SHORT, _assert_equal_to_offline
 from test_external_hosts import _host, _run_external, _stop, bag_as_collected
-from test_forged_channels import _uses
 
 from lss_core.auth import KEY_FILE_ENV, RunKey
 from lss_core.database import open_database
@@ -27,13 +26,6 @@ from lss_core.plan import load_plan
 
 FORGER = Path(__file__).with_name("forger.py")
 REFUSED = "unauthenticated controller-host announcement"
-#: Until the manager reads the announcements through lss_ros.authentic_reader (/work/coord/h3-hosts.patch), the
-#: run fails as issue 21 reports; then the marker goes.
-pytestmark = pytest.mark.xfail(
-    not _uses("sim_node.controller_placement.hosts", "AuthenticReader"),
-    reason="the manager's announcement reader of issue 21 item 4 is not in yet",
-    strict=True,
-)
 
 
 # Not tested: two forgers paced at 6,000 msg/s each (about 8,000 msg/s reached). The manager found the real host

@@ -20,6 +20,7 @@ from lss_msgs.srv import LoadController
 from lss_core.lockstep.host_ranges import format_ranges
 from lss_core.lockstep.host_registry import HostRegistry
 from lss_ros import message_auth, ros_graph
+from lss_ros.authentic_reader import AuthenticReader, message_check
 from sim_node.controller_placement.base import Placement
 
 #: Wall s after which a load request that got no answer is sent again (a request sent just as the
@@ -52,11 +53,16 @@ class ControllerHosts(Placement):
             self.registry = HostRegistry(n)
             self.announcements: list = []  # authentic announcements not yet acted on (by tick)
             self.requested: set[int] = set()  # substructures whose controller was asked for
-            m.create_subscription(
+            # A forged announcement is dropped, never kept in a real one's place, and logged once per 10 s.
+            self.reader = AuthenticReader(
+                m,
                 ControllerHostAnnouncement,
                 ros_graph.CONTROLLER_HOSTS_TOPIC,
-                self._on_announcement,
-                m.qos["controller_hosts"],
+                m.qos["controller_hosts_reader"],
+                message_check(m.signer, ControllerHostAnnouncement),
+                self.announcements.append,
+                "controller-host announcement",
+                on_refused=self._refused,
             )
         for h, name in self.host_names.items():
             self.load_clients[h] = m.create_client(LoadController, ros_graph.load_controller_service(name))
@@ -86,13 +92,8 @@ class ControllerHosts(Placement):
         }
 
     # -- hosts that announce themselves (lss host, on this machine or another) -------------------
-    def _on_announcement(self, msg) -> None:
-        m = self.manager
-        if not message_auth.authentic(m.signer, msg):
-            m.rejected_unauthenticated += 1
-            m.get_logger().warning(f"refused an unauthenticated controller-host announcement from {msg.node!r}")
-            return
-        self.announcements.append(msg)
+    def _refused(self, n: int) -> None:
+        self.manager.rejected_unauthenticated += n
 
     def _take_announcements(self) -> None:
         """Clients for newly announced hosts (made here, in the timer, not in a subscription callback)."""
