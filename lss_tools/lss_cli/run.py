@@ -53,6 +53,15 @@ def _launch_file(deploy: Deployment) -> Path:
     return config_dir().parent / "launch" / deploy.launch_file
 
 
+def _refuse_a_domain_with_a_run(domain: int) -> None:
+    """Two runs on one domain take each other's messages for forged ones: refuse this one before it starts."""
+    from lss_ros.run_domain import refusal, run_nodes_on_domain
+
+    other = run_nodes_on_domain(domain)
+    if other:
+        raise InputError("command line", "--domain", domain, refusal(domain, other))
+
+
 def run(args) -> int:
     import yaml
 
@@ -71,8 +80,14 @@ def run(args) -> int:
     check_plan_types(plan, db)
     out = (Path(args.out) if args.out else default_out(plan.name)).resolve()
     made = check_out_directory(out)
+    from lss_core.config_paths import dds_profile_environment
+
+    # Before this process looks at the domain and its monitor calls rclpy.init: the profile, and how far
+    # discovery reaches.
+    os.environ.update({**dds_profile_environment(), **discovery}, ROS_DOMAIN_ID=str(domain))
     try:
         check_resources(plan, args, out, domain)
+        _refuse_a_domain_with_a_run(domain)
     except InputError:
         remove_made(made)
         raise
@@ -89,10 +104,6 @@ def run(args) -> int:
     # The run's key authenticates every message that can change its physics (lss_core.auth); it goes
     # to the processes through the environment and a file only the user can read, never over DDS.
     key_file = run_key_file(args.key, out)
-    from lss_core.config_paths import dds_profile_environment
-
-    # Before this process's monitor calls rclpy.init: the profile, and how far discovery reaches.
-    os.environ.update({**dds_profile_environment(), **discovery}, ROS_DOMAIN_ID=str(domain))
     notice = args.deploy.startup_notice(len(plan.stages), str(key_file), domain, args.discovery, args.host_wait)
     if notice:
         say(notice)

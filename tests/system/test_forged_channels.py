@@ -29,14 +29,6 @@ from lss_core.offline import simulate_plan
 FORGER = Path(__file__).with_name("forger.py")
 
 
-def _uses(module: str, name: str) -> bool:
-    """Whether ``module``'s source names ``name`` (the node edits that carry the fix are in)."""
-    import importlib
-    import inspect
-
-    return name in inspect.getsource(importlib.import_module(module))
-
-
 C5 = """
 plan:
   name: c5forged

@@ -9,18 +9,11 @@ import subprocess
 import sys
 import time
 
-import pytest
 from system_runs import logs, start_run
-from test_forged_channels import C5, _assert_the_run_is_the_offline_loop, _uses
+from test_forged_channels import C5, _assert_the_run_is_the_offline_loop
 from waiting import wait_for_exit
 
 from lss_core.offline import simulate_plan
-
-#: Until lss run looks at the domain first (lss_ros.run_domain; /work/coord/requests-coordinator.md), the second
-#: run fails late as issue 21 reports; then the marker goes.
-pytestmark = pytest.mark.xfail(
-    not _uses("lss_cli.run", "run_nodes_on_domain"), reason="lss run does not look at the domain yet", strict=True
-)
 
 
 def test_a_second_run_on_the_domain_is_refused_at_once(tmp_path, domain, processes, isolated_db):
