@@ -62,6 +62,13 @@ def register(subparsers) -> None:
         default=defaults.METHOD,
         help="mdma: block model with Lagrange multipliers; tdma: merged-node model (default %(default)s)",
     )
+    p.add_argument(
+        "--timeout-policy",
+        choices=defaults.TIMEOUT_POLICIES,
+        default=defaults.TIMEOUT_POLICY,
+        help="what a non-finite U (a law that failed) becomes: hold_last, zero, or abort (exit 3) "
+        "(default %(default)s; as the plant's timeout_policy, lss run --timeout-policy)",
+    )
     p.add_argument("--h", type=float, default=None, help=f"time step in s (default: the plan's, {defaults.H})")
     p.add_argument(
         "--rho-inf",
@@ -115,6 +122,7 @@ def run(args) -> int:
         plan,
         models,
         args.method,
+        timeout_policy=args.timeout_policy,
         progress=ProgressBar(f"{plan.name} {args.method}"),
         build_progress=ProgressBar(f"{plan.name} building", unit="substructures"),
     )

@@ -137,3 +137,40 @@ def test_a_run_option_cannot_be_relative(write_spec, db):
     """
     with pytest.raises(InputError, match="a run option is not a number to scale"):
         generate_cases(load_campaign(write_spec(spec)), db)
+
+
+def test_the_reproduce_line_of_a_policy_case_gives_its_result(flaky_law, write_spec, db, campaign_db, tmp_path):
+    """The ``# Reproduce:`` line of the ``zero`` case, run as written (plus --database, --out), gives that case."""
+    import numpy as np
+
+    from lss_cli.main import main
+
+    campaign = load_campaign(write_spec(SPEC, plan=PLAN))
+    cases = generate_cases(campaign, db)
+    prepared = prepare_campaign(campaign, tmp_path / "out", db)
+    rows = {r["id"]: r for r in run_serial(prepared)}
+    zero = cases[1]
+    header = (tmp_path / "out" / "cases" / zero.id / "plan.yaml").read_text().splitlines()
+    line = next(x for x in header if x.startswith("# Reproduce: "))
+    argv = line.removeprefix("# Reproduce: lss ").split()
+    out = tmp_path / "zero.npz"
+    assert main([*argv, "--database", str(campaign_db), "--out", str(out)]) == 0
+    tip = np.load(out)["tip_z"]
+    assert float(np.nanmax(np.abs(tip))) == rows[zero.id]["peak_tip_m"]
+    abort = next(
+        x
+        for x in (tmp_path / "out" / "cases" / cases[2].id / "plan.yaml").read_text().splitlines()
+        if x.startswith("# Reproduce: ")
+    )
+    assert (
+        main(
+            [
+                *abort.removeprefix("# Reproduce: lss ").split(),
+                "--database",
+                str(campaign_db),
+                "--out",
+                str(tmp_path / "abort.npz"),
+            ]
+        )
+        == 3
+    )
