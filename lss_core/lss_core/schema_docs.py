@@ -5,7 +5,7 @@ only compares); a test fails when the file is out of date with the models,
 so the documentation of every field (type, default, constraints,
 description with unit) has one source: the :class:`~lss_core.schema.Schema`
 models in :mod:`lss_core.plan`, :mod:`lss_core.stage_rule` and
-:mod:`lss_core.seed`.
+:mod:`lss_core.seed` and :mod:`lss_core.campaign.spec`.
 """
 
 from __future__ import annotations
@@ -139,6 +139,8 @@ def model_tables(model: type[BaseModel], level: int = 3) -> str:
 
 def render() -> str:
     """The text of docs/formats.md."""
+    from lss_core.campaign.metrics import results_table_markdown
+    from lss_core.campaign.spec import CampaignFileSchema
     from lss_core.plan import PlanFileSchema
     from lss_core.seed import SeedFileSchema
 
@@ -161,6 +163,17 @@ def render() -> str:
             "## Substructure seed and import files (`msgs_config/config/substructures.yaml`)",
             "",
             model_tables(SeedFileSchema),
+            "## Campaign files (`msgs_config/config/campaigns/*.yaml`)",
+            "",
+            "What `lss campaign run SPEC.yaml` takes; [Campaigns](campaigns.md) explains paths, grids,",
+            "distributions and material dispersions.",
+            "",
+            model_tables(CampaignFileSchema),
+            "### The results table (`DIR/results.parquet`)",
+            "",
+            "One row per finished case (pyarrow; `pandas.read_parquet` reads it):",
+            "",
+            results_table_markdown(),
         ]
     )
 
