@@ -19,6 +19,9 @@ BYTES_PER_MESSAGE = 100
 #: Bytes of /lss/plant/step per substructure beyond that: y, ydot, tip_z and u_applied (8 B each) and the
 #: law index (2 B), uncompressed.
 PLANT_STEP_BYTES_PER_SUBSTRUCTURE = 34
+#: Bytes on disk of the live 3-D view (/lss/visualization, one MarkerArray) per substructure and view, zstd
+#: chunks: 1,528 B measured in a c5 run (160,458 B for 21 views of 5 substructures); rounded up.
+VISUALIZATION_BYTES_PER_SUBSTRUCTURE = 1600
 #: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
 PLANT_BYTES_PER_STEP = 32
 #: Resident memory of one controller process (Python + rclpy + one node): RSS 60-71 MB measured in a c5 run.
@@ -80,21 +83,35 @@ def estimate(plan, record: bool, plots: bool, streams: bool = False) -> dict:
     command per substructure, counted at the largest assembly (every stage
     attached). (With streams a hosts deployment adds one command batch per
     host and step.) Bag bytes: :data:`BYTES_PER_MESSAGE` each, and the plant
-    step's four values and law index per substructure. Memory: the plant keeps one wall time per step
-    (32 B); ``lss plot`` loads t and 6 values per substructure per step (8 B each).
+    step's four values and law index per substructure, and the live 3-D view: one view every
+    ``1 / (visualization_rate h)`` steps (the plant's default rate, as the plant computes it) of
+    :data:`VISUALIZATION_BYTES_PER_SUBSTRUCTURE` per substructure. Memory: the plant keeps one wall time
+    per step (32 B); ``lss plot`` loads t and 6 values per substructure per step (8 B each).
     """
     n = max(1, len(plan.stages))
     steps = round(plan.t_end / plan.h)
     per_step = 2 + (1 + n * (2 if plan.controller.enabled else 1) if streams else 0)
     messages = steps * per_step if record else 0
     memory = steps * (PLANT_BYTES_PER_STEP + (8 * (1 + 6 * n) if record and plots else 0))
+    rate = visualization_rate()
+    views = steps // max(1, round(1.0 / (rate * plan.h))) + 1 if record and rate > 0 else 0
+    view_bytes = views * n * VISUALIZATION_BYTES_PER_SUBSTRUCTURE
+    step_bytes = messages * BYTES_PER_MESSAGE + (steps * n * PLANT_STEP_BYTES_PER_SUBSTRUCTURE if record else 0)
     return {
         "steps": steps,
         "substructures": n,
         "messages": messages,
-        "bag_bytes": messages * BYTES_PER_MESSAGE + (steps * n * PLANT_STEP_BYTES_PER_SUBSTRUCTURE if record else 0),
+        "view_bytes": view_bytes,
+        "bag_bytes": step_bytes + view_bytes,
         "memory_bytes": memory,
     }
+
+
+def visualization_rate() -> float:
+    """The plant's default rate of the live 3-D view, Hz of simulation time (sim_node.plant_parameters)."""
+    from sim_node.plant_parameters import PARAMETERS
+
+    return float(next(spec.default for spec in PARAMETERS if spec.name == "visualization_rate"))
 
 
 def participant_limit(domain: int) -> int:
@@ -116,7 +133,8 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
                 plan.t_end,
                 f"the bag would take about {_gb(need['bag_bytes'])} ({need['steps']:,} steps, "
                 f"{need['messages']:,} messages of ~{BYTES_PER_MESSAGE} bytes, {PLANT_STEP_BYTES_PER_SUBSTRUCTURE} "
-                f"more per substructure in each plant step) but {out} has {_gb(free)} free: "
+                f"more per substructure in each plant step, {_gb(need['view_bytes'])} of them the 3-D view) "
+                f"but {out} has {_gb(free)} free: "
                 "shorten the run (--t-end), use --no-record or another --out",
             )
     available = available_memory()

@@ -209,3 +209,15 @@ def test_help_lists_t_end_and_the_exit_codes():
         check=True,
     ).stdout
     assert "--t-end" in out and "130" in out and "0-232" in out
+
+
+def test_the_estimate_counts_the_3d_view():
+    """c5 for 2 s: ``lss run --plan c5 --t-end 2 --no-plots`` wrote a 226,192-byte bag (zstd), 160,458 B of it the
+    21 views of /lss/visualization; the estimate left the view out and said 74,000 B."""
+    from lss_core.plan import load_plan
+
+    plan = load_plan("c5", sequences=lambda name: ["truss_bay13"] * 5).with_overrides(t_end=2.0)
+    need = run_preflight.estimate(plan, record=True, plots=False)
+    assert need["bag_bytes"] >= 0.9 * 226_192
+    assert 0.9 * 160_458 <= need["view_bytes"] <= 1.2 * 160_458
+    assert run_preflight.estimate(plan, record=False, plots=False)["bag_bytes"] == 0
