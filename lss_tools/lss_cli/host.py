@@ -17,9 +17,8 @@ import signal
 import socket
 import subprocess
 import sys
-from pathlib import Path
 
-from lss_cli.common import domain_id, graph_parent
+from lss_cli.common import domain_id, graph_parent, resolve_run_key
 from lss_cli.discovery import discovery_environment
 from lss_core.errors import InputError
 
@@ -51,7 +50,10 @@ def register(subparsers) -> None:
         help="the substructures this host serves: ranges and lists, e.g. 1-5, 10-18 or 1,3,5-7",
     )
     p.add_argument(
-        "--key", metavar="FILE", default=None, help="the run's key file (default $LSS_RUN_KEY_FILE); required"
+        "--key",
+        metavar="FILE|DIR",
+        default=None,
+        help="the run's key: its file, or the run's directory DIR (DIR/run.key); default $LSS_RUN_KEY_FILE; required",
     )
     p.add_argument(
         "--name",
@@ -75,7 +77,7 @@ def check_name(name: str) -> str:
 
 
 def run(args) -> int:
-    from lss_core.auth import KEY_FILE_ENV, RunKey
+    from lss_core.auth import KEY_FILE_ENV
     from lss_core.config_paths import config_dir, dds_profile_environment
     from lss_core.lockstep.host_ranges import parse_substructures
 
@@ -85,16 +87,12 @@ def run(args) -> int:
         raise InputError("--substructures", "substructures", args.substructures, str(exc)) from None
     if not served:
         raise InputError("--substructures", "substructures", args.substructures, "must name at least one substructure")
-    key_text = args.key or os.environ.get(KEY_FILE_ENV, "")
-    if not key_text:
+    found = resolve_run_key(args)  # the one way every command that talks to a run finds its key
+    if found.key is None:
         raise InputError(
             "--key", "key", None, "is required: the run.key lss run wrote in its output directory (or its --key FILE)"
         )
-    key_file = Path(key_text).resolve()
-    try:
-        RunKey.from_file(key_file)
-    except (OSError, ValueError) as exc:
-        raise InputError("--key", "key", str(key_file), f"is not a readable run key: {exc}") from None
+    key_file = found.path
     name = check_name(args.name or default_name())
     domain = domain_id(args)
     env = {
@@ -122,7 +120,7 @@ def run(args) -> int:
         return 0
     print(
         f"lss host: /lss/{name} serves substructures {args.substructures} on domain {domain} "
-        f"(discovery {args.discovery}{', peers ' + ', '.join(args.peer) if args.peer else ''})",
+        f"(discovery {args.discovery}{', peers ' + ', '.join(args.peer) if args.peer else ''}); {found.describe()}",
         file=sys.stderr,
     )
     from lss_core.processes.parent import die_with_parent

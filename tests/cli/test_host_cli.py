@@ -53,6 +53,16 @@ def test_print_shows_the_launch_file_the_key_and_the_discovery(capsys, key):
     assert f"{KEY_FILE_ENV}='{key.resolve()}'" in out
 
 
+def test_the_key_is_found_as_every_command_that_talks_to_a_run_finds_it(capsys, key, monkeypatch):
+    """``--key DIR`` reads DIR/run.key (lss run's output directory), as lss control and lss controller switch do."""
+    monkeypatch.delenv(KEY_FILE_ENV, raising=False)
+    assert main(["host", "--substructures", "1", "--key", str(key.parent), "--print"]) == 0
+    assert f"{KEY_FILE_ENV}='{key.resolve()}'" in capsys.readouterr().out
+    monkeypatch.setenv(KEY_FILE_ENV, str(key))
+    assert main(["host", "--substructures", "1", "--print"]) == 0
+    assert f"{KEY_FILE_ENV}='{key.resolve()}'" in capsys.readouterr().out
+
+
 def test_the_host_launch_file_starts_the_controller_host_node(capsys):
     launch = REPO / "msgs_config" / "launch" / "controller_host.launch.yaml"
     assert main(["launch", str(launch), "substructures:=1,3,5-7", "name:=controller_host_x", "--print"]) == 0
