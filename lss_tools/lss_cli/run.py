@@ -96,7 +96,7 @@ def run(args) -> int:
     for stale in (summary_path, summary_path.with_name(summary_path.name + ".tmp")):
         stale.unlink(missing_ok=True)  # a summary of an earlier run in DIR must not pass for this one's
     # Writes DIR/plan.resolved.yaml (the nodes' one source of the plan, with its sha256) and the nodes' parameters.
-    params = run_parameters(plan, args, str(db_path), None, out, summary_path)
+    params = run_parameters(plan, args, str(db_path), out, summary_path)
     params_file = out / "params.yaml"
     params_file.write_text(
         yaml.safe_dump({node: {"ros__parameters": p} for node, p in params.items()}, sort_keys=False)

@@ -81,17 +81,16 @@ def manager_parameters(
     }
 
 
-def run_parameters(plan: Plan, args, database: str, plan_ref, out, summary_path, monitor_node=None) -> dict:
+def run_parameters(plan: Plan, args, database: str, out, summary_path) -> dict:
     """The parameters file of ``lss run`` (node -> parameters) for ``plan`` and the parsed options ``args``.
 
     Writes the resolved plan to ``out``/plan.resolved.yaml (the nodes' one source of the plan).
-    ``out``: the run's directory (the controllers' logs go to ``out/controllers``). ``plan_ref`` and
-    ``monitor_node`` are not used: the nodes read the resolved plan, and the monitor is a launch
-    argument (:func:`launch_arguments`), not in the file.
+    ``out``: the run's directory (the controllers' logs go to ``out/controllers``). Who must read the
+    run from step 0 (lss run's monitor, the recorder) is a launch argument (:func:`launch_arguments`),
+    not in the file, so the file runs under the launch file alone.
     """
     from lss_ros import ros_graph
 
-    del plan_ref, monitor_node
     resolved = write_resolved_plan(plan, out)
     manager = manager_parameters(
         resolved,

@@ -187,7 +187,7 @@ def test_t_end_and_swaps_of_the_command_line_are_in_the_resolved_plan_every_node
     )
     db = open_database(isolated_db, create=True, readonly=True)
     plan = with_cli_swaps(load_plan(str(src), sequences=db.sequence).with_overrides(t_end=args.t_end), args.swap)
-    params = run_parameters(plan, args, str(isolated_db), None, out, out / "summary.json")
+    params = run_parameters(plan, args, str(isolated_db), out, out / "summary.json")
     resolved = read_resolved_plan(out / RESOLVED_PLAN_FILE)
     for node in ("/lss/plant", "/lss/assembly_manager"):
         assert params[node]["plan_file"] == str(resolved.path) and params[node]["plan_hash"] == resolved.sha256
