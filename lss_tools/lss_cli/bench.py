@@ -46,7 +46,7 @@ from lss_cli.bench_core import RHO_INF, H, append_rows, mdma_scaling_rows, per_s
 from lss_cli.bench_distributed import distributed_rows
 from lss_cli.bench_opensees import opensees_available
 from lss_cli.bench_report import check_targets, table_text, write_plot
-from lss_cli.bench_workflows import campaign_rows, linear_rows, simulate_loop_rows
+from lss_cli.bench_workflows import campaign_rows, law_batch_rows, linear_rows, simulate_loop_rows
 from lss_cli.common import database_parent
 
 
@@ -108,6 +108,7 @@ def run(args) -> int:
         res["per_step"] = per_step_rows((6, 18), 200 if quick else 1000, repeats, note)
         res["mdma_scaling"] = mdma_scaling_rows((18, 100) if quick else (18, 100, 300, 1000), repeats)
         res["append"] = append_rows((2, 10, 18, 100) if quick else (2, 10, 18, 100, 1000), repeats, db, 1000)
+        res["law_batch"] = law_batch_rows(repeats, (100, 500) if quick else (500, 1000))
     res["simulate_loop"], res["campaign"], res["linear"] = [], [], []
     if not (args.distributed_only or args.no_workflows):
         if db is not None:
@@ -115,7 +116,7 @@ def run(args) -> int:
         res["campaign"] = campaign_rows(quick, args.database)
         res["linear"] = linear_rows(quick, args.database)
     if args.distributed_only:
-        res["per_step"], res["mdma_scaling"], res["append"] = [], [], []
+        res["per_step"], res["mdma_scaling"], res["append"], res["law_batch"] = [], [], [], []
         res["distributed"] = distributed_rows(database=args.database)
     elif quick or args.no_distributed:
         res["distributed"] = []

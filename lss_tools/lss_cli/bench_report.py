@@ -217,6 +217,15 @@ def table_text(res: dict) -> str:
 def _workflow_lines(res: dict) -> list[str]:
     """The simulate-loop, campaign and control-design tables (none when they were not run)."""
     lines = []
+    if res.get("law_batch"):
+        lines.append("control laws of n controllers (µs per evaluation of all n; equal U bit for bit)")
+        lines.append(f"{'law':>13} {'n':>5} {'per node':>9} {'batch':>8} {'batch+gather':>13} {'speed-up':>9}")
+        for r in res["law_batch"]:
+            lines.append(
+                f"{r['law']:>13} {r['n']:>5} {r['per_node_us']:>9.1f} {r['batch_us']:>8.1f} "
+                f"{r['batch_from_arrays_us']:>13.1f} {r['speedup']:>8.1f}x"
+            )
+        lines.append("")
     if res.get("simulate_loop"):
         lines.append("simulate loop (ms per step, best of repeats; physics: the integrator's steps alone)")
         lines.append(

@@ -124,6 +124,29 @@ sys.exit(code)
 """
 
 
+def law_batch_rows(repeats: int, ns=(500, 1000), laws=("pd_consensus", "pd_local")) -> list[dict]:
+    """Per law and n: µs per evaluation of n controllers' U, one ``compute`` per node against one
+    ``compute_batch`` call (:func:`lss_core.control.batch_bench.law_batch_timings`, which checks that both
+    give the same U bit for bit before it times them)."""
+    from lss_core.control.batch_bench import law_batch_timings
+
+    rows = []
+    for law in laws:
+        for n in ns:
+            t = law_batch_timings(n, law, max(3, repeats))
+            rows.append(
+                {
+                    "law": law,
+                    "n": n,
+                    "per_node_us": 1e6 * t["per_node_s"],
+                    "batch_us": 1e6 * t["batch_s"],
+                    "batch_from_arrays_us": 1e6 * t["batch_from_arrays_s"],
+                    "speedup": t["speedup"],
+                }
+            )
+    return rows
+
+
 def _timed_child(args: list[str], tmp: str) -> dict:
     """Run ``lss ARGS`` in a fresh process; its wall s, peak RSS (MiB) and exit status.
 

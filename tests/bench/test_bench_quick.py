@@ -58,7 +58,15 @@ def test_quick_bench_writes_every_row_group(quick_result):
         "lss linearize --plan c10 --stage 10 --modes 10",
     ]
     assert all(r["exit"] == 0 and r["wall_s"] > 0 and r["peak_rss_mib"] > 50 for r in res["linear"])
-    assert "simulate loop" in res["table"] and "throughput ratio" in res["table"]
+    assert [(r["law"], r["n"]) for r in res["law_batch"]] == [
+        ("pd_consensus", 100),
+        ("pd_consensus", 500),
+        ("pd_local", 100),
+        ("pd_local", 500),
+    ]
+    assert all(r["per_node_us"] > 0 and r["batch_us"] > 0 for r in res["law_batch"])
+    assert all(r["speedup"] == pytest.approx(r["per_node_us"] / r["batch_us"]) for r in res["law_batch"])
+    assert "simulate loop" in res["table"] and "throughput ratio" in res["table"] and "batch+gather" in res["table"]
     assert {t["target"] for t in res["targets"]} >= {"MDMA step at N=18 (ms)"}
     assert (out / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
