@@ -16,9 +16,6 @@ from lss_cli import common, plot, simulate
 from lss_cli.main import build_parser, main
 from lss_core.config_paths import plans_dir
 
-#: Verbs whose parsers are not in this package's files yet: they adopt lss_cli.common when run.py is split.
-PENDING = {"run", "host"}
-
 
 @pytest.fixture(scope="module")
 def database(tmp_path_factory):
@@ -50,19 +47,9 @@ def _option(parser, flag):
     return None
 
 
-def _with(flag, pending=PENDING):
-    """pytest params: every verb with ``flag``; those in ``pending`` expected to fail until they adopt common."""
-    return [
-        pytest.param(
-            words,
-            id=" ".join(words),
-            marks=[pytest.mark.xfail(reason=f"lss {words[0]} adopts lss_cli.common later")]
-            if words[0] in pending
-            else [],
-        )
-        for words, sub in _verbs()
-        if _option(sub, flag) is not None
-    ]
+def _with(flag):
+    """pytest params: every verb with ``flag``."""
+    return [pytest.param(words, id=" ".join(words)) for words, sub in _verbs() if _option(sub, flag) is not None]
 
 
 # ------------------------------------------------------------------ --plan NAME|FILE
@@ -221,7 +208,7 @@ def test_the_verbs_that_take_a_domain():
     assert have >= {("control",), ("controller", "list"), ("controller", "switch"), ("bag", "record"), ("run",)}
 
 
-@pytest.mark.parametrize("words", _with("--database", pending=()))
+@pytest.mark.parametrize("words", _with("--database"))
 def test_database_help_is_the_same_string_in_every_verb(words):
     assert _option(dict(_verbs())[tuple(words)], "--database").help == common.DATABASE_HELP
 
