@@ -341,8 +341,9 @@ def run_dir_phases(d: Path) -> dict:
     ready = stamps(log, r"plant ready")
     r["plant_ready_s"] = ready[0][0] - t0 if ready else None
     r["plant_step0_s"] = s["startup_s"]
-    retries = stamps(log, r"no answer to the load of controller (\d+)")
-    r["loads_sent_again"] = len(retries)
+    retries = stamps(log, r"no answer to the load of controller (\d+)")  # one line per resend (older runs)
+    totals = stamps(log, r"(\d+) loads sent again in all")  # one line per 5 s with the running total
+    r["loads_sent_again"] = len(retries) + (int(totals[-1][1].group(1)) if totals else 0)
     ack = stamps(log, r"step 0: the run's readers read .*\(acknowledged after ([0-9.]+) s\)")
     r["step0_acknowledged_s"] = ack[0][0] - t0 if ack else None
     r["step0_ack_held_s"] = float(ack[0][1].group(1)) if ack else None

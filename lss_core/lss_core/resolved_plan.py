@@ -154,6 +154,25 @@ def _parse(data: bytes, path: Path) -> Plan:
     return parse_plan(parse_yaml_text(data.decode("utf-8"), str(path)), str(path))
 
 
+#: Plans parsed in this process, by (sha256 of the bytes, path): a controller host creates up to N controller
+#: nodes that each read the run's file, and parsing it costs O(N) (about 80 ms at N = 300, 260 ms at 1000), so
+#: N reads would cost O(N^2); the bytes are still read and hashed each time. A Plan is immutable.
+_PARSED: dict[tuple[str, str], Plan] = {}
+#: Plans kept at most (a process reads one run's plan; tests read many).
+_PARSED_MAX = 8
+
+
+def _parse_once(data: bytes, path: Path, digest: str) -> Plan:
+    key = (digest, str(path))
+    plan = _PARSED.get(key)
+    if plan is None:
+        plan = _parse(data, path)
+        while len(_PARSED) >= _PARSED_MAX:
+            _PARSED.pop(next(iter(_PARSED)))
+        _PARSED[key] = plan
+    return plan
+
+
 def read_resolved_plan(path, expected_hash: str = "", data: bytes | None = None) -> ResolvedPlan:
     """Read a resolved plan file, checking that its bytes have ``expected_hash`` ('' = any).
 
@@ -176,7 +195,7 @@ def read_resolved_plan(path, expected_hash: str = "", data: bytes | None = None)
             expected_hash,
             f"the file's sha256 is {digest}: it is not the plan of this run (changed since lss run wrote it?)",
         )
-    return ResolvedPlan(path, digest, _parse(data, path), data)
+    return ResolvedPlan(path, digest, _parse_once(data, path, digest), data)
 
 
 def hash_mismatch(node: str, own: ResolvedPlan, manager_hash: str) -> str | None:

@@ -123,3 +123,22 @@ def test_the_files_bytes_sent_to_another_machine_read_as_the_file_and_are_checke
     _assert_same_plan(got.plan, resolved.plan)
     with pytest.raises(InputError, match="it is not the plan of this run"):
         read_resolved_plan(elsewhere, resolved.sha256, resolved.data.replace(b"h: 0.01", b"h: 0.02"))
+
+
+def test_a_file_read_again_is_parsed_once_and_a_changed_one_again(db, tmp_path):
+    """A host's N controllers read the same file: parsing is O(N), so it is parsed once per process."""
+    from lss_core import resolved_plan as module
+
+    resolved = write_resolved_plan(load_plan("c5", sequences=db.sequence), tmp_path)
+    first = read_resolved_plan(resolved.path, resolved.sha256)
+    calls = []
+    real = module._parse
+    try:
+        module._parse = lambda data, path: calls.append(path) or real(data, path)
+        again = read_resolved_plan(resolved.path, resolved.sha256)
+        assert again.plan is first.plan and calls == []
+        resolved.path.write_text(resolved.path.read_text().replace("h: 0.01", "h: 0.02"))
+        changed = read_resolved_plan(resolved.path)
+        assert changed.plan.h == 0.02 and calls == [resolved.path]
+    finally:
+        module._parse = real

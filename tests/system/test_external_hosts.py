@@ -129,7 +129,8 @@ def test_a_substructure_no_host_serves_and_a_host_without_the_key_end_the_run_af
         assert code == 1, log
         assert "FAILED: the assembly manager ended the run: no controller host serves substructure 4-5 after" in log
         assert "/lss/controller_host_good serves 1-3" in log
-        assert "refused an unauthenticated controller-host announcement from '/lss/controller_host_rogue'" in log
+        # The manager's reader refuses it (lss_ros.authentic_reader) and says so once, naming the channel.
+        assert "refused an unauthenticated controller-host announcement on /lss/controller_hosts" in log
         assert hosts[0].wait(30) == 0  # the failed run's finished state ends the host that served it
     finally:
         _stop(hosts)

@@ -23,9 +23,15 @@ from lss_ros import message_auth, ros_graph
 from lss_ros.authentic_reader import AuthenticReader, message_check
 from sim_node.controller_placement.base import Placement
 
-#: Wall s after which a load request that got no answer is sent again (a request sent just as the
-#: host's service matched can be lost; a host answers a repeated load with the node it already has).
+#: Wall s after which a load request that got no answer is first sent again (a request sent just as the
+#: host's service matched can be lost; a host answers a repeated load with the node it already has). Each
+#: further resend of the same load waits twice as long, up to :data:`LOAD_RETRY_MAX`: a host that creates
+#: hundreds of nodes answers late, not never, and a fixed 0.5 s resent each of N = 300 loads 58 times (16,549
+#: requests, one log line each, most of the manager's CPU at start-up).
 LOAD_RETRY = 0.5
+LOAD_RETRY_MAX = 8.0
+#: Wall s between two log lines about loads sent again (one line for all of them, not one per load).
+RETRY_LOG_EVERY = 5.0
 
 
 class ControllerHosts(Placement):
@@ -41,6 +47,10 @@ class ControllerHosts(Placement):
         self.load_queue: list[int] = []  # substructures whose controller is to be loaded
         self.loads_in_flight: dict[int, float] = {}  # substructure -> wall time the request was sent
         self.loaded: dict[int, int] = {}  # substructure -> unique id in its host
+        self.load_attempts: dict[int, int] = {}  # substructure -> requests sent for its pending load
+        self.resent: set[int] = set()  # loads sent again since the last log line about them
+        self.resent_total = 0
+        self.resent_logged_at = -float("inf")
         n = len(m.plan.stages)
         for host in deployment.controller_hosts(n):
             if host.kind == "container":
@@ -120,6 +130,7 @@ class ControllerHosts(Placement):
                 for i in again:
                     self.loaded.pop(i, None)
                     self.loads_in_flight.pop(i, None)
+                    self.load_attempts.pop(i, None)
                     if i not in self.load_queue:
                         self.load_queue.append(i)
                 if again:
@@ -180,6 +191,8 @@ class ControllerHosts(Placement):
                 del self.loaded[i]
             if self.manager.p["respawn"] and not self.manager.finished:
                 self._start_host(h)
+                for i in lost:
+                    self.load_attempts.pop(i, None)
                 self.load_queue.extend(i for i in lost if i not in self.load_queue)
 
     # -- loads --------------------------------------------------------------------------------
@@ -192,10 +205,19 @@ class ControllerHosts(Placement):
         now = time.monotonic()
         log = self.manager.get_logger()
         for i, sent in list(self.loads_in_flight.items()):
-            if now - sent > LOAD_RETRY and i not in self.load_queue:
-                log.warning(f"no answer to the load of controller {i} after {LOAD_RETRY} s: sent again")
+            if now - sent > self.retry_after(i) and i not in self.load_queue:
                 del self.loads_in_flight[i]
                 self.load_queue.append(i)
+                self.resent.add(i)
+                self.resent_total += 1
+        if self.resent and now - self.resent_logged_at >= RETRY_LOG_EVERY:
+            log.warning(
+                f"no answer yet to the load of controllers {format_ranges(sorted(self.resent))}: sent again "
+                f"(waiting {LOAD_RETRY:g} s, then twice as long each time, up to {LOAD_RETRY_MAX:g} s; "
+                f"{self.resent_total} loads sent again in all)"
+            )
+            self.resent.clear()
+            self.resent_logged_at = now
         for i in list(self.load_queue):
             if i not in self.host_of:
                 continue  # discovered hosts: none announced it yet
@@ -204,12 +226,18 @@ class ControllerHosts(Placement):
                 continue  # a host still starting: the next tick tries again
             self.load_queue.remove(i)
             self.loads_in_flight[i] = now
+            self.load_attempts[i] = self.load_attempts.get(i, 0) + 1
             client.call_async(self._load_request(i)).add_done_callback(lambda fut, i=i: self._loaded(i, fut))
+
+    def retry_after(self, i: int) -> float:
+        """Wall s to wait for the answer to the pending load of controller ``i`` before sending it again."""
+        return min(LOAD_RETRY * 2.0 ** max(self.load_attempts.get(i, 1) - 1, 0), LOAD_RETRY_MAX)
 
     def _loaded(self, i: int, future) -> None:
         if i in self.loaded:
             return  # the answer to a repeated request
         self.loads_in_flight.pop(i, None)
+        self.load_attempts.pop(i, None)
         res = future.result()
         if res is not None and res.success:
             self.loaded[i] = int(res.unique_id)
