@@ -184,11 +184,14 @@ class GraphMonitor:
         node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 50)
         with contextlib.suppress(Exception):  # a live switch is seen in the controller's log (rcl's /rosout)
             from rcl_interfaces.msg import Log
-            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-            node.create_subscription(
-                Log, "/rosout", self.on_rosout, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            # rcl's /rosout writers are transient-local (depth 1000, lifespan 10 s): reading it so, a switch
+            # logged before this reader matched a newly started controller's writer still arrives.
+            rosout = QoSProfile(
+                depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
             )
+            node.create_subscription(Log, "/rosout", self.on_rosout, rosout)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         last = 0.0
