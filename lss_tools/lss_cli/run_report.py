@@ -13,6 +13,7 @@ from pathlib import Path
 
 from lss_cli.run_monitor import counters_of
 from lss_cli.run_options import deploy_text
+from lss_cli.summary_lists import lost_events_text, numbers_text, settling_times_text, start_times_text
 
 
 def bag_state(bag: Path) -> str | None:
@@ -111,15 +112,13 @@ def degradations(
         out.append(attack_line(attack))
     timeouts = monitor_counters.get("timeouts", 0)
     if timeouts:
-        per = ", ".join(f"{i}: lost {n}x" for i, n in sorted(lost_events.items()))
+        per = lost_events_text(lost_events)
         out.append(
             f"{timeouts} command timeouts{during} replaced by the timeout policy"
             + (f" (controllers {per})" if per else "")
         )
     if ever_lost:
-        out.append(
-            f"lost controllers{during} (substituted by the timeout policy): {', '.join(map(str, sorted(ever_lost)))}"
-        )
+        out.append(f"lost controllers{during} (substituted by the timeout policy): {numbers_text(ever_lost)}")
     rejected = {
         k: v
         for k, v in monitor_counters.items()
@@ -291,7 +290,9 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     t_end = summary.get("t_end_s")
     # steps = integration steps taken = t_end / h (t = 0 .. t_end has steps + 1 samples), as `lss simulate`.
     summary["steps"] = None if t_end is None else round(t_end / h)
-    step0 = summary.get("step0_wall_time")
+    # Start-up ends when the lockstep's step 0 is complete (the plant's step 1: every controller answered);
+    # a manager that does not say when falls back to the plant's first publication of step 0.
+    step0 = summary.get("lockstep_wall_time") or summary.get("step0_wall_time")
     started = getattr(args, "started_at", None)
     summary["startup_s"] = step0 - started if step0 and started else None
     rate = monitor.plant.get("steps_per_s") if monitor is not None else None
@@ -377,12 +378,12 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
             f"t = 0 .. {t_end or 0:g} s, {summary['steps'] or 0} steps"
         )
     else:
-        settle = ", ".join(_fmt(s, ".2f") for s in summary.get("settling_times_s") or [])
+        settle = settling_times_text(summary.get("settling_times_s") or [], rule=plan.stage_end is not None)
         say(
             f"{summary.get('plan')} ({deploy_label(args, summary)}): {summary.get('stages')} substructures, "
             f"t = 0 .. {_fmt(t_end, 'g')} s, {_fmt(summary['steps'], 'd')} steps"
         )
-        say(f"  stage start times (s): {', '.join(_fmt(t, 'g') for t in summary.get('stage_start_times_s') or [])}")
+        say(f"  stage start times (s): {start_times_text(summary.get('stage_start_times_s') or [])}")
         say(f"  settling times (s):    {settle}")
         say(
             f"  peak control force {_fmt(summary.get('peak_control_force_n'), '.6g')} N, "

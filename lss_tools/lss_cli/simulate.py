@@ -22,6 +22,7 @@ from lss_cli.common import (
     with_cli_swaps,
 )
 from lss_cli.modes import check_joints
+from lss_cli.summary_lists import settling_times_text, start_times_text
 from lss_core import defaults
 from lss_core.resources import available_memory, format_bytes
 
@@ -243,8 +244,9 @@ def summary_text(plan, method: str, result, wall: float, out) -> str:
         f"max |Phi q| {result.constraint_residual.max():.3g} m",
     ]
     if plan.stage_end is not None:
-        starts = ", ".join(f"{k * plan.h:g}" for k in result.stage_start_step)
-        settle = ", ".join("-" if np.isnan(s) else f"{s:.2f}" for s in result.settling_time)
+        where = f"{Path(out).name} (stage_start_step, settling_time)"
+        starts = start_times_text([k * plan.h for k in result.stage_start_step], where)
+        settle = settling_times_text(list(result.settling_time), where)
         lines.append(f"  stage start times (s): {starts}")
         lines.append(f"  settling times (s):    {settle}")
     rtf = result.t[-1] / wall if wall > 0 else float("inf")

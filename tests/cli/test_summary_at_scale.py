@@ -1,0 +1,184 @@
+"""The printed summaries of ``lss run`` and ``lss simulate`` condense per-substructure lists above 20
+substructures, and the files keep every value (issue 23 item 6).
+
+Without a graph: :func:`lss_cli.run_report.report` is given a manager's summary.json of 1000
+substructures; :func:`lss_cli.simulate.summary_text` a result of 1000 stages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from lss_cli.summary_lists import (
+    LIST_MAX,
+    index_ranges,
+    lost_events_text,
+    numbers_text,
+    settling_times_text,
+    start_times_text,
+)
+
+N = 1000
+H = 0.01
+
+
+class Monitor:
+    """What lss run's GraphMonitor hands the report: 500 controllers lost once, one twice."""
+
+    def __init__(self):
+        self._counters = {"timeouts": 1234, "steps": 100}
+        self.plant = {}
+        self.lost_events = {**{i: 1 for i in range(1, 501)}, 777: 2}
+        self.ever_lost = set(range(1, 501)) | {777}
+        self.t = None
+        self.stage = 0
+        self.switches = []
+        self.pauses = []
+        self.plant_end = None
+
+    def counters(self):
+        return dict(self._counters)
+
+    def per_substructure(self):
+        return {}
+
+
+def _plan(tmp_path, stage_end: bool):
+    from lss_core.plan import load_plan
+
+    rule = "  stage_end: {rule: settled, threshold: 1.0e-3, hold: 0.5, min_duration: 0.1, max_duration: 60.0}\n"
+    path = tmp_path / "km.yaml"
+    path.write_text(
+        "plan:\n  name: km\n  sequence: km\n  t_end: 1.0\n"
+        + ("  stage_interval: 0.0\n" if not stage_end else rule)
+        + "  controller: {enabled: true, law: pd_consensus}\n"
+    )
+    return load_plan(str(path), sequences=lambda name: ["truss_bay13"] * N)
+
+
+def _settling():
+    values = [0.01 * ((7 * i) % 500) for i in range(N)]  # 0 .. 4.99 s, the largest at several stages
+    values[41] = 9.5  # the slowest
+    values[42] = 9.25
+    for i in (3, 4, 5, 999):
+        values[i] = None
+    return values
+
+
+def _report(tmp_path, capsys, stage_end=True):
+    from lss_cli.run_options import parse_deploy
+    from lss_cli.run_report import report
+
+    starts = [round(0.1 * i, 10) for i in range(N)]
+    summary = {
+        "plan": "km",
+        "stages": N,
+        "types": ["truss_bay13"] * N,
+        "stage_start_times_s": starts,
+        "settling_times_s": _settling(),
+        "peak_control_force_n": 1.0,
+        "peak_y_m": 0.01,
+        "steps": 100,
+        "t_end_s": 1.0,
+        "h_s": H,
+        "deploy": "hosts:2",
+        "swaps": [],
+        "end_code": 0,
+        "end_reason": "end of plan",
+    }
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    args = argparse.Namespace(
+        deploy=parse_deploy("hosts:2"), no_record=True, no_plots=True, free_running=None, started_at=None
+    )
+    code = report(
+        args,
+        _plan(tmp_path, stage_end),
+        tmp_path,
+        tmp_path / "bag",
+        tmp_path / "summary.json",
+        0,
+        [],
+        Monitor(),
+        2.0,
+        "",
+    )
+    return code, capsys.readouterr().out, json.loads((tmp_path / "summary.json").read_text()), summary
+
+
+def test_the_run_summary_of_1000_substructures_is_a_few_short_lines(tmp_path, capsys):
+    _code, text, written, given = _report(tmp_path, capsys)
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) < 400, max(lines, key=len)
+    starts = next(line for line in lines if "stage start times" in line)
+    assert "1000 stages from 0 to 99.9, one every 0.1 s" in starts and "summary.json" in starts
+    settle = next(line for line in lines if "settling times" in line)
+    assert "996 of 1000 stages settled" in settle
+    assert "slowest: S42 9.50, S43 9.25" in settle  # 1-based substructure numbers
+    assert "not settled: S4-S6, S1000" in settle
+    assert "median" in settle and "0.00 .. 9.50" in settle
+    # the degradations name the lost controllers as ranges, each counted
+    assert "lost controllers (substituted by the timeout policy): 1-500, 777 (501 in all)" in text
+    assert "(controllers 1-500: lost 1x each; 777: lost 2x)" in text
+    # the file keeps every value
+    assert written["stage_start_times_s"] == given["stage_start_times_s"]
+    assert written["settling_times_s"] == given["settling_times_s"]
+    assert written["lost_controllers"] == sorted(set(range(1, 501)) | {777})
+    assert len(written["lost_per_substructure"]) == 501
+
+
+def test_without_a_stage_end_rule_the_settling_line_says_nothing_was_measured(tmp_path, capsys):
+    _code, text, _written, _given = _report(tmp_path, capsys, stage_end=False)
+    settle = next(line for line in text.splitlines() if "settling times" in line)
+    assert "not measured (no stage_end rule)" in settle
+
+
+def test_short_lists_are_printed_in_full_as_before():
+    assert start_times_text([0.0, 5.01, 13.98]) == "0, 5.01, 13.98"
+    assert settling_times_text([0.0, 6.96, None, math.nan]) == "0.00, 6.96, -, -"
+    assert lost_events_text({3: 1, 9: 2}) == "3: lost 1x, 9: lost 2x"
+    assert numbers_text([5, 3]) == "3, 5"
+    values = [float(i) for i in range(LIST_MAX)]
+    assert start_times_text(values).count(",") == LIST_MAX - 1
+    assert "stages from" in start_times_text([*values, 20.0])
+
+
+@pytest.mark.parametrize(
+    ("indices", "text"),
+    [([], ""), ([4], "4"), ([1, 2, 3, 7, 9, 10], "1-3, 7, 9-10"), ([10, 9, 9, 1], "1, 9-10")],
+)
+def test_index_ranges(indices, text):
+    assert index_ranges(indices) == text
+
+
+def test_start_times_that_are_not_evenly_spaced_give_the_range_of_the_gaps():
+    starts = [0.0] * 10 + [1.0 + 0.5 * i for i in range(20)]
+    text = start_times_text(starts)
+    assert "30 stages from 0 to 10.5, 0 .. 1 s apart (10 at t = 0)" in text
+    assert start_times_text([0.0] * 1000).startswith("all 1000 at t = 0")
+
+
+def test_the_simulate_summary_condenses_the_same_lists(tmp_path):
+    from lss_cli.simulate import summary_text
+
+    plan = _plan(tmp_path, stage_end=True)
+    steps = 100
+    settling = np.array([math.nan if s is None else s for s in _settling()])
+    result = SimpleNamespace(
+        t=np.arange(steps + 1) * H,
+        tip_z=np.zeros((steps + 1, N)),
+        u=np.zeros((steps + 1, N)),
+        constraint_residual=np.zeros(steps + 1),
+        stage_start_step=np.arange(N) * 10,
+        settling_time=settling,
+        meta={"stages_assembled": N},
+    )
+    text = summary_text(plan, "mdma", result, 1.0, tmp_path / "km.npz")
+    assert max(len(line) for line in text.splitlines()) < 400
+    assert "1000 stages from 0 to 99.9, one every 0.1 s; every value in km.npz" in text
+    assert "slowest: S42 9.50, S43 9.25" in text and "not settled: S4-S6, S1000" in text
