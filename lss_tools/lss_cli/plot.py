@@ -50,8 +50,9 @@ def register(subparsers) -> None:
         "--stages",
         default=None,
         help=f"stages of the frequency figure: {STAGES_SYNTAX}, as in `lss modes`; a range is cut at the "
-        "sequence's length (default 1-N, N the run's number of substructures; "
-        f"1-{DEFAULT_STAGES_NPZ} for an .npz without growth)",
+        "sequence's length (default 1-N, N the run's number of substructures, or "
+        f"1-{DEFAULT_STAGES_NPZ} for an .npz without growth of at most {DEFAULT_STAGES_NPZ}; above 20 stages "
+        "the series 1, 2, 5, 10, 20, 50, ..., N: each stage is an eigen-solve, about 3 s at N = 1000)",
     )
     p.add_argument(
         "--sequence",
@@ -97,6 +98,42 @@ def _models(db, types):
     return [cache[name] for name in types]
 
 
+def frequency_stages(n: int) -> list:
+    """The stages of the frequency figure without --stages: 1..n up to LEGEND_MAX, else the 1-2-5 series
+    up to n and n itself (1, 2, 5, 10, 20, 50, ..., n): each stage is an eigen-solve that grows with it
+    (about 3 s at 1000 substructures), so every stage of a 1000-stage run would take about 25 minutes."""
+    from lss_plots.figures import LEGEND_MAX
+
+    if n <= LEGEND_MAX:
+        return list(range(1, n + 1))
+    series, decade = set(), 1
+    while decade <= n:
+        series.update(m * decade for m in (1, 2, 5) if m * decade <= n)
+        decade *= 10
+    return sorted(series | {n})
+
+
+#: Seconds between two progress lines of the frequency figure's eigen-solves.
+PROGRESS_INTERVAL_S = 5.0
+
+
+def first_frequencies(models, stages, say=print, interval: float = PROGRESS_INTERVAL_S) -> list:
+    """f1 (Hz) of each stage (the first ``s`` of ``models``), with a progress line every ``interval`` s."""
+    import time
+
+    from lss_core.dynamics.modal import natural_frequencies
+
+    t0 = last = time.perf_counter()
+    out = []
+    for done, n in enumerate(stages, start=1):
+        out.append(float(natural_frequencies(models[:n], 1)[0]))
+        now = time.perf_counter()
+        if now - last >= interval and done < len(stages):
+            last = now
+            say(f"  first natural frequencies: {done} of {len(stages)} stages (stage {n}), {now - t0:.0f} s")
+    return out
+
+
 def sparsity_stages(n: int) -> list:
     """Stages 1, N/2, N with N capped at :data:`SPARSITY_MAX_STAGE`: [1], [1, 2] or [1, 2, 3]."""
     n = max(1, min(n, SPARSITY_MAX_STAGE))
@@ -107,7 +144,6 @@ def run(args) -> int:
     import numpy as np
 
     from lss_core.dynamics.assembly import build_structure
-    from lss_core.dynamics.modal import natural_frequencies
     from lss_core.errors import InputError
     from lss_plots import figures as F
     from lss_plots.sources import load_source
@@ -148,8 +184,8 @@ def run(args) -> int:
         types_from = "the run's types"
     if args.stages is not None:
         stages = parse_stages(args.stages, limit=len(types), what=types_from)
-    elif data.kind == "run" or data.grows:
-        stages = list(range(1, min(data.n_substructures, len(types)) + 1))
+    elif data.kind == "run" or data.grows or data.n_substructures > DEFAULT_STAGES_NPZ:
+        stages = frequency_stages(min(data.n_substructures, len(types)))
     else:
         stages = list(range(1, min(DEFAULT_STAGES_NPZ, len(types)) + 1))
     n_stages = stages[-1]
@@ -157,7 +193,12 @@ def run(args) -> int:
     model_label = f"{data.name}: {types_from}"
 
     # Fig. 5
-    freqs = [float(natural_frequencies(models[:n], 1)[0]) for n in stages]
+    if args.stages is None and len(stages) < n_stages:
+        print(
+            f"first_frequency_per_stage.png: {len(stages)} of the {n_stages} stages "
+            f"({', '.join(map(str, stages))}; --stages 1-{n_stages} draws every one)"
+        )
+    freqs = first_frequencies(models, stages)
     save(
         F.first_frequency_figure(stages, freqs, model_label, types[:n_stages], highlight=data.n_substructures),
         "first_frequency_per_stage.png",
