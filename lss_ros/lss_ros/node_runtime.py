@@ -8,6 +8,12 @@ SIGINT and SIGTERM itself, a handler completes the node's ``done`` future,
 and the node is spun with ``spin_until_future_complete`` bounded by a short
 timeout, in a loop that checks it (``spin_once`` per event costs ~30 µs of
 Python per event, measured).
+
+The first SIGINT or SIGTERM starts the orderly end; from then on both signals
+have their default action again, so a second one (the launcher's escalation to
+SIGTERM, a second Ctrl-C relayed by lss run) ends the process at once even when
+its shutdown is blocked in a call that holds the GIL (seen: Fast DDS
+shared-memory locks in ``destroy_node``), where no Python handler would run.
 """
 
 from __future__ import annotations
@@ -74,6 +80,9 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
         poll = getattr(node, "poll", None)
 
         def on_signal(signum, frame):
+            # A second signal must end the process whatever its shutdown is blocked in: the kernel's action.
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
             if not node.done.done():
                 node.get_logger().info(f"{signal.Signals(signum).name}: shutting down")
                 node.done.set_result(0)
@@ -96,8 +105,12 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
                 executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
         # Every node, a controller stopped at the end of a run too: what it published reaches slow
         # readers (a recorder behind a flood) before its writers go. A failed run does not wait
-        # long: a dead peer's readers stay matched until their lease expires.
-        _wait_for_readers(getattr(node, "nodes", [node]), ACK_WAIT if code == 0 else FAILED_ACK_WAIT)
+        # long: a dead peer's readers stay matched until their lease expires. Nor does a node whose
+        # parent (the manager that started it) is gone: the run is over, killed or failed.
+        from lss_core.processes.parent import parent_gone, watched_parent
+
+        orphan = parent_gone(watched_parent())
+        _wait_for_readers(getattr(node, "nodes", [node]), ACK_WAIT if code == 0 and not orphan else FAILED_ACK_WAIT)
     except ValueError as exc:
         print(f"{program}: error: {exc}", file=sys.stderr, flush=True)
         code = 2

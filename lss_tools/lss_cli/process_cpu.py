@@ -56,6 +56,16 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def descendants(pid: int) -> list[int]:
+    """Every live descendant of ``pid`` (children first, from /proc/PID/task/*/children)."""
+    out, stack = [], [pid]
+    while stack:
+        for child in _children(stack.pop()):
+            out.append(child)
+            stack.append(child)
+    return out
+
+
 def _cpu_seconds(pid: int) -> tuple[str, float] | None:
     """(command line, user + system CPU s) of ``pid``, or None if it is gone."""
     try:

@@ -26,7 +26,13 @@ from lss_cli.discovery import discovery_environment
 from lss_cli.run_launcher import run_launcher
 from lss_cli.run_monitor import MONITOR_NODE, GraphMonitor
 from lss_cli.run_options import add_run_options, check_options, shared_option_parsers
-from lss_cli.run_preflight import check_out_directory, check_resources, remove_made, run_key_file
+from lss_cli.run_preflight import (
+    check_out_directory,
+    check_resources,
+    clean_stale_shared_memory,
+    remove_made,
+    run_key_file,
+)
 from lss_cli.run_report import report, say
 from lss_core.auth import KEY_FILE_ENV
 from lss_core.deployments.base import Deployment
@@ -53,19 +59,19 @@ def _launch_file(deploy: Deployment) -> Path:
     return config_dir().parent / "launch" / deploy.launch_file
 
 
-def _refuse_a_domain_with_a_run(domain: int) -> None:
-    """Two runs on one domain take each other's messages for forged ones: refuse this one before it starts."""
-    from lss_ros.run_domain import refusal, run_nodes_on_domain
+def _refuse_a_domain_with_a_run(domain: int, monitor: GraphMonitor) -> None:
+    """Two runs on one domain take each other's messages for forged ones: refuse this one before it starts.
 
-    other = run_nodes_on_domain(domain)
+    The monitor process looks (:func:`lss_ros.run_domain.run_nodes_on_domain`) before its node starts.
+    """
+    from lss_ros.run_domain import refusal
+
+    other = monitor.wait_for_domain_check()
     if other:
         raise InputError("command line", "--domain", domain, refusal(domain, other))
 
 
 def run(args) -> int:
-    import yaml
-
-    from lss_cli.run_config import launch_arguments, run_parameters
     from lss_core.database import default_database_path, open_database
 
     args.started_at = time.time()  # the start-up time reported is from here to the plant's step 0
@@ -85,12 +91,39 @@ def run(args) -> int:
     # Before this process looks at the domain and its monitor calls rclpy.init: the profile, and how far
     # discovery reaches.
     os.environ.update({**dds_profile_environment(), **discovery}, ROS_DOMAIN_ID=str(domain))
+    monitor = None
     try:
         check_resources(plan, args, out, domain)
-        _refuse_a_domain_with_a_run(domain)
-    except InputError:
+        # What earlier SIGKILLed runs left in /dev/shm (Fast DDS segments and ports of processes that are gone).
+        removed = clean_stale_shared_memory()
+        if removed:
+            say(f"lss run: removed {len(removed)} Fast DDS shared-memory files of processes that are gone (/dev/shm)")
+        # lss run follows the graph through a process of its own, which first looks at the domain.
+        monitor = GraphMonitor(
+            domain,
+            len(plan.stages),
+            t_end=plan.t_end,
+            controllers=len(plan.stages) if plan.controller.enabled else 0,
+            check_domain=True,
+        )
+        _refuse_a_domain_with_a_run(domain, monitor)
+    except BaseException:
+        if monitor is not None:
+            monitor.close()
         remove_made(made)
         raise
+    try:
+        return _run(args, plan, out, db_path, domain, monitor)
+    finally:
+        monitor.close()
+
+
+def _run(args, plan, out: Path, db_path: Path, domain: int, monitor: GraphMonitor) -> int:
+    """The run itself, once everything is checked and the monitor follows the domain."""
+    import yaml
+
+    from lss_cli.run_config import launch_arguments, run_parameters
+
     bag = out / "bag"
     summary_path = out / "summary.json"
     for stale in (summary_path, summary_path.with_name(summary_path.name + ".tmp")):
@@ -122,8 +155,6 @@ def run(args) -> int:
         *launch_arguments(args, params_file, bag, MONITOR_NODE),
     ]
     t0 = time.monotonic()
-    code, received, monitor = run_launcher(
-        cmd, env, out / "launch.log", on_started=lambda: GraphMonitor(domain, len(plan.stages), t_end=plan.t_end)
-    )
+    code, received, monitor = run_launcher(cmd, env, out / "launch.log", on_started=lambda: monitor)
     wall = time.monotonic() - t0
     return report(args, plan, out, bag, summary_path, code, received, monitor, wall, db_path)

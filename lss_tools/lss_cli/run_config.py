@@ -117,6 +117,15 @@ def run_parameters(plan: Plan, args, database: str, out, summary_path) -> dict:
     }
 
 
+#: Wall s the launcher gives a run's process after SIGINT before SIGTERM (ros2 launch's default), and
+#: after SIGTERM before SIGKILL. A node ends on its first signal in order (lss_ros.node_runtime) and
+#: on a second one at once, so SIGTERM ends even a process blocked in Fast DDS; SIGKILL is the last
+#: resort. With lss run's own budget (lss_cli.run_launcher.ENDING_BUDGET) a signal ends the graph
+#: within 10 s whatever its processes do.
+SIGTERM_TIMEOUT = 5.0
+SIGKILL_TIMEOUT = 2.0
+
+
 def launch_arguments(args, params_file, bag, monitor_node: str) -> list[str]:
     """The run's launch-file arguments (``NAME:=VALUE``) for the parsed options ``args``.
 
@@ -128,6 +137,9 @@ def launch_arguments(args, params_file, bag, monitor_node: str) -> list[str]:
     from lss_ros import ros_graph
 
     return [
+        # The launcher's escalation of a process that does not end on SIGINT (lss_launch.supervisor).
+        f"sigterm_timeout:={SIGTERM_TIMEOUT:g}",
+        f"sigkill_timeout:={SIGKILL_TIMEOUT:g}",
         f"params_file:={params_file}",
         f"bag:={bag}",
         f"record:={'false' if args.no_record else 'true'}",

@@ -1,21 +1,42 @@
 """``lss run``'s view of the live graph: the plant's counters and lost controllers, and the live line.
 
-:class:`GraphMonitor` follows /lss/assembly_state and /diagnostics from its own rclpy context, in a thread
-of lss run.
+:class:`GraphMonitor` follows /lss/assembly_state, /diagnostics and /rosout through a process of its
+own (``python -m lss_cli.run_monitor DOMAIN``, :func:`monitor_main`), which sends what it reads as
+one JSON object a line on its stdout; a thread of lss run reads them. lss run itself never calls
+into rclpy: a monitor whose DDS teardown blocks (seen: ``destroy_node`` blocked in Fast DDS holding
+the GIL, so lss run ignored SIGTERM and never printed its summary) is killed, and lss run ends with
+its summary. The same process first looks at the domain for another run (``--check-domain``:
+:mod:`lss_ros.run_domain`), so lss run starts one DDS participant, not two.
+
+On long start-ups the monitor process counts the controller nodes on the graph every
+:data:`CONTROLLERS_UP_PERIOD` s (one graph query, not a message per controller) until the plant
+steps, and lss run shows ``start-up: 412 of 1000 controllers up, 8.2 s``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import re
+import signal
 import sys
 import threading
 import time
+from types import SimpleNamespace
 
 from lss_ros import ros_graph
 
 #: The node lss run watches the run with (its live line and the summary's counters).
 MONITOR_NODE = "lss_run_monitor"
+#: Wall s between two counts of the controller nodes on the graph during start-up (monitor process).
+CONTROLLERS_UP_PERIOD = 2.0
+#: Wall s between two start-up lines when lss run's output is not a terminal (and the first one).
+STARTUP_LINE_PERIOD = 5.0
+#: Wall s lss run waits for the monitor process to end when asked, before SIGKILL.
+END_WAIT = 1.0
+#: Wall s lss run waits for the monitor process's look at the domain (rclpy import, init, 1 s look).
+DOMAIN_CHECK_WAIT = 20.0
+#: The controller nodes' names (lss_ros.ros_graph: /lss/controller_<i>).
+_CONTROLLER_NODE = re.compile(r"^controller_\d+$")
 
 
 class GraphMonitor:
@@ -44,7 +65,16 @@ class GraphMonitor:
     _PAUSED = re.compile(r"^paused(?: at step (\d+))?$")
     _RESUMED = re.compile(r"^resumed at step (\d+)$")
 
-    def __init__(self, domain: int, n_total: int, stream=sys.stderr, start: bool = True, t_end: float | None = None):
+    def __init__(
+        self,
+        domain: int,
+        n_total: int,
+        stream=sys.stderr,
+        start: bool = True,
+        t_end: float | None = None,
+        controllers: int = 0,
+        check_domain: bool = False,
+    ):
         self.stream = stream
         try:
             self.show = stream.isatty()
@@ -69,35 +99,52 @@ class GraphMonitor:
         self.plant_end: str | None = None
         self._plant_state = None  # "running", "paused" or None (not started / over)
         self._paused_at = None  # monotonic wall s of the pause going on
+        #: Controllers the run starts (0: controllers off; no start-up progress then).
+        self.controllers = controllers
+        #: Controller nodes the monitor process last saw on the graph before the plant stepped (None: not counted).
+        self.controllers_up: int | None = None
+        #: The start-up progress in words ("412 of 1000 controllers up after 8.2 s"), None before a count.
+        self.startup_progress: str | None = None
+        #: The run nodes (lss_ros.run_domain.RUN_NODES) seen on the domain before the monitor started.
+        self.domain_runs: list[str] = []
+        self.domain_checked = threading.Event()
+        self._last_startup_line = 0.0
         self.lock = threading.Lock()
         self.t0 = time.monotonic()
         self.stop = threading.Event()
         self.thread = None
+        self.proc = None
+        self._closed = False
         if start:
-            self.thread = threading.Thread(target=self._run, args=(domain,), daemon=True)
-            self.thread.start()
+            self._start_process(domain, check_domain)
+        else:
+            self.domain_checked.set()
 
     def on_diagnostics(self, msg) -> None:
+        """A diagnostic_msgs/DiagnosticArray: the plant's status in it (hardware_id lss_plant)."""
         for st in msg.status:
-            if st.hardware_id != "lss_plant":
-                continue
-            with self.lock:
-                self.plant = {kv.key: kv.value for kv in st.values}
-                self.plant_message = st.message
-                with contextlib.suppress(KeyError, ValueError):
-                    self.t = float(self.plant["t"])
-                foreign = self.plant.get("foreign_writers", "-")
-                if foreign and foreign != "-":
-                    self.foreign_writers.update(x.strip() for x in foreign.split(",") if x.strip())
-                lost = self.plant.get("lost_controllers", "-")
-                if lost and lost != "-":
-                    self.ever_lost.update(int(x) for x in lost.split(",") if x.strip().isdigit())
-                m = self._LOST.search(st.message)
-                if m:
-                    i = int(m.group(1))
-                    self.lost_events[i] = self.lost_events.get(i, 0) + 1
-                    self.ever_lost.add(i)
-                self._note_plant_state(st.message.strip())
+            if st.hardware_id == "lss_plant":
+                self.on_plant_status(st.message, {kv.key: kv.value for kv in st.values})
+
+    def on_plant_status(self, message: str, values: dict) -> None:
+        """The plant's status: its message and its values (str -> str)."""
+        with self.lock:
+            self.plant = dict(values)
+            self.plant_message = message
+            with contextlib.suppress(KeyError, ValueError):
+                self.t = float(self.plant["t"])
+            foreign = self.plant.get("foreign_writers", "-")
+            if foreign and foreign != "-":
+                self.foreign_writers.update(x.strip() for x in foreign.split(",") if x.strip())
+            lost = self.plant.get("lost_controllers", "-")
+            if lost and lost != "-":
+                self.ever_lost.update(int(x) for x in lost.split(",") if x.strip().isdigit())
+            m = self._LOST.search(message)
+            if m:
+                i = int(m.group(1))
+                self.lost_events[i] = self.lost_events.get(i, 0) + 1
+                self.ever_lost.add(i)
+            self._note_plant_state(message.strip())
 
     def _step(self) -> int | None:
         try:
@@ -161,63 +208,151 @@ class GraphMonitor:
             line += f"  {left:g} s to go, about {_clock(left / rtf)} left"
         return line + "  "
 
-    def _run(self, domain: int) -> None:
+    # -- the monitor process ---------------------------------------------------------------
+    def _start_process(self, domain: int, check_domain: bool) -> None:
+        """Start the monitor process (:func:`monitor_main`) and the thread that reads what it sends."""
+        import subprocess
+
+        from lss_core.processes.parent import die_with_parent
+
+        cmd = [sys.executable, "-m", "lss_cli.run_monitor", str(domain)]
+        if check_domain:
+            cmd.append("--check-domain")
         try:
-            import rclpy
-            from diagnostic_msgs.msg import DiagnosticArray
-            from lss_msgs.msg import AssemblyState
-            from rclpy.context import Context
-            from rclpy.executors import SingleThreadedExecutor
-            from rclpy.signals import SignalHandlerOptions
-
-            ctx = Context()
-            rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
-        except Exception:  # no ROS here: no live line, no diagnostics (the summary says so)
-            return
-        node = rclpy.create_node(MONITOR_NODE, namespace=ros_graph.NAMESPACE, context=ctx)
-        node.create_subscription(
-            AssemblyState,
-            ros_graph.ASSEMBLY_STATE_TOPIC,
-            lambda m: setattr(self, "stage", m.stage),
-            ros_graph.qos_profiles()["assembly_state"],
-        )
-        node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 50)
-        with contextlib.suppress(Exception):  # a live switch is seen in the controller's log (rcl's /rosout)
-            from rcl_interfaces.msg import Log
-            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-            # rcl's /rosout writers are transient-local (depth 1000, lifespan 10 s): reading it so, a switch
-            # logged before this reader matched a newly started controller's writer still arrives.
-            rosout = QoSProfile(
-                depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+            self.proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,  # a Ctrl-C on the terminal reaches lss run only; close() ends it
+                preexec_fn=die_with_parent(signal.SIGKILL),
             )
-            node.create_subscription(Log, "/rosout", self.on_rosout, rosout)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+        except OSError:  # no monitor: no live line, no diagnostics (the summary says so)
+            self.proc = None
+            self.domain_checked.set()
+            return
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self) -> None:
+        """Read the monitor process's records (one JSON object a line) and show the live line."""
+        import json
+        import os
+        import select
+
+        fd = self.proc.stdout.fileno()
+        buf = b""
         last = 0.0
         try:
             while not self.stop.is_set():
-                ex.spin_once(timeout_sec=0.05)
+                ready, _, _ = select.select([fd], [], [], 0.2)
+                if ready:
+                    data = os.read(fd, 65536)
+                    if not data:
+                        break  # the monitor process ended
+                    buf += data
+                    *lines, buf = buf.split(b"\n")
+                    for line in lines:
+                        with contextlib.suppress(ValueError, KeyError, TypeError):
+                            self._record(json.loads(line))
                 now = time.monotonic()
-                if self.show and now - last > 0.2:
+                if now - last > 0.2:
                     last = now
-                    with contextlib.suppress(OSError, ValueError):
-                        self.stream.write("\r" + self.status_line(now))
-                        self.stream.flush()
+                    self._show(now)
+        except OSError:
+            pass
         finally:
-            node.destroy_node()
-            ctx.try_shutdown()
+            self.domain_checked.set()
+
+    def _record(self, rec: dict) -> None:
+        kind = rec["k"]
+        if kind == "diag":
+            self.on_plant_status(rec["m"], rec["v"])
+        elif kind == "stage":
+            self.stage = int(rec["stage"])
+        elif kind == "log":
+            self.on_rosout(SimpleNamespace(name=rec["name"], msg=rec["msg"]))
+        elif kind == "up":
+            self.on_controllers_up(int(rec["up"]))
+        elif kind == "domain":
+            self.domain_runs = list(rec["nodes"])
+            self.domain_checked.set()
+        elif kind == "noros":
+            self.domain_checked.set()
+
+    def on_controllers_up(self, up: int, now: float | None = None) -> None:
+        """The monitor process counted ``up`` controller nodes on the graph (one graph query)."""
+        with self.lock:
+            if self.stepping:
+                return
+            now = time.monotonic() if now is None else now
+            self.controllers_up = up
+            self.startup_progress = f"{up} of {self.controllers} controllers up after {now - self.t0:.1f} s"
+
+    @property
+    def stepping(self) -> bool:
+        """Whether the plant has been seen stepping (its status: step >= 1)."""
+        step = self._step()
+        return step is not None and step >= 1
+
+    def startup_line(self, now: float | None = None) -> str | None:
+        """The start-up progress (``start-up: 412 of 1000 controllers up, 8.2 s``) before the plant steps."""
+        if self.stepping or not self.controllers or self.controllers_up is None:
+            return None
+        now = time.monotonic() if now is None else now
+        return f"start-up: {self.controllers_up} of {self.controllers} controllers up, {now - self.t0:.1f} s"
+
+    def _show(self, now: float) -> None:
+        """The live line on a terminal; elsewhere a start-up line every :data:`STARTUP_LINE_PERIOD` s of a long start."""
+        with contextlib.suppress(OSError, ValueError):
+            if self.show:
+                start = self.startup_line(now)
+                self.stream.write("\r" + (start + "  " if start else self.status_line(now)))
+                self.stream.flush()
+            elif now - self._last_startup_line >= STARTUP_LINE_PERIOD and now - self.t0 >= STARTUP_LINE_PERIOD:
+                start = self.startup_line(now)
+                if start:
+                    self._last_startup_line = now
+                    self.stream.write(f"lss run: {start}\n")
+                    self.stream.flush()
+
+    def wait_for_domain_check(self, timeout: float = DOMAIN_CHECK_WAIT) -> list[str]:
+        """The run nodes the monitor process saw on the domain before its own node started ([] none, or unknown)."""
+        self.domain_checked.wait(timeout)
+        return list(self.domain_runs)
 
     def close(self, linger: float = 0.0) -> None:
-        """Stop following (after ``linger`` s for the last diagnostics)."""
+        """Stop following (after ``linger`` s for the last diagnostics); ends the monitor process within ~1.5 s.
+
+        The process is asked (SIGTERM), then killed (SIGKILL) after :data:`END_WAIT` s: its rclpy
+        teardown can block in Fast DDS (seen: ``destroy_node`` holding the GIL for good), and lss run
+        must end with its summary whatever the monitor does.
+        """
+        import subprocess
+
+        if self.proc is None or self._closed:
+            return
+        self._closed = True
+        if linger > 0:
+            time.sleep(linger)
+        self.stop.set()
+        if self.proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                self.proc.terminate()
+            try:
+                self.proc.wait(END_WAIT)
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    self.proc.kill()
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    self.proc.wait(1.0)
         if self.thread is not None:
-            if linger > 0:
-                time.sleep(linger)
-            self.stop.set()
-            self.thread.join(2)
-            if self.show:
-                with contextlib.suppress(OSError, ValueError):
-                    self.stream.write("\n")
+            self.thread.join(1.0)
+        with contextlib.suppress(OSError, ValueError):
+            self.proc.stdout.close()
+        if self.show:
+            with contextlib.suppress(OSError, ValueError):
+                self.stream.write("\n")
 
     def counters(self) -> dict:
         """The plant's counters (ints) from its last diagnostics; {} if none came."""
@@ -264,3 +399,101 @@ def counters_of(values: dict) -> dict:
         with contextlib.suppress(KeyError, ValueError):
             out[key] = int(values[key])
     return out
+
+
+# -- the monitor process (python -m lss_cli.run_monitor DOMAIN [--check-domain]) ---------------------
+
+
+def _send(rec: dict) -> None:
+    import json
+
+    sys.stdout.write(json.dumps(rec, separators=(",", ":")) + "\n")
+    sys.stdout.flush()
+
+
+def monitor_main(argv=None) -> int:
+    """The monitor process: follow the run on ROS domain ``argv[0]``, one JSON record a line on stdout.
+
+    Records: ``{"k": "domain", "nodes": [...]}`` (with ``--check-domain``, first: the run nodes already
+    on the domain), ``{"k": "diag", "m": message, "v": {key: value}}`` (the plant's status),
+    ``{"k": "stage", "stage": n}``, ``{"k": "log", "name": logger, "msg": text}`` (a controller's log of
+    a law it installed) and ``{"k": "up", "up": n}`` (controller nodes on the graph, every
+    :data:`CONTROLLERS_UP_PERIOD` s until the plant steps); ``{"k": "noros"}`` without ROS. Ends on
+    SIGTERM or SIGINT, or when lss run is gone (stdout closed, or PR_SET_PDEATHSIG).
+    """
+    argv = sys.argv[1:] if argv is None else argv
+    domain = int(argv[0])
+    ending = threading.Event()
+    for s in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(s, lambda *_: ending.set())
+    try:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from lss_msgs.msg import AssemblyState
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+    except Exception:  # no ROS here: no live line, no diagnostics (the summary says so)
+        _send({"k": "noros"})
+        return 0
+    if "--check-domain" in argv:
+        from lss_ros.run_domain import run_nodes_on_domain
+
+        _send({"k": "domain", "nodes": run_nodes_on_domain(domain)})
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(MONITOR_NODE, namespace=ros_graph.NAMESPACE, context=ctx)
+
+    def on_diagnostics(msg) -> None:
+        for st in msg.status:
+            if st.hardware_id == "lss_plant":
+                _send({"k": "diag", "m": st.message, "v": {kv.key: kv.value for kv in st.values}})
+                with contextlib.suppress(KeyError, ValueError):
+                    plant["step"] = int(next(kv.value for kv in st.values if kv.key == "step"))
+
+    def on_rosout(msg) -> None:
+        # Only what GraphMonitor.on_rosout can use: a controller's log of a law it installed.
+        if GraphMonitor._CONTROLLER_LOGGER.search(str(msg.name)) and GraphMonitor._SWITCH.match(str(msg.msg).strip()):
+            _send({"k": "log", "name": str(msg.name), "msg": str(msg.msg)})
+
+    plant = {"step": None}
+    node.create_subscription(
+        AssemblyState,
+        ros_graph.ASSEMBLY_STATE_TOPIC,
+        lambda m: _send({"k": "stage", "stage": int(m.stage)}),
+        ros_graph.qos_profiles()["assembly_state"],
+    )
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
+    with contextlib.suppress(Exception):  # a live switch is seen in the controller's log (rcl's /rosout)
+        from rcl_interfaces.msg import Log
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        # rcl's /rosout writers are transient-local (depth 1000, lifespan 10 s): reading it so, a switch
+        # logged before this reader matched a newly started controller's writer still arrives.
+        rosout = QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
+        node.create_subscription(Log, "/rosout", on_rosout, rosout)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    counted = 0.0
+    try:
+        while not ending.is_set():
+            ex.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if (plant["step"] is None or plant["step"] < 1) and now - counted >= CONTROLLERS_UP_PERIOD:
+                counted = now
+                names = node.get_node_names_and_namespaces()
+                up = sum(1 for name, ns in names if ns == ros_graph.NAMESPACE and _CONTROLLER_NODE.match(name))
+                _send({"k": "up", "up": up})
+    except (BrokenPipeError, OSError):  # lss run is gone
+        pass
+    # An orderly end, which lss run bounds (GraphMonitor.close kills this process after END_WAIT s).
+    with contextlib.suppress(Exception):
+        node.destroy_node()
+        ctx.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(monitor_main())

@@ -6,7 +6,10 @@ Also the output directory (made writable, without an earlier bag) and the run's 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
+import re
+import time
 from pathlib import Path
 
 from lss_cli.run_options import deploy_text, records_streams
@@ -180,3 +183,64 @@ def run_key_file(given: str | None, out: Path) -> Path:
     except ValueError as exc:
         raise InputError("--key", "key", str(path), f"is not a readable run key: {exc}") from None
     return path
+
+
+#: Where Fast DDS keeps its shared-memory segments, port segments and their lock files (Linux).
+SHM_DIR = Path("/dev/shm")
+#: A participant's segment's lock file (``fastrtps_<16 hex>_el``) and a port's (``fastrtps_port<N>_el``, ``_sl``).
+_SEGMENT_LOCK = re.compile(r"^(fastrtps_[0-9a-f]{16})_el$")
+_PORT_LOCK = re.compile(r"^(fastrtps_port\d+)_(?:el|sl)$")
+#: Lock files younger than this (wall s, by mtime) are left alone: a process that is starting creates
+#: the file and then locks it, and must not find it gone in between.
+STALE_MIN_AGE = 5.0
+
+
+def clean_stale_shared_memory(shm_dir: Path = SHM_DIR, min_age: float = STALE_MIN_AGE) -> list[str]:
+    """Remove the Fast DDS shared-memory files of processes that are gone; the names removed.
+
+    Fast DDS's own convention (what ``fastdds shm clean`` does): while a process has a segment or a
+    port open, it holds a ``flock`` on the segment's ``_el`` lock file (a port's ``_el`` or ``_sl``);
+    the kernel drops the lock when the process ends, even by SIGKILL. A lock file that this process
+    can lock exclusively therefore belongs to nobody alive, and its segment (with a port's
+    ``sem.<port>_mutex``, which a SIGKILLed process may have left locked, wedging every later opener)
+    is removed while this process holds the lock. A port is removed only if none of its lock files is
+    held; files younger than ``min_age`` s are left (a process creates the lock file, then locks it).
+    """
+    try:
+        names = set(os.listdir(shm_dir))
+    except OSError:
+        return []
+    groups: dict[str, tuple[list[str], list[str]]] = {}  # base -> (lock files, files to remove)
+    for name in sorted(names):
+        seg, port = _SEGMENT_LOCK.match(name), _PORT_LOCK.match(name)
+        if seg is None and port is None:
+            continue
+        base = (seg or port).group(1)
+        extra = [f"sem.{base}_mutex"] if port else []
+        locks, files = groups.setdefault(base, ([], [base, *extra]))
+        locks.append(name)
+        files.append(name)
+    removed: list[str] = []
+    now = time.time()
+    for _base, (locks, files) in groups.items():
+        held = []
+        try:
+            for lock in locks:
+                path = shm_dir / lock
+                if now - path.stat().st_mtime < min_age:
+                    raise BlockingIOError
+                fd = os.open(path, os.O_RDWR)
+                held.append(fd)
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # BlockingIOError: a live process holds it
+        except OSError:  # held by a live process, too young, or gone meanwhile: leave it
+            pass
+        else:
+            for name in files:
+                if name in names:
+                    with contextlib.suppress(FileNotFoundError):
+                        (shm_dir / name).unlink()
+                        removed.append(name)
+        finally:
+            for fd in held:
+                os.close(fd)
+    return removed

@@ -168,3 +168,66 @@ def test_a_signal_ends_the_graph_in_order_with_a_partial_summary(run_graph, sig,
     assert summary["partial"] is True
     log = (out / "launch.log").read_text()
     assert "shutting down" in log and "escalating" not in log
+
+
+def _role(marker: str, needle: str) -> list:
+    """Marked processes whose command line holds ``needle``."""
+    found = []
+    for pid in marked(marker):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmdline = f.read().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if needle in cmdline:
+            found.append(pid)
+    return found
+
+
+def _ends_with_a_summary(proc, out, sig, code, within: float) -> float:
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    try:
+        assert proc.wait(within) == code
+    except subprocess.TimeoutExpired:
+        raise AssertionError(f"lss run still running {within} s after {sig.name}") from None
+    took = time.monotonic() - t0
+    text = proc.stdout.read()
+    assert f"interrupted by {sig.name}" in text, text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exit_code"] == code and summary["interrupted"] == sig.name
+    return took
+
+
+def test_a_monitor_that_never_ends_does_not_keep_lss_run_from_its_summary(run_graph):
+    """Seen: the monitor's destroy_node blocked in Fast DDS holding the GIL, and lss run ignored SIGTERM.
+
+    The monitor is a process of its own; here it is stopped (SIGSTOP: it reacts to nothing but SIGKILL),
+    as one blocked for good would be. lss run still ends on SIGTERM with its summary, and the monitor goes.
+    """
+    proc, out, marker = run_graph()
+    monitors = _role(marker, "lss_cli.run_monitor")
+    assert len(monitors) == 1, f"lss run's monitor is not a process of its own: {monitors}"
+    os.kill(monitors[0], signal.SIGSTOP)
+    took = _ends_with_a_summary(proc, out, signal.SIGTERM, 143, 20)
+    print(f"lss run ended {took:.2f} s after SIGTERM with its monitor stopped")
+    assert wait_gone(monitors, 5) == []
+    assert wait_gone(marked(marker), 15) == []
+
+
+def test_a_graph_whose_processes_ignore_signals_ends_within_10_s(run_graph):
+    """The plant and the manager stopped (blocked as in Fast DDS shared-memory locks, deaf to SIGINT and
+    SIGTERM): the launcher escalates (SIGINT, 5 s, SIGTERM, 2 s, SIGKILL), the controllers end with their
+    manager, and lss run prints its summary; the whole graph is gone within 10 s of the SIGTERM."""
+    proc, out, marker = run_graph()
+    stuck = _role(marker, "sim_node/plant") + _role(marker, "sim_node/assembly_manager")
+    assert len(stuck) == 2, stuck
+    for pid in stuck:
+        os.kill(pid, signal.SIGSTOP)
+    t0 = time.monotonic()
+    took = _ends_with_a_summary(proc, out, signal.SIGTERM, 143, 10)
+    left = wait_gone(marked(marker), max(0.1, 10 - (time.monotonic() - t0)))
+    gone = time.monotonic() - t0
+    assert left == [], f"still running {gone:.1f} s after SIGTERM: {left}"
+    print(f"lss run ended {took:.2f} s, the graph {gone:.2f} s after SIGTERM with the plant and manager stopped")
+    assert "escalating to 'SIGKILL'" in (out / "launch.log").read_text()
