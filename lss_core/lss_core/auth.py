@@ -21,6 +21,16 @@ more than :data:`REQUEST_WINDOW_S` from its own clock. A request captured on
 the wire and sent again is refused; so is one held back and sent a minute
 later, to this server or to a restarted one.
 
+**Bound to the run, the channel and the direction.** ``lss run`` also picks
+a random run id (:func:`new_run_id`, 128 bits, written to ``DIR/run.id`` and
+handed on as :data:`RUN_ID_ENV`), and every MAC is made with the run's key
+``HMAC-SHA256(key, "lss run " + run_id)`` (:meth:`RunKey.for_run`): with a
+key used again (``lss run --key FILE``), nothing an earlier run signed
+verifies in a later one. And the bytes a MAC covers start with a tag naming
+the channel and the direction (:func:`channel_tag`: a topic, a service's
+request, a service's answer, the last bound to the request's nonce), so a
+message signed for one topic or service is refused at another.
+
 Without a key (a node started by hand, or by ``ros2 launch`` without the
 variable) nothing is signed or checked and the node says so at start-up.
 """
@@ -30,6 +40,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import os
+import re
 import secrets
 import stat
 from pathlib import Path
@@ -52,6 +63,81 @@ NO_MAC = bytes(MAC_BYTES)
 REQUEST_WINDOW_S = 60.0
 #: Nonces a :class:`ReplayGuard` remembers at most (requests are rare: loads, swaps, appends, pauses).
 MAX_REMEMBERED_NONCES = 100_000
+#: Environment variable that holds the run's id (:func:`new_run_id`), next to :data:`KEY_FILE_ENV`.
+RUN_ID_ENV = "LSS_RUN_ID"
+#: The file of a run directory that holds its id (``lss run`` writes it next to ``run.key``).
+RUN_ID_FILE = "run.id"
+#: Hex digits of a run id (128 random bits).
+RUN_ID_HEX = 32
+#: The directions of a channel a MAC is bound to (:func:`channel_tag`).
+TOPIC, REQUEST, ANSWER = "topic", "request", "answer"
+DIRECTIONS = (TOPIC, REQUEST, ANSWER)
+_RUN_ID = re.compile(rf"[0-9a-f]{{{RUN_ID_HEX}}}")
+
+
+def new_run_id() -> str:
+    """A new run id: :data:`RUN_ID_HEX` lowercase hex digits (128 random bits)."""
+    return secrets.token_hex(RUN_ID_HEX // 2)
+
+
+def check_run_id(text, where: str = "run id") -> str:
+    """``text`` if it is a run id (:data:`RUN_ID_HEX` lowercase hex digits), else ValueError naming ``where``."""
+    if not isinstance(text, str) or not _RUN_ID.fullmatch(text):
+        shown = repr(text)[:60]
+        raise ValueError(f"{where}: {shown} is not a run id ({RUN_ID_HEX} lowercase hex digits)")
+    return text
+
+
+def write_run_id(path, run_id: str) -> Path:
+    """Write ``run_id`` to ``path`` (one line; not a secret: mode 0644). A symbolic link is refused, not followed."""
+    path = Path(path)
+    check_run_id(run_id)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o644)
+    except OSError as exc:
+        if path.is_symlink():
+            raise InputError(path, "(file)", str(path), "is a symbolic link: refused, not followed") from None
+        raise InputError(path, "(file)", str(path), f"cannot be written: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "w", encoding="ascii") as out:
+        out.write(run_id + "\n")
+    return path
+
+
+def read_run_id(path) -> str:
+    """The run id in the file ``path`` (written by :func:`write_run_id`); InputError naming the file otherwise."""
+    path = Path(path)
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise InputError(path, "(file)", str(path), f"cannot be read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_KEY_FILE_BYTES:
+        raise InputError(path, "(file)", str(path), "is not a run id file (one line of 32 hex digits)")
+    try:
+        return check_run_id(path.read_text(encoding="ascii").strip(), str(path))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise InputError(path, "(file)", str(path), f"not a run id file ({exc})") from None
+
+
+def run_id_from_environment(environ=None) -> str | None:
+    """The run id in ``$LSS_RUN_ID``, or None when it is unset or empty (ValueError if it is no run id)."""
+    text = (environ if environ is not None else os.environ).get(RUN_ID_ENV, "")
+    return check_run_id(text, f"${RUN_ID_ENV}") if text else None
+
+
+def channel_tag(direction: str, channel: str, nonce: int = 0) -> bytes:
+    """The bytes a MAC covers first: the scheme, the direction and the channel, and for an answer its request's nonce.
+
+    ``direction``: :data:`TOPIC` (a message on the topic ``channel``), :data:`REQUEST` (a request to the
+    service ``channel``) or :data:`ANSWER` (its server's answer to the request with ``nonce``). The
+    tag cannot be taken for the start of an unbound message's bytes (those start with a CDR string
+    length, and ``b"lss1"`` would be one of 829 MB).
+    """
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction {direction!r} is not one of {DIRECTIONS}")
+    tag = b"lss1\0" + direction.encode("ascii") + b"\0" + channel.encode("utf-8") + b"\0"
+    if direction == ANSWER:
+        tag += int(nonce).to_bytes(8, "little")
+    return tag
 
 
 class RunKey:
@@ -126,6 +212,28 @@ class RunKey:
         os.chmod(path, 0o600)
         return path
 
+    def for_run(self, run_id: str) -> RunKey:
+        """The key of the run ``run_id`` made from this one: ``HMAC-SHA256(key, "lss run " + run_id)``.
+
+        Every MAC of a run is made with it, so what one run signed never verifies in another that
+        uses the same key file (``lss run --key FILE``, an external host's copy).
+        """
+        check_run_id(run_id)
+        return RunKey(hmac.digest(self._key, b"lss run " + run_id.encode("ascii"), "sha256"))
+
+    def prefixed(self, prefix: bytes) -> RunKey:
+        """This key with ``prefix`` hashed in first: its ``mac_of(b)`` is ``mac_of(prefix + b)`` of this key.
+
+        The keyed state after the prefix is computed once (a channel's tag, :func:`channel_tag`): a
+        MAC bound to a channel then costs what an unbound one does. Not for :meth:`write`.
+        """
+        key = object.__new__(RunKey)
+        key._key = self._key
+        key._inner = self._inner.copy()
+        key._inner.update(prefix)
+        key._outer = self._outer
+        return key
+
     def mac_of(self, encoded: bytes) -> bytes:
         """The MAC of the bytes ``encoded`` (:data:`MAC_BYTES` bytes)."""
         inner = self._inner.copy()
@@ -144,14 +252,52 @@ class RunKey:
 
 
 class Signer:
-    """A node's view of authentication: the run key, or none (unauthenticated run)."""
+    """A node's view of authentication: the run key, or none (unauthenticated run).
 
-    def __init__(self, key: RunKey | None) -> None:
+    ``key``: the key file's key (:attr:`base`); ``run_id``: the run's id, if known. :attr:`key` is the
+    key every MAC is made with: the run's (:meth:`RunKey.for_run`) once the run id is known, else the
+    file's key itself (nodes started by hand without ``$LSS_RUN_ID``: bound to no run). An external
+    host learns its run's id from the first load it takes (:meth:`join_run`). Every node of one
+    process shares one Signer (``lss_ros.message_auth.node_signer``), so they join together.
+    """
+
+    def __init__(self, key: RunKey | None, run_id: str | None = None) -> None:
+        self.base = key
         self.key = key
+        self.run_id: str | None = None
+        self._channels: dict = {}
+        if key is not None and run_id is not None:
+            self.join_run(run_id)
 
     @property
     def enabled(self) -> bool:
         return self.key is not None
+
+    def join_run(self, run_id: str) -> None:
+        """Sign and check as the run ``run_id`` from now on (ValueError: not a run id)."""
+        check_run_id(run_id)
+        if self.base is None:
+            return
+        self.run_id = run_id
+        self.key = self.base.for_run(run_id)
+        self._channels = {}
+
+    def channel_key(self, direction: str, channel: str) -> RunKey | None:
+        """:attr:`key` bound to ``channel`` and ``direction`` (:func:`channel_tag`, cached); None unauthenticated."""
+        if self.key is None:
+            return None
+        found = self._channels.get((direction, channel))
+        if found is None:
+            found = self._channels[(direction, channel)] = self.key.prefixed(channel_tag(direction, channel))
+        return found
+
+    def describe(self) -> str:
+        """Which run this signer signs for, in words."""
+        if self.key is None:
+            return "unauthenticated (no run key)"
+        if self.run_id is None:
+            return f"the key file's key, bound to no run (no ${RUN_ID_ENV})"
+        return f"run {self.run_id}"
 
     def mac_of(self, encoded: bytes) -> bytes:
         return self.key.mac_of(encoded) if self.key is not None else NO_MAC

@@ -150,8 +150,9 @@ class AuthenticReader:
 # -- checks of the run's channels -----------------------------------------------------------------------
 
 
-def plant_step_check(signer):
-    """``check`` for ``/lss/plant/step``: the decoded :class:`lss_ros.wire.PlantStep` if well formed and the run's."""
+def plant_step_check(signer, topic: str | None = None):
+    """``check`` for ``/lss/plant/step``: the decoded :class:`lss_ros.wire.PlantStep` if well formed and the
+    run's, signed for ``topic`` (default the plant step's)."""
     from lss_ros import message_auth, wire
 
     decode, well_formed, authentic = wire.decode_plant_step, wire.well_formed_step, message_auth.wire_authentic
@@ -161,13 +162,14 @@ def plant_step_check(signer):
             p = decode(data)
         except wire.DecodeError:
             return None
-        return p if well_formed(p) and authentic(signer, p) else None
+        return p if well_formed(p) and authentic(signer, p, topic) else None
 
     return check
 
 
-def wire_check(signer, decode):
-    """``check`` for a lockstep message decoded by ``decode`` (an :mod:`lss_ros.wire` decoder): it if the run's."""
+def wire_check(signer, decode, topic: str | None = None):
+    """``check`` for a lockstep message decoded by ``decode`` (an :mod:`lss_ros.wire` decoder): it if the run's,
+    signed for ``topic`` (default the topic its fields name, :func:`lss_ros.message_auth.topic_of`)."""
     from lss_ros import message_auth, wire
 
     def check(data: bytes):
@@ -175,19 +177,20 @@ def wire_check(signer, decode):
             m = decode(data)
         except wire.DecodeError:
             return None
-        return m if message_auth.wire_authentic(signer, m) else None
+        return m if message_auth.wire_authentic(signer, m, topic) else None
 
     return check
 
 
-def message_check(signer, msg_type):
-    """``check`` for a message read as an object (``msg_type``): the deserialized message if its MAC is the run's."""
+def message_check(signer, msg_type, topic: str | None = None):
+    """``check`` for a message read as an object (``msg_type``): the deserialized message if its MAC is the
+    run's for ``topic`` (default its type's topic, :func:`lss_ros.message_auth.topic_of`)."""
     from rclpy.serialization import deserialize_message
 
     from lss_ros import message_auth
 
     def check(data: bytes):
         msg = deserialize_message(data, msg_type)
-        return msg if message_auth.authentic(signer, msg) else None
+        return msg if message_auth.authentic(signer, msg, topic) else None
 
     return check

@@ -134,12 +134,17 @@ class CommandSources:
         self.local = local
         #: Substructure i's control-topic subscription (index i - 1), None while a batch or this process carries it.
         self.subscriptions: list = []
+        #: Substructure i's control topic (index i - 1): the channel its commands are signed for.
+        self.control_topics: list[str] = []
         #: A writer was seen on the control topic (index i - 1).
         self.controller_seen: list[bool] = []
         #: host node -> the substructures its latest batch says it hosts: their control topics are not read
         #: (the batch carries their commands); a timeout of one of them drops the claim (poll reads it again).
         self.batched: dict[str, set[int]] = {}
         self.batch_subscription = None
+        #: Set by the plant: a host's batch offered whole ((substructures, steps, u, laws, now) -> True if one
+        #: was accepted; LockstepGate.offer_batch), else each command through ``offer``.
+        self.offer_batch = None
         if local is None:
             self.batch_subscription = node.create_subscription(
                 ControlCommandBatch, ros_graph.COMMAND_BATCH_TOPIC, self._on_batch, qos["batch_reader"], raw=True
@@ -151,6 +156,7 @@ class CommandSources:
     def add_substructure(self, i: int) -> None:
         """Substructure i was attached: read its control topic (unless its commands come in-process)."""
         self.controller_seen.append(False)
+        self.control_topics.append(ros_graph.control_topic(i))
         self.subscriptions.append(None if self.local is not None else self._subscription(i))
 
     def _subscription(self, i: int):
@@ -177,7 +183,8 @@ class CommandSources:
         except wire.DecodeError:
             self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
             return
-        self._take(i, cmd, message_auth.wire_authentic(self.signer, cmd), now)
+        # Signed for this topic: a command of another substructure's topic, moved here, is refused.
+        self._take(i, cmd, message_auth.wire_authentic(self.signer, cmd, self.control_topics[i - 1]), now)
 
     def _on_local_command(self, i: int, cmd: wire.Command) -> None:
         """Controller i's command from this process (lss_ros.intra_process): its fields, authentic."""
@@ -208,12 +215,25 @@ class CommandSources:
         was_batched = {i for i in hosted if self.is_batched(i)}
         self.batched[batch.host] = hosted
         gate, subscriptions = self.gate, self.subscriptions
-        accepted = False
-        for i, step, u, law in batch.commands():
-            if i not in was_batched and 1 <= i <= len(subscriptions) and subscriptions[i - 1] is not None:
-                if step < gate.k or (step == gate.k and gate.have[i - 1]):
-                    continue  # read from its topic already
-            accepted |= self.offer(i, i, step, u, True, now, law) is Verdict.ACCEPTED
+        # Commands whose topic is still read and that came in from it already are not offered a second time.
+        skip = {
+            r
+            for r, (i, step) in enumerate(zip(batch.substructure, batch.step))
+            if i not in was_batched
+            and 1 <= i <= len(subscriptions)
+            and subscriptions[i - 1] is not None
+            and (step < gate.k or (step == gate.k and gate.have[i - 1]))
+        }
+        offer_batch = self.offer_batch
+        if offer_batch is not None:
+            rows = [r for r in range(len(batch.substructure)) if r not in skip] if skip else None
+            pick = (lambda seq: [seq[r] for r in rows]) if rows is not None else (lambda seq: seq)
+            accepted = offer_batch(pick(batch.substructure), pick(batch.step), pick(batch.u), pick(batch.law), now)
+        else:
+            accepted = False
+            for r, (i, step, u, law) in enumerate(batch.commands()):
+                if r not in skip:
+                    accepted |= self.offer(i, i, step, u, True, now, law) is Verdict.ACCEPTED
         if accepted:
             self.advance()
 

@@ -200,42 +200,67 @@ KEY_HELP = (
     "the run's key: its file, or the run's directory DIR (DIR/run.key, which `lss run` writes); "
     "default $LSS_RUN_KEY_FILE. An authenticated run refuses an unsigned request"
 )
+#: ``--run-id``'s help in every verb that talks to a running run.
+RUN_ID_HELP = (
+    "the run's id (32 hex digits) or a file holding it: every MAC of a run is bound to it; default DIR/run.id "
+    "when --key names the run directory DIR or its run.key, else $LSS_RUN_ID"
+)
 
 
 class RunKeySource:
     """The run key a command signs with (``key``, a :class:`lss_core.auth.RunKey` or None), the file it
-    came from (``path``) and how it was found (``source``: ``--key`` or ``$LSS_RUN_KEY_FILE``)."""
+    came from (``path``) and how it was found (``source``: ``--key`` or ``$LSS_RUN_KEY_FILE``), and the
+    run id its MACs are bound to (``run_id``, None: none found) and where it came from (``run_id_source``)."""
 
-    def __init__(self, key, path: Path | None, source: str | None) -> None:
+    def __init__(self, key, path: Path | None, source: str | None, run_id=None, run_id_source=None) -> None:
         self.key, self.path, self.source = key, path, source
+        self.run_id, self.run_id_source = run_id, run_id_source
+
+    def signer(self):
+        """The :class:`lss_core.auth.Signer` of this key and run id."""
+        from lss_core.auth import Signer
+
+        return Signer(self.key, self.run_id)
 
     def describe(self) -> str:
-        """One line saying which key file is used, or that none is and where the run's key is."""
-        from lss_core.auth import KEY_FILE_ENV
+        """One line saying which key file and run id are used, or that none is and where the run's are."""
+        from lss_core.auth import KEY_FILE_ENV, RUN_ID_ENV
 
         if self.path is None:
             return (
                 f"no run key (neither --key nor ${KEY_FILE_ENV}): the request goes unsigned; an authenticated "
                 f"run refuses it: give --key DIR/run.key (DIR: lss run's output directory) or set {KEY_FILE_ENV}"
             )
-        return f"signing with the run key {self.path} (from {self.source})"
+        line = f"signing with the run key {self.path} (from {self.source})"
+        if self.run_id is None:
+            return (
+                line + f", bound to no run: no run id (give --run-id or --key DIR, DIR/run.id, or set ${RUN_ID_ENV}); "
+                "a run started by lss run refuses what is not bound to it"
+            )
+        return line + f" for run {self.run_id} (from {self.run_id_source})"
 
 
 def key_parent() -> argparse.ArgumentParser:
-    """A parent parser with ``--key FILE|DIR`` (``args.key``; :func:`resolve_run_key`)."""
+    """A parent parser with ``--key FILE|DIR`` and ``--run-id ID|FILE`` (``args.key``, ``args.run_id``;
+    :func:`resolve_run_key`)."""
     parser = argparse.ArgumentParser(add_help=False)
     parser.add_argument("--key", metavar="FILE|DIR", default=None, help=KEY_HELP)
+    parser.add_argument("--run-id", metavar="ID|FILE", default=None, help=RUN_ID_HELP)
     return parser
 
 
 def resolve_run_key(args, environ=None) -> RunKeySource:
-    """The run's key, found one way by every command that talks to a run.
+    """The run's key and id, found one way by every command that talks to a run.
 
-    ``--key PATH`` (``args.key``): a key file, or a run directory whose ``run.key`` is read; else the
-    file ``$LSS_RUN_KEY_FILE`` names; else no key (``key`` None: the request goes unsigned). A named
-    file or directory that is not a readable key is an InputError naming the option and the path.
+    The key: ``--key PATH`` (``args.key``): a key file, or a run directory whose ``run.key`` is read;
+    else the file ``$LSS_RUN_KEY_FILE`` names; else no key (``key`` None: the request goes unsigned).
+    The run id (:data:`lss_core.auth.RUN_ID_FILE`): ``--run-id ID|FILE`` (``args.run_id``); else the
+    ``run.id`` of the run directory the key is in (``--key DIR`` or ``DIR/run.key``); else
+    ``$LSS_RUN_ID``; else none (the MACs are bound to no run: a run started by ``lss run`` refuses
+    them). A named file or directory that is not a readable key or run id is an InputError naming the
+    option and the path.
     """
-    from lss_core.auth import KEY_FILE_ENV, RunKey
+    from lss_core.auth import KEY_FILE_ENV, RUN_ID_ENV, RUN_ID_FILE, RunKey, check_run_id, read_run_id
 
     given = getattr(args, "key", None)
     env = os.environ if environ is None else environ
@@ -256,7 +281,26 @@ def resolve_run_key(args, environ=None) -> RunKeySource:
         key = RunKey.from_file(path)
     except ValueError as exc:
         raise InputError(option, "key", text, str(exc)) from None
-    return RunKeySource(key, path.resolve(), option)
+    run_id, run_id_source = None, None
+    given_id = getattr(args, "run_id", None)
+    beside = path.parent / RUN_ID_FILE
+    if given_id:
+        given_id = str(given_id)
+        if Path(given_id).expanduser().is_file():
+            run_id, run_id_source = read_run_id(Path(given_id).expanduser()), f"--run-id {given_id}"
+        else:
+            try:
+                run_id, run_id_source = check_run_id(given_id, "--run-id"), "--run-id"
+            except ValueError as exc:
+                raise InputError("--run-id", "run_id", given_id, f"is neither a run id nor a file: {exc}") from None
+    elif path.name == "run.key" and beside.is_file():
+        run_id, run_id_source = read_run_id(beside), str(beside.resolve())
+    elif env.get(RUN_ID_ENV, ""):
+        try:
+            run_id, run_id_source = check_run_id(env[RUN_ID_ENV], f"${RUN_ID_ENV}"), f"${RUN_ID_ENV}"
+        except ValueError as exc:
+            raise InputError(f"${RUN_ID_ENV}", "run_id", env[RUN_ID_ENV], str(exc)) from None
+    return RunKeySource(key, path.resolve(), option, run_id, run_id_source)
 
 
 def database_parent() -> argparse.ArgumentParser:

@@ -48,7 +48,7 @@ def run_control(args) -> int:
     ctx, node = cli_node(args, "lss_control_cli", namespace=ros_graph.NAMESPACE)
     try:
         request = ManagerControl.Request(command=args.action)
-        ready, res = signed_call(ctx, node, ManagerControl, service, request, found.key, args.timeout)
+        ready, res = signed_call(ctx, node, ManagerControl, service, request, found, args.timeout)
         if not ready:
             print(f"lss control: nothing answers {service} on domain {domain} within {args.timeout} s")
             return 1

@@ -135,7 +135,7 @@ def run_switch(args) -> int:
         req.param_names, req.param_values = list(params), [params[k] for k in params]
         req.timeout.sec = int(args.timeout)
         service = ros_graph.switch_law_service(args.substructure)
-        ready, res = signed_call(ctx, node, SwitchControlLaw, service, req, found.key, args.timeout)
+        ready, res = signed_call(ctx, node, SwitchControlLaw, service, req, found, args.timeout)
         if not ready:
             print(f"lss controller switch: no controller {args.substructure} answers {service}")
             return 1

@@ -6,6 +6,13 @@ discovery settings: one process that announces the substructures it serves
 on ``/lss/controller_hosts`` and loads their controllers when the run's
 assembly manager asks for them. It exits when the run is over (or on
 Ctrl-C), with the launcher's exit status.
+
+The host knows the run's key, not the run: every run picks a new run id, and
+a run's MACs are made with a key derived from the two (lss_core.auth). The
+host announces itself signed with the key file's key and a fresh random
+incarnation, and joins the run of the first load that is signed for that run
+and names its incarnation (lss_ros.message_auth.request_refusal); an earlier
+run's loads, replayed, name an earlier incarnation and are refused.
 """
 
 from __future__ import annotations
@@ -77,7 +84,7 @@ def check_name(name: str) -> str:
 
 
 def run(args) -> int:
-    from lss_core.auth import KEY_FILE_ENV
+    from lss_core.auth import KEY_FILE_ENV, RUN_ID_ENV
     from lss_core.config_paths import config_dir, dds_profile_environment
     from lss_core.lockstep.host_ranges import parse_substructures
 
@@ -102,6 +109,9 @@ def run(args) -> int:
         "ROS_DOMAIN_ID": str(domain),
         KEY_FILE_ENV: str(key_file),
     }
+    # The host learns its run from the manager's first load (named by the run id it carries, signed for it):
+    # a run id in this shell's environment is an earlier run's, and the host would refuse the new run's loads.
+    env.pop(RUN_ID_ENV, None)
     launch_file = config_dir().parent / "launch" / "controller_host.launch.yaml"
     cmd = [
         sys.executable,
@@ -120,7 +130,8 @@ def run(args) -> int:
         return 0
     print(
         f"lss host: /lss/{name} serves substructures {args.substructures} on domain {domain} "
-        f"(discovery {args.discovery}{', peers ' + ', '.join(args.peer) if args.peer else ''}); {found.describe()}",
+        f"(discovery {args.discovery}{', peers ' + ', '.join(args.peer) if args.peer else ''}); "
+        f"key {key_file} (from {found.source}); it joins the run of the first load signed with it",
         file=sys.stderr,
     )
     from lss_core.processes.parent import die_with_parent

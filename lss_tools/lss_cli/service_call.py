@@ -1,8 +1,9 @@
 """A signed service call from the command line (``lss control``, ``lss controller switch``).
 
-The run's key (:func:`lss_cli.common.resolve_run_key`: ``--key FILE|DIR`` or ``$LSS_RUN_KEY_FILE``), a node of its own in the
-run's domain (``--domain``, else ``$ROS_DOMAIN_ID``, else 0; the discovery options), and one call that waits
-for the service to appear and for its answer within one timeout.
+The run's key and id (:func:`lss_cli.common.resolve_run_key`: ``--key FILE|DIR`` or ``$LSS_RUN_KEY_FILE``;
+``--run-id``, ``DIR/run.id`` or ``$LSS_RUN_ID``), a node of its own in the run's domain (``--domain``, else
+``$ROS_DOMAIN_ID``, else 0; the discovery options), and one call that waits for the service to appear and
+for its answer within one timeout. The request is signed for the run and the service.
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ from lss_cli.discovery import discovery_environment
 
 
 def run_key(args, command: str):
-    """The run's key (``lss_core.auth.RunKey``, None: unsigned), found by :func:`lss_cli.common.resolve_run_key`;
-    says on stderr which key file ``lss COMMAND`` signs with."""
+    """The run's key and id (a :class:`lss_cli.common.RunKeySource`; its ``key`` None: unsigned), found by
+    :func:`lss_cli.common.resolve_run_key`; says on stderr which key file and run id ``lss COMMAND`` signs with."""
     found = resolve_run_key(args)
     print(f"lss {command}: {found.describe()}", file=sys.stderr, flush=True)
     return found
@@ -38,8 +39,10 @@ def answer_line(ok: bool, message: str, found=None) -> str:
             from lss_core.auth import KEY_FILE_ENV
 
             line += f" (no key was used: give --key DIR/run.key, DIR being lss run's output directory, or set {KEY_FILE_ENV})"
+        elif found.run_id is None:
+            line += f" (signed with {found.path} for no run: give --run-id, or --key DIR for DIR/run.id)"
         else:
-            line += f" (signed with {found.path}: is it this run's key?)"
+            line += f" (signed with {found.path} for run {found.run_id}: are they this run's key and id?)"
     return line
 
 
@@ -62,14 +65,16 @@ def cli_node(args, name: str, namespace: str | None = None):
 def signed_call(ctx, node, srv_type, service: str, request, key, timeout: float):
     """Call ``service`` with ``request`` signed by ``key`` once it is ready, all within ``timeout`` wall s.
 
-    Returns (ready, response): ready False when nothing served ``service`` in time, response None
-    when it did not answer in time.
+    ``key``: a :class:`lss_cli.common.RunKeySource` (the key and the run id), a bare
+    :class:`lss_core.auth.RunKey` (bound to no run) or None (unsigned). Returns (ready, response):
+    ready False when nothing served ``service`` in time, response None when it did not answer in time.
     """
     from rclpy.executors import SingleThreadedExecutor
 
     from lss_core.auth import Signer
     from lss_ros import message_auth
 
+    signer = key.signer() if hasattr(key, "signer") else Signer(key)
     client = node.create_client(srv_type, service)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -78,6 +83,15 @@ def signed_call(ctx, node, srv_type, service: str, request, key, timeout: float)
         ex.spin_once(timeout_sec=0.1)
     if not client.service_is_ready():
         return False, None
-    future = client.call_async(message_auth.sign(Signer(key), request))
+    signed = message_auth.sign(signer, request, service)
+    future = client.call_async(signed)
     ex.spin_until_future_complete(future, timeout_sec=max(0.1, deadline - time.monotonic()))
-    return True, future.result()
+    forged = getattr(future, "forged", 0)
+    if forged:
+        print(
+            f"lss: dropped {forged} answer{'s' * (forged != 1)} from {service} not signed with the run's key "
+            "(a rogue server on the domain?)",
+            file=sys.stderr,
+            flush=True,
+        )
+    return True, future.result() if future.done() and not future.cancelled() else None

@@ -14,6 +14,16 @@ substructure types (when the source records them) and the plan name.
   ``PlantStep.u_applied`` of the next step), the types and attach times from
   ``/lss/assembly_state``. ``summary.json``, when present, gives h, the
   stage start and settling times and the plan name.
+
+A bag records every message on its topics, a peer's forged ones too. What is
+drawn from a run's bag is verified (:class:`BagCheck`): with the run's key
+``RUN_DIR/run.key`` and id ``RUN_DIR/run.id`` every plant step, command,
+measurement and assembly state must carry the run's MAC for the topic it was
+recorded on, and the rest is dropped and counted; without a key the loader
+says that it could not verify. Either way a message is dropped that names a
+step past the run's last (``summary.json``'s ``steps``) or a substructure past
+its count, and arrays that would need more than :data:`MAX_ARRAY_BYTES` are
+refused naming the step and topic (a forged step 2e9 asked for 74.5 GiB).
 """
 
 from __future__ import annotations
@@ -21,6 +31,7 @@ from __future__ import annotations
 import ast
 import json
 import re
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,7 +40,10 @@ import numpy as np
 from lss_core.errors import InputError
 from lss_ros import ros_graph
 
-__all__ = ["RunData", "load_bag", "load_npz", "load_run_dir", "load_source"]
+__all__ = ["BagCheck", "RunData", "load_bag", "load_npz", "load_run_dir", "load_source", "run_check"]
+
+#: The largest y, ydot, tip_z and u a bag may make together, bytes (4 arrays of steps+1 x N float64).
+MAX_ARRAY_BYTES = 2**31
 
 PLANT_STEP_TOPIC = ros_graph.PLANT_STEP_TOPIC
 ASSEMBLY_STATE_TOPIC = ros_graph.ASSEMBLY_STATE_TOPIC
@@ -94,8 +108,12 @@ class RunData:
         return bool(s.size) and bool(np.nanmax(s) > 0.0)
 
 
-def load_source(path) -> RunData:
-    """An ``.npz`` file of ``lss simulate``, a ``lss run`` directory, or a bare bag directory."""
+def load_source(path, stream=None) -> RunData:
+    """An ``.npz`` file of ``lss simulate``, a ``lss run`` directory, or a bare bag directory.
+
+    For a bag, one line on ``stream`` (default stderr) says whether what is drawn was verified with
+    the run's key and run id, and how many messages were dropped (:class:`BagCheck`).
+    """
     p = Path(path)
     if p.is_file():
         if p.suffix != ".npz":
@@ -105,11 +123,99 @@ def load_source(path) -> RunData:
         return load_npz(p)
     if p.is_dir():
         if (p / "bag").is_dir() or (p / "summary.json").is_file():
-            return load_run_dir(p)
-        if (p / "metadata.yaml").is_file() or any(p.glob("*.mcap")):
-            return load_bag(p)
-        raise InputError(p, "(directory)", str(p), "not a run directory of `lss run` (no bag/ and no summary.json)")
+            data = load_run_dir(p)
+        elif (p / "metadata.yaml").is_file() or any(p.glob("*.mcap")):
+            data = load_bag(p)
+        else:
+            raise InputError(p, "(directory)", str(p), "not a run directory of `lss run` (no bag/ and no summary.json)")
+        print(f"{p}: {data.meta['verification']}", file=stream or sys.stderr, flush=True)
+        return data
     raise InputError(p, "(file)", str(p), "no such file or directory")
+
+
+# -- what of a bag is the run's own ------------------------------------------------
+
+
+class BagCheck:
+    """Which of a bag's messages are taken: those with the run's MAC (``signer`` given), or all of them.
+
+    ``signer``: a :class:`lss_core.auth.Signer` of the run's key and id, None when there is no key
+    (``why_not`` says why); ``key_path``, ``run_id``: where the key came from and the run it is bound
+    to. :meth:`take` decodes one recorded message and returns it if it is the run's (None: dropped,
+    counted per topic in :attr:`dropped`).
+    """
+
+    def __init__(self, signer=None, why_not: str = "", key_path=None) -> None:
+        self.signer = signer
+        self.why_not = why_not
+        self.key_path = key_path
+        self.dropped: dict[str, int] = {}
+        #: Messages dropped for a step past the run's last or a substructure past its count.
+        self.out_of_range: dict[str, int] = {}
+
+    @property
+    def verified(self) -> bool:
+        return self.signer is not None
+
+    def take(self, topic: str, raw: bytes, decode):
+        """``decode(raw)`` if its MAC is the run's for ``topic`` (or nothing is verified), else None."""
+        from lss_ros import message_auth, wire
+
+        try:
+            value = decode(raw)
+        except Exception:  # a forged message that does not even decode
+            value = None
+        if value is not None and self.signer is not None:
+            if isinstance(value, wire.PlantStep) and not wire.well_formed_step(value):
+                value = None
+            elif isinstance(value, tuple):
+                value = value if message_auth.wire_authentic(self.signer, value, topic) else None
+            else:
+                value = value if message_auth.authentic(self.signer, value, topic) else None
+        if value is None:
+            self.dropped[topic] = self.dropped.get(topic, 0) + 1
+        return value
+
+    def beyond(self, topic: str) -> None:
+        self.out_of_range[topic] = self.out_of_range.get(topic, 0) + 1
+
+    def __str__(self) -> str:
+        if self.signer is not None:
+            run = f"run {self.signer.run_id}" if self.signer.run_id else "no run id (a run before run ids)"
+            line = f"verified with {self.key_path} ({run})"
+            if self.dropped:
+                n = sum(self.dropped.values())
+                by = ", ".join(f"{c} on {t}" for t, c in sorted(self.dropped.items()))
+                line += f"; dropped {n} message{'s' * (n != 1)} without the run's MAC ({by})"
+            else:
+                line += "; every message drawn carries the run's MAC"
+        else:
+            line = f"NOT verified ({self.why_not}): a forged message recorded in the bag would be drawn"
+        if self.out_of_range:
+            n = sum(self.out_of_range.values())
+            by = ", ".join(f"{c} on {t}" for t, c in sorted(self.out_of_range.items()))
+            line += f"; dropped {n} past the run's last step or substructure ({by})"
+        return line
+
+
+def run_check(run_dir) -> BagCheck:
+    """The :class:`BagCheck` of a run directory: its ``run.key`` and ``run.id`` if it has them."""
+    from lss_core.auth import RUN_ID_FILE, RunKey, Signer, read_run_id
+
+    run_dir = Path(run_dir)
+    key_path = run_dir / "run.key"
+    if not key_path.exists():
+        return BagCheck(why_not=f"no run key: {key_path} does not exist (lss run --key FILE keeps it in FILE)")
+    try:
+        key = RunKey.from_file(key_path)
+    except ValueError as exc:
+        return BagCheck(why_not=f"the run key cannot be used: {exc}")
+    id_path = run_dir / RUN_ID_FILE
+    try:
+        run_id = read_run_id(id_path) if id_path.exists() else None
+    except ValueError as exc:
+        return BagCheck(why_not=f"the run id cannot be used: {exc}")
+    return BagCheck(Signer(key, run_id), key_path=key_path)
 
 
 # -- lss simulate: FILE.npz -----------------------------------------------------
@@ -223,18 +329,48 @@ def load_run_dir(run_dir) -> RunData:
     bag = run_dir / "bag"
     if not bag.is_dir():
         raise InputError(run_dir, "bag", None, "the run directory has no bag/ (was it run with --no-record?)")
-    data = load_bag(bag, summary=summary)
+    data = load_bag(bag, summary=summary, check=run_check(run_dir))
     data.source = run_dir
     data.method = _read_method(run_dir)
     return data
 
 
-def load_bag(bag_dir, summary: dict | None = None) -> RunData:
-    """Load a bag recorded by ``lss run``; ``summary`` is its ``summary.json`` (optional)."""
+def _decoders():
+    """topic kind -> decoder of a recorded message's CDR bytes (the lockstep ones as :mod:`lss_ros.wire` tuples)."""
+    from lss_msgs.msg import AssemblyState
+    from rclpy.serialization import deserialize_message
+
+    from lss_ros import wire
+
+    return {
+        "step": wire.decode_plant_step,
+        "control": wire.decode_command,
+        "measurement": wire.decode_measurement,
+        "state": lambda raw: deserialize_message(raw, AssemblyState),
+    }
+
+
+def _stamp(msg) -> float:
+    """A message's header stamp, s (a wire tuple's ``stamp_ns`` or a header's sec and nanosec)."""
+    if hasattr(msg, "stamp_ns"):
+        return 1e-9 * msg.stamp_ns
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def load_bag(bag_dir, summary: dict | None = None, check: BagCheck | None = None) -> RunData:
+    """Load a bag recorded by ``lss run``; ``summary`` is its ``summary.json`` (optional).
+
+    ``check``: which messages to take (default :func:`run_check` of the bag's parent directory, the
+    run directory ``lss run`` writes it in); said in ``meta["verification"]``.
+    """
     from rosbags.highlevel import AnyReader
 
     bag_dir = Path(bag_dir)
     summary = summary or {}
+    check = check if check is not None else run_check(bag_dir.parent)
+    decoders = _decoders() if check.verified else None
+    last_step = summary.get("steps") if isinstance(summary.get("steps"), int) else None
+    count = summary.get("stages") if isinstance(summary.get("stages"), int) and summary.get("stages") > 0 else None
     steps_rows: dict[int, tuple] = {}  # step -> (stamp s, y, ydot, tip_z, u_applied) from PlantStep
     meas: dict[tuple, tuple] = {}  # (step, i) -> (y, ydot, tip_z)
     cmds: dict[tuple, float] = {}  # (step, i) -> U
@@ -256,25 +392,56 @@ def load_bag(bag_dir, summary: dict | None = None) -> RunData:
             if m and (m.group(2) == "control" or not have_plant_step):
                 wanted += cons
         for con, _, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, con.msgtype)
             topic = con.topic
-            if topic == PLANT_STEP_TOPIC:
-                k = int(msg.step)
+            kind = (
+                "step"
+                if topic == PLANT_STEP_TOPIC
+                else "state"
+                if topic == ASSEMBLY_STATE_TOPIC
+                else "control"
+                if topic.endswith("/control")
+                else "measurement"
+            )
+            if decoders is not None:
+                msg = check.take(topic, raw, decoders[kind])
+                if msg is None:
+                    continue
+            else:
+                try:
+                    msg = reader.deserialize(raw, con.msgtype)
+                except Exception:  # a forged message that does not decode
+                    check.dropped[topic] = check.dropped.get(topic, 0) + 1
+                    continue
+            k = int(getattr(msg, "step", 0))
+            if last_step is not None and kind != "state" and k > last_step + 1:
+                check.beyond(topic)
+                continue
+            if kind == "step":
+                if count is not None and len(msg.y) > count:
+                    check.beyond(topic)
+                    continue
                 steps_rows[k] = (
                     np.asarray(msg.y, float),
                     np.asarray(msg.ydot, float),
                     np.asarray(msg.tip_z, float),
                     np.asarray(msg.u_applied, float),
                 )
-                stamps[k] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-            elif topic == ASSEMBLY_STATE_TOPIC:
+                stamps[k] = _stamp(msg)
+            elif kind == "state":
+                if count is not None and int(msg.stage) > count:
+                    check.beyond(topic)
+                    continue
                 states.append(msg)
-            elif topic.endswith("/control"):
-                cmds[(int(msg.step), int(msg.substructure))] = float(msg.u)
             else:
-                k = int(msg.step)
-                meas[(k, int(msg.substructure))] = (float(msg.y), float(msg.ydot), float(msg.tip_z))
-                stamps.setdefault(k, msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+                i = int(msg.substructure)
+                if not 1 <= i <= (count or 2**32):
+                    check.beyond(topic)
+                    continue
+                if kind == "control":
+                    cmds[(k, i)] = float(msg.u)
+                else:
+                    meas[(k, i)] = (float(msg.y), float(msg.ydot), float(msg.tip_z))
+                    stamps.setdefault(k, _stamp(msg))
     finally:
         reader.close()
 
@@ -290,6 +457,16 @@ def load_bag(bag_dir, summary: dict | None = None) -> RunData:
         + ([int(last_state.stage)] if last_state is not None else [])
     )
     rows = 1 + max(list(steps_rows) + [k for k, _ in meas])
+    if 4 * 8 * rows * n > MAX_ARRAY_BYTES:
+        k = rows - 1
+        topic = PLANT_STEP_TOPIC if k in steps_rows else "a measurement topic"
+        raise InputError(
+            bag_dir,
+            "step",
+            k,
+            f"step {k} on {topic} with {n} substructures would need {4 * 8 * rows * n / 2**30:.1f} GiB "
+            f"(more than {MAX_ARRAY_BYTES / 2**30:g} GiB): a forged message? The bag was {check}",
+        )
     y, ydot, tip_z, u = (np.full((rows, n), np.nan) for _ in range(4))
     for k, (yy, yd, tz, _) in steps_rows.items():
         y[k, : yy.size], ydot[k, : yd.size], tip_z[k, : tz.size] = yy, yd, tz
@@ -347,5 +524,8 @@ def load_bag(bag_dir, summary: dict | None = None) -> RunData:
         meta={
             "summary": summary,
             "messages": {"plant_step": len(steps_rows), "measurement": len(meas), "control": len(cmds)},
+            "verification": str(check),
+            "verified": check.verified,
+            "dropped": dict(check.dropped),
         },
     )

@@ -108,11 +108,11 @@ LOCKSTEP = ["ControlCommand", "ControlCommandBatch", "PlantStep", "StepAck", "Su
 SERVICES = {
     "AppendSubstructure": (
         [("type_name", "string"), ("nonce", "uint64"), ("issued_ns", "int64"), ("mac", "uint8[16]")],
-        [("ok", "bool"), ("message", "string"), ("stage", "uint32"), ("step", "uint64")],
+        [("ok", "bool"), ("message", "string"), ("stage", "uint32"), ("step", "uint64"), ("mac", "uint8[16]")],
     ),
     "ManagerControl": (
         [("command", "string"), ("nonce", "uint64"), ("issued_ns", "int64"), ("mac", "uint8[16]")],
-        [("ok", "bool"), ("message", "string")],
+        [("ok", "bool"), ("message", "string"), ("mac", "uint8[16]")],
     ),
     "SwitchControlLaw": (
         [
@@ -127,22 +127,30 @@ SERVICES = {
             ("issued_ns", "int64"),
             ("mac", "uint8[16]"),
         ],
-        [("ok", "bool"), ("message", "string"), ("effective_step", "uint64")],
+        [("ok", "bool"), ("message", "string"), ("effective_step", "uint64"), ("mac", "uint8[16]")],
     ),
     "LoadController": (
         [
             ("node_name", "string"),
             ("node_namespace", "string"),
             ("parameters", "rcl_interfaces/Parameter[]"),
+            ("run_id", "string"),
+            ("incarnation", "uint64"),
             ("nonce", "uint64"),
             ("issued_ns", "int64"),
             ("mac", "uint8[16]"),
         ],
-        [("success", "bool"), ("error_message", "string"), ("full_node_name", "string"), ("unique_id", "uint64")],
+        [
+            ("success", "bool"),
+            ("error_message", "string"),
+            ("full_node_name", "string"),
+            ("unique_id", "uint64"),
+            ("mac", "uint8[16]"),
+        ],
     ),
     "UnloadController": (
         [("unique_id", "uint64"), ("nonce", "uint64"), ("issued_ns", "int64"), ("mac", "uint8[16]")],
-        [("success", "bool"), ("error_message", "string")],
+        [("success", "bool"), ("error_message", "string"), ("mac", "uint8[16]")],
     ),
     "ListControllers": (
         [],
