@@ -17,6 +17,11 @@ Rows (the default h = 0.01 s and ρ∞ = 0.9, one BLAS thread, truss_bay13 chain
   At N = 18 every run is made three times in interleaved rounds, and the
   targets take the median over them: the rate moves from one run to the
   next, so one run says little;
+* ``distributed_km`` (only with ``--km`` or ``--km-only``): ``lss run`` of the
+  built-in plans km300 and km1000 (N truss_bay13 at t = 0, W on the newest
+  tip, controllers on, 1 s) in hosts:2 and composed, without and with the
+  default bag; a run over its time limit is stopped and its row says so
+  (up to about an hour when every run times out, so not in the default bench);
 * ``simulate_loop``: ``lss simulate``'s loop per step against the integrator's
   steps alone (v18 open loop, c10 closed loop): what the loop around the
   physics costs;
@@ -43,7 +48,7 @@ import time
 from pathlib import Path
 
 from lss_cli.bench_core import RHO_INF, H, append_rows, mdma_scaling_rows, per_step_rows
-from lss_cli.bench_distributed import distributed_rows
+from lss_cli.bench_distributed import KM_DEPLOYS, KM_PLANS, KM_TIMEOUT_S, distributed_rows, km_rows
 from lss_cli.bench_opensees import opensees_available
 from lss_cli.bench_report import check_targets, table_text, write_plot
 from lss_cli.bench_workflows import campaign_rows, law_batch_rows, linear_rows, simulate_loop_rows
@@ -77,7 +82,38 @@ def register(subparsers) -> None:
         action="store_true",
         help="only the lss run rows: N = 6, 18, 100 in every deployment, without and with a bag",
     )
+    sizes = ", ".join(f"{n} ({KM_PLANS[n]}, {KM_TIMEOUT_S[n]:.0f} s)" for n in KM_PLANS)
+    p.add_argument(
+        "--km",
+        action="store_true",
+        help=f"also the kilometre rows: lss run of the built-in plans {', '.join(KM_PLANS.values())} in "
+        f"{', '.join(KM_DEPLOYS)}, without and with the default bag; each run has a wall-time limit "
+        f"(N = {sizes}) and one over it is stopped and reported as such",
+    )
+    p.add_argument("--km-only", action="store_true", help="only the kilometre rows (see --km)")
+    p.add_argument(
+        "--km-sizes",
+        default=",".join(map(str, KM_PLANS)),
+        metavar="N[,N]",
+        help=f"sizes of the kilometre rows, of {', '.join(map(str, KM_PLANS))} (default all)",
+    )
     p.set_defaults(func=run)
+
+
+def km_sizes(text: str) -> tuple[int, ...]:
+    """``--km-sizes 300,1000`` -> (300, 1000); InputError naming the option for another size."""
+    from lss_core.errors import InputError
+
+    sizes = []
+    for item in text.split(","):
+        try:
+            n = int(item)
+        except ValueError:
+            n = None
+        if n not in KM_PLANS:
+            raise InputError("--km-sizes", "km_sizes", item, f"must be one of {', '.join(map(str, KM_PLANS))}")
+        sizes.append(n)
+    return tuple(sizes)
 
 
 def run(args) -> int:
@@ -87,6 +123,9 @@ def run(args) -> int:
     repeats = args.repeats or (2 if quick else 5)
     if repeats < 1:
         raise InputError("--repeats", "repeats", repeats, "must be at least 1")
+    sizes = km_sizes(args.km_sizes)
+    if args.km_only:
+        args.distributed_only = True
     db = None
     try:
         from lss_cli.common import open_db
@@ -117,12 +156,15 @@ def run(args) -> int:
         res["linear"] = linear_rows(quick, args.database)
     if args.distributed_only:
         res["per_step"], res["mdma_scaling"], res["append"], res["law_batch"] = [], [], [], []
-        res["distributed"] = distributed_rows(database=args.database)
+        res["distributed"] = [] if args.km_only else distributed_rows(database=args.database)
+        if args.km_only:
+            res["distributed_note"] = "--km-only"
     elif quick or args.no_distributed:
         res["distributed"] = []
         res["distributed_note"] = "--quick" if quick else "--no-distributed"
     else:
         res["distributed"] = distributed_rows(database=args.database)
+    res["distributed_km"] = km_rows(sizes, database=args.database) if (args.km or args.km_only) else []
     res["targets"] = check_targets(res)
     res["wall_s"] = time.perf_counter() - t0
     print(table_text(res))

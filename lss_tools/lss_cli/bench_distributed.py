@@ -7,11 +7,21 @@ the bag lacks and the CPU each kind of process spends per step
 (:mod:`lss_cli.process_cpu`). At N = :data:`PAIRED_SIZE` every run is made
 :data:`DISTRIBUTED_ROUNDS` times in interleaved rounds, and the targets take
 the median over them.
+
+The kilometre rows (:func:`km_rows`, ``lss bench --km``): the built-in plans
+km300 and km1000 (N truss_bay13 at t = 0, W on the newest tip, the consensus
+PD on, 1 s) in hosts:2 and composed, without and with the default bag. A run
+that does not end within its time limit is stopped as a user would stop it
+(SIGINT to lss run, which ends its graph; its process group killed after
+:data:`KM_END_GRACE_S` more), and its row says so: how far it got (step 0 or
+not, the last line lss run printed) and how it ended.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -193,3 +203,115 @@ def median_of(values):
     """The median of the values that are not None; None if there are none."""
     values = [v for v in values if v is not None]
     return statistics.median(values) if values else None
+
+
+#: The kilometre rows: built-in plan per N, the deployments, and the wall-time limit of each run (s).
+KM_PLANS = {300: "km300", 1000: "km1000"}
+KM_DEPLOYS = ("hosts:2", "composed")
+KM_TIMEOUT_S = {300: 240.0, 1000: 420.0}
+#: s given to lss run to end its graph after the SIGINT of a run over its limit, before its group is killed.
+KM_END_GRACE_S = 30.0
+
+
+def _run_until(cmd: list[str], log: Path, row: dict, timeout: float) -> tuple[int | None, str]:
+    """Run ``cmd`` in a session of its own (output to ``log``) sampling its CPU, as :func:`_run_sampled`;
+    past ``timeout`` s stop it with SIGINT as a user would (lss run ends its graph) and kill its
+    process group if it has not ended :data:`KM_END_GRACE_S` later. Sets ``row["ending"]`` to how it
+    ended. Returns (exit code or None when it was stopped, the last line of its output)."""
+    with open(log, "w") as handle:
+        proc = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        sampler = row["_sampler"] = TreeSampler(proc.pid)
+
+        def wait(seconds: float):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                sampler.sample()
+                try:
+                    return proc.wait(0.05)
+                except subprocess.TimeoutExpired:
+                    continue
+            return None
+
+        code = wait(timeout)
+        if code is None:
+            t_stop = time.monotonic()
+            with _suppress_gone():
+                os.killpg(proc.pid, signal.SIGINT)
+            ended = wait(KM_END_GRACE_S)
+            if ended is None:
+                with _suppress_gone():
+                    os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+                row["ending"] = (
+                    f"over {timeout:.0f} s: SIGINT, then SIGKILL of its process group {KM_END_GRACE_S:.0f} s later"
+                )
+            else:
+                row["ending"] = (
+                    f"over {timeout:.0f} s: SIGINT, lss run ended its graph in {time.monotonic() - t_stop:.1f} s "
+                    f"(exit {ended})"
+                )
+        else:
+            row["ending"] = f"exit {code}"
+    lines = log.read_text(errors="replace").strip().splitlines()
+    return code, lines[-1] if lines else "no output"
+
+
+def _suppress_gone():
+    import contextlib
+
+    return contextlib.suppress(ProcessLookupError, PermissionError)
+
+
+def km_rows(
+    sizes=tuple(KM_PLANS),
+    deploys=KM_DEPLOYS,
+    database: str | None = None,
+    timeouts: dict | None = None,
+    records=(False, True),
+) -> list[dict]:
+    """``lss run --plan km<N>`` in each deployment, without and with the default bag (``records``).
+
+    Each row as :func:`distributed_rows`' (n, deploy, record, steps_per_s, mean_steps_per_s, startup_s,
+    wall_s, bag_lost_messages, cpu) and ``plan``, ``timeout_s``, ``ending`` (how the run ended),
+    ``step0`` (whether the lockstep got past step 0) and, for a run that did not end cleanly, ``error``:
+    what happened, never a crash of the bench. ``timeouts``: wall-time limit per N (default
+    :data:`KM_TIMEOUT_S`).
+    """
+    lss = [str(Path(sys.executable).with_name("lss"))]
+    rows = []
+    for n in sizes:
+        for deploy in deploys:
+            for record in records:
+                limit = (timeouts or KM_TIMEOUT_S).get(n, max(KM_TIMEOUT_S.values()))
+                with tempfile.TemporaryDirectory(prefix="lss_bench_km_") as tmp:
+                    out = Path(tmp) / "run"
+                    cmd = [*lss, "run", "--plan", KM_PLANS[n], "--out", str(out), "--no-plots", "--deploy", deploy]
+                    cmd += [] if record else ["--no-record"]
+                    if database:
+                        cmd += ["--database", database]
+                    row = {"n": n, "plan": KM_PLANS[n], "deploy": deploy, "record": record, "streams": False}
+                    row.update(round=0, t_end=1.0, timeout_s=limit, steps_per_s=None, startup_s=None)
+                    t0 = time.perf_counter()
+                    code, tail = _run_until(cmd, Path(tmp) / "lss_run.log", row, limit)
+                    row["wall_s"] = time.perf_counter() - t0
+                    try:
+                        summary = json.loads((out / "summary.json").read_text())
+                    except (OSError, ValueError):
+                        summary = {}
+                    row["steps_per_s"] = summary.get("steps_per_s")
+                    row["startup_s"] = summary.get("startup_s")
+                    row["steps"] = summary.get("steps")
+                    # Past step 0: the manager's start-up figure, or simulated time lss run's monitor saw go by.
+                    row["step0"] = bool(summary.get("startup_s")) or (summary.get("t_end_s") or 0.0) > 0.0
+                    if record and summary.get("steps") is not None:
+                        row["bag_lost_messages"] = _bag_losses(out / "bag", n, summary["steps"])
+                    steady = _steady_state(out)
+                    row["cpu"] = stepping_cpu_per_step(row.pop("_sampler"), *(steady or (None, None, None)))
+                    row["mean_steps_per_s"] = steady[2] / (steady[1] - steady[0]) if steady else None
+                    if code is None:
+                        reached = "after step 0" if row["step0"] else "before step 0"
+                        row["error"] = f"did not end within {limit:.0f} s ({reached}; last output: {tail})"
+                    elif code != 0 or row["steps_per_s"] is None:
+                        row["error"] = f"lss run exit {code}: {tail}"
+                    rows.append(row)
+    return rows

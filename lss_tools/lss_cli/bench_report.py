@@ -23,6 +23,11 @@ TARGET_STARTUP_S = {"composed": 3.0, "hosts:2": 5.0, "process": 10.0}
 TARGET_STEPS_PER_S_N100_HOSTS2 = 100.0
 TARGET_RECORDING_SLOWDOWN = 0.15
 
+#: Issue 23 items 2-3, the kilometre rows in hosts:2: start-up to step 0 (s) and steps/s after it, per N;
+#: with the default bag within TARGET_RECORDING_SLOWDOWN of the rate without.
+TARGET_KM_STARTUP_S = {300: 10.0, 1000: 30.0}
+TARGET_KM_STEPS_PER_S = {300: 200.0, 1000: 100.0}
+
 #: Issue 22 item 11: the loop around the integrator costs at most the physics (loop / physics).
 TARGET_LOOP_OVER_PHYSICS = 1.0
 #: Issue 24: 64 c10 cases on the local cluster of 2 cores, throughput against serial (x), overhead per case (ms).
@@ -88,6 +93,23 @@ def check_targets(res: dict) -> list[dict]:
             lost = [r.get("bag_lost_messages") for r in recorded]
             lost = None if None in lost else sum(lost)
             add(f"N=18 {deploy} bag lost messages", lost, 0, lost == 0)
+    km = distributed_groups(res.get("distributed_km", []))
+    for n, limit in TARGET_KM_STARTUP_S.items():
+        plain = km.get((n, "hosts:2", False, False))
+        if not plain:
+            continue
+        # A run that never reached step 0 misses the start-up target: its value is its time limit.
+        v = median_of([r.get("startup_s") or (None if r.get("step0") else r.get("timeout_s")) for r in plain])
+        add(f"N={n} hosts:2 start-up (s)", v, limit, v is not None and v <= limit)
+        v = median_of([r.get("steps_per_s") for r in plain])
+        add(f"N={n} hosts:2 steps/s", v, TARGET_KM_STEPS_PER_S[n], v is not None and v >= TARGET_KM_STEPS_PER_S[n])
+        bagged = km.get((n, "hosts:2", True, False)) or []
+        rate, base = median_of([r.get("steps_per_s") for r in bagged]), v
+        if rate and base:
+            slow = 1.0 - rate / base
+            add(
+                f"N={n} hosts:2 slowdown with a bag", slow, TARGET_RECORDING_SLOWDOWN, slow <= TARGET_RECORDING_SLOWDOWN
+            )
     runs = groups.get((100, "hosts:2", False, False))
     if runs:
         v = median_of([r.get("steps_per_s") for r in runs])
@@ -206,12 +228,43 @@ def table_text(res: dict) -> str:
             f"(sampled from /proc every 0.05 s); this machine has {os.cpu_count()} cores: a run whose cores busy "
             f"is near that is bound by CPU"
         )
+    lines += _km_lines(res)
     lines.append("")
     lines.append("targets")
     for t in res["targets"]:
         state = "n/a" if t["holds"] is None else ("holds" if t["holds"] else "MISSED")
         lines.append(f"  {t['target']:<38} {_f(t['value'], '{:.3f}'):>10}  (limit {t['limit']:g})  {state}")
     return "\n".join(lines)
+
+
+def _km_lines(res: dict) -> list[str]:
+    """The kilometre rows' table (none when they were not run)."""
+    rows = res.get("distributed_km") or []
+    if not rows:
+        return []
+    lines = [
+        "",
+        "kilometre rows (lss run --plan km<N>: N truss_bay13 at t = 0, W on the newest tip, controllers on, 1 s)",
+        f"{'N':>5} {'deploy':<9} {'bag':<4} {'step 0':<6} {'start-up s':>11} {'steps/s':>8} {'mean':>6} "
+        f"{'wall s':>7} {'bag lost':>9} {'CPU ms/step':>12} {'cores busy':>11}  ending",
+    ]
+    for r in rows:
+        cpu = r.get("cpu") or {}
+        lost = r.get("bag_lost_messages")
+        lines.append(
+            f"{r['n']:>5} {r['deploy']:<9} {_bag_kind(r):<4} {'yes' if r.get('step0') else 'no':<6} "
+            f"{_f(r.get('startup_s'), '{:.2f}'):>11} {_f(r.get('steps_per_s'), '{:.0f}'):>8} "
+            f"{_f(r.get('mean_steps_per_s'), '{:.0f}'):>6} {r['wall_s']:>7.1f} {'-' if lost is None else lost:>9} "
+            f"{_f(cpu.get('total_ms_per_step'), '{:.2f}'):>12} {_f(cpu.get('cores_busy'), '{:.2f}'):>11}  "
+            f"{r.get('ending', '')}"
+        )
+        if r.get("error"):
+            lines.append(f"      {r['error']}")
+    lines.append(
+        "  step 0: whether the lockstep got past it; start-up: lss run to the lockstep's step 0 (summary.json); "
+        "a run over its limit (timeout_s) is stopped with SIGINT as a user would, and its row says how it ended"
+    )
+    return lines
 
 
 def _workflow_lines(res: dict) -> list[str]:

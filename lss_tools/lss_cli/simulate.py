@@ -250,5 +250,6 @@ def summary_text(plan, method: str, result, wall: float, out) -> str:
         lines.append(f"  stage start times (s): {starts}")
         lines.append(f"  settling times (s):    {settle}")
     rtf = result.t[-1] / wall if wall > 0 else float("inf")
-    lines.append(f"  wall {wall:.2f} s ({1e3 * wall / max(steps, 1):.3f} ms/step, {rtf:.0f}x real time) -> {out}")
+    speed = f"{rtf:.0f}" if rtf >= 10 else f"{rtf:.2g}"  # 0.45x, not 0x, for a run slower than real time
+    lines.append(f"  wall {wall:.2f} s ({1e3 * wall / max(steps, 1):.3f} ms/step, {speed}x real time) -> {out}")
     return "\n".join(lines)
