@@ -29,7 +29,9 @@ Rows (the default h = 0.01 s and ρ∞ = 0.9, one BLAS thread, truss_bay13 chain
   default local cluster): the throughput ratio beside the serial time;
 * ``linear``: ``lss stability --plan c10`` and ``lss linearize --plan
   spine1000 --stage 1000 --modes 50``, wall time and peak memory of each
-  process (``--no-workflows`` skips these three).
+  process;
+* ``figures``: ``lss simulate --plan km1000`` and ``lss plot`` of its 1000
+  substructures, the same way (``--no-workflows`` skips these four).
 
 The rows are made by :mod:`lss_cli.bench_core` (with :mod:`lss_cli.bench_opensees`),
 :mod:`lss_cli.bench_distributed` and :mod:`lss_cli.bench_workflows`, the targets, table
@@ -51,7 +53,7 @@ from lss_cli.bench_core import RHO_INF, H, append_rows, mdma_scaling_rows, per_s
 from lss_cli.bench_distributed import KM_DEPLOYS, KM_PLANS, KM_TIMEOUT_S, distributed_rows, km_rows
 from lss_cli.bench_opensees import opensees_available
 from lss_cli.bench_report import check_targets, table_text, write_plot
-from lss_cli.bench_workflows import campaign_rows, law_batch_rows, linear_rows, simulate_loop_rows
+from lss_cli.bench_workflows import campaign_rows, figure_rows, law_batch_rows, linear_rows, simulate_loop_rows
 from lss_cli.common import database_parent
 
 
@@ -75,7 +77,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--no-workflows",
         action="store_true",
-        help="skip the simulate-loop, campaign and control-design rows",
+        help="skip the simulate-loop, campaign, control-design and figure rows",
     )
     p.add_argument(
         "--distributed-only",
@@ -148,12 +150,13 @@ def run(args) -> int:
         res["mdma_scaling"] = mdma_scaling_rows((18, 100) if quick else (18, 100, 300, 1000), repeats)
         res["append"] = append_rows((2, 10, 18, 100) if quick else (2, 10, 18, 100, 1000), repeats, db, 1000)
         res["law_batch"] = law_batch_rows(repeats, (100, 500) if quick else (500, 1000))
-    res["simulate_loop"], res["campaign"], res["linear"] = [], [], []
+    res["simulate_loop"], res["campaign"], res["linear"], res["figures"] = [], [], [], []
     if not (args.distributed_only or args.no_workflows):
         if db is not None:
             res["simulate_loop"] = simulate_loop_rows(db, repeats, 5.0 if quick else None)
         res["campaign"] = campaign_rows(quick, args.database)
         res["linear"] = linear_rows(quick, args.database)
+        res["figures"] = figure_rows(quick, args.database)
     if args.distributed_only:
         res["per_step"], res["mdma_scaling"], res["append"], res["law_batch"] = [], [], [], []
         res["distributed"] = [] if args.km_only else distributed_rows(database=args.database)

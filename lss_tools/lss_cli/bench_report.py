@@ -306,12 +306,15 @@ def _workflow_lines(res: dict) -> list[str]:
             + ", ".join(f"{x:.2f}" for x in r["load"])
         )
         lines.append("")
-    if res.get("linear"):
-        lines.append("control design (a fresh process each)")
-        for r in res["linear"]:
-            state = f"  failed: {r['error']}" if r.get("error") else ""
-            lines.append(f"  {r['command']:<60} {r['wall_s']:>7.2f} s {_f(r['peak_rss_mib'], '{:.0f}'):>8} MiB{state}")
-        lines.append("")
+    for key, title in (("linear", "control design"), ("figures", "figures of 1000 substructures")):
+        if res.get(key):
+            lines.append(f"{title} (a fresh process each)")
+            for r in res[key]:
+                state = f"  failed: {r['error']}" if r.get("error") else ""
+                lines.append(
+                    f"  {r['command']:<60} {r['wall_s']:>7.2f} s {_f(r['peak_rss_mib'], '{:.0f}'):>8} MiB{state}"
+                )
+            lines.append("")
     return lines
 
 

@@ -8,7 +8,9 @@
 * :func:`campaign_rows`: :func:`lss_cli.campaign_bench.campaign_benchmark` (64 c10 cases
   serially, then on the default local cluster): the throughput ratio beside the serial time;
 * :func:`linear_rows`: ``lss stability`` and ``lss linearize`` as fresh processes, wall time
-  and peak resident memory of each (the child's own VmHWM).
+  and peak resident memory of each (the child's own VmHWM);
+* :func:`figure_rows`: ``lss simulate --plan km1000`` and ``lss plot`` of its result (1000
+  substructures: the figures drawn at scale, issue 23 item 6), fresh processes, as the linear rows.
 """
 
 from __future__ import annotations
@@ -192,4 +194,25 @@ def linear_rows(quick: bool, database=None) -> list[dict]:
             row = _timed_child([*args, "--out", out, *extra], tmp)
             row["command"] = "lss " + " ".join(args)
             rows.append(row)
+    return rows
+
+
+def figure_rows(quick: bool, database=None) -> list[dict]:
+    """``lss simulate`` of the closed loop of 1000 substructures (km1000; ``quick``: km300 for 0.2 s)
+    and ``lss plot`` of its .npz, fresh processes: wall s and peak RSS of each."""
+    plan, more = ("km300", ["--t-end", "0.2"]) if quick else ("km1000", [])
+    extra = ["--database", str(database)] if database else []
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="lss-bench-figures-") as tmp:
+        npz = os.path.join(tmp, f"{plan}.npz")
+        for args, tail in (
+            (["simulate", "--plan", plan, *more], ["--out", npz]),
+            (["plot", f"{plan}.npz"], ["--out", os.path.join(tmp, "plots")]),
+        ):
+            real = [npz if a == f"{plan}.npz" else a for a in args]
+            row = _timed_child([*real, *tail, *extra], tmp)
+            row["command"] = "lss " + " ".join(args)
+            rows.append(row)
+            if row.get("error"):
+                break  # no result to plot
     return rows

@@ -58,6 +58,9 @@ def test_quick_bench_writes_every_row_group(quick_result):
         "lss linearize --plan c10 --stage 10 --modes 10",
     ]
     assert all(r["exit"] == 0 and r["wall_s"] > 0 and r["peak_rss_mib"] > 50 for r in res["linear"])
+    assert [r["command"] for r in res["figures"]] == ["lss simulate --plan km300 --t-end 0.2", "lss plot km300.npz"]
+    assert all(r["exit"] == 0 and r["wall_s"] > 0 and r["peak_rss_mib"] > 50 for r in res["figures"])
+    assert res["distributed_km"] == []  # the kilometre rows only with --km
     assert [(r["law"], r["n"]) for r in res["law_batch"]] == [
         ("pd_consensus", 100),
         ("pd_consensus", 500),
