@@ -256,6 +256,16 @@ def _run_until(cmd: list[str], log: Path, row: dict, timeout: float) -> tuple[in
     return code, lines[-1] if lines else "no output"
 
 
+def _last_startup_line(log: Path) -> str | None:
+    """The last start-up progress line lss run printed (``start-up: 412 of 1000 controllers up, 8.2 s``)."""
+    try:
+        lines = log.read_text(errors="replace").splitlines()
+    except OSError:
+        return None
+    found = [line.strip() for line in lines if line.strip().startswith("start-up")]
+    return found[-1] if found else None
+
+
 def _suppress_gone():
     import contextlib
 
@@ -308,9 +318,13 @@ def km_rows(
                     steady = _steady_state(out)
                     row["cpu"] = stepping_cpu_per_step(row.pop("_sampler"), *(steady or (None, None, None)))
                     row["mean_steps_per_s"] = steady[2] / (steady[1] - steady[0]) if steady else None
+                    row["startup_progress"] = summary.get("startup_progress") or _last_startup_line(
+                        Path(tmp) / "lss_run.log"
+                    )
                     if code is None:
                         reached = "after step 0" if row["step0"] else "before step 0"
-                        row["error"] = f"did not end within {limit:.0f} s ({reached}; last output: {tail})"
+                        seen = f"; {row['startup_progress']}" if row["startup_progress"] and not row["step0"] else ""
+                        row["error"] = f"did not end within {limit:.0f} s ({reached}{seen}; last output: {tail})"
                     elif code != 0 or row["steps_per_s"] is None:
                         row["error"] = f"lss run exit {code}: {tail}"
                     rows.append(row)

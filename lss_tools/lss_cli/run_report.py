@@ -368,6 +368,9 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     summary["interrupted"] = interrupted
     summary["failures"] = failures
     summary["degradations"] = degraded
+    progress = getattr(monitor, "startup_progress", None)
+    if summary["startup_s"] is None and not (t_end or 0.0) > 0.0 and progress:  # never stepped: how far it got
+        summary["startup_progress"] = progress
     try:
         summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     except OSError as exc:
@@ -394,6 +397,8 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
         f"{_fmt(summary['startup_s'], '.2f')} s, {_fmt(summary['steps_per_s'], '.0f')} steps/s after start-up "
         f"-> {out}"
     )
+    if summary.get("startup_progress"):
+        say(f"  start-up did not reach step 0: {summary['startup_progress']}")
     for line in _changes(summary, plan, free_running):
         say(f"  {line}")
     for line in failures:

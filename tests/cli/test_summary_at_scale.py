@@ -182,3 +182,23 @@ def test_the_simulate_summary_condenses_the_same_lists(tmp_path):
     assert max(len(line) for line in text.splitlines()) < 400
     assert "1000 stages from 0 to 99.9, one every 0.1 s; every value in km.npz" in text
     assert "slowest: S42 9.50, S43 9.25" in text and "not settled: S4-S6, S1000" in text
+
+
+def test_a_run_stopped_before_step_0_says_how_far_its_start_up_got(tmp_path, capsys):
+    from lss_cli.run_options import parse_deploy
+    from lss_cli.run_report import report
+
+    monitor = Monitor()
+    monitor.lost_events, monitor.ever_lost = {}, set()
+    monitor.startup_progress = "412 of 1000 controllers up after 8.2 s"
+    args = argparse.Namespace(
+        deploy=parse_deploy("hosts:2"), no_record=True, no_plots=True, free_running=None, started_at=None
+    )
+    code = report(
+        args, _plan(tmp_path, False), tmp_path, tmp_path / "bag", tmp_path / "summary.json", 0, [2], monitor, 9.0, ""
+    )
+    text = capsys.readouterr().out
+    assert code == 128 + 2
+    assert "start-up did not reach step 0: 412 of 1000 controllers up after 8.2 s" in text
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert written["startup_progress"] == monitor.startup_progress and written["partial"] is True
