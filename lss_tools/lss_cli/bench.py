@@ -23,8 +23,8 @@ Rows (the default h = 0.01 s and ρ∞ = 0.9, one BLAS thread, truss_bay13 chain
   default bag; a run over its time limit is stopped and its row says so
   (up to about an hour when every run times out, so not in the default bench);
 * ``simulate_loop``: ``lss simulate``'s loop per step against the integrator's
-  steps alone (v18 open loop, c10 closed loop): what the loop around the
-  physics costs;
+  steps alone (v18 open loop, c10 and km1000 closed loops): what the loop
+  around the physics costs;
 * ``campaign``: ``lss campaign bench`` (64 c10 cases serially and on the
   default local cluster): the throughput ratio beside the serial time;
 * ``linear``: ``lss stability --plan c10`` and ``lss linearize --plan
@@ -53,7 +53,14 @@ from lss_cli.bench_core import RHO_INF, H, append_rows, mdma_scaling_rows, per_s
 from lss_cli.bench_distributed import KM_DEPLOYS, KM_PLANS, KM_TIMEOUT_S, distributed_rows, km_rows
 from lss_cli.bench_opensees import opensees_available
 from lss_cli.bench_report import check_targets, table_text, write_plot
-from lss_cli.bench_workflows import campaign_rows, figure_rows, law_batch_rows, linear_rows, simulate_loop_rows
+from lss_cli.bench_workflows import (
+    LOOP_PLANS_QUICK,
+    campaign_rows,
+    figure_rows,
+    law_batch_rows,
+    linear_rows,
+    simulate_loop_rows,
+)
 from lss_cli.common import database_parent
 
 
@@ -153,7 +160,10 @@ def run(args) -> int:
     res["simulate_loop"], res["campaign"], res["linear"], res["figures"] = [], [], [], []
     if not (args.distributed_only or args.no_workflows):
         if db is not None:
-            res["simulate_loop"] = simulate_loop_rows(db, repeats, 5.0 if quick else None)
+            if quick:
+                res["simulate_loop"] = simulate_loop_rows(db, repeats, 5.0, LOOP_PLANS_QUICK)
+            else:
+                res["simulate_loop"] = simulate_loop_rows(db, repeats)
         res["campaign"] = campaign_rows(quick, args.database)
         res["linear"] = linear_rows(quick, args.database)
         res["figures"] = figure_rows(quick, args.database)

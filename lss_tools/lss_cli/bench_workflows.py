@@ -21,8 +21,10 @@ import sys
 import tempfile
 import time
 
-#: Plans of the simulate-loop row: open loop at N = 18 (the issue's case) and the c10 closed loop.
-LOOP_PLANS = ("v18", "c10")
+#: Plans of the simulate-loop row: open loop at N = 18 (the issue's case), the c10 closed loop and the
+#: closed loop of 1000 substructures (km1000, 100 steps); ``--quick`` leaves km1000 out.
+LOOP_PLANS = ("v18", "c10", "km1000")
+LOOP_PLANS_QUICK = ("v18", "c10")
 
 
 def _loop_and_physics(plan, models, repeats: int) -> tuple[float, float]:
