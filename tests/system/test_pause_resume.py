@@ -15,12 +15,12 @@ from lss_core.offline import simulate_plan
 C5_LONG = C5_SHORT.replace("t_end: 2.5", "t_end: 20.0")
 
 
-def _signed(command, key):
+def _signed(command, key, service):
     from lss_msgs.srv import ManagerControl
 
     from lss_ros import message_auth
 
-    return message_auth.sign(Signer(key), ManagerControl.Request(command=command))
+    return message_auth.sign(Signer(key), ManagerControl.Request(command=command), service)
 
 
 def _call(domain, service, command, key, request=None):
@@ -40,7 +40,9 @@ def _call(domain, service, command, key, request=None):
         assert client.wait_for_service(timeout_sec=20), f"{service} did not appear"
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        future = client.call_async(request or message_auth.sign(Signer(key), ManagerControl.Request(command=command)))
+        future = client.call_async(
+            request or message_auth.sign(Signer(key), ManagerControl.Request(command=command), service)
+        )
         ex.spin_until_future_complete(future, timeout_sec=20)
         res = future.result()
         assert res is not None, f"{service} {command}: no answer"
@@ -79,7 +81,7 @@ def test_pause_and_resume_leave_the_run_equal_to_the_offline_loop(tmp_path, doma
     plan, db, key, collector, procs = _start(tmp_path, domain, processes, isolated_db, C5_LONG)
     try:
         collector.wait_for_step(60, timeout=60)
-        pause = _signed("pause", key)
+        pause = _signed("pause", key, service)
         assert _call(domain, service, "pause", key, pause)[0]
         _assert_it_stays_paused(collector, "the pause")
         assert _call(domain, service, "resume", key)[0]
