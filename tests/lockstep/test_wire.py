@@ -13,7 +13,7 @@ import struct
 import numpy as np
 import pytest
 
-from lss_core.auth import NO_MAC, RunKey, Signer
+from lss_core.auth import NO_MAC, TOPIC, RunKey, Signer, channel_tag
 from lss_ros import message_auth, message_layouts, wire
 
 MAC = bytes(range(16))
@@ -261,7 +261,8 @@ def test_a_mac_covers_the_type_name_then_the_cdr_payload_without_the_mac(fields)
     assert wire.signed_bytes(fields) == layout.signed_kind + data[4:-16] and data[-16:] == fields.mac
     assert layout.signed_kind == message_layouts.cdr_string(layout.type_name)
     key = RunKey.generate()
-    assert message_auth.signed(Signer(key), fields).mac == key.mac_of(layout.signed_kind + data[4:-16])
+    tag = channel_tag(TOPIC, message_auth.topic_of(fields))
+    assert message_auth.signed(Signer(key), fields).mac == key.mac_of(tag + layout.signed_kind + data[4:-16])
 
 
 @pytest.mark.parametrize("fields", CASES, ids=_IDS)
