@@ -326,6 +326,8 @@ def km_rows(
                         seen = f"; {row['startup_progress']}" if row["startup_progress"] and not row["step0"] else ""
                         row["error"] = f"did not end within {limit:.0f} s ({reached}{seen}; last output: {tail})"
                     elif code != 0 or row["steps_per_s"] is None:
-                        row["error"] = f"lss run exit {code}: {tail}"
+                        said = list(summary.get("failures") or []) + list(summary.get("degradations") or [])
+                        row["error"] = f"lss run exit {code}: " + ("; ".join(said) if said else tail)
+                    row["degradations"] = summary.get("degradations")
                     rows.append(row)
     return rows

@@ -70,22 +70,29 @@ def test_km_rows_run_the_built_in_plans_and_a_run_over_its_limit_is_a_row_that_s
     ok = {"steps_per_s": 150.0, "startup_s": 12.0, "steps": 100, "t_end_s": 1.0}
     stopped_early = {"t_end_s": 0.0, "partial": True}  # no step 0 when it was stopped
     stopped_late = {"t_end_s": 0.42, "partial": True}
-    made, fake = _fake_run([(0, ok), (None, stopped_early), (None, stopped_late), (3, None)])
+    degraded = {**ok, "degradations": ["40 command timeouts replaced by the timeout policy"], "failures": []}
+    made, fake = _fake_run(
+        [(0, ok), (None, stopped_early), (None, stopped_late), (3, None), (1, degraded)] + [(0, ok)] * 3
+    )
     monkeypatch.setattr(bench, "_run_until", fake)
-    rows = bench.km_rows(sizes=(1000,), deploys=("hosts:2", "composed"), timeouts={1000: 5.0})
-    assert made == [
+    rows = bench.km_rows(sizes=(1000, 300), deploys=("hosts:2", "composed"), timeouts={1000: 5.0, 300: 2.0})
+    assert made[:4] == [
         ("km1000", "hosts:2", False, 5.0),
         ("km1000", "hosts:2", True, 5.0),
         ("km1000", "composed", False, 5.0),
         ("km1000", "composed", True, 5.0),
     ]
-    first, early, late, failed = rows
+    assert made[4] == ("km300", "hosts:2", False, 2.0)
+    first, early, late, failed, unclean = rows[:5]
+    # a run that ended but not cleanly says why (the summary's failures and degradations), with its rates
+    assert unclean["error"] == "lss run exit 1: 40 command timeouts replaced by the timeout policy"
+    assert unclean["steps_per_s"] == 150.0
     assert first["steps_per_s"] == 150.0 and first["startup_s"] == 12.0 and first["step0"] and "error" not in first
     assert early["step0"] is False and early["steps_per_s"] is None
     assert early["error"] == "did not end within 5 s (before step 0; last output: the last line)"
     assert late["step0"] is True and "after step 0" in late["error"]
     assert failed["error"] == "lss run exit 3: the last line" and failed["step0"] is False
-    assert all(r["plan"] == "km1000" and r["timeout_s"] == 5.0 for r in rows)
+    assert all(r["plan"] == "km1000" and r["timeout_s"] == 5.0 for r in rows[:4])
 
 
 SCRIPT = """
