@@ -28,7 +28,10 @@ creates it: a resolved plan of ``--plan-n`` truss_bay13 all attached at t = 0, c
 pd_consensus; parameters substructure, plan_file, plan_hash; a run key); ``controller+cache``:
 the same with the plan read once per process (what a host that parses it once for all its
 controllers would pay), ``controller+noparam`` without parameter services, and
-``controller+cache+noparam`` both. In the controller modes
+``controller+cache+noparam`` both, ``controller+hosted`` (or ``controller+cache+hosted``) created
+with ``host=`` a :class:`controller_nodes.host.ControllerHost`, as the host creates them now (the host's
+``/parameter_events`` and ``/rosout`` writers, no type-description service, no state reader of its
+own). In the controller modes
 the time inside the node's constructor is split, by wrapping the functions it calls from the
 outside (no node file is changed), into: rclpy's Node.__init__, declare_parameters, reading the
 plan (node_plan), create_law, services, publishers, subscriptions, timers and the rest.
@@ -184,8 +187,10 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
         ):
             phases.wrap(rn.Node, attr, phase)
         variants = set(mode.split("+")[1:])
-        if variants - {"cache", "noparam"}:
-            raise SystemExit(f"--modes: unknown variant in {mode!r} (controller+cache, controller+noparam)")
+        if variants - {"cache", "noparam", "hosted"}:
+            raise SystemExit(
+                f"--modes: unknown variant in {mode!r} (controller+cache, controller+noparam, controller+hosted)"
+            )
         if "cache" in variants:  # what a host that reads the plan once would pay: node_plan memoized
             memo: dict = {}
             plain = cn.node_plan
@@ -198,6 +203,10 @@ def measure(k: int, mode: str, plan_n: int) -> dict:
 
             cn.node_plan = cached
         extra = {"start_parameter_services": False} if "noparam" in variants else {}
+        if "hosted" in variants:  # as a controller host creates them: host= shares its writers (issue 23 item 2)
+            from controller_nodes.host import ControllerHost
+
+            extra["host"] = ControllerHost(node_name="controller_host_probe", namespace=ns)
         phases.wrap(cn, "declare_parameters", "declare_parameters")
         phases.wrap(cn, "node_plan", "read the plan (node_plan)")
         phases.wrap(cn, "create_law", "create_law")

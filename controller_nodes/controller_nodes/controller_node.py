@@ -24,6 +24,7 @@ from __future__ import annotations
 from lss_msgs.msg import AssemblyState, ControlCommand, PlantStep
 from lss_msgs.srv import SwitchControlLaw
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from lss_core import defaults
@@ -87,10 +88,27 @@ class ControllerNode(Node):
     :class:`LawSchedule` and publishes what they produce.
     """
 
-    def __init__(self, node_name: str = "controller", subscribe_measurements: bool = True, **kwargs) -> None:
+    def __init__(self, node_name: str = "controller", subscribe_measurements: bool = True, host=None, **kwargs) -> None:
         """``subscribe_measurements=False``: a host or container feeds :meth:`on_measurement` instead
-        (one plant-step reader per process, shared by the controllers in it)."""
+        (one plant-step reader per process, shared by the controllers in it).
+
+        ``host``: the :class:`controller_nodes.host.ControllerHost` that holds this node. A hosted node keeps
+        what its users need (its name, its parameters and their services, ``switch_law``, its control topic)
+        and shares the rest with its host (issue 23 item 2: each endpoint in a process costs every node
+        created after it): the host's ``/parameter_events`` writer and its ``/rosout`` writer (the node logs
+        as ``<host logger>.controller_<i>``), no ``get_type_description`` service, no assembly-state
+        reader (the host reads the state once and hands it to :meth:`on_assembly_state`) and no parent
+        watch of its own (the host's)."""
+        self.host = host
+        if host is not None:
+            kwargs.setdefault("enable_rosout", False)
+            overrides = list(kwargs.get("parameter_overrides") or [])
+            if not any(p.name == "start_type_description_service" for p in overrides):
+                overrides.append(Parameter("start_type_description_service", value=False))
+            kwargs["parameter_overrides"] = overrides
         super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
+        if host is not None:
+            self._hosted_logger = host.get_logger().get_child(node_name)
         self.p = declare_parameters(self, controller_parameters())
         self.index = int(self.p["substructure"])
         if self.index < 1:
@@ -125,15 +143,19 @@ class ControllerNode(Node):
         self._gate_timer = None if self.pub.is_open else self.create_timer(0.005, self._open_stream)
         # Every run channel is read through an AuthenticReader: a forged sample is dropped, never kept in
         # the real one's place (lss_ros.authentic_reader).
-        self.state_reader = AuthenticReader(
-            self,
-            AssemblyState,
-            ros_graph.ASSEMBLY_STATE_TOPIC,
-            self.qos["assembly_state_reader"],
-            message_check(self.signer, AssemblyState),
-            self._on_state,
-            "assembly state",
-            on_refused=self._count_refused,
+        self.state_reader = (
+            None
+            if host is not None
+            else AuthenticReader(
+                self,
+                AssemblyState,
+                ros_graph.ASSEMBLY_STATE_TOPIC,
+                self.qos["assembly_state_reader"],
+                message_check(self.signer, AssemblyState),
+                self._on_state,
+                "assembly state",
+                on_refused=self._count_refused,
+            )
         )
         # A chain's neighbours are i-1 and i+1; all three measurements come in the plant's one step
         # message (the lockstep exchange, latched: a controller that starts late gets the current step).
@@ -152,7 +174,7 @@ class ControllerNode(Node):
                 on_refused=self._count_refused,
             )
         # The assembly manager's controller processes exit with it (no orphans, even after its SIGKILL).
-        self.parent = watched_parent()
+        self.parent = watched_parent() if host is None else None
         self.done = Future()  # completed when the node should exit
         if self.parent:
             self.create_timer(0.5, self._check_parent)
@@ -161,6 +183,18 @@ class ControllerNode(Node):
             f"controller for substructure {self.index}: law {self.laws.law.name}, plan {plan.name} "
             f"(sha256 {short(self.resolved.sha256)}){waits}"
         )
+
+    def get_logger(self):
+        """The node's logger; a hosted node's is a child of its host's (it goes out on the host's /rosout)."""
+        hosted = getattr(self, "_hosted_logger", None)
+        return hosted if hosted is not None else super().get_logger()
+
+    def create_publisher(self, msg_type, topic, *args, **kwargs):
+        """A hosted node publishes its parameter events through its host's writer (the events name the node)."""
+        host = getattr(self, "host", None)
+        if host is not None and topic == "/parameter_events":
+            return host.parameter_events_publisher()
+        return super().create_publisher(msg_type, topic, *args, **kwargs)
 
     def _declare_law(self, law: ControlLaw) -> None:
         """Declare the plan's law as read-only parameters; an override of one (``-p last.kd:=...``) is an error:
@@ -209,19 +243,28 @@ class ControllerNode(Node):
 
     def _on_state(self, msg: AssemblyState) -> None:
         """An authentic assembly state (the reader checked its MAC): first its plan hash, then the structure."""
-        problem = self.plan_check.problem(msg.plan_hash)
-        if problem:
-            self.get_logger().error(problem)
+        self.on_assembly_state(
+            msg.plan_hash, int(msg.stage), {int(s.index): [int(j) for j in s.neighbours] for s in msg.substructures}
+        )
+
+    def on_assembly_state(
+        self, plan_hash: str, stage: int, substructures: dict, structure_checked: bool = False
+    ) -> None:
+        """An authentic assembly state: its plan hash, stage and ``substructures`` (1-based index -> its
+        neighbours). ``structure_checked``: the host found its structure sound
+        (:func:`~lss_core.lockstep.controller_sync.structure_problem`) once for all its controllers."""
+        problem_hash = self.plan_check.problem(plan_hash)
+        if problem_hash:
+            self.get_logger().error(problem_hash)
             if not self.done.done():
                 self.done.set_result(2)  # a process of its own exits; a hosted controller stops answering
         if self.plan_check.refused:
             return
-        substructures = {int(s.index): [int(j) for j in s.neighbours] for s in msg.substructures}
-        problem = self.sync.state_problem(int(msg.stage), substructures)
+        problem = self.sync.state_problem(stage, substructures, structure_checked)
         if problem is not None:
             self.get_logger().error(f"assembly state refused: {problem}")
             return
-        ready, refused = self.sync.on_state(int(msg.stage), substructures)
+        ready, refused = self.sync.on_state(stage, substructures, structure_checked)
         if refused:
             self.get_logger().error(f"neighbours {refused} are not adjacent in the chain: ignored")
         self._answer(ready)

@@ -48,6 +48,7 @@ import itertools
 import secrets
 import time
 
+import numpy as np
 from lss_msgs.msg import AssemblyState, ControlCommandBatch, ControllerHostAnnouncement, PlantStep
 from lss_msgs.srv import ListControllers, LoadController, UnloadController
 from rclpy.node import Node
@@ -55,6 +56,9 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from controller_nodes.controller_node import ControllerNode
+from lss_core.auth import NO_MAC
+from lss_core.control.base import POSITIONS, NeighbourBatch, position_of
+from lss_core.lockstep.controller_sync import structure_problem
 from lss_core.lockstep.host_ranges import parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
@@ -74,6 +78,28 @@ def _substructures_problem(text: str):
 
 #: Wall s without a measurement, after the run's finished state, before an exit_when_run_ends host exits.
 RUN_END_QUIET = 1.0
+#: Index of each position name in lss_core.control.base.POSITIONS (the codes compute_batch takes).
+POSITION_CODE = {name: c for c, name in enumerate(POSITIONS)}
+
+
+def _law_key(law):
+    """Laws that compute alike: the same class with the same parameters (lss_core.control.batch's grouping)."""
+    return type(law), tuple(sorted(law.parameters.items()))
+
+
+def law_batch(law, y, ydot, neighbours, codes):
+    """U (N, (n,)) of n rows of one law: ``law.compute_batch`` (bit for bit its ``compute`` row by row)."""
+    return law.compute_batch(y, ydot, neighbours, codes)
+
+
+#: Controller nodes per DDS participant in a host (0: all in the host's own). Creating an endpoint costs time
+#: in proportion to the endpoints its participant already has (Fast DDS matches it against each, and rmw
+#: republishes the participant's whole graph), so a host spreads its nodes over participants of this many:
+#: node creation grows linearly with the nodes instead of quadratically.
+NODES_PER_CONTEXT = 0
+#: Wall s of node creation in one go, and of spinning after it, while loaded controllers wait to be created.
+CREATE_SLICE = 0.05
+SPIN_SLICE = 0.01
 
 PARAMETERS = (
     ParameterSpec(
@@ -89,6 +115,10 @@ PARAMETERS = (
 class ControllerHost(Node):
     """Loads, feeds and unloads :class:`ControllerNode` s in its own executor."""
 
+    #: Compute a plant step's commands in one vectorized call per law (False: each node on its own, the
+    #: path every controller in a process of its own takes; tests compare the two bit for bit).
+    vectorized = True
+
     def __init__(self, executor=None, node_name: str = "controller_host", local=None, **kwargs) -> None:
         """``local``: the composed deployment's in-process delivery (:meth:`use_local_plant`)."""
         super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
@@ -97,6 +127,8 @@ class ControllerHost(Node):
         self.executor_ref = executor
         self.signer = message_auth.node_signer()
         self.hosted: dict[int, tuple[int, ControllerNode]] = {}  # substructure -> (unique id, node)
+        self._groups = None  # the hosted controllers as arrays for the vectorized step (rebuilt when they change)
+        self._contexts: list[list] = []  # [rclpy context, nodes created in it] of the controllers' participants
         self.to_create: list = []  # loads answered, their nodes created by poll()
         self._ids = itertools.count(1)
         #: Newest authentic plant step, and (composed: from the local plant) measurement of each substructure:
@@ -146,17 +178,19 @@ class ControllerHost(Node):
             ControllerHostAnnouncement, ros_graph.CONTROLLER_HOSTS_TOPIC, ros_graph.qos_profiles()["controller_hosts"]
         )
         self.announcement_pub.publish(self.announcement())
-        if self.p["exit_when_run_ends"]:
-            AuthenticReader(
-                self,
-                AssemblyState,
-                ros_graph.ASSEMBLY_STATE_TOPIC,
-                ros_graph.qos_profiles()["assembly_state_reader"],
-                message_check(self.signer, AssemblyState),
-                self._on_state,
-                "assembly state",
-                on_refused=self._count_refused,
-            )
+        #: The newest authentic assembly state: (plan hash, stage, {index: neighbours}, structure problem or None),
+        #: read once here for every hosted controller and handed to each (and to a controller loaded later).
+        self.state: tuple | None = None
+        AuthenticReader(
+            self,
+            AssemblyState,
+            ros_graph.ASSEMBLY_STATE_TOPIC,
+            ros_graph.qos_profiles()["assembly_state_reader"],
+            message_check(self.signer, AssemblyState),
+            self._on_state,
+            "assembly state",
+            on_refused=self._count_refused,
+        )
         served = self.p["substructures"] or "any substructure"
         self.get_logger().info(f"controller host {self.get_fully_qualified_name()} serves {served}")
 
@@ -174,8 +208,22 @@ class ControllerHost(Node):
         """``n`` samples refused by a reader (it logs them)."""
         self.rejected_unauthenticated += n
 
+    def parameter_events_publisher(self):
+        """This host's ``/parameter_events`` writer, which its controllers share (the events name their node)."""
+        return self._parameter_event_publisher
+
     def _on_state(self, msg) -> None:
-        """An authentic assembly state (the reader checked its MAC)."""
+        """An authentic assembly state (the reader checked its MAC): checked once, handed to every controller."""
+        stage = int(msg.stage)
+        substructures = {int(s.index): [int(j) for j in s.neighbours] for s in msg.substructures}
+        problem = structure_problem(stage, substructures)
+        if problem is not None:
+            self.get_logger().error(f"assembly state refused: {problem}")
+        self.state = (msg.plan_hash, stage, substructures, problem)
+        if problem is None:
+            with self._one_batch():
+                for _, node in list(self.hosted.values()):
+                    node.on_assembly_state(msg.plan_hash, stage, substructures, structure_checked=True)
         if msg.finished and self.run_over_at is None:
             # The plant still publishes the run's last step after the manager's finished state: the
             # controllers answer it, and the host exits once no measurement came for RUN_END_QUIET s.
@@ -236,8 +284,41 @@ class ControllerHost(Node):
         return response
 
     def poll(self) -> None:
-        """Create the controllers loaded since the last poll (between spins, never inside a callback)."""
+        """Create the controllers loaded since the last poll (between spins, never inside a callback).
+
+        Nodes are created for at most :data:`CREATE_SLICE` wall s at a time, then the executor runs for
+        :data:`SPIN_SLICE` s: the host answers the loads that came meanwhile (a host that created hundreds
+        of nodes without spinning left every load unanswered, and the manager sent them again) and its
+        controllers answer the plant."""
         while self.to_create:
+            start = time.monotonic()
+            with self._one_batch():  # the first commands of a slice's controllers go out in one batch
+                while self.to_create and (time.monotonic() - start < CREATE_SLICE or self.executor_ref is None):
+                    self._create_next()
+            if self.to_create:
+                self.executor_ref.spin_until_future_complete(self.done, timeout_sec=SPIN_SLICE)
+                if self.done.done():
+                    return
+
+    def _context_for_new_node(self):
+        """The rclpy context (DDS participant) the next controller node goes into (:data:`NODES_PER_CONTEXT`)."""
+        if not NODES_PER_CONTEXT:
+            return self.context
+        if not self._contexts or self._contexts[-1][1] >= NODES_PER_CONTEXT:
+            import rclpy
+            from rclpy.context import Context
+            from rclpy.signals import SignalHandlerOptions
+
+            ctx = Context()
+            # No arguments: the host's own command line must not configure its controllers' participant.
+            rclpy.init(args=[], context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+            self._contexts.append([ctx, 0])
+        self._contexts[-1][1] += 1
+        return self._contexts[-1][0]
+
+    def _create_next(self) -> None:
+        """Create the first queued controller node (its state and newest measurements handed to it at once)."""
+        if self.to_create:
             index, uid, name, namespace, params = self.to_create.pop(0)
             try:
                 # use_global_arguments=False, as rclcpp's component manager loads a node: the host's own
@@ -246,25 +327,31 @@ class ControllerHost(Node):
                 node = ControllerNode(
                     name,
                     subscribe_measurements=False,
+                    host=self,
+                    context=self._context_for_new_node(),
                     namespace=namespace,
                     parameter_overrides=params,
                     use_global_arguments=False,
                 )
             except Exception as exc:  # a parameter out of range, an unknown law: the node says which
                 self.get_logger().error(f"controller {index} could not be created: {exc}")
-                continue
+                return
             self.hosted[index] = (uid, node)
+            self._groups = None
             if self.local is not None:
                 node.sinks.append(LocalSink(self.local, index))  # the plant of this process
             else:
                 node.sinks.insert(0, self.batcher)  # the host signs its batch
             if self.executor_ref is not None:
                 self.executor_ref.add_node(node)
-            with self._one_batch():
-                for j in node.reads:
-                    m = self._newest(j)
-                    if m is not None:
-                        node.on_measurement(j, m, checked=True)
+            # (inside poll's batch: the commands these compute go out with the slice's others)
+            if self.state is not None and self.state[3] is None:
+                plan_hash, stage, substructures, _ = self.state
+                node.on_assembly_state(plan_hash, stage, substructures, structure_checked=True)
+            for j in node.reads:
+                m = self._newest(j)
+                if m is not None:
+                    node.on_measurement(j, m, checked=True)
             self.get_logger().info(f"loaded {node.get_fully_qualified_name()} (id {uid})")
 
     def _on_unload(self, request, response):
@@ -295,6 +382,7 @@ class ControllerHost(Node):
         """
         self.local = local
         local.measurement_reader = self._dispatch_local
+        local.step_reader = self._on_plant_step  # the whole step once: the vectorized path, as over DDS
         if self.step_sub is not None:
             self.destroy_subscription(self.step_sub)
             self.destroy_publisher(self.batch_pub)
@@ -302,6 +390,7 @@ class ControllerHost(Node):
 
     def _unload(self, index: int) -> None:
         uid, node = self.hosted.pop(index)
+        self._groups = None
         if self.local is not None and self.local.controller_unloaded is not None:
             self.local.controller_unloaded(index)
         if self.executor_ref is not None:
@@ -319,10 +408,94 @@ class ControllerHost(Node):
         self.last_measurement_at = time.monotonic()
         if self.latest_step is None or p.step >= self.latest_step.step:
             self.latest_step = p
-        wanted = {j for i in self.hosted for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}
         with self._one_batch():
-            for j in sorted(wanted):
-                self._deliver(j, wire.measurement_in_step(p, j))
+            rest = self._step_vectorized(p) if self.vectorized else set(self.hosted)
+            if rest:
+                wanted = {j for i in rest for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}
+                for j in sorted(wanted):
+                    self._deliver(j, wire.measurement_in_step(p, j), only=rest)
+
+    def _step_vectorized(self, p: wire.PlantStep) -> set[int]:
+        """Compute step ``p.step`` of every hosted controller that is plainly ready for it in one
+        :func:`~lss_core.control.batch.batch_commands` call per law (bit-identical to each node's own
+        ``compute``), and hand each its command. Returns the substructures left to the per-node path: a
+        controller that holds buffered measurements, that does not know the step's stage yet, has
+        answered the step already, or whose plan was refused.
+
+        Ready means what the per-node path would reach with this step's measurements: the node's
+        :class:`~lss_core.lockstep.controller_sync.StepSynchroniser` knows the step's stage, buffers
+        nothing and has answered an older step; its neighbours are then in the step."""
+        hosted = self.hosted
+        if not hosted:
+            return set()
+        k, stage = p.step, p.stage
+        ready_nodes, rest = [], set()
+        for i, (_, node) in hosted.items():
+            sync = node.sync
+            if (
+                sync.stage == stage
+                and sync.n_present == stage
+                and sync.answered < k
+                and sync.newest_own <= k
+                and not sync._buffer
+                and not node.plan_check.refused
+                and i <= stage
+            ):
+                ready_nodes.append(node)
+            else:
+                rest.add(i)
+        if not ready_nodes:
+            return rest
+        groups = self._law_groups(ready_nodes, k, stage)
+        y_all = np.asarray(p.y, dtype=np.float64)
+        ydot_all = np.asarray(p.ydot, dtype=np.float64)
+        stamp = p.stamp_ns
+        for law, nodes, rows, index, codes in groups:
+            u = law_batch(law, y_all[rows], ydot_all[rows], NeighbourBatch.gather(y_all, ydot_all, index), codes)
+            name = law.name
+            for node, ui in zip(nodes, u.tolist()):
+                sync = node.sync
+                sync.answered = k
+                sync.newest_own = k
+                cmd = wire.Command(stamp, node.index, k, ui, name, NO_MAC)
+                for sink in node.sinks:
+                    sink.send(cmd)
+        return rest
+
+    def _law_groups(self, nodes: list, k: int, stage: int) -> list:
+        """``nodes`` grouped by the law that computes step k (the same vectorized law with the same parameters),
+        as (law, nodes, own rows, neighbour index (n, 2), position codes): 0-based rows into the step's arrays."""
+        cached = self._groups
+        if (
+            cached is not None
+            and cached[3] == stage
+            and cached[0] == nodes
+            and all(n.laws.pending is None and n.laws.law is law for n, law in zip(nodes, cached[1]))
+        ):
+            return cached[2]
+        groups: dict = {}
+        for node in nodes:
+            law, switched = node.laws.law_for(k)
+            if switched:
+                node.get_logger().info(f"law {law.name} in effect from step {k}")
+            key = _law_key(law) if type(law).vectorized() else ("own", node.index)
+            entry = groups.get(key)
+            if entry is None:
+                groups[key] = entry = (law, [])
+            entry[1].append(node)
+        out = []
+        for law, members in groups.values():
+            rows = np.fromiter((m.index - 1 for m in members), dtype=np.int64, count=len(members))
+            index = np.full((len(members), 2), -1, dtype=np.int64)
+            codes = np.empty(len(members), dtype=np.int64)
+            for r, m in enumerate(members):
+                sync = m.sync
+                for c, j in enumerate(sync.neighbours):
+                    index[r, c] = j - 1
+                codes[r] = POSITION_CODE[position_of(m.index, sync.n_present)]
+            out.append((law, members, rows, index, codes))
+        self._groups = (list(nodes), [n.laws.law for n in nodes], out, stage)
+        return out
 
     def _one_batch(self):
         """The hosted controllers' commands computed inside go out together, in one batch (none in composed)."""
@@ -336,24 +509,28 @@ class ControllerHost(Node):
 
     def _newest(self, j: int) -> wire.Measurement | None:
         """The newest authentic measurement of substructure j this host has (None: none yet)."""
-        if self.local is not None:
-            return self.latest.get(j)
         p = self.latest_step
+        if p is None and self.local is not None:
+            return self.latest.get(j)
         return wire.measurement_in_step(p, j) if p is not None and 1 <= j <= p.stage else None
 
-    def _deliver(self, j: int, m: wire.Measurement) -> None:
-        """Substructure j's (authentic) measurement to the hosted controllers that read it."""
+    def _deliver(self, j: int, m: wire.Measurement, only=None) -> None:
+        """Substructure j's (authentic) measurement to the hosted controllers that read it (``only``: to those
+        of these substructures)."""
         if self.local is not None and (j not in self.latest or m.step >= self.latest[j].step):
             self.latest[j] = m
         hosted = self.hosted
         for i in (j - 1, j, j + 1):
             entry = hosted.get(i)
-            if entry is not None:
+            if entry is not None and (only is None or i in only):
                 entry[1].on_measurement(j, m, checked=True)
 
     def on_shutdown(self) -> None:
         for index in list(self.hosted):
             self._unload(index)
+        for ctx, _ in self._contexts:
+            ctx.try_shutdown()
+        self._contexts.clear()
 
 
 def main(args=None) -> int:

@@ -90,6 +90,17 @@ class _Reader:
             if length == 0 or end > size or data[end - 1] != 0:
                 raise DecodeError("bad string")
             out.append(str(data[pos + 4 : end - 1], "utf-8", "replace"))
+            if len(out) == 1 and n > 2:
+                # A host's batch names one law n times: when the rest is the first string's record
+                # repeated (zero padding), it is read in one comparison instead of n - 1 decodings.
+                stride = 4 + length + (-(4 + length) % 4)
+                last = pos + stride * (n - 1)
+                whole = last + 4 + length
+                if whole <= size:
+                    record = bytes(data[pos:end]) + bytes(stride - 4 - length)
+                    if data[pos:last] == record * (n - 1) and data[last:whole] == record[: 4 + length]:
+                        self.pos = whole
+                        return tuple(out) * n
             pos = end
         self.pos = pos
         return tuple(out)

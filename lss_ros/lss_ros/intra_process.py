@@ -37,6 +37,9 @@ class LocalDelivery:
 
     def __init__(self) -> None:
         self.measurement_reader: Callable[[int, object], None] | None = None
+        #: Takes a whole plant step (a ``wire.PlantStep``, MAC not set) instead of one measurement per
+        #: substructure: the container computes its controllers' commands from it in one vectorized call.
+        self.step_reader: Callable[[object], None] | None = None
         self.command_reader: Callable[[int, object], None] | None = None
         #: Called with i when controller i leaves this process (unloaded): its topic is then read over DDS.
         self.controller_unloaded: Callable[[int], None] | None = None
@@ -48,6 +51,11 @@ class LocalDelivery:
         """Queue topic j's measurement for the readers here; the publisher drains after its last one."""
         if self.measurement_reader is not None:
             self._queue.append((self.measurement_reader, j, data))
+
+    def plant_step(self, data) -> None:
+        """Queue the plant's step (``wire.PlantStep``) for ``step_reader``; the publisher drains after it."""
+        if self.step_reader is not None:
+            self._queue.append((_call_step, self.step_reader, data))
 
     def command(self, i: int, data) -> None:
         """Deliver controller i's command to the plant (queued behind what is being delivered)."""
@@ -68,3 +76,8 @@ class LocalDelivery:
                 reader(index, data)
         finally:
             self._draining = False
+
+
+def _call_step(reader, data) -> None:
+    """A queued plant step: ``reader(data)`` (the queue's entries are (function, first argument, data))."""
+    reader(data)

@@ -138,10 +138,11 @@ class AssemblyManagerNode(Node):
         self.append_client = self.create_client(AppendSubstructure, ros_graph.APPEND_SERVICE)
         self.plant_client = self.create_client(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE)
         self.create_service(ManagerControl, ros_graph.MANAGER_CONTROL_SERVICE, self._on_control)
-        # Clients of every controller's switch service, created up front (never inside a callback).
+        # Clients of the switch service of each controller the plan's swaps name, created up front (never inside
+        # a callback); none for the others (at N = 1000, 1000 clients were 2000 endpoints to discover).
         self.switch_clients = {
             i: self.create_client(SwitchControlLaw, ros_graph.switch_law_service(i))
-            for i in range(1, len(self.plan.stages) + 1)
+            for i in sorted({sw.substructure for sw in self.plan.swaps})
         }
         self.deployment = deployment(self.p["deploy"], self.p["hosts"])
         self.readers = RunReaders(self, self.deployment, self._send_ack)
@@ -157,6 +158,8 @@ class AssemblyManagerNode(Node):
         self.t0_wall = time.monotonic()
         self.t0_epoch = time.time()
         self.step0_wall: float | None = None  # time.time() when the plant published step 0
+        #: time.time() when the plant's step 1 came: step 0 done with every controller's command and the ack.
+        self.lockstep_wall: float | None = None
         self.plant_heard = time.monotonic()
         self.plant_status: dict[str, str] = {}  # the plant's last /diagnostics values (its counters)
         self.create_subscription(
@@ -304,6 +307,8 @@ class AssemblyManagerNode(Node):
             return
         if msg.step == 0 and self.step0_wall is None:
             self.step0_wall = time.time()
+        if msg.step >= 1 and self.lockstep_wall is None:
+            self.lockstep_wall = time.time()
         self.readers.stage_grew(msg.stage)
         self._do(self.run.step(msg.step, msg.y, msg.u_applied, msg.stamp_ns))
 
@@ -370,7 +375,9 @@ class AssemblyManagerNode(Node):
             "wall_time_s": time.monotonic() - self.t0_wall,
             **self.placement.summary(),  # deploy, controller_hosts
             "step0_wall_time": self.step0_wall,
-            "startup_s": None if self.step0_wall is None else self.step0_wall - self.t0_epoch,
+            "lockstep_wall_time": self.lockstep_wall,
+            # Start-up ends when the plant steps with every controller (its step 1: step 0 complete).
+            "startup_s": None if self.lockstep_wall is None else self.lockstep_wall - self.t0_epoch,
             "swaps": self.swap_results,
             "plant_status": self.plant_status,
             "end_code": self.exit_code,

@@ -53,6 +53,8 @@ from sim_node.visualization_markers import truss_marker_array_cdr
 
 #: Wall s between two looks at the graph for writers that are not the run's on its channels.
 FOREIGN_CHECK_PERIOD = 0.1
+#: Wall s between two looks at which measurement topics have readers.
+READERS_CHECK_PERIOD = 0.1
 
 
 class PlantNode(Node):
@@ -114,6 +116,7 @@ class PlantNode(Node):
         #: One lss_ros.stream_writer.StreamWriter per measurement topic: its first messages wait until the
         #: nodes of ``wait_for_readers`` read it (a volatile stream), one that nobody reads is not built.
         self.meas_pubs: list[StreamWriter] = []
+        self._reading: tuple | None = None  # (n, wall s, the 0-based measurement topics read): _read_measurements
         self.wait_names = ros_graph.parse_node_names(self.p["wait_for_readers"])
         recorder = ros_graph.node_fqn(ros_graph.RECORDER_NODE)
         if self.p["wait_for_recorder"] and self.p["record_streams"] and recorder not in self.wait_names:
@@ -132,6 +135,8 @@ class PlantNode(Node):
         ).subscription
         #: Where each controller's command comes from: its control topic, its host's batch, or this process.
         self.commands = CommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
+        #: A host's batch offered whole (LockstepGate.offer_batch), where CommandSources takes it.
+        self.commands.offer_batch = self._offer_batch
         self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
         self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
         self.last_status = time.monotonic()
@@ -283,7 +288,10 @@ class PlantNode(Node):
         )
         self.step_pub.publish(wire.encode_plant_step(message_auth.signed(self.signer, step)))
         signer, encode, pubs, local = self.signer, wire.encode_measurement, self.meas_pubs, self.local
-        for i in range(n):
+        whole = local is not None and local.step_reader is not None
+        if whole:
+            local.plant_step(step)  # in-process: the step's fields once, for every controller here
+        for i in self._read_measurements(n) if (local is None or whole) else range(n):
             # A measurement topic is a volatile stream for observers and the recorder: one that nobody
             # reads is not built (no late joiner would get it): signing and sending a step's
             # measurements is a large part of the plant's step.
@@ -293,7 +301,7 @@ class PlantNode(Node):
             m = wire.Measurement(stamp_ns, n, i + 1, k, y[i], ydot[i], tip_z[i], tip_zdot[i], NO_MAC)
             if read:
                 pubs[i].publish(encode(message_auth.signed(signer, m)))
-            if local is not None:
+            if local is not None and not whole:
                 local.measurement(i + 1, m)  # in-process: the fields themselves, no MAC needed
         # /clock after the step the controllers compute from: a reader of /clock in another process (the
         # recorder) costs this delivery, which is then off the lockstep's path (done while they compute).
@@ -306,6 +314,27 @@ class PlantNode(Node):
         if local is not None:
             local.drain()  # the controllers of this process answer; the last command may complete the step
         self._try_advance()
+
+    def _offer_batch(self, substructures, steps, u, laws, now: float) -> bool:
+        """A host's authentic commands (sequences of equal length) to the gate at once; whether one was
+        accepted."""
+        verdicts, recovered = self.gate.offer_batch(substructures, steps, u, laws, now)
+        for i in recovered:
+            self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
+            self.get_logger().info(f"controller {i} answers again at step {self.k}")
+        return Verdict.ACCEPTED in verdicts
+
+    def _read_measurements(self, n: int) -> list[int]:
+        """0-based substructures whose measurement topic someone reads (or whose first messages wait for their
+        readers), looked up at most every :data:`READERS_CHECK_PERIOD` wall s: one graph query per topic and
+        step was a large part of the plant's step at N = 1000. A reader that matches a topic between two
+        looks misses up to that much of the volatile stream, as a late joiner does."""
+        now = time.monotonic()
+        cached = self._reading
+        if cached is None or cached[0] != n or now - cached[1] >= READERS_CHECK_PERIOD:
+            pubs = self.meas_pubs
+            cached = self._reading = (n, now, [i for i in range(n) if pubs[i].read])
+        return cached[2]
 
     def _offer(self, i: int, substructure: int, step: int, u: float, authentic: bool, now: float, law: str) -> Verdict:
         verdict, recovered = self.gate.offer_command(i, substructure, step, u, authentic, now, law)
@@ -381,8 +410,9 @@ class PlantNode(Node):
             self._attach_pending()
             self._publish_step()
             return
-        self._notice_departed_controllers()
         if now - self._foreign_checked >= FOREIGN_CHECK_PERIOD:
+            # Graph queries, one per control topic read: every 0.1 s, not every 5 ms tick (N = 1000 topics).
+            self._notice_departed_controllers()
             self._foreign_checked = now
             self.foreign = ros_graph.foreign_writers(self)
         if self.foreign:

@@ -21,6 +21,8 @@ from lss_ros import ros_graph
 #: Wall s a new topic's writer and the run's readers must have been on the graph before the first step
 #: of a stage is acknowledged: the time a reader needs to match a writer it has just discovered.
 READER_SETTLE = 0.1
+#: Wall s between two looks at the graph for the new topics' writers and readers while some are not seen.
+LOOK_PERIOD = 0.05
 #: The launch files' ``watchers`` when nobody watches the run (lss launch refuses an empty parameter value).
 NO_WATCHER = "none"
 
@@ -40,6 +42,12 @@ class RunReaders:
         self.readers_have = 0  # substructures whose topics the run's readers were seen reading
         self.held_since = time.monotonic()
         self.readers_seen_at: float | None = None  # since when the new topics' writers and readers are seen
+        #: The new topics not yet seen with a writer and their readers, and the (readers_have, stage_seen)
+        #: they are of: each tick looks at the first of them only, until it is seen (O(1) graph queries per
+        #: tick and O(N) in all; looking at all 2N topics of N controllers every 10 ms tick was O(N) per tick).
+        self._unseen: list[str] = []
+        self._unseen_of: tuple[int, int] | None = None
+        self._looked_at = -float("inf")
 
     # -- acks ------------------------------------------------------------------------------------
     def stage_grew(self, stage: int) -> None:
@@ -60,7 +68,7 @@ class RunReaders:
             topics = self._new_topics()
             if topics:
                 now = time.monotonic()
-                seen = all(self.node.count_publishers(t) for t in topics) and self.read(topics)
+                seen = self._all_seen(topics)
                 if seen and self.readers_seen_at is None:
                     self.readers_seen_at = now
                 settled = seen and now - self.readers_seen_at >= READER_SETTLE
@@ -81,6 +89,21 @@ class RunReaders:
             self.readers_seen_at = None
             self.send_ack(self.held_acks.pop(0))
             self.held_since = time.monotonic()
+
+    def _all_seen(self, topics: list[str]) -> bool:
+        """Whether each of ``topics`` has been seen with a writer and read by the run's readers (a topic seen
+        once counts as seen from then on)."""
+        key = (self.readers_have, self.stage_seen)
+        if self._unseen_of != key:
+            self._unseen_of, self._unseen = key, list(topics)
+        unseen = self._unseen
+        now = time.monotonic()
+        if unseen and now - self._looked_at < LOOK_PERIOD:
+            return False  # a graph query costs ~1 ms with thousands of endpoints: not at every 10 ms tick
+        self._looked_at = now
+        while unseen and self.node.count_publishers(unseen[0]) and self.read(unseen[:1]):
+            unseen.pop(0)
+        return not unseen
 
     def _new_topics(self) -> list[str]:
         """Measurement and control topics of the substructures attached since the readers were last checked."""

@@ -32,6 +32,18 @@ class StepInputs:
     stamp: Any
 
 
+def structure_problem(stage: int, substructures: dict[int, list[int]]) -> str | None:
+    """Why the structure of an assembly state is not one (None: it is): it must list substructures
+    1..``stage``, each with neighbours that are attached and list it back. O(N) for N substructures."""
+    if len(substructures) != stage or sorted(substructures) != list(range(1, stage + 1)):
+        return f"stage {stage} must list substructures 1..{stage}, not {sorted(substructures)}"
+    for i, neighbours in substructures.items():
+        for j in neighbours:
+            if j not in substructures or i not in substructures[j] or j == i:
+                return f"substructure {i} lists neighbour {j}, which does not list it back"
+    return None
+
+
 class StepSynchroniser:
     """Buffers measurements of substructure ``index`` and its chain neighbours until a step is complete.
 
@@ -56,15 +68,19 @@ class StepSynchroniser:
         self.newest_own = -1  # newest step of our own measurement seen
         self._buffer: dict[int, dict[int, tuple]] = {}  # step -> {j: (y, ydot, stage, stamp)}
 
-    def on_state(self, stage: int, substructures: dict[int, list[int]]) -> tuple[list[StepInputs], list[int]]:
+    def on_state(
+        self, stage: int, substructures: dict[int, list[int]], structure_checked: bool = False
+    ) -> tuple[list[StepInputs], list[int]]:
         """An assembly state: ``substructures`` maps each 1-based index to its neighbours.
 
         Returns the steps now complete and the neighbours that were refused
         (not adjacent in the chain). A state that does not list this
         substructure, or of an older stage than the one known, is ignored.
+        ``structure_checked``: :func:`structure_problem` found nothing wrong with it already (a host checks a
+        state once for all its controllers): only its stage is checked against this controller's.
         """
         mine = substructures.get(self.index)
-        if mine is None or self.state_problem(stage, substructures) is not None:
+        if mine is None or self.state_problem(stage, substructures, structure_checked) is not None:
             return [], []
         self.stage = stage
         self.n_present = len(substructures)
@@ -76,23 +92,20 @@ class StepSynchroniser:
             ready.extend(self._try(step))
         return ready, refused
 
-    def state_problem(self, stage: int, substructures: dict[int, list[int]]) -> str | None:
+    def state_problem(
+        self, stage: int, substructures: dict[int, list[int]], structure_checked: bool = False
+    ) -> str | None:
         """Why an assembly state cannot be the run's next one, or None.
 
         Stages only grow; a state lists substructures 1..stage, each with
-        neighbours that are attached and list it back.
+        neighbours that are attached and list it back (:func:`structure_problem`,
+        skipped when ``structure_checked``).
         """
         if stage < self.stage:
             return f"stage {stage} is older than the stage {self.stage} known"
         if stage < self.n_present:
             return f"stage {stage} lists fewer substructures than the {self.n_present} known"
-        if sorted(substructures) != list(range(1, stage + 1)):
-            return f"stage {stage} must list substructures 1..{stage}, not {sorted(substructures)}"
-        for i, neighbours in substructures.items():
-            for j in neighbours:
-                if j not in substructures or i not in substructures[j] or j == i:
-                    return f"substructure {i} lists neighbour {j}, which does not list it back"
-        return None
+        return None if structure_checked else structure_problem(stage, substructures)
 
     def on_measurement(self, j: int, step: int, y: float, ydot: float, stage: int, stamp=None) -> list[StepInputs]:
         """Substructure ``j``'s measurement of ``step``; returns the step if it is now complete."""

@@ -256,6 +256,69 @@ class LockstepGate:
         self.lost[idx] = False
         return Verdict.ACCEPTED, recovered
 
+    def offer_batch(self, substructures, steps, u, laws, now: float | None = None) -> tuple[list[Verdict], list[int]]:
+        """Authentic commands of one batch (a controller host's), each as :meth:`offer_command` ``(i, i, step,
+        u, True, now, law)`` takes it, in order: the verdicts and the 1-based substructures that answered
+        again after being lost.
+
+        ``substructures``, ``steps``, ``u`` (N), ``laws``: sequences of equal length. The commands that plainly
+        complete this step (a substructure attached and not yet in, each once, the step k, a finite U, a
+        lockstep control step) are taken with a few NumPy operations (offering N = 1000 commands one by one
+        cost 4 ms a step); any other goes through :meth:`offer_command`, which says why.
+        """
+        n_cmd = len(substructures)
+        verdicts: list = [None] * n_cmd
+        recovered: list[int] = []
+        if n_cmd == 0:
+            return verdicts, recovered
+        idx = np.asarray(substructures, dtype=np.int64) - 1
+        st = np.asarray(steps, dtype=np.int64)
+        uu = np.asarray(u, dtype=np.float64)
+        fast = np.zeros(n_cmd, dtype=bool)
+        if not self.free_running and self.is_control_step(self.k):
+            inside = (idx >= 0) & (idx < self.n)
+            safe = np.where(inside, idx, 0)
+            fast = inside & (st == self.k) & np.isfinite(uu) & ~self.have[safe]
+            if fast.any():
+                first = np.zeros(n_cmd, dtype=bool)  # each substructure once: a repeat takes the slow path
+                _, where = np.unique(idx[fast], return_index=True)
+                first[np.flatnonzero(fast)[where]] = True
+                fast &= first
+        rows = np.flatnonzero(fast)
+        if rows.size:
+            at = idx[rows]
+            v = uu[rows]
+            clipped = np.abs(v) > self.u_max
+            if clipped.any():
+                v = np.where(clipped, np.copysign(self.u_max, v), v)
+                for i in (at[clipped] + 1).tolist():
+                    self._note(i, "saturated")
+            self.u[at] = v
+            law = self.law
+            if rows.size == n_cmd:
+                verdicts = [Verdict.ACCEPTED] * n_cmd
+                for i, name in zip(at.tolist(), laws):
+                    law[i] = name
+            else:
+                for r, i in zip(rows.tolist(), at.tolist()):
+                    law[i] = laws[r]
+                    verdicts[r] = Verdict.ACCEPTED
+            self.have[at] = True
+            self.answered_once[at] = True
+            self.gone[at] = False
+            self.rejoining[at] = False
+            was_lost = self.lost[at]
+            if was_lost.any():
+                recovered = (at[was_lost] + 1).tolist()
+            self.lost[at] = False
+        if rows.size < n_cmd:
+            for r in np.flatnonzero(~fast).tolist():
+                i = int(substructures[r])
+                verdicts[r], again = self.offer_command(i, i, int(steps[r]), float(u[r]), True, now, laws[r])
+                if again:
+                    recovered.append(i)
+        return verdicts, recovered
+
     def note_foreign_writer(self, now: float) -> None:
         """A writer that is not the run's is on one of the run's channels at wall time ``now`` (s).
 

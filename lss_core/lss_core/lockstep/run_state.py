@@ -113,14 +113,13 @@ class RunStateMachine:
     #: Types attached so far, in order, and the simulated time (s) each was attached at.
     types: list[str] = field(default_factory=list)
     attached_at: list[float] = field(default_factory=list)
-    #: Largest |U| (N) and |y| (m) seen per 1-based substructure.
-    peak_u: dict[int, float] = field(default_factory=dict)
-    peak_y: dict[int, float] = field(default_factory=dict)
     last_step: int = -1
     exit_code: int | None = None
 
     def __post_init__(self) -> None:
         self.schedule = AssemblySchedule(self.plan)
+        self._peak_u = np.zeros(0)  # per 0-based substructure: :attr:`peak_u`, :attr:`peak_y`
+        self._peak_y = np.zeros(0)
         self._started: set[int] = set()
         self._append_queue: list[str] = []
         self._append_t = 0.0
@@ -151,19 +150,17 @@ class RunStateMachine:
 
     def append_done(self, ok: bool, message: str = "") -> list:
         """The plant answered the last :class:`AppendType`."""
-        if not self._append_queue:
+        if not self._append_queue or self.state is RunState.FINISHED:
             return []
         name = self._append_queue.pop(0)
         if not ok:
             return self._end(1, f"plant refused {name}: {message}")
         self.types.append(name)
         self.attached_at.append(self._append_t)
-        actions: list = [PublishState()]
         if self._append_queue:
-            actions.append(AppendType(self._append_queue[0]))
-        else:
-            actions += self._all_attached()
-        return actions
+            # The state goes out once, with all of them: N states of 1..N substructures cost O(N^2).
+            return [AppendType(self._append_queue[0])]
+        return [PublishState(), *self._all_attached()]
 
     def plant_reads_acks(self) -> list:
         """The plant subscribes to the acks: the controllers and the plant are ready to start."""
@@ -189,10 +186,9 @@ class RunStateMachine:
         """The plant's outputs of step ``k``: y (m) and the U applied over step k-1 (N), per substructure."""
         if self.state not in (RunState.STARTING, RunState.RUNNING) or k <= self.last_step or k in self._pending_steps:
             return []  # before the run, history of a transient-local topic, or a duplicate
-        for i, (yi, ui) in enumerate(zip(y, u_applied), start=1):
-            self.peak_y[i] = max(self.peak_y.get(i, 0.0), abs(float(yi)))
-            self.peak_u[i] = max(self.peak_u.get(i, 0.0), abs(float(ui)))
-        self._pending_steps[k] = (np.asarray(y, dtype=float), stamp)
+        y = np.asarray(y, dtype=float)
+        self._peaks(y, np.asarray(u_applied, dtype=float))
+        self._pending_steps[k] = (y, stamp)
         if not self._busy and k == self.last_step + 1:
             return self._decide(k)
         return []
@@ -207,12 +203,35 @@ class RunStateMachine:
         return self._end(0, "stopped by request")
 
     # -- internals -----------------------------------------------------------------------
+    def _peaks(self, y: np.ndarray, u: np.ndarray) -> None:
+        """Fold one step's |y| (m) and |U| (N), shape (n,), into the peaks (O(n) NumPy, not a loop per
+        substructure: at N = 1000 the loop was a millisecond of every step)."""
+        for arr, name in ((y, "_peak_y"), (u, "_peak_u")):
+            peak = getattr(self, name)
+            n = arr.shape[0]
+            if peak.shape[0] < n:
+                peak = np.concatenate([peak, np.zeros(n - peak.shape[0])])
+                setattr(self, name, peak)
+            np.fmax(peak[:n], np.abs(arr), out=peak[:n])  # a NaN never wins, as max(peak, nan) keeps peak
+
+    @property
+    def peak_u(self) -> dict[int, float]:
+        """Largest |U| (N) applied per 1-based substructure so far."""
+        return {i: float(v) for i, v in enumerate(self._peak_u.tolist(), start=1)}
+
+    @property
+    def peak_y(self) -> dict[int, float]:
+        """Largest |y| (m) seen per 1-based substructure so far."""
+        return {i: float(v) for i, v in enumerate(self._peak_y.tolist(), start=1)}
+
     def _begin_append(self, names, t: float, then: Callable[[], list]) -> list:
         self._append_queue = list(names)
         self._append_t = t
         self._after_append = then
         if not self._append_queue:
             return self._all_attached()
+        # One at a time: the plant creates the new substructure's topics in its service callback, and with
+        # many requests queued behind one doing that its EventsExecutor was seen to hang (N = 100).
         return [AppendType(self._append_queue[0])]
 
     def _all_attached(self) -> list:
