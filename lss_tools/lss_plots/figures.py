@@ -235,7 +235,7 @@ def _legend(ax, n: int, extra: Sequence = (), title: str = "substructure") -> No
         handles, labels = [], []
     handles = list(handles) + [h for h, _ in extra]
     labels = list(labels) + [lab for _, lab in extra]
-    ncol = 1 if len(handles) <= 12 else 2
+    ncol = 1 if len(handles) <= (16 if at_scale(n) else 12) else 2  # at scale: at most 14 entries, one column
     if at_scale(n):
         _position_colorbar(ax.get_figure(), ax, n)
         title = f"{title} (of {n})"
