@@ -198,14 +198,23 @@ class BagCheck:
         return line
 
 
-def run_check(run_dir) -> BagCheck:
-    """The :class:`BagCheck` of a run directory: its ``run.key`` and ``run.id`` if it has them."""
-    from lss_core.auth import RUN_ID_FILE, RunKey, Signer, read_run_id
+def run_check(run_dir, environ=None) -> BagCheck:
+    """The :class:`BagCheck` of a run directory: its ``run.key`` (else the file ``$LSS_RUN_KEY_FILE``
+    names: a run made with ``lss run --key FILE``) and its ``run.id``."""
+    import os
+
+    from lss_core.auth import KEY_FILE_ENV, RUN_ID_FILE, RunKey, Signer, read_run_id
 
     run_dir = Path(run_dir)
     key_path = run_dir / "run.key"
+    named = (os.environ if environ is None else environ).get(KEY_FILE_ENV, "")
+    if not key_path.exists() and named:
+        key_path = Path(named)
     if not key_path.exists():
-        return BagCheck(why_not=f"no run key: {key_path} does not exist (lss run --key FILE keeps it in FILE)")
+        return BagCheck(
+            why_not=f"no run key: {run_dir / 'run.key'} does not exist (a run of lss run --key FILE: "
+            f"set {KEY_FILE_ENV}=FILE)"
+        )
     try:
         key = RunKey.from_file(key_path)
     except ValueError as exc:

@@ -19,7 +19,7 @@ import pytest
 serialization = pytest.importorskip("rclpy.serialization")
 msgs = pytest.importorskip("lss_msgs.msg")
 
-from lss_core.auth import RunKey, Signer, new_run_id, write_run_id  # noqa: E402
+from lss_core.auth import KEY_FILE_ENV, RunKey, Signer, new_run_id, write_run_id  # noqa: E402
 from lss_core.errors import InputError  # noqa: E402
 from lss_ros import message_auth, wire  # noqa: E402
 
@@ -31,7 +31,7 @@ def _y(k, i):
     return 1e-3 * np.sin(0.1 * k + i)
 
 
-def _write_run(run_dir, with_key=True, with_summary=False):
+def _write_run(run_dir, with_key=True, with_summary=False, key_elsewhere=None):
     from lss_bag import Rosbag2McapWriter, qos_profile_dict, qos_profiles_yaml
     from lss_bag import message_definitions as md
 
@@ -39,7 +39,7 @@ def _write_run(run_dir, with_key=True, with_summary=False):
     key, run_id = RunKey.generate(), new_run_id()
     run = Signer(key, run_id)
     if with_key:
-        key.write(run_dir / "run.key")
+        key.write(key_elsewhere or run_dir / "run.key")
         write_run_id(run_dir / "run.id", run_id)
     ser = serialization.serialize_message
     qos = qos_profiles_yaml(
@@ -108,8 +108,10 @@ def test_with_the_runs_key_only_the_runs_own_messages_are_drawn(tmp_path):
     )
 
 
-def test_without_the_key_the_loader_says_it_could_not_verify_and_refuses_the_huge_step_by_name(tmp_path):
+def test_without_the_key_the_loader_says_it_could_not_verify_and_refuses_the_huge_step_by_name(tmp_path, monkeypatch):
     from lss_plots.sources import load_source
+
+    monkeypatch.delenv(KEY_FILE_ENV, raising=False)
 
     _write_run(tmp_path / "run", with_key=False)
     with pytest.raises(InputError) as err:
@@ -118,8 +120,10 @@ def test_without_the_key_the_loader_says_it_could_not_verify_and_refuses_the_hug
     assert "2000000000" in text and "GiB" in text and "NOT verified" in text and "run.key" in text
 
 
-def test_without_the_key_the_summary_bounds_what_is_drawn_and_the_line_says_unverified(tmp_path):
+def test_without_the_key_the_summary_bounds_what_is_drawn_and_the_line_says_unverified(tmp_path, monkeypatch):
     from lss_plots.sources import load_source
+
+    monkeypatch.delenv(KEY_FILE_ENV, raising=False)
 
     _write_run(tmp_path / "run", with_key=False, with_summary=True)
     said = io.StringIO()
@@ -127,3 +131,14 @@ def test_without_the_key_the_summary_bounds_what_is_drawn_and_the_line_says_unve
     assert d.y.shape == (STEPS, N)  # the step 2e9 is past the summary's last step
     assert "NOT verified" in said.getvalue() and "past the run's last step" in said.getvalue()
     assert np.all(d.y[list(FORGED_STEPS)] == 1.0)  # what an unverified bag holds is drawn, as the line says
+
+
+def test_a_run_made_with_key_file_elsewhere_is_verified_with_the_file_the_environment_names(tmp_path, monkeypatch):
+    from lss_plots.sources import load_source
+
+    forged = _write_run(tmp_path / "run", key_elsewhere=tmp_path / "shared.key")  # lss run --key shared.key
+    monkeypatch.setenv(KEY_FILE_ENV, str(tmp_path / "shared.key"))
+    said = io.StringIO()
+    d = load_source(tmp_path / "run", stream=said)
+    assert np.array_equal(d.y, _expected_y()) and sum(d.meta["dropped"].values()) == forged
+    assert f"verified with {tmp_path / 'shared.key'}" in said.getvalue()
