@@ -27,7 +27,7 @@ WAKE_PERIOD = 0.2
 #: Wall seconds a finishing node waits for its reliable readers to acknowledge what it published.
 ACK_WAIT = 3.0
 #: The same after a failure (a non-zero exit code).
-FAILED_ACK_WAIT = 0.3
+FAILED_ACK_WAIT = 0.2
 
 
 def _wait_for_readers(nodes, timeout: float) -> None:
@@ -61,7 +61,7 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
     are spun), and it may have ``poll()`` (called between spins, the place
     to create nodes) and ``on_shutdown()``. With ``pass_executor`` the
     factory gets the executor. ``linger`` wall seconds of extra spinning
-    after ``done`` let the last messages go out. Errors in the node's
+    after ``done`` let the last messages go out (exit code 0 only). Errors in the node's
     parameters or input (ValueError and the project's InputError) print one
     line and exit with 2.
     """
@@ -97,7 +97,9 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
             if poll is not None:
                 poll()
         code = int(node.done.result() or 0)
-        if linger > 0:
+        # A failed run does not linger: its last messages need no more than FAILED_ACK_WAIT (a plant
+        # SIGKILL must end everything within seconds: docs/faults.md).
+        if linger > 0 and code == 0:
             import time
 
             end = time.monotonic() + linger

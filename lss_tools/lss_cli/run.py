@@ -34,7 +34,7 @@ from lss_cli.run_preflight import (
     run_key_file,
 )
 from lss_cli.run_report import report, say
-from lss_core.auth import KEY_FILE_ENV
+from lss_core.auth import KEY_FILE_ENV, RUN_ID_ENV, RUN_ID_FILE, new_run_id, write_run_id
 from lss_core.deployments.base import Deployment
 from lss_core.errors import InputError
 
@@ -137,6 +137,10 @@ def _run(args, plan, out: Path, db_path: Path, domain: int, monitor: GraphMonito
     # The run's key authenticates every message that can change its physics (lss_core.auth); it goes
     # to the processes through the environment and a file only the user can read, never over DDS.
     key_file = run_key_file(args.key, out)
+    # Every MAC of this run is bound to its id (lss_core.auth): what a run with the same key signed earlier is refused.
+    run_id = new_run_id()
+    write_run_id(out / RUN_ID_FILE, run_id)
+    monitor.follow(str(key_file.resolve()), run_id)
     notice = args.deploy.startup_notice(len(plan.stages), str(key_file), domain, args.discovery, args.host_wait)
     if notice:
         say(notice)
@@ -145,6 +149,7 @@ def _run(args, plan, out: Path, db_path: Path, domain: int, monitor: GraphMonito
         "ROS_DOMAIN_ID": str(domain),
         "LSS_DATABASE": str(db_path),
         KEY_FILE_ENV: str(key_file.resolve()),
+        RUN_ID_ENV: run_id,
     }
     cmd = [
         sys.executable,

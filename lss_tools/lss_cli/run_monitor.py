@@ -16,6 +16,7 @@ steps, and lss run shows ``start-up: 412 of 1000 controllers up, 8.2 s``.
 from __future__ import annotations
 
 import contextlib
+import os
 import re
 import signal
 import sys
@@ -32,7 +33,7 @@ CONTROLLERS_UP_PERIOD = 2.0
 #: Wall s between two start-up lines when lss run's output is not a terminal (and the first one).
 STARTUP_LINE_PERIOD = 5.0
 #: Wall s lss run waits for the monitor process to end when asked, before SIGKILL.
-END_WAIT = 1.0
+END_WAIT = 0.3
 #: Wall s lss run waits for the monitor process's look at the domain (rclpy import, init, 1 s look).
 DOMAIN_CHECK_WAIT = 20.0
 #: The controller nodes' names (lss_ros.ros_graph: /lss/controller_<i>).
@@ -221,7 +222,7 @@ class GraphMonitor:
         try:
             self.proc = subprocess.Popen(
                 cmd,
-                stdin=subprocess.DEVNULL,
+                stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
                 start_new_session=True,  # a Ctrl-C on the terminal reaches lss run only; close() ends it
@@ -237,7 +238,6 @@ class GraphMonitor:
     def _read(self) -> None:
         """Read the monitor process's records (one JSON object a line) and show the live line."""
         import json
-        import os
         import select
 
         fd = self.proc.stdout.fileno()
@@ -316,17 +316,31 @@ class GraphMonitor:
                     self.stream.write(f"lss run: {start}\n")
                     self.stream.flush()
 
+    def follow(self, key_file: str | None, run_id: str | None) -> None:
+        """Let the monitor process follow the run: its key file and id (what it checks the run's messages with).
+
+        The process waits for this after its look at the domain: the key and the id exist only then.
+        """
+        import json
+
+        if self.proc is None or self.proc.stdin is None:
+            return
+        with contextlib.suppress(OSError, ValueError):
+            self.proc.stdin.write((json.dumps({"key_file": key_file, "run_id": run_id}) + "\n").encode())
+            self.proc.stdin.flush()
+
     def wait_for_domain_check(self, timeout: float = DOMAIN_CHECK_WAIT) -> list[str]:
         """The run nodes the monitor process saw on the domain before its own node started ([] none, or unknown)."""
         self.domain_checked.wait(timeout)
         return list(self.domain_runs)
 
     def close(self, linger: float = 0.0) -> None:
-        """Stop following (after ``linger`` s for the last diagnostics); ends the monitor process within ~1.5 s.
+        """Stop following (after ``linger`` s for the last diagnostics) and tell the monitor process to end.
 
-        The process is asked (SIGTERM), then killed (SIGKILL) after :data:`END_WAIT` s: its rclpy
-        teardown can block in Fast DDS (seen: ``destroy_node`` holding the GIL for good), and lss run
-        must end with its summary whatever the monitor does.
+        What it read is here already, so lss run does not wait for its end: it is asked (SIGTERM), given
+        :data:`END_WAIT` s, then killed (SIGKILL). Its rclpy teardown can block in Fast DDS (seen:
+        ``destroy_node`` holding the GIL for good), and lss run must end with its summary whatever the
+        monitor does; a monitor killed so leaves its shared-memory files, which the next run removes.
         """
         import subprocess
 
@@ -347,9 +361,10 @@ class GraphMonitor:
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     self.proc.wait(1.0)
         if self.thread is not None:
-            self.thread.join(1.0)
-        with contextlib.suppress(OSError, ValueError):
-            self.proc.stdout.close()
+            self.thread.join(0.5)
+        for pipe in (self.proc.stdin, self.proc.stdout):
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                pipe.close()
         if self.show:
             with contextlib.suppress(OSError, ValueError):
                 self.stream.write("\n")
@@ -411,14 +426,38 @@ def _send(rec: dict) -> None:
     sys.stdout.flush()
 
 
+def _wait_for_follow(ending: threading.Event) -> dict | None:
+    """The line lss run sends on stdin once the run's key and id exist (:meth:`GraphMonitor.follow`), or None."""
+    import json
+    import select
+
+    buf = b""
+    while not ending.is_set():
+        ready, _, _ = select.select([sys.stdin.fileno()], [], [], 0.1)
+        if not ready:
+            continue
+        data = os.read(sys.stdin.fileno(), 4096)
+        if not data:
+            return None  # lss run is gone, or closed the pipe
+        buf += data
+        if b"\n" in buf:
+            try:
+                return json.loads(buf.split(b"\n", 1)[0])
+            except ValueError:
+                return {}
+    return None
+
+
 def monitor_main(argv=None) -> int:
     """The monitor process: follow the run on ROS domain ``argv[0]``, one JSON record a line on stdout.
 
     Records: ``{"k": "domain", "nodes": [...]}`` (with ``--check-domain``, first: the run nodes already
     on the domain), ``{"k": "diag", "m": message, "v": {key: value}}`` (the plant's status),
-    ``{"k": "stage", "stage": n}``, ``{"k": "log", "name": logger, "msg": text}`` (a controller's log of
+    ``{"k": "stage", "stage": n}`` (an authentic assembly state), ``{"k": "log", "name": logger, "msg": text}`` (a controller's log of
     a law it installed) and ``{"k": "up", "up": n}`` (controller nodes on the graph, every
-    :data:`CONTROLLERS_UP_PERIOD` s until the plant steps); ``{"k": "noros"}`` without ROS. Ends on
+    :data:`CONTROLLERS_UP_PERIOD` s until the plant steps); ``{"k": "noros"}`` without ROS. After its look
+    at the domain it waits for one JSON line on stdin, ``{"key_file": ..., "run_id": ...}``
+    (:meth:`GraphMonitor.follow`), before its node starts. Ends on
     SIGTERM or SIGINT, or when lss run is gone (stdout closed, or PR_SET_PDEATHSIG).
     """
     argv = sys.argv[1:] if argv is None else argv
@@ -440,6 +479,21 @@ def monitor_main(argv=None) -> int:
         from lss_ros.run_domain import run_nodes_on_domain
 
         _send({"k": "domain", "nodes": run_nodes_on_domain(domain)})
+    follow = _wait_for_follow(ending)
+    if follow is None:  # lss run ended (or was refused) before the run started
+        return 0
+    from lss_core.auth import KEY_FILE_ENV, RUN_ID_ENV
+    from lss_ros import message_auth
+
+    for name, value in ((KEY_FILE_ENV, follow.get("key_file")), (RUN_ID_ENV, follow.get("run_id"))):
+        if value:
+            os.environ[name] = str(value)
+    signer = message_auth.node_signer()
+
+    def on_state(m) -> None:
+        if message_auth.authentic(signer, m):  # a forged state must not set the stage
+            _send({"k": "stage", "stage": int(m.stage)})
+
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(MONITOR_NODE, namespace=ros_graph.NAMESPACE, context=ctx)
@@ -460,7 +514,7 @@ def monitor_main(argv=None) -> int:
     node.create_subscription(
         AssemblyState,
         ros_graph.ASSEMBLY_STATE_TOPIC,
-        lambda m: _send({"k": "stage", "stage": int(m.stage)}),
+        on_state,
         ros_graph.qos_profiles()["assembly_state"],
     )
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)

@@ -27,8 +27,13 @@ PLANT_STEP_BYTES_PER_SUBSTRUCTURE = 34
 VISUALIZATION_BYTES_PER_SUBSTRUCTURE = 1600
 #: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
 PLANT_BYTES_PER_STEP = 32
-#: Resident memory of one controller process (Python + rclpy + one node): RSS 60-71 MB measured in a c5 run.
+#: Memory of one controller process (Python + rclpy + one node): PSS 46 MiB (RSS 89 MiB) measured per process
+#: in a 30-controller process run (/tmp/H1/measure.py, docs/faults.md); RSS 60-71 MB in a c5 run before.
 CONTROLLER_PROCESS_BYTES = 70 * 2**20
+#: Controller processes (``--deploy process``) per core that start and step in lockstep here: N = 30 worked on
+#: 2 cores (start-up 28.7 s, 81 steps/s, no timeout), N = 60 did not (MEASURED_PROCESS_FAILURE). Each starts an
+#: interpreter, rclpy and a DDS participant that discovers every other one, so the start-up CPU grows as N^2.
+PROCESS_CONTROLLERS_PER_CORE = 15
 #: DDS participants (processes) on one host that Fast DDS discovery serves reliably (eProsima/Fast-DDS#6359).
 MAX_HOST_PARTICIPANTS = 100
 
@@ -143,6 +148,8 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
     available = available_memory()
     n = need["substructures"]
     processes = args.deploy.controller_processes(n) if plan.controller.enabled else 0
+    if processes and args.deploy.name == "process":
+        _check_process_deployment(plan, args, n, available)
     memory = need["memory_bytes"] + processes * CONTROLLER_PROCESS_BYTES
     if available is not None and memory > available:
         raise InputError(
@@ -169,6 +176,53 @@ def check_resources(plan, args, out: Path, domain: int) -> dict:
                 f"{MAX_HOST_PARTICIPANTS} processes): use --deploy hosts:K or composed",
             )
     return need
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+#: Environment variable that sets the process deployment's limit (controllers) instead of the measured one:
+#: for measuring it on another machine.
+PROCESS_LIMIT_ENV = "LSS_PROCESS_DEPLOYMENT_LIMIT"
+
+
+def process_deployment_limit(cores: int | None = None, environ=None) -> int:
+    """The most controllers ``--deploy process`` accepts on ``cores`` cores (:data:`PROCESS_CONTROLLERS_PER_CORE`),
+    or ``$LSS_PROCESS_DEPLOYMENT_LIMIT`` (InputError if it is not a whole number >= 1)."""
+    text = (os.environ if environ is None else environ).get(PROCESS_LIMIT_ENV, "").strip()
+    if text:
+        if not text.isdigit() or int(text) < 1:
+            raise InputError("environment", PROCESS_LIMIT_ENV, text, "must be a whole number >= 1")
+        return int(text)
+    return PROCESS_CONTROLLERS_PER_CORE * (usable_cores() if cores is None else cores)
+
+
+def _check_process_deployment(plan, args, n: int, available: int | None) -> None:
+    """Refuse (InputError) more controller processes than this machine runs, with the estimate and what fits."""
+    cores = usable_cores()
+    limit = process_deployment_limit(cores)
+    if n <= limit:
+        return
+    memory = n * CONTROLLER_PROCESS_BYTES
+    hosts = max(2, min(8, cores))
+    raise InputError(
+        plan.source or plan.name,
+        "plan.stages",
+        n,
+        f"--deploy process starts one Python process (interpreter, rclpy, a DDS participant) per controller: "
+        f"{n} processes x ~{CONTROLLER_PROCESS_BYTES >> 20} MB = {_gb(memory)} of memory"
+        + (f" of the {_gb(available)} available" if available is not None else "")
+        + f", and their start-up on {cores} core{'s' if cores != 1 else ''} (every participant discovers every "
+        f"other one): measured to work up to {PROCESS_CONTROLLERS_PER_CORE} per core, {limit} here"
+        + (f" (${PROCESS_LIMIT_ENV})" if os.environ.get(PROCESS_LIMIT_ENV, "").strip() else "")
+        + "; "
+        f"use --deploy hosts:K or composed (e.g. --deploy hosts:{hosts}: {hosts} processes for {n} controllers)",
+    )
 
 
 def run_key_file(given: str | None, out: Path) -> Path:

@@ -221,3 +221,55 @@ def test_the_estimate_counts_the_3d_view():
     assert need["bag_bytes"] >= 0.9 * 226_192
     assert 0.9 * 160_458 <= need["view_bytes"] <= 1.2 * 160_458
     assert run_preflight.estimate(plan, record=False, plots=False)["bag_bytes"] == 0
+
+
+def test_a_thousand_controller_processes_are_refused_up_front_with_the_estimate_and_what_fits(
+    tmp_path, isolated_db, capsys
+):
+    """Issue 23 item 4: N = 1000 in the process deployment (1000 Python processes) is refused before anything
+    starts, with the estimate (memory per process x N against this machine, its cores) and what fits."""
+    plan = tmp_path / "k1000.yaml"
+    plan.write_text(_many(1000))
+    code = main(["run", "--plan", str(plan), "--out", str(tmp_path / "run"), "--no-plots", "--deploy", "process"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1, err
+    assert "1000 processes x ~70 MB" in err and "available" in err, err
+    cores = run_preflight.usable_cores()
+    assert f"on {cores} core" in err and f"{run_preflight.process_deployment_limit()} here" in err, err
+    assert "--deploy hosts:K or composed" in err and "--deploy hosts:" in err, err
+    assert not (tmp_path / "run").exists()  # nothing started, not even the directory
+
+
+def test_the_process_deployment_takes_its_measured_limit_and_refuses_one_more(tmp_path):
+    from lss_core.plan import load_plan
+
+    limit = run_preflight.process_deployment_limit(cores=2)
+    assert limit == 30  # measured: N = 30 ran clean on 2 cores, N = 60 did not (docs/faults.md)
+    args = argparse.Namespace(
+        deploy=run_options.parse_deploy("process"), no_record=True, no_plots=True, record_streams=False
+    )
+    for n, refused in (
+        (run_preflight.process_deployment_limit(), False),
+        (run_preflight.process_deployment_limit() + 1, True),
+    ):
+        plan_file = tmp_path / f"n{n}.yaml"
+        plan_file.write_text(_many(n))
+        plan = load_plan(str(plan_file), sequences=lambda name: [])
+        if refused:
+            with pytest.raises(InputError, match="measured to work up to"):
+                run_preflight.check_resources(plan, args, tmp_path, 0)
+        else:
+            run_preflight.check_resources(plan, args, tmp_path, 0)
+    hosts = argparse.Namespace(deploy=run_options.parse_deploy("hosts:2"), no_record=True, no_plots=True)
+    plan_file = tmp_path / "n1000.yaml"
+    plan_file.write_text(_many(1000))
+    run_preflight.check_resources(load_plan(str(plan_file), sequences=lambda name: []), hosts, tmp_path, 0)
+
+
+def test_the_process_deployment_limit_can_be_set_for_measuring_another_machine():
+    env = run_preflight.PROCESS_LIMIT_ENV
+    assert run_preflight.process_deployment_limit(cores=2, environ={env: "45"}) == 45
+    for bad in ("0", "x", "-3", "2.5"):
+        with pytest.raises(InputError, match=env):
+            run_preflight.process_deployment_limit(cores=2, environ={env: bad})

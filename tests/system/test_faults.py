@@ -228,10 +228,21 @@ def test_garbage_commands_are_rejected_counted_and_never_integrated(tmp_path, do
 def test_a_killed_plant_leaves_a_readable_bag(tmp_path, domain, isolated_db):
     from rosbags.highlevel import AnyReader
 
-    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"))
+    proc, out = _lss_run(tmp_path, domain, isolated_db, PLAN.format(t_end=60.0, respawn="false"), "--no-plots")
     _wait_for_steps(domain)
-    os.kill(_pid_of(r"sim_node.plant_node import main|/plant ", domain), signal.SIGKILL)
+    plant = _pid_of(r"sim_node.plant_node import main|/plant ", domain)
+    t_kill = time.monotonic()
+    os.kill(plant, signal.SIGKILL)
+    # Everything ends within 5 s of the kill (issue 22 item 2: 5.1 s on a loaded machine before). Where the
+    # time goes: the manager notices the plant's silence (PLANT_SILENCE, 2 s), ends the run without lingering,
+    # its controllers get 0.5 s, the launcher stops the recorder, lss run prints its summary.
+    while processes_in_domain(domain) and time.monotonic() - t_kill < 60:
+        time.sleep(0.05)
+    graph_gone = time.monotonic() - t_kill
     _text, _ = proc.communicate(timeout=120)
+    ended = time.monotonic() - t_kill
+    print(f"after the plant's SIGKILL: the graph gone in {graph_gone:.2f} s, lss run ended in {ended:.2f} s")
+    assert ended < 4.5, f"lss run ended {ended:.2f} s after the plant's SIGKILL (goal 5 s, with margin)"
     # Noticed from the lockstep (no step and no status for PLANT_SILENCE), which is the one thing that
     # makes the manager end a run with "the plant is gone"; the DDS lease (about 20 s) plays no part.
     assert re.search(
