@@ -60,9 +60,9 @@ def service_of(request) -> str | None:
     """The one service a request of this type goes to (None: several, the caller names it)."""
     if isinstance(request, AppendSubstructure.Request):
         return ros_graph.APPEND_SERVICE
-    if isinstance(request, SwitchControlLaw.Request):
+    if isinstance(request, SwitchControlLaw.Request) and int(request.substructure) >= 1:
         return ros_graph.switch_law_service(int(request.substructure))
-    return None
+    return None  # (a switch for substructure 0, "this controller": its server names its service)
 
 
 _OBJECT_TOPICS = {

@@ -257,3 +257,13 @@ def test_a_macs_field_is_a_numpy_uint8_array_as_rclpy_keeps_it():
     run, _ = _runs()
     msg = message_auth.sign(run, msgs.AssemblyState(stage=1))
     assert isinstance(msg.mac, np.ndarray) and msg.mac.dtype == np.uint8 and msg.mac.size == 16
+
+
+def test_a_switch_for_substructure_0_is_taken_only_at_the_service_it_was_signed_for():
+    run, _ = _runs()
+    mine = "/lss/controller_3/switch_law"
+    req = message_auth.sign(run, srv.SwitchControlLaw.Request(substructure=0, law="pd_local"), mine)
+    assert "not signed" in message_auth.request_refusal(run, copy.deepcopy(req), service="/lss/controller_4/switch_law")
+    assert message_auth.request_refusal(run, req, service=mine) is None
+    unbound = message_auth.sign(run, srv.SwitchControlLaw.Request(substructure=0, law="pd_local"))
+    assert "not signed" in message_auth.request_refusal(run, unbound, service=mine)
