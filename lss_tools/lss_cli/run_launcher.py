@@ -32,6 +32,11 @@ LAUNCHER_GRACE = 30.0
 #: Wall s the launcher has to end the graph after the first ending signal, before SIGKILL: its own
 #: escalation (SIGINT, 5 s, SIGTERM, 2 s, SIGKILL: lss_cli.run_config) and 1 s more.
 ENDING_BUDGET = 8.0
+#: Wall s the run's processes left behind by the launcher (a controller host still tearing down its
+#: nodes after its manager was killed) get after the launcher's end, when no signal set a deadline.
+ORPHAN_GRACE = 3.0
+#: prctl option: orphaned descendants are reparented to this process, not to init (linux/prctl.h).
+PR_SET_CHILD_SUBREAPER = 36
 
 
 def run_launcher(
@@ -65,6 +70,8 @@ def run_launcher(
 
     previous = {s: signal.getsignal(s) for s in ENDING_SIGNALS}
     started = None
+    _become_subreaper()
+    ours = set(_children_of(os.getpid()))  # lss run's own children (its monitor), not the run's
     try:
         for s in ENDING_SIGNALS:
             signal.signal(s, on_signal)
@@ -97,6 +104,7 @@ def run_launcher(
                         break
                 except KeyboardInterrupt:  # pragma: no cover - the handler replaces it
                     on_signal(signal.SIGINT, None)
+            _end_orphans(ours, deadline[0] if deadline else time.monotonic() + ORPHAN_GRACE, log)
     finally:
         if proc is not None and proc.poll() is None:  # an error in lss run itself: still end the graph
             proc.send_signal(signal.SIGINT)
@@ -122,3 +130,61 @@ def _kill_tree(pid: int) -> None:
     for child in tree:
         with contextlib.suppress(ProcessLookupError, PermissionError):
             os.kill(child, signal.SIGKILL)
+
+
+def _become_subreaper() -> None:
+    """Make lss run the child subreaper of its graph: a process whose parent dies (a controller host whose
+    manager was killed) becomes lss run's child, so lss run can still end it and reap it."""
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+
+
+def _children_of(pid: int) -> list[int]:
+    from lss_cli.process_cpu import _children
+
+    return _children(pid)
+
+
+def _end_orphans(ours: set[int], deadline: float, log: Path) -> None:
+    """End the run's processes the launcher left behind (reparented to lss run): SIGTERM when ``deadline``
+    (monotonic s) comes, SIGKILL 1 s later; reaped. ``ours``: lss run's own children, left alone."""
+    from lss_cli.process_cpu import descendants
+
+    def orphans() -> list[int]:
+        me = os.getpid()
+        tree = [p for p in descendants(me) if p not in ours]
+        for pid in tree:  # reap the ones that ended (zombies reparented to lss run)
+            with contextlib.suppress(ChildProcessError, OSError):
+                os.waitpid(pid, os.WNOHANG)
+        return [p for p in descendants(me) if p not in ours and _alive(p)]
+
+    left = orphans()
+    if not left:
+        return
+    for sig, until in ((signal.SIGTERM, deadline), (signal.SIGKILL, deadline + 1.0)):
+        while left and time.monotonic() < until:
+            time.sleep(0.05)
+            left = orphans()
+        if not left:
+            return
+        with open(log, "ab") as out:
+            out.write(
+                f"[ERROR] [lss run]: {len(left)} process(es) of the run left after the launcher "
+                f"({', '.join(map(str, left))}): {signal.Signals(sig).name}\n".encode()
+            )
+        for pid in left:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.kill(pid, sig)
+    end = time.monotonic() + 2.0
+    while orphans() and time.monotonic() < end:
+        time.sleep(0.05)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

@@ -100,6 +100,9 @@ class GraphMonitor:
         self.plant_end: str | None = None
         self._plant_state = None  # "running", "paused" or None (not started / over)
         self._paused_at = None  # monotonic wall s of the pause going on
+        #: Statuses on /diagnostics that claimed to be the plant's and did not verify (forged, replayed, of
+        #: another run), dropped by the monitor process (lss_ros.message_auth.DiagnosticsReader).
+        self.forged_diagnostics = 0
         #: Controllers the run starts (0: controllers off; no start-up progress then).
         self.controllers = controllers
         #: Controller nodes the monitor process last saw on the graph before the plant stepped (None: not counted).
@@ -277,6 +280,8 @@ class GraphMonitor:
         elif kind == "domain":
             self.domain_runs = list(rec["nodes"])
             self.domain_checked.set()
+        elif kind == "forged":
+            self.forged_diagnostics = int(rec["n"])
         elif kind == "noros":
             self.domain_checked.set()
 
@@ -452,7 +457,8 @@ def monitor_main(argv=None) -> int:
     """The monitor process: follow the run on ROS domain ``argv[0]``, one JSON record a line on stdout.
 
     Records: ``{"k": "domain", "nodes": [...]}`` (with ``--check-domain``, first: the run nodes already
-    on the domain), ``{"k": "diag", "m": message, "v": {key: value}}`` (the plant's status),
+    on the domain), ``{"k": "diag", "m": message, "v": {key: value}}`` (the plant's authentic status),
+    ``{"k": "forged", "n": total}`` (statuses claiming to be the plant's that did not verify, so far),
     ``{"k": "stage", "stage": n}`` (an authentic assembly state), ``{"k": "log", "name": logger, "msg": text}`` (a controller's log of
     a law it installed) and ``{"k": "up", "up": n}`` (controller nodes on the graph, every
     :data:`CONTROLLERS_UP_PERIOD` s until the plant steps); ``{"k": "noros"}`` without ROS. After its look
@@ -498,12 +504,18 @@ def monitor_main(argv=None) -> int:
     rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(MONITOR_NODE, namespace=ros_graph.NAMESPACE, context=ctx)
 
+    # The plant signs each status (message_auth.signed_diagnostics): what does not verify is dropped and counted.
+    diagnostics = message_auth.DiagnosticsReader(signer)
+
     def on_diagnostics(msg) -> None:
-        for st in msg.status:
-            if st.hardware_id == "lss_plant":
-                _send({"k": "diag", "m": st.message, "v": {kv.key: kv.value for kv in st.values}})
-                with contextlib.suppress(KeyError, ValueError):
-                    plant["step"] = int(next(kv.value for kv in st.values if kv.key == "step"))
+        refused = diagnostics.refused
+        claimed = SimpleNamespace(header=msg.header, status=[st for st in msg.status if st.hardware_id == "lss_plant"])
+        for st in diagnostics.statuses(claimed):
+            _send({"k": "diag", "m": st.message, "v": {kv.key: kv.value for kv in st.values}})
+            with contextlib.suppress(StopIteration, ValueError):
+                plant["step"] = int(next(kv.value for kv in st.values if kv.key == "step"))
+        if diagnostics.refused != refused:
+            _send({"k": "forged", "n": diagnostics.refused})
 
     def on_rosout(msg) -> None:
         # Only what GraphMonitor.on_rosout can use: a controller's log of a law it installed.
