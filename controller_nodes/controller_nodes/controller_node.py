@@ -126,7 +126,11 @@ class ControllerNode(Node):
         first = create_law(plan.controller.law, plan.controller.params)
         self._declare_law(first)
         self.laws = LawSchedule(first)
-        self.create_service(SwitchControlLaw, "~/switch_law", self._on_switch)
+        self.create_service(
+            SwitchControlLaw,
+            "~/switch_law",
+            message_auth.answering(self.signer, self._on_switch, ros_graph.switch_law_service(self.index)),
+        )
         self.qos = ros_graph.qos_profiles()
         topic = ros_graph.control_topic(self.index)
         self.pub = StreamWriter(

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import os
 import secrets
 import time
 
@@ -92,11 +93,12 @@ def law_batch(law, y, ydot, neighbours, codes):
     return law.compute_batch(y, ydot, neighbours, codes)
 
 
-#: Controller nodes per DDS participant in a host (0: all in the host's own). Creating an endpoint costs time
-#: in proportion to the endpoints its participant already has (Fast DDS matches it against each, and rmw
-#: republishes the participant's whole graph), so a host spreads its nodes over participants of this many:
-#: node creation grows linearly with the nodes instead of quadratically.
-NODES_PER_CONTEXT = 0
+#: Controller nodes per DDS participant in a host (0: all in the host's own; ``$LSS_NODES_PER_PARTICIPANT``
+#: overrides it). Each endpoint created makes rmw republish its participant's whole graph (every node and
+#: endpoint of it) to every other process, which reads it all: a host of 500 nodes in one participant sent
+#: each process about 7,500 graphs of up to 7,500 endpoints. Participants of this many nodes keep each graph
+#: small.
+NODES_PER_CONTEXT = int(os.environ.get("LSS_NODES_PER_PARTICIPANT", "0"))
 #: Wall s of node creation in one go, and of spinning after it, while loaded controllers wait to be created.
 CREATE_SLICE = 0.05
 SPIN_SLICE = 0.01
@@ -165,8 +167,20 @@ class ControllerHost(Node):
             )
         else:
             self.use_local_plant(local)
-        self.create_service(LoadController, "~/load_controller", self._on_load)
-        self.create_service(UnloadController, "~/unload_controller", self._on_unload)
+        self.create_service(
+            LoadController,
+            "~/load_controller",
+            message_auth.answering(self.signer, self._on_load, f"{self.get_fully_qualified_name()}/load_controller"),
+            qos_profile=ros_graph.qos_profiles()["load_service"],
+        )
+        self.create_service(
+            UnloadController,
+            "~/unload_controller",
+            message_auth.answering(
+                self.signer, self._on_unload, f"{self.get_fully_qualified_name()}/unload_controller"
+            ),
+            qos_profile=ros_graph.qos_profiles()["load_service"],
+        )
         self.create_service(ListControllers, "~/list_controllers", self._on_list)
         self.parent = watched_parent()  # the assembly manager of --deploy hosts:K: exit with it
         if self.parent:
@@ -245,7 +259,12 @@ class ControllerHost(Node):
     # -- services ---------------------------------------------------------------------
     def _on_load(self, request, response):
         response.success, response.unique_id = False, 0
-        refused = message_auth.request_refusal(self.signer, request)
+        refused = message_auth.request_refusal(
+            self.signer,
+            request,
+            service=f"{self.get_fully_qualified_name()}/load_controller",
+            incarnation=self.incarnation,
+        )
         if refused:
             response.error_message = refused
             return response
@@ -356,7 +375,9 @@ class ControllerHost(Node):
 
     def _on_unload(self, request, response):
         response.success = False
-        refused = message_auth.request_refusal(self.signer, request)
+        refused = message_auth.request_refusal(
+            self.signer, request, service=f"{self.get_fully_qualified_name()}/unload_controller"
+        )
         if refused:
             response.error_message = refused
             return response

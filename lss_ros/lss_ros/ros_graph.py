@@ -29,6 +29,8 @@ CONTROLLER_CONTAINER_NODE = "controller_container"
 
 #: History of the lockstep topics' writers: the samples a reader that matches late still gets.
 LOCKSTEP_WRITER_DEPTH = 1000
+#: History of the hosts' load services and their clients (requests and answers not yet taken are kept).
+LOAD_SERVICE_DEPTH = 1000
 
 #: What a run's recorder records by default: the namespace, the clock and the diagnostics.
 RECORDED_TOPICS = (NAMESPACE + "/**", CLOCK_TOPIC, DIAGNOSTICS_TOPIC)
@@ -225,6 +227,11 @@ def qos_profiles():
         The manager's reader of the announcements: RELIABLE, TRANSIENT_LOCAL,
         KEEP_ALL: one sample per host, and no flood of forged announcements
         can push a real one out (a depth-100 reader lost them at 2000 msg/s).
+    ``load_service``
+        A controller host's ``load_controller``, ``unload_controller`` and the manager's clients of them:
+        RELIABLE, VOLATILE, KEEP_LAST :data:`LOAD_SERVICE_DEPTH`. The services' default (KEEP_LAST 10)
+        drops the oldest of more than 10 requests or answers not yet taken: a manager that sent 500 loads
+        to a busy host got no answer to most of them and sent them again, and again (N = 1000).
     ``clock``
         RELIABLE, VOLATILE, KEEP_LAST 10 (readable by the BEST_EFFORT clock
         subscriptions of ``use_sim_time`` nodes).
@@ -252,6 +259,7 @@ def qos_profiles():
         return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
 
     return {
+        "load_service": profile(LOAD_SERVICE_DEPTH),
         "control_reader": keep_all(DurabilityPolicy.VOLATILE),
         "batch_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "lockstep_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),

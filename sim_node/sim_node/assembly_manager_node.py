@@ -137,7 +137,11 @@ class AssemblyManagerNode(Node):
         self.ack_pub = self.create_publisher(StepAck, ros_graph.STEP_ACK_TOPIC, self.qos["step_ack"])
         self.append_client = self.create_client(AppendSubstructure, ros_graph.APPEND_SERVICE)
         self.plant_client = self.create_client(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE)
-        self.create_service(ManagerControl, ros_graph.MANAGER_CONTROL_SERVICE, self._on_control)
+        self.create_service(
+            ManagerControl,
+            ros_graph.MANAGER_CONTROL_SERVICE,
+            message_auth.answering(self.signer, self._on_control, ros_graph.MANAGER_CONTROL_SERVICE),
+        )
         # Clients of the switch service of each controller the plan's swaps name, created up front (never inside
         # a callback); none for the others (at N = 1000, 1000 clients were 2000 endpoints to discover).
         self.switch_clients = {
@@ -162,6 +166,7 @@ class AssemblyManagerNode(Node):
         self.lockstep_wall: float | None = None
         self.plant_heard = time.monotonic()
         self.plant_status: dict[str, str] = {}  # the plant's last /diagnostics values (its counters)
+        self.diagnostics_reader = message_auth.DiagnosticsReader(self.signer)
         self.create_subscription(
             DiagnosticArray, ros_graph.DIAGNOSTICS_TOPIC, self._on_diagnostics, self.qos["diagnostics"]
         )
@@ -182,7 +187,9 @@ class AssemblyManagerNode(Node):
         for action in actions:
             if isinstance(action, AppendType):
                 req = message_auth.sign(self.signer, AppendSubstructure.Request(type_name=action.type_name))
-                self.append_client.call_async(req).add_done_callback(self._append_answered)
+                message_auth.call_async(
+                    self.signer, self.append_client, req, logger=self.get_logger()
+                ).add_done_callback(self._append_answered)
             elif isinstance(action, PublishState):
                 self.state_pub.publish(message_auth.sign(self.signer, self._state_msg(action.finished)))
             elif isinstance(action, StartControllers):
@@ -192,8 +199,12 @@ class AssemblyManagerNode(Node):
                 self.swap_queue.extend((sw, action.step) for sw in action.swaps)
                 self._send_ready_swaps()
             elif isinstance(action, StartPlant):
-                req = message_auth.sign(self.signer, ManagerControl.Request(command="start"))
-                self.plant_client.call_async(req).add_done_callback(self._plant_started)
+                req = message_auth.sign(
+                    self.signer, ManagerControl.Request(command="start"), ros_graph.PLANT_CONTROL_SERVICE
+                )
+                message_auth.call_async(
+                    self.signer, self.plant_client, req, logger=self.get_logger()
+                ).add_done_callback(self._plant_started)
             elif isinstance(action, Ack):
                 self.readers.ack(action)
             elif isinstance(action, EndRun):
@@ -275,15 +286,22 @@ class AssemblyManagerNode(Node):
         elif state is RunState.WAITING_CONTROLLERS:
             # The plant reads the acks, and the recorder (when recording) every topic of step 0, so that
             # volatile topics (/clock, the live view) and the latched state are recorded from the start.
-            if self.ack_pub.get_subscription_count() >= 1 and self.readers.read(
-                self.readers.step0_topics(len(self.run.types))
+            # A host's controllers are all up first (their control topics on the graph): the plant's step 0
+            # then finds every one ready, instead of its start-up timeout running out while hundreds are
+            # still being created. The start-up timeout counts from the last controller that came up.
+            up = self.placement.controllers_up(len(self.run.types))
+            if (
+                up
+                and self.ack_pub.get_subscription_count() >= 1
+                and self.readers.read(self.readers.step0_topics(len(self.run.types)))
             ):
                 self._do(self.run.plant_reads_acks())
-            elif time.monotonic() - self.t0_wall > self.p["startup_timeout"]:
-                self._do(self.run.startup_expired("the recorder's subscriptions"))
+            elif time.monotonic() - max(self.t0_wall, self.placement.last_up_at) > self.p["startup_timeout"]:
+                what = "the recorder's subscriptions" if up else "the controllers"
+                self._do(self.run.startup_expired(what))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        for st in msg.status:
+        for st in self.diagnostics_reader.statuses(msg):
             if st.name == ros_graph.node_fqn(ros_graph.PLANT_NODE):
                 self.plant_heard = time.monotonic()
                 self.plant_status = {kv.key: kv.value for kv in st.values}
@@ -327,7 +345,9 @@ class AssemblyManagerNode(Node):
             req.param_names = list((sw.params or {}).keys())
             req.param_values = [float(v) for v in (sw.params or {}).values()]
             message_auth.sign(self.signer, req)
-            client.call_async(req).add_done_callback(lambda fut, sw=sw, step=step: self._swap_done(fut, sw, step))
+            message_auth.call_async(self.signer, client, req, logger=self.get_logger()).add_done_callback(
+                lambda fut, sw=sw, step=step: self._swap_done(fut, sw, step)
+            )
 
     def _swap_done(self, future, sw, step: int) -> None:
         res = future.result()
@@ -351,11 +371,11 @@ class AssemblyManagerNode(Node):
             self._do(self.run.swaps_done())
 
     def _plant_control(self, command: str) -> None:
-        req = message_auth.sign(self.signer, ManagerControl.Request(command=command))
-        self.plant_client.call_async(req)
+        req = message_auth.sign(self.signer, ManagerControl.Request(command=command), ros_graph.PLANT_CONTROL_SERVICE)
+        message_auth.call_async(self.signer, self.plant_client, req, logger=self.get_logger())
 
     def _on_control(self, request, response):
-        refused = message_auth.request_refusal(self.signer, request)
+        refused = message_auth.request_refusal(self.signer, request, service=ros_graph.MANAGER_CONTROL_SERVICE)
         if refused:
             response.ok, response.message = False, refused
         elif request.command == "stop":

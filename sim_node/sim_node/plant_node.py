@@ -137,8 +137,16 @@ class PlantNode(Node):
         self.commands = CommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
         #: A host's batch offered whole (LockstepGate.offer_batch), where CommandSources takes it.
         self.commands.offer_batch = self._offer_batch
-        self.create_service(AppendSubstructure, ros_graph.APPEND_SERVICE, self._on_append)
-        self.create_service(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE, self._on_control)
+        self.create_service(
+            AppendSubstructure,
+            ros_graph.APPEND_SERVICE,
+            message_auth.answering(self.signer, self._on_append, ros_graph.APPEND_SERVICE),
+        )
+        self.create_service(
+            ManagerControl,
+            ros_graph.PLANT_CONTROL_SERVICE,
+            message_auth.answering(self.signer, self._on_control, ros_graph.PLANT_CONTROL_SERVICE),
+        )
         self.last_status = time.monotonic()
         #: Run channels with a writer that is not the run's (lss_ros.ros_graph.foreign_writers), looked at every
         #: FOREIGN_CHECK_PERIOD: while there is one, the timeouts wait for quiet time (a flood is going on).
@@ -209,7 +217,7 @@ class PlantNode(Node):
     def _on_control(self, request, response):
         cmd = request.command
         response.ok = True
-        refused = message_auth.request_refusal(self.signer, request)
+        refused = message_auth.request_refusal(self.signer, request, service=ros_graph.PLANT_CONTROL_SERVICE)
         if refused:
             response.ok, response.message = False, refused
         elif self.finished:
@@ -496,7 +504,7 @@ class PlantNode(Node):
         values["steps_per_s"] = f"{self.steps_per_second():.1f}"  # so far (a ms at 10^5 steps, once a second)
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]
         arr.status = [st]
-        self.diag_pub.publish(arr)
+        self.diag_pub.publish(message_auth.signed_diagnostics(self.signer, arr))
 
 
 def main(args=None) -> int:

@@ -25,3 +25,52 @@ def test_each_resend_of_a_load_waits_twice_as_long_up_to_the_cap():
         hosts.load_attempts[7] += 1
         sends += 1
     assert sends <= 7
+
+
+class _Client:
+    def __init__(self):
+        self.sent = []
+
+    def service_is_ready(self):
+        return True
+
+    def call_async(self, request):
+        from rclpy.task import Future
+
+        self.sent.append(request)
+        return Future()
+
+
+class _Manager:
+    def __init__(self):
+        from lss_core.auth import Signer
+
+        self.signer = Signer(None)  # unauthenticated: message_auth.call_async is the client's own
+
+    def get_logger(self):
+        import logging
+
+        return logging.getLogger("test")
+
+
+def test_at_most_loads_in_flight_go_to_one_host_and_each_answer_lets_the_next_go():
+    from sim_node.controller_placement import hosts as module
+
+    hosts = ControllerHosts.__new__(ControllerHosts)
+    hosts.manager, client = _Manager(), _Client()
+    hosts.load_clients = {1: client}
+    hosts.host_of = dict.fromkeys(range(1, 121), 1)
+    hosts.load_queue = list(range(1, 121))
+    hosts.loads_in_flight, hosts.load_attempts, hosts.loaded = {}, {}, {}
+    hosts.resent, hosts.resent_total, hosts.resent_logged_at = set(), 0, 0.0
+    hosts.host_names = {1: "/lss/controller_host_1"}
+    hosts._load_request = lambda i: i
+    hosts._send_ready_loads()
+    assert client.sent == list(range(1, module.LOADS_IN_FLIGHT + 1))
+    hosts._send_ready_loads()  # nothing answered: nothing more goes out
+    assert len(client.sent) == module.LOADS_IN_FLIGHT
+    for i in range(1, 11):  # ten answers
+        hosts.loads_in_flight.pop(i)
+        hosts.loaded[i] = i
+    hosts._send_ready_loads()
+    assert client.sent[module.LOADS_IN_FLIGHT :] == list(range(module.LOADS_IN_FLIGHT + 1, module.LOADS_IN_FLIGHT + 11))

@@ -50,7 +50,7 @@ def _services(domain, key):
         return list(zip(res.substructures, res.unique_ids))
 
     def unload(host, uid):
-        req = message_auth.sign(Signer(key), UnloadController.Request(unique_id=uid))
+        req = message_auth.sign(Signer(key), UnloadController.Request(unique_id=uid), f"/lss/{host}/unload_controller")
         res = call(UnloadController, f"/lss/{host}/unload_controller", req)
         return res.success, res.error_message
 

@@ -34,6 +34,13 @@ class Placement:
     def tick(self) -> None:
         """From the manager's timer: supervise, load, look at the hosts."""
 
+    #: Wall s (time.monotonic) when :meth:`controllers_up` last saw one more controller come up.
+    last_up_at = -float("inf")
+
+    def controllers_up(self, n: int) -> bool:
+        """Whether the controllers of substructures 1..n are on the graph (True: this placement does not wait)."""
+        return True
+
     def ready(self) -> bool:
         """Whether the run may start (False while waiting; a placement that gives up ends the run itself)."""
         return True

@@ -30,6 +30,11 @@ from sim_node.controller_placement.base import Placement
 #: requests, one log line each, most of the manager's CPU at start-up).
 LOAD_RETRY = 0.5
 LOAD_RETRY_MAX = 8.0
+#: Loads in flight to one host at a time (each answered one lets the next go): a host answers at once and
+#: creates the nodes later, so a window keeps it busy without a burst of hundreds of unanswered requests.
+LOADS_IN_FLIGHT = 50
+#: Wall s between two looks at the graph for controllers that came up, while the run waits for them.
+UP_LOOK_PERIOD = 0.05
 #: Wall s between two log lines about loads sent again (one line for all of them, not one per load).
 RETRY_LOG_EVERY = 5.0
 
@@ -51,6 +56,9 @@ class ControllerHosts(Placement):
         self.resent: set[int] = set()  # loads sent again since the last log line about them
         self.resent_total = 0
         self.resent_logged_at = -float("inf")
+        self.incarnations: dict[str, int] = {}  # host node -> the incarnation its announcement named
+        self._up_next = 1  # the first substructure whose controller was not seen up yet (controllers_up)
+        self._up_looked_at = -float("inf")
         n = len(m.plan.stages)
         for host in deployment.controller_hosts(n):
             if host.kind == "container":
@@ -75,9 +83,30 @@ class ControllerHosts(Placement):
                 on_refused=self._refused,
             )
         for h, name in self.host_names.items():
-            self.load_clients[h] = m.create_client(LoadController, ros_graph.load_controller_service(name))
+            self.load_clients[h] = m.create_client(
+                LoadController, ros_graph.load_controller_service(name), qos_profile=m.qos["load_service"]
+            )
         self.hosts_to_start = sorted(self.host_ranges) if m.plan.controller.enabled else []
         self._start_next_host()
+
+    def controllers_up(self, n: int) -> bool:
+        """Whether controllers 1..n each publish on their control topic (the node is created, not just loaded).
+
+        Looked at one topic after the other, at most every :data:`UP_LOOK_PERIOD` s: O(1) graph queries a
+        tick while waiting, O(n) in all."""
+        if not self.manager.plan.controller.enabled:
+            return True
+        now = time.monotonic()
+        if self._up_next > n:
+            return True
+        if now - self._up_looked_at < UP_LOOK_PERIOD:
+            return False
+        self._up_looked_at = now
+        node = self.manager
+        while self._up_next <= n and node.count_publishers(ros_graph.control_topic(self._up_next)):
+            self._up_next += 1
+            self.last_up_at = now
+        return self._up_next > n
 
     def start(self, i: int) -> None:
         if not self.manager.plan.controller.enabled:
@@ -111,13 +140,16 @@ class ControllerHosts(Placement):
         while self.announcements:
             msg = self.announcements.pop(0)
             event = self.registry.announce(msg.node, msg.served, msg.incarnation)
+            self.incarnations[msg.node] = int(msg.incarnation)
             if event.repeated:
                 continue
             h = next((k for k, name in self.host_names.items() if name == msg.node), None)
             if h is None:
                 h = len(self.host_names) + 1
                 self.host_names[h] = msg.node  # a fully qualified name: load_controller_service keeps it
-                self.load_clients[h] = self.manager.create_client(LoadController, f"{msg.node}/load_controller")
+                self.load_clients[h] = self.manager.create_client(
+                    LoadController, f"{msg.node}/load_controller", qos_profile=self.manager.qos["load_service"]
+                )
             for i in event.assigned:
                 self.host_of[i] = h
             self.host_ranges[h] = format_ranges(self.registry.hosts()[msg.node]) or "-"
@@ -199,7 +231,8 @@ class ControllerHosts(Placement):
     def _load_request(self, i: int):
         req = LoadController.Request(node_name=ros_graph.controller_node_name(i), node_namespace=ros_graph.NAMESPACE)
         req.parameters = [p.to_parameter_msg() for p in self.controller_parameters(i)]
-        return message_auth.sign(self.manager.signer, req)
+        req.incarnation = self.incarnations.get(self.host_names[self.host_of[i]], 0)
+        return message_auth.sign(self.manager.signer, req, self.load_clients[self.host_of[i]].service_name)
 
     def _send_ready_loads(self) -> None:
         now = time.monotonic()
@@ -218,16 +251,25 @@ class ControllerHosts(Placement):
             )
             self.resent.clear()
             self.resent_logged_at = now
+        in_flight: dict[int, int] = {}
+        for i in self.loads_in_flight:
+            in_flight[self.host_of.get(i, 0)] = in_flight.get(self.host_of.get(i, 0), 0) + 1
         for i in list(self.load_queue):
             if i not in self.host_of:
                 continue  # discovered hosts: none announced it yet
-            client = self.load_clients[self.host_of[i]]
+            h = self.host_of[i]
+            if in_flight.get(h, 0) >= LOADS_IN_FLIGHT:
+                continue  # the host has enough to do: more requests would only wait, unanswered, and be resent
+            client = self.load_clients[h]
             if not client.service_is_ready():
                 continue  # a host still starting: the next tick tries again
+            in_flight[h] = in_flight.get(h, 0) + 1
             self.load_queue.remove(i)
             self.loads_in_flight[i] = now
             self.load_attempts[i] = self.load_attempts.get(i, 0) + 1
-            client.call_async(self._load_request(i)).add_done_callback(lambda fut, i=i: self._loaded(i, fut))
+            message_auth.call_async(
+                self.manager.signer, client, self._load_request(i), logger=self.manager.get_logger()
+            ).add_done_callback(lambda fut, i=i: self._loaded(i, fut))
 
     def retry_after(self, i: int) -> float:
         """Wall s to wait for the answer to the pending load of controller ``i`` before sending it again."""
