@@ -142,7 +142,8 @@ class ControllerNode(Node):
         )
         #: Where each command goes (lss_ros.command_paths), in order: a host puts its batch first, the run's
         #: container its in-process delivery last.
-        self.sinks = [ControlTopicSink(self.pub, self.signer)]
+        self.topic_sink = ControlTopicSink(self.pub, self.signer)
+        self.sinks = [self.topic_sink]
         # Until the readers match, a queued command may be what the plant waits for: look every 5 ms.
         self._gate_timer = None if self.pub.is_open else self.create_timer(0.005, self._open_stream)
         # Every run channel is read through an AuthenticReader: a forged sample is dropped, never kept in
@@ -302,7 +303,7 @@ class ControllerNode(Node):
         """
         strict = request.strictness == SwitchControlLaw.Request.STRICT
         response.ok, response.effective_step = False, 0
-        refused = message_auth.request_refusal(self.signer, request)
+        refused = message_auth.request_refusal(self.signer, request, service=ros_graph.switch_law_service(self.index))
         if refused:
             response.message = refused
             return response

@@ -99,6 +99,8 @@ def law_batch(law, y, ydot, neighbours, codes):
 #: each process about 7,500 graphs of up to 7,500 endpoints. Participants of this many nodes keep each graph
 #: small.
 NODES_PER_CONTEXT = int(os.environ.get("LSS_NODES_PER_PARTICIPANT", "0"))
+#: Wall s between two looks at which hosted controllers' control topics are read.
+TOPICS_CHECK_PERIOD = 0.1
 #: Wall s of node creation in one go, and of spinning after it, while loaded controllers wait to be created.
 CREATE_SLICE = 0.05
 SPIN_SLICE = 0.01
@@ -130,6 +132,7 @@ class ControllerHost(Node):
         self.signer = message_auth.node_signer()
         self.hosted: dict[int, tuple[int, ControllerNode]] = {}  # substructure -> (unique id, node)
         self._groups = None  # the hosted controllers as arrays for the vectorized step (rebuilt when they change)
+        self._unread: tuple | None = None  # (wall s, substructures whose control topic is unread, hosted count)
         self._contexts: list[list] = []  # [rclpy context, nodes created in it] of the controllers' participants
         self.to_create: list = []  # loads answered, their nodes created by poll()
         self._ids = itertools.count(1)
@@ -471,6 +474,7 @@ class ControllerHost(Node):
         y_all = np.asarray(p.y, dtype=np.float64)
         ydot_all = np.asarray(p.ydot, dtype=np.float64)
         stamp = p.stamp_ns
+        quiet = self._unread_topics()
         for law, nodes, rows, index, codes in groups:
             u = law_batch(law, y_all[rows], ydot_all[rows], NeighbourBatch.gather(y_all, ydot_all, index), codes)
             name = law.name
@@ -480,8 +484,21 @@ class ControllerHost(Node):
                 sync.newest_own = k
                 cmd = wire.Command(stamp, node.index, k, ui, name, NO_MAC)
                 for sink in node.sinks:
-                    sink.send(cmd)
+                    if not (sink is node.topic_sink and node.index in quiet):
+                        sink.send(cmd)
         return rest
+
+    def _unread_topics(self) -> set[int]:
+        """Hosted substructures whose control topic nobody reads (their command is not built for it), looked up
+        at most every :data:`TOPICS_CHECK_PERIOD` wall s: a graph query per controller and step was a tenth of
+        a host's step at N = 300. A reader that matches between two looks misses up to that much of the
+        volatile stream, as a late joiner does."""
+        now = time.monotonic()
+        cached = self._unread
+        if cached is None or now - cached[0] >= TOPICS_CHECK_PERIOD or cached[2] != len(self.hosted):
+            quiet = {i for i, (_, node) in self.hosted.items() if not node.pub.read}
+            cached = self._unread = (now, quiet, len(self.hosted))
+        return cached[1]
 
     def _law_groups(self, nodes: list, k: int, stage: int) -> list:
         """``nodes`` grouped by the law that computes step k (the same vectorized law with the same parameters),
