@@ -199,6 +199,11 @@ def _fmt(value, spec: str) -> str:
         return str(value)
 
 
+def _speed(factor: float) -> str:
+    """A real-time factor: one decimal from 1 on (3.9), two significant digits below it (0.048, not 0.0)."""
+    return f"{factor:.1f}" if factor >= 1.0 or factor == 0.0 else f"{factor:.2g}"
+
+
 def _planned_steps(plan) -> int:
     return round(plan.t_end / plan.h)
 
@@ -393,7 +398,7 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
             f"peak |y| {_fmt(summary.get('peak_y_m'), '.6g')} m"
         )
     say(
-        f"  wall {wall:.2f} s, real-time factor {summary['real_time_factor'] or 0:.1f}, start-up to step 0 "
+        f"  wall {wall:.2f} s, real-time factor {_speed(summary['real_time_factor'] or 0.0)}, start-up to step 0 "
         f"{_fmt(summary['startup_s'], '.2f')} s, {_fmt(summary['steps_per_s'], '.0f')} steps/s after start-up "
         f"-> {out}"
     )

@@ -202,3 +202,11 @@ def test_a_run_stopped_before_step_0_says_how_far_its_start_up_got(tmp_path, cap
     assert "start-up did not reach step 0: 412 of 1000 controllers up after 8.2 s" in text
     written = json.loads((tmp_path / "summary.json").read_text())
     assert written["startup_progress"] == monitor.startup_progress and written["partial"] is True
+
+
+def test_a_run_slower_than_real_time_prints_its_factor_not_zero(tmp_path, capsys):
+    _code, text, written, _given = _report(tmp_path, capsys)  # t_end 1 s in a wall of 2 s
+    assert written["real_time_factor"] == 0.5 and "real-time factor 0.5," in text
+    from lss_cli.run_report import _speed
+
+    assert [_speed(x) for x in (3.94, 1.0, 0.048, 0.0)] == ["3.9", "1.0", "0.048", "0.0"]
