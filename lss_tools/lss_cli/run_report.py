@@ -63,10 +63,11 @@ def _bag_problem(bag: Path) -> str | None:
     return None
 
 
-def attack_of(counters: dict, plant_values: dict, foreign_writers) -> dict | None:
+def attack_of(counters: dict, plant_values: dict, foreign_writers, forged_diagnostics: int = 0) -> dict | None:
     """What a peer without the run's key did (None: nothing seen): the forged messages the plant refused,
-    per channel (``rejected_unauthenticated_<i>``: control topic i, 0 the hosts' batches), and the run
-    channels the plant saw a foreign writer on."""
+    per channel (``rejected_unauthenticated_<i>``: control topic i, 0 the hosts' batches), the run
+    channels the plant saw a foreign writer on, and the statuses on /diagnostics that claimed to be the
+    plant's and did not verify (``forged_diagnostics``, counted by lss run's monitor, which dropped them)."""
     total = counters.get("rejected_unauthenticated", 0) or 0
     per = {}
     for key, value in sorted(plant_values.items(), key=lambda kv: kv[0]):
@@ -74,9 +75,15 @@ def attack_of(counters: dict, plant_values: dict, foreign_writers) -> dict | Non
         if key != index and index.isdigit() and str(value).isdigit() and int(value):
             per["host batches" if index == "0" else f"control topic {index}"] = int(value)
     foreign = sorted(foreign_writers or ())
-    if not total and not foreign:
+    forged = int(forged_diagnostics or 0)
+    if not total and not foreign and not forged:
         return None
-    return {"rejected_unauthenticated": total, "rejected_per_channel": per, "foreign_writers": foreign}
+    return {
+        "rejected_unauthenticated": total,
+        "rejected_per_channel": per,
+        "foreign_writers": foreign,
+        "forged_diagnostics": forged,
+    }
 
 
 def attack_line(attack: dict) -> str:
@@ -86,6 +93,9 @@ def attack_line(attack: dict) -> str:
         parts.append(f"{attack['rejected_unauthenticated']} forged messages refused" + (f" ({per})" if per else ""))
     if attack["foreign_writers"]:
         parts.append(f"foreign writers on {', '.join(attack['foreign_writers'])}")
+    forged = attack.get("forged_diagnostics") or 0
+    if forged:
+        parts.append(f"{forged} forged /diagnostics status{'es' if forged != 1 else ''} of the plant dropped")
     return "under attack by a peer without the run's key: " + "; ".join(parts)
 
 
@@ -329,7 +339,10 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     plant_end = getattr(monitor, "plant_end", None)
     stopped = stopped_step(summary, plant_end) if finished else None
     summary["stopped_at_step"] = stopped
-    summary["attack"] = attack_of(counters, plant_values, getattr(monitor, "foreign_writers", None))
+    summary["forged_diagnostics"] = int(getattr(monitor, "forged_diagnostics", 0) or 0)
+    summary["attack"] = attack_of(
+        counters, plant_values, getattr(monitor, "foreign_writers", None), summary["forged_diagnostics"]
+    )
     degraded = degradations(
         summary,
         counters,

@@ -270,6 +270,7 @@ def test_forged_messages_are_reported_as_an_attack_with_the_timeouts_that_came_w
         "rejected_unauthenticated": 120,
         "rejected_per_channel": {"control topic 3": 100, "host batches": 20},
         "foreign_writers": ["/lss/plant/step"],
+        "forged_diagnostics": 0,  # none of the plant's statuses on /diagnostics was forged
     }
     attack = [line for line in text.splitlines() if "under attack" in line]
     assert len(attack) == 1 and "120 forged messages refused" in attack[0] and "/lss/plant/step" in attack[0]

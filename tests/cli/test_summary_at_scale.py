@@ -210,3 +210,26 @@ def test_a_run_slower_than_real_time_prints_its_factor_not_zero(tmp_path, capsys
     from lss_cli.run_report import _speed
 
     assert [_speed(x) for x in (3.94, 1.0, 0.048, 0.0)] == ["3.9", "1.0", "0.048", "0.0"]
+
+
+def test_forged_diagnostics_the_monitor_dropped_are_an_attack_and_the_run_is_not_clean(tmp_path, capsys):
+    from lss_cli.run_options import parse_deploy
+    from lss_cli.run_report import report
+
+    monitor = Monitor()
+    monitor._counters = {"timeouts": 0, "steps": 100}
+    monitor.lost_events, monitor.ever_lost = {}, set()
+    monitor.forged_diagnostics = 7
+    (tmp_path / "summary.json").write_text(
+        json.dumps({"plan": "km", "stages": 3, "t_end_s": 1.0, "h_s": H, "deploy": "hosts:2", "swaps": []})
+    )
+    args = argparse.Namespace(
+        deploy=parse_deploy("hosts:2"), no_record=True, no_plots=True, free_running=None, started_at=None
+    )
+    code = report(args, _plan(tmp_path, False), tmp_path, tmp_path / "bag", tmp_path / "summary.json", 0, [],
+                  monitor, 2.0, "")  # fmt: skip
+    text = capsys.readouterr().out
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert code == 1 and written["clean"] is False
+    assert written["forged_diagnostics"] == 7 and written["attack"]["forged_diagnostics"] == 7
+    assert "7 forged /diagnostics statuses of the plant dropped" in text
