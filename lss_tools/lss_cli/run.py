@@ -109,13 +109,13 @@ def run(args) -> int:
         _refuse_a_domain_with_a_run(domain, monitor)
     except BaseException:
         if monitor is not None:
-            monitor.close()
+            monitor.reap()
         remove_made(made)
         raise
     try:
         return _run(args, plan, out, db_path, domain, monitor)
     finally:
-        monitor.close()
+        monitor.reap()  # asked to end when the launcher ended (run_launcher closes it); its end waited for here
 
 
 def _run(args, plan, out: Path, db_path: Path, domain: int, monitor: GraphMonitor) -> int:

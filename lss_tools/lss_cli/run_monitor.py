@@ -119,6 +119,7 @@ class GraphMonitor:
         self.thread = None
         self.proc = None
         self._closed = False
+        self._asked_at = 0.0
         if start:
             self._start_process(domain, check_domain)
         else:
@@ -342,37 +343,45 @@ class GraphMonitor:
     def close(self, linger: float = 0.0) -> None:
         """Stop following (after ``linger`` s for the last diagnostics) and tell the monitor process to end.
 
-        What it read is here already, so lss run does not wait for its end: it is asked (SIGTERM), given
-        :data:`END_WAIT` s, then killed (SIGKILL). Its rclpy teardown can block in Fast DDS (seen:
-        ``destroy_node`` holding the GIL for good), and lss run must end with its summary whatever the
-        monitor does; a monitor killed so leaves its shared-memory files, which the next run removes.
+        What it read is here already, so lss run does not wait for its end here: it is asked (SIGTERM)
+        and :meth:`reap` (after the summary) gives it what is left of :data:`END_WAIT` s, then kills it.
+        Its rclpy teardown can block in Fast DDS (seen: ``destroy_node`` holding the GIL for good), and
+        lss run must end with its summary whatever the monitor does; a monitor killed so leaves its
+        shared-memory files, which the next run removes.
         """
-        import subprocess
-
         if self.proc is None or self._closed:
             return
         self._closed = True
         if linger > 0:
             time.sleep(linger)
         self.stop.set()
+        self._asked_at = time.monotonic()
         if self.proc.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 self.proc.terminate()
-            try:
-                self.proc.wait(END_WAIT)
-            except subprocess.TimeoutExpired:
-                with contextlib.suppress(ProcessLookupError):
-                    self.proc.kill()
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    self.proc.wait(1.0)
         if self.thread is not None:
-            self.thread.join(0.5)
-        for pipe in (self.proc.stdin, self.proc.stdout):
-            with contextlib.suppress(OSError, ValueError, AttributeError):
-                pipe.close()
+            self.thread.join(0.3)
         if self.show:
             with contextlib.suppress(OSError, ValueError):
                 self.stream.write("\n")
+
+    def reap(self) -> None:
+        """End the monitor process: :meth:`close`, then wait until :data:`END_WAIT` s after it was asked, then SIGKILL."""
+        import subprocess
+
+        self.close()
+        if self.proc is None:
+            return
+        try:
+            self.proc.wait(max(0.0, self._asked_at + END_WAIT - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                self.proc.kill()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.proc.wait(1.0)
+        for pipe in (self.proc.stdin, self.proc.stdout):
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                pipe.close()
 
     def counters(self) -> dict:
         """The plant's counters (ints) from its last diagnostics; {} if none came."""

@@ -4,7 +4,7 @@ The monitor (``python -m lss_cli.run_monitor``) is what lss run sees the graph t
 stand-in plant publishes on /diagnostics what the real one does (a status signed with the run's key
 and id) and a forger publishes the same status signed with another key; a node named like a
 controller is on the graph. The monitor must show the real status only, count the forged one, count
-the controller, and end within a second of close().
+the controller, and end within a second of reap().
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def test_the_monitor_process_shows_the_plants_signed_status_and_counts_forged_on
         assert monitor.wait_for_domain_check() == []
         monitor.follow(str(key_file), run_id)
         node = rclpy.create_node("plant_stand_in", context=ctx)
-        rclpy.create_node("controller_2", namespace="/lss", context=ctx)
+        controller = rclpy.create_node("controller_2", namespace="/lss", context=ctx)  # kept: on the graph
         pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         real, forger = Signer(key, run_id), Signer(RunKey.generate(), run_id)
         end = time.monotonic() + 30
@@ -60,10 +60,11 @@ def test_the_monitor_process_shows_the_plants_signed_status_and_counts_forged_on
         assert "lss_mac" not in monitor.plant  # the signature values are not counters
         assert monitor.forged_diagnostics >= 1
         assert monitor.controllers_up == 1 and "1 of 3 controllers up" in monitor.startup_progress
+        controller.destroy_node()
         t0 = time.monotonic()
-        monitor.close()
+        monitor.reap()
         assert time.monotonic() - t0 < 1.5
         assert monitor.proc.poll() is not None
     finally:
-        monitor.close()
+        monitor.reap()
         ctx.try_shutdown()
