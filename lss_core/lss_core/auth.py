@@ -266,6 +266,8 @@ class Signer:
         self.key = key
         self.run_id: str | None = None
         self._channels: dict = {}
+        #: Called with the run id when the signer joins a run (readers that kept what they could not check yet).
+        self.on_join: list = []
         if key is not None and run_id is not None:
             self.join_run(run_id)
 
@@ -281,6 +283,8 @@ class Signer:
         self.run_id = run_id
         self.key = self.base.for_run(run_id)
         self._channels = {}
+        for callback in list(self.on_join):
+            callback(run_id)
 
     def channel_key(self, direction: str, channel: str) -> RunKey | None:
         """:attr:`key` bound to ``channel`` and ``direction`` (:func:`channel_tag`, cached); None unauthenticated."""

@@ -36,6 +36,8 @@ from collections.abc import Callable
 LOG_PERIOD = 10.0
 #: Samples one callback takes at most before it hands over what it has (the rest come with the next one).
 MAX_TAKE = 1000
+#: Bytes of samples a reader keeps while its signer knows no run yet (the newest are kept).
+MAX_HELD_BYTES = 16 * 2**20
 
 
 class RejectionLog:
@@ -101,6 +103,14 @@ class AuthenticReader:
         self.newest = newest
         self.on_refused = on_refused
         self.log = RejectionLog(node.get_logger(), f"{what} on {topic}")
+        #: Samples refused (and counted) while the signer knew no run yet (an external host before its first
+        #: load, or nodes started without $LSS_RUN_ID), newest last, up to :data:`MAX_HELD_BYTES`: checked again
+        #: if it joins one, and the run's delivered (the latched state came before the first load).
+        self.held: list[bytes] = []
+        self._held_bytes = 0
+        self._signer = getattr(check, "signer", None)
+        if self._signer is not None and self._signer.base is not None and self._signer.run_id is None:
+            self._signer.on_join.append(self._joined)
         self.subscription = node.create_subscription(msg_type, topic, self._on_sample, qos, raw=True)
 
     @property
@@ -123,19 +133,34 @@ class AuthenticReader:
             pass
         return taken
 
+    def _joined(self, run_id: str) -> None:
+        """The signer joined a run: what was held is checked again (and refused for good if not the run's)."""
+        held, self.held, self._held_bytes = self.held, [], 0
+        if held:
+            self._check_all(held, hold=False, count=False)  # each was counted when it came
+
     def _on_sample(self, data: bytes) -> None:
+        self._check_all(self._take_waiting(data), hold=True)
+
+    def _check_all(self, samples, hold: bool, count: bool = True) -> None:
         good = []
         refused = 0
-        for sample in self._take_waiting(data):
+        holding = hold and self._signer is not None and self._signer.base is not None and self._signer.run_id is None
+        for sample in samples:
             try:
                 value = self.check(sample)
             except Exception:  # a forged sample that fails to decode in a way the codec did not foresee
                 value = None
             if value is None:
                 refused += 1
+                if holding:  # refused for now; checked again if the signer joins a run
+                    self.held.append(bytes(sample))
+                    self._held_bytes += len(sample)
+                    while self._held_bytes > MAX_HELD_BYTES and len(self.held) > 1:
+                        self._held_bytes -= len(self.held.pop(0))
             else:
                 good.append(value)
-        if refused:
+        if refused and count:
             self.log.refused(refused)
             if self.on_refused is not None:
                 self.on_refused(refused)
@@ -164,6 +189,7 @@ def plant_step_check(signer, topic: str | None = None):
             return None
         return p if well_formed(p) and authentic(signer, p, topic) else None
 
+    check.signer = signer
     return check
 
 
@@ -179,6 +205,7 @@ def wire_check(signer, decode, topic: str | None = None):
             return None
         return m if message_auth.wire_authentic(signer, m, topic) else None
 
+    check.signer = signer
     return check
 
 
@@ -193,4 +220,5 @@ def message_check(signer, msg_type, topic: str | None = None):
         msg = deserialize_message(data, msg_type)
         return msg if message_auth.authentic(signer, msg, topic) else None
 
+    check.signer = signer
     return check

@@ -97,6 +97,14 @@ def _object_key(signer: Signer, msg, channel: str | None) -> RunKey | None:
         service = channel or service_of(msg)
         return signer.key if service is None else signer.channel_key(REQUEST, service)
     topic = channel or topic_of(msg)
+    if signer.run_id is None and signer.base is not None and type(msg).__name__ == "AssemblyState" and msg.finished:
+        # A host that no run loaded yet (it joins on its first load) still learns that the run it waits
+        # for is over: the state names its run in header.frame_id, which the MAC does not cover but the
+        # key does (a replay of an earlier run's final state can end a host that waits: availability only).
+        try:
+            return Signer(signer.base, str(msg.header.frame_id)).channel_key(TOPIC, topic)
+        except ValueError:
+            pass
     if _announcement(msg):
         # A host announces itself before it knows the run (an external host learns it from its first
         # load): its announcement is signed with the key file's key, bound to the topic, to no run.
@@ -129,6 +137,8 @@ def sign(signer: Signer, msg, channel: str | None = None):
         msg.nonce, msg.issued_ns = new_nonce(), time.time_ns()
         if isinstance(msg, LoadController.Request):
             msg.run_id = signer.run_id or ""
+    if type(msg).__name__ == "AssemblyState":
+        msg.header.frame_id = signer.run_id or ""  # the run it is of, for a host that joins no run yet
     msg.mac = _mac_array(_object_key(signer, msg, channel).mac_of(wire.signed_bytes_of(msg)))
     return msg
 

@@ -3,7 +3,9 @@
 The run's key and id (:func:`lss_cli.common.resolve_run_key`: ``--key FILE|DIR`` or ``$LSS_RUN_KEY_FILE``;
 ``--run-id``, ``DIR/run.id`` or ``$LSS_RUN_ID``), a node of its own in the run's domain (``--domain``, else
 ``$ROS_DOMAIN_ID``, else 0; the discovery options), and one call that waits for the service to appear and
-for its answer within one timeout. The request is signed for the run and the service.
+for its answer within one timeout. The request is signed for the run and the service; only an answer
+signed by the run's server to this request is taken (:func:`lss_ros.message_auth.call_async`): a rogue
+server's answer is dropped and never printed.
 """
 
 from __future__ import annotations
@@ -67,7 +69,8 @@ def signed_call(ctx, node, srv_type, service: str, request, key, timeout: float)
 
     ``key``: a :class:`lss_cli.common.RunKeySource` (the key and the run id), a bare
     :class:`lss_core.auth.RunKey` (bound to no run) or None (unsigned). Returns (ready, response):
-    ready False when nothing served ``service`` in time, response None when it did not answer in time.
+    ready False when nothing served ``service`` in time, response None when no authentic answer came
+    in time (answers not signed by the run's server to this request are dropped, and said on stderr).
     """
     from rclpy.executors import SingleThreadedExecutor
 
@@ -84,7 +87,7 @@ def signed_call(ctx, node, srv_type, service: str, request, key, timeout: float)
     if not client.service_is_ready():
         return False, None
     signed = message_auth.sign(signer, request, service)
-    future = client.call_async(signed)
+    future = message_auth.call_async(signer, client, signed, service)
     ex.spin_until_future_complete(future, timeout_sec=max(0.1, deadline - time.monotonic()))
     forged = getattr(future, "forged", 0)
     if forged:

@@ -267,3 +267,46 @@ def test_a_switch_for_substructure_0_is_taken_only_at_the_service_it_was_signed_
     assert message_auth.request_refusal(run, req, service=mine) is None
     unbound = message_auth.sign(run, srv.SwitchControlLaw.Request(substructure=0, law="pd_local"))
     assert "not signed" in message_auth.request_refusal(run, unbound, service=mine)
+
+
+def test_an_assembly_state_names_its_run_outside_the_mac_and_a_host_of_no_run_takes_only_a_finished_one():
+    run, later = _runs()
+    host = Signer(KEY)  # an external host no run loaded yet
+    state = message_auth.sign(run, msgs.AssemblyState(stage=3, plan="c5", finished=False))
+    assert state.header.frame_id == run.run_id and message_auth.authentic(run, state)
+    assert not message_auth.authentic(host, state) and not message_auth.authentic(later, state)
+    final = message_auth.sign(run, msgs.AssemblyState(stage=5, plan="c5", finished=True))
+    assert message_auth.authentic(host, final)  # the run it waits for is over: it may exit
+    final.header.frame_id = later.run_id  # another run named: the key is another
+    assert not message_auth.authentic(host, final)
+
+
+def test_a_reader_of_a_host_of_no_run_keeps_what_it_could_not_check_and_delivers_it_on_joining():
+    from types import SimpleNamespace
+
+    from rclpy.serialization import serialize_message
+
+    from lss_ros.authentic_reader import AuthenticReader, message_check
+
+    run, _ = _runs()
+    host = Signer(KEY)
+    got, warnings = [], []
+    node = SimpleNamespace(
+        get_logger=lambda: SimpleNamespace(warning=warnings.append),
+        create_subscription=lambda *a, **k: SimpleNamespace(handle=None),
+    )
+    reader = AuthenticReader(
+        node, msgs.AssemblyState, "/lss/assembly_state", None, message_check(host, msgs.AssemblyState), got.append, "s"
+    )
+    reader._take_waiting = lambda first: [first]
+    real = serialize_message(message_auth.sign(run, msgs.AssemblyState(stage=2, plan="c5")))
+    forged = serialize_message(msgs.AssemblyState(stage=7, plan="c5"))
+    reader._on_sample(forged)
+    reader._on_sample(real)  # the latched state, before the host's first load
+    assert got == [] and len(reader.held) == 2 and reader.rejected == 2  # counted as refused, kept
+    load = _load(run, incarnation=9)
+    assert (
+        message_auth.request_refusal(host, load, service="/lss/controller_host_b/load_controller", incarnation=9)
+        is None
+    )
+    assert [m.stage for m in got] == [2] and reader.held == []  # the forged one is refused for good

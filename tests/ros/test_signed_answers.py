@@ -3,7 +3,8 @@
 A rogue server on the service's name, without the run's key, answers first (the real server takes
 0.3 s); rclpy completes a call with the first answer it gets, so a plain call takes the rogue's
 ``ok = false``. Through ``message_auth.call_async`` the rogue's answer is dropped and the real one
-completes the call.
+completes the call; ``lss control``'s call (lss_cli.service_call.signed_call) with only a rogue
+answering prints nothing of the rogue's answer.
 """
 
 from __future__ import annotations
@@ -120,3 +121,19 @@ def test_the_real_answer_completes_the_call_and_the_rogues_is_dropped(graph):
     res = future.result()
     assert res.ok is True and res.message == "paused at step 7"
     assert future.forged == 1
+
+
+def test_lss_controls_call_prints_nothing_of_a_rogues_answer(graph, capsys, tmp_path):
+    from lss_cli.common import RunKeySource
+    from lss_cli.service_call import signed_call
+
+    ctx, make_server, node = graph
+    key, run_id = RunKey.generate(), new_run_id()
+    make_server("rogue_server", _rogue)
+    found = RunKeySource(key, tmp_path / "run.key", "--key", run_id, "test")
+    ready, res = signed_call(
+        ctx, node, srv.ManagerControl, SERVICE, srv.ManagerControl.Request(command="pause"), found, 3.0
+    )
+    assert ready and res is None
+    err = capsys.readouterr().err
+    assert "dropped 1 answer" in err and "not signed with the run's key" in err and "a rogue says no" not in err
