@@ -6,7 +6,10 @@
 #   docker compose -f docker/compose.yaml up
 #
 # The run's key is handed over outside DDS: `lss run --key` creates /keys/run.key in a volume that
-# only these two containers mount; the host waits for it. The bag lands in ./runs/c5-external.
+# only these two containers mount; the host waits for it. The volume outlives the run, and the next
+# `up` uses the same key: each run still signs with a key of its own (the key file's and a new run id,
+# docs/security.md), and the host joins the run of the first load that names its incarnation, so an
+# earlier run's recorded traffic is refused in a later one. The bag lands in ./runs/c5-external.
 # Discovery: LOCALHOST plus a static peer each way (--peer), so each container finds the other at
 # its fixed address and nothing else (data goes over UDP: each container has its own /dev/shm and
 # addresses, so Fast DDS does not try shared memory between them).
