@@ -293,6 +293,14 @@ def call_async(signer: Signer, client, request, service: str | None = None, logg
     return guarded
 
 
+def decode_assembly_state(raw: bytes):
+    """An ``lss_msgs/AssemblyState`` from its CDR bytes (as a bag records it), for a tool to check with :func:`authentic`."""
+    from lss_msgs.msg import AssemblyState
+    from rclpy.serialization import deserialize_message
+
+    return deserialize_message(raw, AssemblyState)
+
+
 _PROCESS_SIGNERS: dict = {}
 
 

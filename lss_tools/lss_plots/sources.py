@@ -346,16 +346,13 @@ def load_run_dir(run_dir) -> RunData:
 
 def _decoders():
     """topic kind -> decoder of a recorded message's CDR bytes (the lockstep ones as :mod:`lss_ros.wire` tuples)."""
-    from lss_msgs.msg import AssemblyState
-    from rclpy.serialization import deserialize_message
-
-    from lss_ros import wire
+    from lss_ros import message_auth, wire
 
     return {
         "step": wire.decode_plant_step,
         "control": wire.decode_command,
         "measurement": wire.decode_measurement,
-        "state": lambda raw: deserialize_message(raw, AssemblyState),
+        "state": message_auth.decode_assembly_state,
     }
 
 
