@@ -103,7 +103,7 @@ def run(args) -> int:
             domain,
             len(plan.stages),
             t_end=plan.t_end,
-            controllers=len(plan.stages) if plan.controller.enabled else 0,
+            controllers=_controllers_at_step_0(plan),
             check_domain=True,
         )
         _refuse_a_domain_with_a_run(domain, monitor)
@@ -163,3 +163,13 @@ def _run(args, plan, out: Path, db_path: Path, domain: int, monitor: GraphMonito
     code, received, monitor = run_launcher(cmd, env, out / "launch.log", on_started=lambda: monitor)
     wall = time.monotonic() - t0
     return report(args, plan, out, bag, summary_path, code, received, monitor, wall, db_path)
+
+
+def _controllers_at_step_0(plan) -> int:
+    """How many controllers must be up before the plant's step 0: one per stage present from step 0
+    (with a stage_end rule only the first stage is; later stages bring their controllers as they start)."""
+    if not plan.controller.enabled:
+        return 0
+    if plan.stage_end is not None:
+        return min(1, len(plan.stages))
+    return sum(1 for stage in plan.stages if stage.step(plan.h) == 0)

@@ -273,3 +273,22 @@ def test_the_process_deployment_limit_can_be_set_for_measuring_another_machine()
     for bad in ("0", "x", "-3", "2.5"):
         with pytest.raises(InputError, match=env):
             run_preflight.process_deployment_limit(cores=2, environ={env: bad})
+
+
+@pytest.mark.parametrize(
+    ("plan", "expected"),
+    [
+        ("assembly10", 1),  # stages end by a rule: only the first is there at step 0
+        ("sps_segment", 1),  # one attached every 8 s
+        ("c5", 5),  # all five at t = 0
+        ("km300", 300),
+        ("spine1000", 0),  # open loop: no controllers
+    ],
+)
+def test_the_start_up_line_counts_the_controllers_step_0_waits_for(plan, expected, isolated_db):
+    """lss run's start-up progress says "k of N controllers up": N is what step 0 needs, not every stage's."""
+    from lss_cli.common import open_db, resolve_plan
+    from lss_cli.run import _controllers_at_step_0
+
+    db = open_db(argparse.Namespace(database=None))
+    assert _controllers_at_step_0(resolve_plan(plan, sequences=db.sequence)) == expected
