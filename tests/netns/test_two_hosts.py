@@ -261,6 +261,8 @@ def test_a_link_cut_mid_run_is_substituted_and_the_loop_resumes_when_it_comes_ba
             "gain=20",
             "--key",
             key,
+            "--run-id",
+            out / "run.id",
             "--domain",
             domain,
             "--peer",
