@@ -146,6 +146,7 @@ def run(args) -> int:
     from lss_core.dynamics.assembly import build_structure
     from lss_core.errors import InputError
     from lss_plots import figures as F
+    from lss_plots import sparsity_figures
     from lss_plots.sources import load_source
 
     if not (0 < args.dpi <= 1200):
@@ -239,9 +240,9 @@ def run(args) -> int:
 
     # Fig. 1 and 4
     sp_stages = sparsity_stages(n_stages)
-    mats = [F.stage_matrices(build_structure(models[:s]), s) for s in sp_stages]
+    mats = [sparsity_figures.stage_matrices(build_structure(models[:s]), s) for s in sp_stages]
     sp_label = f"{data.name}: stage N = first N of {types_from} ({F.types_text(types[: sp_stages[-1]])})"
-    save(F.sparsity_figure(mats, sp_label), "sparsity.png")
+    save(sparsity_figures.sparsity_figure(mats, sp_label), "sparsity.png")
 
     # assembly timeline
     if data.grows:
