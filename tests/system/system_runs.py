@@ -1,5 +1,7 @@
 """Starting a run's plant and manager (and, composed, its controllers) for a system test."""
 
+import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,3 +71,18 @@ def start_run(tmp_path: Path, domain: int, processes, db_path, plan_text: str, d
 
 def logs(tmp_path: Path) -> str:
     return "\n".join(f.read_text() for f in sorted(tmp_path.glob("*.log")))
+
+
+def lss_run_keyed(plan_file, key, out, env) -> tuple[int, str]:
+    """``lss run`` of ``plan_file`` with ``--key key`` into ``out`` (streams recorded, no plots):
+    (exit code, its output followed by ``out/launch.log``)."""
+    options = ["--key", str(key), "--out", str(out), "--no-plots", "--record-streams"]
+    res = subprocess.run(
+        [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), *options],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    log = out / "launch.log"
+    return res.returncode, res.stdout + res.stderr + (log.read_text() if log.exists() else "")

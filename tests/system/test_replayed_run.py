@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from conftest import ros_env
+from system_runs import lss_run_keyed
 from test_distributed_run import C5_SHORT
 from test_external_hosts import bag_as_collected
 from test_forged_hosts import assert_clean_but_for_the_attack
@@ -30,26 +31,13 @@ REPLAYER = Path(__file__).with_name("replayer.py")
 EARLIER = C5_SHORT.replace("t_end: 2.5", "t_end: 1.0").replace("force: 2.0", "force: 5.0").replace("c5short", "c5a")
 
 
-def _lss_run(plan_file, key, out, env):
-    options = ["--key", str(key), "--out", str(out), "--no-plots", "--record-streams"]
-    res = subprocess.run(
-        [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), *options],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    log = out / "launch.log"
-    return res.returncode, res.stdout + res.stderr + (log.read_text() if log.exists() else "")
-
-
 def test_an_earlier_runs_traffic_replayed_with_the_same_key_is_refused_whole(tmp_path, domain, isolated_db):
     key = RunKey.generate().write(tmp_path / "shared.key")
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     env.pop(KEY_FILE_ENV, None)
     (tmp_path / "a.yaml").write_text(EARLIER)
     (tmp_path / "b.yaml").write_text(C5_SHORT)
-    code, output = _lss_run(tmp_path / "a.yaml", key, tmp_path / "a", env)
+    code, output = lss_run_keyed(tmp_path / "a.yaml", key, tmp_path / "a", env)
     assert code == 0, output[-4000:]
     replayer = subprocess.Popen(
         [sys.executable, str(REPLAYER), str(tmp_path / "a" / "bag"), str(tmp_path / "a" / "run.id"), str(domain), "50"],
@@ -61,7 +49,7 @@ def test_an_earlier_runs_traffic_replayed_with_the_same_key_is_refused_whole(tmp
     )
     try:
         assert replayer.stdout.readline().strip() == "started", replayer.stderr.read()
-        code, output = _lss_run(tmp_path / "b.yaml", key, tmp_path / "b", env)
+        code, output = lss_run_keyed(tmp_path / "b.yaml", key, tmp_path / "b", env)
         said, err = replayer.communicate("", timeout=30)
     finally:
         if replayer.poll() is None:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 from conftest import ros_env
+from system_runs import lss_run_keyed
 from test_distributed_run import C5_SHORT
 from test_external_hosts import bag_as_collected
 from test_forged_hosts import assert_clean_but_for_the_attack
@@ -28,19 +29,6 @@ from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
 
 FORGER = Path(__file__).with_name("forger.py")
-
-
-def _lss_run(plan_file, key, out, env):
-    options = ["--key", str(key), "--out", str(out), "--no-plots", "--record-streams"]
-    res = subprocess.run(
-        [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan_file), *options],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    log = out / "launch.log"
-    return res.returncode, res.stdout + res.stderr + (log.read_text() if log.exists() else "")
 
 
 def test_a_rogue_transient_local_command_writer_from_the_first_step_changes_nothing(tmp_path, domain, isolated_db):
@@ -62,7 +50,7 @@ def test_a_rogue_transient_local_command_writer_from_the_first_step_changes_noth
         time.sleep(1.0)  # its writer is on the graph before the run's recorder and controllers
         out = tmp_path / "run"
         t0 = time.monotonic()
-        code, output = _lss_run(plan_file, key, out, env)
+        code, output = lss_run_keyed(plan_file, key, out, env)
         took = time.monotonic() - t0
         still_there = rogue.poll() is None
     finally:
