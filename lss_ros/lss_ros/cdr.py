@@ -187,7 +187,17 @@ class _Writer:
 
     def _many_strings(self, texts) -> None:
         """:meth:`strings` in one struct, cached by the strings' lengths (a batch's laws repeat from
-        step to step): a third of the time of one string at a time for 9, and less for more."""
+        step to step): a third of the time of one string at a time for 9, and less for more. One string
+        n times (a host's batch of one law) is its record repeated: O(n) in C, no Python per string."""
+        first = texts[0]
+        if texts.count(first) == len(texts):
+            self._align(4)
+            data = first.encode("utf-8")
+            record = _U32.pack(len(data) + 1) + data + _NUL
+            self.out += _U32.pack(len(texts))
+            self.out += (record + _ZEROS[-len(record) % 4]) * (len(texts) - 1)
+            self.out += record
+            return
         data = [text.encode("utf-8") for text in texts]
         key = ((len(self.out) - self.origin) % 4, *map(len, data))
         cached = _STRINGS.get(key)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 from lss_msgs.msg import ControlCommand, ControlCommandBatch
 
@@ -95,19 +96,56 @@ class CommandBatcher:
         else:
             self.publish([cmd])
 
+    def send_many(self, stamp_ns: int, substructures, step: int, u, law: str) -> None:
+        """The commands of several hosted controllers that one law computed for one step, as columns
+        (``substructures`` 1-based and ``u`` (N) sequences of equal length): what :meth:`send` of each
+        command in order does, without a command tuple per controller (a host of 500 makes one call)."""
+        part = Columns(stamp_ns, tuple(substructures), step, tuple(u), law)
+        if self._collecting is not None:
+            self._collecting.append(part)
+        else:
+            self.publish([part])
+
     def publish(self, commands: list) -> None:
-        """One signed batch of ``commands`` (none: it tells the plant which substructures the host holds)."""
+        """One signed batch of ``commands`` (:class:`lss_ros.wire.Command` or :class:`Columns`, in order;
+        none: it tells the plant which substructures the host holds)."""
+        if len(commands) == 1 and type(commands[0]) is Columns:
+            c = commands[0]
+            n = len(c.substructures)
+            columns = (c.substructures, (c.step,) * n, c.u, (c.law,) * n)
+        else:
+            subs, steps, us, laws = [], [], [], []
+            for c in commands:
+                if type(c) is Columns:
+                    n = len(c.substructures)
+                    subs += c.substructures
+                    steps += (c.step,) * n
+                    us += c.u
+                    laws += (c.law,) * n
+                else:
+                    subs.append(c.substructure)
+                    steps.append(c.step)
+                    us.append(c.u)
+                    laws.append(c.law)
+            columns = (tuple(subs), tuple(steps), tuple(us), tuple(laws))
         batch = wire.CommandBatch(
             commands[0].stamp_ns if commands else 0,
             self.host,
             tuple(sorted(self.hosted())),
-            tuple(c.substructure for c in commands),
-            tuple(c.step for c in commands),
-            tuple(c.u for c in commands),
-            tuple(c.law for c in commands),
+            *columns,
             NO_MAC,
         )
         self.publisher.publish(wire.encode_command_batch(message_auth.signed(self.signer, batch)))
+
+
+class Columns(NamedTuple):
+    """Commands of one law for one step, as :meth:`CommandBatcher.send_many` takes them."""
+
+    stamp_ns: int
+    substructures: tuple
+    step: int
+    u: tuple
+    law: str
 
 
 # ----------------------------------------------------------------------------- sources (the plant)
@@ -151,6 +189,7 @@ class CommandSources:
             )
         else:
             local.command_reader = self._on_local_command
+            local.batch_reader = self._on_local_batch
             local.controller_unloaded = self._controller_unloaded
 
     def add_substructure(self, i: int) -> None:
@@ -190,6 +229,18 @@ class CommandSources:
         """Controller i's command from this process (lss_ros.intra_process): its fields, authentic."""
         self._take(i, cmd, True, time.monotonic())
 
+    def _on_local_batch(self, columns) -> None:
+        """Commands of controllers of this process as columns ``(substructures, steps, u, laws)``: authentic,
+        offered whole (:meth:`LockstepGate.offer_batch`) when the plant takes batches, else one by one."""
+        substructures, steps, u, laws = columns
+        now = time.monotonic()
+        if self.offer_batch is not None:
+            if self.offer_batch(substructures, steps, u, laws, now):
+                self.advance()
+            return
+        for i, step, ui, law in zip(substructures, steps, u, laws):
+            self._take(i, wire.Command(0, i, step, ui, law, NO_MAC), True, now)
+
     def _take(self, i: int, cmd: wire.Command, authentic: bool, now: float) -> None:
         if authentic and self.is_batched(i):
             return  # its host's batch carries it (this reader is left until the next poll): not a second copy
@@ -211,19 +262,22 @@ class CommandSources:
         if not authentic:
             self.gate.offer_command(0, 0, 0, 0.0, authentic=False, now=now)
             return
-        hosted = {int(i) for i in batch.hosted}
-        was_batched = {i for i in hosted if self.is_batched(i)}
+        # Set operations throughout (C, no Python per substructure: a batch holds up to N commands).
+        hosted = set(batch.hosted)
+        was_batched = hosted & set().union(*self.batched.values())
         self.batched[batch.host] = hosted
         gate, subscriptions = self.gate, self.subscriptions
         # Commands whose topic is still read and that came in from it already are not offered a second time.
-        skip = {
-            r
-            for r, (i, step) in enumerate(zip(batch.substructure, batch.step))
-            if i not in was_batched
-            and 1 <= i <= len(subscriptions)
-            and subscriptions[i - 1] is not None
-            and (step < gate.k or (step == gate.k and gate.have[i - 1]))
-        }
+        skip = set()
+        if not was_batched.issuperset(batch.substructure):
+            skip = {
+                r
+                for r, (i, step) in enumerate(zip(batch.substructure, batch.step))
+                if i not in was_batched
+                and 1 <= i <= len(subscriptions)
+                and subscriptions[i - 1] is not None
+                and (step < gate.k or (step == gate.k and gate.have[i - 1]))
+            }
         offer_batch = self.offer_batch
         if offer_batch is not None:
             rows = [r for r in range(len(batch.substructure)) if r not in skip] if skip else None
@@ -251,8 +305,9 @@ class CommandSources:
         """Between spins: read the control topics no host's batch carries, and no others (never in a callback)."""
         if self.local is not None:
             return
+        claimed = set().union(*self.batched.values())  # (is_batched of each: O(N x hosts) Python)
         for idx, sub in enumerate(self.subscriptions):
-            batched = self.is_batched(idx + 1)
+            batched = idx + 1 in claimed
             if sub is None and not batched:
                 self.subscriptions[idx] = self._subscription(idx + 1)
             elif sub is not None and batched:

@@ -41,6 +41,9 @@ class LocalDelivery:
         #: substructure: the container computes its controllers' commands from it in one vectorized call.
         self.step_reader: Callable[[object], None] | None = None
         self.command_reader: Callable[[int, object], None] | None = None
+        #: Takes the commands one law computed for one step as columns ``(substructures, steps, u, laws)``
+        #: (sequences of equal length), as ``command_reader`` would take each in order.
+        self.batch_reader: Callable[[tuple], None] | None = None
         #: Called with i when controller i leaves this process (unloaded): its topic is then read over DDS.
         self.controller_unloaded: Callable[[int], None] | None = None
         self._queue: deque = deque()
@@ -63,6 +66,20 @@ class LocalDelivery:
             self._queue.append((self.command_reader, i, data))
             self.drain()
 
+    def command_batch(self, substructures, steps, u, laws) -> None:
+        """Deliver the commands of several controllers to the plant at once (``substructures`` 1-based, ``steps``,
+        ``u`` (N), ``laws``: sequences of equal length, in the order :meth:`command` would have taken them):
+        one delivery, no command tuple per controller. Without a ``batch_reader``, one :meth:`command` each."""
+        if self.batch_reader is None:
+            from lss_core.auth import NO_MAC
+            from lss_ros import wire
+
+            for i, step, ui, law in zip(substructures, steps, u, laws):
+                self.command(i, wire.Command(0, i, step, ui, law, NO_MAC))
+            return
+        self._queue.append((_call_batch, self.batch_reader, (substructures, steps, u, laws)))
+        self.drain()
+
     def drain(self) -> None:
         """Run the queued deliveries (and those they queue) in order; a no-op when already draining."""
         if self._draining:
@@ -76,6 +93,11 @@ class LocalDelivery:
                 reader(index, data)
         finally:
             self._draining = False
+
+
+def _call_batch(reader, columns) -> None:
+    """Queued commands as columns: ``reader(columns)``."""
+    reader(columns)
 
 
 def _call_step(reader, data) -> None:

@@ -286,12 +286,41 @@ SIGNED_BYTES: dict = {}
 def _codec(layout: Layout, cls) -> _Codec:
     codec = _Codec(layout, cls)
     SIGNED_BYTES[cls] = codec.signed_bytes
+    SIGNED_KINDS[cls] = layout.signed_kind
     return codec
 
 
 def signed_bytes(fields) -> bytes:
     """The bytes the MAC of a wire tuple covers (see :mod:`lss_ros.message_layouts`)."""
     return SIGNED_BYTES[type(fields)](fields)
+
+
+#: wire tuple class -> the bytes its MAC covers before the payload (Layout.signed_kind)
+SIGNED_KINDS: dict = {}
+
+
+def encoded_with_mac(fields, signed: bytes, mac: bytes) -> bytes:
+    """The serialized message of ``fields`` with its MAC ``mac``, from ``signed``, the bytes :func:`signed_bytes`
+    gives for ``fields``: a message is its payload between the encapsulation and the MAC, and what a MAC covers
+    is the same payload after the type's kind (the alignment of both is relative to where the payload starts).
+    So a signed message is encoded once, not twice (0.06 ms of a plant step at N = 1000)."""
+    return b"".join((ENCAPSULATION, memoryview(signed)[len(SIGNED_KINDS[type(fields)]) :], mac))
+
+
+def signed_bytes_in(fields, data: bytes) -> bytes | None:
+    """What the MAC of ``fields`` covers, taken from ``data``, the serialized message it was decoded from: the
+    type's kind and ``data``'s payload up to the MAC (``fields.mac`` at its end, before up to 3 zero bytes of
+    the transport's padding). None when ``data`` does not end so. Only a message signed over these very bytes
+    verifies against them; one that does not (a payload written otherwise, with the same fields) is checked
+    against :func:`signed_bytes` of its fields instead."""
+    mac, size = fields.mac, len(data)
+    for trailing in range(_MAX_PADDING + 1):
+        at = size - 16 - trailing
+        if at < 4:
+            return None
+        if data[at : at + 16] == mac and not any(data[at + 16 :]):
+            return SIGNED_KINDS[type(fields)] + data[4:at]
+    return None
 
 
 # -- SubstructureMeasurement ------------------------------------------------------------------------
@@ -369,9 +398,30 @@ decode_plant_step = _public(
 )
 
 
+_STEP_AND_STAGE = struct.Struct("<QI")
+#: Where a plant step's ``step`` (uint64) and ``stage`` (uint32) are with an empty frame_id: the header's
+#: 13 payload bytes padded to 16, after the 4-byte encapsulation.
+_STEP_AND_STAGE_AT = 20
+
+
+def plant_step_head(data: bytes) -> tuple[int, int]:
+    """``(step, stage)`` of a serialized ``lss_msgs/msg/PlantStep`` without reading its arrays: the two
+    fixed fields after an empty frame_id (the project's plant writes one), anything else through
+    :func:`decode_plant_step` (DecodeError on what is not a plant step). O(1) at any N: the recorder
+    counts every step it records."""
+    if len(data) >= _STEP_AND_STAGE_AT + 12 and data[:2] == _CDR_LE and data[12:17] == _EMPTY_FRAME_ID:
+        return _STEP_AND_STAGE.unpack_from(data, _STEP_AND_STAGE_AT)
+    p = decode_plant_step(data)
+    return p.step, p.stage
+
+
 def law_table(names) -> tuple[tuple, tuple]:
     """``(laws, law_index)`` of a plant step for the per-substructure law ``names``: each name once, in
-    order of first use, and per substructure its index (``laws[law_index[i]] == names[i]``)."""
+    order of first use, and per substructure its index (``laws[law_index[i]] == names[i]``).
+
+    One name for every substructure (the usual step) costs no Python per substructure."""
+    if names and names.count(names[0]) == len(names):
+        return (names[0],), (0,) * len(names)
     laws = tuple(dict.fromkeys(names))
     where = {name: i for i, name in enumerate(laws)}
     return laws, tuple(where[name] for name in names)

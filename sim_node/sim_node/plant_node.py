@@ -51,10 +51,16 @@ from lss_ros.stream_writer import StreamWriter
 from sim_node.plant_parameters import PARAMETERS
 from sim_node.visualization_markers import truss_marker_array_cdr
 
-#: Wall s between two looks at the graph for writers that are not the run's on its channels.
+#: Wall s between two looks at the graph for writers that are not the run's on its channels: at least this,
+#: and FOREIGN_CHECK_COST times what the last look took (a graph query walks every endpoint of the graph:
+#: 3.5 ms each at N = 1000, when a look every 0.1 s was 14 % of the plant), at most a quarter of the
+#: command timeout (a flood is still noticed long before a timeout would fire).
 FOREIGN_CHECK_PERIOD = 0.1
-#: Wall s between two looks at which measurement topics have readers.
+FOREIGN_CHECK_COST = 25.0
+#: Wall s between two looks at which measurement topics have readers, per :data:`READERS_CHECK_TOPICS` topics
+#: (a look is one graph query per topic, 7 µs each at N = 300: at N = 1000 every 0.1 s it was 7 % of a core).
 READERS_CHECK_PERIOD = 0.1
+READERS_CHECK_TOPICS = 100
 
 
 class PlantNode(Node):
@@ -105,6 +111,11 @@ class PlantNode(Node):
         self.step_pub = self.create_publisher(PlantStep, ros_graph.PLANT_STEP_TOPIC, qos["plant_step"])
         rate = self.p["visualization_rate"]
         self.viz_every = max(1, round(1.0 / (rate * self.h))) if rate > 0 else 0  # steps between views
+        #: Steps between two views now: a multiple of viz_every, so that the views of the last size stay within
+        #: visualization_bytes_per_s (a view of 1000 truss_bay13 is 8.6 MB, 88 ms to build: at 10 Hz it would
+        #: be most of the plant's step and of the bag). A function of the structure only: a run's views are
+        #: those of the same plan's every other run.
+        self.viz_stride = self.viz_every
         self.viz_pub = (
             self.create_publisher(MarkerArray, ros_graph.VISUALIZATION_TOPIC, qos["visualization"])
             if self.viz_every
@@ -116,6 +127,8 @@ class PlantNode(Node):
         #: One lss_ros.stream_writer.StreamWriter per measurement topic: its first messages wait until the
         #: nodes of ``wait_for_readers`` read it (a volatile stream), one that nobody reads is not built.
         self.meas_pubs: list[StreamWriter] = []
+        #: The writers of meas_pubs whose first messages still wait for their readers (polled by the timer).
+        self._unopened: list[StreamWriter] = []
         self._reading: tuple | None = None  # (n, wall s, the 0-based measurement topics read): _read_measurements
         self.wait_names = ros_graph.parse_node_names(self.p["wait_for_readers"])
         recorder = ros_graph.node_fqn(ros_graph.RECORDER_NODE)
@@ -152,6 +165,7 @@ class PlantNode(Node):
         #: FOREIGN_CHECK_PERIOD: while there is one, the timeouts wait for quiet time (a flood is going on).
         self.foreign: list[str] = []
         self._foreign_checked = -math.inf
+        self._foreign_period = FOREIGN_CHECK_PERIOD
         self._timer = self.create_timer(
             self.h / self.p["real_time_factor"] if self.free_running else 0.005, self._on_timer
         )
@@ -265,7 +279,10 @@ class PlantNode(Node):
         i = self.n
         topic = ros_graph.measurement_topic(i)
         pub = self.create_publisher(SubstructureMeasurement, topic, self._qos["measurement"])
-        self.meas_pubs.append(StreamWriter(self, pub, topic, self.wait_names, self.p["startup_timeout"]))
+        writer = StreamWriter(self, pub, topic, self.wait_names, self.p["startup_timeout"])
+        self.meas_pubs.append(writer)
+        if not writer.is_open:
+            self._unopened.append(writer)
         self.commands.add_substructure(i)
 
     def _forces(self, u: np.ndarray) -> np.ndarray:
@@ -315,10 +332,12 @@ class PlantNode(Node):
         # recorder) costs this delivery, which is then off the lockstep's path (done while they compute).
         if self.clock_pub.get_subscription_count():  # volatile streams: nobody reading, nothing to send
             self.clock_pub.publish(wire.encode_clock(stamp_ns))
-        if self.viz_every and k % self.viz_every == 0 and self.viz_pub.get_subscription_count():
+        if self.viz_every and k % self.viz_stride == 0 and self.viz_pub.get_subscription_count():
             # Nobody reading the live view (no RViz, no recorder): the markers are not built at all.
             # Published already serialized: the message object would cost ten times as much.
-            self.viz_pub.publish(truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], self._stamp()))
+            view = truss_marker_array_cdr(self.sim, self.p["visualization_exaggeration"], self._stamp())
+            self.viz_pub.publish(view)
+            self.viz_stride = view_stride(len(view), self.viz_every, self.h, self.p["visualization_bytes_per_s"])
         if local is not None:
             local.drain()  # the controllers of this process answer; the last command may complete the step
         self._try_advance()
@@ -334,12 +353,16 @@ class PlantNode(Node):
 
     def _read_measurements(self, n: int) -> list[int]:
         """0-based substructures whose measurement topic someone reads (or whose first messages wait for their
-        readers), looked up at most every :data:`READERS_CHECK_PERIOD` wall s: one graph query per topic and
-        step was a large part of the plant's step at N = 1000. A reader that matches a topic between two
-        looks misses up to that much of the volatile stream, as a late joiner does."""
+        readers), looked up at most every :data:`READERS_CHECK_PERIOD` wall s per :data:`READERS_CHECK_TOPICS`
+        topics (0.1 s up to 100 substructures, 1 s at 1000): one graph query per topic and step was a large part
+        of the plant's step at N = 1000. A reader that matches a topic between two looks misses up to that much
+        of the volatile stream, as a late joiner does; a reader the run waits for (the recorder of the streams,
+        ``wait_for_readers``) misses nothing: a topic's writer holds its messages until that reader matches, and
+        counts as read until then."""
         now = time.monotonic()
         cached = self._reading
-        if cached is None or cached[0] != n or now - cached[1] >= READERS_CHECK_PERIOD:
+        period = READERS_CHECK_PERIOD * max(1.0, n / READERS_CHECK_TOPICS)
+        if cached is None or cached[0] != n or now - cached[1] >= period:
             pubs = self.meas_pubs
             cached = self._reading = (n, now, [i for i in range(n) if pubs[i].read])
         return cached[2]
@@ -394,9 +417,11 @@ class PlantNode(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
-        for writer in self.meas_pubs:
-            if not writer.is_open:
-                writer.poll()  # a new measurement topic's first messages, once its readers match
+        if self._unopened:
+            for writer in self._unopened:
+                if not writer.is_open:
+                    writer.poll()  # a new measurement topic's first messages, once its readers match
+            self._unopened = [w for w in self._unopened if not w.is_open]
         if now - self.last_status >= self.p["status_period"]:
             self.last_status = now
             level = DiagnosticStatus.WARN if self.gate.lost_substructures() else DiagnosticStatus.OK
@@ -418,11 +443,16 @@ class PlantNode(Node):
             self._attach_pending()
             self._publish_step()
             return
-        if now - self._foreign_checked >= FOREIGN_CHECK_PERIOD:
-            # Graph queries, one per control topic read: every 0.1 s, not every 5 ms tick (N = 1000 topics).
+        if now - self._foreign_checked >= self._foreign_period:
+            # Graph queries, one per control topic read: every 0.1 s or more, not every 5 ms tick (N = 1000 topics).
             self._notice_departed_controllers()
             self._foreign_checked = now
             self.foreign = ros_graph.foreign_writers(self)
+            took = time.monotonic() - now
+            self._foreign_period = min(
+                max(FOREIGN_CHECK_PERIOD, FOREIGN_CHECK_COST * took),
+                max(FOREIGN_CHECK_PERIOD, self.gate.command_timeout / 4),
+            )
         if self.foreign:
             self.gate.note_foreign_writer(now)
         for event in self.gate.expire(now):
@@ -505,6 +535,15 @@ class PlantNode(Node):
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]
         arr.status = [st]
         self.diag_pub.publish(message_auth.signed_diagnostics(self.signer, arr))
+
+
+def view_stride(view_bytes: int, every: int, h: float, bytes_per_s: float) -> int:
+    """Steps between two live views of ``view_bytes`` bytes: the smallest multiple of ``every`` (steps, the
+    visualization_rate grid) at which views of that size make at most ``bytes_per_s`` bytes per simulated
+    second of step ``h`` s (``bytes_per_s`` 0: ``every``)."""
+    if bytes_per_s <= 0:
+        return every
+    return every * max(1, math.ceil(view_bytes / (every * h * bytes_per_s)))
 
 
 def main(args=None) -> int:

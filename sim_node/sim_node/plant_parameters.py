@@ -60,6 +60,13 @@ PARAMETERS = (
         low=0.0,
     ),
     ParameterSpec(
+        "visualization_bytes_per_s",
+        4_000_000.0,
+        "at most this many bytes of live view per simulated second: a larger view (many substructures) is "
+        "published on every k-th step of the visualization_rate grid, k from the last view's size (0 = no limit)",
+        low=0.0,
+    ),
+    ParameterSpec(
         "wait_for_readers",
         "",
         "comma-separated fully qualified node names (e.g. /lss/recorder) that must read a new measurement topic "

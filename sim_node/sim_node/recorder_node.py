@@ -108,7 +108,7 @@ def run_profile(topic: str) -> str | None:
 def _step_of(topic: str):
     """For a topic whose messages carry their step: ``decode(data) -> (step, stage or None)``; else None."""
     if topic == ros_graph.PLANT_STEP_TOPIC:
-        return lambda data: (lambda p: (p.step, p.stage))(wire.decode_plant_step(data))
+        return wire.plant_step_head  # the step and stage alone: no array read (O(1) at any N)
     if topic == ros_graph.STEP_ACK_TOPIC:
         return lambda data: (wire.decode_ack(data).step, None)
     m = _STREAM_TOPIC.match(topic)

@@ -185,8 +185,101 @@ def _write_marker(w: _CdrWriter, d: MarkerData, sec: int, nanosec: int) -> None:
     w.pack(1, "?", False)  # mesh_use_embedded_materials
 
 
+def _head(w: _CdrWriter, d: MarkerData) -> None:
+    """A marker's fields after its stamp, up to its points: the same for the same marker every view."""
+    w.string(FRAME_ID)
+    w.string(d.ns)
+    w.pack(4, "iii", int(d.id), _TYPES[d.type], Marker.ADD)
+    w.pack(8, "7d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # pose: position, orientation (x, y, z, w)
+    w.pack(8, "3d", *(float(v) for v in d.scale))
+    w.pack(4, "4f", *(float(v) for v in d.color))
+    w.pack(4, "iI", 0, 0)  # lifetime
+    w.pack(1, "?", False)  # frame_locked
+
+
+def _tail(w: _CdrWriter) -> None:
+    """A marker's fields after its colors: the same in every marker."""
+    w.string("")  # texture_resource
+    w.pack(4, "iI", 0, 0)  # texture.header.stamp
+    w.string("")  # texture.header.frame_id
+    w.string("")  # texture.format
+    w.pack(4, "I", 0)  # texture.data
+    w.pack(4, "I", 0)  # uv_coordinates
+    w.string("")  # text
+    w.string("")  # mesh_resource
+    w.string("")  # mesh_file.filename
+    w.pack(4, "I", 0)  # mesh_file.data
+    w.pack(1, "?", False)  # mesh_use_embedded_materials
+
+
+#: (what a segment holds, its first byte's offset mod 8) -> its bytes (what _head or _tail writes there)
+_SEGMENTS: dict = {}
+_ZEROS = tuple(bytes(n) for n in range(8))
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+
+
+def _segment(key, residue: int, write) -> bytes:
+    """The bytes ``write(w)`` makes from payload offset ``residue`` (mod 8, the alignment is relative)."""
+    seg = _SEGMENTS.get((key, residue))
+    if seg is None:
+        w = _CdrWriter()
+        w.parts, w.size = [], residue
+        write(w)
+        seg = b"".join(w.parts)
+        if len(_SEGMENTS) > 20_000:  # the markers of other structures: keep the latest ones
+            _SEGMENTS.clear()
+        _SEGMENTS[(key, residue)] = seg
+    return seg
+
+
 def marker_array_cdr(data, stamp=None) -> bytes:
-    """The serialized MarkerArray of :class:`~lss_core.visualization.MarkerData` items."""
+    """The serialized MarkerArray of :class:`~lss_core.visualization.MarkerData` items.
+
+    What does not change from view to view (a marker's name, type, scale and colour, the empty fields
+    after its points) is written once and reused: a marker costs a few byte copies, not its 30 fields
+    one by one (a view of 1000 substructures, 8.6 MB, took 38-56 ms to serialize field by field).
+    """
+    sec, nanosec = _stamp(stamp)
+    data = list(data)
+    stamp_bytes = _STAMP.pack(sec, nanosec)
+    parts = [_ENCAPSULATION, _U32.pack(len(data))]
+    size = 4  # bytes after the encapsulation header
+    for d in data:
+        pad = -size % 4
+        if pad:
+            parts.append(_ZEROS[pad])
+        parts.append(stamp_bytes)
+        size += pad + 8
+        key = (d.ns, int(d.id), d.type, tuple(float(v) for v in d.scale), tuple(float(v) for v in d.color))
+        head = _segment(key, size % 8, lambda w, d=d: _head(w, d))
+        parts.append(head)
+        size += len(head)
+        for values, dtype, alignment in (
+            (d.points, "<f8", 8),
+            (np.zeros((0, 4)) if d.colors is None else d.colors, "<f4", 4),
+        ):
+            values = np.ascontiguousarray(values, dtype=dtype)
+            count = values.shape[0] if values.ndim else 0
+            pad = -size % 4
+            if pad:
+                parts.append(_ZEROS[pad])
+            parts.append(_U32.pack(count))
+            size += pad + 4
+            if count:
+                pad = -size % alignment
+                if pad:
+                    parts.append(_ZEROS[pad])
+                parts.append(values.data)  # joined without a copy of its own
+                size += pad + values.nbytes
+        tail = _segment("tail", size % 8, _tail)
+        parts.append(tail)
+        size += len(tail)
+    return b"".join(parts)
+
+
+def marker_array_cdr_field_by_field(data, stamp=None) -> bytes:
+    """:func:`marker_array_cdr` written field by field (what it must equal; the tests compare the two)."""
     sec, nanosec = _stamp(stamp)
     data = list(data)
     w = _CdrWriter()

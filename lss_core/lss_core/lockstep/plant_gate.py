@@ -297,8 +297,12 @@ class LockstepGate:
             law = self.law
             if rows.size == n_cmd:
                 verdicts = [Verdict.ACCEPTED] * n_cmd
-                for i, name in zip(at.tolist(), laws):
-                    law[i] = name
+                first = int(at[0])
+                if n_cmd == 1 or (at[-1] - first == n_cmd - 1 and bool((np.diff(at) == 1).all())):
+                    law[first : first + n_cmd] = laws  # a host's contiguous range: one slice, no loop
+                else:
+                    for i, name in zip(at.tolist(), laws):
+                        law[i] = name
             else:
                 for r, i in zip(rows.tolist(), at.tolist()):
                     law[i] = laws[r]
@@ -362,15 +366,18 @@ class LockstepGate:
         waited = now - self.opened_at
         quiet = now - max(self.opened_at, self.last_rejected)
         out = []
-        for idx in np.flatnonzero(~self.have):
-            if self.lost[idx] and not self.rejoining[idx]:
-                limit = 0.0
-            elif self.answered_once[idx] or self.gone[idx]:
-                limit = self.command_timeout
-            else:
-                limit = self.startup_timeout
-            if quiet < limit and waited < FLOOD_WAIT_FACTOR * limit:
-                continue
+        missing = np.flatnonzero(~self.have)
+        if not missing.size:
+            return out
+        # Each missing command's limit at once (the plant looks every few ms while it waits: a loop over
+        # N = 1000 missing commands was 0.4 ms a look); only those past it are gone through one by one.
+        limits = np.where(
+            self.lost[missing] & ~self.rejoining[missing],
+            0.0,
+            np.where(self.answered_once[missing] | self.gone[missing], self.command_timeout, self.startup_timeout),
+        )
+        due = ~((quiet < limits) & (waited < FLOOD_WAIT_FACTOR * limits))
+        for idx in missing[due].tolist():
             self.counters["timeouts"] += 1
             self._note(int(idx) + 1, "timeouts", count=False)
             event = Timeout(int(idx) + 1, self.k, waited, self.policy, not bool(self.lost[idx]))
