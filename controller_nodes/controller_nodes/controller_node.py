@@ -39,6 +39,7 @@ from lss_ros.authentic_reader import AuthenticReader, message_check, plant_step_
 from lss_ros.command_paths import ControlTopicSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
+from lss_ros.parameter_services import ReadParameterService
 from lss_ros.plan_source import PLAN_PARAMETERS, PLAN_TEXT, PlanCheck, node_plan
 from lss_ros.stream_writer import StreamWriter
 
@@ -93,15 +94,16 @@ class ControllerNode(Node):
         (one plant-step reader per process, shared by the controllers in it).
 
         ``host``: the :class:`controller_nodes.host.ControllerHost` that holds this node. A hosted node keeps
-        what its users need (its name, its parameters and their services, ``switch_law``, its control topic)
-        and shares the rest with its host (issue 23 item 2: each endpoint in a process costs every node
-        created after it): the host's ``/parameter_events`` writer and its ``/rosout`` writer (the node logs
+        what its users need (its name, its read-only parameters with the services ``ros2 param get``, ``list``
+        and ``dump`` call (:mod:`lss_ros.parameter_services`), ``switch_law``, its control topic) and shares
+        the rest with its host (each endpoint in a process costs every node created after it): the host's ``/parameter_events`` writer and its ``/rosout`` writer (the node logs
         as ``<host logger>.controller_<i>``), no ``get_type_description`` service, no assembly-state
         reader (the host reads the state once and hands it to :meth:`on_assembly_state`) and no parent
         watch of its own (the host's)."""
         self.host = host
         if host is not None:
             kwargs.setdefault("enable_rosout", False)
+            kwargs["start_parameter_services"] = False  # the reading ones only, below
             overrides = list(kwargs.get("parameter_overrides") or [])
             if not any(p.name == "start_type_description_service" for p in overrides):
                 overrides.append(Parameter("start_type_description_service", value=False))
@@ -110,6 +112,8 @@ class ControllerNode(Node):
         if host is not None:
             self._hosted_logger = host.get_logger().get_child(node_name)
         self.p = declare_parameters(self, controller_parameters())
+        if host is not None:
+            ReadParameterService(self)
         self.index = int(self.p["substructure"])
         if self.index < 1:
             raise ValueError(
