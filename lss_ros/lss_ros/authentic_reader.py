@@ -187,7 +187,7 @@ def plant_step_check(signer, topic: str | None = None):
             p = decode(data)
         except wire.DecodeError:
             return None
-        return p if well_formed(p) and authentic(signer, p, topic) else None
+        return p if well_formed(p) and authentic(signer, p, topic, data) else None
 
     check.signer = signer
     return check
@@ -203,7 +203,7 @@ def wire_check(signer, decode, topic: str | None = None):
             m = decode(data)
         except wire.DecodeError:
             return None
-        return m if message_auth.wire_authentic(signer, m, topic) else None
+        return m if message_auth.wire_authentic(signer, m, topic, data) else None
 
     check.signer = signer
     return check

@@ -22,6 +22,12 @@ The channel:
 - a server's answer (:func:`sign_answer`) is bound to the service, the
   direction and the request's nonce: a client takes only the answer to its own
   request from a holder of the key (:func:`answer_refusal`);
+- a host's ``list_controllers`` answer (:func:`list_answer`) is signed for the
+  run its request names and says the host's incarnation: a live host's word,
+  which a replayed announcement is not (the manager takes an announcement once
+  the host's own answer names its incarnation), and the runs that asked a host
+  of no run yet are the only ones whose finished state it takes
+  (:func:`run_asked`);
 - the plant's ``/diagnostics`` status carries its MAC and a sequence number in
   two ``KeyValue`` s (:func:`signed_diagnostics`, :class:`DiagnosticsReader`):
   a status that is forged, replayed or of another run is dropped.
@@ -32,9 +38,17 @@ from __future__ import annotations
 import itertools
 import os
 import time
+import weakref
 
 import numpy as np
-from lss_msgs.srv import AppendSubstructure, LoadController, ManagerControl, SwitchControlLaw, UnloadController
+from lss_msgs.srv import (
+    AppendSubstructure,
+    ListControllers,
+    LoadController,
+    ManagerControl,
+    SwitchControlLaw,
+    UnloadController,
+)
 
 from lss_core.auth import ANSWER, MAC_BYTES, NO_MAC, REQUEST, TOPIC, ReplayGuard, RunKey, Signer, new_nonce
 from lss_ros import ros_graph, wire
@@ -43,6 +57,7 @@ from lss_ros import ros_graph, wire
 #: :func:`request_refusal`.
 REQUESTS = (
     AppendSubstructure.Request,
+    ListControllers.Request,
     LoadController.Request,
     UnloadController.Request,
     ManagerControl.Request,
@@ -135,7 +150,7 @@ def sign(signer: Signer, msg, channel: str | None = None):
         return msg
     if isinstance(msg, REQUESTS):
         msg.nonce, msg.issued_ns = new_nonce(), time.time_ns()
-        if isinstance(msg, LoadController.Request):
+        if isinstance(msg, (LoadController.Request, ListControllers.Request)):
             msg.run_id = signer.run_id or ""
     if type(msg).__name__ == "AssemblyState":
         msg.header.frame_id = signer.run_id or ""  # the run it is of, for a host that joins no run yet
@@ -251,6 +266,71 @@ def answering(signer: Signer, handler, service: str):
     return serve
 
 
+#: For each host signer that knows no run yet: the runs whose signed, fresh list_controllers request named
+#: its incarnation (:func:`list_answer`), i.e. the runs that are waiting for that host now.
+_ASKING_RUNS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def run_asked(signer: Signer, run_id: str) -> bool:
+    """Whether the run ``run_id`` asked this host (``signer``: a host's, :func:`list_answer`) by a signed, fresh
+    request naming its incarnation: a host of no run yet takes a finished state only of such a run (a
+    recorder's replay of an earlier run's final state names a run that never asked this host process)."""
+    return str(run_id) in _ASKING_RUNS.get(signer, ())
+
+
+def list_refusal(signer: Signer, request, service: str, incarnation: int) -> tuple[Signer, str | None]:
+    """(the signer of the answer, None or why refused) for a host's ``list_controllers`` ``request`` at ``service``.
+
+    A request is taken when it is signed for the run it names (``run_id``; '' signs with the key file's
+    key alone), fresh (its nonce never seen, issued within the window: :class:`lss_core.auth.ReplayGuard`)
+    and names this host's ``incarnation`` or 0 (a tool that read no announcement). A host that serves a
+    run answers only that run's requests. The answer is signed for the run that asked (its client checks
+    it with its own key and id), and for this host's own key when the MAC did not verify (then nobody
+    but a holder of the host's key can take it). A request that names the incarnation makes its run one
+    that asked (:func:`run_asked`). Unauthenticated: (signer, None).
+    """
+    if not signer.enabled:
+        return signer, None
+    asked = str(request.run_id)
+    try:
+        checker = Signer(signer.base, asked) if asked else Signer(signer.base)
+    except ValueError:
+        return signer, f"refused: the request's run_id {asked[:40]!r} is not a run id"
+    if not authentic(checker, request, service):
+        return signer, "refused: the request is not signed with the run's key"
+    if signer.run_id is not None and asked != signer.run_id:
+        return checker, f"refused: the request is for run {asked or '(none)'}, this host serves run {signer.run_id}"
+    named = int(request.incarnation)
+    if named and named != int(incarnation):
+        return checker, (
+            f"refused: the request is for incarnation {named} of this host, not {int(incarnation)} "
+            "(an earlier run's request, replayed?)"
+        )
+    refused = _GUARD.check(int(request.nonce), int(request.issued_ns), time.time_ns())
+    if refused is None and named and asked and signer.run_id is None:
+        _ASKING_RUNS.setdefault(signer, set()).add(asked)
+    return checker, refused
+
+
+def list_answer(signer: Signer, request, response, service: str, incarnation: int, rows):
+    """A host's signed answer to ``list_controllers`` (lss_msgs/srv/ListControllers) at ``service``; returns it.
+
+    ``rows``: (full node name, unique id, substructure) of each controller the host holds;
+    ``incarnation``: the host's (its announcement's), always in the answer. The request is checked by
+    :func:`list_refusal`: refused, the answer says why (``success`` false, empty lists); the answer is
+    signed for the run the request names (:func:`sign_answer`, bound to the service and the nonce).
+    """
+    answer_signer, refused = list_refusal(signer, request, service, incarnation)
+    response.incarnation = int(incarnation)
+    response.success = refused is None
+    response.error_message = refused or ""
+    if refused is None:
+        response.full_node_names = [str(r[0]) for r in rows]
+        response.unique_ids = [int(r[1]) for r in rows]
+        response.substructures = [int(r[2]) for r in rows]
+    return sign_answer(answer_signer, response, request, service)
+
+
 def call_async(signer: Signer, client, request, service: str | None = None, logger=None):
     """``client.call_async(request)`` (``request`` signed already) whose future completes with an authentic answer.
 
@@ -360,14 +440,32 @@ def signed(signer: Signer, fields, channel: str | None = None):
     return _new(type(fields), (*fields[:-1], mac))
 
 
-def wire_authentic(signer: Signer, fields, channel: str | None = None) -> bool:
+def signed_encoded(signer: Signer, fields, channel: str | None = None) -> bytes:
+    """``CODECS[type(fields)].encode(signed(signer, fields, channel))`` with one encoding instead of two
+    (:func:`lss_ros.wire.encoded_with_mac`: a message is the bytes its MAC covers, re-framed, and its MAC)."""
+    if signer.key is None:
+        return wire.CODECS[type(fields)].encode(_new(type(fields), (*fields[:-1], NO_MAC)))
+    sb = _SIGNED_BYTES[type(fields)](fields)
+    return wire.encoded_with_mac(fields, sb, _wire_key(signer, fields, channel).mac_of(sb))
+
+
+def wire_authentic(signer: Signer, fields, channel: str | None = None, data: bytes | None = None) -> bool:
     """Whether a raw-decoded message (a :mod:`lss_ros.wire` tuple) carries the run's MAC for ``channel``
-    (the topic it was read on; default the one its fields name, :func:`topic_of`)."""
+    (the topic it was read on; default the one its fields name, :func:`topic_of`).
+
+    ``data``: the bytes ``fields`` was decoded from: the MAC is checked against them as they came (no
+    encoding of the fields, :func:`lss_ros.wire.signed_bytes_in`) when they are the payload and the MAC,
+    else against the fields encoded again, as without ``data``."""
     if signer.key is None:
         return True
     if type(fields) in _PER_SUBSTRUCTURE and channel is None and not 0 < fields.substructure < 2**32:
         return False
-    return _wire_key(signer, fields, channel).verify_of(fields.mac, _SIGNED_BYTES[type(fields)](fields))
+    key = _wire_key(signer, fields, channel)
+    if data is not None:
+        raw = wire.signed_bytes_in(fields, data)
+        if raw is not None and key.verify_of(fields.mac, raw):
+            return True
+    return key.verify_of(fields.mac, _SIGNED_BYTES[type(fields)](fields))
 
 
 # -- /diagnostics (diagnostic_msgs has no mac field: two KeyValues carry it) ----------------------------

@@ -16,6 +16,7 @@ import time
 
 from lss_cli.common import domain_id, resolve_run_key
 from lss_cli.discovery import discovery_environment
+from lss_core.errors import InputError
 
 
 def run_key(args, command: str):
@@ -64,6 +65,32 @@ def cli_node(args, name: str, namespace: str | None = None):
     return ctx, rclpy.create_node(name, namespace=namespace, context=ctx)
 
 
+#: Wall s a call without a run id waits on, after an answer it could not check, for one it can.
+UNCHECKABLE_GRACE = 0.5
+
+
+def missing_run_id(found, what: str) -> InputError:
+    """The error of a tool that holds the run's key but no run id, so it cannot check ``what`` (e.g. "the
+    answer from /lss/plant/control"): it names what is missing and the three ways to give it."""
+    from lss_core.auth import RUN_ID_ENV, RUN_ID_FILE
+
+    path = getattr(found, "path", None)
+    beside = f"no {RUN_ID_FILE} beside {path}" if path is not None else f"no {RUN_ID_FILE}"
+    return InputError(
+        "--run-id",
+        "run id",
+        None,
+        f"{what} could not be checked: this tool has the run's key but no run id ({beside}, no --run-id, "
+        f"no ${RUN_ID_ENV}), and a run started by lss run signs with its run id: give --run-id DIR/{RUN_ID_FILE} "
+        f"or --key DIR (DIR: lss run's output directory, which holds run.key and {RUN_ID_FILE}), or set ${RUN_ID_ENV}",
+    )
+
+
+def lacks_run_id(key) -> bool:
+    """Whether ``key`` (a :class:`lss_cli.common.RunKeySource`) is a key with no run id: MACs bound to no run."""
+    return getattr(key, "key", None) is not None and getattr(key, "run_id", "") is None
+
+
 def signed_call(ctx, node, srv_type, service: str, request, key, timeout: float):
     """Call ``service`` with ``request`` signed by ``key`` once it is ready, all within ``timeout`` wall s.
 
@@ -71,6 +98,8 @@ def signed_call(ctx, node, srv_type, service: str, request, key, timeout: float)
     :class:`lss_core.auth.RunKey` (bound to no run) or None (unsigned). Returns (ready, response):
     ready False when nothing served ``service`` in time, response None when no authentic answer came
     in time (answers not signed by the run's server to this request are dropped, and said on stderr).
+    A key without a run id whose answer does not verify is an :class:`InputError` saying that the run id
+    is missing and how to give it (:func:`missing_run_id`), not a rogue's answer.
     """
     from rclpy.executors import SingleThreadedExecutor
 
@@ -88,13 +117,26 @@ def signed_call(ctx, node, srv_type, service: str, request, key, timeout: float)
         return False, None
     signed = message_auth.sign(signer, request, service)
     future = message_auth.call_async(signer, client, signed, service)
-    ex.spin_until_future_complete(future, timeout_sec=max(0.1, deadline - time.monotonic()))
+    unbound = lacks_run_id(key)
+    first_dropped = None
+    while not future.done() and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+        if unbound and getattr(future, "forged", 0):
+            first_dropped = first_dropped or time.monotonic()
+            if time.monotonic() - first_dropped >= UNCHECKABLE_GRACE:
+                break  # the server signs for a run this tool does not know: say so, do not wait on
     forged = getattr(future, "forged", 0)
+    done = future.done() and not future.cancelled()
+    if forged and not done and unbound:
+        future.cancel()
+        raise missing_run_id(key, f"the answer from {service}")
     if forged:
+        run = getattr(key, "run_id", None)
         print(
-            f"lss: dropped {forged} answer{'s' * (forged != 1)} from {service} not signed with the run's key "
-            "(a rogue server on the domain?)",
+            f"lss: dropped {forged} answer{'s' * (forged != 1)} from {service} not signed with the run's key"
+            + (f" for run {run}" if run else "")
+            + " (a rogue server on the domain?)",
             file=sys.stderr,
             flush=True,
         )
-    return True, future.result() if future.done() and not future.cancelled() else None
+    return True, future.result() if done else None
