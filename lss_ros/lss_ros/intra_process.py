@@ -81,7 +81,13 @@ class LocalDelivery:
         self.drain()
 
     def drain(self) -> None:
-        """Run the queued deliveries (and those they queue) in order; a no-op when already draining."""
+        """Run the queued deliveries (and those they queue) in order; a no-op when already draining.
+
+        Consecutive queued commands (a plant step's, which the controllers here computed while it was
+        delivered) go to ``batch_reader`` together, as columns, when there is one: the plant then takes
+        them in one offer, not one by one (at N = 300 the commands one at a time were a fifth of the
+        composed process). Each must name the substructure it was queued for (anything else is delivered
+        alone, to ``command_reader``, which says why it is refused)."""
         if self._draining:
             return
         self._draining = True
@@ -89,6 +95,23 @@ class LocalDelivery:
             queue = self._queue
             while queue:
                 reader, index, data = queue.popleft()
+                if (
+                    reader is self.command_reader
+                    and self.batch_reader is not None
+                    and queue
+                    and queue[0][0] is reader
+                    and data.substructure == index
+                ):
+                    subs, steps, u, laws = [index], [data.step], [data.u], [data.law]
+                    while queue and queue[0][0] is reader and queue[0][2].substructure == queue[0][1]:
+                        _, i, c = queue.popleft()
+                        subs.append(i)
+                        steps.append(c.step)
+                        u.append(c.u)
+                        laws.append(c.law)
+                    self.delivered += len(subs)
+                    self.batch_reader((subs, steps, u, laws))
+                    continue
                 self.delivered += 1
                 reader(index, data)
         finally:

@@ -269,3 +269,35 @@ def test_what_a_mac_covers_read_from_the_bytes_is_what_the_fields_give(which, pa
     # Bytes that do not end in the MAC and zeros: not read from them (the fields' own encoding is used).
     assert wire.signed_bytes_in(decoded, data + b"\x01") is None
     assert wire.signed_bytes_in(decoded._replace(mac=bytes(16)), data) is None
+
+
+def _delivery(with_batches: bool):
+    from lss_ros.intra_process import LocalDelivery
+
+    local, got = LocalDelivery(), []
+    local.command_reader = lambda i, c: got.append(("one", i, c.step, c.u, c.law))
+    if with_batches:
+        local.batch_reader = lambda cols: got.append(("batch", *map(tuple, cols)))
+
+    def controllers(step):  # what the container does with a plant step: each controller's command, in order
+        for i in (1, 2, 3):
+            local.command(i, wire.Command(0, i, step.step, 0.5 * i, "pd", NO_MAC))
+        local.command(9, wire.Command(0, 8, step.step, 1.0, "pd", NO_MAC))  # claims another substructure
+        local.command(4, wire.Command(0, 4, step.step, 2.0, "pd", NO_MAC))
+
+    local.step_reader = controllers
+    local.plant_step(wire.PlantStep(0, 6, 4, (), (), (), (), (), (), NO_MAC))
+    local.drain()
+    return local, got
+
+
+def test_the_commands_a_plant_step_makes_in_this_process_reach_the_plant_together_in_order():
+    local, got = _delivery(True)
+    assert got == [
+        ("batch", (1, 2, 3), (6, 6, 6), (0.5, 1.0, 1.5), ("pd", "pd", "pd")),
+        ("one", 9, 6, 1.0, "pd"),  # not its own substructure: alone, so the plant says why it refuses it
+        ("one", 4, 6, 2.0, "pd"),
+    ]
+    assert local.delivered == 6
+    _, alone = _delivery(False)
+    assert [g[:2] for g in alone] == [("one", 1), ("one", 2), ("one", 3), ("one", 9), ("one", 4)]
