@@ -47,7 +47,7 @@ class ControlTopicSink:
 
     def send(self, cmd: wire.Command) -> None:
         if self.writer.read:  # nobody reads the control topic (a hosted controller, no bag): nothing to build
-            self.writer.publish(wire.encode_command(message_auth.signed(self.signer, cmd)))
+            self.writer.publish(message_auth.signed_encoded(self.signer, cmd))
 
 
 class LocalSink:
@@ -135,7 +135,7 @@ class CommandBatcher:
             *columns,
             NO_MAC,
         )
-        self.publisher.publish(wire.encode_command_batch(message_auth.signed(self.signer, batch)))
+        self.publisher.publish(message_auth.signed_encoded(self.signer, batch))  # encoded once
 
 
 class Columns(NamedTuple):
@@ -223,7 +223,7 @@ class CommandSources:
             self.gate.offer_command(i, 0, 0, 0.0, authentic=False, now=now)  # counted as unauthenticated
             return
         # Signed for this topic: a command of another substructure's topic, moved here, is refused.
-        self._take(i, cmd, message_auth.wire_authentic(self.signer, cmd, self.control_topics[i - 1]), now)
+        self._take(i, cmd, message_auth.wire_authentic(self.signer, cmd, self.control_topics[i - 1], data), now)
 
     def _on_local_command(self, i: int, cmd: wire.Command) -> None:
         """Controller i's command from this process (lss_ros.intra_process): its fields, authentic."""
@@ -256,7 +256,7 @@ class CommandSources:
         now = time.monotonic()
         try:
             batch = wire.decode_command_batch(data)
-            authentic = message_auth.wire_authentic(self.signer, batch)
+            authentic = message_auth.wire_authentic(self.signer, batch, data=data)  # on the bytes as they came
         except wire.DecodeError:
             authentic = False
         if not authentic:

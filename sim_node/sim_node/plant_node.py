@@ -311,8 +311,8 @@ class PlantNode(Node):
         step = wire.PlantStep(
             stamp_ns, k, n, tuple(y), tuple(ydot), tuple(tip_z), tuple(u_applied), laws, law_index, NO_MAC
         )
-        self.step_pub.publish(wire.encode_plant_step(message_auth.signed(self.signer, step)))
-        signer, encode, pubs, local = self.signer, wire.encode_measurement, self.meas_pubs, self.local
+        self.step_pub.publish(message_auth.signed_encoded(self.signer, step))  # encoded once
+        signer, signed_encoded, pubs, local = self.signer, message_auth.signed_encoded, self.meas_pubs, self.local
         whole = local is not None and local.step_reader is not None
         if whole:
             local.plant_step(step)  # in-process: the step's fields once, for every controller here
@@ -325,7 +325,7 @@ class PlantNode(Node):
                 continue
             m = wire.Measurement(stamp_ns, n, i + 1, k, y[i], ydot[i], tip_z[i], tip_zdot[i], NO_MAC)
             if read:
-                pubs[i].publish(encode(message_auth.signed(signer, m)))
+                pubs[i].publish(signed_encoded(signer, m))
             if local is not None and not whole:
                 local.measurement(i + 1, m)  # in-process: the fields themselves, no MAC needed
         # /clock after the step the controllers compute from: a reader of /clock in another process (the
@@ -387,7 +387,7 @@ class PlantNode(Node):
             ack = wire.decode_ack(data)
         except wire.DecodeError:
             ack = None
-        authentic = ack is not None and message_auth.wire_authentic(self.signer, ack)
+        authentic = ack is not None and message_auth.wire_authentic(self.signer, ack, data=data)
         step, finish = (ack.step, ack.finish) if ack is not None else (0, False)
         if self.gate.offer_ack(step, finish, authentic, time.monotonic()):
             self._try_advance()
