@@ -188,7 +188,9 @@ class ControllerNode(Node):
         if self.parent:
             self.create_timer(0.5, self._check_parent)
         waits = f"; its first command waits for {', '.join(self.pub.wait_for)}" if self.pub.wait_for else ""
-        self.get_logger().info(
+        # A host says once per batch of nodes which it loaded (a line per node was 8 % of its start-up at N = 1000).
+        log = self.get_logger().debug if host is not None else self.get_logger().info
+        log(
             f"controller for substructure {self.index}: law {self.laws.law.name}, plan {plan.name} "
             f"(sha256 {short(self.resolved.sha256)}){waits}"
         )

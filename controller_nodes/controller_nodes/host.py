@@ -60,7 +60,7 @@ from controller_nodes.controller_node import ControllerNode
 from lss_core.auth import NO_MAC
 from lss_core.control.base import POSITIONS, NeighbourBatch, position_of
 from lss_core.lockstep.controller_sync import structure_problem
-from lss_core.lockstep.host_ranges import parse_substructures
+from lss_core.lockstep.host_ranges import format_ranges, parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.authentic_reader import AuthenticReader, message_check, plant_step_check
@@ -314,9 +314,14 @@ class ControllerHost(Node):
         controllers answer the plant."""
         while self.to_create:
             start = time.monotonic()
+            created: list = []
             with self._one_batch():  # the first commands of a slice's controllers go out in one batch
                 while self.to_create and (time.monotonic() - start < CREATE_SLICE or self.executor_ref is None):
-                    self._create_next()
+                    node = self._create_next()
+                    if node is not None:
+                        created.append(node)
+            if created:
+                self._log_loaded(created, time.monotonic() - start)
             if self.to_create:
                 self.executor_ref.spin_until_future_complete(self.done, timeout_sec=SPIN_SLICE)
                 if self.done.done():
@@ -338,8 +343,25 @@ class ControllerHost(Node):
         self._contexts[-1][1] += 1
         return self._contexts[-1][0]
 
-    def _create_next(self) -> None:
-        """Create the first queued controller node (its state and newest measurements handed to it at once)."""
+    def _log_loaded(self, created: list, seconds: float) -> None:
+        """One line for the controller nodes a slice created (default names condensed: ``controller_{1-37}``)."""
+        default = [n for n in created if n.get_name() == ros_graph.controller_node_name(n.index)]
+        parts = []
+        if len(default) == 1:
+            parts.append(f"{default[0].get_fully_qualified_name()} (id {self.hosted[default[0].index][0]})")
+        elif default:
+            ids = format_ranges(self.hosted[n.index][0] for n in default)
+            parts.append(f"{ros_graph.NAMESPACE}/controller_{{{format_ranges(n.index for n in default)}}} (ids {ids})")
+        parts += [f"{n.get_fully_qualified_name()} (id {self.hosted[n.index][0]})" for n in created if n not in default]
+        law = ", ".join(sorted({n.laws.law.name for n in created}))
+        self.get_logger().info(
+            f"loaded {len(created)} controller node(s) in {seconds:.2f} s, {len(self.hosted)} hosted, "
+            f"{len(self.to_create)} to create: {', '.join(parts)}; law {law}"
+        )
+
+    def _create_next(self) -> ControllerNode | None:
+        """Create the first queued controller node (its state and newest measurements handed to it at once);
+        returns it (None: it could not be created, the log says why)."""
         if self.to_create:
             index, uid, name, namespace, params = self.to_create.pop(0)
             try:
@@ -357,7 +379,7 @@ class ControllerHost(Node):
                 )
             except Exception as exc:  # a parameter out of range, an unknown law: the node says which
                 self.get_logger().error(f"controller {index} could not be created: {exc}")
-                return
+                return None
             self.hosted[index] = (uid, node)
             self._groups = None
             if self.local is not None:
@@ -374,7 +396,8 @@ class ControllerHost(Node):
                 m = self._newest(j)
                 if m is not None:
                     node.on_measurement(j, m, checked=True)
-            self.get_logger().info(f"loaded {node.get_fully_qualified_name()} (id {uid})")
+            return node
+        return None
 
     def _on_unload(self, request, response):
         response.success = False

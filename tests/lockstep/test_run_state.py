@@ -43,13 +43,14 @@ def started(machine):
     return machine
 
 
-def test_start_up_appends_the_initial_stages_one_by_one_publishes_one_state_then_starts_controllers_and_the_plant():
+def test_start_up_starts_the_initial_controllers_appends_the_stages_one_by_one_publishes_one_state_then_the_plant():
     m = RunStateMachine(plan())
     assert m.state is RunState.CONNECTING
-    assert m.services_ready() == [AppendType("truss_bay13")]
+    # The controllers of the t = 0 stages are created while the stages are appended, not after.
+    assert m.services_ready() == [StartControllers((1, 2)), AppendType("truss_bay13")]
     assert m.state is RunState.APPENDING
     assert m.append_done(True) == [AppendType("truss_bay13")]
-    assert m.append_done(True) == [PublishState(), StartControllers((1, 2))]
+    assert m.append_done(True) == [PublishState()]
     assert m.state is RunState.WAITING_CONTROLLERS and m.types == ["truss_bay13"] * 2
     assert m.plant_reads_acks() == [StartPlant()]
     assert m.state is RunState.STARTING

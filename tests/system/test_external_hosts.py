@@ -3,6 +3,7 @@ network namespace): the run equals the offline loop; a substructure no host serv
 run's key, is a clear error after --host-wait, not a stall."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from waiting import wait_for_processes_gone
 
 from lss_core.auth import RunKey
 from lss_core.database import open_database
+from lss_core.lockstep.host_ranges import parse_substructures
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
 
@@ -108,7 +110,12 @@ def test_two_lss_hosts_serve_an_external_run_equal_to_the_offline_loop(tmp_path,
     col = bag_as_collected(out / "bag")
     assert len(col.measurements) == offline.y.size and len(col.commands) == offline.u.size
     _assert_equal_to_offline(offline, col)
-    assert "loaded /lss/controller_4" in (tmp_path / "right.log").read_text()
+    loaded = set()  # the right host's "loaded ... /lss/controller_4 (id 2)" or "/lss/controller_{3-5} (ids 1-3)"
+    for m in re.finditer(
+        r"/lss/controller_(\d+) \(id |/lss/controller_\{([0-9,-]+)\}", (tmp_path / "right.log").read_text()
+    ):
+        loaded |= {int(m[1])} if m[1] else parse_substructures(m[2])
+    assert loaded == {3, 4, 5}
 
 
 def test_a_substructure_no_host_serves_and_a_host_without_the_key_end_the_run_after_host_wait(

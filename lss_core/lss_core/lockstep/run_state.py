@@ -134,7 +134,13 @@ class RunStateMachine:
         if self.state is not RunState.CONNECTING:
             return []
         self.state = RunState.APPENDING
-        return self._begin_append(self.schedule.attach_initial(), 0.0, self._initial_attached)
+        initial = self.schedule.attach_initial()
+        # The initial stages' controllers start with the first append, not after the last: creating a
+        # thousand controller nodes and appending a thousand substructures then overlap (each controller
+        # waits for the assembly state, published once the appends are done, and for step 0).
+        new = tuple(range(1, len(initial) + 1))
+        self._started.update(new)
+        return ([StartControllers(new)] if new else []) + self._begin_append(initial, 0.0, self._initial_attached)
 
     def startup_expired(self, what: str) -> list:
         """The start-up timeout passed while waiting for ``what``."""
