@@ -41,6 +41,7 @@ class RunReaders:
         self.stage_seen = 0  # substructures in the newest plant step
         self.readers_have = 0  # substructures whose topics the run's readers were seen reading
         self.held_since = time.monotonic()
+        self._topics_seen: dict[str, tuple[float, set[str]]] = {}  # node -> (when, the topics it read then)
         self.readers_seen_at: float | None = None  # since when the new topics' writers and readers are seen
         #: The new topics not yet seen with a writer and their readers, and the (readers_have, stage_seen)
         #: they are of: each tick looks at the first of them only, until it is seen (O(1) graph queries per
@@ -131,9 +132,18 @@ class RunReaders:
         if self.record_streams():
             names.append(ros_graph.node_fqn(ros_graph.RECORDER_NODE))
         topic = ros_graph.control_topic(i)
-        readers = {ros_graph.endpoint_node(r) for r in self.node.get_subscriptions_info_by_topic(topic)}
-        names += [n for n in self.waited_for() if n in readers]
+        names += [n for n in self.waited_for() if topic in self._subscribed_topics_lately(n)]
         return ",".join(names)
+
+    def _subscribed_topics_lately(self, fqn: str) -> set[str]:
+        """:meth:`_subscribed_topics` of ``fqn`` as seen at most :data:`LOOK_PERIOD` s ago (empty: not on the
+        graph). The manager asks for each controller it loads: a graph query per controller (a topic's readers
+        among thousands of endpoints) was a seventh of the manager's start-up at N = 1000."""
+        now = time.monotonic()
+        seen = self._topics_seen.get(fqn)
+        if seen is None or now - seen[0] >= LOOK_PERIOD:
+            seen = self._topics_seen[fqn] = (now, self._subscribed_topics(fqn) or set())
+        return seen[1]
 
     def step0_topics(self, n: int) -> list[str]:
         """The topics of step 0 with n substructures, which the readers must read before the run steps."""
