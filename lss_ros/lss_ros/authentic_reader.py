@@ -209,16 +209,63 @@ def wire_check(signer, decode, topic: str | None = None):
     return check
 
 
-def message_check(signer, msg_type, topic: str | None = None):
+#: Full checks (:func:`lss_ros.message_auth.state_authentic_bytes`, ~45 µs) of assembly states that the fast
+#: check did not take, per second and reader at most (and a burst of as many): the run's manager writes
+#: states the fast check takes; a flood of forged ones costs a reader the fast check each, no more.
+FULL_CHECKS_PER_S = 100.0
+
+
+class _Budget:
+    """A token bucket: :meth:`take` is True at most ``rate`` times a second (``rate`` at once after a quiet s)."""
+
+    __slots__ = ("clock", "rate", "tokens", "updated")
+
+    def __init__(self, rate: float, clock=None) -> None:
+        self.rate, self.clock = float(rate), clock or time.monotonic
+        self.tokens, self.updated = float(rate), self.clock()
+
+    def take(self) -> bool:
+        now = self.clock()
+        self.tokens = min(self.rate, self.tokens + (now - self.updated) * self.rate)
+        self.updated = now
+        if self.tokens < 1.0:
+            return False
+        self.tokens -= 1.0
+        return True
+
+
+def message_check(signer, msg_type, topic: str | None = None, full_checks_per_s: float = FULL_CHECKS_PER_S):
     """``check`` for a message read as an object (``msg_type``): the deserialized message if its MAC is the
-    run's for ``topic`` (default its type's topic, :func:`lss_ros.message_auth.topic_of`)."""
+    run's for ``topic`` (default its type's topic, :func:`lss_ros.message_auth.topic_of`).
+
+    An ``lss_msgs/AssemblyState`` is checked on its bytes before it is decoded: first as the run's manager
+    writes it (:func:`lss_ros.message_auth.state_authentic_fast`, a few µs), else in full
+    (:func:`lss_ros.message_auth.state_authentic_bytes`) at most ``full_checks_per_s`` times a second; a
+    state beyond is refused unchecked. A flood of forged states then costs a reader what its MACs cost
+    (decoding each and encoding it again to check it took 110 µs: a flood of 8,800 a second was a whole
+    core in every reader process)."""
     from rclpy.serialization import deserialize_message
 
     from lss_ros import message_auth
 
-    def check(data: bytes):
-        msg = deserialize_message(data, msg_type)
-        return msg if message_auth.authentic(signer, msg, topic) else None
+    if msg_type.__name__ == "AssemblyState" and msg_type.__module__.startswith("lss_msgs"):
+        budget = _Budget(full_checks_per_s)
+        fast, full = message_auth.state_authentic_fast, message_auth.state_authentic_bytes
+
+        def check(data: bytes):
+            verdict = fast(signer, data, topic)
+            if verdict == "if finished":  # a host of no run yet: another run's state, taken only if finished
+                msg = deserialize_message(data, msg_type)
+                return msg if msg.finished else None
+            if verdict or (budget.take() and full(signer, data, topic)):
+                return deserialize_message(data, msg_type)
+            return None
+
+    else:
+
+        def check(data: bytes):
+            msg = deserialize_message(data, msg_type)
+            return msg if message_auth.authentic(signer, msg, topic) else None
 
     check.signer = signer
     return check

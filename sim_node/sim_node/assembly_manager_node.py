@@ -191,7 +191,7 @@ class AssemblyManagerNode(Node):
                     self.signer, self.append_client, req, logger=self.get_logger()
                 ).add_done_callback(self._append_answered)
             elif isinstance(action, PublishState):
-                self.state_pub.publish(message_auth.sign(self.signer, self._state_msg(action.finished)))
+                self._publish_state(action.finished)
             elif isinstance(action, StartControllers):
                 for i in action.substructures:
                     self.placement.start(i)
@@ -214,7 +214,7 @@ class AssemblyManagerNode(Node):
 
     def _send_ack(self, action: Ack) -> None:
         out = wire.Ack(action.stamp or 0, action.step, action.finish, NO_MAC)
-        self.ack_pub.publish(wire.encode_ack(message_auth.signed(self.signer, out)))
+        self.ack_pub.publish(message_auth.signed_encoded(self.signer, out))
 
     def control_readers(self, i: int) -> str:
         """The nodes controller i's first command waits for (:meth:`RunReaders.control_readers`)."""
@@ -239,6 +239,13 @@ class AssemblyManagerNode(Node):
         self.placement.stop(grace=FAILED_RUN_GRACE if failed else 5.0)
 
     # -- structure ------------------------------------------------------------------
+    def _publish_state(self, finished: bool) -> None:
+        """Publish the signed assembly state, as the bytes its MAC covers (message_auth.state_encoded): its readers
+        check them before decoding, so a flood of forged states costs them a MAC each, not a decoding."""
+        msg = message_auth.sign(self.signer, self._state_msg(finished))
+        data = message_auth.state_encoded(msg) if self.signer.enabled else None
+        self.state_pub.publish(msg if data is None else data)
+
     def _state_msg(self, finished: bool = False) -> AssemblyState:
         msg = AssemblyState()
         types, attached_at = self.run.types, self.run.attached_at
@@ -320,7 +327,7 @@ class AssemblyManagerNode(Node):
             msg = wire.decode_plant_step(data)
         except wire.DecodeError:
             msg = None
-        if msg is None or not message_auth.wire_authentic(self.signer, msg):
+        if msg is None or not message_auth.wire_authentic(self.signer, msg, data=data):
             self.rejected_unauthenticated += 1
             return
         if msg.step == 0 and self.step0_wall is None:
@@ -413,7 +420,7 @@ class AssemblyManagerNode(Node):
             self.get_logger().error(f"{action.reason}: ending the run")
             # The end of a plan publishes its finished state; a failed run says so too, so that controller
             # hosts started for it (lss host) exit instead of waiting for a run that is over.
-            self.state_pub.publish(message_auth.sign(self.signer, self._state_msg(finished=True)))
+            self._publish_state(finished=True)
         if self.p["summary"]:
             write_json_atomically(Path(self.p["summary"]), self.summary())
         self.get_logger().info(f"run finished with code {action.code}")
