@@ -362,7 +362,10 @@ def run_dir_phases(d: Path) -> dict:
     for f in sorted((d / "controllers").glob("controller_host_*.log")):
         hl = f.read_text(errors="replace").splitlines()
         serves = stamps(hl, r"\]: controller host \S+ serves")
-        made = [t for t, _ in stamps(hl, r"\]: loaded /\S+ \(id \d+\)")]
+        made = [t for t, _ in stamps(hl, r"\]: loaded /\S+ \(id \d+\)")]  # a line per node (older runs)
+        for t, m in stamps(hl, r"\]: loaded (\d+) controller node\(s\) in "):  # a line per creation slice
+            made += [t] * int(m.group(1))
+        made.sort()
         gaps = [b - a for a, b in itertools.pairwise(made)]
         tenth = max(1, len(gaps) // 10)
         r["hosts"][f.stem] = {
