@@ -7,7 +7,7 @@ each), from before the run or from step 100. 10,000 msg/s of forged plant
 steps is not reached on these 2 cores: every forged sample goes to each of the
 run's readers of the topic (5 controllers, the manager, the collector); see
 FLOOD_AT_LEAST (forged states, checked on their bytes before decoding, reached
-5,800-11,400 msg/s). Every
+5,350-11,400 msg/s). Every
 forged sample is refused; none may take the place of the real step or state
 in a reader's history: the run equals the offline loop, no controller times
 out and none is lost.
@@ -59,7 +59,7 @@ FLOOD = "flood"
 WORKERS = {20: 1, 25: 1, 200: 1, FLOOD: 2}
 #: Each worker's pace, msg/s.
 PACE = {20: 20, 25: 25, 200: 200, FLOOD: 6_000}
-#: The flood's rate must reach this in all, msg/s (measured: 2,750 plant steps/s; states 5,800-11,400 msg/s since they are checked on their bytes).
+#: The flood's rate must reach this in all, msg/s (measured: 2,750 plant steps/s; states 5,350-11,400 msg/s since they are checked on their bytes).
 FLOOD_AT_LEAST = 2_000
 
 
@@ -159,8 +159,8 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         (200, 100, "process"),
         (200, -1, "composed"),
         # Known weakness (issue 21, open). Since readers check a state's MAC on its bytes before decoding it
-        # (7.4 us a forged one, was 108 us) the flood reaches 5,800-11,400 msg/s and the readers use 0.9 of the
-        # 2 cores in all, yet the lockstep nearly stops while it lasts (228 steps in 8.3-8.9 s) and in 2 of 8
+        # (7.4 us a forged one, was 108 us) the flood reaches 5,350-11,400 msg/s and the readers use 0.9 of the
+        # 2 cores in all, yet the lockstep nearly stops while it lasts (228 steps in 8.3-8.9 s) and in 2 of 9
         # tries controllers 1 and 2 timed out at step 101 (no command for 5.05 s on their unforged control
         # topics): their participants are flooded, not their CPU (docs/security.md).
         pytest.param(
