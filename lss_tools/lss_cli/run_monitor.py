@@ -24,6 +24,7 @@ import threading
 import time
 from types import SimpleNamespace
 
+from lss_core.lockstep.host_ranges import parse_substructures
 from lss_ros import ros_graph
 
 #: The node lss run watches the run with (its live line and the summary's counters).
@@ -57,7 +58,8 @@ class GraphMonitor:
     time left).
     """
 
-    _LOST = re.compile(r"no command from controller (\d+) for step (\d+)")
+    #: The plant's word for controllers newly lost at a step ("controller 3", "controllers 501-1000").
+    _LOST = re.compile(r"no command from controllers? ([0-9][0-9,-]*) for step (\d+)")
     #: The plant's status messages that end its run (sim_node.plant_node._finish: "<why> at step k").
     _END = re.compile(r"^(end of run|stopped by request|aborted: .*) at step (\d+)$")
     #: What a controller logs when it installs a law (controller_nodes.controller_node._on_switch).
@@ -146,9 +148,9 @@ class GraphMonitor:
                 self.ever_lost.update(int(x) for x in lost.split(",") if x.strip().isdigit())
             m = self._LOST.search(message)
             if m:
-                i = int(m.group(1))
-                self.lost_events[i] = self.lost_events.get(i, 0) + 1
-                self.ever_lost.add(i)
+                for i in parse_substructures(m.group(1)):
+                    self.lost_events[i] = self.lost_events.get(i, 0) + 1
+                    self.ever_lost.add(i)
             self._note_plant_state(message.strip())
 
     def _step(self) -> int | None:

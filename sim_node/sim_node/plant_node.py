@@ -38,6 +38,7 @@ from visualization_msgs.msg import MarkerArray
 
 from lss_core.auth import NO_MAC
 from lss_core.dynamics.simulation import StructureSimulator
+from lss_core.lockstep.host_ranges import format_ranges
 from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
 from lss_core.plan import frame_forces_of_loads
 from lss_core.resolved_plan import short
@@ -455,8 +456,9 @@ class PlantNode(Node):
             )
         if self.foreign:
             self.gate.note_foreign_writer(now)
-        for event in self.gate.expire(now):
-            self._on_timeout(event)
+        events = self.gate.expire(now)
+        if events:
+            self._on_timeouts(events)
             if self.finished:
                 return
         self._try_advance()
@@ -467,18 +469,30 @@ class PlantNode(Node):
             self.gate.controller_gone(i)
             self.get_logger().warning(f"controller {i} left before its first command")
 
-    def _on_timeout(self, event: Timeout) -> None:
-        self.commands.drop_claim(event.substructure)  # its host may be gone: its control topic is read again
-        text = (
-            f"no command from controller {event.substructure} for step {event.step} "
-            f"after {event.waited:.3f} s: {event.policy}"
-        )
-        if event.newly_lost:
-            self._diagnose(DiagnosticStatus.ERROR if event.policy == "abort" else DiagnosticStatus.WARN, text)
+    def _on_timeouts(self, events: list[Timeout]) -> None:
+        """Missing commands replaced by the policy: one status and one log line per step and policy for the
+        controllers newly lost ("no command from controllers 501-1000 for step 217 after 1.000 s: hold_last"),
+        not one per controller: a host of 500 that died made 500 lines of about 10 ms each, and the plant's
+        5 s of silence made the manager end the run as "the plant is gone". Up to the first ``abort``."""
+        upto = next((n for n, e in enumerate(events) if e.policy == "abort"), len(events) - 1)
+        taken = events[: upto + 1]
+        groups: dict[tuple[int, str], list[Timeout]] = {}
+        for event in taken:
+            self.commands.drop_claim(event.substructure)  # its host may be gone: its control topic is read again
+            if event.newly_lost:
+                groups.setdefault((event.step, event.policy), []).append(event)
+        for (step, policy), lost in groups.items():
+            who = "controller " if len(lost) == 1 else "controllers "
+            text = (
+                f"no command from {who}{format_ranges(e.substructure for e in lost)} for step {step} "
+                f"after {max(e.waited for e in lost):.3f} s: {policy}"
+            )
+            self._diagnose(DiagnosticStatus.ERROR if policy == "abort" else DiagnosticStatus.WARN, text)
             self.get_logger().warning(text)
-        if event.policy == "abort":
+        last = taken[-1]
+        if last.policy == "abort":
             self.exit_code = 3
-            self._finish(f"aborted: controller {event.substructure} did not answer step {event.step}")
+            self._finish(f"aborted: controller {last.substructure} did not answer step {last.step}")
 
     def _finish(self, why: str) -> None:
         if self.finished:

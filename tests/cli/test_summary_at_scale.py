@@ -233,3 +233,18 @@ def test_forged_diagnostics_the_monitor_dropped_are_an_attack_and_the_run_is_not
     assert code == 1 and written["clean"] is False
     assert written["forged_diagnostics"] == 7 and written["attack"]["forged_diagnostics"] == 7
     assert "7 forged /diagnostics statuses of the plant dropped" in text
+
+
+def test_the_monitor_counts_each_controller_of_one_line_for_many_lost_at_a_step():
+    """The plant says once per step which controllers it newly lost ("controllers 501-1000"): the monitor
+    counts a loss for each of them, as for a line of one ("controller 3")."""
+    import io
+
+    from lss_cli.run_monitor import GraphMonitor
+
+    m = GraphMonitor(0, 1000, stream=io.StringIO(), start=False, t_end=1.0)
+    m.on_plant_status("no command from controllers 501-503,900 for step 217 after 1.000 s: hold_last", {})
+    m.on_plant_status("no command from controller 3 for step 300 after 1.000 s: hold_last", {})
+    m.on_plant_status("no command from controllers 502 for step 400 after 1.000 s: zero", {})
+    assert m.lost_events == {501: 1, 502: 2, 503: 1, 900: 1, 3: 1}
+    assert m.ever_lost == {3, 501, 502, 503, 900}

@@ -19,6 +19,7 @@ import pytest
 from system_conftest import ros_env
 
 from lss_core.auth import RunKey
+from lss_core.lockstep.host_ranges import parse_substructures
 
 PLAN = """
 plan:
@@ -317,8 +318,9 @@ def test_a_link_cut_mid_run_is_substituted_and_the_loop_resumes_when_it_comes_ba
     }
     assert status["lost_controllers"] == "-"
     # The plant waited one command timeout for each, not more (its log: "... after W s: hold_last").
+    # One line per step for the controllers newly lost at it ("controller 3" or "controllers 3-5").
     waits = re.findall(
-        r"no command from controller ([345]) for step \d+ after ([\d.]+) s", (out / "launch.log").read_text()
+        r"no command from controllers? ([0-9,-]+) for step \d+ after ([\d.]+) s", (out / "launch.log").read_text()
     )
-    assert sorted({i for i, _ in waits}) == ["3", "4", "5"], waits
+    assert sorted({i for ranges, _ in waits for i in parse_substructures(ranges)}) == [3, 4, 5], waits
     assert all(float(w) <= 1.1 * COMMAND_TIMEOUT for _, w in waits), waits
