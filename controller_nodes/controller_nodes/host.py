@@ -13,7 +13,10 @@ composition_interfaces' LoadNode/UnloadNode/ListNodes:
   executor spins (within 0.2 s; never inside a callback).
 - ``~/unload_controller`` (lss_msgs/srv/UnloadController): by the
   ``unique_id`` the load returned; signed.
-- ``~/list_controllers`` (lss_msgs/srv/ListControllers).
+- ``~/list_controllers`` (lss_msgs/srv/ListControllers): the controllers it
+  holds and its incarnation, answered signed for the run the request names
+  (``message_auth.list_answer``): the manager of ``--deploy external`` takes
+  an announcement only once the host's own answer names its incarnation.
 
 The lockstep path of a host takes two messages a step, whatever the number
 of controllers it holds. It reads the plant's ``/lss/plant/step``
@@ -184,11 +187,17 @@ class ControllerHost(Node):
             ),
             qos_profile=ros_graph.qos_profiles()["load_service"],
         )
-        self.create_service(ListControllers, "~/list_controllers", self._on_list)
+        self.create_service(
+            ListControllers,
+            "~/list_controllers",
+            self._on_list,
+            qos_profile=ros_graph.qos_profiles()["load_service"],
+        )
         self.parent = watched_parent()  # the assembly manager of --deploy hosts:K: exit with it
         if self.parent:
             self.create_timer(0.5, self._check_parent)
         self.run_over_at: float | None = None  # when the run's finished state came (exit_when_run_ends)
+        self._ignored_runs: set[str] = set()  # runs whose finished state was ignored (said once each)
         self.last_measurement_at = 0.0
         self.incarnation = secrets.randbits(63)  # a restarted host announces a new one: the manager loads again
         self.announcement_pub = self.create_publisher(
@@ -230,7 +239,23 @@ class ControllerHost(Node):
         return self._parameter_event_publisher
 
     def _on_state(self, msg) -> None:
-        """An authentic assembly state (the reader checked its MAC): checked once, handed to every controller."""
+        """An authentic assembly state (the reader checked its MAC): checked once, handed to every controller.
+
+        A host that no run loaded yet takes a run's finished state (its run named in ``header.frame_id``)
+        only of a run that asked this host process (``message_auth.run_asked``: a signed, fresh
+        list_controllers request naming its incarnation); an earlier run's final state, replayed by a
+        recorder with the same key, names a run that never asked and is ignored. (A graph started by hand
+        with the key and no run id signs its states for no run: ``frame_id`` empty, taken as before.)"""
+        run = str(msg.header.frame_id)
+        if msg.finished and run and self.signer.run_id is None and self.signer.enabled:
+            if not message_auth.run_asked(self.signer, run):
+                if run not in self._ignored_runs:
+                    self._ignored_runs.add(run)
+                    self.get_logger().warning(
+                        f"ignored the finished state of run {run[:40]}: that run never asked this host "
+                        f"(incarnation {self.incarnation}; an earlier run's state, replayed?)"
+                    )
+                return
         stage = int(msg.stage)
         substructures = {int(s.index): [int(j) for j in s.neighbours] for s in msg.substructures}
         problem = structure_problem(stage, substructures)
@@ -416,11 +441,10 @@ class ControllerHost(Node):
         return response
 
     def _on_list(self, request, response):
-        for i, (uid, node) in sorted(self.hosted.items()):
-            response.full_node_names.append(node.get_fully_qualified_name())
-            response.unique_ids.append(uid)
-            response.substructures.append(i)
-        return response
+        """The controllers this host holds and its incarnation, signed for the run that asks (message_auth.list_answer)."""
+        rows = [(node.get_fully_qualified_name(), uid, i) for i, (uid, node) in sorted(self.hosted.items())]
+        service = f"{self.get_fully_qualified_name()}/list_controllers"
+        return message_auth.list_answer(self.signer, request, response, service, self.incarnation, rows)
 
     def use_local_plant(self, local) -> None:
         """Take the measurements of the plant in this process from ``local`` (lss_ros.intra_process).

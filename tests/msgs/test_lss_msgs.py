@@ -153,8 +153,22 @@ SERVICES = {
         [("success", "bool"), ("error_message", "string"), ("mac", "uint8[16]")],
     ),
     "ListControllers": (
-        [],
-        [("full_node_names", "string[]"), ("unique_ids", "uint64[]"), ("substructures", "uint32[]")],
+        [
+            ("run_id", "string"),
+            ("incarnation", "uint64"),
+            ("nonce", "uint64"),
+            ("issued_ns", "int64"),
+            ("mac", "uint8[16]"),
+        ],
+        [
+            ("success", "bool"),
+            ("error_message", "string"),
+            ("full_node_names", "string[]"),
+            ("unique_ids", "uint64[]"),
+            ("substructures", "uint32[]"),
+            ("incarnation", "uint64"),
+            ("mac", "uint8[16]"),
+        ],
     ),
 }
 

@@ -46,7 +46,9 @@ def _services(domain, key):
         return future.result()
 
     def listed(host):
-        res = call(ListControllers, f"/lss/{host}/list_controllers", ListControllers.Request())
+        service = f"/lss/{host}/list_controllers"
+        res = call(ListControllers, service, message_auth.sign(Signer(key), ListControllers.Request(), service))
+        assert res.success, res.error_message
         return list(zip(res.substructures, res.unique_ids))
 
     def unload(host, uid):

@@ -7,6 +7,15 @@ discovers them, those that announce themselves, signed, on
 to ``host_wait`` wall s until every substructure has one). A load that gets
 no answer within :data:`LOAD_RETRY` is sent again; a host that exits or
 restarts has its controllers loaded again.
+
+An announcement is signed with the key file's key, bound to no run (a host
+learns its run from its first load), so a recorder of an earlier run with the
+same key can replay that run's announcements. An authentic announcement is
+therefore taken only once the host it names answers this run's signed
+``list_controllers`` request (a fresh nonce; :func:`lss_ros.message_auth.list_answer`)
+naming the announcement's incarnation: a replayed announcement names a host
+that no longer answers, or an incarnation the live host does not have, and is
+ignored (said once per host and incarnation).
 """
 
 from __future__ import annotations
@@ -15,7 +24,7 @@ import sys
 import time
 
 from lss_msgs.msg import ControllerHostAnnouncement
-from lss_msgs.srv import LoadController
+from lss_msgs.srv import ListControllers, LoadController
 
 from lss_core.lockstep.host_ranges import format_ranges
 from lss_core.lockstep.host_registry import HostRegistry
@@ -37,6 +46,11 @@ LOADS_IN_FLIGHT = 50
 UP_LOOK_PERIOD = 0.05
 #: Wall s between two log lines about loads sent again (one line for all of them, not one per load).
 RETRY_LOG_EVERY = 5.0
+#: Wall s after which a host's list_controllers request that got no authentic answer is sent again.
+CHALLENGE_RETRY = 1.0
+#: Announced (host, incarnation) pairs waiting for their host's answer at most (each is authentic: only
+#: holders of the key made them; more are ignored until some are answered).
+MAX_PENDING_ANNOUNCEMENTS = 1000
 
 
 class ControllerHosts(Placement):
@@ -71,6 +85,13 @@ class ControllerHosts(Placement):
             self.registry = HostRegistry(n)
             self.announcements: list = []  # authentic announcements not yet acted on (by tick)
             self.requested: set[int] = set()  # substructures whose controller was asked for
+            #: (host node, incarnation) -> its authentic announcement, until the host's answer names it.
+            self.pending: dict[tuple[str, int], object] = {}
+            self.challenged: dict[tuple[str, int], float] = {}  # -> wall s its list request was sent
+            self.list_clients: dict[str, object] = {}  # host node -> its list_controllers client
+            #: (host node, incarnation) pairs its live host did not confirm (replayed), with what it answered.
+            self.stale: dict[tuple[str, int], str] = {}
+            self.confirmed: set[tuple[str, int]] = set()
             # A forged announcement is dropped, never kept in a real one's place, and logged once per 10 s.
             self.reader = AuthenticReader(
                 m,
@@ -135,38 +156,90 @@ class ControllerHosts(Placement):
         self.manager.rejected_unauthenticated += n
 
     def _take_announcements(self) -> None:
-        """Clients for newly announced hosts (made here, in the timer, not in a subscription callback)."""
-        log = self.manager.get_logger()
+        """Announcements the hosts confirmed taken; each new one's host asked to confirm it (in the timer)."""
+        m = self.manager
         while self.announcements:
             msg = self.announcements.pop(0)
-            event = self.registry.announce(msg.node, msg.served, msg.incarnation)
-            self.incarnations[msg.node] = int(msg.incarnation)
-            if event.repeated:
-                continue
-            h = next((k for k, name in self.host_names.items() if name == msg.node), None)
-            if h is None:
-                h = len(self.host_names) + 1
-                self.host_names[h] = msg.node  # a fully qualified name: load_controller_service keeps it
-                self.load_clients[h] = self.manager.create_client(
-                    LoadController, f"{msg.node}/load_controller", qos_profile=self.manager.qos["load_service"]
-                )
-            for i in event.assigned:
-                self.host_of[i] = h
-            self.host_ranges[h] = format_ranges(self.registry.hosts()[msg.node]) or "-"
-            verb = "restarted, serves" if event.restarted else "serves"
-            log.info(f"controller host {msg.node} {verb} {self.host_ranges[h]}")
-            for i, owner in event.taken:
-                log.warning(f"{msg.node} also announces substructure {i}, which {owner} serves")
-            if event.restarted:
-                again = [i for i in event.assigned if i in self.requested]
-                for i in again:
-                    self.loaded.pop(i, None)
-                    self.loads_in_flight.pop(i, None)
-                    self.load_attempts.pop(i, None)
-                    if i not in self.load_queue:
-                        self.load_queue.append(i)
-                if again:
-                    log.warning(f"loading controllers {format_ranges(again)} into {msg.node} again")
+            key = (str(msg.node), int(msg.incarnation))
+            if not m.signer.enabled or key in self.confirmed:
+                self._announced(msg)
+            elif key not in self.stale and key not in self.pending and len(self.pending) < MAX_PENDING_ANNOUNCEMENTS:
+                self.pending[key] = msg
+        now = time.monotonic()
+        for key in list(self.pending):
+            if now - self.challenged.get(key, -float("inf")) >= CHALLENGE_RETRY:
+                self._challenge(key, now)
+
+    def _challenge(self, key: tuple[str, int], now: float) -> None:
+        """Ask the host ``key[0]`` whether it is incarnation ``key[1]`` (a signed, fresh list_controllers)."""
+        node, incarnation = key
+        m = self.manager
+        client = self.list_clients.get(node)
+        if client is None:
+            client = self.list_clients[node] = m.create_client(
+                ListControllers, f"{node}/list_controllers", qos_profile=m.qos["load_service"]
+            )
+        if not client.service_is_ready():
+            return  # a host that is not there (a replayed announcement) or still starting: tried next tick
+        self.challenged[key] = now
+        service = f"{node}/list_controllers"
+        request = message_auth.sign(m.signer, ListControllers.Request(incarnation=incarnation), service)
+        message_auth.call_async(m.signer, client, request, service, logger=m.get_logger()).add_done_callback(
+            lambda fut, key=key: self._answered(key, fut)
+        )
+
+    def _answered(self, key: tuple[str, int], future) -> None:
+        """The host's authentic answer to the list request for ``key``: its announcement taken, or ignored."""
+        msg = self.pending.get(key)
+        res = future.result() if future.done() and not future.cancelled() else None
+        if msg is None or res is None:
+            return
+        node, incarnation = key
+        log = self.manager.get_logger()
+        if res.success and int(res.incarnation) == incarnation:
+            del self.pending[key]
+            self.confirmed.add(key)
+            self._announced(msg)
+            return
+        if int(res.incarnation) != incarnation:
+            why = f"the host answers as incarnation {int(res.incarnation)} (an earlier run's announcement, replayed?)"
+        else:
+            why = f"the host refused: {res.error_message}"
+        del self.pending[key]
+        self.stale[key] = why
+        log.warning(f"ignored the announcement of controller host {node} (incarnation {incarnation}): {why}")
+
+    def _announced(self, msg) -> None:
+        """An announcement taken (its host confirmed it): the substructures it serves are loaded into it."""
+        log = self.manager.get_logger()
+        event = self.registry.announce(msg.node, msg.served, msg.incarnation)
+        self.incarnations[msg.node] = int(msg.incarnation)
+        if event.repeated:
+            return
+        h = next((k for k, name in self.host_names.items() if name == msg.node), None)
+        if h is None:
+            h = len(self.host_names) + 1
+            self.host_names[h] = msg.node  # a fully qualified name: load_controller_service keeps it
+            self.load_clients[h] = self.manager.create_client(
+                LoadController, f"{msg.node}/load_controller", qos_profile=self.manager.qos["load_service"]
+            )
+        for i in event.assigned:
+            self.host_of[i] = h
+        self.host_ranges[h] = format_ranges(self.registry.hosts()[msg.node]) or "-"
+        verb = "restarted, serves" if event.restarted else "serves"
+        log.info(f"controller host {msg.node} {verb} {self.host_ranges[h]}")
+        for i, owner in event.taken:
+            log.warning(f"{msg.node} also announces substructure {i}, which {owner} serves")
+        if event.restarted:
+            again = [i for i in event.assigned if i in self.requested]
+            for i in again:
+                self.loaded.pop(i, None)
+                self.loads_in_flight.pop(i, None)
+                self.load_attempts.pop(i, None)
+                if i not in self.load_queue:
+                    self.load_queue.append(i)
+            if again:
+                log.warning(f"loading controllers {format_ranges(again)} into {msg.node} again")
 
     def ready(self) -> bool:
         """Whether every substructure has a host; False while waiting, and the run ends after ``host_wait``."""
@@ -179,9 +252,16 @@ class ControllerHosts(Placement):
         waited = time.monotonic() - m.t0_wall
         if waited > m.p["host_wait"]:
             seen = ", ".join(f"{h} serves {format_ranges(s) or 'nothing'}" for h, s in self.registry.hosts().items())
+            unconfirmed = sorted({node for node, _ in self.pending} | {node for node, _ in self.stale})
+            also = (
+                f"; announced but not confirmed by a live host (no answer to this run, or another incarnation): "
+                f"{', '.join(unconfirmed)}"
+                if unconfirmed
+                else ""
+            )
             m.startup_failed(
                 f"no controller host serves substructure {format_ranges(unserved)} after {waited:.1f} s "
-                f"(host_wait {m.p['host_wait']:g} s; hosts seen: {seen or 'none'})"
+                f"(host_wait {m.p['host_wait']:g} s; hosts seen: {seen or 'none'}{also})"
             )
         return False
 
