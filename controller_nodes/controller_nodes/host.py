@@ -522,9 +522,28 @@ class ControllerHost(Node):
         ydot_all = np.asarray(p.ydot, dtype=np.float64)
         stamp = p.stamp_ns
         quiet = self._unread_topics()
+        batcher, local = self.batcher, self.local
         for law, nodes, rows, index, codes in groups:
             u = law_batch(law, y_all[rows], ydot_all[rows], NeighbourBatch.gather(y_all, ydot_all, index), codes)
             name = law.name
+            indices = (rows + 1).tolist()
+            if quiet.issuperset(indices) and (
+                (batcher is not None and all(len(n.sinks) == 2 and n.sinks[0] is batcher for n in nodes))
+                or (local is not None and all(len(n.sinks) == 2 and type(n.sinks[1]) is LocalSink for n in nodes))
+            ):
+                # The usual step: nobody reads the group's control topics, so every command goes only into
+                # the host's batch (or to the plant of this process), as columns: no command tuple and no
+                # sink call per controller (lss_ros.command_paths.CommandBatcher.send_many,
+                # lss_ros.intra_process.LocalDelivery.command_batch).
+                for node in nodes:
+                    sync = node.sync
+                    sync.answered = k
+                    sync.newest_own = k
+                if batcher is not None:
+                    batcher.send_many(stamp, indices, k, u.tolist(), name)
+                else:
+                    local.command_batch(indices, (k,) * len(indices), u.tolist(), (name,) * len(indices))
+                continue
             for node, ui in zip(nodes, u.tolist()):
                 sync = node.sync
                 sync.answered = k
