@@ -209,7 +209,7 @@ def wire_check(signer, decode, topic: str | None = None):
     return check
 
 
-#: Full checks (:func:`lss_ros.message_auth.state_authentic_bytes`, ~45 µs) of assembly states that the fast
+#: Full checks (:func:`lss_ros.state_bytes.state_authentic_bytes`, ~45 µs) of assembly states that the fast
 #: check did not take, per second and reader at most (and a burst of as many): the run's manager writes
 #: states the fast check takes; a flood of forged ones costs a reader the fast check each, no more.
 FULL_CHECKS_PER_S = 100.0
@@ -239,18 +239,18 @@ def message_check(signer, msg_type, topic: str | None = None, full_checks_per_s:
     run's for ``topic`` (default its type's topic, :func:`lss_ros.message_auth.topic_of`).
 
     An ``lss_msgs/AssemblyState`` is checked on its bytes before it is decoded: first as the run's manager
-    writes it (:func:`lss_ros.message_auth.state_authentic_fast`, a few µs), else in full
-    (:func:`lss_ros.message_auth.state_authentic_bytes`) at most ``full_checks_per_s`` times a second; a
+    writes it (:func:`lss_ros.state_bytes.state_authentic_fast`, a few µs), else in full
+    (:func:`lss_ros.state_bytes.state_authentic_bytes`) at most ``full_checks_per_s`` times a second; a
     state beyond is refused unchecked. A flood of forged states then costs a reader what its MACs cost
     (decoding each and encoding it again to check it took 110 µs: a flood of 8,800 a second was a whole
     core in every reader process)."""
     from rclpy.serialization import deserialize_message
 
-    from lss_ros import message_auth
+    from lss_ros import message_auth, state_bytes
 
     if msg_type.__name__ == "AssemblyState" and msg_type.__module__.startswith("lss_msgs"):
         budget = _Budget(full_checks_per_s)
-        fast, full = message_auth.state_authentic_fast, message_auth.state_authentic_bytes
+        fast, full = state_bytes.state_authentic_fast, state_bytes.state_authentic_bytes
 
         def check(data: bytes):
             verdict = fast(signer, data, topic)

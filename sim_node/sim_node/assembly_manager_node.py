@@ -45,7 +45,7 @@ from lss_core.lockstep.run_state import (
     StartPlant,
 )
 from lss_core.resolved_plan import short
-from lss_ros import message_auth, ros_graph, wire
+from lss_ros import message_auth, ros_graph, state_bytes, wire
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import FAILED_ACK_WAIT, run_node
 from lss_ros.plan_source import PLAN_PARAMETERS, node_plan
@@ -240,10 +240,10 @@ class AssemblyManagerNode(Node):
 
     # -- structure ------------------------------------------------------------------
     def _publish_state(self, finished: bool) -> None:
-        """Publish the signed assembly state, as the bytes its MAC covers (message_auth.state_encoded): its readers
+        """Publish the signed assembly state, as the bytes its MAC covers (state_bytes.state_encoded): its readers
         check them before decoding, so a flood of forged states costs them a MAC each, not a decoding."""
         msg = message_auth.sign(self.signer, self._state_msg(finished))
-        data = message_auth.state_encoded(msg) if self.signer.enabled else None
+        data = state_bytes.state_encoded(msg) if self.signer.enabled else None
         self.state_pub.publish(msg if data is None else data)
 
     def _state_msg(self, finished: bool = False) -> AssemblyState:
