@@ -18,17 +18,6 @@ PLAN = {
 
 
 @pytest.fixture()
-def context():
-    import rclpy
-    from rclpy.context import Context
-
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    ctx.try_shutdown()
-
-
-@pytest.fixture()
 def resolved(tmp_path, isolated_db):
     open_database(isolated_db, create=True)
     return write_resolved_plan(parse_plan(PLAN, "two.yaml"), tmp_path)

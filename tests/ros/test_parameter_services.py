@@ -13,17 +13,6 @@ from lss_core.resolved_plan import write_resolved_plan
 VALUES = {"law": "pd_consensus", "pd_consensus.last.kd": 7.5, "pd_consensus.first.kp": 2.0, "substructure": 4}
 
 
-@pytest.fixture()
-def context():
-    import rclpy
-    from rclpy.context import Context
-
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    ctx.try_shutdown()
-
-
 def _node(context, name, reading_only):
     from rclpy.node import Node
 
