@@ -52,7 +52,6 @@ import os
 import secrets
 import time
 
-import numpy as np
 from lss_msgs.msg import AssemblyState, ControlCommandBatch, ControllerHostAnnouncement, PlantStep
 from lss_msgs.srv import ListControllers, LoadController, UnloadController
 from rclpy.node import Node
@@ -60,8 +59,7 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from controller_nodes.controller_node import ControllerNode
-from lss_core.auth import NO_MAC
-from lss_core.control.base import POSITIONS, NeighbourBatch, position_of
+from controller_nodes.host_step import VectorizedStep
 from lss_core.lockstep.controller_sync import structure_problem
 from lss_core.lockstep.host_ranges import format_ranges, parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
@@ -82,18 +80,6 @@ def _substructures_problem(text: str):
 
 #: Wall s without a measurement, after the run's finished state, before an exit_when_run_ends host exits.
 RUN_END_QUIET = 1.0
-#: Index of each position name in lss_core.control.base.POSITIONS (the codes compute_batch takes).
-POSITION_CODE = {name: c for c, name in enumerate(POSITIONS)}
-
-
-def _law_key(law):
-    """Laws that compute alike: the same class with the same parameters (lss_core.control.batch's grouping)."""
-    return type(law), tuple(sorted(law.parameters.items()))
-
-
-def law_batch(law, y, ydot, neighbours, codes):
-    """U (N, (n,)) of n rows of one law: ``law.compute_batch`` (bit for bit its ``compute`` row by row)."""
-    return law.compute_batch(y, ydot, neighbours, codes)
 
 
 #: Controller nodes per DDS participant in a host (0: all in the host's own; ``$LSS_NODES_PER_PARTICIPANT``
@@ -134,7 +120,8 @@ class ControllerHost(Node):
         self.executor_ref = executor
         self.signer = message_auth.node_signer()
         self.hosted: dict[int, tuple[int, ControllerNode]] = {}  # substructure -> (unique id, node)
-        self._groups = None  # the hosted controllers as arrays for the vectorized step (rebuilt when they change)
+        #: The vectorized step (controller_nodes.host_step): told of every change to a hosted node's step state.
+        self._vectorized = VectorizedStep(self)
         self._unread: tuple | None = None  # (wall s, substructures whose control topic is unread, hosted count)
         self._contexts: list[list] = []  # [rclpy context, nodes created in it] of the controllers' participants
         self.to_create: list = []  # loads answered, their nodes created by poll()
@@ -262,6 +249,7 @@ class ControllerHost(Node):
         if problem is not None:
             self.get_logger().error(f"assembly state refused: {problem}")
         self.state = (msg.plan_hash, stage, substructures, problem)
+        self._vectorized.changed(nodes=True)
         if problem is None:
             with self._one_batch():
                 for _, node in list(self.hosted.values()):
@@ -406,7 +394,7 @@ class ControllerHost(Node):
                 self.get_logger().error(f"controller {index} could not be created: {exc}")
                 return None
             self.hosted[index] = (uid, node)
-            self._groups = None
+            self._vectorized.changed(nodes=True)
             if self.local is not None:
                 node.sinks.append(LocalSink(self.local, index))  # the plant of this process
             else:
@@ -461,7 +449,7 @@ class ControllerHost(Node):
 
     def _unload(self, index: int) -> None:
         uid, node = self.hosted.pop(index)
-        self._groups = None
+        self._vectorized.changed(nodes=True)
         if self.local is not None and self.local.controller_unloaded is not None:
             self.local.controller_unloaded(index)
         if self.executor_ref is not None:
@@ -480,79 +468,11 @@ class ControllerHost(Node):
         if self.latest_step is None or p.step >= self.latest_step.step:
             self.latest_step = p
         with self._one_batch():
-            rest = self._step_vectorized(p) if self.vectorized else set(self.hosted)
+            rest = self._vectorized(p) if self.vectorized else set(self.hosted)
             if rest:
                 wanted = {j for i in rest for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}
                 for j in sorted(wanted):
                     self._deliver(j, wire.measurement_in_step(p, j), only=rest)
-
-    def _step_vectorized(self, p: wire.PlantStep) -> set[int]:
-        """Compute step ``p.step`` of every hosted controller that is plainly ready for it in one
-        :func:`~lss_core.control.batch.batch_commands` call per law (bit-identical to each node's own
-        ``compute``), and hand each its command. Returns the substructures left to the per-node path: a
-        controller that holds buffered measurements, that does not know the step's stage yet, has
-        answered the step already, or whose plan was refused.
-
-        Ready means what the per-node path would reach with this step's measurements: the node's
-        :class:`~lss_core.lockstep.controller_sync.StepSynchroniser` knows the step's stage, buffers
-        nothing and has answered an older step; its neighbours are then in the step."""
-        hosted = self.hosted
-        if not hosted:
-            return set()
-        k, stage = p.step, p.stage
-        ready_nodes, rest = [], set()
-        for i, (_, node) in hosted.items():
-            sync = node.sync
-            if (
-                sync.stage == stage
-                and sync.n_present == stage
-                and sync.answered < k
-                and sync.newest_own <= k
-                and not sync._buffer
-                and not node.plan_check.refused
-                and i <= stage
-            ):
-                ready_nodes.append(node)
-            else:
-                rest.add(i)
-        if not ready_nodes:
-            return rest
-        groups = self._law_groups(ready_nodes, k, stage)
-        y_all = np.asarray(p.y, dtype=np.float64)
-        ydot_all = np.asarray(p.ydot, dtype=np.float64)
-        stamp = p.stamp_ns
-        quiet = self._unread_topics()
-        batcher, local = self.batcher, self.local
-        for law, nodes, rows, index, codes in groups:
-            u = law_batch(law, y_all[rows], ydot_all[rows], NeighbourBatch.gather(y_all, ydot_all, index), codes)
-            name = law.name
-            indices = (rows + 1).tolist()
-            if quiet.issuperset(indices) and (
-                (batcher is not None and all(len(n.sinks) == 2 and n.sinks[0] is batcher for n in nodes))
-                or (local is not None and all(len(n.sinks) == 2 and type(n.sinks[1]) is LocalSink for n in nodes))
-            ):
-                # The usual step: nobody reads the group's control topics, so every command goes only into
-                # the host's batch (or to the plant of this process), as columns: no command tuple and no
-                # sink call per controller (lss_ros.command_paths.CommandBatcher.send_many,
-                # lss_ros.intra_process.LocalDelivery.command_batch).
-                for node in nodes:
-                    sync = node.sync
-                    sync.answered = k
-                    sync.newest_own = k
-                if batcher is not None:
-                    batcher.send_many(stamp, indices, k, u.tolist(), name)
-                else:
-                    local.command_batch(indices, (k,) * len(indices), u.tolist(), (name,) * len(indices))
-                continue
-            for node, ui in zip(nodes, u.tolist()):
-                sync = node.sync
-                sync.answered = k
-                sync.newest_own = k
-                cmd = wire.Command(stamp, node.index, k, ui, name, NO_MAC)
-                for sink in node.sinks:
-                    if not (sink is node.topic_sink and node.index in quiet):
-                        sink.send(cmd)
-        return rest
 
     def _unread_topics(self) -> set[int]:
         """Hosted substructures whose control topic nobody reads (their command is not built for it), looked up
@@ -565,41 +485,6 @@ class ControllerHost(Node):
             quiet = {i for i, (_, node) in self.hosted.items() if not node.pub.read}
             cached = self._unread = (now, quiet, len(self.hosted))
         return cached[1]
-
-    def _law_groups(self, nodes: list, k: int, stage: int) -> list:
-        """``nodes`` grouped by the law that computes step k (the same vectorized law with the same parameters),
-        as (law, nodes, own rows, neighbour index (n, 2), position codes): 0-based rows into the step's arrays."""
-        cached = self._groups
-        if (
-            cached is not None
-            and cached[3] == stage
-            and cached[0] == nodes
-            and all(n.laws.pending is None and n.laws.law is law for n, law in zip(nodes, cached[1]))
-        ):
-            return cached[2]
-        groups: dict = {}
-        for node in nodes:
-            law, switched = node.laws.law_for(k)
-            if switched:
-                node.get_logger().info(f"law {law.name} in effect from step {k}")
-            key = _law_key(law) if type(law).vectorized() else ("own", node.index)
-            entry = groups.get(key)
-            if entry is None:
-                groups[key] = entry = (law, [])
-            entry[1].append(node)
-        out = []
-        for law, members in groups.values():
-            rows = np.fromiter((m.index - 1 for m in members), dtype=np.int64, count=len(members))
-            index = np.full((len(members), 2), -1, dtype=np.int64)
-            codes = np.empty(len(members), dtype=np.int64)
-            for r, m in enumerate(members):
-                sync = m.sync
-                for c, j in enumerate(sync.neighbours):
-                    index[r, c] = j - 1
-                codes[r] = POSITION_CODE[position_of(m.index, sync.n_present)]
-            out.append((law, members, rows, index, codes))
-        self._groups = (list(nodes), [n.laws.law for n in nodes], out, stage)
-        return out
 
     def _one_batch(self):
         """The hosted controllers' commands computed inside go out together, in one batch (none in composed)."""
@@ -623,6 +508,7 @@ class ControllerHost(Node):
         of these substructures)."""
         if self.local is not None and (j not in self.latest or m.step >= self.latest[j].step):
             self.latest[j] = m
+        self._vectorized.changed()  # a node's synchroniser takes it: the next step looks at every node
         hosted = self.hosted
         for i in (j - 1, j, j + 1):
             entry = hosted.get(i)

@@ -74,3 +74,53 @@ def test_at_most_loads_in_flight_go_to_one_host_and_each_answer_lets_the_next_go
         hosts.loaded[i] = i
     hosts._send_ready_loads()
     assert client.sent[module.LOADS_IN_FLIGHT :] == list(range(module.LOADS_IN_FLIGHT + 1, module.LOADS_IN_FLIGHT + 11))
+
+
+def test_the_answer_to_a_repeated_load_ends_it_and_a_loaded_run_sends_nothing_more(monkeypatch):
+    """A load sent again after its first answer came (it was queued again, waiting for the host's window): the
+    repeat's answer ends it. It was left in flight and sent again after each back-off for the whole run (730
+    loads while km1000 stepped)."""
+    from lss_msgs.srv import LoadController
+
+    from sim_node.controller_placement import hosts as module
+
+    monkeypatch.setattr(module, "LOADS_IN_FLIGHT", 1)
+    hosts = ControllerHosts.__new__(ControllerHosts)
+    hosts.manager, client = _Manager(), _Client()
+    hosts.load_clients = {1: client}
+    hosts.host_of = {1: 1, 2: 1}
+    hosts.load_queue = [1, 2]
+    hosts.loads_in_flight, hosts.load_attempts, hosts.loaded = {}, {}, {}
+    hosts.resent, hosts.resent_total, hosts.resent_logged_at = set(), 0, 0.0
+    hosts.host_names = {1: "/lss/controller_host_1"}
+    hosts._load_request = lambda i: i
+    futures = []
+    client.call_async = lambda request: futures.append((request, _answered_later())) or futures[-1][1]
+
+    def answer(n):
+        request, future = futures[n]
+        future.set_result(LoadController.Response(success=True, unique_id=request))
+        hosts._loaded(request, future)
+
+    hosts._send_ready_loads()
+    assert [r for r, _ in futures] == [1]
+    hosts.loads_in_flight[1] -= 100.0  # no answer to load 1 for 100 s: queued again, load 2 goes first
+    hosts._send_ready_loads()
+    assert [r for r, _ in futures] == [1, 2] and hosts.load_queue == [1] and hosts.resent_total == 1
+    answer(0)  # the first answer to load 1 comes late, while it waits in the queue
+    answer(1)
+    hosts._send_ready_loads()  # the queued repeat goes out; the host answers it with the node it has
+    assert [r for r, _ in futures] == [1, 2, 1]
+    answer(2)
+    assert hosts.loaded == {1: 1, 2: 2}
+    assert hosts.loads_in_flight == {} and hosts.load_attempts == {} and hosts.load_queue == []
+    client.service_is_ready = None  # once every load is answered a tick looks at no service at all
+    for _ in range(3):
+        hosts._send_ready_loads()
+    assert len(futures) == 3
+
+
+def _answered_later():
+    from rclpy.task import Future
+
+    return Future()

@@ -315,6 +315,8 @@ class ControllerHosts(Placement):
         return message_auth.sign(self.manager.signer, req, self.load_clients[self.host_of[i]].service_name)
 
     def _send_ready_loads(self) -> None:
+        if not self.loads_in_flight and not self.load_queue:
+            return  # every load answered (the run steps): nothing to look at, no service_is_ready per tick
         now = time.monotonic()
         log = self.manager.get_logger()
         for i, sent in list(self.loads_in_flight.items()):
@@ -357,7 +359,12 @@ class ControllerHosts(Placement):
 
     def _loaded(self, i: int, future) -> None:
         if i in self.loaded:
-            return  # the answer to a repeated request
+            # The answer to a repeated request: that request is answered too. (Left in flight, it was sent
+            # again after each back-off for the whole run: 730 loads while km1000 stepped, and a
+            # service_is_ready per queued load and tick.)
+            self.loads_in_flight.pop(i, None)
+            self.load_attempts.pop(i, None)
+            return
         self.loads_in_flight.pop(i, None)
         self.load_attempts.pop(i, None)
         res = future.result()
