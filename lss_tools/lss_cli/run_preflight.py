@@ -16,6 +16,7 @@ from lss_cli.run_options import deploy_text, records_streams
 from lss_core.auth import RunKey
 from lss_core.errors import InputError
 from lss_core.resources import available_memory
+from sim_node.view_stride import view_stride
 
 #: Bytes the recorder writes per message (MCAP record, index and chunk overhead of the small lss messages).
 BYTES_PER_MESSAGE = 100
@@ -25,6 +26,10 @@ PLANT_STEP_BYTES_PER_SUBSTRUCTURE = 34
 #: Bytes on disk of the live 3-D view (/lss/visualization, one MarkerArray) per substructure and view, zstd
 #: chunks: 1,528 B measured in a c5 run (160,458 B for 21 views of 5 substructures); rounded up.
 VISUALIZATION_BYTES_PER_SUBSTRUCTURE = 1600
+#: Bytes of one view per substructure as the plant publishes it (uncompressed CDR), which sets how many views
+#: it publishes (sim_node.view_stride, visualization_bytes_per_s): truss_bay13 8,637 B, panel_2x1 8,773 B
+#: (truss_marker_array_cdr of 50 at rest; plate_leissa_1x1 98,437 B, for which the views are overcounted).
+VISUALIZATION_RAW_BYTES_PER_SUBSTRUCTURE = 8_700
 #: Memory per step that grows over a run: the plant's step wall times (one Python float in a list).
 PLANT_BYTES_PER_STEP = 32
 #: Memory of one controller process (Python + rclpy + one node): PSS 46 MiB (RSS 89 MiB) measured per process
@@ -92,8 +97,10 @@ def estimate(plan, record: bool, plots: bool, streams: bool = False) -> dict:
     attached). (With streams a hosts deployment adds one command batch per
     host and step.) Bag bytes: :data:`BYTES_PER_MESSAGE` each, and the plant
     step's four values and law index per substructure, and the live 3-D view: one view every
-    ``1 / (visualization_rate h)`` steps (the plant's default rate, as the plant computes it) of
-    :data:`VISUALIZATION_BYTES_PER_SUBSTRUCTURE` per substructure. Memory: the plant keeps one wall time
+    ``1 / (visualization_rate h)`` steps (the plant's default rate), thinned as the plant thins it so that
+    views of :data:`VISUALIZATION_RAW_BYTES_PER_SUBSTRUCTURE` per substructure stay within its
+    ``visualization_bytes_per_s`` (:func:`sim_node.view_stride.view_stride`), each
+    :data:`VISUALIZATION_BYTES_PER_SUBSTRUCTURE` per substructure on disk. Memory: the plant keeps one wall time
     per step (32 B); ``lss plot`` loads t and 6 values per substructure per step (8 B each).
     """
     n = max(1, len(plan.stages))
@@ -101,8 +108,15 @@ def estimate(plan, record: bool, plots: bool, streams: bool = False) -> dict:
     per_step = 2 + (1 + n * (2 if plan.controller.enabled else 1) if streams else 0)
     messages = steps * per_step if record else 0
     memory = steps * (PLANT_BYTES_PER_STEP + (8 * (1 + 6 * n) if record and plots else 0))
-    rate = visualization_rate()
-    views = steps // max(1, round(1.0 / (rate * plan.h))) + 1 if record and rate > 0 else 0
+    rate, bytes_per_s = visualization_rate(), visualization_bytes_per_s()
+    views = 0
+    if record and rate > 0:
+        # The plant's own rule: a view of n substructures goes out every `stride` steps (at N = 1000, 1 in 22 of
+        # the 10 Hz grid), not on every step of the grid (that counted 17.6 MB of views for km1000's 1 s, where
+        # its bag held one view of 0.49 MB).
+        every = max(1, round(1.0 / (rate * plan.h)))
+        stride = view_stride(n * VISUALIZATION_RAW_BYTES_PER_SUBSTRUCTURE, every, plan.h, bytes_per_s)
+        views = steps // stride + 1
     view_bytes = views * n * VISUALIZATION_BYTES_PER_SUBSTRUCTURE
     step_bytes = messages * BYTES_PER_MESSAGE + (steps * n * PLANT_STEP_BYTES_PER_SUBSTRUCTURE if record else 0)
     return {
@@ -115,11 +129,20 @@ def estimate(plan, record: bool, plots: bool, streams: bool = False) -> dict:
     }
 
 
-def visualization_rate() -> float:
-    """The plant's default rate of the live 3-D view, Hz of simulation time (sim_node.plant_parameters)."""
+def _plant_default(name: str) -> float:
     from sim_node.plant_parameters import PARAMETERS
 
-    return float(next(spec.default for spec in PARAMETERS if spec.name == "visualization_rate"))
+    return float(next(spec.default for spec in PARAMETERS if spec.name == name))
+
+
+def visualization_rate() -> float:
+    """The plant's default rate of the live 3-D view, Hz of simulation time (sim_node.plant_parameters)."""
+    return _plant_default("visualization_rate")
+
+
+def visualization_bytes_per_s() -> float:
+    """The plant's default limit of live-view bytes per simulated second (0: none)."""
+    return _plant_default("visualization_bytes_per_s")
 
 
 def participant_limit(domain: int) -> int:

@@ -292,3 +292,25 @@ def test_the_start_up_line_counts_the_controllers_step_0_waits_for(plan, expecte
 
     db = open_db(argparse.Namespace(database=None))
     assert _controllers_at_step_0(resolve_plan(plan, sequences=db.sequence)) == expected
+
+
+@pytest.mark.parametrize(
+    "name, n, t_end, measured",
+    [
+        # lss run --plan km1000 --deploy hosts:2 --no-plots (t_end 1 s; the default bag): 1 view of 1000
+        ("km1000", 1000, 1.0, 1_401_870),
+        # the same with --t-end 5 (tools/measure_throughput.py's bag runs): 3 views
+        ("km1000", 1000, 5.0, 8_122_270),
+        ("km300", 300, 5.0, 5_035_388),  # km300 hosts:2 --t-end 5: 8 views of 300
+    ],
+)
+def test_the_bag_estimate_at_scale_follows_the_views_the_plant_publishes(name, n, t_end, measured):
+    """The plant publishes a view of many substructures on every k-th step of its 10 Hz grid only (at most
+    visualization_bytes_per_s: sim_node.view_stride); the estimate counted one on every step of the grid:
+    21.0 MB for the 1.4 MB km1000 bag (15x), 98.7 MB for 8.1 MB, 29.7 MB for km300's 5.0 MB. It stays an
+    upper bound (the plant step counted uncompressed: the bags held 8-20 of its 34 B per substructure)."""
+    from lss_core.plan import load_plan
+
+    plan = load_plan(name, sequences=lambda _name: ["truss_bay13"] * n).with_overrides(t_end=t_end)
+    need = run_preflight.estimate(plan, record=True, plots=False)
+    assert measured <= need["bag_bytes"] <= 4 * measured, need
