@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import re
 import signal
@@ -186,6 +187,15 @@ def _int_or_none(value):
         return None
 
 
+def _float_or_none(value):
+    """``value`` as a finite float (a status value such as "1798076884.011582"), None for "-", "" or junk."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
 def say(text: str, stream=None) -> None:
     """Print, whatever became of the terminal (SIGHUP: it may be gone)."""
     with contextlib.suppress(OSError, ValueError):
@@ -308,6 +318,9 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     # Start-up ends when the lockstep's step 0 is complete (the plant's step 1: every controller answered);
     # a manager that does not say when falls back to the plant's first publication of step 0.
     step0 = summary.get("lockstep_wall_time") or summary.get("step0_wall_time")
+    if not step0:
+        # No manager's summary (the run was interrupted): the plant's status says when its step 1 went out.
+        step0 = _float_or_none(((monitor.plant if monitor is not None else None) or {}).get("lockstep_wall_time"))
     started = getattr(args, "started_at", None)
     summary["startup_s"] = step0 - started if step0 and started else None
     rate = monitor.plant.get("steps_per_s") if monitor is not None else None

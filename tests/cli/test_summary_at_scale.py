@@ -248,3 +248,44 @@ def test_the_monitor_counts_each_controller_of_one_line_for_many_lost_at_a_step(
     m.on_plant_status("no command from controllers 502 for step 400 after 1.000 s: zero", {})
     assert m.lost_events == {501: 1, 502: 2, 503: 1, 900: 1, 3: 1}
     assert m.ever_lost == {3, 501, 502, 503, 900}
+
+
+def test_an_interrupted_run_that_stepped_reports_its_start_up_from_the_plant_status(tmp_path, capsys):
+    """No manager's summary (SIGINT in the middle of the run): the start-up is the plant's step-1 time that
+    its status carries (lockstep_wall_time, epoch s), less lss run's start; it used to print "- s"."""
+    from lss_cli.run_options import parse_deploy
+    from lss_cli.run_report import report
+
+    monitor = Monitor()
+    monitor.lost_events, monitor.ever_lost = {}, set()
+    monitor.t, monitor.stage = 0.37, N
+    monitor.plant = {"step": "37", "t": "0.37", "steps_per_s": "51.0", "lockstep_wall_time": "1000055.250000"}
+    args = argparse.Namespace(
+        deploy=parse_deploy("hosts:2"), no_record=True, no_plots=True, free_running=None, started_at=1000000.0
+    )
+    code = report(
+        args, _plan(tmp_path, False), tmp_path, tmp_path / "bag", tmp_path / "summary.json", 0, [2], monitor, 60.0, ""
+    )
+    text = capsys.readouterr().out
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert code == 128 + 2 and written["partial"] is True
+    assert written["startup_s"] == pytest.approx(55.25)
+    assert "start-up to step 0 55.25 s, 51 steps/s after start-up" in text
+    assert "start-up did not reach step 0" not in text
+
+
+def test_an_interrupted_run_before_step_1_still_says_no_start_up_time(tmp_path, capsys):
+    from lss_cli.run_options import parse_deploy
+    from lss_cli.run_report import report
+
+    monitor = Monitor()
+    monitor.lost_events, monitor.ever_lost = {}, set()
+    monitor.plant = {"step": "0", "t": "0", "lockstep_wall_time": "-"}
+    args = argparse.Namespace(
+        deploy=parse_deploy("hosts:2"), no_record=True, no_plots=True, free_running=None, started_at=1000000.0
+    )
+    report(
+        args, _plan(tmp_path, False), tmp_path, tmp_path / "bag", tmp_path / "summary.json", 0, [2], monitor, 9.0, ""
+    )
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert written["startup_s"] is None and "start-up to step 0 - s" in capsys.readouterr().out
