@@ -88,8 +88,11 @@ RUN_END_QUIET = 1.0
 #: each process about 7,500 graphs of up to 7,500 endpoints. Participants of this many nodes keep each graph
 #: small.
 NODES_PER_CONTEXT = int(os.environ.get("LSS_NODES_PER_PARTICIPANT", "0"))
-#: Wall s between two looks at which hosted controllers' control topics are read.
+#: Wall s between two looks at which hosted controllers' control topics are read, per :data:`TOPICS_CHECK_TOPICS`
+#: hosted controllers (a look is a matched-reader count per topic, about 5.5 us each: at 500 hosted every 0.1 s
+#: it was 8.6 % of a host's samples at km1000; the plant looks at its measurement topics the same way).
 TOPICS_CHECK_PERIOD = 0.1
+TOPICS_CHECK_TOPICS = 100
 #: Wall s of node creation in one go, and of spinning after it, while loaded controllers wait to be created.
 CREATE_SLICE = 0.05
 SPIN_SLICE = 0.01
@@ -476,12 +479,15 @@ class ControllerHost(Node):
 
     def _unread_topics(self) -> set[int]:
         """Hosted substructures whose control topic nobody reads (their command is not built for it), looked up
-        at most every :data:`TOPICS_CHECK_PERIOD` wall s: a graph query per controller and step was a tenth of
-        a host's step at N = 300. A reader that matches between two looks misses up to that much of the
-        volatile stream, as a late joiner does."""
+        at most every :data:`TOPICS_CHECK_PERIOD` wall s per :data:`TOPICS_CHECK_TOPICS` hosted controllers (0.1 s
+        up to 100, 0.5 s for 500): a graph query per controller and step was a tenth of a host's step at
+        N = 300. A reader that matches between two looks misses up to that much of the volatile stream, as a
+        late joiner does; a reader the run waits for (``wait_for_readers``: the recorder of the streams) misses
+        nothing, since a writer holds its messages until that reader matches and counts as read until then."""
         now = time.monotonic()
         cached = self._unread
-        if cached is None or now - cached[0] >= TOPICS_CHECK_PERIOD or cached[2] != len(self.hosted):
+        period = TOPICS_CHECK_PERIOD * max(1.0, len(self.hosted) / TOPICS_CHECK_TOPICS)
+        if cached is None or now - cached[0] >= period or cached[2] != len(self.hosted):
             quiet = {i for i, (_, node) in self.hosted.items() if not node.pub.read}
             cached = self._unread = (now, quiet, len(self.hosted))
         return cached[1]
