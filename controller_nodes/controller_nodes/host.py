@@ -60,6 +60,7 @@ from rclpy.task import Future
 
 from controller_nodes.controller_node import ControllerNode
 from controller_nodes.host_step import VectorizedStep
+from lss_core.lockstep import step_trace
 from lss_core.lockstep.controller_sync import structure_problem
 from lss_core.lockstep.host_ranges import format_ranges, parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
@@ -207,6 +208,7 @@ class ControllerHost(Node):
             "assembly state",
             on_refused=self._count_refused,
         )
+        step_trace.name_process("host")
         served = self.p["substructures"] or "any substructure"
         self.get_logger().info(f"controller host {self.get_fully_qualified_name()} serves {served}")
 
@@ -467,6 +469,8 @@ class ControllerHost(Node):
     def _on_plant_step(self, p: wire.PlantStep) -> None:
         """The plant's (authentic, well-formed) step: each hosted controller's measurements, then their commands
         in one batch."""
+        if step_trace.ENABLED:
+            step_trace.mark("host_in", p.step)
         self.last_measurement_at = time.monotonic()
         if self.latest_step is None or p.step >= self.latest_step.step:
             self.latest_step = p
@@ -476,6 +480,8 @@ class ControllerHost(Node):
                 wanted = {j for i in rest for j in (i - 1, i, i + 1) if 1 <= j <= p.stage}
                 for j in sorted(wanted):
                     self._deliver(j, wire.measurement_in_step(p, j), only=rest)
+        if step_trace.ENABLED:
+            step_trace.mark("host_out", p.step)
 
     def _unread_topics(self) -> set[int]:
         """Hosted substructures whose control topic nobody reads (their command is not built for it), looked up

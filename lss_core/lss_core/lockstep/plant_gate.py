@@ -43,6 +43,7 @@ import numpy as np
 
 from lss_core import defaults
 from lss_core.control.applied import saturate
+from lss_core.lockstep import step_trace
 
 
 class Verdict(enum.Enum):
@@ -191,6 +192,8 @@ class LockstepGate:
 
     def open_step(self, k: int, now: float) -> None:
         """Step ``k``'s measurements are out: wait for its commands from wall time ``now`` (s)."""
+        if step_trace.ENABLED:
+            step_trace.mark("open", k)
         self.k = k
         self.opened_at = now
         self.have[:] = False
@@ -266,6 +269,8 @@ class LockstepGate:
         lockstep control step) are taken with a few NumPy operations (offering N = 1000 commands one by one
         cost 4 ms a step); any other goes through :meth:`offer_command`, which says why.
         """
+        if step_trace.ENABLED:
+            step_trace.mark("batch", self.k)
         n_cmd = len(substructures)
         verdicts: list = [None] * n_cmd
         recovered: list[int] = []
@@ -344,6 +349,8 @@ class LockstepGate:
             return False
         if step != self.k:
             return False
+        if step_trace.ENABLED:
+            step_trace.mark("ack", step)
         self.ack_step = step
         self.finish_requested = self.finish_requested or finish
         return True
@@ -393,6 +400,8 @@ class LockstepGate:
 
     def commit(self) -> np.ndarray:
         """U_k (N, shape (n,)), to be held over the step k -> k+1; it becomes the previous step's U."""
+        if step_trace.ENABLED:
+            step_trace.mark("commit", self.k)
         self.u_last[:] = self.u
         self.law_last[:] = self.law
         self.counters["steps"] += 1
