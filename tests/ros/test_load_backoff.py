@@ -93,6 +93,7 @@ def test_the_answer_to_a_repeated_load_ends_it_and_a_loaded_run_sends_nothing_mo
     hosts.loads_in_flight, hosts.load_attempts, hosts.loaded = {}, {}, {}
     hosts.resent, hosts.resent_total, hosts.resent_logged_at = set(), 0, 0.0
     hosts.host_names = {1: "/lss/controller_host_1"}
+    hosts.loaded_unsaid, hosts.loaded_said_at = {}, -float("inf")
     hosts._load_request = lambda i: i
     futures = []
     client.call_async = lambda request: futures.append((request, _answered_later())) or futures[-1][1]
@@ -118,6 +119,11 @@ def test_the_answer_to_a_repeated_load_ends_it_and_a_loaded_run_sends_nothing_mo
     for _ in range(3):
         hosts._send_ready_loads()
     assert len(futures) == 3
+    said = []
+    hosts.manager.get_logger = lambda: type("L", (), {"info": lambda self, text: said.append(text)})()
+    hosts._say_loaded()  # the loads answered, one line per host (not one per controller)
+    assert said == ["controllers 1-2 loaded into /lss/controller_host_1 (2 loaded in all)"]
+    assert hosts.loaded_unsaid == {}
 
 
 def _answered_later():

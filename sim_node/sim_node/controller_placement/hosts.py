@@ -70,6 +70,8 @@ class ControllerHosts(Placement):
         self.resent: set[int] = set()  # loads sent again since the last log line about them
         self.resent_total = 0
         self.resent_logged_at = -float("inf")
+        self.loaded_unsaid: dict[int, list[int]] = {}  # host -> substructures loaded since the last line
+        self.loaded_said_at = -float("inf")
         self.incarnations: dict[str, int] = {}  # host node -> the incarnation its announcement named
         self._up_next = 1  # the first substructure whose controller was not seen up yet (controllers_up)
         self._up_looked_at = -float("inf")
@@ -143,6 +145,19 @@ class ControllerHosts(Placement):
         self._check_hosts()
         self._start_next_host()
         self._send_ready_loads()
+        if self.loaded_unsaid and time.monotonic() - self.loaded_said_at >= 1.0:
+            self._say_loaded()
+
+    def _say_loaded(self) -> None:
+        """One line per host for the controllers loaded since the last one (at most one a second): a line per
+        controller was 1,500 of a km1000 run's 2,523 lines with a respawned host."""
+        for h, done in sorted(self.loaded_unsaid.items()):
+            self.manager.get_logger().info(
+                f"controller{'s' if len(done) > 1 else ''} {format_ranges(sorted(done))} loaded into "
+                f"{self.host_names[h]} ({len(self.loaded)} loaded in all)"
+            )
+        self.loaded_unsaid.clear()
+        self.loaded_said_at = time.monotonic()
 
     def summary(self) -> dict:
         suffix = f":{len(self.host_ranges)}" if self.host_ranges else ""
@@ -370,7 +385,7 @@ class ControllerHosts(Placement):
         res = future.result()
         if res is not None and res.success:
             self.loaded[i] = int(res.unique_id)
-            self.manager.get_logger().info(f"controller {i} loaded into {self.host_names[self.host_of[i]]}")
+            self.loaded_unsaid.setdefault(self.host_of[i], []).append(i)
         else:
             why = res.error_message if res is not None else "no response"
             self.manager.get_logger().error(f"controller {i} could not be loaded: {why}")
