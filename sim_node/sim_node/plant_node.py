@@ -44,12 +44,13 @@ from lss_core.plan import frame_forces_of_loads
 from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.authentic_reader import AuthenticReader, message_check
-from lss_ros.command_paths import CommandSources
 from lss_ros.node_parameters import declare_parameters
 from lss_ros.node_runtime import run_node
 from lss_ros.plan_source import PlanCheck, node_plan
 from lss_ros.stream_writer import StreamWriter
+from sim_node.control_topic_rereads import ControlTopicRereads, PlantCommandSources
 from sim_node.plant_parameters import PARAMETERS
+from sim_node.view_stride import view_stride
 from sim_node.visualization_markers import truss_marker_array_cdr
 
 #: Wall s between two looks at the graph for writers that are not the run's on its channels: at least this,
@@ -62,6 +63,10 @@ FOREIGN_CHECK_COST = 25.0
 #: (a look is one graph query per topic, 7 µs each at N = 300: at N = 1000 every 0.1 s it was 7 % of a core).
 READERS_CHECK_PERIOD = 0.1
 READERS_CHECK_TOPICS = 100
+#: Wall s between two calls of the plant's 5 ms timer beyond which the plant itself stood still.
+TIMER_STALL = 0.1
+#: Wall s between two lines (and statuses) about lost controllers that answer again.
+RECOVERED_SAY_PERIOD = 0.5
 
 
 class PlantNode(Node):
@@ -102,6 +107,9 @@ class PlantNode(Node):
         self.pending: list = []  # models appended while running: attached at the next step boundary
         self.running = False
         self.step_walls: list[float] = []
+        #: time.time() when step 1 went out (step 0 complete: every controller answered, the manager acknowledged):
+        #: in every status after, so that lss run's partial summary (the run interrupted) knows its start-up.
+        self.lockstep_epoch: float | None = None
         self.finished = False
         self.done = Future()  # completed when the run is over
         self.exit_code = 0
@@ -148,9 +156,18 @@ class PlantNode(Node):
             "assembly state",
         ).subscription
         #: Where each controller's command comes from: its control topic, its host's batch, or this process.
-        self.commands = CommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
+        self.commands = PlantCommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
         #: A host's batch offered whole (LockstepGate.offer_batch), where CommandSources takes it.
         self.commands.offer_batch = self._offer_batch
+        #: Timed-out hosted controllers whose host sent no batch since: their control topics are read again
+        #: (a few per poll: PlantCommandSources.poll).
+        self.rereads = ControlTopicRereads(self.commands, lambda i: bool(self.gate.lost[i - 1]))
+        self._rereads_since: tuple[float, int, int] | None = None  # (wall s, subscriptions made, unread) at start
+        self._timer_at = time.monotonic()  # the timer's last call (wall s): a longer gap is a stall of the plant
+        self._expire_skipped = False  # the last tick after a stall decided no timeout (only one tick does so)
+        #: Step -> lost controllers that answered it, said together at most every RECOVERED_SAY_PERIOD s.
+        self._recovered: dict[int, list[int]] = {}
+        self._recovered_said_at = -math.inf
         self.create_service(
             AppendSubstructure,
             ros_graph.APPEND_SERVICE,
@@ -302,6 +319,8 @@ class PlantNode(Node):
 
         Every lockstep message goes out already serialized (:mod:`lss_ros.wire`): no message object.
         """
+        if self._recovered:
+            self._say_recovered()  # (at most every RECOVERED_SAY_PERIOD s)
         k, n = self.k, self.n
         stamp_ns = round(k * self.h * 1e9)
         self.gate.open_step(k, time.monotonic())
@@ -347,9 +366,8 @@ class PlantNode(Node):
         """A host's authentic commands (sequences of equal length) to the gate at once; whether one was
         accepted."""
         verdicts, recovered = self.gate.offer_batch(substructures, steps, u, laws, now)
-        for i in recovered:
-            self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
-            self.get_logger().info(f"controller {i} answers again at step {self.k}")
+        if recovered:
+            self._recovered.setdefault(self.k, []).extend(recovered)
         return Verdict.ACCEPTED in verdicts
 
     def _read_measurements(self, n: int) -> list[int]:
@@ -371,17 +389,62 @@ class PlantNode(Node):
     def _offer(self, i: int, substructure: int, step: int, u: float, authentic: bool, now: float, law: str) -> Verdict:
         verdict, recovered = self.gate.offer_command(i, substructure, step, u, authentic, now, law)
         if recovered:
-            self._diagnose(DiagnosticStatus.OK, f"controller {i} answers again at step {self.k}")
-            self.get_logger().info(f"controller {i} answers again at step {self.k}")
+            self._recovered.setdefault(self.k, []).append(i)
         return verdict
+
+    def _say_recovered(self, force: bool = False) -> None:
+        """One status and one log line for the lost controllers that answered again in the last
+        :data:`RECOVERED_SAY_PERIOD` s ("controllers 505-568 answer again at steps 392-410"), not one per
+        controller: a restarted host of 500 made 500 of each, ~20 ms apiece at N = 1000 (a status carries every
+        substructure's counters), and held the plant long enough for the other host to be taken for lost."""
+        now = time.monotonic()
+        if not self._recovered or (not force and now - self._recovered_said_at < RECOVERED_SAY_PERIOD):
+            return
+        recovered, self._recovered = self._recovered, {}
+        self._recovered_said_at = now
+        who = sorted({i for group in recovered.values() for i in group})
+        first, last = min(recovered), max(recovered)
+        steps = f"step {first}" if first == last else f"steps {first}-{last}"
+        text = (
+            f"controller {who[0]} answers again at {steps}"
+            if len(who) == 1
+            else f"controllers {format_ranges(who)} answer again at {steps}"
+        )
+        self._diagnose(DiagnosticStatus.OK, text)
+        self.get_logger().info(text)
 
     def poll(self) -> None:
         """Between spins: the control topics to read change with the hosts' batches (never in a callback)."""
         if not self.finished:
-            self.commands.poll()
+            dropped = self.rereads.poll()  # commands.poll() too
+            if dropped:
+                self.get_logger().info(
+                    f"controller{'s' if len(dropped) > 1 else ''} {format_ranges(dropped)} timed out and "
+                    f"{'their' if len(dropped) > 1 else 'its'} host sent no batch since: reading "
+                    f"{'their control topics' if len(dropped) > 1 else 'its control topic'} again"
+                )
+            self._say_rereads()
         if self.state_sub is not None and self.plan_check.confirmed:
             self.destroy_subscription(self.state_sub)
             self.state_sub = None
+
+    def _say_rereads(self) -> None:
+        """One log line when control topics that no batch carries wait to be read, one when all are."""
+        commands = self.commands
+        unread = commands.unread()
+        if self._rereads_since is None and unread:
+            self._rereads_since = (time.monotonic(), commands.created, unread)
+            self.get_logger().info(
+                f"reading {unread} control topics that no host's batch carries any more, "
+                f"{commands.budget * 1e3:.0f} ms of subscriptions per poll"
+            )
+        elif self._rereads_since is not None and not unread:
+            since, created, _ = self._rereads_since
+            self._rereads_since = None
+            self.get_logger().info(
+                f"read the control topics no host's batch carries: {commands.created - created} subscriptions in "
+                f"{time.monotonic() - since:.2f} s ({(commands.cost or 0.0) * 1e3:.1f} ms each)"
+            )
 
     def _on_ack(self, data: bytes) -> None:
         try:
@@ -408,6 +471,8 @@ class PlantNode(Node):
             return
         self.sim.step(self._forces(self.gate.commit()))
         self.step_walls.append(time.monotonic())
+        if self.lockstep_epoch is None:
+            self.lockstep_epoch = time.time()
         self._attach_pending()
         self._publish_step()
 
@@ -418,11 +483,16 @@ class PlantNode(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
+        # The plant itself stood still (a long callback, no CPU): what came meanwhile is still in its queue.
+        stalled = now - self._timer_at > TIMER_STALL
+        self._timer_at = now
         if self._unopened:
             for writer in self._unopened:
                 if not writer.is_open:
                     writer.poll()  # a new measurement topic's first messages, once its readers match
             self._unopened = [w for w in self._unopened if not w.is_open]
+        if self._recovered:
+            self._say_recovered()  # (also while a step waits)
         if now - self.last_status >= self.p["status_period"]:
             self.last_status = now
             level = DiagnosticStatus.WARN if self.gate.lost_substructures() else DiagnosticStatus.OK
@@ -456,6 +526,14 @@ class PlantNode(Node):
             )
         if self.foreign:
             self.gate.note_foreign_writer(now)
+        if stalled and not self._expire_skipped:
+            # Once: the commands queued during the stall are taken before a timeout is decided (the next tick,
+            # 5 ms on). A restarted host's 500 "answers again" statuses of ~20 ms each held the plant for 1.1 s
+            # at N = 1000, and the other host's 500 controllers, whose batch was queued, were taken for lost.
+            self._expire_skipped = True
+            self._try_advance()
+            return
+        self._expire_skipped = False
         events = self.gate.expire(now)
         if events:
             self._on_timeouts(events)
@@ -477,8 +555,9 @@ class PlantNode(Node):
         upto = next((n for n, e in enumerate(events) if e.policy == "abort"), len(events) - 1)
         taken = events[: upto + 1]
         groups: dict[tuple[int, str], list[Timeout]] = {}
+        # Its host may be gone: its control topic is read again, in turn (ControlTopicRereads, between spins).
+        self.rereads.timed_out(event.substructure for event in taken)
         for event in taken:
-            self.commands.drop_claim(event.substructure)  # its host may be gone: its control topic is read again
             if event.newly_lost:
                 groups.setdefault((event.step, event.policy), []).append(event)
         for (step, policy), lost in groups.items():
@@ -499,11 +578,19 @@ class PlantNode(Node):
             return
         self.running = False
         self.finished = True
+        if self._recovered:
+            self._say_recovered(force=True)
         if not self.done.done():
             self.done.set_result(self.exit_code)
         self._diagnose(
             DiagnosticStatus.OK if self.exit_code == 0 else DiagnosticStatus.ERROR, f"{why} at step {self.k}"
         )
+        if self._rereads_since is not None:
+            since, created, unread = self._rereads_since
+            self.get_logger().info(
+                f"read {self.commands.created - created} of the {unread} control topics no host's batch carried in "
+                f"{time.monotonic() - since:.2f} s ({(self.commands.cost or 0.0) * 1e3:.1f} ms each) before the end"
+            )
         window = self.steady_window()
         mean = f" (mean {window[0] / window[1]:.0f}: {window[0]} steps in {window[1]:.3f} s)" if window else ""
         self.get_logger().info(
@@ -546,18 +633,10 @@ class PlantNode(Node):
         values["foreign_writers"] = ",".join(self.foreign) or "-"
         values["lost_controllers"] = ",".join(str(i) for i in self.gate.lost_substructures()) or "-"
         values["steps_per_s"] = f"{self.steps_per_second():.1f}"  # so far (a ms at 10^5 steps, once a second)
+        values["lockstep_wall_time"] = "-" if self.lockstep_epoch is None else f"{self.lockstep_epoch:.6f}"
         st.values = [KeyValue(key=key, value=str(v)) for key, v in values.items()]
         arr.status = [st]
         self.diag_pub.publish(message_auth.signed_diagnostics(self.signer, arr))
-
-
-def view_stride(view_bytes: int, every: int, h: float, bytes_per_s: float) -> int:
-    """Steps between two live views of ``view_bytes`` bytes: the smallest multiple of ``every`` (steps, the
-    visualization_rate grid) at which views of that size make at most ``bytes_per_s`` bytes per simulated
-    second of step ``h`` s (``bytes_per_s`` 0: ``every``)."""
-    if bytes_per_s <= 0:
-        return every
-    return every * max(1, math.ceil(view_bytes / (every * h * bytes_per_s)))
 
 
 def main(args=None) -> int:

@@ -170,6 +170,20 @@ def test_a_signal_ends_the_graph_in_order_with_a_partial_summary(run_graph, sig,
     assert "shutting down" in log and "escalating" not in log
 
 
+def test_a_run_interrupted_after_it_stepped_reports_its_start_up(run_graph):
+    """The partial summary's start-up comes from the plant's status (its step-1 time), not "- s"."""
+    proc, out, _marker = run_graph()
+    wait_for_line(out / "launch.log", "run started", proc, 60)
+    time.sleep(2.5)  # the plant's status (every 1 s) after its step 1 reaches lss run's monitor
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(30) == 130
+    text = proc.stdout.read()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["partial"] is True and (summary["t_end_s"] or 0) > 0, summary
+    assert summary["startup_s"] is not None and 0 < summary["startup_s"] < summary["wall_time_s"], summary
+    assert f"start-up to step 0 {summary['startup_s']:.2f} s" in text, text
+
+
 def _role(marker: str, needle: str) -> list:
     """Marked processes whose command line holds ``needle``."""
     found = []
