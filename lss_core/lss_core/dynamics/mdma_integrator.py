@@ -219,6 +219,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
                 buf[:3, :m] = x[:, :m]
             self._buf, self._x = buf, buf[:3, : value.size]
         self._x[row] = value
+        self._ahead = None  # a prediction of the state before is no longer this state's
 
     def _grow_state(self, new: np.ndarray) -> None:
         """Append columns (3, k) to the state stack; amortised O(k)."""
@@ -233,6 +234,7 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
             self._buf = buf = grown
         buf[:3, n : n + k] = new
         self._x = buf[:3, : n + k]
+        self._ahead = None
 
     q = property(lambda self: self._x[0], lambda self, v: self._set_state_row(0, v), doc="q, (n_dof,), m")
     v = property(lambda self: self._x[1], lambda self, v: self._set_state_row(1, v), doc="q̇, (n_dof,), m/s")
@@ -263,28 +265,54 @@ class MDMAIntegrator(GeneralizedAlphaStepper):
         self._upd = np.array([[p.beta * h * h], [p.gamma * h]])
         self._lam_c = (1.0 / (1.0 - p.alpha_f), p.alpha_f / (1.0 - p.alpha_f))
 
+    def predict(self) -> None:
+        """Compute the part of the next :meth:`step` that does not depend on its forces, ahead of it: the
+        predictor product and (one stiffness-proportional type) the stiffness GEMM of the right-hand side,
+        most of a step at N = 1000 (the plant does it while it waits for the step's commands). The next
+        :meth:`step` takes them if the state is still the one they were computed from (no write to q, v or a
+        and no append since), else computes them itself; either way the same operations on the same values,
+        bit for bit."""
+        if self._pred_n != self.layout.n_dof:
+            self._step_coefficients()
+            self._pred_n = self.layout.n_dof
+        buf, r = self._predictor()
+        stiff = None
+        if self._fused is not None:
+            stiff = r[3].reshape(self._fused_shape) @ self._fused.op
+        self._ahead = (self._x, self.layout.n_dof, buf, r, stiff)
+
+    def _predictor(self):
+        """(buf, r): a fresh (5, capacity) buffer and its rows r = P [q; v; a] (q̂, v̂, q̂/(βh²) [, y', -αm a / w_M])."""
+        buf = np.empty((5, self._buf.shape[1]))  # fresh: arrays handed out before the step stay valid
+        r = buf[: self._pred.shape[0], : self._x.shape[1]]
+        np.matmul(self._pred, self._x, out=r)
+        return buf, r
+
     def step(self, forces) -> None:
         """Advance one step with the zero-order-held ``forces`` (N, 2), N.
 
         The scheme of :class:`GeneralizedAlphaStepper`; the predictor, the
         constraint offset and (one stiffness-proportional type) the folded
         right-hand side come from one product of a coefficient matrix with
-        the state stack [q; v; a].
+        the state stack [q; v; a] (computed ahead by :meth:`predict`, if it
+        was called for this state).
         """
+        ahead, self._ahead = self.__dict__.get("_ahead"), None
         if self._pred_n != self.layout.n_dof:
             self._step_coefficients()
             self._pred_n = self.layout.n_dof
-        n = self._x.shape[1]
-        buf = np.empty((5, self._buf.shape[1]))  # fresh: arrays handed out before the step stay valid
-        r = buf[: self._pred.shape[0], :n]
-        np.matmul(self._pred, self._x, out=r)  # rows: q̂, v̂, q̂/(βh²) [, y', -αm a / w_M]
+            ahead = None  # computed with other coefficients
+        if ahead is not None and ahead[0] is self._x and ahead[1] == self.layout.n_dof:
+            _, _, buf, r, stiff = ahead
+        else:
+            (buf, r), stiff = self._predictor(), None
         forces = np.asarray(forces, dtype=np.float64)
         op = self._fused
         if op is not None:
             shape = self._fused_shape
             zg = r[4].reshape(shape)
             zg += forces @ op.inputs
-            zg -= r[3].reshape(shape) @ op.op
+            zg -= stiff if stiff is not None else r[3].reshape(shape) @ op.op
             z = r[4]
         else:
             z = self._rhs_by_group(forces)

@@ -145,6 +145,14 @@ class StructureSimulator:
             self.integrator.initialize(forces)
             self._needs_init = False
 
+    def predict(self) -> None:
+        """The force-independent part of the next step, computed ahead (the plant calls it while it waits for
+        the step's commands): the next :meth:`step` is bit for bit what it is without it. Integrators
+        without ``predict`` compute everything in their step."""
+        predict = getattr(self.integrator, "predict", None)
+        if predict is not None:
+            predict()
+
     def step(self, forces: np.ndarray) -> None:
         """Advance one step with frame forces (N, 2) [actuator, tip], N."""
         self.prepare(forces)
