@@ -69,6 +69,7 @@ from lss_ros.authentic_reader import AuthenticReader, message_check, plant_step_
 from lss_ros.command_paths import CommandBatcher, LocalSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
+from lss_ros.parameter_services import HOSTED_CONTROLLER_SERVICES, parse_services, services_problem
 
 
 def _substructures_problem(text: str):
@@ -106,6 +107,13 @@ PARAMETERS = (
         check=_substructures_problem,
     ),
     ParameterSpec("exit_when_run_ends", False, "exit when the run's assembly state says it is finished"),
+    ParameterSpec(
+        "node_parameter_services",
+        ",".join(HOSTED_CONTROLLER_SERVICES),
+        "parameter services each hosted controller node serves (comma-separated): get_parameters "
+        "(ros2 param get), and list_parameters for ros2 param list / dump (each service costs start-up at large N)",
+        check=services_problem,
+    ),
 )
 
 
@@ -120,6 +128,8 @@ class ControllerHost(Node):
         """``local``: the composed deployment's in-process delivery (:meth:`use_local_plant`)."""
         super().__init__(node_name, namespace=kwargs.pop("namespace", ros_graph.NAMESPACE), **kwargs)
         self.p = declare_parameters(self, PARAMETERS)
+        #: The parameter services of each hosted node (lss_ros.parameter_services.ReadParameterService reads it).
+        self.node_parameter_services = parse_services(self.p["node_parameter_services"])
         self.serves = parse_substructures(self.p["substructures"])
         self.executor_ref = executor
         self.signer = message_auth.node_signer()
