@@ -59,13 +59,13 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from controller_nodes.controller_node import ControllerNode
-from controller_nodes.host_step import VectorizedStep
+from controller_nodes.host_step import VectorizedStep, plant_step_array_check
 from lss_core.lockstep import step_trace
 from lss_core.lockstep.controller_sync import structure_problem
 from lss_core.lockstep.host_ranges import format_ranges, parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
-from lss_ros.authentic_reader import AuthenticReader, message_check, plant_step_check
+from lss_ros.authentic_reader import AuthenticReader, message_check
 from lss_ros.command_paths import CommandBatcher, LocalSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import run_node
@@ -159,7 +159,7 @@ class ControllerHost(Node):
                 PlantStep,
                 ros_graph.PLANT_STEP_TOPIC,
                 qos["plant_step_reader"],
-                plant_step_check(self.signer),
+                plant_step_array_check(self.signer),
                 self._on_plant_step,
                 "plant step",
                 newest=lambda p: p.step,

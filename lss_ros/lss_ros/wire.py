@@ -28,6 +28,8 @@ import collections
 import math
 import struct
 
+import numpy as np
+
 from lss_ros import message_layouts as layouts
 from lss_ros.cdr import (
     _CDR_LE,
@@ -36,6 +38,7 @@ from lss_ros.cdr import (
     _MAX_PADDING,
     _NS,
     _NUL,
+    _U32,
     ENCAPSULATION,
     DecodeError,
     _bool_offsets,
@@ -415,6 +418,44 @@ def plant_step_head(data: bytes) -> tuple[int, int]:
     return p.step, p.stage
 
 
+_STAMP = struct.Struct("<iI")
+_F64 = np.dtype("<f8")
+
+
+def decode_plant_step_arrays(data: bytes) -> PlantStep:
+    """:func:`decode_plant_step` with ``y``, ``ydot``, ``tip_z`` and ``u_applied`` as read-only float64 NumPy
+    arrays over ``data`` (no copy, no Python float per value: 4N values are most of a step's decoding at
+    N = 1000) for a reader that computes on whole arrays (a controller host); the same values. A message
+    that is not laid out as the project's plant writes it (an empty frame_id) is decoded by
+    :func:`decode_plant_step` (tuples); DecodeError on what is not a plant step."""
+    size = len(data)
+    if size < 48 or data[:2] != _CDR_LE or data[12:17] != _EMPTY_FRAME_ID:
+        return decode_plant_step(data)
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    step, stage = _STEP_AND_STAGE.unpack_from(data, _STEP_AND_STAGE_AT)
+    pos = _STEP_AND_STAGE_AT + 12 - 4  # payload offset (CDR aligns on it), after the 4-byte encapsulation
+    end_of_payload = size - 4
+    arrays = []
+    for _ in range(4):
+        pos += -pos % 4
+        if pos + 4 > end_of_payload:
+            raise DecodeError("message ends early")
+        (n,) = _U32.unpack_from(data, 4 + pos)
+        pos += 4
+        if n:
+            pos += -pos % 8
+        end = pos + 8 * n
+        if end > end_of_payload:
+            raise DecodeError("message ends early")
+        arrays.append(np.frombuffer(data, dtype=_F64, count=n, offset=4 + pos))
+        pos = end
+    r = _Reader(data)
+    r.pos = pos
+    laws = r.strings()
+    law_index = r.sequence("H", 2)
+    return _new(PlantStep, (sec * _NS + nsec, step, stage, *arrays, laws, law_index, r.raw(16)))
+
+
 def law_table(names) -> tuple[tuple, tuple]:
     """``(laws, law_index)`` of a plant step for the per-substructure law ``names``: each name once, in
     order of first use, and per substructure its index (``laws[law_index[i]] == names[i]``).
@@ -433,7 +474,10 @@ def measurement_in_step(p: PlantStep, j: int) -> Measurement:
     ``tip_zdot`` is NaN (a plant step does not carry it; no control law reads it) and ``mac`` is
     zeros: the plant step's own MAC covers the values.
     """
-    return Measurement(p.stamp_ns, p.stage, j, p.step, p.y[j - 1], p.ydot[j - 1], p.tip_z[j - 1], math.nan, bytes(16))
+    y, ydot, tip_z = p.y[j - 1], p.ydot[j - 1], p.tip_z[j - 1]
+    if type(y) is not float:  # a step decoded as arrays (decode_plant_step_arrays): Python floats, as a topic's
+        y, ydot, tip_z = float(y), float(ydot), float(tip_z)
+    return Measurement(p.stamp_ns, p.stage, j, p.step, y, ydot, tip_z, math.nan, bytes(16))
 
 
 def well_formed_step(p: PlantStep) -> bool:
