@@ -22,12 +22,9 @@ from itertools import groupby
 from pathlib import Path
 
 from lss_cli.common import add_database_option
-from lss_core.database import (
-    create_database,
-    default_database_path,
-    default_seed_path,
-    open_database,
-)
+
+# lss_core.database (scipy, the seed) is imported where it is used: every ``lss`` command imports this
+# module to register its parser, and ``lss launch`` (on a run's start-up path) needs none of it.
 
 #: Display units of a type's parameters and geometry fields.
 UNITS = {
@@ -66,7 +63,10 @@ def register(subparsers) -> None:
     p = sub.add_parser("init", parents=[common], help="create the database from the seed YAML")
     p.add_argument("--force", action="store_true", help="replace an existing database (atomically)")
     p.add_argument(
-        "--seed", metavar="FILE", default=None, help=f"seed YAML (default $LSS_SEED or {default_seed_path()})"
+        "--seed",
+        metavar="FILE",
+        default=None,
+        help="seed YAML (default $LSS_SEED, else substructures.yaml in the configuration directory)",
     )
     p.set_defaults(func=cmd_init)
 
@@ -89,11 +89,15 @@ def register(subparsers) -> None:
 
 
 def _database_path(args) -> Path:
+    from lss_core.database import default_database_path
+
     return Path(args.database) if getattr(args, "database", None) else default_database_path()
 
 
 def _open(args, readonly: bool = True):
     """Open the database, creating it from the seed (with a note on stderr) if missing."""
+    from lss_core.database import default_seed_path, open_database
+
     path = _database_path(args)
     existed = path.exists()
     db = open_database(path, create=True, readonly=readonly)
@@ -108,6 +112,8 @@ def _open(args, readonly: bool = True):
 
 def cmd_init(args) -> int:
     """``lss db init``: create (``--force``: re-create) the database from the seed."""
+    from lss_core.database import create_database, default_seed_path, open_database
+
     seed = Path(args.seed) if args.seed else default_seed_path()
     path = create_database(_database_path(args), seed, force=args.force)
     with open_database(path, create=False) as db:
