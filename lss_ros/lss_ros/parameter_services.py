@@ -1,12 +1,16 @@
 """The parameter services of a node whose parameters are all read-only: the reading ones only.
 
 rclpy's :class:`~rclpy.parameter_service.ParameterService` gives every node six services (twelve DDS
-endpoints). In one process, Fast DDS matches each endpoint it creates against every endpoint of its
-participant and of every other participant it knows (copying each one's proxy data), so the cost of a
-node grows with the endpoints already there: 500 controller nodes of a host took 29.6 s to create with
-the six services against 9.2 s with ``get_parameters`` and ``list_parameters`` only (4 other processes on
-the domain; docs/benchmarks.md). A node whose parameters are read-only needs none of the three ``set``
-services, and ``ros2 param get``, ``ros2 param list`` and ``ros2 param dump`` use only the two kept here.
+endpoints). Fast DDS pays for every pair of a writer and a reader in two different participants on the
+domain, whatever their topics: each endpoint a participant discovers is checked against a copy of every
+endpoint of the other kind it has. With 1000 controller nodes in two hosts the pairs grow with the square
+of the endpoints per node, and start-up with them (km1000 hosts:2 on 2 cores, docs/benchmarks.md: 42.9 s
+to step 0 with ``get_parameters`` and ``list_parameters``, 29.7 s with ``get_parameters`` only).
+
+A node whose parameters are read-only needs none of the three ``set`` services. A hosted controller node
+serves :data:`HOSTED_CONTROLLER_SERVICES` (what ``ros2 param get`` calls); its host's
+``node_parameter_services`` parameter adds ``list_parameters`` (``ros2 param list`` and ``dump``) for a
+run that wants them.
 """
 
 from __future__ import annotations
@@ -24,8 +28,33 @@ READ_SERVICES = {
     "describe_parameters": (DescribeParameters, "_describe_parameters_callback"),
     "get_parameter_types": (GetParameterTypes, "_get_parameter_types_callback"),
 }
-#: What a hosted controller node serves: what ``ros2 param get``, ``list`` and ``dump`` call.
-HOSTED_CONTROLLER_SERVICES = ("get_parameters", "list_parameters")
+#: What a hosted controller node serves unless its host says otherwise: what ``ros2 param get`` calls.
+HOSTED_CONTROLLER_SERVICES = ("get_parameters",)
+#: What a host's ``node_parameter_services`` may name: ``ros2 param get``, and ``list`` and ``dump`` too.
+HOSTED_SERVICE_CHOICES = ("get_parameters", "list_parameters")
+
+
+def parse_services(text: str) -> tuple[str, ...]:
+    """``"get_parameters,list_parameters"`` -> the service names, in :data:`HOSTED_SERVICE_CHOICES` order.
+
+    Raises ValueError naming the value for an unknown name, or for a list without ``get_parameters``.
+    """
+    names = {part.strip() for part in text.split(",") if part.strip()}
+    unknown = sorted(names - set(HOSTED_SERVICE_CHOICES))
+    if unknown:
+        raise ValueError(f"{text!r}: unknown service(s) {unknown}, choose from {', '.join(HOSTED_SERVICE_CHOICES)}")
+    if "get_parameters" not in names:
+        raise ValueError(f"{text!r}: must name get_parameters (ros2 param get)")
+    return tuple(name for name in HOSTED_SERVICE_CHOICES if name in names)
+
+
+def services_problem(text: str):
+    """A parameter check (:class:`lss_ros.node_parameters.ParameterSpec`): the error of :func:`parse_services`."""
+    try:
+        parse_services(text)
+    except ValueError as exc:
+        return str(exc)
+    return None
 
 
 class ReadParameterService(ParameterService):
@@ -38,7 +67,13 @@ class ReadParameterService(ParameterService):
     answers against a node with rclpy's full set.
     """
 
-    def __init__(self, node, services=HOSTED_CONTROLLER_SERVICES) -> None:
+    def __init__(self, node, services=None) -> None:
+        """``services``: names in :data:`READ_SERVICES`; None: those of ``node.host`` (a controller host's
+        ``node_parameter_services``, its attribute ``node_parameter_services``) if the node has a host with
+        that attribute, else :data:`HOSTED_CONTROLLER_SERVICES`."""
+        if services is None:
+            host = getattr(node, "host", None)
+            services = getattr(host, "node_parameter_services", HOSTED_CONTROLLER_SERVICES)
         unknown = [s for s in services if s not in READ_SERVICES]
         if unknown:
             raise ValueError(f"unknown parameter service(s) {unknown}: one of {sorted(READ_SERVICES)}")

@@ -67,6 +67,13 @@ def register(subparsers) -> None:
         default=None,
         help="the host's node name, unique on the domain (default controller_host_<this machine's name>)",
     )
+    p.add_argument(
+        "--node-parameter-services",
+        default="get_parameters",
+        metavar="NAMES",
+        help="parameter services of each hosted controller node: get_parameters (ros2 param get; the default), "
+        "or get_parameters,list_parameters for ros2 param list and dump too (each costs start-up at large N)",
+    )
     p.add_argument("--print", dest="print_only", action="store_true", help="print the command, do not run it")
     p.set_defaults(func=run)
 
@@ -87,6 +94,7 @@ def run(args) -> int:
     from lss_core.auth import KEY_FILE_ENV, RUN_ID_ENV
     from lss_core.config_paths import config_dir, dds_profile_environment
     from lss_core.lockstep.host_ranges import parse_substructures
+    from lss_ros.parameter_services import parse_services
 
     try:
         served = parse_substructures(args.substructures)
@@ -101,6 +109,12 @@ def run(args) -> int:
         )
     key_file = found.path
     name = check_name(args.name or default_name())
+    try:
+        services = ",".join(parse_services(args.node_parameter_services))
+    except ValueError as exc:
+        raise InputError(
+            "--node-parameter-services", "node_parameter_services", args.node_parameter_services, str(exc)
+        ) from None
     domain = domain_id(args)
     env = {
         **os.environ,
@@ -121,6 +135,7 @@ def run(args) -> int:
         str(launch_file),
         f"substructures:={args.substructures}",
         f"name:={name}",
+        f"node_parameter_services:={services}",
     ]
     if args.print_only:
         shown = {

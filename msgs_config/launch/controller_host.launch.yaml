@@ -17,6 +17,10 @@ launch:
     name: exit_when_run_ends
     default: "true"
     description: exit once the run's assembly state says it is finished
+- arg:
+    name: node_parameter_services
+    default: get_parameters
+    description: parameter services of each hosted controller node (get_parameters for ros2 param get; add list_parameters for ros2 param list and dump, at a start-up cost at large N)
 - node:
     pkg: controller_nodes
     exec: controller_host
@@ -28,3 +32,5 @@ launch:
       value: $(var substructures)
     - name: exit_when_run_ends
       value: $(var exit_when_run_ends)
+    - name: node_parameter_services
+      value: $(var node_parameter_services)

@@ -41,6 +41,8 @@ def test_bad_substructures_a_missing_key_and_a_bad_peer_are_refused(capsys, key,
     assert str(bad) in _refused(capsys, "--substructures", "1-5", "--key", str(bad))
     assert "'10.0.0.1;evil'" in _refused(capsys, "--substructures", "1-5", "--key", str(key), "--peer", "10.0.0.1;evil")
     assert "'9host'" in _refused(capsys, "--substructures", "1", "--key", str(key), "--name", "9host")
+    err = _refused(capsys, "--substructures", "1", "--key", str(key), "--node-parameter-services", "set_parameters")
+    assert "--node-parameter-services" in err and "'set_parameters'" in err
 
 
 def test_print_shows_the_launch_file_the_key_and_the_discovery(capsys, key):
@@ -51,6 +53,13 @@ def test_print_shows_the_launch_file_the_key_and_the_discovery(capsys, key):
     assert "ROS_STATIC_PEERS='10.1.2.3;lab-pc.local'" in out
     assert "ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'" in out and "ROS_DOMAIN_ID='42'" in out
     assert f"{KEY_FILE_ENV}='{key.resolve()}'" in out
+    assert "node_parameter_services:=get_parameters" in out.split()
+
+
+def test_hosted_nodes_serve_list_parameters_when_asked(capsys, key):
+    argv = ["--substructures", "1", "--key", str(key), "--print"]
+    assert main(["host", *argv, "--node-parameter-services", "list_parameters,get_parameters"]) == 0
+    assert "node_parameter_services:=get_parameters,list_parameters" in capsys.readouterr().out.split()
 
 
 def test_the_key_is_found_as_every_command_that_talks_to_a_run_finds_it(capsys, key, monkeypatch):
@@ -70,6 +79,7 @@ def test_the_host_launch_file_starts_the_controller_host_node(capsys):
     assert "controller_nodes" in out and "controller_host" in out
     assert "__node:=controller_host_x" in out and "__ns:=/lss" in out
     assert "substructures:=" in out and "1,3,5-7" in out and "exit_when_run_ends:=true" in out
+    assert "node_parameter_services:=get_parameters" in out
 
 
 def test_default_names_are_node_names():

@@ -1,4 +1,7 @@
-"""A hosted controller node serves the reading parameter services only, and they answer as rclpy's own do."""
+"""A hosted controller node serves the reading parameter services its host names (get_parameters unless told),
+and they answer as rclpy's own do."""
+
+import re
 
 import pytest
 from rcl_interfaces.msg import ParameterDescriptor
@@ -22,7 +25,7 @@ def _node(context, name, reading_only):
     for key, value in VALUES.items():
         node.declare_parameter(key, value, ParameterDescriptor(read_only=True))
     if reading_only:
-        ReadParameterService(node)
+        ReadParameterService(node, services=("get_parameters", "list_parameters"))
     return node
 
 
@@ -69,7 +72,8 @@ def test_get_and_list_answer_as_rclpys_parameter_service(context):
             n.destroy_node()
 
 
-def test_a_hosted_controller_serves_get_and_list_parameters_and_switch_law(context, tmp_path, isolated_db, monkeypatch):
+def _hosted_services(context, tmp_path, isolated_db, monkeypatch, host_overrides=()):
+    """The services of controller 2 in a host made with ``host_overrides``, and of controller 1 in no host."""
     from controller_nodes.controller_node import ControllerNode
     from controller_nodes.host import ControllerHost
 
@@ -77,7 +81,7 @@ def test_a_hosted_controller_serves_get_and_list_parameters_and_switch_law(conte
     open_database(isolated_db, create=True)
     plan = {"plan": {"name": "two", "t_end": 1.0, "stages": [{"type": "truss_bay13"}] * 2}}
     resolved = write_resolved_plan(parse_plan(plan, "two.yaml"), tmp_path)
-    host = ControllerHost(node_name="host_under_test", context=context)
+    host = ControllerHost(node_name="host_under_test", context=context, parameter_overrides=list(host_overrides))
     overrides = [
         Parameter("substructure", value=2),
         Parameter("plan_file", value=str(resolved.path)),
@@ -91,15 +95,48 @@ def test_a_hosted_controller_serves_get_and_list_parameters_and_switch_law(conte
     )
     try:
         hosted = {name for name, _ in node.get_service_names_and_types_by_node("controller_2", "/lss")}
-        assert hosted == {
-            "/lss/controller_2/get_parameters",
-            "/lss/controller_2/list_parameters",
-            "/lss/controller_2/switch_law",
-        }
-        # A controller in a process of its own keeps rclpy's six.
         alone = {name for name, _ in own.get_service_names_and_types_by_node("controller_1", "/lss")}
-        assert "/lss/controller_1/set_parameters" in alone and len(alone) >= 7
         assert node.get_parameter("law").value == own.get_parameter("law").value
+        return hosted, alone
     finally:
         for n in (node, own, host):
             n.destroy_node()
+
+
+def test_a_hosted_controller_serves_get_parameters_and_switch_law(context, tmp_path, isolated_db, monkeypatch):
+    hosted, alone = _hosted_services(context, tmp_path, isolated_db, monkeypatch)
+    assert hosted == {"/lss/controller_2/get_parameters", "/lss/controller_2/switch_law"}
+    # A controller in a process of its own keeps rclpy's six.
+    assert "/lss/controller_1/set_parameters" in alone and len(alone) >= 7
+
+
+def test_a_host_told_so_gives_its_nodes_list_parameters(context, tmp_path, isolated_db, monkeypatch):
+    wanted = Parameter("node_parameter_services", value="list_parameters, get_parameters")
+    hosted, _ = _hosted_services(context, tmp_path, isolated_db, monkeypatch, [wanted])
+    assert hosted == {
+        "/lss/controller_2/get_parameters",
+        "/lss/controller_2/list_parameters",
+        "/lss/controller_2/switch_law",
+    }
+
+
+@pytest.mark.parametrize(
+    ("text", "error"),
+    [
+        ("list_parameters", "must name get_parameters"),
+        ("get_parameters,set_parameters", "unknown service(s) ['set_parameters']"),
+        ("", "must name get_parameters"),
+    ],
+)
+def test_node_parameter_services_refuses_what_a_hosted_node_cannot_serve(text, error):
+    from lss_ros.parameter_services import parse_services, services_problem
+
+    with pytest.raises(ValueError, match=re.escape(error)):
+        parse_services(text)
+    assert repr(text) in services_problem(text)
+
+
+def test_node_parameter_services_keeps_a_fixed_order():
+    from lss_ros.parameter_services import parse_services
+
+    assert parse_services(" list_parameters ,get_parameters,get_parameters") == ("get_parameters", "list_parameters")
