@@ -241,7 +241,10 @@ def message_check(signer, msg_type, topic: str | None = None, full_checks_per_s:
     An ``lss_msgs/AssemblyState`` is checked on its bytes before it is decoded: first as the run's manager
     writes it (:func:`lss_ros.state_bytes.state_authentic_fast`, a few µs), else in full
     (:func:`lss_ros.state_bytes.state_authentic_bytes`) at most ``full_checks_per_s`` times a second; a
-    state beyond is refused unchecked. A flood of forged states then costs a reader what its MACs cost
+    state beyond is refused unchecked. Before both, a reader bound to a run refuses a state whose
+    ``header.frame_id`` names another run or none (:func:`lss_ros.state_bytes.state_of_another_run`, ~1 µs):
+    a flood of such states neither costs MACs nor spends the full checks' budget that a real state
+    serialized otherwise needs. A flood of forged states then costs a reader what its MACs cost
     (decoding each and encoding it again to check it took 110 µs: a flood of 8,800 a second was a whole
     core in every reader process)."""
     from rclpy.serialization import deserialize_message
@@ -250,9 +253,12 @@ def message_check(signer, msg_type, topic: str | None = None, full_checks_per_s:
 
     if msg_type.__name__ == "AssemblyState" and msg_type.__module__.startswith("lss_msgs"):
         budget = _Budget(full_checks_per_s)
+        other_run = state_bytes.state_of_another_run
         fast, full = state_bytes.state_authentic_fast, state_bytes.state_authentic_bytes
 
         def check(data: bytes):
+            if other_run(signer, data):  # names no run or another (~1 µs): no MAC, no full check spent on it
+                return None
             verdict = fast(signer, data, topic)
             if verdict == "if finished":  # a host of no run yet: another run's state, taken only if finished
                 msg = deserialize_message(data, msg_type)

@@ -166,6 +166,33 @@ def _state_kind() -> bytes:
     return _STATE_KIND
 
 
+def state_of_another_run(signer: Signer, data: bytes) -> bool:
+    """Whether the CDR bytes ``data`` of an ``lss_msgs/AssemblyState`` name in their ``header.frame_id`` a run
+    other than ``signer``'s (read from the bytes, about 1 µs, no MAC): the run's manager writes its run id
+    there (:func:`lss_ros.message_auth.sign`), and a reader bound to a run checks a state with that run's
+    key whatever the frame_id says, so such a state can only be refused or be the run's own state with its
+    frame_id changed on the way. False when the signer knows no run (a host of no run yet takes a finished
+    state of the run it names), the run is unauthenticated, or the bytes are too short to say (the MAC
+    check then decides). A flood of forged states that do not name the run costs a reader this, not the
+    MACs of :func:`state_authentic_fast` (8.4 µs) or the full checks' budget."""
+    run_id = signer.run_id
+    if run_id is None or not signer.enabled or len(data) < 16:
+        return False
+    n = int.from_bytes(data[12:16], "little")  # encapsulation 4 + header.stamp 8: frame_id's length here
+    expected = _run_frame_id(run_id)
+    return n != len(expected) or data[16 : 16 + n] != expected
+
+
+_RUN_FRAME_IDS: dict[str, bytes] = {}
+
+
+def _run_frame_id(run_id: str) -> bytes:
+    found = _RUN_FRAME_IDS.get(run_id)
+    if found is None:
+        found = _RUN_FRAME_IDS[run_id] = run_id.encode("utf-8") + b"\x00"
+    return found
+
+
 def _frame_id_end(data: bytes) -> int | None:
     """Where a state's payload goes on after ``header.frame_id`` (its 4-aligned offset in ``data``), when the
     rest lies 8-aligned alike after an empty frame_id (then it is what the MAC covers after the header)."""
