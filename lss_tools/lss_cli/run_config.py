@@ -35,11 +35,14 @@ def plant_parameters(
     command_timeout: float = defaults.COMMAND_TIMEOUT,
     real_time_factor: float = 1.0,
     wait_for_readers: str = "",
+    controllers_batched: bool = False,
 ) -> dict:
     """Parameters of ``/lss/plant`` for the run of ``resolved`` (its physics is the plan file's).
 
     ``wait_for_readers``: the nodes (comma-separated, fully qualified) besides the recorder that
     must read each new measurement topic before its first message (a test's collector).
+    ``controllers_batched``: the controllers run in hosts, whose batches carry their commands (the plant
+    reads no control topic until one times out).
     """
     return {
         **_plan_parameters(resolved),
@@ -52,6 +55,7 @@ def plant_parameters(
         "timeout_policy": timeout_policy,
         "command_timeout": float(command_timeout),
         "wait_for_readers": str(wait_for_readers),
+        "controllers_batched": bool(controllers_batched),
     }
 
 
@@ -112,6 +116,8 @@ def run_parameters(plan: Plan, args, database: str, out, summary_path) -> dict:
             args.timeout_policy,
             args.command_timeout,
             args.free_running if args.free_running is not None else 1.0,
+            # hosts:K, external (and composed, whose commands come in-process anyway): no control topic read.
+            controllers_batched=not args.deploy.plant_reads_control_topics,
         ),
         ros_graph.node_fqn(ros_graph.MANAGER_NODE): manager,
     }

@@ -23,6 +23,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable
 
+from lss_ros import ros_graph
 from lss_ros.command_paths import CommandSources
 
 #: Wall s of new control-topic subscriptions per poll (the plant polls every ~0.2 s between spins: ~10 % of it).
@@ -32,19 +33,49 @@ REREAD_BUDGET = 0.02
 CLAIM_GRACE = 0.5
 
 
+#: The claim of the controllers of a run whose controllers are all hosted (``batched``), before a host's batch
+#: lists them: the name of no host (a host never sends a batch under it).
+HOSTS_TO_COME = "(the hosts' batches, to come)"
+
+
 class PlantCommandSources(CommandSources):
     """:class:`CommandSources` whose :meth:`poll` spreads new subscriptions over polls (``budget`` wall s each).
 
-    ``clock``: wall s (monotonic). :attr:`created` counts the subscriptions its polls made, :attr:`cost` is
-    the wall s per subscription of the last poll that made one.
+    ``batched``: the run's controllers are all hosted (the plant's ``controllers_batched``), so a substructure
+    attached is claimed by :data:`HOSTS_TO_COME` instead of being read on its control topic, until a host's
+    batch lists it: at N = 1000 the plant's 1000 control-topic readers, matched against every hosted node's
+    control writer as the hosts created them, were a large part of the start-up (the coordinator measured
+    29.7 -> 22.6 s to step 0). A controller no batch ever lists times out and is read then, as one whose host
+    died. ``clock``: wall s (monotonic). :attr:`created` counts the subscriptions its polls made, :attr:`cost`
+    is the wall s per subscription of the last poll that made one.
     """
 
-    def __init__(self, *args, budget: float = REREAD_BUDGET, clock: Callable[[], float] = time.monotonic, **kw):
+    def __init__(
+        self,
+        *args,
+        budget: float = REREAD_BUDGET,
+        clock: Callable[[], float] = time.monotonic,
+        batched: bool = False,
+        **kw,
+    ):
         super().__init__(*args, **kw)
         self.budget = float(budget)
         self.clock = clock
         self.created = 0
         self.cost: float | None = None
+        self.hosts_to_come: set[int] | None = set() if batched and self.local is None else None
+        if self.hosts_to_come is not None:
+            self.batched[HOSTS_TO_COME] = self.hosts_to_come
+
+    def add_substructure(self, i: int) -> None:
+        """Substructure i was attached: read its control topic, unless a host's batch is to carry it."""
+        if self.hosts_to_come is None:
+            super().add_substructure(i)
+            return
+        self.controller_seen.append(False)
+        self.control_topics.append(ros_graph.control_topic(i))
+        self.subscriptions.append(None)
+        self.hosts_to_come.add(i)
 
     def unread(self) -> int:
         """Control topics no batch carries that are not read yet (waiting for a poll's budget)."""
@@ -76,6 +107,19 @@ class PlantCommandSources(CommandSources):
             self.created += made
             self.cost = (clock() - t0) / made
 
+    def _on_batch(self, data: bytes) -> None:
+        super()._on_batch(data)
+        if self.hosts_to_come:
+            self.hosts_listed()
+
+    def hosts_listed(self) -> None:
+        """What the hosts' latest batches list is theirs now: no longer claimed as to come (a host that then
+        unloads one, a node swap, leaves it to be read on its topic)."""
+        to_come = self.hosts_to_come
+        for hosted in list(self.batched.values()):
+            if hosted is not to_come:
+                to_come.difference_update(hosted)
+
 
 class ControlTopicRereads:
     """Which timed-out hosted controllers' claims the plant drops (so that their topics are read again).
@@ -96,8 +140,8 @@ class ControlTopicRereads:
         self.is_lost = is_lost
         self.grace = float(grace)
         self.clock = clock
-        #: Timed-out substructure -> (the claim, its host's set in ``commands.batched``, it had then; wall s).
-        self._claims: dict[int, tuple[set, float]] = {}
+        #: Timed-out substructure -> (the claims, sets of ``commands.batched`` holding it, it had then; wall s).
+        self._claims: dict[int, tuple[tuple[set, ...], float]] = {}
         self.dropped = 0
 
     def timed_out(self, substructures: Iterable[int]) -> None:
@@ -106,8 +150,8 @@ class ControlTopicRereads:
         now = self.clock()
         for i in substructures:
             if i not in self._claims:
-                claim = next((hosted for hosted in claims if i in hosted), None)
-                if claim is not None:  # hosted: a batch carried it (else its topic is read already)
+                claim = tuple(hosted for hosted in claims if i in hosted)
+                if claim:  # hosted: a batch carried it (else its topic is read already)
                     self._claims[i] = (claim, now)
 
     @property
@@ -122,8 +166,11 @@ class ControlTopicRereads:
             current = list(self.commands.batched.values())
             now = self.clock()
             for i, (claim, at) in list(self._claims.items()):
-                if not any(hosted is claim for hosted in current) or not self.is_lost(i):
-                    del self._claims[i]  # a newer batch of its host, or it answers again: its host is alive
+                claimers = [hosted for hosted in current if i in hosted]
+                newer = any(all(hosted is not old for old in claim) for hosted in claimers)
+                if newer or not claimers or not self.is_lost(i):
+                    # A newer batch lists it, or none does (poll reads it), or it answers again: nothing to drop.
+                    del self._claims[i]
                 elif now - at >= self.grace:
                     del self._claims[i]
                     self.commands.drop_claim(i)

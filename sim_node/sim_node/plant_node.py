@@ -156,7 +156,16 @@ class PlantNode(Node):
             "assembly state",
         ).subscription
         #: Where each controller's command comes from: its control topic, its host's batch, or this process.
-        self.commands = PlantCommandSources(self, self.gate, self.signer, qos, self._offer, self._try_advance, local)
+        self.commands = PlantCommandSources(
+            self,
+            self.gate,
+            self.signer,
+            qos,
+            self._offer,
+            self._try_advance,
+            local,
+            batched=self.p["controllers_batched"],
+        )
         #: A host's batch offered whole (LockstepGate.offer_batch), where CommandSources takes it.
         self.commands.offer_batch = self._offer_batch
         #: Timed-out hosted controllers whose host sent no batch since: their control topics are read again
@@ -443,7 +452,7 @@ class PlantNode(Node):
             self._rereads_since = None
             self.get_logger().info(
                 f"read the control topics no host's batch carries: {commands.created - created} subscriptions in "
-                f"{time.monotonic() - since:.2f} s ({(commands.cost or 0.0) * 1e3:.1f} ms each)"
+                f"{time.monotonic() - since:.2f} s ({(commands.cost or 0.0) * 1e3:.1f} ms each in the last poll)"
             )
 
     def _on_ack(self, data: bytes) -> None:
@@ -589,7 +598,7 @@ class PlantNode(Node):
             since, created, unread = self._rereads_since
             self.get_logger().info(
                 f"read {self.commands.created - created} of the {unread} control topics no host's batch carried in "
-                f"{time.monotonic() - since:.2f} s ({(self.commands.cost or 0.0) * 1e3:.1f} ms each) before the end"
+                f"{time.monotonic() - since:.2f} s ({(self.commands.cost or 0.0) * 1e3:.1f} ms each in the last poll) before the end"
             )
         window = self.steady_window()
         mean = f" (mean {window[0] / window[1]:.0f}: {window[0]} steps in {window[1]:.3f} s)" if window else ""

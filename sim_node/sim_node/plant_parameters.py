@@ -32,6 +32,12 @@ PARAMETERS = (
     ParameterSpec("real_time_factor", 1.0, "free-running pace: simulated s per wall s", low=1e-3, high=1e4),
     ParameterSpec("gate_on_manager", True, "wait for the assembly manager's step ack before each step"),
     ParameterSpec(
+        "controllers_batched",
+        False,
+        "controllers run in controller hosts (hosts:K, external): their commands come in the hosts' batches, "
+        "so no control topic is read until a controller times out",
+    ),
+    ParameterSpec(
         "command_timeout",
         defaults.COMMAND_TIMEOUT,
         "wall s to wait for a step's command before the timeout policy applies",

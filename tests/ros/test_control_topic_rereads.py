@@ -159,3 +159,57 @@ def test_a_controller_that_times_out_at_every_step_is_queued_once():
     for k in range(218, 223):  # lost: substituted (and counted as a timeout) at every later step
         _step(clock, gate, rereads, k, range(1, 501))
     assert rereads.pending == 500
+
+
+def _batched_plant():
+    """A plant of a hosts:K run (controllers_batched): no control topic is read at append."""
+    clock = Clock()
+    node = Node(clock)
+    gate = LockstepGate("hold_last", 1.0, 30.0)
+    commands = PlantCommandSources(node, gate, None, {"batch_reader": 10, "control_reader": 10}, None,
+                                   lambda: None, clock=clock, batched=True)  # fmt: skip
+    for i in range(1, N + 1):
+        gate.add_substructure()
+        commands.add_substructure(i)
+    return clock, node, gate, commands, ControlTopicRereads(commands, lambda i: bool(gate.lost[i - 1]), clock=clock)
+
+
+def test_a_batched_plant_reads_no_control_topic_until_a_controller_times_out():
+    clock, node, gate, commands, rereads = _batched_plant()
+    commands.poll()
+    assert node.created == [] and commands.unread() == 0 and all(commands.is_batched(i) for i in range(1, N + 1))
+    # The hosts' first batches list 1-500 and 501-990 (990 is the last node host 2 made so far).
+    commands.batched.update({HOST_1: set(range(1, 501)), HOST_2: set(range(501, 991))})
+    commands.hosts_listed()
+    assert commands.hosts_to_come == set(range(991, N + 1))
+    gate.answered_once[:990] = True
+    # Step 0: every controller answers but 991-1000, whose start-up timeout (30 s) runs out.
+    gate.open_step(0, clock.t)
+    for i in range(1, 991):
+        gate.offer_command(i, i, 0, 0.1, True, clock.t)
+    clock.t += 30.001
+    rereads.timed_out(e.substructure for e in gate.expire(clock.t))
+    _polls(clock, rereads, commands, lambda: rereads.pending == 0 and commands.unread() == 0)
+    assert sorted(node.created) == list(range(991, N + 1))  # only they are read, on their topics
+
+
+def test_a_batched_plant_reads_the_topics_of_a_dead_host_as_before():
+    clock, node, gate, commands, rereads = _batched_plant()
+    commands.batched.update({HOST_1: set(range(1, 501)), HOST_2: set(range(501, N + 1))})
+    commands.hosts_listed()
+    assert commands.hosts_to_come == set()
+    gate.answered_once[:] = True
+    _step(clock, gate, rereads, 217, range(1, 501))
+    _polls(clock, rereads, commands, lambda: rereads.pending == 0 and commands.unread() == 0)
+    assert sorted(node.created) == list(range(501, N + 1))
+
+
+def test_a_controller_a_host_unloads_is_read_on_its_topic_at_once():
+    """A node swap: the host's batch no longer lists 7, and another node will answer on its topic."""
+    _clock, node, _gate, commands, _rereads = _batched_plant()
+    commands.batched.update({HOST_1: set(range(1, 501)), HOST_2: set(range(501, N + 1))})
+    commands.hosts_listed()
+    commands.batched[HOST_1] = set(range(1, 501)) - {7}
+    commands.hosts_listed()
+    commands.poll()
+    assert node.created == [7]

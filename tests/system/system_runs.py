@@ -40,7 +40,12 @@ def start_run(tmp_path: Path, domain: int, processes, db_path, plan_text: str, d
     params = write_params(
         tmp_path / "params.yaml",
         {
-            "/lss/plant": plant_parameters(resolved, database=str(db_path), wait_for_readers="/test_collector"),
+            "/lss/plant": plant_parameters(
+                resolved,
+                database=str(db_path),
+                wait_for_readers="/test_collector",
+                controllers_batched=deploy != "process",  # as lss run sets it
+            ),
             "/lss/assembly_manager": manager_parameters(
                 resolved,
                 database=str(db_path),
