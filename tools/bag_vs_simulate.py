@@ -9,8 +9,9 @@ Reads every ``/lss/plant/step`` record of ``RUN_DIR/bag`` (the default bag recor
 step: y, ydot, tip_z of each substructure and the U applied over the step before), simulates
 ``RUN_DIR/plan.resolved.yaml`` offline (the closed loop, :func:`lss_core.offline.simulate_plan`) and
 prints the largest difference of each quantity relative to its offline peak. Exit status 0 when every
-step is in the bag and every difference is within the tolerance, 1 otherwise. For plans whose
-structure does not grow (every stage at t = 0), as the ``km`` plans.
+step is in the bag, holds the substructures the offline run has at that step, and every difference is
+within the tolerance; 1 otherwise. A structure that grows during the run is compared step by step on
+the substructures present (the offline arrays hold NaN for those not yet attached).
 """
 
 from __future__ import annotations
@@ -47,11 +48,28 @@ def main() -> int:
         print(f"the bag holds {len(steps)} plant steps, lss simulate {K}")
         return 1
     worst = {}
+
+    def padded(rows, width):
+        """Rows of differing length (a growing structure) as (len(rows), width), NaN where a row ends."""
+        out = np.full((len(rows), width), np.nan)
+        for k, row in enumerate(rows):
+            out[k, : len(row)] = row
+        return out
+
     for name, ref in (("y", off.y), ("ydot", off.ydot), ("tip_z", off.tip_z)):
-        got = np.array([np.asarray(getattr(steps[k], name)) for k in range(K)])
+        got = padded([np.asarray(getattr(steps[k], name)) for k in range(K)], ref.shape[1])
+        if not np.array_equal(np.isnan(got), np.isnan(ref)):
+            bad = int(np.argmax(np.any(np.isnan(got) != np.isnan(ref), axis=1)))
+            print(f"{name}: step {bad} holds other substructures than lss simulate's")
+            return 1
         worst[name] = np.nanmax(np.abs(got - ref)) / np.nanmax(np.abs(ref))
-    ua = np.array([np.asarray(steps[k].u_applied) for k in range(1, K)])
-    worst["U"] = np.nanmax(np.abs(ua - off.u[: K - 1])) / np.nanmax(np.abs(off.u))
+    ua = padded([np.asarray(steps[k].u_applied) for k in range(1, K)], off.u.shape[1])
+    ref_u = off.u[: K - 1]
+    shared = ~np.isnan(ua) & ~np.isnan(ref_u)
+    if not shared.any() or np.any(np.isnan(ua) & ~np.isnan(ref_u) & (ref_u != 0)):
+        print("U: the bag lacks applied forces lss simulate has")
+        return 1
+    worst["U"] = np.max(np.abs(ua[shared] - ref_u[shared])) / np.nanmax(np.abs(off.u))
     print("max |bag - lss simulate| / peak:", {k: float(v) for k, v in worst.items()})
     if any(not v <= args.tolerance for v in worst.values()):
         print(f"NOT equal within {args.tolerance:g} of the peak")
