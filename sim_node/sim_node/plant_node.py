@@ -369,6 +369,10 @@ class PlantNode(Node):
             self.viz_stride = view_stride(len(view), self.viz_every, self.h, self.p["visualization_bytes_per_s"])
         if local is not None:
             local.drain()  # the controllers of this process answer; the last command may complete the step
+        if self.running and not self.gate.ready and not self.free_running:
+            # While the commands come: the part of the next step that does not depend on them (most of the
+            # physics at N = 1000), bit for bit what the step computes without it.
+            self.sim.predict()
         self._try_advance()
 
     def _offer_batch(self, substructures, steps, u, laws, now: float) -> bool:
