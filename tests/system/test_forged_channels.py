@@ -158,17 +158,21 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         (25, 100, "process"),
         (200, 100, "process"),
         (200, -1, "composed"),
-        # Known weakness (issue 21, open). Since readers check a state's MAC on its bytes before decoding it
-        # (7.4 us a forged one, was 108 us) the flood reaches 5,350-11,400 msg/s and the readers use 0.9 of the
-        # 2 cores in all, yet the lockstep nearly stops while it lasts (228 steps in 8.3-8.9 s) and in 2 of 9
-        # tries controllers 1 and 2 timed out at step 101 (no command for 5.05 s on their unforged control
-        # topics): their participants are flooded, not their CPU (docs/security.md).
+        # Known weakness (issue 21 item 2, open). A forged state that names no run or another is refused from
+        # its bytes (state_bytes.state_of_another_run, 0.9 us; the fast check's MACs were 11.7 us), yet the
+        # lockstep stands still while the flood lasts when a stage's new controller process starts in it: the
+        # run's readers, the monitor and the forgers saturate the 2 cores (1.9 of 2 measured), and the new
+        # process takes 2.7-6.2 s to send its first command (0.6 s without the flood), which the plant waits
+        # for. Flooded participants are not the cause: a flooded reader got each plant step within 5 ms of an
+        # unflooded one and the real state within 20 ms. After the change 3 of 4 tries equalled the offline
+        # loop (7,400-10,350 msg/s), the other failed (docs/security.md).
         pytest.param(
             FLOOD,
             100,
             "process",
             marks=pytest.mark.xfail(
-                reason="a two-process flood of forged states stalls the lockstep in the flooded participants"
+                reason="a flood of forged states saturates the 2 cores while a new controller process starts: "
+                "the lockstep waits for its first command for seconds and may time controllers out"
             ),
         ),
     ],
