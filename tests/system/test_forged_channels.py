@@ -164,8 +164,8 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         # run's readers, the monitor and the forgers saturate the 2 cores (1.9 of 2 measured), and the new
         # process takes 2.7-6.2 s to send its first command (0.6 s without the flood), which the plant waits
         # for. Flooded participants are not the cause: a flooded reader got each plant step within 5 ms of an
-        # unflooded one and the real state within 20 ms. After the change 3 of 5 tries equalled the offline
-        # loop (7,400-10,350 msg/s), the others failed (docs/security.md).
+        # unflooded one and the real state within 20 ms. After the change 4 of 7 tries equalled the offline
+        # loop (7,400-11,840 msg/s); the others had command timeouts (docs/security.md).
         pytest.param(
             FLOOD,
             100,
