@@ -507,8 +507,13 @@ def monitor_main(argv=None) -> int:
             os.environ[name] = str(value)
     signer = message_auth.node_signer()
 
-    def on_state(m) -> None:
-        if message_auth.authentic(signer, m):  # a forged state must not set the stage
+    from lss_ros.authentic_reader import message_check
+
+    state_check = message_check(signer, AssemblyState)  # on the received bytes: a forged state costs ~1 us
+
+    def on_state(data: bytes) -> None:
+        m = state_check(data)
+        if m is not None:  # a forged state must not set the stage
             _send({"k": "stage", "stage": int(m.stage)})
 
     ctx = Context()
@@ -539,6 +544,7 @@ def monitor_main(argv=None) -> int:
         ros_graph.ASSEMBLY_STATE_TOPIC,
         on_state,
         ros_graph.qos_profiles()["assembly_state"],
+        raw=True,
     )
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
     with contextlib.suppress(Exception):  # a live switch is seen in the controller's log (rcl's /rosout)

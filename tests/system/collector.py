@@ -72,8 +72,11 @@ class Collector:
                 SubstructureMeasurement, ros_graph.measurement_topic(i), self._on_meas, deep, raw=True
             )
             self.node.create_subscription(ControlCommand, ros_graph.control_topic(i), self._on_cmd, deep, raw=True)
+        from lss_ros.authentic_reader import message_check
+
+        self._state_check = message_check(self.signer, AssemblyState)  # on the bytes: ~1 us a forged state
         self.node.create_subscription(
-            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"]
+            AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self._on_state, qos["assembly_state"], raw=True
         )
         from diagnostic_msgs.msg import DiagnosticArray
 
@@ -101,15 +104,6 @@ class Collector:
                 if not self.ctx.ok():
                     break
                 self.errors.append(repr(exc))
-
-    def _authentic(self, m) -> bool:
-        from lss_ros import message_auth
-
-        if message_auth.authentic(self.signer, m):
-            return True
-        with self.lock:
-            self.foreign += 1
-        return False
 
     def _wire_authentic(self, decode, data):
         """The decoded message if it carries the run's MAC, else None (counted in ``foreign``)."""
@@ -162,8 +156,11 @@ class Collector:
             self.commands[key] = (c.u, c.law)
             self.changed.notify_all()
 
-    def _on_state(self, s):
-        if not self._authentic(s):
+    def _on_state(self, data):
+        s = self._state_check(data)
+        if s is None:
+            with self.lock:
+                self.foreign += 1
             return
         with self.lock:
             self.states.append(s)
