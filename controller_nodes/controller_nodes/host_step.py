@@ -25,7 +25,8 @@ import numpy as np
 
 from lss_core.auth import NO_MAC
 from lss_core.control.base import POSITIONS, NeighbourBatch, position_of
-from lss_ros import message_auth, wire
+from lss_ros import wire
+from lss_ros.authentic_reader import plant_step_check
 from lss_ros.command_paths import LocalSink
 
 #: Index of each position name in lss_core.control.base.POSITIONS (the codes compute_batch takes).
@@ -38,17 +39,7 @@ def plant_step_array_check(signer):
     :func:`lss_ros.authentic_reader.plant_step_check`, the step decoded with its arrays as NumPy arrays over the
     received bytes (:func:`lss_ros.wire.decode_plant_step_arrays`: 22 instead of 118 us at N = 1000), which the
     vectorized step computes on without a copy."""
-    decode, well_formed, authentic = wire.decode_plant_step_arrays, wire.well_formed_step, message_auth.wire_authentic
-
-    def check(data: bytes):
-        try:
-            p = decode(data)
-        except wire.DecodeError:
-            return None
-        return p if well_formed(p) and authentic(signer, p, None, data) else None
-
-    check.signer = signer
-    return check
+    return plant_step_check(signer, decode=wire.decode_plant_step_arrays)
 
 
 def _law_key(law):

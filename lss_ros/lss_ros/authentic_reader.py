@@ -175,12 +175,14 @@ class AuthenticReader:
 # -- checks of the run's channels -----------------------------------------------------------------------
 
 
-def plant_step_check(signer, topic: str | None = None):
+def plant_step_check(signer, topic: str | None = None, decode=None):
     """``check`` for ``/lss/plant/step``: the decoded :class:`lss_ros.wire.PlantStep` if well formed and the
-    run's, signed for ``topic`` (default the plant step's)."""
+    run's, signed for ``topic`` (default the plant step's). ``decode``: bytes -> PlantStep, raising
+    :class:`lss_ros.wire.DecodeError` (default :func:`lss_ros.wire.decode_plant_step`)."""
     from lss_ros import message_auth, wire
 
-    decode, well_formed, authentic = wire.decode_plant_step, wire.well_formed_step, message_auth.wire_authentic
+    decode = decode or wire.decode_plant_step
+    well_formed, authentic = wire.well_formed_step, message_auth.wire_authentic
 
     def check(data: bytes):
         try:
