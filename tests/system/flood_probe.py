@@ -31,18 +31,9 @@ import threading
 import time
 from pathlib import Path
 
+from forged_plans import GROW5  # the plan of test_forged_channels' state cases
+
 FORGER = Path(__file__).with_name("forger.py")
-#: The plan of test_forged_channels' state cases: five stages of 0.5 s (254 steps of 10 ms).
-GROW5 = """
-plan:
-  name: grow5forged
-  sequence: c5
-  stage_end: {rule: duration, duration: 0.5}
-  t_end: 4.0
-  loads:
-    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 0.2, each_stage: true}
-  controller: {enabled: true, law: pd_consensus}
-"""
 #: Process names by what their command line holds (for the CPU table).
 NAMES = (
     *(f"controller_{i}" for i in range(1, 6)),

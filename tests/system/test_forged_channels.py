@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ros_env
+from forged_plans import GROW5
 from system_runs import logs, start_run
 from waiting import wait_for_exit
 
@@ -41,17 +42,6 @@ plan:
   controller: {enabled: true, law: pd_consensus}
 """
 
-#: A plan that grows one substructure every 0.5 s: every new stage is a new assembly state.
-GROW5 = """
-plan:
-  name: grow5forged
-  sequence: c5
-  stage_end: {rule: duration, duration: 0.5}
-  t_end: 4.0
-  loads:
-    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 0.2, each_stage: true}
-  controller: {enabled: true, law: pd_consensus}
-"""
 
 #: The flood: as fast as two forger processes go (each paced at 6,000 msg/s).
 FLOOD = "flood"
