@@ -13,6 +13,7 @@
   <!-- pydantic 2 comes from PyPI (setup.py install_requires): rosdep's python3-pydantic is pydantic 1.10 on Ubuntu noble. -->
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- mcap has no rosdep key: pip installs it (setup.py install_requires, docker/Dockerfile). -->
 
   <test_depend>python3-pytest</test_depend>

@@ -1,6 +1,6 @@
 """The ROS-free library of the simulator: physics, database, plans, control laws.
 
-Layers (docs/architecture.md): this package imports NumPy, SciPy, PyYAML,
+Layers (docs/architecture.md): this package imports NumPy, SciPy, PyYAML, threadpoolctl,
 pydantic and the standard library only (python-control, the optional extra,
 inside :func:`lss_core.linear.export.to_control`); nodes and tools build on it.
 
@@ -21,9 +21,19 @@ inside :func:`lss_core.linear.export.to_control`); nodes and tools build on it.
 """
 
 import os as _os
+import sys as _sys
 
 # A step is a few small dense products: a multi-threaded BLAS is several times
-# slower on 2 cores and changes summation order between runs. One thread,
-# set before NumPy is first imported (callers may override).
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+# slower on 2 cores, and its threads split a product differently from one thread,
+# so a run would not equal the same plan run elsewhere bit for bit (the nodes
+# run one thread). One thread, set before NumPy is first imported; a caller that
+# imported NumPy first (a user's script) has its BLAS pool limited here instead.
+# A caller that sets one of the variables keeps its choice.
+_BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+_caller_chose = any(_var in _os.environ for _var in _BLAS_VARIABLES)
+for _var in _BLAS_VARIABLES:
     _os.environ.setdefault(_var, "1")
+if "numpy" in _sys.modules and not _caller_chose:
+    from threadpoolctl import threadpool_limits as _threadpool_limits
+
+    _threadpool_limits(1)

@@ -33,6 +33,7 @@ NOBLE_VERSIONS = {
     "mcap": None,  # not packaged
     "rosbags": None,
     "pyarrow": None,
+    "threadpoolctl": "3.1.0",
 }
 #: Packages the image may take older than the pin from apt, and why.
 APT_DESPITE_PIN = {

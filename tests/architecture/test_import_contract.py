@@ -5,7 +5,7 @@ ones inside functions (a lazy import is still a dependency). Layers, lowest
 first:
 
 1. ``lss_core`` (physics, database, plans, control laws, lockstep state
-   machines): the standard library, NumPy, SciPy, PyYAML and pydantic only;
+   machines): the standard library, NumPy, SciPy, PyYAML, threadpoolctl and pydantic only;
 2. ``lss_bag`` (the rosbag2 MCAP format) and ``lss_launch`` (the YAML launch
    runner): ROS-free libraries over ``lss_core``;
 3. ``lss_ros`` (names, QoS, parameters, node runtime): what the nodes share;
@@ -50,7 +50,7 @@ ROS = {
 #: package -> (first-party packages it may import, third-party top-level modules it may import or None for any)
 ALLOWED = {
     # control: python-control, the optional extra, imported only by lss_core.linear.export.to_control.
-    "lss_core": ({"lss_core"}, {"numpy", "scipy", "yaml", "pydantic", "control"}),
+    "lss_core": ({"lss_core"}, {"numpy", "scipy", "yaml", "pydantic", "threadpoolctl", "control"}),
     "lss_bag": ({"lss_core", "lss_bag"}, {"yaml", "mcap", "zstandard", "lz4", "numpy"}),
     "lss_launch": ({"lss_core", "lss_launch"}, {"yaml", "lark"}),
     "lss_ros": ({"lss_core", "lss_ros", "lss_msgs"}, ROS | {"numpy"}),

@@ -33,6 +33,7 @@ LIBRARIES = {
     "matplotlib": ("matplotlib", "python3-matplotlib"),
     "zstandard": ("zstandard", "python3-zstandard"),
     "lz4": ("lz4", "python3-lz4"),
+    "threadpoolctl": ("threadpoolctl", "python3-threadpoolctl"),
     "mcap": ("mcap", None),
     "rosbags": ("rosbags", None),
     "dask": ("dask", None),
