@@ -4,9 +4,15 @@
 needs its own step-k measurement and those of its neighbours, all of the
 stage it knows from the assembly state. A measurement of a newer stage than
 the assembly state known is held until that state arrives, so neighbour
-lists and gain positions are always those of the step's stage. A controller
-that starts late answers the newest step only, not the history of the
-(transient-local) topics.
+lists and gain positions are always those of the step's stage. A measurement
+of an older stage than the newest state known (the manager publishes stage
+s+1's state while the plant still waits for step k of stage s, so a
+controller that reads the state first, e.g. slowed by a flood of forged
+states, sees step k after it) is computed with that older stage's
+neighbours and position, kept until a step of a newer stage is answered: it
+used to wait for a state of its stage that never came again, and the plant
+timed that controller out. A controller that starts late answers the newest
+step only, not the history of the (transient-local) topics.
 
 :class:`LawSchedule` holds the law in effect and a switch requested for a
 later step (``switch_law``): the new law computes every step from
@@ -67,6 +73,9 @@ class StepSynchroniser:
         self.answered = -1  # last step handed out
         self.newest_own = -1  # newest step of our own measurement seen
         self._buffer: dict[int, dict[int, tuple]] = {}  # step -> {j: (y, ydot, stage, stamp)}
+        #: Stage -> (neighbours, substructures present) of each state known whose steps may still come:
+        #: the newest, and older ones until a step of a newer stage is answered (one or two entries).
+        self._structures: dict[int, tuple[list[int], int]] = {}
 
     def on_state(
         self, stage: int, substructures: dict[int, list[int]], structure_checked: bool = False
@@ -87,6 +96,7 @@ class StepSynchroniser:
         neighbours = sorted(int(j) for j in mine)
         refused = [j for j in neighbours if j not in self.reads]
         self.neighbours = [j for j in neighbours if j in self.reads]
+        self._structures[stage] = (self.neighbours, self.n_present)
         ready = []
         for step in sorted(self._buffer):
             ready.extend(self._try(step))
@@ -122,21 +132,27 @@ class StepSynchroniser:
             return []  # a node started late answers the newest step only, not the topic's history
         for old in [s for s in self._buffer if s < step]:
             del self._buffer[old]  # neighbours' history older than our first own step
-        if got[self.index][2] != self.stage:
-            return []  # wait for the assembly state of this stage
-        if any(j not in got for j in self.neighbours):
-            return []
         own = got[self.index]
+        stage = own[2]
+        structure = self._structures.get(stage)
+        if structure is None:
+            return []  # wait for the assembly state of this stage
+        neighbours, n_present = structure
+        if any(j not in got for j in neighbours):
+            return []
         inputs = StepInputs(
             step,
             Measurement(own[0], own[1]),
-            tuple(Measurement(got[j][0], got[j][1]) for j in self.neighbours),
-            position_of(self.index, self.n_present),
+            tuple(Measurement(got[j][0], got[j][1]) for j in neighbours),
+            position_of(self.index, n_present),
             own[3],
         )
         for s in [s for s in self._buffer if s <= step]:
             del self._buffer[s]
         self.answered = step
+        if len(self._structures) > 1:
+            for s in [s for s in self._structures if s < stage]:
+                del self._structures[s]  # no later step is of an older stage: stages only grow
         return [inputs]
 
 
