@@ -148,32 +148,26 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         (25, 100, "process"),
         (200, 100, "process"),
         (200, -1, "composed"),
-        # Known weakness (issue 21 item 2, open). A forged state that names no run or another is refused from
-        # its bytes (state_bytes.state_of_another_run, 0.9 us; the fast check's MACs were 11.7 us), yet the
-        # lockstep stands still while the flood lasts when a stage's new controller process starts in it: the
-        # run's readers, the monitor and the forgers saturate the 2 cores (1.9 of 2 measured), and the new
-        # process takes 2.7-6.2 s to send its first command (0.6 s without the flood), which the plant waits
-        # for. Flooded participants are not the cause: a flooded reader got each plant step within 5 ms of an
-        # unflooded one and the real state within 20 ms. After the change 4 of 7 tries equalled the offline
-        # loop (7,400-11,840 msg/s); the others had command timeouts (docs/security.md).
-        pytest.param(
-            FLOOD,
-            100,
-            "process",
-            marks=pytest.mark.xfail(
-                reason="a flood of forged states saturates the 2 cores while a new controller process starts: "
-                "the lockstep waits for its first command for seconds and may time controllers out"
-            ),
-        ),
+        # The flood (issue 21 item 2): two forgers at up to 6,000 msg/s each from step 100, while stage 3's new
+        # controller process starts in it (3.7-5.1 s to its first command here, which the plant waits for with
+        # the start-up timeout). The controllers that were running read stage 3's state before the last step of
+        # stage 2 and used to hold that step for good (the plant timed them out: "no command from controller 2
+        # for step 101 after 5.018 s"); lss_core.lockstep.controller_sync now computes it with stage 2's
+        # structure (tests/lockstep/test_state_before_its_step.py).
+        (FLOOD, 100, "process"),
     ],
 )
 def test_forged_assembly_states_do_not_hide_the_real_one(
     tmp_path, domain, processes, isolated_db, rate, from_step, deploy
 ):
-    _plan, offline, collector, reports, status = _attacked_run(
+    plan, offline, collector, reports, status = _attacked_run(
         tmp_path, domain, processes, isolated_db, GROW5, "state", rate, from_step, deploy, seconds=4.0
     )
     _assert_attack(reports, rate, from_step)
     _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["stages"] == 5
+    if rate == FLOOD:  # the case in question: a stage (and its new controller) began while the flood went on
+        begun = [round(t / plan.h) for t in summary["stage_start_times_s"][1:]]
+        flood = (min(r["start_step"] for r in reports), max(r["end_step"] for r in reports))
+        assert any(flood[0] < k <= flood[1] for k in begun), (flood, begun)
