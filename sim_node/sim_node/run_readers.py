@@ -12,9 +12,11 @@ that did not start) is given up on, with a warning.
 
 from __future__ import annotations
 
+import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
+from lss_core.lockstep.host_ranges import format_ranges
 from lss_core.lockstep.run_state import Ack
 from lss_ros import ros_graph
 
@@ -25,6 +27,22 @@ READER_SETTLE = 0.1
 LOOK_PERIOD = 0.05
 #: The launch files' ``watchers`` when nobody watches the run (lss launch refuses an empty parameter value).
 NO_WATCHER = "none"
+
+_PER_SUBSTRUCTURE = re.compile(r"(.*_)(\d+)(/[^/]+)")
+
+
+def topics_text(topics: Iterable[str]) -> str:
+    """``topics`` for a log line, the per-substructure ones of each kind as one entry with index ranges:
+    ``/lss/substructure_{1-1000}/measurement`` (a line naming 2000 topics one by one was 60 kB at N = 1000)."""
+    others: list[str] = []
+    kinds: dict[tuple[str, str], list[int]] = {}
+    for t in topics:
+        m = _PER_SUBSTRUCTURE.fullmatch(t)
+        if m is None:
+            others.append(t)
+        else:
+            kinds.setdefault((m[1], m[3]), []).append(int(m[2]))
+    return ", ".join(others + [f"{head}{{{format_ranges(ix)}}}{tail}" for (head, tail), ix in kinds.items()])
 
 
 class RunReaders:
@@ -79,11 +97,11 @@ class RunReaders:
                     if now - self.held_since < self.p["startup_timeout"]:
                         return
                     log.warning(
-                        f"the run's readers do not read {', '.join(topics)}: their first messages may be missing"
+                        f"the run's readers do not read {topics_text(topics)}: their first messages may be missing"
                     )
             if topics:
                 log.info(
-                    f"step {self.held_acks[0].step}: the run's readers read {', '.join(topics)} "
+                    f"step {self.held_acks[0].step}: the run's readers read {topics_text(topics)} "
                     f"(acknowledged after {time.monotonic() - self.held_since:.3f} s)"
                 )
             self.readers_have = self.stage_seen
