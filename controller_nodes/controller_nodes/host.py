@@ -67,18 +67,9 @@ from lss_core.processes.parent import parent_gone, watched_parent
 from lss_ros import message_auth, ros_graph, wire
 from lss_ros.authentic_reader import AuthenticReader, message_check
 from lss_ros.command_paths import CommandBatcher, LocalSink
-from lss_ros.node_parameters import ParameterSpec, declare_parameters
+from lss_ros.node_parameters import ParameterSpec, declare_parameters, parse_check
 from lss_ros.node_runtime import run_node
 from lss_ros.parameter_services import HOSTED_CONTROLLER_SERVICES, parse_services, services_problem
-
-
-def _substructures_problem(text: str):
-    try:
-        parse_substructures(text)
-    except ValueError as exc:
-        return str(exc)
-    return None
-
 
 #: Wall s without a measurement, after the run's finished state, before an exit_when_run_ends host exits.
 RUN_END_QUIET = 1.0
@@ -104,7 +95,7 @@ PARAMETERS = (
         "substructures",
         "",
         "substructures this host serves, e.g. 1-9 or 1,3,5-7 ('' = any)",
-        check=_substructures_problem,
+        check=parse_check(parse_substructures),
     ),
     ParameterSpec("exit_when_run_ends", False, "exit when the run's assembly state says it is finished"),
     ParameterSpec(

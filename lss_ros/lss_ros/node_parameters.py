@@ -49,6 +49,20 @@ class ParameterSpec:
         return self.check(value) if self.check else None
 
 
+def parse_check(parse: Callable[[Any], Any]) -> Callable[[Any], str | None]:
+    """A :attr:`ParameterSpec.check` from a parser: the text of the ValueError ``parse(value)`` raises, or None."""
+
+    def check(value) -> str | None:
+        try:
+            parse(value)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    check.__doc__ = f"The error of {getattr(parse, '__name__', 'the parser')} for a value, or None."
+    return check
+
+
 def declare_parameters(node, specs: Sequence[ParameterSpec]) -> dict:
     """Declare ``specs`` on ``node``; return {name: value}; raise ValueError on a bad value."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult

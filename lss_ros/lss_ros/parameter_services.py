@@ -21,6 +21,8 @@ from rcl_interfaces.srv import DescribeParameters, GetParameters, GetParameterTy
 from rclpy.parameter_service import ParameterService
 from rclpy.qos import qos_profile_parameters
 
+from lss_ros.node_parameters import parse_check
+
 #: The reading services, by the name rclpy gives them: (service type, ParameterService's callback for it).
 READ_SERVICES = {
     "get_parameters": (GetParameters, "_get_parameters_callback"),
@@ -48,13 +50,8 @@ def parse_services(text: str) -> tuple[str, ...]:
     return tuple(name for name in HOSTED_SERVICE_CHOICES if name in names)
 
 
-def services_problem(text: str):
-    """A parameter check (:class:`lss_ros.node_parameters.ParameterSpec`): the error of :func:`parse_services`."""
-    try:
-        parse_services(text)
-    except ValueError as exc:
-        return str(exc)
-    return None
+#: A parameter check (:class:`lss_ros.node_parameters.ParameterSpec`): the error of :func:`parse_services`.
+services_problem = parse_check(parse_services)
 
 
 class ReadParameterService(ParameterService):
