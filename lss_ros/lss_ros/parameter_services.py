@@ -4,8 +4,8 @@ rclpy's :class:`~rclpy.parameter_service.ParameterService` gives every node six 
 endpoints). Fast DDS pays for every pair of a writer and a reader in two different participants on the
 domain, whatever their topics: each endpoint a participant discovers is checked against a copy of every
 endpoint of the other kind it has. With 1000 controller nodes in two hosts the pairs grow with the square
-of the endpoints per node, and start-up with them (km1000 hosts:2 on 2 cores, docs/benchmarks.md: 42.9 s
-to step 0 with ``get_parameters`` and ``list_parameters``, 29.7 s with ``get_parameters`` only).
+of the endpoints per node, and start-up with them (docs/benchmarks.md, "Start-up that scales", gives
+what each service costs at km1000).
 
 A node whose parameters are read-only needs none of the three ``set`` services. A hosted controller node
 serves :data:`HOSTED_CONTROLLER_SERVICES` (what ``ros2 param get`` calls); its host's
