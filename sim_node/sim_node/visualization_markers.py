@@ -162,27 +162,10 @@ class _CdrWriter:
 
 def _write_marker(w: _CdrWriter, d: MarkerData, sec: int, nanosec: int) -> None:
     w.pack(4, "iI", sec, nanosec)  # header.stamp
-    w.string(FRAME_ID)
-    w.string(d.ns)
-    w.pack(4, "iii", int(d.id), _TYPES[d.type], Marker.ADD)
-    w.pack(8, "7d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # pose: position, orientation (x, y, z, w)
-    w.pack(8, "3d", *(float(v) for v in d.scale))
-    w.pack(4, "4f", *(float(v) for v in d.color))
-    w.pack(4, "iI", 0, 0)  # lifetime
-    w.pack(1, "?", False)  # frame_locked
+    _head(w, d)
     w.array(d.points, "<f8", 8)
     w.array(np.zeros((0, 4)) if d.colors is None else d.colors, "<f4", 4)
-    w.string("")  # texture_resource
-    w.pack(4, "iI", 0, 0)  # texture.header.stamp
-    w.string("")  # texture.header.frame_id
-    w.string("")  # texture.format
-    w.pack(4, "I", 0)  # texture.data
-    w.pack(4, "I", 0)  # uv_coordinates
-    w.string("")  # text
-    w.string("")  # mesh_resource
-    w.string("")  # mesh_file.filename
-    w.pack(4, "I", 0)  # mesh_file.data
-    w.pack(1, "?", False)  # mesh_use_embedded_materials
+    _tail(w)
 
 
 def _head(w: _CdrWriter, d: MarkerData) -> None:
