@@ -10,7 +10,7 @@ Which controllers are ready, how they group by law, and where their commands go 
 Python per controller (two-thirds of a host's step at N = 1000 before this module: 500 readiness checks,
 500 cache checks, 500 sink checks). So after a step in which every hosted controller was ready, the
 grouping is kept as a *steady* step, and the next plant step reuses it when nothing changed: the same
-stage, a newer step, no law switch requested (one ``map`` over the law schedules, in C), the same unread
+stage, a newer step, no law switch requested (:attr:`LawSchedule.requested` unchanged), the same unread
 control topics, and no :meth:`VectorizedStep.changed` since. The host calls :meth:`~VectorizedStep.changed`
 whenever it does anything else that changes a hosted node's step state: an assembly state handed to the
 nodes, a measurement handed to a node on the per-node path, a node loaded or unloaded. A steady step's
@@ -25,6 +25,7 @@ import numpy as np
 
 from lss_core.auth import NO_MAC
 from lss_core.control.base import POSITIONS, NeighbourBatch, position_of
+from lss_core.lockstep.controller_sync import LawSchedule
 from lss_ros import wire
 from lss_ros.authentic_reader import plant_step_check
 from lss_ros.command_paths import LocalSink
@@ -68,12 +69,13 @@ class _Group:
 
 
 class _Steady:
-    """A step in which every hosted controller was ready: its groups, reused while nothing changes."""
+    """A step in which every hosted controller was ready and no switch pending: its groups, reused while
+    nothing changes (``requested``: :attr:`LawSchedule.requested` then)."""
 
-    __slots__ = ("groups", "quiet", "schedules", "stage", "step")
+    __slots__ = ("groups", "quiet", "requested", "stage", "step")
 
-    def __init__(self, stage, step, quiet, schedules, groups) -> None:
-        self.stage, self.step, self.quiet, self.schedules, self.groups = stage, step, quiet, schedules, groups
+    def __init__(self, stage, step, quiet, requested, groups) -> None:
+        self.stage, self.step, self.quiet, self.requested, self.groups = stage, step, quiet, requested, groups
 
 
 class VectorizedStep:
@@ -116,7 +118,7 @@ class VectorizedStep:
             and steady.stage == stage
             and k > steady.step
             and (steady.quiet is quiet or steady.quiet == quiet)
-            and not any(map(_PENDING, steady.schedules))
+            and steady.requested == LawSchedule.requested  # no law switch requested since
         ):
             rest: set[int] = set()
             groups = steady.groups
@@ -130,7 +132,9 @@ class VectorizedStep:
             groups = self._law_groups(ready_nodes, k, stage)
             for group in groups:
                 group.columns = self._columns(group, quiet)
-            self._steady = None if rest else _Steady(stage, k, quiet, [n.laws for g in groups for n in g.nodes], groups)
+            # Not steady while a switch is pending: each step then takes the full look, which applies it.
+            pending = any(_PENDING(n.laws) for g in groups for n in g.nodes)
+            self._steady = None if rest or pending else _Steady(stage, k, quiet, LawSchedule.requested, groups)
         self._compute(p, groups, quiet)
         return rest
 

@@ -324,7 +324,7 @@ class AssemblyManagerNode(Node):
         """The plant's step k (raw CDR, :mod:`lss_ros.wire`): the schedule decides, then the ack goes out."""
         self.plant_heard = time.monotonic()
         try:
-            msg = wire.decode_plant_step(data)
+            msg = wire.decode_plant_step_arrays(data)  # y and U as arrays over the bytes: 22 instead of 118 us
         except wire.DecodeError:
             msg = None
         if msg is None or not message_auth.wire_authentic(self.signer, msg, data=data):

@@ -159,6 +159,10 @@ class StepSynchroniser:
 class LawSchedule:
     """The law in effect and one pending switch; :meth:`law_for` applies the switch at its step."""
 
+    #: Switches requested of any schedule of this process so far: a controller host reuses the grouping of a
+    #: steady step while it is unchanged (one comparison, not a look at each hosted controller's schedule).
+    requested = 0
+
     def __init__(self, law: ControlLaw) -> None:
         self.law = law
         self.pending: tuple[ControlLaw, int] | None = None  # (law, first step) of a switch not yet in effect
@@ -184,4 +188,5 @@ class LawSchedule:
         if law.same_as(current) and not strict:
             return True, at, f"{law.name} with these parameters is already in place"
         self.pending = (law, at)
+        LawSchedule.requested += 1
         return True, at, f"{law.name} from step {at}"
