@@ -153,8 +153,11 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         # the start-up timeout). The controllers that were running read stage 3's state before the last step of
         # stage 2 and used to hold that step for good (the plant timed them out: "no command from controller 2
         # for step 101 after 5.018 s"); lss_core.lockstep.controller_sync now computes it with stage 2's
-        # structure (tests/lockstep/test_state_before_its_step.py).
+        # structure (tests/lockstep/test_state_before_its_step.py). In hosts:2 no process starts at a stage
+        # change, yet the hosted controllers met the same order ("no command from controllers 1-2 for step 101
+        # after 5.073 s" on the previous code).
         (FLOOD, 100, "process"),
+        (FLOOD, 100, "hosts"),
     ],
 )
 def test_forged_assembly_states_do_not_hide_the_real_one(
