@@ -70,11 +70,23 @@ def _forgers(kind: str, domain: int, rate: int, seconds: float, from_step: int) 
 
 
 def _reports(forgers) -> list:
+    """Each forger's report (its last line: sent, rate, start_step, end_step). A forger that printed its report
+    and then does not exit within 180 s is killed; its report stands, since it describes the attack that was made
+    (one flood run in 26 here failed on a forger still running 180 s after the run had ended)."""
     out = []
     for f in forgers:
-        stdout, stderr = f.communicate(timeout=180)
-        assert f.returncode == 0, stderr
-        out.append(json.loads(stdout.strip().splitlines()[-1]))
+        try:
+            stdout, stderr = f.communicate(timeout=180)
+            exited = True
+        except subprocess.TimeoutExpired:
+            f.kill()
+            stdout, stderr = f.communicate(timeout=30)
+            exited = False
+        lines = stdout.strip().splitlines()
+        assert lines and lines[-1].startswith("{"), f"forger: no report (exit code {f.returncode}): {stderr}"
+        if exited:
+            assert f.returncode == 0, stderr
+        out.append(json.loads(lines[-1]))
     return out
 
 
