@@ -161,8 +161,8 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         (200, 100, "process"),
         (200, -1, "composed"),
         # The flood (issue 21 item 2): two forgers at up to 6,000 msg/s each from step 100, while stage 3's new
-        # controller process starts in it (3.7-5.1 s to its first command here, which the plant waits for with
-        # the start-up timeout). The controllers that were running read stage 3's state before the last step of
+        # controller process starts in it (2.2-4.9 s from step 102 to its first command here, which the plant
+        # waits for with the start-up timeout). The controllers that were running read stage 3's state before the last step of
         # stage 2 and used to hold that step for good (the plant timed them out: "no command from controller 2
         # for step 101 after 5.018 s"); lss_core.lockstep.controller_sync now computes it with stage 2's
         # structure (tests/lockstep/test_state_before_its_step.py). In hosts:2 no process starts at a stage
