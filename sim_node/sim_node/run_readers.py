@@ -33,7 +33,8 @@ _PER_SUBSTRUCTURE = re.compile(r"(.*_)(\d+)(/[^/]+)")
 
 def topics_text(topics: Iterable[str]) -> str:
     """``topics`` for a log line, the per-substructure ones of each kind as one entry with index ranges:
-    ``/lss/substructure_{1-1000}/measurement`` (a line naming 2000 topics one by one was 60 kB at N = 1000)."""
+    ``/lss/substructure_{1-1000}/measurement`` (one index: the topic itself; a line naming 2000 topics one by
+    one was 60 kB at N = 1000)."""
     others: list[str] = []
     kinds: dict[tuple[str, str], list[int]] = {}
     for t in topics:
@@ -42,7 +43,8 @@ def topics_text(topics: Iterable[str]) -> str:
             others.append(t)
         else:
             kinds.setdefault((m[1], m[3]), []).append(int(m[2]))
-    return ", ".join(others + [f"{head}{{{format_ranges(ix)}}}{tail}" for (head, tail), ix in kinds.items()])
+    grouped = [f"{h}{ix[0]}{t}" if len(ix) == 1 else f"{h}{{{format_ranges(ix)}}}{t}" for (h, t), ix in kinds.items()]
+    return ", ".join(others + grouped)
 
 
 class RunReaders:

@@ -20,5 +20,5 @@ def test_a_thousand_substructures_take_one_entry_per_kind():
 
 def test_gaps_and_a_single_topic_are_kept():
     topics = [ros_graph.measurement_topic(i) for i in (1, 2, 3, 5, 9)] + [ros_graph.control_topic(4)]
-    assert topics_text(topics) == "/lss/substructure_{1-3,5,9}/measurement, /lss/substructure_{4}/control"
+    assert topics_text(topics) == "/lss/substructure_{1-3,5,9}/measurement, /lss/substructure_4/control"
     assert ros_graph.measurement_topic(4) == "/lss/substructure_4/measurement"  # the form the entries stand for
