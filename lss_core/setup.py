@@ -10,7 +10,17 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "pydantic", "mcap", "zstandard", "lz4", "threadpoolctl"],
+    install_requires=[
+        "setuptools",
+        "numpy",
+        "scipy",
+        "pyyaml",
+        "pydantic",
+        "mcap",
+        "zstandard",
+        "lz4",
+        "threadpoolctl",
+    ],
     # python-control for lss_core.linear.export.to_control (a StateSpace with named signals).
     extras_require={"control": ["control>=0.10"]},
     zip_safe=True,
