@@ -46,6 +46,7 @@ from lss_core.lockstep.run_state import (
 )
 from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, state_bytes, wire
+from lss_ros.authentic_reader import plant_step_check
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import FAILED_ACK_WAIT, run_node
 from lss_ros.plan_source import PLAN_PARAMETERS, node_plan
@@ -154,6 +155,8 @@ class AssemblyManagerNode(Node):
         self.swaps_in_flight = 0
         self.swap_results: list[dict] = []
         self.placement = make_placement(self, self.deployment)
+        # The run's plant steps, their y and U as arrays over the received bytes (22 instead of 118 us at N = 1000).
+        self._plant_step = plant_step_check(self.signer, decode=wire.decode_plant_step_arrays)
         self.create_subscription(
             PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["lockstep_reader"], raw=True
         )
@@ -323,11 +326,8 @@ class AssemblyManagerNode(Node):
     def _on_step(self, data: bytes) -> None:
         """The plant's step k (raw CDR, :mod:`lss_ros.wire`): the schedule decides, then the ack goes out."""
         self.plant_heard = time.monotonic()
-        try:
-            msg = wire.decode_plant_step_arrays(data)  # y and U as arrays over the bytes: 22 instead of 118 us
-        except wire.DecodeError:
-            msg = None
-        if msg is None or not message_auth.wire_authentic(self.signer, msg, data=data):
+        msg = self._plant_step(data)
+        if msg is None:
             self.rejected_unauthenticated += 1
             return
         if msg.step == 0 and self.step0_wall is None:
