@@ -11,10 +11,13 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import pty
+import re
 import select
 import signal
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from pathlib import Path
@@ -90,10 +93,48 @@ def wait_for_line(path: Path, text: str, proc, timeout: float) -> None:
     while time.monotonic() < end:
         if path.is_file() and text in path.read_text(errors="replace"):
             return
-        assert proc.poll() is None, f"lss run ended ({proc.returncode}) before {text!r}:\n{proc.stdout.read()}"
+        said = proc.stdout.read() if proc.stdout else ""
+        assert proc.poll() is None, f"lss run ended ({proc.returncode}) before {text!r}:\n{said}"
         with contextlib.suppress(subprocess.TimeoutExpired):
             proc.wait(0.2)  # wakes at once if lss run ends
     raise AssertionError(f"{text!r} not in {path} after {timeout} s")
+
+
+class Terminal:
+    """A pseudo-terminal for lss run's output: a thread keeps reading it (a full terminal would block lss run)."""
+
+    def __init__(self):
+        self.master, self.slave = pty.openpty()
+        self._chunks: list = []
+        self._thread = threading.Thread(target=self._drain, daemon=True)
+
+    def attach(self) -> None:
+        """lss run has the slave end now: close ours (reads end with EIO when lss run is gone) and read on."""
+        os.close(self.slave)
+        self._thread.start()
+
+    def _drain(self) -> None:
+        with contextlib.suppress(OSError):
+            while data := os.read(self.master, 65536):
+                self._chunks.append(data)
+
+    def text(self) -> str:
+        return b"".join(self._chunks).decode(errors="replace")
+
+    def wait_for_time(self, proc, timeout: float) -> float:
+        """Wait until the live line shows a simulated time t > 0 (lss run has seen the plant stepping); returns t."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            shown = [float(t) for t in re.findall(r"\bt = +([0-9.]+)", self.text())]
+            if shown and max(shown) > 0:
+                return max(shown)
+            assert proc.poll() is None, f"lss run ended ({proc.returncode}):\n{self.text()}"
+            time.sleep(0.1)
+        raise AssertionError(f"no live line with t > 0 after {timeout} s:\n{self.text()[-2000:]}")
+
+    def close(self) -> None:
+        self._thread.join(5)
+        os.close(self.master)
 
 
 @pytest.fixture()
@@ -102,7 +143,8 @@ def run_graph(tmp_path, isolated_db):
     marker = uuid.uuid4().hex
     started = []
 
-    def start():
+    def start(terminal: Terminal | None = None):
+        """``terminal``: lss run writes to this pseudo-terminal (its live line) instead of a pipe."""
         plan = tmp_path / "c5long.yaml"
         plan.write_text(PLAN)
         out = tmp_path / "run"
@@ -116,11 +158,13 @@ def run_graph(tmp_path, isolated_db):
         proc = subprocess.Popen(
             [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(plan), "--out", str(out), *NO_BAG],
             env=env,
-            stdout=subprocess.PIPE,
+            stdout=subprocess.PIPE if terminal is None else terminal.slave,
             stderr=subprocess.STDOUT,
             text=True,
             start_new_session=True,
         )
+        if terminal is not None:
+            terminal.attach()
         started.append(proc)
         wait_for_line(out / "launch.log", "started controller 5", proc, 120)
         wait_for_line(out / "launch.log", "process started with pid", proc, 5)
@@ -172,12 +216,13 @@ def test_a_signal_ends_the_graph_in_order_with_a_partial_summary(run_graph, sig,
 
 def test_a_run_interrupted_after_it_stepped_reports_its_start_up(run_graph):
     """The partial summary's start-up comes from the plant's status (its step-1 time), not "- s"."""
-    proc, out, _marker = run_graph()
-    wait_for_line(out / "launch.log", "run started", proc, 60)
-    time.sleep(2.5)  # the plant's status (every 1 s) after its step 1 reaches lss run's monitor
+    terminal = Terminal()
+    proc, out, _marker = run_graph(terminal)
+    terminal.wait_for_time(proc, 60)  # lss run has the plant's status (every 1 s) after its step 1
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 130
-    text = proc.stdout.read()
+    terminal.close()
+    text = terminal.text()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["partial"] is True and (summary["t_end_s"] or 0) > 0, summary
     assert summary["startup_s"] is not None and 0 < summary["startup_s"] < summary["wall_time_s"], summary

@@ -182,7 +182,10 @@ def test_forged_assembly_states_do_not_hide_the_real_one(
     _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["stages"] == 5
-    if rate == FLOOD:  # the case in question: a stage (and its new controller) began while the flood went on
-        begun = [round(t / plan.h) for t in summary["stage_start_times_s"][1:]]
+    if rate == FLOOD:  # the case in question: a stage was appended (and its new controller started) in the flood
+        # The manager appends stage s at the plant's step k - 1 (k: the stage's first step), and the plant steps k
+        # once the new controller has its state: that can be after the flood (a slower machine stepped from 100
+        # to 101 only in the 4 s of the flood, and stage 3 began at 102 when it ended).
+        appended = [round(t / plan.h) - 1 for t in summary["stage_start_times_s"][1:]]
         flood = (min(r["start_step"] for r in reports), max(r["end_step"] for r in reports))
-        assert any(flood[0] < k <= flood[1] for k in begun), (flood, begun)
+        assert any(flood[0] <= k <= flood[1] for k in appended), (flood, appended)
