@@ -113,7 +113,7 @@ class ControllerNode(Node):
             self._hosted_logger = host.get_logger().get_child(node_name)
         self.p = declare_parameters(self, controller_parameters())
         if host is not None:
-            ReadParameterService(self)
+            ReadParameterService(self, host.node_parameter_services)
         self.index = int(self.p["substructure"])
         if self.index < 1:
             raise ValueError(

@@ -64,13 +64,9 @@ class ReadParameterService(ParameterService):
     answers against a node with rclpy's full set.
     """
 
-    def __init__(self, node, services=None) -> None:
-        """``services``: names in :data:`READ_SERVICES`; None: those of ``node.host`` (a controller host's
-        ``node_parameter_services``, its attribute ``node_parameter_services``) if the node has a host with
-        that attribute, else :data:`HOSTED_CONTROLLER_SERVICES`."""
-        if services is None:
-            host = getattr(node, "host", None)
-            services = getattr(host, "node_parameter_services", HOSTED_CONTROLLER_SERVICES)
+    def __init__(self, node, services=HOSTED_CONTROLLER_SERVICES) -> None:
+        """``services``: names in :data:`READ_SERVICES` (a controller host passes its
+        ``node_parameter_services``)."""
         unknown = [s for s in services if s not in READ_SERVICES]
         if unknown:
             raise ValueError(f"unknown parameter service(s) {unknown}: one of {sorted(READ_SERVICES)}")

@@ -51,6 +51,7 @@ from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import FAILED_ACK_WAIT, run_node
 from lss_ros.plan_source import PLAN_PARAMETERS, node_plan
 from sim_node.controller_placement import make_placement
+from sim_node.resent_request import ResentRequest
 from sim_node.run_readers import RunReaders
 
 #: Wall s a failed run gives its controller processes after SIGINT before SIGKILL.
@@ -137,6 +138,8 @@ class AssemblyManagerNode(Node):
         )
         self.ack_pub = self.create_publisher(StepAck, ros_graph.STEP_ACK_TOPIC, self.qos["step_ack"])
         self.append_client = self.create_client(AppendSubstructure, ros_graph.APPEND_SERVICE)
+        #: The requests to the plant not yet answered (asked again until they are).
+        self.asks: list[ResentRequest] = []
         self.plant_client = self.create_client(ManagerControl, ros_graph.PLANT_CONTROL_SERVICE)
         self.create_service(
             ManagerControl,
@@ -189,10 +192,13 @@ class AssemblyManagerNode(Node):
     def _do(self, actions) -> None:
         for action in actions:
             if isinstance(action, AppendType):
-                req = message_auth.sign(self.signer, AppendSubstructure.Request(type_name=action.type_name))
-                message_auth.call_async(
-                    self.signer, self.append_client, req, logger=self.get_logger()
-                ).add_done_callback(self._append_answered)
+                stage = len(self.run.types) + 1  # the stage it makes: a repeat is the same append
+
+                def append(name=action.type_name, stage=stage):
+                    return message_auth.sign(self.signer, AppendSubstructure.Request(type_name=name, stage=stage))
+
+                what = f"the append of stage {stage} ({action.type_name})"
+                self.asks.append(ResentRequest(self, self.append_client, append, self._append_answered, what))
             elif isinstance(action, PublishState):
                 self._publish_state(action.finished)
             elif isinstance(action, StartControllers):
@@ -202,12 +208,14 @@ class AssemblyManagerNode(Node):
                 self.swap_queue.extend((sw, action.step) for sw in action.swaps)
                 self._send_ready_swaps()
             elif isinstance(action, StartPlant):
-                req = message_auth.sign(
-                    self.signer, ManagerControl.Request(command="start"), ros_graph.PLANT_CONTROL_SERVICE
+
+                def start():
+                    request = ManagerControl.Request(command="start")
+                    return message_auth.sign(self.signer, request, ros_graph.PLANT_CONTROL_SERVICE)
+
+                self.asks.append(
+                    ResentRequest(self, self.plant_client, start, self._plant_started, "the plant's start")
                 )
-                message_auth.call_async(
-                    self.signer, self.plant_client, req, logger=self.get_logger()
-                ).add_done_callback(self._plant_started)
             elif isinstance(action, Ack):
                 self.readers.ack(action)
             elif isinstance(action, EndRun):
@@ -227,13 +235,11 @@ class AssemblyManagerNode(Node):
         """The run cannot start (a placement gave up waiting): it ends with ``reason``."""
         self._do(self.run.startup_failed(reason))
 
-    def _append_answered(self, future) -> None:
-        res = future.result()
-        self._do(self.run.append_done(res is not None and res.ok, res.message if res else "no response"))
+    def _append_answered(self, res) -> None:
+        self._do(self.run.append_done(bool(res.ok), res.message))
 
-    def _plant_started(self, future) -> None:
-        res = future.result()
-        self._do(self.run.plant_started(res is not None and res.ok, res.message if res else "no response"))
+    def _plant_started(self, res) -> None:
+        self._do(self.run.plant_started(bool(res.ok), res.message))
 
     def on_shutdown(self) -> None:
         # A failed run (the plant gone) does not wait for its controllers: each would wait ACK_WAIT
@@ -275,6 +281,10 @@ class AssemblyManagerNode(Node):
             # the plant's messages of that time are still queued, so it is not the plant's silence.
             self.plant_heard += stalled
         self.last_tick = now
+        if self.asks:
+            for ask in self.asks:
+                ask.tick()
+            self.asks = [ask for ask in self.asks if not ask.answered]
         self.placement.tick()
         self._send_ready_swaps()
         self.readers.release()

@@ -105,6 +105,8 @@ class PlantNode(Node):
         self._db = None
         self.sim: StructureSimulator | None = None
         self.pending: list = []  # models appended while running: attached at the next step boundary
+        #: (type name, step) of each append taken, stage 1 first: a repeat of one is answered as it was.
+        self.appends: list[tuple[str, int]] = []
         self.running = False
         self.step_walls: list[float] = []
         #: time.time() when step 1 went out (step 0 complete: every controller answered, the manager acknowledged):
@@ -239,6 +241,20 @@ class PlantNode(Node):
         if self.finished:
             response.ok, response.message = False, "the run is over"
             return response
+        asked, following = int(request.stage), len(self.appends) + 1
+        if 0 < asked < following:  # asked again (its answer was lost): answered as it was, nothing attached
+            type_name, step = self.appends[asked - 1]
+            response.ok = type_name == request.type_name
+            response.stage, response.step = asked, step
+            response.message = (
+                f"{type_name} attached as substructure {asked} at step {step}"
+                if response.ok
+                else f"stage {asked} is {type_name}, not {request.type_name}"
+            )
+            return response
+        if asked > following:
+            response.ok, response.message = False, f"stage {asked} asked; the next stage is {following}"
+            return response
         try:
             model = self._models(request.type_name)
         except Exception as exc:  # an unknown type or a broken database: refuse, keep running
@@ -252,6 +268,7 @@ class PlantNode(Node):
             response.step = self.k + 1
         response.ok = True
         response.stage = self.n + len(self.pending)
+        self.appends.append((request.type_name, int(response.step)))
         response.message = f"{request.type_name} attached as substructure {response.stage} at step {response.step}"
         return response
 

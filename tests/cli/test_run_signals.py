@@ -93,8 +93,9 @@ def wait_for_line(path: Path, text: str, proc, timeout: float) -> None:
     while time.monotonic() < end:
         if path.is_file() and text in path.read_text(errors="replace"):
             return
-        said = proc.stdout.read() if proc.stdout else ""
-        assert proc.poll() is None, f"lss run ended ({proc.returncode}) before {text!r}:\n{said}"
+        if proc.poll() is not None:
+            said = proc.stdout.read() if proc.stdout else ""  # lss run has ended: read() does not block
+            raise AssertionError(f"lss run ended ({proc.returncode}) before {text!r}:\n{said}")
         with contextlib.suppress(subprocess.TimeoutExpired):
             proc.wait(0.2)  # wakes at once if lss run ends
     raise AssertionError(f"{text!r} not in {path} after {timeout} s")

@@ -107,7 +107,13 @@ LOCKSTEP = ["ControlCommand", "ControlCommandBatch", "PlantStep", "StepAck", "Su
 
 SERVICES = {
     "AppendSubstructure": (
-        [("type_name", "string"), ("nonce", "uint64"), ("issued_ns", "int64"), ("mac", "uint8[16]")],
+        [
+            ("type_name", "string"),
+            ("stage", "uint32"),
+            ("nonce", "uint64"),
+            ("issued_ns", "int64"),
+            ("mac", "uint8[16]"),
+        ],
         [("ok", "bool"), ("message", "string"), ("stage", "uint32"), ("step", "uint64"), ("mac", "uint8[16]")],
     ),
     "ManagerControl": (

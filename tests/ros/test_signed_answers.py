@@ -137,3 +137,43 @@ def test_lss_controls_call_prints_nothing_of_a_rogues_answer(graph, capsys, tmp_
     assert ready and res is None
     err = capsys.readouterr().err
     assert "dropped 1 answer" in err and "not signed with the run's key" in err and "a rogue says no" not in err
+
+
+def test_a_request_sent_before_the_real_server_matched_is_asked_again_until_it_answers(graph):
+    """The manager's append went to a rogue server only (the plant's not matched yet, yet service_is_ready()
+    was true with the rogue's): the rogue's answer is dropped and the request asked again, once the real
+    server is there, until its answer comes (sim_node.resent_request)."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    from sim_node.resent_request import ResentRequest
+
+    ctx, make_server, node = graph
+    run = Signer(RunKey.generate(), new_run_id())
+    node.signer = run
+    make_server("rogue_server", _rogue)
+    client = node.create_client(srv.ManagerControl, SERVICE)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and not client.service_is_ready():
+        ex.spin_once(timeout_sec=0.05)
+    assert client.service_is_ready()  # the rogue's server alone
+    answers = []
+
+    def pause():
+        return message_auth.sign(run, srv.ManagerControl.Request(command="pause"), SERVICE)
+
+    ask = ResentRequest(node, client, pause, answers.append, "the pause", first_wait=0.2, longest_wait=0.4)
+    real = None
+    while time.monotonic() < deadline and not answers:
+        ex.spin_once(timeout_sec=0.05)
+        if real is None and time.monotonic() > deadline - 9.0:
+            real = make_server("real_server", _real(run))  # after the first ask: that one never reaches it
+        ask.tick()
+    assert [a.message for a in answers] == ["paused at step 7"]
+    assert ask.asked >= 2 and ask.answered
+    for _ in range(10):  # answers to the other asks come later and are not taken again
+        ex.spin_once(timeout_sec=0.05)
+    assert len(answers) == 1
+    assert client._pending_requests == {}  # the other asks are forgotten, not kept waiting
+    ex.remove_node(node)
