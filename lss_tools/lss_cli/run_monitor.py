@@ -140,6 +140,8 @@ class GraphMonitor:
             self.plant_message = message
             with contextlib.suppress(KeyError, ValueError):
                 self.t = float(self.plant["t"])
+            with contextlib.suppress(KeyError, ValueError):  # the stage: the substructures the plant holds
+                self.stage = int(self.plant["substructures"])
             foreign = self.plant.get("foreign_writers", "-")
             if foreign and foreign != "-":
                 self.foreign_writers.update(x.strip() for x in foreign.split(",") if x.strip())
@@ -274,8 +276,6 @@ class GraphMonitor:
         kind = rec["k"]
         if kind == "diag":
             self.on_plant_status(rec["m"], rec["v"])
-        elif kind == "stage":
-            self.stage = int(rec["stage"])
         elif kind == "log":
             self.on_rosout(SimpleNamespace(name=rec["name"], msg=rec["msg"]))
         elif kind == "up":
@@ -470,12 +470,14 @@ def monitor_main(argv=None) -> int:
     Records: ``{"k": "domain", "nodes": [...]}`` (with ``--check-domain``, first: the run nodes already
     on the domain), ``{"k": "diag", "m": message, "v": {key: value}}`` (the plant's authentic status),
     ``{"k": "forged", "n": total}`` (statuses claiming to be the plant's that did not verify, so far),
-    ``{"k": "stage", "stage": n}`` (an authentic assembly state), ``{"k": "log", "name": logger, "msg": text}`` (a controller's log of
+    ``{"k": "log", "name": logger, "msg": text}`` (a controller's log of
     a law it installed) and ``{"k": "up", "up": n}`` (controller nodes on the graph, every
     :data:`CONTROLLERS_UP_PERIOD` s until the plant steps); ``{"k": "noros"}`` without ROS. After its look
     at the domain it waits for one JSON line on stdin, ``{"key_file": ..., "run_id": ...}``
     (:meth:`GraphMonitor.follow`), before its node starts. Ends on
-    SIGTERM or SIGINT, or when lss run is gone (stdout closed, or PR_SET_PDEATHSIG).
+    SIGTERM or SIGINT, or when lss run is gone (stdout closed, or PR_SET_PDEATHSIG). It does not read
+    ``/lss/assembly_state``: the stage is the plant's ``substructures`` (its status, with the time), and a
+    flood of forged states cost this process 0.58 of the 2 cores that the run's own processes share.
     """
     argv = sys.argv[1:] if argv is None else argv
     domain = int(argv[0])
@@ -485,7 +487,6 @@ def monitor_main(argv=None) -> int:
     try:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from lss_msgs.msg import AssemblyState
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -506,15 +507,6 @@ def monitor_main(argv=None) -> int:
         if value:
             os.environ[name] = str(value)
     signer = message_auth.node_signer()
-
-    from lss_ros.authentic_reader import message_check
-
-    state_check = message_check(signer, AssemblyState)  # on the received bytes: a forged state costs ~1 us
-
-    def on_state(data: bytes) -> None:
-        m = state_check(data)
-        if m is not None:  # a forged state must not set the stage
-            _send({"k": "stage", "stage": int(m.stage)})
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
@@ -539,13 +531,6 @@ def monitor_main(argv=None) -> int:
             _send({"k": "log", "name": str(msg.name), "msg": str(msg.msg)})
 
     plant = {"step": None}
-    node.create_subscription(
-        AssemblyState,
-        ros_graph.ASSEMBLY_STATE_TOPIC,
-        on_state,
-        ros_graph.qos_profiles()["assembly_state"],
-        raw=True,
-    )
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
     with contextlib.suppress(Exception):  # a live switch is seen in the controller's log (rcl's /rosout)
         from rcl_interfaces.msg import Log

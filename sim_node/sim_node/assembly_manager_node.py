@@ -102,8 +102,9 @@ PARAMETERS = (
     ParameterSpec(
         "watchers",
         "",
-        "more nodes as wait_for_readers, from the launch file's argument watchers (lss run names its monitor, "
-        "/lss/lss_run_monitor; a parameters file does not; none = nobody)",
+        "more nodes that must read /diagnostics (and every topic of step 0 they subscribe to) before the run "
+        "steps, from the launch file's argument watchers (lss run names its monitor, /lss/lss_run_monitor; a "
+        "parameters file does not; none = nobody)",
     ),
     ParameterSpec(
         "startup_timeout",

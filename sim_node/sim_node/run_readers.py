@@ -180,15 +180,19 @@ class RunReaders:
         The recorder (``/lss/recorder``, when ``wait_for_recorder``) must read
         all of them (the per-substructure streams only with ``record_streams``);
         each node of ``wait_for_readers`` the assembly state and the
-        measurement topics among them.
+        measurement topics among them, and each watcher (lss run's monitor,
+        which reads no assembly state) ``/diagnostics``.
         """
         wanted = {}
         if self.p["wait_for_recorder"]:
             recorded = [t for t in topics if self.record_streams() or not ros_graph.is_stream_topic(t)]
             wanted[ros_graph.node_fqn(ros_graph.RECORDER_NODE)] = recorded
+        readers = set(ros_graph.parse_node_names(self.p["wait_for_readers"]))
         for name in self.waited_for():
             reads = self._subscribed_topics(name)
-            if reads is None or ros_graph.ASSEMBLY_STATE_TOPIC not in reads:
+            # Up once it reads what it waits on: the state (a reader of the run), the plant's status (a watcher)
+            up = ros_graph.ASSEMBLY_STATE_TOPIC if name in readers else ros_graph.DIAGNOSTICS_TOPIC
+            if reads is None or up not in reads:
                 return False
             wanted[name] = [t for t in [*topics, ros_graph.DIAGNOSTICS_TOPIC] if t in reads]
         for name, needed in wanted.items():

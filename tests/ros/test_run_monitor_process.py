@@ -12,17 +12,22 @@ from __future__ import annotations
 import io
 import time
 
-from lss_cli.run_monitor import GraphMonitor
+from lss_cli.run_monitor import MONITOR_NODE, GraphMonitor
 from lss_core.auth import RunKey, Signer, new_run_id
+from lss_ros import ros_graph
 
 
-def _status(step: int, message: str):
+def _status(step: int, message: str, substructures: int):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
     arr = DiagnosticArray()
     arr.header.stamp.sec = int(time.time())
     st = DiagnosticStatus(name="/lss/plant", hardware_id="lss_plant", message=message)
-    st.values = [KeyValue(key="step", value=str(step)), KeyValue(key="timeouts", value="0")]
+    st.values = [
+        KeyValue(key="step", value=str(step)),
+        KeyValue(key="timeouts", value="0"),
+        KeyValue(key="substructures", value=str(substructures)),
+    ]
     arr.status = [st]
     return arr
 
@@ -52,14 +57,20 @@ def test_the_monitor_process_shows_the_plants_signed_status_and_counts_forged_on
         end = time.monotonic() + 30
         while time.monotonic() < end and not (monitor.plant and monitor.forged_diagnostics and monitor.controllers_up):
             # (controllers_up 0 is "not yet": the one controller_2 node is there from the start)
-            pub.publish(message_auth.signed_diagnostics(forger, _status(99, "forged")))
+            pub.publish(message_auth.signed_diagnostics(forger, _status(99, "forged", 7)))
             # step 0: the run has not stepped yet, so the monitor still counts the controllers
-            pub.publish(message_auth.signed_diagnostics(real, _status(0, "waiting")))
+            pub.publish(message_auth.signed_diagnostics(real, _status(0, "waiting", 2)))
             time.sleep(0.2)
         assert monitor.plant.get("step") == "0" and monitor.plant_message == "waiting"
         assert "lss_mac" not in monitor.plant  # the signature values are not counters
         assert monitor.forged_diagnostics >= 1
         assert monitor.controllers_up == 1 and "1 of 3 controllers up" in monitor.startup_progress
+        # The stage is the plant's signed count: the monitor reads no assembly state (a flood of forged
+        # ones cost it 0.58 of 2 cores).
+        assert monitor.stage == 2
+        name, ns = MONITOR_NODE, ros_graph.NAMESPACE
+        assert ros_graph.ASSEMBLY_STATE_TOPIC not in dict(node.get_subscriber_names_and_types_by_node(name, ns))
+        assert "/diagnostics" in dict(node.get_subscriber_names_and_types_by_node(name, ns))
         controller.destroy_node()
         t0 = time.monotonic()
         monitor.reap()
