@@ -182,6 +182,8 @@ class ControllerNode(Node):
                 newest=lambda p: p.step,
                 on_refused=self._count_refused,
             )
+        if subscribe_measurements and self.state_reader is not None:
+            self.state_reader.first.append(self.step_reader)  # a flood of forged states never delays a plant step
         # The assembly manager's controller processes exit with it (no orphans, even after its SIGKILL).
         self.parent = watched_parent() if host is None else None
         self.done = Future()  # completed when the node should exit

@@ -199,7 +199,7 @@ class ControllerHost(Node):
         #: The newest authentic assembly state: (plan hash, stage, {index: neighbours}, structure problem or None),
         #: read once here for every hosted controller and handed to each (and to a controller loaded later).
         self.state: tuple | None = None
-        AuthenticReader(
+        state_reader = AuthenticReader(
             self,
             AssemblyState,
             ros_graph.ASSEMBLY_STATE_TOPIC,
@@ -209,6 +209,8 @@ class ControllerHost(Node):
             "assembly state",
             on_refused=self._count_refused,
         )
+        if self.step_sub is not None:
+            state_reader.first.append(self.step_reader)  # a flood of forged states never delays a plant step
         step_trace.name_process("host")
         served = self.p["substructures"] or "any substructure"
         self.get_logger().info(f"controller host {self.get_fully_qualified_name()} serves {served}")

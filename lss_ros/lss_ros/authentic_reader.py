@@ -111,6 +111,10 @@ class AuthenticReader:
         self._signer = getattr(check, "signer", None)
         if self._signer is not None and self._signer.base is not None and self._signer.run_id is None:
             self._signer.on_join.append(self._joined)
+        #: Readers taken first whenever this one has a sample (:meth:`drain`): the lockstep's reader before a
+        #: flooded channel's. The EventsExecutor calls back in arrival order, so a plant step that came
+        #: behind thousands of forged states would wait for all their callbacks.
+        self.first: list[AuthenticReader] = []
         self.subscription = node.create_subscription(msg_type, topic, self._on_sample, qos, raw=True)
 
     @property
@@ -118,9 +122,9 @@ class AuthenticReader:
         """Samples refused so far."""
         return self.log.count
 
-    def _take_waiting(self, first: bytes) -> list[bytes]:
+    def _take_waiting(self, first: bytes | None) -> list[bytes]:
         """``first`` and every sample waiting in the reader's history (up to :data:`MAX_TAKE`), oldest first."""
-        taken = [first]
+        taken = [] if first is None else [first]
         sub = self.subscription
         try:
             with sub.handle:
@@ -139,7 +143,15 @@ class AuthenticReader:
         if held:
             self._check_all(held, hold=False, count=False)  # each was counted when it came
 
+    def drain(self) -> None:
+        """Take, check and hand on what waits in this reader now (its callbacks for them then find nothing)."""
+        waiting = self._take_waiting(None)
+        if waiting:
+            self._check_all(waiting, hold=True)
+
     def _on_sample(self, data: bytes) -> None:
+        for reader in self.first:
+            reader.drain()
         self._check_all(self._take_waiting(data), hold=True)
 
     def _check_all(self, samples, hold: bool, count: bool = True) -> None:

@@ -108,3 +108,23 @@ def test_a_flood_of_refusals_logs_one_line_per_period():
     clock[0] = 10.5
     log.refused()
     assert len(lines) == 2 and "10000 more" in lines[1] and "10001 in all" in lines[1]
+
+
+def test_a_flooded_readers_callback_takes_the_plant_step_waiting_in_another_reader_first():
+    """The EventsExecutor calls back in arrival order: a plant step behind thousands of forged states waited for
+    all their callbacks (a flood from before the run timed controllers out, 0 of 2 tries clean in each
+    deployment). A reader with ``first`` takes those readers' waiting samples before its own."""
+    step_node, flooded_node = _Node(), _Node()
+    steps, _, _ = _reader(step_node, newest=lambda p: p.step)
+    flooded, _, forged_refused = _reader(flooded_node)
+    flooded.first.append(steps)
+    order = []
+    steps.deliver = lambda p: order.append(("step", p.step))
+    flooded.deliver = lambda p: order.append(("other", p.step))
+    step_node.waiting += [_step(41), _step(42)]  # came while the flooded reader's callbacks queued
+    flooded_node.waiting += [_step(9, mac=os.urandom(16)) for _ in range(5)]
+    flooded_node.callback(_step(9, mac=os.urandom(16)))
+    assert order == [("step", 42)] and not step_node.waiting  # the newest step, before the flood's samples
+    assert forged_refused == [6]
+    step_node.callback(_step(43))  # the step reader's own callbacks go on as before
+    assert order == [("step", 42), ("step", 43)]

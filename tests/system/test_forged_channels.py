@@ -170,6 +170,11 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         # after 5.073 s" on the previous code).
         (FLOOD, 100, "process"),
         (FLOOD, 100, "hosts"),
+        # The flood from 1 s before the run, over all of it (24 s): controllers timed out in every try (hosts:2
+        # 51 and 8 timeouts, process 3 and 2) until a flooded reader's callback took the waiting plant step first
+        # (AuthenticReader.first: the EventsExecutor calls back in arrival order).
+        (FLOOD, -1, "hosts"),
+        (FLOOD, -1, "process"),
     ],
 )
 def test_forged_assembly_states_do_not_hide_the_real_one(
