@@ -6,7 +6,7 @@ It serves /lss/plant/append_substructure and /lss/plant/control (answering at on
 "refused: a rogue says no"), and publishes RATE DiagnosticArrays a second with a status that claims to be
 the plant's: counters zeroed, controllers 1-3 lost, 99999 steps/s, "stopped by request at step 5". It
 prints "started" once its servers are up and, when its stdin closes, one JSON line with the requests it
-answered and the statuses it sent.
+answered, the statuses it sent and the most clients of /lss/plant/append_substructure it saw at once.
 """
 
 import json
@@ -43,9 +43,12 @@ def main() -> int:
     threading.Thread(target=lambda: (sys.stdin.read(), done.set()), daemon=True).start()
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    sent, next_at = 0, time.monotonic()
+    sent, next_at, clients, next_count = 0, time.monotonic(), 0, 0.0
     while not done.is_set():
         ex.spin_once(timeout_sec=0.01)
+        if time.monotonic() >= next_count:
+            next_count = time.monotonic() + 0.5
+            clients = max(clients, node.count_clients(ros_graph.APPEND_SERVICE))
         if time.monotonic() >= next_at:
             next_at += 1.0 / rate
             arr = DiagnosticArray()
@@ -57,7 +60,7 @@ def main() -> int:
             arr.status = [st]
             pub.publish(arr)
             sent += 1
-    print(json.dumps({"answered": answered[0], "statuses": sent}))
+    print(json.dumps({"answered": answered[0], "statuses": sent, "append_clients": clients}))
     node.destroy_node()
     ctx.try_shutdown()
     return 0

@@ -9,6 +9,10 @@ rogue's ``ok = false`` to the manager's append failed the run at its start, and 
 an exact run exit 1 ("lost"). Now the manager takes only the plant's signed answers and statuses:
 the run has its 5 substructures, no timeout and no lost controller, equal to the offline loop, and
 its summary counts the forged statuses as an attack.
+
+The plan grows (a stage every 0.4 s): a plan whose substructures are all appended at step 0 sends
+its appends within the manager's first second, when the rogue's server may not have matched the
+manager's client yet, and the attack then never lands (a CI run's rogue answered none).
 """
 
 import json
@@ -16,9 +20,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 from conftest import ros_env
-from test_distributed_run import C5_SHORT
+from test_distributed_run import _assert_equal_to_offline
 from test_external_hosts import bag_as_collected
 from test_forged_hosts import assert_clean_but_for_the_attack
 
@@ -29,11 +32,21 @@ from lss_core.plan import load_plan
 
 ROGUE = Path(__file__).with_name("rogue_servers.py")
 OPTIONS = ("--no-plots", "--record-streams", "--out")
+GROWING_5 = """
+plan:
+  name: rogue5
+  stages: [{type: truss_bay13}, {type: truss_bay13}, {type: truss_bay13}, {type: truss_bay13}, {type: truss_bay13}]
+  stage_end: {rule: duration, duration: 0.4}
+  t_end: 2.5
+  loads:
+    - {target: newest, frame: tip, force: 2.0, start: 0.0, end: 0.2, each_stage: true}
+  controller: {enabled: true, law: pd_consensus}
+"""
 
 
 def test_a_rogue_server_and_forged_plant_diagnostics_change_nothing(tmp_path, domain, isolated_db):
     plan_file = tmp_path / "plan.yaml"
-    plan_file.write_text(C5_SHORT)
+    plan_file.write_text(GROWING_5)
     key = RunKey.generate().write(tmp_path / "run.key")
     env = ros_env(domain, LSS_DATABASE=isolated_db)
     env.pop(KEY_FILE_ENV, None)
@@ -73,7 +86,8 @@ def test_a_rogue_server_and_forged_plant_diagnostics_change_nothing(tmp_path, do
     log = out / "launch.log"
     output = res.stdout + res.stderr + (log.read_text() if log.exists() else "")
     rogue_report = json.loads(said.strip().splitlines()[-1])
-    assert rogue_report["answered"] >= 1, (rogue_report, output[-3000:])  # it did answer the manager's appends
+    # the attack landed: the rogue answered appends the manager sent after stage 1
+    assert rogue_report["answered"] >= 1, (rogue_report, output[-3000:])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stages"] == 5, output[-3000:]
     assert_clean_but_for_the_attack(res.returncode, output, summary)
@@ -81,9 +95,4 @@ def test_a_rogue_server_and_forged_plant_diagnostics_change_nothing(tmp_path, do
     assert "99999" not in res.stdout and "a rogue says no" not in res.stdout
     db = open_database(isolated_db)
     offline = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)
-    col = bag_as_collected(out / "bag")
-    steps, n = offline.y.shape
-    scale = np.nanmax(np.abs(offline.y))
-    for k in range(steps):
-        for i in range(n):
-            assert abs(col.measurements[(k, i + 1)][1] - offline.y[k, i]) <= 1e-9 * scale, (k, i)
+    _assert_equal_to_offline(offline, bag_as_collected(out / "bag"))
