@@ -1,7 +1,7 @@
 """Where a flood of forged assembly states slows a run (issue 21 item 2): a measurement, not a test.
 
     python tests/system/flood_probe.py [--deploy process|hosts:2|composed] [--pace 6000] [--workers 2]
-        [--from-step 100] [--seconds 6] [--out /tmp/flood_probe] [--twin] [--domain 19]
+        [--from-step 100] [--seconds 6] [--out /tmp/flood_probe] [--twin] [--domain 19] [--bag]
 
 It runs ``lss run`` of the GROW5 plan of ``test_forged_channels`` (a new stage every 0.5 s) on ``--domain``
 (discovery on localhost only), starts ``--workers`` forgers (``forger.py state``, each paced at ``--pace``
@@ -12,6 +12,8 @@ msg/s) that flood from step ``--from-step`` for ``--seconds``, and prints
 - per step, when the last controller's command came after the step (the controllers' share) and when the
   next step came after that command (the plant's and the manager's share), before and during the flood;
 - each process's and thread's CPU (cores, from /proc/PID/task/*/stat) over 2.5 s of the flood;
+- with ``--bag``: the run records its bag with the controllers' streams (``tools/bag_vs_simulate.py
+  OUT/run`` then compares it with ``lss simulate``);
 - with ``--twin``: a reader process that reads the assembly state in the participant it reads the plant
   steps with (as a controller does), the delay of each step against this process's unflooded reader, and
   when the manager's real states reached it.
@@ -176,6 +178,7 @@ def main() -> int:
     ap.add_argument("--out", default="/tmp/flood_probe")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "19")))
     ap.add_argument("--twin", action="store_true", help="also a flooded controller-like reader (see above)")
+    ap.add_argument("--bag", action="store_true", help="record the run's bag (with the controllers' streams)")
     if len(sys.argv) > 1 and sys.argv[1] == "twin":
         return twin(int(sys.argv[2]), sys.argv[3], float(sys.argv[4]))
     a = ap.parse_args()
@@ -216,7 +219,15 @@ def main() -> int:
     run_dir = out / "run"
     lss = [sys.executable, "-m", "lss_cli.main", "run", "--plan", str(out / "plan.yaml"), "--deploy", a.deploy]
     run = subprocess.Popen(
-        [*lss, "--no-record", "--no-plots", "--out", str(run_dir), "--domain", str(a.domain)],
+        [
+            *lss,
+            *(["--record-streams"] if a.bag else ["--no-record"]),
+            "--no-plots",
+            "--out",
+            str(run_dir),
+            "--domain",
+            str(a.domain),
+        ],
         stdout=open(out / "lss.out", "w"),
         stderr=subprocess.STDOUT,
     )
