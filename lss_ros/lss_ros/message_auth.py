@@ -331,13 +331,14 @@ def list_answer(signer: Signer, request, response, service: str, incarnation: in
     return sign_answer(answer_signer, response, request, service)
 
 
-def call_async(signer: Signer, client, request, service: str | None = None, logger=None):
+def call_async(signer: Signer, client, request, service: str | None = None, logger=None, on_forged=None):
     """``client.call_async(request)`` (``request`` signed already) whose future completes with an authentic answer.
 
     An answer that is not the run's to this request (:func:`answer_refusal`: a rogue server of the
     same service name that answers first, unsigned or forged) is dropped and the future waits on
     for the real one: a rogue's ``ok = false`` neither fails the caller nor hides the real answer.
-    ``logger``: says the first dropped answer; the future's ``forged`` counts them. ``service``:
+    ``logger``: says the first dropped answer; the future's ``forged`` counts them, and ``on_forged()``
+    is called for each (a node's counters). ``service``:
     default the client's service name. Unauthenticated: ``client.call_async(request)``.
     """
     if not signer.enabled:
@@ -355,6 +356,8 @@ def call_async(signer: Signer, client, request, service: str | None = None, logg
                 super().set_result(response)
                 return
             self.forged += 1
+            if on_forged is not None:
+                on_forged()
             if logger is not None and self.forged == 1:
                 logger.warning(f"{why}; waiting for the real answer")
 

@@ -64,17 +64,25 @@ def _bag_problem(bag: Path) -> str | None:
     return None
 
 
-def attack_of(counters: dict, plant_values: dict, foreign_writers, forged_diagnostics: int = 0) -> dict | None:
+def attack_of(
+    counters: dict, plant_values: dict, foreign_writers, forged_diagnostics: int = 0, manager_refused=None
+) -> dict | None:
     """What a peer without the run's key did (None: nothing seen): the forged messages the plant refused,
-    per channel (``rejected_unauthenticated_<i>``: control topic i, 0 the hosts' batches), the run
-    channels the plant saw a foreign writer on, and the statuses on /diagnostics that claimed to be the
-    plant's and did not verify (``forged_diagnostics``, counted by lss run's monitor, which dropped them)."""
+    per channel (``rejected_unauthenticated_<i>``: control topic i, 0 the hosts' batches), those the
+    manager refused (``manager_refused``: its summary's ``refused_by_manager``, channel in words -> count,
+    e.g. forged controller-host announcements), the run channels the plant saw a foreign writer on, and
+    the statuses on /diagnostics that claimed to be the plant's and did not verify
+    (``forged_diagnostics``, counted by lss run's monitor, which dropped them)."""
     total = counters.get("rejected_unauthenticated", 0) or 0
     per = {}
     for key, value in sorted(plant_values.items(), key=lambda kv: kv[0]):
         index = key.removeprefix("rejected_unauthenticated_")
         if key != index and index.isdigit() and str(value).isdigit() and int(value):
             per["host batches" if index == "0" else f"control topic {index}"] = int(value)
+    for channel, value in sorted((manager_refused or {}).items()):
+        if isinstance(value, int) and not isinstance(value, bool) and value > 0:
+            per[f"{channel} (manager)"] = value
+            total += value
     foreign = sorted(foreign_writers or ())
     forged = int(forged_diagnostics or 0)
     if not total and not foreign and not forged:
@@ -354,7 +362,11 @@ def report(args, plan, out, bag, summary_path, code, received, monitor, wall, db
     summary["stopped_at_step"] = stopped
     summary["forged_diagnostics"] = int(getattr(monitor, "forged_diagnostics", 0) or 0)
     summary["attack"] = attack_of(
-        counters, plant_values, getattr(monitor, "foreign_writers", None), summary["forged_diagnostics"]
+        counters,
+        plant_values,
+        getattr(monitor, "foreign_writers", None),
+        summary["forged_diagnostics"],
+        summary.get("refused_by_manager") if isinstance(summary.get("refused_by_manager"), dict) else None,
     )
     degraded = degradations(
         summary,

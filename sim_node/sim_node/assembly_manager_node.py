@@ -20,6 +20,7 @@ for (the recorder, ``wait_for_readers``) are :mod:`sim_node.run_readers`'.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -132,7 +133,8 @@ class AssemblyManagerNode(Node):
         self.lengths = {s.type_name: self.db.load_model(s.type_name).length for s in self.plan.stages}
         self.run = RunStateMachine(self.plan)
         self.signer = message_auth.node_signer(self.get_logger())
-        self.rejected_unauthenticated = 0
+        #: Forged messages and requests this node refused, by channel in words (its summary's ``refused_by_manager``).
+        self.refused: Counter[str] = Counter()
         self.qos = ros_graph.qos_profiles()
         self.state_pub = self.create_publisher(
             AssemblyState, ros_graph.ASSEMBLY_STATE_TOPIC, self.qos["assembly_state"]
@@ -199,7 +201,11 @@ class AssemblyManagerNode(Node):
                     return message_auth.sign(self.signer, AppendSubstructure.Request(type_name=name, stage=stage))
 
                 what = f"the append of stage {stage} ({action.type_name})"
-                self.asks.append(ResentRequest(self, self.append_client, append, self._append_answered, what))
+                self.asks.append(
+                    ResentRequest(
+                        self, self.append_client, append, self._append_answered, what, on_forged=self.forged_answer
+                    )
+                )
             elif isinstance(action, PublishState):
                 self._publish_state(action.finished)
             elif isinstance(action, StartControllers):
@@ -215,7 +221,14 @@ class AssemblyManagerNode(Node):
                     return message_auth.sign(self.signer, request, ros_graph.PLANT_CONTROL_SERVICE)
 
                 self.asks.append(
-                    ResentRequest(self, self.plant_client, start, self._plant_started, "the plant's start")
+                    ResentRequest(
+                        self,
+                        self.plant_client,
+                        start,
+                        self._plant_started,
+                        "the plant's start",
+                        on_forged=self.forged_answer,
+                    )
                 )
             elif isinstance(action, Ack):
                 self.readers.ack(action)
@@ -339,7 +352,7 @@ class AssemblyManagerNode(Node):
         self.plant_heard = time.monotonic()
         msg = self._plant_step(data)
         if msg is None:
-            self.rejected_unauthenticated += 1
+            self.refused["plant steps"] += 1
             return
         if msg.step == 0 and self.step0_wall is None:
             self.step0_wall = time.time()
@@ -363,9 +376,9 @@ class AssemblyManagerNode(Node):
             req.param_names = list((sw.params or {}).keys())
             req.param_values = [float(v) for v in (sw.params or {}).values()]
             message_auth.sign(self.signer, req)
-            message_auth.call_async(self.signer, client, req, logger=self.get_logger()).add_done_callback(
-                lambda fut, sw=sw, step=step: self._swap_done(fut, sw, step)
-            )
+            message_auth.call_async(
+                self.signer, client, req, logger=self.get_logger(), on_forged=self.forged_answer
+            ).add_done_callback(lambda fut, sw=sw, step=step: self._swap_done(fut, sw, step))
 
     def _swap_done(self, future, sw, step: int) -> None:
         res = future.result()
@@ -390,11 +403,18 @@ class AssemblyManagerNode(Node):
 
     def _plant_control(self, command: str) -> None:
         req = message_auth.sign(self.signer, ManagerControl.Request(command=command), ros_graph.PLANT_CONTROL_SERVICE)
-        message_auth.call_async(self.signer, self.plant_client, req, logger=self.get_logger())
+        message_auth.call_async(
+            self.signer, self.plant_client, req, logger=self.get_logger(), on_forged=self.forged_answer
+        )
+
+    def forged_answer(self) -> None:
+        """An answer to one of this node's requests dropped as not the run's (a rogue server of the service)."""
+        self.refused["answers to its requests"] += 1
 
     def _on_control(self, request, response):
         refused = message_auth.request_refusal(self.signer, request, service=ros_graph.MANAGER_CONTROL_SERVICE)
         if refused:
+            self.refused["requests to its control service"] += 1
             response.ok, response.message = False, refused
         elif request.command == "stop":
             response.ok, response.message = True, "stopping"
@@ -422,6 +442,7 @@ class AssemblyManagerNode(Node):
             "end_reason": getattr(self, "end_reason", None),
             "plan_file": str(self.resolved.path),
             "plan_sha256": self.resolved.sha256,
+            "refused_by_manager": dict(sorted(self.refused.items())),
         }
 
     def _end(self, action: EndRun) -> None:

@@ -27,7 +27,8 @@ class ResentRequest:
     """``make()`` (a new signed request each call) sent through ``client`` until an authentic answer.
 
     ``on_answer(response)`` is called once, with the first authentic answer to any of the asks;
-    ``what`` names the request in the log line of the first repeat; :meth:`tick` asks again when due.
+    ``what`` names the request in the log line of the first repeat; :meth:`tick` asks again when due;
+    ``on_forged()`` is called for each answer dropped as not the run's (:func:`lss_ros.message_auth.call_async`).
     """
 
     def __init__(
@@ -40,9 +41,10 @@ class ResentRequest:
         clock=time.monotonic,
         first_wait: float = FIRST_WAIT,
         longest_wait: float = LONGEST_WAIT,
+        on_forged: Callable[[], None] | None = None,
     ) -> None:
         self.node, self.client, self.make, self.on_answer, self.what = node, client, make, on_answer, what
-        self.clock = clock
+        self.clock, self.on_forged = clock, on_forged
         self.wait, self.longest_wait = float(first_wait), float(longest_wait)
         #: Requests sent so far.
         self.asked = 0
@@ -56,7 +58,9 @@ class ResentRequest:
         if self.asked > 1:
             self.wait = min(2.0 * self.wait, self.longest_wait)
         self._due = self.clock() + self.wait
-        future = message_auth.call_async(self.node.signer, self.client, self.make(), logger=self.node.get_logger())
+        future = message_auth.call_async(
+            self.node.signer, self.client, self.make(), logger=self.node.get_logger(), on_forged=self.on_forged
+        )
         self._futures.append(future)
         future.add_done_callback(self._done)
 

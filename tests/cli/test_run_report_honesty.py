@@ -278,6 +278,26 @@ def test_forged_messages_are_reported_as_an_attack_with_the_timeouts_that_came_w
     assert "lost controllers during an attack" in text
 
 
+def test_forged_messages_the_manager_refused_are_an_attack_too(tmp_path, capsys):
+    """Forged host announcements reach only the manager (not the plant): its summary's counts are the attack."""
+    refused = {"controller-host announcements": 5000, "answers to its requests": 3, "plant steps": 0}
+    code, text, summary = _report(tmp_path, capsys, FakeMonitor(COUNTERS), refused_by_manager=refused)
+    assert code == 1 and summary["clean"] is False
+    assert summary["attack"]["rejected_unauthenticated"] == 5003
+    assert summary["attack"]["rejected_per_channel"] == {
+        "answers to its requests (manager)": 3,
+        "controller-host announcements (manager)": 5000,
+    }
+    attack = [line for line in text.splitlines() if "under attack" in line]
+    assert len(attack) == 1 and "5003 forged messages refused" in attack[0], text
+    assert "controller-host announcements (manager): 5000" in attack[0]
+
+
+def test_a_manager_that_refused_nothing_reports_no_attack(tmp_path, capsys):
+    code, text, summary = _report(tmp_path, capsys, FakeMonitor(COUNTERS), refused_by_manager={"plant steps": 0})
+    assert code == 0 and summary["attack"] is None and "attack" not in text
+
+
 def test_a_run_without_forged_messages_has_no_attack(tmp_path, capsys):
     code, text, summary = _report(tmp_path, capsys, FakeMonitor(COUNTERS))
     assert code == 0 and summary["attack"] is None and "attack" not in text

@@ -52,6 +52,9 @@ class _Manager:
 
         return logging.getLogger("test")
 
+    def forged_answer(self):
+        raise AssertionError("an unauthenticated manager drops no answer")
+
 
 def test_at_most_loads_in_flight_go_to_one_host_and_each_answer_lets_the_next_go():
     from sim_node.controller_placement import hosts as module

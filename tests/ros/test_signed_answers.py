@@ -116,11 +116,16 @@ def test_the_real_answer_completes_the_call_and_the_rogues_is_dropped(graph):
     make_server("rogue_server", _rogue)
     make_server("real_server", _real(run))
     req = message_auth.sign(run, srv.ManagerControl.Request(command="pause"), SERVICE)
-    future = _call(ctx, node, lambda client: message_auth.call_async(run, client, req, SERVICE))
+    dropped = []
+    future = _call(
+        ctx,
+        node,
+        lambda client: message_auth.call_async(run, client, req, SERVICE, on_forged=lambda: dropped.append(1)),
+    )
     assert future.done(), "no answer"
     res = future.result()
     assert res.ok is True and res.message == "paused at step 7"
-    assert future.forged == 1
+    assert future.forged == 1 and dropped == [1]  # the caller's counter (the manager's refused_by_manager)
 
 
 def test_lss_controls_call_prints_nothing_of_a_rogues_answer(graph, capsys, tmp_path):

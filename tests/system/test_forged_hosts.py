@@ -5,7 +5,10 @@ A peer without the run's key (forger.py) announces ``/lss/rogue_host`` serving
 ``lss host`` serves 1-5. ``lss run --deploy external`` must find the real
 host, run equal to the offline loop, and say that it refused forged
 announcements in a bounded number of log lines (the first, then one per
-10 s), not one line per message.
+10 s), not one line per message; and its summary counts them as an attack
+(``refused_by_manager``: the announcements reach the manager alone), so the run
+is not called clean. At 20 and 2,000 msg/s (one forger) and as a flood (two
+forgers paced at 6,000 msg/s each: 42,510 refused in a 10.2 s run here).
 """
 
 import json
@@ -28,9 +31,6 @@ FORGER = Path(__file__).with_name("forger.py")
 REFUSED = "unauthenticated controller-host announcement"
 
 
-# Not tested: two forgers paced at 6,000 msg/s each (about 8,000 msg/s reached). The manager found the real host
-# only after 40 s (568,000 forged announcements refused by then) and the run ended at its 60 s start-up timeout
-# waiting for the recorder, which records /lss/** and wrote every forged announcement (1.06 million messages).
 def assert_clean_but_for_the_attack(code: int, output: str, summary: dict) -> None:
     """lss run's exit 0, or 1 with the attack its only degradation (lss run reports one as not clean)."""
     assert summary["timeouts"] == 0 and summary["lost_controllers"] == [] and not summary["failures"], summary
@@ -39,7 +39,7 @@ def assert_clean_but_for_the_attack(code: int, output: str, summary: dict) -> No
         assert [d for d in summary["degradations"] if not d.startswith("under attack")] == [], summary
 
 
-@pytest.mark.parametrize(("rate", "workers"), [(20, 1), (2000, 1)])
+@pytest.mark.parametrize(("rate", "workers"), [(20, 1), (2000, 1), (6000, 2)])
 def test_forged_host_announcements_do_not_hide_the_real_host(tmp_path, domain, isolated_db, rate, workers):
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(C5_SHORT)
@@ -79,6 +79,9 @@ def test_forged_host_announcements_do_not_hide_the_real_host(tmp_path, domain, i
     assert still_forging  # the attack lasted the whole run
     summary = json.loads((out / "summary.json").read_text())
     assert_clean_but_for_the_attack(code, output, summary)
+    # The forged announcements reach the manager alone: its refusals are the run's attack (exit 1, not clean).
+    refused = (summary["attack"] or {}).get("rejected_per_channel", {}).get("controller-host announcements (manager)")
+    assert code == 1 and refused, (code, summary["attack"])
     assert summary["controller_hosts"] == {"/lss/controller_host_good": "1-5"}
     db = open_database(isolated_db)
     offline = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)

@@ -92,6 +92,8 @@ def test_a_rogue_server_and_forged_plant_diagnostics_change_nothing(tmp_path, do
     assert summary["stages"] == 5, output[-3000:]
     assert_clean_but_for_the_attack(res.returncode, output, summary)
     assert summary["forged_diagnostics"] > 0, summary
+    # the rogue's unsigned answers to the manager's appends are counted in the attack too
+    assert summary["attack"]["rejected_per_channel"].get("answers to its requests (manager)", 0) >= 1, summary
     assert "99999" not in res.stdout and "a rogue says no" not in res.stdout
     db = open_database(isolated_db)
     offline = simulate_plan(load_plan(str(plan_file), sequences=db.sequence), db.load_model)

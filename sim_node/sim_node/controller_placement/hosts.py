@@ -168,7 +168,7 @@ class ControllerHosts(Placement):
 
     # -- hosts that announce themselves (lss host, on this machine or another) -------------------
     def _refused(self, n: int) -> None:
-        self.manager.rejected_unauthenticated += n
+        self.manager.refused["controller-host announcements"] += n
 
     def _take_announcements(self) -> None:
         """Announcements the hosts confirmed taken; each new one's host asked to confirm it (in the timer)."""
@@ -199,9 +199,9 @@ class ControllerHosts(Placement):
         self.challenged[key] = now
         service = f"{node}/list_controllers"
         request = message_auth.sign(m.signer, ListControllers.Request(incarnation=incarnation), service)
-        message_auth.call_async(m.signer, client, request, service, logger=m.get_logger()).add_done_callback(
-            lambda fut, key=key: self._answered(key, fut)
-        )
+        message_auth.call_async(
+            m.signer, client, request, service, logger=m.get_logger(), on_forged=m.forged_answer
+        ).add_done_callback(lambda fut, key=key: self._answered(key, fut))
 
     def _answered(self, key: tuple[str, int], future) -> None:
         """The host's authentic answer to the list request for ``key``: its announcement taken, or ignored."""
@@ -364,8 +364,9 @@ class ControllerHosts(Placement):
             self.load_queue.remove(i)
             self.loads_in_flight[i] = now
             self.load_attempts[i] = self.load_attempts.get(i, 0) + 1
+            m = self.manager
             message_auth.call_async(
-                self.manager.signer, client, self._load_request(i), logger=self.manager.get_logger()
+                m.signer, client, self._load_request(i), logger=m.get_logger(), on_forged=m.forged_answer
             ).add_done_callback(lambda fut, i=i: self._loaded(i, fut))
 
     def retry_after(self, i: int) -> float:
