@@ -8,7 +8,9 @@ Usage::
 Reads every ``/lss/plant/step`` record of ``RUN_DIR/bag`` (the default bag records the plant's whole
 step: y, ydot, tip_z of each substructure and the U applied over the step before), simulates
 ``RUN_DIR/plan.resolved.yaml`` offline (the closed loop, :func:`lss_core.offline.simulate_plan`) and
-prints the largest difference of each quantity relative to its offline peak. Exit status 0 when every
+prints the largest difference of each quantity relative to its offline peak. Only the steps with the
+run's MAC are taken (``RUN_DIR/run.key`` and ``run.id``, as ``lss plot`` verifies them): a bag of a run
+under attack also records the forged steps. Exit status 0 when every
 step is in the bag, holds the substructures the offline run has at that step, and every difference is
 within the tolerance; 1 otherwise. A structure that grows during the run is compared step by step on
 the substructures present (the offline arrays hold NaN for those not yet attached).
@@ -21,11 +23,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-from mcap_ros2.reader import read_ros2_messages
+from mcap.reader import make_reader
 
 from lss_core.database import default_database_path, open_database
 from lss_core.offline import simulate_plan
 from lss_core.plan import load_plan
+from lss_plots.sources import run_check
+from lss_ros import wire
 
 
 def main() -> int:
@@ -38,11 +42,15 @@ def main() -> int:
     t = time.time()
     off = simulate_plan(load_plan(str(run / "plan.resolved.yaml"), sequences=db.sequence), db.load_model)
     print("lss simulate", round(time.time() - t, 1), "s; steps x substructures", off.y.shape)
+    check = run_check(run)
     steps = {}
     for p in sorted((run / "bag").glob("*.mcap")):
-        for m in read_ros2_messages(str(p)):
-            if m.channel.topic == "/lss/plant/step":
-                steps[m.ros_msg.step] = m.ros_msg
+        with open(p, "rb") as f:
+            for _, channel, message in make_reader(f).iter_messages(topics=["/lss/plant/step"]):
+                step = check.take(channel.topic, message.data, wire.decode_plant_step)
+                if step is not None:
+                    steps[step.step] = step
+    print(check)
     K = off.y.shape[0]
     if sorted(steps) != list(range(K)):
         print(f"the bag holds {len(steps)} plant steps, lss simulate {K}")

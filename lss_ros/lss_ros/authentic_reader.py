@@ -187,21 +187,33 @@ class AuthenticReader:
 # -- checks of the run's channels -----------------------------------------------------------------------
 
 
-def plant_step_check(signer, topic: str | None = None, decode=None):
+def plant_step_check(signer, topic: str | None = None, decode=None, full_checks_per_s: float | None = None):
     """``check`` for ``/lss/plant/step``: the decoded :class:`lss_ros.wire.PlantStep` if well formed and the
     run's, signed for ``topic`` (default the plant step's). ``decode``: bytes -> PlantStep, raising
-    :class:`lss_ros.wire.DecodeError` (default :func:`lss_ros.wire.decode_plant_step`)."""
+    :class:`lss_ros.wire.DecodeError` (default :func:`lss_ros.wire.decode_plant_step`).
+
+    The MAC is checked on the bytes before they are decoded, as the plant writes them
+    (:func:`lss_ros.message_auth.bytes_authentic`: one MAC, 2.5 µs at N = 5); bytes that check does not
+    take are decoded and checked in full at most ``full_checks_per_s`` (default :data:`FULL_CHECKS_PER_S`)
+    times a second, and refused unchecked beyond. Decoding every forged step first (9 µs at N = 5, 115 µs
+    at N = 1000, then its MAC) left the readers behind a flood of 5,000 forged steps a second: the run
+    stood still for the whole flood."""
     from lss_ros import message_auth, wire
 
     decode = decode or wire.decode_plant_step
-    well_formed, authentic = wire.well_formed_step, message_auth.wire_authentic
+    well_formed, authentic, fast = wire.well_formed_step, message_auth.wire_authentic, message_auth.bytes_authentic
+    budget = _Budget(FULL_CHECKS_PER_S if full_checks_per_s is None else full_checks_per_s)
+    cls = wire.PlantStep
 
     def check(data: bytes):
+        verified = fast(signer, cls, data, topic)
+        if not verified and not budget.take():
+            return None
         try:
             p = decode(data)
         except wire.DecodeError:
             return None
-        return p if well_formed(p) and authentic(signer, p, topic, data) else None
+        return p if well_formed(p) and (verified or authentic(signer, p, topic, data)) else None
 
     check.signer = signer
     return check

@@ -471,6 +471,32 @@ def wire_authentic(signer: Signer, fields, channel: str | None = None, data: byt
     return key.verify_of(fields.mac, _SIGNED_BYTES[type(fields)](fields))
 
 
+def bytes_authentic(signer: Signer, cls, data: bytes, channel: str | None = None) -> bool:
+    """Whether the serialized message ``data`` of the :mod:`lss_ros.wire` type ``cls`` (one of the fixed topics:
+    a plant step, an ack, a command batch) is, as it came, the run's signed bytes for ``channel`` (default
+    the type's topic) and its MAC, checked before any decoding: a MAC for each place the MAC can end at
+    (one, or up to four when the message ends in zero bytes), 2-3 µs each for a small step.
+
+    This is the layout :func:`signed_encoded` writes (the run's nodes publish these messages so): the MAC's
+    16 bytes end the payload, then 0-3 zero bytes of the transport's padding. False says only that this
+    check did not take ``data``: a message serialized otherwise is checked by :func:`wire_authentic` on its
+    decoded fields."""
+    if signer.key is None:
+        return True
+    size = len(data)
+    if size < 20 or data[:2] != wire.ENCAPSULATION[:2]:
+        return False
+    key = signer.channel_key(TOPIC, channel or _FIXED_TOPICS[cls])
+    kind = wire.SIGNED_KINDS[cls]
+    for trailing in range(4):
+        at = size - 16 - trailing
+        if at < 4 or (trailing and data[at + 16] != 0):
+            return False  # the padding is zeros: a nonzero byte ends the places the MAC can end at
+        if key.verify_of(data[at : at + 16], kind + data[4:at]):
+            return True
+    return False
+
+
 # -- /diagnostics (diagnostic_msgs has no mac field: two KeyValues carry it) ----------------------------
 #: The KeyValue of a signed status that holds its sequence number (under the MAC), then the one with the MAC.
 DIAGNOSTICS_SEQUENCE_KEY = "lss_sequence"

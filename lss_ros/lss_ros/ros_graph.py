@@ -31,6 +31,8 @@ CONTROLLER_CONTAINER_NODE = "controller_container"
 LOCKSTEP_WRITER_DEPTH = 1000
 #: History of the hosts' load services and their clients (requests and answers not yet taken are kept).
 LOAD_SERVICE_DEPTH = 1000
+#: History of a reader of the plant's step (``plant_step_reader``), samples.
+PLANT_STEP_READER_DEPTH = 5000
 
 #: What a run's recorder records by default: the namespace, the clock and the diagnostics.
 RECORDED_TOPICS = (NAMESPACE + "/**", CLOCK_TOPIC, DIAGNOSTICS_TOPIC)
@@ -190,22 +192,24 @@ def qos_profiles():
         (:mod:`lss_ros.stream_writer`), so nothing is lost from the loop or
         the bag.
     ``lockstep_reader``
-        The exchange's readers that take every message (the manager's plant
-        step, the plant's acks): RELIABLE, TRANSIENT_LOCAL, KEEP_ALL. A reader
+        The exchange's readers that take every message (the plant's acks):
+        RELIABLE, TRANSIENT_LOCAL, KEEP_ALL. A reader
         keeps what DDS delivered until its callback takes it, so a busy process
         falls behind without losing a sample, and a flood of forged messages
         (a peer without the run's key) cannot push a real one out of the
         history (KEEP_LAST 1000 could, once 1000 forged ones came first).
     ``plant_step_reader``
-        A controller's (and a host's) reader of the plant's step, through
-        :class:`lss_ros.authentic_reader.AuthenticReader`: RELIABLE,
-        TRANSIENT_LOCAL, KEEP_ALL. The reader takes every waiting sample at
-        once, drops the forged ones and answers the newest authentic step only:
-        a controller that joins late (started for a new substructure,
-        respawned, swapped in) or is behind (the plant went on without it)
-        answers the newest step, not the up to 1000 old steps the topic replays.
-        (Depth 1 did that too, but a forged step that landed after the real
-        one and before it was taken replaced it: the controller missed the step.)
+        The readers of the plant's step (the controllers, the hosts, the manager), through
+        :class:`lss_ros.authentic_reader.AuthenticReader`: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST
+        :data:`PLANT_STEP_READER_DEPTH`. The reader takes every waiting sample at once, drops the forged
+        ones (checked on their bytes, a few µs each) and hands on the authentic ones (a controller: the
+        newest step only, so one that joins late or fell behind answers the newest step, not the up to
+        1000 old steps the topic replays). A forged sample displaces the real one only once the reader
+        is 5000 samples behind (0.85 s of a flood of 5,900 forged steps a second). KEEP_ALL was worse
+        under such a flood: its history is bounded all the same (Fast DDS's resource limits), and once
+        full it refuses a sample, the plant's step too, whose repair then loses the race for each freed
+        slot to the flood (a run held at a stage change for the rest of a 20 s flood); depth 1 lost the
+        real step to any forged one that landed before it was taken.
     ``control_reader``, ``batch_reader``
         The plant's readers of the control topics (VOLATILE) and of the
         command batches (TRANSIENT_LOCAL): RELIABLE, KEEP_ALL. A flood of
@@ -263,7 +267,7 @@ def qos_profiles():
         "control_reader": keep_all(DurabilityPolicy.VOLATILE),
         "batch_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
         "lockstep_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
-        "plant_step_reader": keep_all(DurabilityPolicy.TRANSIENT_LOCAL),
+        "plant_step_reader": profile(PLANT_STEP_READER_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL),
         "measurement": profile(LOCKSTEP_WRITER_DEPTH),
         "control": profile(LOCKSTEP_WRITER_DEPTH),
         "command_batch": latched_step,

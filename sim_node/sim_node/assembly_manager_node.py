@@ -47,7 +47,7 @@ from lss_core.lockstep.run_state import (
 )
 from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, state_bytes, wire
-from lss_ros.authentic_reader import plant_step_check
+from lss_ros.authentic_reader import AuthenticReader, plant_step_check
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 from lss_ros.node_runtime import FAILED_ACK_WAIT, run_node
 from lss_ros.plan_source import PLAN_PARAMETERS, node_plan
@@ -163,8 +163,17 @@ class AssemblyManagerNode(Node):
         self.placement = make_placement(self, self.deployment)
         # The run's plant steps, their y and U as arrays over the received bytes (22 instead of 118 us at N = 1000).
         self._plant_step = plant_step_check(self.signer, decode=wire.decode_plant_step_arrays)
-        self.create_subscription(
-            PlantStep, ros_graph.PLANT_STEP_TOPIC, self._on_step, self.qos["lockstep_reader"], raw=True
+        # Every waiting sample is taken at once and the forged ones dropped (a flood of forged steps, one
+        # per callback, kept the real step waiting behind thousands: the run stepped 6 times in a 20 s flood).
+        self.step_reader = AuthenticReader(
+            self,
+            PlantStep,
+            ros_graph.PLANT_STEP_TOPIC,
+            self.qos["plant_step_reader"],
+            self._plant_step,
+            self._on_step,
+            "plant step",
+            on_refused=self._refused_steps,
         )
         self.done = Future()  # completed when the run is over
         self.exit_code = 0
@@ -347,13 +356,13 @@ class AssemblyManagerNode(Node):
                     # ends as stopped, not as a plant gone silent.
                     self._do(self.run.stop_requested())
 
-    def _on_step(self, data: bytes) -> None:
-        """The plant's step k (raw CDR, :mod:`lss_ros.wire`): the schedule decides, then the ack goes out."""
+    def _refused_steps(self, n: int) -> None:
+        self.refused["plant steps"] += n
+
+    def _on_step(self, msg) -> None:
+        """The plant's authentic step k (:func:`lss_ros.wire.decode_plant_step_arrays`): the schedule decides,
+        then the ack goes out."""
         self.plant_heard = time.monotonic()
-        msg = self._plant_step(data)
-        if msg is None:
-            self.refused["plant steps"] += 1
-            return
         if msg.step == 0 and self.step0_wall is None:
             self.step0_wall = time.time()
         if msg.step >= 1 and self.lockstep_wall is None:

@@ -21,7 +21,10 @@ RELIABLE if every publisher is reliable, else BEST_EFFORT; TRANSIENT_LOCAL if
 every publisher is transient-local (so a latched message published before the
 recorder started is recorded), else VOLATILE; a publisher that appears later
 and the reader cannot match makes it subscribe again with what matches all.
-Always KEEP_LAST with depth 1000. The publishers' offered QoS profiles (with
+Always KEEP_LAST with depth 1000 (5000 for ``/lss/plant/step``, as the run's readers of it). A recorder of a
+run (``$LSS_RUN_KEY_FILE`` and ``$LSS_RUN_ID`` set) checks each plant step's MAC on its bytes and does not
+write a forged one (it counts and logs them): writing each forged step of a flood left it behind the flood,
+and real steps were lost from its history. The publishers' offered QoS profiles (with
 the history and depth of the run's writers where DDS discovery does not tell
 them: it never does) and the type hash go into the bag (channel metadata and
 metadata.yaml), and the QoS each topic was read with into metadata.yaml's
@@ -72,7 +75,8 @@ from lss_bag import (
     qos_profiles_yaml,
 )
 from lss_bag.gaps import MISSING_KEY, RECORDED_QOS_KEY, StepLedger, recorded_qos_yaml, report_yaml
-from lss_ros import ros_graph, wire
+from lss_ros import message_auth, ros_graph, wire
+from lss_ros.authentic_reader import RejectionLog, plant_step_check
 from lss_ros.node_parameters import ParameterSpec, declare_parameters
 
 __all__ = ["DEFAULT_TOPICS", "RecorderConfigError", "RecorderNode", "main", "offered_qos_dict", "topic_pattern"]
@@ -380,6 +384,12 @@ class RecorderNode(Node):
         self._declared = ros_graph.qos_profiles()
         self._ledger = StepLedger()
         self._gaps = []
+        # A recorder of a run (its key and id in the environment) keeps forged plant steps out of the bag: it
+        # checks each on its bytes (a few µs) instead of writing it. Writing every forged step of a flood of
+        # 6,000 a second left it behind, and its history then lost real steps (29 of 255 in a 20 s flood).
+        signer = message_auth.node_signer()
+        self._step_check = plant_step_check(signer) if signer.run_id is not None else None
+        self._refusals = RejectionLog(self.get_logger(), f"plant step on {ros_graph.PLANT_STEP_TOPIC} (not recorded)")
         try:
             self.get_logger().info(
                 f"recording to {self._writer.directory} "
@@ -457,11 +467,29 @@ class RecorderNode(Node):
             self._writer.add_topic(name, type_name, qos_profiles_yaml(offered), type_hash)
             self._types[name] = type_name
         qos = qos or request_qos(offers, declared)
+        if name == ros_graph.PLANT_STEP_TOPIC and qos.depth < ros_graph.PLANT_STEP_READER_DEPTH:
+            # As every reader of the plant step: a flood of forged steps does not push the real one out
+            # while the recorder is less than 5000 behind (it lost one at a stage change at depth 1000).
+            qos.depth = ros_graph.PLANT_STEP_READER_DEPTH
         write = self._writer.write
         now = time.time_ns
         step_of = _step_of(name)
         ledger = self._ledger
-        if step_of is None:
+        check = self._step_check if name == ros_graph.PLANT_STEP_TOPIC else None
+        if check is not None:
+            refused = self._refusals.refused
+
+            def on_message(data, _topic=name, _write=write, _now=now, _ledger=ledger, _check=check):
+                stamp = _now()
+                step = _check(data)
+                if step is None:
+                    refused()
+                    return
+                _write(_topic, data, stamp, stamp)
+                _ledger.observe_plant_step(step.step, step.stage)
+                _ledger.observe(_topic, step.step)
+
+        elif step_of is None:
 
             def on_message(data, _topic=name, _write=write, _now=now):
                 stamp = _now()
@@ -526,6 +554,16 @@ class RecorderNode(Node):
             if taken is None:
                 return count
             stamp = time.time_ns()
+            if name == ros_graph.PLANT_STEP_TOPIC and self._step_check is not None:
+                step = self._step_check(taken[0])
+                if step is None:
+                    self._refusals.refused()
+                    continue
+                write(name, taken[0], stamp, stamp)
+                self._ledger.observe_plant_step(step.step, step.stage)
+                self._ledger.observe(name, step.step)
+                count += 1
+                continue
             write(name, taken[0], stamp, stamp)
             step_of = _step_of(name)
             if step_of is not None:
@@ -549,7 +587,9 @@ class RecorderNode(Node):
         counts = writer.topics
         text = (
             f"bag {writer.directory}: {sum(counts.values())} messages on {len(counts)} topics "
-            f"in {len(writer.files)} file(s)" + (f" ({drained} taken after the stop)" if drained else "")
+            f"in {len(writer.files)} file(s)"
+            + (f" ({drained} taken after the stop)" if drained else "")
+            + (f"; {self._refusals.count} forged plant steps not recorded" if self._refusals.count else "")
         )
         lines = [text] + [
             f"MISSING {gap.describe()}" for gap in self._gaps

@@ -384,3 +384,37 @@ def test_the_parameters_take_the_types_a_command_line_gives_and_are_described(tm
         recorder.close()
         recorder.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_a_runs_recorder_leaves_forged_plant_steps_out(node, tmp_path, monkeypatch):
+    """With the run's key and id, the recorder writes the plant's steps and not the forged ones between them."""
+    from lss_core.auth import KEY_FILE_ENV, NO_MAC, RUN_ID_ENV, RunKey, Signer, new_run_id
+    from lss_ros import message_auth, wire
+
+    key_file = RunKey.generate().write(tmp_path / "run.key")
+    run_id = new_run_id()
+    monkeypatch.setenv(KEY_FILE_ENV, str(key_file))
+    monkeypatch.setenv(RUN_ID_ENV, run_id)
+    run = Signer(RunKey.from_file(key_file), run_id)
+    bag = tmp_path / "run_bag"
+    step = node.create_publisher(lss_msgs.PlantStep, PLANT_STEP_TOPIC, qos_profiles()["plant_step"])
+    proc, log = start_recorder(tmp_path, "-p", f"output:={bag}", "-p", "discovery_period:=0.1")
+    try:
+        wait_for(lambda: step.get_subscription_count() >= 1, 30.0, "the recorder's subscription")
+        for k in range(20):
+            fields = wire.PlantStep(k * 10**7, k, 1, (1e-4 * k,), (0.0,), (0.0,), (0.0,), ("pd",), (0,), NO_MAC)
+            step.publish(message_auth.signed_encoded(run, fields))
+            step.publish(wire.encode_plant_step(fields._replace(y=(1.0,), mac=os.urandom(16))))
+        wait_for(lambda: step.wait_for_all_acked(rclpy.duration.Duration(seconds=1)), 30.0, "the recorder's acks")
+    finally:
+        returncode = stop(proc, signal.SIGINT)
+    text = log.read_text()
+    assert returncode == 0, text
+    assert "20 forged plant steps not recorded" in text, text
+    info = read_metadata(bag)
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    assert counts == {PLANT_STEP_TOPIC: 20}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        steps = [m.ros_msg for f in sorted(bag.glob("*.mcap")) for m in read_ros2_messages(str(f))]
+    assert [s.step for s in steps] == list(range(20)) and all(s.y[0] < 1.0 for s in steps)

@@ -63,12 +63,16 @@ def _reader(node, newest=None):
     return reader, got, refused
 
 
-def test_the_reader_profiles_keep_all():
-    """KEEP_ALL: a forged sample cannot push a real one out of the history before it is taken."""
+def test_the_reader_profiles_keep_all_or_5000_steps():
+    """KEEP_ALL: a forged sample cannot push a real one out of the history before it is taken; the plant step's
+    readers keep the newest 5000 (a full KEEP_ALL history refuses the real step too, and its repair loses
+    each freed slot to a flood)."""
     from rclpy.qos import HistoryPolicy
 
-    for name in ("plant_step_reader", "lockstep_reader", "assembly_state_reader", "controller_hosts_reader"):
+    for name in ("lockstep_reader", "assembly_state_reader", "controller_hosts_reader"):
         assert qos_profiles()[name].history == HistoryPolicy.KEEP_ALL, name
+    step = qos_profiles()["plant_step_reader"]
+    assert step.history == HistoryPolicy.KEEP_LAST and step.depth == 5000
 
 
 def test_forged_samples_around_the_real_one_are_dropped_and_counted():

@@ -1,10 +1,11 @@
 """Where a flood of forged assembly states slows a run (issue 21 item 2): a measurement, not a test.
 
     python tests/system/flood_probe.py [--deploy process|hosts:2|composed] [--pace 6000] [--workers 2]
-        [--from-step 100] [--seconds 6] [--out /tmp/flood_probe] [--twin] [--domain 19] [--bag]
+        [--from-step 100] [--seconds 6] [--out /tmp/flood_probe] [--twin] [--domain 19] [--bag] [--kind state|step]
 
 It runs ``lss run`` of the GROW5 plan of ``test_forged_channels`` (a new stage every 0.5 s) on ``--domain``
-(discovery on localhost only), starts ``--workers`` forgers (``forger.py state``, each paced at ``--pace``
+(discovery on localhost only), starts ``--workers`` forgers (``forger.py --kind``: forged assembly states, or
+plant steps with ``--kind step``; each paced at ``--pace``
 msg/s) that flood from step ``--from-step`` for ``--seconds``, and prints
 
 - the plant's steps per second before, during and after the flood, and the steps that took over 20 ms
@@ -178,6 +179,7 @@ def main() -> int:
     ap.add_argument("--out", default="/tmp/flood_probe")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "19")))
     ap.add_argument("--twin", action="store_true", help="also a flooded controller-like reader (see above)")
+    ap.add_argument("--kind", choices=("state", "step"), default="state", help="what the forgers forge")
     ap.add_argument("--bag", action="store_true", help="record the run's bag (with the controllers' streams)")
     if len(sys.argv) > 1 and sys.argv[1] == "twin":
         return twin(int(sys.argv[2]), sys.argv[3], float(sys.argv[4]))
@@ -231,7 +233,7 @@ def main() -> int:
         stdout=open(out / "lss.out", "w"),
         stderr=subprocess.STDOUT,
     )
-    forger = [sys.executable, str(FORGER), "state", str(a.domain), str(a.pace), str(a.seconds), str(a.from_step)]
+    forger = [sys.executable, str(FORGER), a.kind, str(a.domain), str(a.pace), str(a.seconds), str(a.from_step)]
     forgers = [
         subprocess.Popen(forger, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(a.workers)
     ]

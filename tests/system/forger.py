@@ -69,23 +69,36 @@ def main() -> int:
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("forger", context=ctx)
     qos = ros_graph.qos_profiles()
-    newest = [-1, None]  # the newest step seen and its message (decoded, not checked)
+    newest = [-1, None]  # the newest real step seen and its message (decoded, not checked)
 
-    def on_step(data: bytes) -> None:
+    def seen(data: bytes) -> None:
         try:
             p = wire.decode_plant_step(data)
         except wire.DecodeError:
             return
+        if p.y and all(v == 1.0 for v in p.y):
+            return  # a forged step (this forger's or another's: y = 1 m everywhere), not the run's
         if p.step > newest[0] or newest[1] is None:
             newest[0], newest[1] = p.step, p
 
-    node.create_subscription(
+    def on_step(data: bytes) -> None:
+        # The forgers' own steps reach this reader too (a participant's reader matches its own writers):
+        # a depth-1 reader lost the real steps among them, and the forged steps then named a stale step.
+        # So the reader keeps them all and each callback takes every sample waiting, as the run's readers do.
+        seen(data)
+        with sub.handle:
+            for _ in range(100_000):
+                got = sub.handle.take_message(PlantStep, True)
+                if got is None:
+                    break
+                seen(got[0])
+
+    sub = node.create_subscription(
         PlantStep,
         ros_graph.PLANT_STEP_TOPIC,
         on_step,
         QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=1,
+            history=HistoryPolicy.KEEP_ALL,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         ),

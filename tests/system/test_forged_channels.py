@@ -141,7 +141,16 @@ def _assert_attack(reports, rate, from_step):
 
 @pytest.mark.parametrize(
     ("rate", "from_step", "deploy"),
-    [(20, 100, "process"), (200, 100, "process"), (FLOOD, 100, "process"), (200, -1, "process"), (200, 100, "hosts")],
+    [
+        (20, 100, "process"),
+        (200, 100, "process"),
+        (FLOOD, 100, "process"),
+        (200, -1, "process"),
+        (200, 100, "hosts"),
+        (FLOOD, 100, "hosts"),
+        (FLOOD, -1, "process"),
+        (FLOOD, -1, "hosts"),
+    ],
 )
 def test_forged_plant_steps_do_not_take_the_real_steps_place(
     tmp_path, domain, processes, isolated_db, rate, from_step, deploy
