@@ -49,7 +49,7 @@ FLOOD = "flood"
 WORKERS = {20: 1, 25: 1, 200: 1, FLOOD: 2}
 #: Each worker's pace, msg/s.
 PACE = {20: 20, 25: 25, 200: 200, FLOOD: 6_000}
-#: The flood's rate must reach this in all, msg/s (measured: 2,750 plant steps/s; states 5,350-11,400 msg/s since they are checked on their bytes).
+#: The flood's rate must reach this in all, msg/s (measured: plant steps 3,700-6,300 msg/s, states 5,350-11,400 msg/s; both are checked on their bytes).
 FLOOD_AT_LEAST = 2_000
 
 
@@ -160,6 +160,12 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
     )
     _assert_attack(reports, rate, from_step)
     _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path)
+    if rate == FLOOD and from_step >= 0:
+        # The lockstep goes on in the flood: its readers refuse forged steps on their bytes, faster than they
+        # come (decoding each first, they fell behind and the run stepped 100 -> 105 in the 5 s, hosts:2 -> 111;
+        # now 100 -> 199 and -> 936 here).
+        stepped = max(r["end_step"] for r in reports) - min(r["start_step"] for r in reports)
+        assert stepped >= 20, reports
 
 
 @pytest.mark.parametrize(
