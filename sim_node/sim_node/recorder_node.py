@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import contextlib
 import re
+import signal
 import sys
 import time
 from pathlib import Path
@@ -610,6 +611,14 @@ def main(args=None) -> None:
     """Console-script entry: init, spin an EventsExecutor, finalize the bag on exit."""
     from rclpy.experimental import EventsExecutor
 
+    # rclpy's SIGINT handler shuts the context down (which ends the loop below), then calls the handler
+    # that was there before it: Python's default one raised KeyboardInterrupt wherever the main thread
+    # was, once in the middle of a callback's MCAP record, and the stop then wrote the last messages
+    # after the half-written one (a bag unreadable from there, seen in CI). This handler does nothing:
+    # the stop comes between two writes. (It also notes the signal, for one that came before rclpy's
+    # handler was there.)
+    stopping = []
+    signal.signal(signal.SIGINT, lambda signum, frame: stopping.append(signum))
     rclpy.init(args=args)
     node = None
     status = 0
@@ -628,7 +637,7 @@ def main(args=None) -> None:
         # spin without a timeout) busy-loops and never sees SIGINT/SIGTERM. With a
         # timeout it sleeps, and the shutdown from rclpy's signal handler wakes it.
         never = Future()
-        while rclpy.ok():
+        while rclpy.ok() and not stopping:
             try:
                 executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
             except Exception:

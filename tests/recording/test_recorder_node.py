@@ -418,3 +418,37 @@ def test_a_runs_recorder_leaves_forged_plant_steps_out(node, tmp_path, monkeypat
         warnings.simplefilter("ignore", DeprecationWarning)
         steps = [m.ros_msg for f in sorted(bag.glob("*.mcap")) for m in read_ros2_messages(str(f))]
     assert [s.step for s in steps] == list(range(20)) and all(s.y[0] < 1.0 for s in steps)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_the_recorder_writes_leaves_every_record_whole(node, tmp_path, sig):
+    """SIGINT raised KeyboardInterrupt inside a callback's write (Python's default handler, which rclpy's
+    chains to): a message record was left half written, the stop then wrote more after it, and the bag
+    could not be read past it (a CI run). The stop now comes between two writes: every record decodes."""
+    qos = qos_profiles()
+    pub = node.create_publisher(lss_msgs.ControlCommand, control_topic(3), qos["control"])
+    for attempt in range(3):
+        bag = tmp_path / f"busy_{sig.name}_{attempt}"
+        proc, log = start_recorder(
+            tmp_path, "-p", f"output:={bag}", "-p", "discovery_period:=0.05", "-p", "record_streams:=true"
+        )
+        try:
+            wait_for(lambda: pub.get_subscription_count() >= 1, 30.0, "the recorder's subscription")
+            msg = lss_msgs.ControlCommand(substructure=3, step=1, law="pd_consensus")
+            t_end = time.monotonic() + 1.0 + 0.3 * attempt
+            while time.monotonic() < t_end:  # the recorder writes all the time
+                for _ in range(200):
+                    pub.publish(msg)
+            proc.send_signal(sig)
+            for _ in range(2000):  # and goes on getting messages while it stops
+                pub.publish(msg)
+            returncode = proc.wait(timeout=30)  # one signal, as launch sends
+        finally:
+            stop(proc, signal.SIGKILL)
+        text = log.read_text()
+        assert returncode in (0, 1), text
+        assert "Exception in" not in text, text
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            laws = {m.ros_msg.law for f in sorted(bag.glob("*.mcap")) for m in read_ros2_messages(str(f))}
+        assert laws == {"pd_consensus"}
