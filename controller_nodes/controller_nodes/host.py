@@ -195,7 +195,8 @@ class ControllerHost(Node):
         self.announcement_pub = self.create_publisher(
             ControllerHostAnnouncement, ros_graph.CONTROLLER_HOSTS_TOPIC, ros_graph.qos_profiles()["controller_hosts"]
         )
-        self.announcement_pub.publish(self.announcement())
+        # As the bytes its MAC covers and the MAC: the manager checks them before decoding them.
+        self.announcement_pub.publish(message_auth.announcement_encoded(self.announcement()))
         #: The newest authentic assembly state: (plan hash, stage, {index: neighbours}, structure problem or None),
         #: read once here for every hosted controller and handed to each (and to a controller loaded later).
         self.state: tuple | None = None

@@ -293,6 +293,21 @@ def message_check(signer, msg_type, topic: str | None = None, full_checks_per_s:
                 return deserialize_message(data, msg_type)
             return None
 
+    elif msg_type.__name__ == "ControllerHostAnnouncement" and msg_type.__module__.startswith("lss_msgs"):
+        # As a state: the bytes a host writes (message_auth.announcement_encoded) first, else in full within
+        # the budget. Decoding each forged announcement first (42 µs) left the manager behind a flood of
+        # 8,000 a second, and the real host's latched announcement waited behind it past host_wait.
+        budget = _Budget(full_checks_per_s)
+        fast = message_auth.announcement_bytes_authentic
+
+        def check(data: bytes):
+            if fast(signer, data, topic):
+                return deserialize_message(data, msg_type)
+            if not budget.take():
+                return None
+            msg = deserialize_message(data, msg_type)
+            return msg if message_auth.authentic(signer, msg, topic) else None
+
     else:
 
         def check(data: bytes):

@@ -483,11 +483,16 @@ def bytes_authentic(signer: Signer, cls, data: bytes, channel: str | None = None
     decoded fields."""
     if signer.key is None:
         return True
+    key = signer.channel_key(TOPIC, channel or _FIXED_TOPICS[cls])
+    return _mac_ends(key, wire.SIGNED_KINDS[cls], data)
+
+
+def _mac_ends(key: RunKey, kind: bytes, data: bytes) -> bool:
+    """Whether ``data`` is an encapsulation, a payload and its MAC under ``key`` of ``kind`` + that payload,
+    then 0-3 zero bytes (:func:`bytes_authentic`)."""
     size = len(data)
     if size < 20 or data[:2] != wire.ENCAPSULATION[:2]:
         return False
-    key = signer.channel_key(TOPIC, channel or _FIXED_TOPICS[cls])
-    kind = wire.SIGNED_KINDS[cls]
     for trailing in range(4):
         at = size - 16 - trailing
         if at < 4 or (trailing and data[at + 16] != 0):
@@ -495,6 +500,44 @@ def bytes_authentic(signer: Signer, cls, data: bytes, channel: str | None = None
         if key.verify_of(data[at : at + 16], kind + data[4:at]):
             return True
     return False
+
+
+def announcement_encoded(msg) -> bytes:
+    """A signed ``lss_msgs/ControllerHostAnnouncement`` serialized as the bytes its MAC covers and its MAC (a
+    host publishes it so), for :func:`announcement_bytes_authentic` to check before decoding. The same
+    message as ``rclpy.serialization.serialize_message`` gives, but for the alignment padding (zeros)."""
+    from lss_ros.message_layouts import layout_of
+
+    kind = layout_of(type(msg)).signed_kind
+    signed = wire.signed_bytes_of(msg)
+    return b"".join((wire.ENCAPSULATION, signed[len(kind) :], np.asarray(msg.mac, dtype=np.uint8).tobytes()))
+
+
+def announcement_bytes_authentic(signer: Signer, data: bytes, channel: str | None = None) -> bool:
+    """Whether ``data`` is, as it came, a controller-host announcement as :func:`announcement_encoded` writes
+    it, signed with the key file's key for ``channel`` (default /lss/controller_hosts): a few µs, no
+    decoding. False says only that this check did not take it (see :func:`authentic`)."""
+    if not signer.enabled:
+        return True
+    if signer.base is None:
+        return False
+    from lss_msgs.msg import ControllerHostAnnouncement
+
+    from lss_ros.message_layouts import layout_of
+
+    topic = channel or ros_graph.CONTROLLER_HOSTS_TOPIC
+    cached = _ANNOUNCEMENT_KEYS.get((id(signer.base), topic))
+    if cached is None or cached[0] is not signer.base:
+        cached = _ANNOUNCEMENT_KEYS[(id(signer.base), topic)] = (
+            signer.base,
+            signer.base.prefixed(_tag(TOPIC, topic)),
+            layout_of(ControllerHostAnnouncement).signed_kind,
+        )
+    return _mac_ends(cached[1], cached[2], data)
+
+
+#: (id of a key file's key, topic) -> (that key, its announcement key, the announcement's signed kind).
+_ANNOUNCEMENT_KEYS: dict = {}
 
 
 # -- /diagnostics (diagnostic_msgs has no mac field: two KeyValues carry it) ----------------------------

@@ -7,7 +7,12 @@ host, run equal to the offline loop, and say that it refused forged
 announcements in a bounded number of log lines (the first, then one per
 10 s), not one line per message; and its summary counts them as an attack
 (``refused_by_manager``: the announcements reach the manager alone), so the run
-is not called clean. At 20 and 2,000 msg/s (one forger).
+is not called clean. At 20 and 2,000 msg/s (one forger) and as a flood (two
+forgers paced at 6,000 msg/s each). In that flood the manager once did not find
+the real host within host_wait while it decoded every forged announcement
+before checking its MAC (3 of 8 tries); a host now publishes its announcement
+as the bytes its MAC covers, which the manager checks before decoding
+(tests/ros/test_announcement_bytes.py).
 """
 
 import json
@@ -38,12 +43,7 @@ def assert_clean_but_for_the_attack(code: int, output: str, summary: dict) -> No
         assert [d for d in summary["degradations"] if not d.startswith("under attack")] == [], summary
 
 
-# Not tested: two forgers paced at 6,000 msg/s each. In 8 tries the run found the real host and equalled
-# the offline loop 5 times (42,510 announcements refused in a 10.2 s run); 3 times the manager did not find
-# it within host_wait (once "no controller host serves substructure 1-5 after 214.1 s"): each forged
-# announcement is decoded before its MAC is checked, the manager's reader falls behind the flood, and the
-# real host's latched announcement waits behind it. docs/security.md says so.
-@pytest.mark.parametrize(("rate", "workers"), [(20, 1), (2000, 1)])
+@pytest.mark.parametrize(("rate", "workers"), [(20, 1), (2000, 1), (6000, 2)])
 def test_forged_host_announcements_do_not_hide_the_real_host(tmp_path, domain, isolated_db, rate, workers):
     plan_file = tmp_path / "plan.yaml"
     plan_file.write_text(C5_SHORT)
