@@ -64,7 +64,7 @@ from lss_core.lockstep import step_trace
 from lss_core.lockstep.controller_sync import structure_problem
 from lss_core.lockstep.host_ranges import format_ranges, parse_substructures
 from lss_core.processes.parent import parent_gone, watched_parent
-from lss_ros import message_auth, ros_graph, wire
+from lss_ros import message_auth, ros_graph, spin_slices, wire
 from lss_ros.authentic_reader import AuthenticReader, message_check
 from lss_ros.command_paths import CommandBatcher, LocalSink
 from lss_ros.node_parameters import ParameterSpec, declare_parameters, parse_check
@@ -345,7 +345,7 @@ class ControllerHost(Node):
             if created:
                 self._log_loaded(created, time.monotonic() - start)
             if self.to_create:
-                self.executor_ref.spin_until_future_complete(self.done, timeout_sec=SPIN_SLICE)
+                spin_slices.spin(self.executor_ref, SPIN_SLICE)
                 if self.done.done():
                     return
 

@@ -32,6 +32,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from lss_ros import spin_slices
+
 #: Wall s between two log lines about refused samples on one channel (the first is logged at once).
 LOG_PERIOD = 10.0
 #: Samples one callback takes at most before it hands over what it has (the rest come with the next one).
@@ -153,6 +155,7 @@ class AuthenticReader:
         for reader in self.first:
             reader.drain()
         self._check_all(self._take_waiting(data), hold=True)
+        spin_slices.due()  # a flood's callbacks keep the executor busy: the process's loop runs all the same
 
     def _check_all(self, samples, hold: bool, count: bool = True) -> None:
         good = []

@@ -5,9 +5,9 @@ TOOLCHAIN.md) does not return from ``spin()`` or
 ``spin_until_future_complete()`` on a signal (measured: it neither reacts to
 rclpy's own handler nor lets a Python handler run). So the process handles
 SIGINT and SIGTERM itself, a handler completes the node's ``done`` future,
-and the node is spun with ``spin_until_future_complete`` bounded by a short
-timeout, in a loop that checks it (``spin_once`` per event costs ~30 µs of
-Python per event, measured).
+and the node is spun in short slices (:func:`lss_ros.spin_slices.spin`, bounded
+also while a reader is flooded), in a loop that checks it (``spin_once`` per
+event costs ~30 µs of Python per event, measured).
 
 The first SIGINT or SIGTERM starts the orderly end; from then on both signals
 have their default action again, so a second one (the launcher's escalation to
@@ -69,6 +69,8 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    from lss_ros import spin_slices
+
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
@@ -90,10 +92,11 @@ def run_node(factory: Callable, program: str, args=None, linger: float = 0.0, pa
         signal.signal(signal.SIGINT, on_signal)
         signal.signal(signal.SIGTERM, on_signal)
         getattr(node, "nodes", [node])[0].create_timer(WAKE_PERIOD, lambda: None)
+        node.done.add_done_callback(spin_slices.end_now)
         while not node.done.done():
             # Events are handled in C++ for up to WAKE_PERIOD, then Python runs
             # (pending signal handlers, poll) and the loop checks ``done``.
-            executor.spin_until_future_complete(node.done, timeout_sec=WAKE_PERIOD)
+            spin_slices.spin(executor, WAKE_PERIOD)
             if poll is not None:
                 poll()
         code = int(node.done.result() or 0)

@@ -1,6 +1,6 @@
 """A peer on the run's domain without the key that forges one kind of run message (issue 21 items 1, 2, 4).
 
-    python forger.py KIND DOMAIN RATE SECONDS FROM_STEP
+    python forger.py KIND DOMAIN RATE SECONDS FROM_STEP [UNTIL_STEP CAP]
 
 KIND is what it forges, each signed with a random MAC (a peer without the
 run's key can do no better):
@@ -19,12 +19,14 @@ Its writer has the QoS of the real one (reliable, transient local: what it
 sent before a reader matched is delivered on the match, as the real writer's
 is). It sends RATE messages per second for SECONDS, from the moment the run's
 plant has published step FROM_STEP (a negative FROM_STEP: at once, before the
-run starts). Several of these processes together make a faster attack (one
+run starts); with UNTIL_STEP, then on until it has seen the run's step
+UNTIL_STEP, for CAP s in all at most (a flood that covers given steps of the
+run, however fast the machine runs it). Several of these processes together make a faster attack (one
 Python process publishes up to about 8,000 msg/s here).
 
 It prints "started" when it starts sending and, at the end, one JSON line:
-the messages sent, the rate reached, and the newest real step seen when it
-started and when it stopped.
+the messages sent, the rate reached, the wall seconds it sent for, and the
+newest real step seen when it started and when it stopped.
 """
 
 import json
@@ -65,6 +67,8 @@ def _forged_host() -> bytes:
 def main() -> int:
     kind, domain, rate, seconds = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
     from_step = int(sys.argv[5])
+    until_step = int(sys.argv[6]) if len(sys.argv) > 6 else None
+    cap = float(sys.argv[7]) if len(sys.argv) > 7 else seconds
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("forger", context=ctx)
@@ -121,7 +125,9 @@ def main() -> int:
     burst = 1 if rate <= 200 else BURST
     sent, start = 0, time.monotonic()
     cached = {}  # step -> its forged PlantSteps (a few random MACs, encoded once)
-    while time.monotonic() - start < seconds:
+    while (elapsed := time.monotonic() - start) < cap and (
+        elapsed < seconds or (until_step is not None and newest[0] < until_step)
+    ):
         ex.spin_once(timeout_sec=0)
         if kind == "step":
             p = newest[1]
@@ -156,7 +162,10 @@ def main() -> int:
             time.sleep(ahead)  # pacing the attacker, not waiting on the system under test
     elapsed = time.monotonic() - start
     print(
-        json.dumps({"sent": sent, "rate": sent / elapsed, "start_step": start_step, "end_step": newest[0]}), flush=True
+        json.dumps(
+            {"sent": sent, "rate": sent / elapsed, "seconds": elapsed, "start_step": start_step, "end_step": newest[0]}
+        ),
+        flush=True,
     )
     node.destroy_node()
     ctx.try_shutdown()

@@ -49,16 +49,21 @@ FLOOD = "flood"
 WORKERS = {20: 1, 25: 1, 200: 1, FLOOD: 2}
 #: Each worker's pace, msg/s.
 PACE = {20: 20, 25: 25, 200: 200, FLOOD: 6_000}
+#: Wall s a flood that lasts until a given step of the run goes on at most.
+UNTIL_CAP = 90.0
+#: Steps of the run a plant-step flood from step 100 lasts (the lockstep must go on in it).
+STEPS_IN_FLOOD = 20
 #: The flood's rate must reach this in all, msg/s (measured: plant steps 3,700-6,300 msg/s, states 5,350-11,400 msg/s; both are checked on their bytes).
 FLOOD_AT_LEAST = 2_000
 
 
-def _forgers(kind: str, domain: int, rate: int, seconds: float, from_step: int) -> list:
+def _forgers(kind: str, domain: int, rate: int, seconds: float, from_step: int, until_step: int | None) -> list:
     env = ros_env(domain)
     env.pop(KEY_FILE_ENV, None)
+    until = [] if until_step is None else [str(until_step), str(UNTIL_CAP)]
     procs = [
         subprocess.Popen(
-            [sys.executable, str(FORGER), kind, str(domain), str(PACE[rate]), str(seconds), str(from_step)],
+            [sys.executable, str(FORGER), kind, str(domain), str(PACE[rate]), str(seconds), str(from_step), *until],
             env=env,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -90,18 +95,25 @@ def _reports(forgers) -> list:
     return out
 
 
-def _attacked_run(tmp_path, domain, processes, db, plan_text, kind, rate, from_step, deploy="process", seconds=5.0):
-    """The run under attack; returns (plan, offline, collector, forgers' reports, plant's last status)."""
+def _attacked_run(
+    tmp_path, domain, processes, db, plan_text, kind, rate, from_step, deploy="process", seconds=5.0, until_step=None
+):
+    """The run under attack; returns (plan, offline, collector, forgers' reports, plant's last status).
+
+    The forgers send for ``seconds`` from step ``from_step`` (from 1 s before the run: ``seconds`` + 20), and with
+    ``until_step`` then on until they have seen the run's step ``until_step``, for :data:`UNTIL_CAP` s in all at
+    most: a flood that covers those steps on a machine of any speed (a slower one made 3 steps in a 5 s flood,
+    and reached step 0 only after a 24 s one)."""
     forgers = []
     if from_step < 0:  # the attack is on the domain before the run's first process
-        forgers = _forgers(kind, domain, rate, seconds + 20.0, from_step)
+        forgers = _forgers(kind, domain, rate, seconds + 20.0, from_step, until_step)
         for f in forgers:
             assert f.stdout.readline().strip() == "started"
         time.sleep(1.0)
     run = start_run(tmp_path, domain, processes, db, plan_text, deploy)
     try:
         if from_step >= 0:
-            forgers = _forgers(kind, domain, rate, seconds, from_step)
+            forgers = _forgers(kind, domain, rate, seconds, from_step, until_step)
         codes = wait_for_exit(run.procs, 240, "the attacked run's exit", detail=lambda: logs(tmp_path))
         reports = _reports(forgers)
         assert codes == [0] * len(run.procs), logs(tmp_path)
@@ -155,17 +167,17 @@ def _assert_attack(reports, rate, from_step):
 def test_forged_plant_steps_do_not_take_the_real_steps_place(
     tmp_path, domain, processes, isolated_db, rate, from_step, deploy
 ):
+    until = from_step + STEPS_IN_FLOOD if rate == FLOOD and from_step >= 0 else None
     _plan, offline, collector, reports, status = _attacked_run(
-        tmp_path, domain, processes, isolated_db, C5, "step", rate, from_step, deploy
+        tmp_path, domain, processes, isolated_db, C5, "step", rate, from_step, deploy, until_step=until
     )
     _assert_attack(reports, rate, from_step)
     _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path)
-    if rate == FLOOD and from_step >= 0:
-        # The lockstep goes on in the flood: its readers refuse forged steps on their bytes, faster than they
-        # come (decoding each first, they fell behind and the run stepped 100 -> 105 in the 5 s, hosts:2 -> 111;
-        # now 100 -> 199 and -> 936 here).
-        stepped = max(r["end_step"] for r in reports) - min(r["start_step"] for r in reports)
-        assert stepped >= 20, reports
+    if until is not None:
+        # The lockstep goes on in the flood: its readers refuse forged steps on their bytes (decoding each first,
+        # they fell behind, and the run made 2 steps in a 20 s flood). How fast it goes is the machine's: 14-100
+        # steps/s here, 0.6-0.8 on a slower one, where the readers fall behind (flood_probe.py measures it).
+        assert max(r["end_step"] for r in reports) >= until, reports
 
 
 @pytest.mark.parametrize(
@@ -185,7 +197,7 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
         # after 5.073 s" on the previous code).
         (FLOOD, 100, "process"),
         (FLOOD, 100, "hosts"),
-        # The flood from 1 s before the run, over all of it (24 s): controllers timed out in every try (hosts:2
+        # The flood from 1 s before the run to step 110 (24 s of it): controllers timed out in every try (hosts:2
         # 51 and 8 timeouts, process 3 and 2) until a flooded reader's callback took the waiting plant step first
         # (AuthenticReader.first: the EventsExecutor calls back in arrival order).
         (FLOOD, -1, "hosts"),
@@ -195,17 +207,18 @@ def test_forged_plant_steps_do_not_take_the_real_steps_place(
 def test_forged_assembly_states_do_not_hide_the_real_one(
     tmp_path, domain, processes, isolated_db, rate, from_step, deploy
 ):
+    # A flood lasts over stage 3's append (at step 101) and the new controller's start; from before the run, over
+    # the start-up and the first three stages.
+    until = (from_step + 5 if from_step >= 0 else 110) if rate == FLOOD else None
     plan, offline, collector, reports, status = _attacked_run(
-        tmp_path, domain, processes, isolated_db, GROW5, "state", rate, from_step, deploy, seconds=4.0
+        tmp_path, domain, processes, isolated_db, GROW5, "state", rate, from_step, deploy, seconds=4.0, until_step=until
     )
     _assert_attack(reports, rate, from_step)
     _assert_the_run_is_the_offline_loop(offline, collector, status, tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["stages"] == 5
     if rate == FLOOD:  # the case in question: a stage was appended (and its new controller started) in the flood
-        # The manager appends stage s at the plant's step k - 1 (k: the stage's first step), and the plant steps k
-        # once the new controller has its state: that can be after the flood (a slower machine stepped from 100
-        # to 101 only in the 4 s of the flood, and stage 3 began at 102 when it ended).
+        # The manager appends stage s at the plant's step k - 1 (k: the stage's first step).
         appended = [round(t / plan.h) - 1 for t in summary["stage_start_times_s"][1:]]
         flood = (min(r["start_step"] for r in reports), max(r["end_step"] for r in reports))
         assert any(flood[0] <= k <= flood[1] for k in appended), (flood, appended)
