@@ -205,20 +205,35 @@ def plant_step_check(signer, topic: str | None = None, decode=None, full_checks_
 
     decode = decode or wire.decode_plant_step
     well_formed, authentic, fast = wire.well_formed_step, message_auth.wire_authentic, message_auth.bytes_authentic
-    budget = _Budget(FULL_CHECKS_PER_S if full_checks_per_s is None else full_checks_per_s)
     cls = wire.PlantStep
 
-    def check(data: bytes):
-        verified = fast(signer, cls, data, topic)
-        if not verified and not budget.take():
-            return None
+    def full(data: bytes, verified):
         try:
             p = decode(data)
         except wire.DecodeError:
             return None
         return p if well_formed(p) and (verified or authentic(signer, p, topic, data)) else None
 
+    budget = _Budget(FULL_CHECKS_PER_S if full_checks_per_s is None else full_checks_per_s)
+    check = _bytes_first(lambda data: fast(signer, cls, data, topic), full, budget)
     check.signer = signer
+    return check
+
+
+def _bytes_first(fast, full, budget, skip=None):
+    """A ``check`` that takes what ``fast(data)`` vouches for on the bytes as they came (a few µs, no decoding)
+    and checks anything else in full at most as often as ``budget`` allows, refusing the rest unchecked: a
+    flood of forged samples costs a reader the fast check each. ``full(data, verdict)`` decodes (and, unless
+    the fast ``verdict`` vouched, authenticates); ``skip(data)`` refuses before both, spending nothing."""
+
+    def check(data: bytes):
+        if skip is not None and skip(data):
+            return None
+        verdict = fast(data)
+        if not verdict and not budget.take():
+            return None
+        return full(data, verdict)
+
     return check
 
 
@@ -281,35 +296,33 @@ def message_check(signer, msg_type, topic: str | None = None, full_checks_per_s:
     from lss_ros import message_auth, state_bytes
 
     if msg_type.__name__ == "AssemblyState" and msg_type.__module__.startswith("lss_msgs"):
-        budget = _Budget(full_checks_per_s)
-        other_run = state_bytes.state_of_another_run
         fast, full = state_bytes.state_authentic_fast, state_bytes.state_authentic_bytes
 
-        def check(data: bytes):
-            if other_run(signer, data):  # names no run or another (~1 µs): no MAC, no full check spent on it
-                return None
-            verdict = fast(signer, data, topic)
+        def state_in_full(data: bytes, verdict):
             if verdict == "if finished":  # a host of no run yet: another run's state, taken only if finished
                 msg = deserialize_message(data, msg_type)
                 return msg if msg.finished else None
-            if verdict or (budget.take() and full(signer, data, topic)):
-                return deserialize_message(data, msg_type)
-            return None
+            return deserialize_message(data, msg_type) if verdict or full(signer, data, topic) else None
+
+        check = _bytes_first(
+            lambda data: fast(signer, data, topic),
+            state_in_full,
+            _Budget(full_checks_per_s),
+            # names no run or another (~1 µs): no MAC, no full check spent on it
+            skip=lambda data: state_bytes.state_of_another_run(signer, data),
+        )
 
     elif msg_type.__name__ == "ControllerHostAnnouncement" and msg_type.__module__.startswith("lss_msgs"):
         # As a state: the bytes a host writes (message_auth.announcement_encoded) first, else in full within
         # the budget. Decoding each forged announcement first (42 µs) left the manager behind a flood of
         # 8,000 a second, and the real host's latched announcement waited behind it past host_wait.
-        budget = _Budget(full_checks_per_s)
         fast = message_auth.announcement_bytes_authentic
 
-        def check(data: bytes):
-            if fast(signer, data, topic):
-                return deserialize_message(data, msg_type)
-            if not budget.take():
-                return None
+        def announcement_in_full(data: bytes, verified):
             msg = deserialize_message(data, msg_type)
-            return msg if message_auth.authentic(signer, msg, topic) else None
+            return msg if verified or message_auth.authentic(signer, msg, topic) else None
+
+        check = _bytes_first(lambda data: fast(signer, data, topic), announcement_in_full, _Budget(full_checks_per_s))
 
     else:
 

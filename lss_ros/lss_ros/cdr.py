@@ -35,6 +35,18 @@ class DecodeError(ValueError):
     """Bytes that are not a message of the expected type."""
 
 
+def mac_starts(data: bytes, lowest: int = 4):
+    """The offsets in ``data`` (a serialized message that ends with a 16-byte MAC) the MAC can start at, not
+    below ``lowest``: at the end, then before 1 to :data:`_MAX_PADDING` zero bytes (the transport's padding);
+    a nonzero byte ends them."""
+    size = len(data)
+    for trailing in range(_MAX_PADDING + 1):
+        at = size - 16 - trailing
+        if at < lowest or (trailing and data[at + 16] != 0):
+            return
+        yield at
+
+
 # -- the general path: field by field ---------------------------------------------------------------------
 class _Reader:
     """A cursor over a serialized message's payload (offsets relative to the end of the encapsulation)."""

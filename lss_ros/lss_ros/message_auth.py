@@ -490,16 +490,9 @@ def bytes_authentic(signer: Signer, cls, data: bytes, channel: str | None = None
 def _mac_ends(key: RunKey, kind: bytes, data: bytes) -> bool:
     """Whether ``data`` is an encapsulation, a payload and its MAC under ``key`` of ``kind`` + that payload,
     then 0-3 zero bytes (:func:`bytes_authentic`)."""
-    size = len(data)
-    if size < 20 or data[:2] != wire.ENCAPSULATION[:2]:
+    if len(data) < 20 or data[:2] != wire.ENCAPSULATION[:2]:
         return False
-    for trailing in range(4):
-        at = size - 16 - trailing
-        if at < 4 or (trailing and data[at + 16] != 0):
-            return False  # the padding is zeros: a nonzero byte ends the places the MAC can end at
-        if key.verify_of(data[at : at + 16], kind + data[4:at]):
-            return True
-    return False
+    return any(key.verify_of(data[at : at + 16], kind + data[4:at]) for at in wire.mac_starts(data))
 
 
 def announcement_encoded(msg) -> bytes:

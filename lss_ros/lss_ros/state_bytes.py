@@ -245,13 +245,9 @@ def state_authentic_fast(signer: Signer, data: bytes, channel: str | None = None
         except ValueError:
             pass
     head = _state_kind() + data[4:12] + _EMPTY_FRAME_ID
-    size = len(data)
-    for trailing in range(4):
-        at = size - 16 - trailing
-        if at < after or (trailing and data[at + 16] != 0):
-            return False
+    for at in wire.mac_starts(data, lowest=after):
         signed, mac = head + data[after:at], data[at : at + 16]
         for key, verdict in keys:
             if key.verify_of(mac, signed):
-                return verdict if not any(data[at + 16 :]) else False
+                return verdict
     return False

@@ -49,6 +49,7 @@ from lss_ros.cdr import (
     _Run,
     _value_writer,
     _Writer,
+    mac_starts,
     signed_bytes_of,  # noqa: F401 - part of this module's API (message_auth signs objects)
 )
 from lss_ros.message_layouts import PRIMITIVES, Layout, fixed_format, item_type, size_of
@@ -316,12 +317,9 @@ def signed_bytes_in(fields, data: bytes) -> bytes | None:
     the transport's padding). None when ``data`` does not end so. Only a message signed over these very bytes
     verifies against them; one that does not (a payload written otherwise, with the same fields) is checked
     against :func:`signed_bytes` of its fields instead."""
-    mac, size = fields.mac, len(data)
-    for trailing in range(_MAX_PADDING + 1):
-        at = size - 16 - trailing
-        if at < 4:
-            return None
-        if data[at : at + 16] == mac and not any(data[at + 16 :]):
+    mac = fields.mac
+    for at in mac_starts(data):
+        if data[at : at + 16] == mac:
             return SIGNED_KINDS[type(fields)] + data[4:at]
     return None
 
