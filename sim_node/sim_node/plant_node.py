@@ -40,6 +40,7 @@ from lss_core.auth import NO_MAC
 from lss_core.dynamics.simulation import StructureSimulator
 from lss_core.lockstep.host_ranges import format_ranges
 from lss_core.lockstep.plant_gate import LockstepGate, Timeout, Verdict
+from lss_core.lockstep.step_repeats import StepRepeats
 from lss_core.plan import frame_forces_of_loads
 from lss_core.resolved_plan import short
 from lss_ros import message_auth, ros_graph, wire
@@ -193,6 +194,8 @@ class PlantNode(Node):
         #: Run channels with a writer that is not the run's (lss_ros.ros_graph.foreign_writers), looked at every
         #: FOREIGN_CHECK_PERIOD: while there is one, the timeouts wait for quiet time (a flood is going on).
         self.foreign: list[str] = []
+        self.repeats = StepRepeats()
+        self._step_bytes = b""  # the newest step as published
         self._foreign_checked = -math.inf
         self._foreign_period = FOREIGN_CHECK_PERIOD
         self._timer = self.create_timer(
@@ -357,7 +360,9 @@ class PlantNode(Node):
         step = wire.PlantStep(
             stamp_ns, k, n, tuple(y), tuple(ydot), tuple(tip_z), tuple(u_applied), laws, law_index, NO_MAC
         )
-        self.step_pub.publish(message_auth.signed_encoded(self.signer, step))  # encoded once
+        self._step_bytes = message_auth.signed_encoded(self.signer, step)  # encoded once
+        self.step_pub.publish(self._step_bytes)
+        self.repeats.sent(time.monotonic())
         signer, signed_encoded, pubs, local = self.signer, message_auth.signed_encoded, self.meas_pubs, self.local
         whole = local is not None and local.step_reader is not None
         if whole:
@@ -556,6 +561,14 @@ class PlantNode(Node):
             )
         if self.foreign:
             self.gate.note_foreign_writer(now)
+            if self.repeats.due(now, not self.gate.ready, ros_graph.PLANT_STEP_TOPIC in self.foreign):
+                # A flooded reader may have lost the real step (lss_core.lockstep.step_repeats).
+                self.step_pub.publish(self._step_bytes)
+                if self.repeats.count == 1:
+                    self.get_logger().warning(
+                        f"step {self.k} sent again: a writer that is not the plant's is on "
+                        f"{ros_graph.PLANT_STEP_TOPIC} (a step waits {self.repeats.period} s, then goes out again)"
+                    )
         if stalled and not self._expire_skipped:
             # Once: the commands queued during the stall are taken before a timeout is decided (the next tick,
             # 5 ms on). A restarted host's 500 "answers again" statuses of ~20 ms each held the plant for 1.1 s

@@ -378,6 +378,8 @@ class RecorderNode(Node):
             raise RecorderConfigError(f"output: {err}") from None
 
         self._recorded: dict[str, object] = {}
+        #: Per topic: what records one of its samples (:meth:`_recorder_of`).
+        self._records: dict[str, object] = {}
         self._recorded_qos: dict[str, QoSProfile] = {}
         self._types: dict[str, str] = {}
         self._ignored: set[str] = set()
@@ -472,38 +474,7 @@ class RecorderNode(Node):
             # As every reader of the plant step: a flood of forged steps does not push the real one out
             # while the recorder is less than 5000 behind (it lost one at a stage change at depth 1000).
             qos.depth = ros_graph.PLANT_STEP_READER_DEPTH
-        write = self._writer.write
-        now = time.time_ns
-        step_of = _step_of(name)
-        ledger = self._ledger
-        check = self._step_check if name == ros_graph.PLANT_STEP_TOPIC else None
-        if check is not None:
-            refused = self._refusals.refused
-
-            def on_message(data, _topic=name, _write=write, _now=now, _ledger=ledger, _check=check):
-                stamp = _now()
-                step = _check(data)
-                if step is None:
-                    refused()
-                    return
-                _write(_topic, data, stamp, stamp)
-                _ledger.observe_plant_step(step.step, step.stage)
-                _ledger.observe(_topic, step.step)
-
-        elif step_of is None:
-
-            def on_message(data, _topic=name, _write=write, _now=now):
-                stamp = _now()
-                _write(_topic, data, stamp, stamp)
-
-        else:
-
-            def on_message(data, _topic=name, _write=write, _now=now, _step_of=step_of, _ledger=ledger):
-                stamp = _now()
-                _write(_topic, data, stamp, stamp)
-                _note_step(_ledger, _topic, _step_of, data)
-
-        self._recorded[name] = self.create_subscription(message_class, name, on_message, qos, raw=True)
+        self._recorded[name] = self.create_subscription(message_class, name, self._recorder_of(name), qos, raw=True)
         self._recorded_qos[name] = qos
         self.get_logger().info(
             f"recording {name} [{type_name}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})"
@@ -534,6 +505,52 @@ class RecorderNode(Node):
         self.destroy_subscription(old)
         self._subscribe(name, self._types[name], publishers, wanted)
 
+    def _recorder_of(self, name: str):
+        """``record(data) -> bool`` for a sample of topic ``name`` as it came (raw CDR): written with the time it
+        is taken at and noted in the step ledger; False for a forged plant step (refused, counted, not
+        written). A recorder of a run checks the plant's steps: written, a flood of forged ones put the
+        recorder behind and it lost real steps. One per topic, its subscriptions' and :meth:`_drain`'s."""
+        if name in self._records:
+            return self._records[name]
+        write, now, ledger = self._writer.write, time.time_ns, self._ledger
+        check = self._step_check if name == ros_graph.PLANT_STEP_TOPIC else None
+        step_of = _step_of(name)
+        if check is not None:
+            refused = self._refusals.refused
+            newest = [-1]  # the newest step written: the plant sends a waiting step again under a flood
+
+            def record(data) -> bool:
+                stamp = now()
+                step = check(data)
+                if step is None:
+                    refused()
+                    return False
+                if step.step <= newest[0]:
+                    return False  # a repeat (lss_core.lockstep.step_repeats): written once
+                newest[0] = step.step
+                write(name, data, stamp, stamp)
+                ledger.observe_plant_step(step.step, step.stage)
+                ledger.observe(name, step.step)
+                return True
+
+        elif step_of is None:
+
+            def record(data) -> bool:
+                stamp = now()
+                write(name, data, stamp, stamp)
+                return True
+
+        else:
+
+            def record(data) -> bool:
+                stamp = now()
+                write(name, data, stamp, stamp)
+                _note_step(ledger, name, step_of, data)
+                return True
+
+        self._records[name] = record
+        return record
+
     # -- shutdown ----------------------------------------------------------
 
     def _drain(self, name: str, subscription) -> int:
@@ -545,7 +562,7 @@ class RecorderNode(Node):
         take from a subscription after a signal has shut the context down.
         """
         count = 0
-        write = self._writer.write
+        record = self._recorder_of(name)
         while True:
             try:
                 with subscription.handle:
@@ -554,22 +571,7 @@ class RecorderNode(Node):
                 return count
             if taken is None:
                 return count
-            stamp = time.time_ns()
-            if name == ros_graph.PLANT_STEP_TOPIC and self._step_check is not None:
-                step = self._step_check(taken[0])
-                if step is None:
-                    self._refusals.refused()
-                    continue
-                write(name, taken[0], stamp, stamp)
-                self._ledger.observe_plant_step(step.step, step.stage)
-                self._ledger.observe(name, step.step)
-                count += 1
-                continue
-            write(name, taken[0], stamp, stamp)
-            step_of = _step_of(name)
-            if step_of is not None:
-                _note_step(self._ledger, name, step_of, taken[0])
-            count += 1
+            count += record(taken[0])
 
     def close(self) -> Path | None:
         """Finalize the bag (idempotent): last chunk, summaries, metadata.yaml."""
