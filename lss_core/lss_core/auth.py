@@ -266,6 +266,7 @@ class Signer:
         self.key = key
         self.run_id: str | None = None
         self._channels: dict = {}
+        self._base_channels: dict = {}
         #: Called with the run id when the signer joins a run (readers that kept what they could not check yet).
         self.on_join: list = []
         if key is not None and run_id is not None:
@@ -293,6 +294,16 @@ class Signer:
         found = self._channels.get((direction, channel))
         if found is None:
             found = self._channels[(direction, channel)] = self.key.prefixed(channel_tag(direction, channel))
+        return found
+
+    def base_channel_key(self, direction: str, channel: str) -> RunKey | None:
+        """:attr:`base` (the key file's key, bound to no run) bound to ``channel`` and ``direction`` (cached);
+        None without a key. What a host signs its announcement with before it knows the run."""
+        if self.base is None:
+            return None
+        found = self._base_channels.get((direction, channel))
+        if found is None:
+            found = self._base_channels[(direction, channel)] = self.base.prefixed(channel_tag(direction, channel))
         return found
 
     def describe(self) -> str:

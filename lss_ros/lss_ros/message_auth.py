@@ -123,7 +123,7 @@ def _object_key(signer: Signer, msg, channel: str | None) -> RunKey | None:
     if _announcement(msg):
         # A host announces itself before it knows the run (an external host learns it from its first
         # load): its announcement is signed with the key file's key, bound to the topic, to no run.
-        return None if signer.base is None else signer.base.prefixed(_tag(TOPIC, topic))
+        return signer.base_channel_key(TOPIC, topic)
     return signer.key if topic is None else signer.channel_key(TOPIC, topic)
 
 
@@ -518,19 +518,8 @@ def announcement_bytes_authentic(signer: Signer, data: bytes, channel: str | Non
 
     from lss_ros.message_layouts import layout_of
 
-    topic = channel or ros_graph.CONTROLLER_HOSTS_TOPIC
-    cached = _ANNOUNCEMENT_KEYS.get((id(signer.base), topic))
-    if cached is None or cached[0] is not signer.base:
-        cached = _ANNOUNCEMENT_KEYS[(id(signer.base), topic)] = (
-            signer.base,
-            signer.base.prefixed(_tag(TOPIC, topic)),
-            layout_of(ControllerHostAnnouncement).signed_kind,
-        )
-    return _mac_ends(cached[1], cached[2], data)
-
-
-#: (id of a key file's key, topic) -> (that key, its announcement key, the announcement's signed kind).
-_ANNOUNCEMENT_KEYS: dict = {}
+    key = signer.base_channel_key(TOPIC, channel or ros_graph.CONTROLLER_HOSTS_TOPIC)
+    return _mac_ends(key, layout_of(ControllerHostAnnouncement).signed_kind, data)
 
 
 # -- /diagnostics (diagnostic_msgs has no mac field: two KeyValues carry it) ----------------------------

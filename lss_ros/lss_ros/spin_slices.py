@@ -17,8 +17,9 @@ of a flood's (:class:`lss_ros.authentic_reader.AuthenticReader`'s) calls
 flood then let the loop run every 0.2-0.8 s. :func:`end_now` ends the running
 slice at once (the node's ``done`` completed).
 
-One executor loop per process (``lss_ros.node_runtime.run_node``, the
-recorder's ``main``), so the running slice is module state.
+One executor loop per process (``lss_ros.node_runtime.run_node``; a host
+spins inside its ``poll``, between that loop's slices), so the running slice is
+module state.
 """
 
 from __future__ import annotations

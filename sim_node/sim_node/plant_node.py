@@ -362,7 +362,7 @@ class PlantNode(Node):
         )
         self._step_bytes = message_auth.signed_encoded(self.signer, step)  # encoded once
         self.step_pub.publish(self._step_bytes)
-        self.repeats.sent(time.monotonic())
+        self.repeats.sent(self.gate.opened_at)
         signer, signed_encoded, pubs, local = self.signer, message_auth.signed_encoded, self.meas_pubs, self.local
         whole = local is not None and local.step_reader is not None
         if whole:
